@@ -1,0 +1,41 @@
+#pragma once
+// What every paw4d-* command shares: --help with defaults, --version (tool version, git hash,
+// format versions), --log-level / --quiet, and the one place that turns exceptions into a
+// one-line message and an exit code (0 success, 1 failure, 2 usage error).
+//
+//   int main(int argc, char** argv) {
+//     return paw4d::RunTool({"paw4d-eval", "Scores predictions against PAW4D."}, argc, argv,
+//                           [](CLI::App& app) { AddEvalCommands(app); });
+//   }
+// Commands register CLI11 subcommands with callbacks; the callbacks do the work and throw
+// paw4d::Error on failure.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+namespace paw4d {
+
+struct ToolSpec {
+  std::string name;         // "paw4d-eval"
+  std::string description;  // one sentence for --help
+  // True for tools made only of subcommands (paw4d-gen): called without one, they print the
+  // help and exit 2. False for tools whose top level runs a job itself (paw4d-eval --pred ...).
+  bool requires_subcommand = true;
+};
+
+// The --version text: "<name> <version> (git <hash>)" and the format versions.
+std::string VersionText(const std::string& tool_name);
+
+// Builds the app, lets `configure` add options and subcommands, parses and runs. Never throws.
+int RunTool(const ToolSpec& spec, int argc, char** argv, const std::function<void(CLI::App&)>& configure);
+
+// Same, for tests: arguments without the program name.
+int RunTool(const ToolSpec& spec, const std::vector<std::string>& args,
+            const std::function<void(CLI::App&)>& configure);
+
+// Formats any exception as the single stderr line a command prints; returns the exit code.
+int ReportException(const std::string& tool_name, std::exception_ptr error);
+
+}  // namespace paw4d

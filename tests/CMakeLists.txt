@@ -1,0 +1,22 @@
+# Every tests/<module>/<name>_test.cc becomes the CTest test "<module>/<name>_test", linked
+# against paw4d::<module>. Extra dependencies or labels: tests/<module>/CMakeLists.txt may call
+# paw4d_add_test itself for files it lists in PAW4D_CUSTOM_TESTS.
+get_property(paw4d_modules GLOBAL PROPERTY PAW4D_MODULES)
+foreach(module ${paw4d_modules})
+  set(dir ${CMAKE_CURRENT_SOURCE_DIR}/${module})
+  if(NOT IS_DIRECTORY ${dir})
+    continue()
+  endif()
+  set(PAW4D_CUSTOM_TESTS "")
+  if(EXISTS ${dir}/CMakeLists.txt)
+    add_subdirectory(${module})
+  endif()
+  file(GLOB test_sources CONFIGURE_DEPENDS ${dir}/*_test.cc)
+  foreach(source ${test_sources})
+    get_filename_component(file_name ${source} NAME_WE)
+    string(REGEX REPLACE "_test$" "" name ${file_name})
+    if(NOT name IN_LIST PAW4D_CUSTOM_TESTS)
+      paw4d_add_test(${module} ${name} SOURCES ${source} DEPS paw4d::${module})
+    endif()
+  endforeach()
+endforeach()
