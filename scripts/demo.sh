@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# The README's main command: the whole PAW4D pipeline on the built-in default data.
+#   generate (procedural animals -> plan -> Blender render -> validate -> stats)
+#   -> reconstruct (ORMA and its ablations, plus the initialisation as a reference baseline)
+#   -> evaluate -> leaderboard
+# Usage: scripts/demo.sh [BUILD_DIR] [OUT_DIR]
+set -euo pipefail
+build=${1:-build}
+out=${2:-demo_out}
+bin="$build/bin"
+mkdir -p "$out"
+
+step() { printf '\n== %s ==\n' "$*" >&2; }
+
+step "1/4 generate the demo dataset (paw4d-gen demo)"
+"$bin/paw4d-gen" demo --out "$out/dataset"
+
+step "2/4 reconstruct with ORMA and ablations (paw4d-recon)"
+declare -A variants=(
+  [orma]=""
+  [orma-no-depth]="--no-depth"
+  [orma-no-temporal]="--no-temporal"
+  [init-only]="--iterations 0"
+)
+for name in orma orma-no-depth orma-no-temporal init-only; do
+  # shellcheck disable=SC2086
+  "$bin/paw4d-recon" run --all "$out/dataset" --out "$out/predictions/$name" --method-name "$name" ${variants[$name]}
+done
+
+step "3/4 evaluate (paw4d-eval)"
+mkdir -p "$out/results"
+for name in orma orma-no-depth orma-no-temporal init-only; do
+  "$bin/paw4d-eval" --pred "$out/predictions/$name" --gt "$out/dataset" --split all \
+    --out "$out/results/$name.json"
+done
+
+step "4/4 leaderboard (paw4d-board)"
+"$bin/paw4d-board" "$out"/results/*.json --out "$out/leaderboard"
+
+printf '\nDemo finished. Dataset: %s/dataset  Leaderboard: %s/leaderboard/leaderboard.md (and .html)\n' "$out" "$out" >&2
