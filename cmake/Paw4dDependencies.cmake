@@ -33,3 +33,11 @@ endif()
 
 find_program(PAW4D_BLENDER blender)
 find_program(PAW4D_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+
+# Rebuilds are much faster with ccache; used when installed and no launcher was chosen.
+find_program(PAW4D_CCACHE ccache)
+if(PAW4D_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${PAW4D_CCACHE})
+endif()
+find_program(PAW4D_CHROMIUM NAMES chromium chromium-browser)
+find_program(PAW4D_PDFLATEX pdflatex)

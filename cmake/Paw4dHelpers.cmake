@@ -36,6 +36,10 @@ function(paw4d_add_library module)
   paw4d_target_defaults(${target})
   set_property(GLOBAL APPEND PROPERTY PAW4D_LIBRARIES ${target})
   set_property(GLOBAL APPEND PROPERTY PAW4D_MODULES ${module})
+  # Tests mirror the module folders (tests/<folder>/): remember which library a folder holds.
+  get_filename_component(folder ${CMAKE_CURRENT_SOURCE_DIR} NAME)
+  set_property(GLOBAL APPEND PROPERTY PAW4D_FOLDERS ${folder})
+  set_property(GLOBAL PROPERTY PAW4D_LIBRARY_OF_${folder} paw4d::${module})
 endfunction()
 
 # paw4d_add_executable(<name> SOURCES ... DEPS ...): a command-line tool, installed to bin/.
@@ -48,8 +52,9 @@ function(paw4d_add_executable name)
   set_property(GLOBAL APPEND PROPERTY PAW4D_EXECUTABLES ${name})
 endfunction()
 
-# paw4d_add_test(<module> <name> SOURCES ... [DEPS ...] [LABELS ...])
-# Registers the GoogleTest binary as CTest tests named "<module>/<name>_test".
+# paw4d_add_test(<folder> <name> SOURCES ... [DEPS ...] [LABELS ...])
+# Registers the GoogleTest binary as the CTest test "<folder>/<name>_test" (folder = the module
+# folder, e.g. dataset_gen, leaderboard).
 function(paw4d_add_test module name)
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   set(target ${module}_${name}_test)

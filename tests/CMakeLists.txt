@@ -1,22 +1,24 @@
-# Every tests/<module>/<name>_test.cc becomes the CTest test "<module>/<name>_test", linked
-# against paw4d::<module>. Extra dependencies or labels: tests/<module>/CMakeLists.txt may call
-# paw4d_add_test itself for files it lists in PAW4D_CUSTOM_TESTS.
-get_property(paw4d_modules GLOBAL PROPERTY PAW4D_MODULES)
-foreach(module ${paw4d_modules})
-  set(dir ${CMAKE_CURRENT_SOURCE_DIR}/${module})
+# Every tests/<folder>/<name>_test.cc becomes the CTest test "<folder>/<name>_test", linked
+# against the library of that module folder (tests/leaderboard -> paw4d::board). Extra
+# dependencies or labels: tests/<folder>/CMakeLists.txt may call paw4d_add_test itself for the
+# tests it lists in PAW4D_CUSTOM_TESTS (set with PARENT_SCOPE).
+get_property(paw4d_folders GLOBAL PROPERTY PAW4D_FOLDERS)
+foreach(folder ${paw4d_folders})
+  set(dir ${CMAKE_CURRENT_SOURCE_DIR}/${folder})
   if(NOT IS_DIRECTORY ${dir})
     continue()
   endif()
+  get_property(library GLOBAL PROPERTY PAW4D_LIBRARY_OF_${folder})
   set(PAW4D_CUSTOM_TESTS "")
   if(EXISTS ${dir}/CMakeLists.txt)
-    add_subdirectory(${module})
+    add_subdirectory(${folder})
   endif()
   file(GLOB test_sources CONFIGURE_DEPENDS ${dir}/*_test.cc)
   foreach(source ${test_sources})
     get_filename_component(file_name ${source} NAME_WE)
     string(REGEX REPLACE "_test$" "" name ${file_name})
     if(NOT name IN_LIST PAW4D_CUSTOM_TESTS)
-      paw4d_add_test(${module} ${name} SOURCES ${source} DEPS paw4d::${module})
+      paw4d_add_test(${folder} ${name} SOURCES ${source} DEPS ${library})
     endif()
   endforeach()
 endforeach()
