@@ -8,16 +8,18 @@ set -euo pipefail
 
 packages=(
   # toolchain
-  build-essential cmake pkg-config git
+  build-essential cmake pkg-config git ccache
   # core
   libeigen3-dev libopencv-dev libopenexr-dev libassimp-dev libfmt-dev nlohmann-json3-dev
   libcli11-dev libtbb-dev zlib1g-dev libzip-dev libssl-dev
   # eval (private to paw4d::eval)
-  libopenvdb-dev libcgal-dev libboost-dev
+  libopenvdb-dev libcgal-dev libboost-dev libboost-iostreams-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # dataset generation
   blender
+  # leaderboard checks: the HTML page in headless Chromium, the LaTeX table compiled
+  chromium texlive-latex-base texlive-latex-recommended
   # independent cross-checks (run with /usr/bin/python3)
   python3-numpy python3-scipy python3-open3d python3-skimage
 )
