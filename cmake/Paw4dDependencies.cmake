@@ -15,8 +15,18 @@ pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 
 # Private to paw4d::eval (voxel IoU, inside tests). Looked up only when eval exists.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/eval/CMakeLists.txt)
-  list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB /usr/lib/cmake/OpenVDB)
-  find_package(OpenVDB QUIET)
+  # Debian's FindOpenVDB.cmake hard-requires the Boost iostreams CMake package (a separate -dev
+  # package) even though only libopenvdb.so needs it at run time, so the library is imported
+  # directly: header + shared library + TBB.
+  find_path(PAW4D_OPENVDB_INCLUDE_DIR openvdb/openvdb.h)
+  find_library(PAW4D_OPENVDB_LIBRARY openvdb)
+  if(PAW4D_OPENVDB_INCLUDE_DIR AND PAW4D_OPENVDB_LIBRARY AND NOT TARGET OpenVDB::openvdb)
+    add_library(OpenVDB::openvdb UNKNOWN IMPORTED)
+    set_target_properties(OpenVDB::openvdb PROPERTIES
+        IMPORTED_LOCATION ${PAW4D_OPENVDB_LIBRARY}
+        INTERFACE_INCLUDE_DIRECTORIES ${PAW4D_OPENVDB_INCLUDE_DIR}
+        INTERFACE_LINK_LIBRARIES TBB::tbb)
+  endif()
 endif()
 
 if(PAW4D_BUILD_TESTS)
