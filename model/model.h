@@ -112,6 +112,7 @@ struct ModelOutput {
   std::vector<Mat3d> global_rotations;    // Rg_k
   std::vector<Vec3d> global_translations; // tg_k (unscaled)
   Eigen::VectorXd betas;                  // the padded betas used (size B)
+  MatX3d pose;                            // J×3 the axis-angle pose used
   double scale = 1.0;
   Vec3d translation = Vec3d::Zero();
 };
