@@ -1,7 +1,8 @@
 #pragma once
-// NumPy .npy / .npz (docs/formats/npy.md): read and write float32/64, int32/64, uint8, bool,
-// C order, little-endian, format versions 1.0 and 2.0; .npz is a zip (stored or deflated) of
-// .npy members, read and written with libzip. Files are readable by numpy.load.
+// NumPy .npy / .npz (docs/formats/npy.md): read and write float16/32/64, int32/64, uint8, bool,
+// C order, little-endian, format versions 1.0, 2.0 and 3.0 read (1.0 written, 2.0 for huge
+// headers); .npz is a zip (stored or deflated) of .npy members, read and written with libzip.
+// Files are readable by numpy.load.
 #include <cstdint>
 #include <map>
 #include <string>
@@ -12,8 +13,9 @@
 
 namespace paw4d {
 
-enum class DType { kFloat32, kFloat64, kInt32, kInt64, kUInt8, kBool };
-const char* DTypeDescr(DType dtype);  // "<f4", "<f8", "<i4", "<i8", "|u1", "|b1"
+// kFloat16 ("<f2", IEEE half) is read and written too: MegaSaM stores its depths as float16.
+enum class DType { kFloat32, kFloat64, kInt32, kInt64, kUInt8, kBool, kFloat16 };
+const char* DTypeDescr(DType dtype);  // "<f4", "<f8", "<i4", "<i8", "|u1", "|b1", "<f2"
 int DTypeSize(DType dtype);
 
 struct NpyArray {
@@ -23,10 +25,13 @@ struct NpyArray {
 
   int64_t size() const;  // number of elements
   int ndim() const { return static_cast<int>(shape.size()); }
-  // Every element converted to double / int64 (any dtype).
+  // Every element converted to double / int64 (any dtype). ToInt64 throws ValueError for a
+  // float element that is not an integer in int64 range (no silent truncation).
   std::vector<double> ToDoubles() const;
   std::vector<int64_t> ToInt64() const;
 
+  // Throw ValueError when shape's product differs from values.size() or a value does not fit
+  // the dtype (integer dtypes: integral and in range; bool: 0 or 1).
   static NpyArray FromDoubles(const std::vector<double>& values, std::vector<int64_t> shape,
                               DType dtype = DType::kFloat64);
   static NpyArray FromInt64(const std::vector<int64_t>& values, std::vector<int64_t> shape,
