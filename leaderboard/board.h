@@ -1,0 +1,25 @@
+#pragma once
+// The paw4d-board command as a function, so tests can call it.
+#include <string>
+#include <vector>
+
+#include "leaderboard/table.h"
+
+namespace paw4d::board {
+
+struct BoardOptions {
+  std::vector<std::string> results;  // results.json files (row order)
+  std::string out;                   // output directory
+  std::string title;                 // default: "PAW4D leaderboard" / "Ablation"
+  bool ablation = false;
+  bool allow_mixed = false;
+  bool no_html = false;
+  std::vector<std::string> metrics;  // subset and order of metric names (empty = all)
+  TableOptions table;
+};
+
+// Writes <out>/{leaderboard|ablation}.{md,tex,csv,json}, <name>_table.tex (the tabular alone)
+// and index.html (leaderboards only, unless no_html). Returns the files written.
+std::vector<std::string> RunBoard(const BoardOptions& options);
+
+}  // namespace paw4d::board

@@ -1,0 +1,242 @@
+// Tests of paw4d-board: statistics against exact values, table ranks and formatting, golden
+// files, LaTeX compiled with pdflatex and the HTML page rendered by headless Chromium.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "core/errors.h"
+#include "core/fs.h"
+#include "core/json_io.h"
+#include "leaderboard/board.h"
+#include "leaderboard/export.h"
+#include "leaderboard/stats.h"
+#include "tests/test_util.h"
+
+namespace paw4d::board {
+namespace {
+
+using paw4d::testing::TempDir;
+
+Json Metric(const char* name, const char* label, const char* direction, const char* unit, const char* group) {
+  return {{"name", name}, {"label", label}, {"direction", direction}, {"unit", unit}, {"group", group}};
+}
+
+// A results file in docs/formats/results.md layout with per-sequence IoU and Chamfer.
+// `iou` / `chamfer` hold one value per sequence (NaN = metric absent for that sequence).
+Json ResultsFile(const std::string& method, const std::vector<double>& iou, const std::vector<double>& chamfer,
+                 const std::string& protocol = "1.0.0", const std::string& dataset = "abc") {
+  Json j = MakeManifest("paw4d.results", "1.0.0", "paw4d-eval");
+  j["protocol_version"] = protocol;
+  j["method"] = method;
+  j["dataset"] = {{"manifest_sha256", dataset}};
+  j["metrics"] = {Metric("iou", "IoU", "higher", "", "2D Appearance"),
+                  Metric("chamfer", "Chamfer", "lower", "m", "3D Geometry")};
+  const char* species[] = {"dog", "dog", "fox", "fox"};
+  const char* modes[] = {"follow", "orbit", "follow", "orbit"};
+  Json sequences = Json::array();
+  for (std::size_t i = 0; i < iou.size(); ++i) {
+    Json metrics = Json::object();
+    if (!std::isnan(iou[i])) metrics["iou"] = iou[i];
+    if (!std::isnan(chamfer[i])) metrics["chamfer"] = chamfer[i];
+    sequences.push_back({{"name", "seq" + std::to_string(i)}, {"species", species[i % 4]}, {"camera_mode", modes[i % 4]},
+                         {"num_frames", 10}, {"coverage", 1.0}, {"metrics", metrics}});
+  }
+  j["sequences"] = sequences;
+  return j;
+}
+
+std::string Read(const fs::path& p) { return ReadFileBytes(p); }
+
+TEST(BoardStats, BootstrapOfConstantIsPoint) {
+  Interval ci = BootstrapMeanInterval({2.5, 2.5, 2.5, 2.5});
+  EXPECT_DOUBLE_EQ(ci.low, 2.5);
+  EXPECT_DOUBLE_EQ(ci.high, 2.5);
+  Interval one = BootstrapMeanInterval({7.0});
+  EXPECT_DOUBLE_EQ(one.low, 7.0);
+}
+
+TEST(BoardStats, BootstrapIntervalBracketsTheMeanAndIsDeterministic) {
+  std::vector<double> v = {0.1, 0.5, 0.9, 0.3, 0.7, 0.2, 0.8};
+  Interval a = BootstrapMeanInterval(v, 0.95, 4000, 3), b = BootstrapMeanInterval(v, 0.95, 4000, 3);
+  EXPECT_EQ(a.low, b.low);
+  EXPECT_EQ(a.high, b.high);
+  EXPECT_LT(a.low, Mean(v));
+  EXPECT_GT(a.high, Mean(v));
+  // The interval of a mean of n values is roughly mean ± 1.96 σ/√n (σ population): loose check.
+  double sd = 0;
+  for (double x : v) sd += (x - Mean(v)) * (x - Mean(v));
+  sd = std::sqrt(sd / v.size());
+  double half = 1.96 * sd / std::sqrt(v.size());
+  EXPECT_NEAR(a.high - a.low, 2 * half, 0.35 * 2 * half);
+}
+
+TEST(BoardStats, ExactPermutationPValue) {
+  // Five equal positive differences: only the all-plus and all-minus patterns are as extreme.
+  EXPECT_DOUBLE_EQ(PairedPermutationPValue({1, 2, 3, 4, 5}, {0, 1, 2, 3, 4}), 2.0 / 32.0);
+  // Differences +1, -1: every pattern has |sum| 0 or 2; observed 0 -> p = 1.
+  EXPECT_DOUBLE_EQ(PairedPermutationPValue({1, 0}, {0, 1}), 1.0);
+  // Differences (3, 1): patterns sums 4, 2, -2, -4 -> |sum| >= 4 in 2 of 4.
+  EXPECT_DOUBLE_EQ(PairedPermutationPValue({3, 1}, {0, 0}), 0.5);
+  // Large n: Monte Carlo p of a huge consistent shift is tiny but never 0.
+  std::vector<double> a(40, 1.0), b(40, 0.0);
+  double p = PairedPermutationPValue(a, b, 5000, 1);
+  EXPECT_GT(p, 0.0);
+  EXPECT_LT(p, 0.001);
+}
+
+class BoardFiles : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    // orma is best on IoU, genzoo best on Chamfer, animer lacks Chamfer entirely.
+    WriteJson(dir_ / "orma.json", ResultsFile("orma", {0.9, 0.8, 0.85, 0.95}, {0.02, 0.03, 0.025, 0.02}));
+    WriteJson(dir_ / "genzoo.json", ResultsFile("genzoo", {0.7, 0.6, 0.65, 0.75}, {0.01, 0.015, 0.012, 0.013}));
+    WriteJson(dir_ / "animer.json", ResultsFile("animer", {0.8, 0.7, 0.75, 0.85}, {NAN, NAN, NAN, NAN}));
+    options_.results = {(dir_ / "orma.json").string(), (dir_ / "genzoo.json").string(), (dir_ / "animer.json").string()};
+    options_.out = (dir_ / "board").string();
+  }
+  TempDir dir_;
+  BoardOptions options_;
+};
+
+TEST_F(BoardFiles, MeansRanksAndMarkers) {
+  std::vector<MethodResult> results;
+  for (const auto& f : options_.results) results.push_back(LoadResult(f));
+  TableOptions opts;
+  Table t = BuildTable(results, MergeMetrics(results), {}, opts, "T");
+  ASSERT_EQ(t.rows.size(), 3u);
+  ASSERT_EQ(t.metrics.size(), 2u);
+  EXPECT_NEAR(*t.rows[0].cells[0].value, 0.875, 1e-12);
+  EXPECT_NEAR(*t.rows[1].cells[1].value, 0.0125, 1e-12);
+  EXPECT_EQ(t.rows[0].cells[0].rank, 1);  // orma best IoU
+  EXPECT_EQ(t.rows[2].cells[0].rank, 2);  // animer second IoU
+  EXPECT_EQ(t.rows[1].cells[1].rank, 1);  // genzoo best Chamfer (lower is better)
+  EXPECT_EQ(t.rows[0].cells[1].rank, 2);
+  EXPECT_FALSE(t.rows[2].cells[1].value.has_value());
+  // Four sequences, consistent differences: exact p = 2/16 >= 0.05 -> dagger.
+  EXPECT_DOUBLE_EQ(t.rows[2].cells[0].p_vs_best, 2.0 / 16.0);
+  std::string md = ToMarkdown(t);
+  EXPECT_NE(md.find("**0.875**"), std::string::npos) << md;
+  EXPECT_NE(md.find("<u>0.775</u>†"), std::string::npos) << md;
+  EXPECT_NE(md.find("| animer | <u>0.775</u>† | – |"), std::string::npos) << md;
+  EXPECT_NE(md.find("2D Appearance<br>IoU ↑"), std::string::npos);
+  EXPECT_NE(md.find("3D Geometry<br>Chamfer (m) ↓"), std::string::npos);
+  // Per-species subset: dog sequences are 0 and 1.
+  Table dog = BuildTable(results, MergeMetrics(results), {"dog", ""}, opts, "dog");
+  EXPECT_EQ(dog.num_sequences, 2);
+  EXPECT_NEAR(*dog.rows[0].cells[0].value, 0.85, 1e-12);
+}
+
+TEST_F(BoardFiles, GoldenFiles) {
+  RunBoard(options_);
+  const fs::path golden = fs::path(paw4d::testing::EnvOr("PAW4D_SOURCE_DIR", ".")) / "tests/data/leaderboard";
+  for (const char* name : {"leaderboard.md", "leaderboard.csv", "leaderboard_table.tex"}) {
+    std::string produced = Read(fs::path(options_.out) / name);
+    if (paw4d::testing::EnvOr("PAW4D_UPDATE_GOLDEN", "") == "1") WriteFileAtomic(golden / name, produced);
+    EXPECT_EQ(produced, Read(golden / name)) << name << " differs from " << (golden / name)
+                                             << " (rerun with PAW4D_UPDATE_GOLDEN=1 after checking the change)";
+  }
+}
+
+TEST_F(BoardFiles, DeterministicOutput) {
+  RunBoard(options_);
+  std::string first = Read(fs::path(options_.out) / "leaderboard.json");
+  RunBoard(options_);
+  EXPECT_EQ(first, Read(fs::path(options_.out) / "leaderboard.json"));
+}
+
+TEST_F(BoardFiles, LatexCompiles) {
+  if (paw4d::testing::RunCommand("command -v pdflatex >/dev/null") != 0) GTEST_SKIP() << "pdflatex not installed";
+  RunBoard(options_);
+  std::string cmd = "cd " + options_.out + " && pdflatex -interaction=nonstopmode -halt-on-error leaderboard.tex >latex.log 2>&1";
+  EXPECT_EQ(paw4d::testing::RunCommand(cmd), 0) << Read(fs::path(options_.out) / "latex.log");
+  EXPECT_TRUE(fs::exists(fs::path(options_.out) / "leaderboard.pdf"));
+}
+
+TEST_F(BoardFiles, HtmlRendersSortedTableInChromium) {
+  std::string chromium;
+  for (const char* c : {"/usr/bin/chromium", "/usr/bin/chromium-browser"})
+    if (fs::exists(c)) chromium = c;
+  if (chromium.empty()) GTEST_SKIP() << "chromium not installed";
+  RunBoard(options_);
+  fs::path html = fs::absolute(fs::path(options_.out) / "index.html");
+  fs::path dom = dir_ / "dom.html";
+  std::string profile = (dir_ / "profile").string();
+  std::string cmd = chromium +
+                    " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
+                    "--disable-background-networking --disable-component-update --disable-sync --user-data-dir=" +
+                    profile + " --virtual-time-budget=3000 --dump-dom 'file://" + html.string() +
+                    "#sort=chamfer' > " + dom.string() + " 2>/dev/null";
+  ASSERT_EQ(paw4d::testing::RunCommand(cmd), 0);
+  std::string text = Read(dom);
+  // The table exists only after the page's script ran: rows come from the embedded JSON.
+  ASSERT_NE(text.find("data-rendered=\"yes\""), std::string::npos) << text.substr(0, 2000);
+  ASSERT_NE(text.find("data-sorted=\"chamfer\""), std::string::npos);
+  // Sorted by Chamfer ascending: genzoo (0.0125), orma (0.02375), then animer (no value).
+  auto g = text.find("data-method=\"genzoo\""), o = text.find("data-method=\"orma\""),
+       a = text.find("data-method=\"animer\"");
+  ASSERT_NE(g, std::string::npos);
+  EXPECT_LT(g, o);
+  EXPECT_LT(o, a);
+  EXPECT_NE(text.find("<td class=\"best\" title=\"CI"), std::string::npos);
+  EXPECT_NE(text.find("class=\"sequence\" data-sequence=\"seq3\""), std::string::npos);
+  EXPECT_NE(text.find("<svg class=\"chart\""), std::string::npos);
+}
+
+TEST_F(BoardFiles, RefusesMixedProtocolsUnlessAllowed) {
+  WriteJson(dir_ / "old.json", ResultsFile("old", {0.5, 0.5, 0.5, 0.5}, {0.1, 0.1, 0.1, 0.1}, "2.0.0"));
+  options_.results.push_back((dir_ / "old.json").string());
+  try {
+    RunBoard(options_);
+    FAIL() << "mixed protocols accepted";
+  } catch (const ValueError& e) {
+    EXPECT_NE(e.OneLine().find("old.json"), std::string::npos);
+    EXPECT_NE(e.OneLine().find("protocol version 2.0.0"), std::string::npos);
+  }
+  options_.allow_mixed = true;
+  RunBoard(options_);
+  EXPECT_NE(Read(fs::path(options_.out) / "leaderboard.md").find("MIXED RESULTS"), std::string::npos);
+}
+
+TEST_F(BoardFiles, RefusesDifferentDatasets) {
+  WriteJson(dir_ / "other.json", ResultsFile("other", {0.5, 0.5, 0.5, 0.5}, {0.1, 0.1, 0.1, 0.1}, "1.0.0", "zzz"));
+  options_.results.push_back((dir_ / "other.json").string());
+  EXPECT_THROW(RunBoard(options_), ValueError);
+}
+
+TEST_F(BoardFiles, BadFilesGiveClearErrors) {
+  WriteFileAtomic(dir_ / "broken.json", "{ not json");
+  EXPECT_THROW(LoadResult(dir_ / "broken.json"), FormatError);
+  Json wrong = ResultsFile("x", {0.5}, {0.1});
+  wrong["format_version"] = "9.0.0";
+  WriteJson(dir_ / "future.json", wrong);
+  EXPECT_THROW(LoadResult(dir_ / "future.json"), FormatError);
+  Json bad_metric = ResultsFile("x", {0.5}, {0.1});
+  bad_metric["metrics"][0]["direction"] = "up";
+  WriteJson(dir_ / "bad_metric.json", bad_metric);
+  EXPECT_THROW(LoadResult(dir_ / "bad_metric.json"), FormatError);
+  Json text_value = ResultsFile("x", {0.5}, {0.1});
+  text_value["sequences"][0]["metrics"]["iou"] = "high";
+  WriteJson(dir_ / "text_value.json", text_value);
+  EXPECT_THROW(LoadResult(dir_ / "text_value.json"), FormatError);
+  // Two files with the same method name.
+  options_.results.push_back(options_.results.front());
+  EXPECT_THROW(RunBoard(options_), ValueError);
+}
+
+TEST_F(BoardFiles, AblationComparesWithFirstRow) {
+  options_.ablation = true;
+  auto files = RunBoard(options_);
+  std::string md = Read(fs::path(options_.out) / "ablation.md");
+  EXPECT_NE(md.find("first row"), std::string::npos);
+  std::vector<MethodResult> results;
+  for (const auto& f : options_.results) results.push_back(LoadResult(f));
+  TableOptions opts;
+  opts.reference_row = 0;
+  Table t = BuildTable(results, MergeMetrics(results), {}, opts, "A");
+  EXPECT_TRUE(std::isnan(t.rows[0].cells[0].p_vs_best));
+  EXPECT_DOUBLE_EQ(t.rows[1].cells[1].p_vs_best, 2.0 / 16.0);  // genzoo vs orma on Chamfer
+}
+
+}  // namespace
+}  // namespace paw4d::board
