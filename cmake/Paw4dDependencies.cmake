@@ -13,21 +13,8 @@ find_package(OpenSSL REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 
-# Private to paw4d::eval (voxel IoU, inside tests). Looked up only when eval exists.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/eval/CMakeLists.txt)
-  # Debian's FindOpenVDB.cmake hard-requires the Boost iostreams CMake package (a separate -dev
-  # package) even though only libopenvdb.so needs it at run time, so the library is imported
-  # directly: header + shared library + TBB.
-  find_path(PAW4D_OPENVDB_INCLUDE_DIR openvdb/openvdb.h)
-  find_library(PAW4D_OPENVDB_LIBRARY openvdb)
-  if(PAW4D_OPENVDB_INCLUDE_DIR AND PAW4D_OPENVDB_LIBRARY AND NOT TARGET OpenVDB::openvdb)
-    add_library(OpenVDB::openvdb UNKNOWN IMPORTED)
-    set_target_properties(OpenVDB::openvdb PROPERTIES
-        IMPORTED_LOCATION ${PAW4D_OPENVDB_LIBRARY}
-        INTERFACE_INCLUDE_DIRECTORIES ${PAW4D_OPENVDB_INCLUDE_DIR}
-        INTERFACE_LINK_LIBRARIES TBB::tbb)
-  endif()
-endif()
+# OpenVDB (private to the modules that voxelise or polygonise: eval, model, gen).
+include(${CMAKE_CURRENT_LIST_DIR}/Paw4dOpenVDB.cmake)
 
 if(PAW4D_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -22,3 +22,8 @@ foreach(folder ${paw4d_folders})
     endif()
   endforeach()
 endforeach()
+
+# The installed toolkit is usable from another CMake project (find_package(paw4d)).
+add_test(NAME install/find_package_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/find_package_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(install/find_package_test PROPERTIES TIMEOUT 600 LABELS install)
