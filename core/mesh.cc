@@ -112,6 +112,9 @@ Mesh ParseObj(std::string_view text, const std::string& file) {
   std::vector<int32_t> faces;
   std::vector<int64_t> vertex_uv, vertex_normal;  // per vertex: index into vt / vn, -1 unset
   bool all_colored = true;
+  // True while every corner names the vt / vn line of its own vertex index (files written per
+  // vertex, like WriteObj's): then the vt / vn lines are the per-vertex arrays as they are.
+  bool uv_identity = true, normal_identity = true;
   std::vector<std::string_view> tokens;
   std::vector<int32_t> corners;
   std::vector<int64_t> corner_uv, corner_normal;
@@ -193,6 +196,8 @@ Mesh ParseObj(std::string_view text, const std::string& file) {
           if (nrm < 0 || nrm >= nn) throw fail(fmt::format("face corner '{}': normal index out of range", corner));
         }
         // Per-vertex attributes: the first corner that names one wins.
+        uv_identity &= t == v;
+        normal_identity &= nrm == v;
         if (vertex_uv[v] < 0) vertex_uv[v] = t;
         if (vertex_normal[v] < 0) vertex_normal[v] = nrm;
       }
@@ -214,12 +219,17 @@ Mesh ParseObj(std::string_view text, const std::string& file) {
     if (vertex_uv[v] < 0) all_uv = false;
     if (vertex_normal[v] < 0) all_normal = false;
   }
-  if (all_uv && nv > 0) {
+  if (uv_identity && static_cast<Eigen::Index>(uvs_v.size() / 2) == nv && nv > 0) {
+    mesh.uvs.resize(nv, 2);
+    std::memcpy(mesh.uvs.data(), uvs_v.data(), uvs_v.size() * sizeof(double));
+  } else if (all_uv && nv > 0) {
     mesh.uvs = MatX2d::Zero(nv, 2);
     for (Eigen::Index v = 0; v < nv; ++v)
       if (vertex_uv[v] >= 0) mesh.uvs.row(v) << uvs_v[2 * vertex_uv[v]], uvs_v[2 * vertex_uv[v] + 1];
   }
-  if (all_normal && nv > 0) {
+  if (normal_identity && static_cast<Eigen::Index>(normals_v.size() / 3) == nv && nv > 0) {
+    mesh.normals = RowsFromFlat(normals_v);
+  } else if (all_normal && nv > 0) {
     mesh.normals = MatX3d::Zero(nv, 3);
     for (Eigen::Index v = 0; v < nv; ++v)
       if (vertex_normal[v] >= 0)
@@ -716,9 +726,9 @@ Mesh ReadWithAssimp(const fs::path& path, const std::string& file) {
 }
 
 void CheckMeshImpl(const Mesh& mesh, const std::string& file, bool from_file) {
-  auto value_error = [&](const std::string& problem, const std::string& hint) -> Error {
-    if (from_file) return FormatError(file, problem, hint);
-    return ValueError(file, problem, hint);
+  auto value_error = [&](const std::string& problem, const std::string& hint) {
+    if (from_file) throw FormatError(file, problem, hint);
+    throw ValueError(file, problem, hint);
   };
   if (mesh.vertices.rows() == 0) throw FormatError(file, "mesh has no vertices", "the file holds no geometry");
   if (mesh.faces.rows() == 0)
@@ -736,7 +746,7 @@ void CheckMeshImpl(const Mesh& mesh, const std::string& file, bool from_file) {
     if (!mesh.vertices.row(v).allFinite()) {
       Eigen::Index bad = 0;
       for (Eigen::Index w = v; w < nv; ++w) bad += !mesh.vertices.row(w).allFinite();
-      throw value_error(fmt::format("vertex {} is not finite ({}, {}, {}); {} non-finite vertices in all", v,
+      value_error(fmt::format("vertex {} is not finite ({}, {}, {}); {} non-finite vertices in all", v,
                                     mesh.vertices(v, 0), mesh.vertices(v, 1), mesh.vertices(v, 2), bad),
                         "the mesh contains NaN or infinite coordinates");
     }
@@ -744,7 +754,7 @@ void CheckMeshImpl(const Mesh& mesh, const std::string& file, bool from_file) {
     for (int k = 0; k < 3; ++k) {
       int32_t i = mesh.faces(f, k);
       if (i < 0 || i >= nv)
-        throw value_error(fmt::format("face {} refers to vertex {}, the mesh has {} vertices", f, i, nv),
+        value_error(fmt::format("face {} refers to vertex {}, the mesh has {} vertices", f, i, nv),
                           "face indices must be 0-based and below the vertex count");
     }
 }
@@ -895,7 +905,8 @@ MeshReport ValidateMesh(const Mesh& mesh) {
     const Vec3d a = mesh.vertices.row(i[0]), b = mesh.vertices.row(i[1]), c = mesh.vertices.row(i[2]);
     const double longest = std::max({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()});
     const double area2 = (b - a).cross(c - a).norm();
-    if (!(area2 > 1e-12 * longest)) ++report.degenerate_faces;  // zero (or non-finite) area
+    // Zero area (faces with a non-finite corner are counted in non_finite_vertices only).
+    if (a.allFinite() && b.allFinite() && c.allFinite() && !(area2 > 1e-12 * longest)) ++report.degenerate_faces;
     for (int k = 0; k < 3; ++k) {
       uint32_t p = static_cast<uint32_t>(i[k]), q = static_cast<uint32_t>(i[(k + 1) % 3]);
       if (p > q) std::swap(p, q);
