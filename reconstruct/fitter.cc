@@ -1,0 +1,607 @@
+#include "reconstruct/fitter.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "core/errors.h"
+
+namespace paw4d::recon {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+// ---- Built-in frame terms ---------------------------------------------------------------
+class DiceTerm : public FrameTerm {
+ public:
+  std::string name() const override { return "dice"; }
+  double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
+    return DiceLoss(c.render->silhouette, c.obs->mask, 1.0, w, g ? &g->silhouette : nullptr);
+  }
+};
+class BoundaryRatioTerm : public FrameTerm {
+ public:
+  std::string name() const override { return "boundary_ratio"; }
+  double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
+    return BoundaryRatioLoss(c.render->silhouette, c.obs->mask_edges, c.render->width, c.render->height,
+                             c.config->edge_eps, c.config->boundary_beta, w, g ? &g->silhouette : nullptr);
+  }
+};
+class BoundaryAlignTerm : public FrameTerm {
+ public:
+  std::string name() const override { return "boundary"; }
+  double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
+    return BoundaryAlignLoss(c.render->silhouette, c.obs->mask_edges, c.render->width, c.render->height,
+                             c.config->edge_eps, c.config->boundary_beta, w, g ? &g->silhouette : nullptr);
+  }
+};
+class SurfaceDepthTerm : public FrameTerm {
+ public:
+  std::string name() const override { return "surface_depth"; }
+  double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
+    if (c.obs->depth.empty()) return 0.0;
+    return SurfaceDepthLoss(c.render->depth, c.obs->depth, c.obs->mask_binary, c.config->depth_beta, w,
+                            g ? &g->depth : nullptr);
+  }
+};
+class RootDepthTerm : public FrameTerm {
+ public:
+  std::string name() const override { return "root_depth"; }
+  double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
+    if (c.obs->depth.empty()) return 0.0;
+    return RootDepthLoss(c.render->depth, c.obs->depth, c.obs->mask_binary, c.config->depth_beta, w,
+                         g ? &g->depth : nullptr);
+  }
+};
+class PosePriorTerm : public FrameTerm {
+ public:
+  std::string name() const override { return "pose_prior"; }
+  double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
+    return PoseMseLoss(c.params->pose, c.init->pose, w, g ? &g->pose : nullptr);
+  }
+};
+
+// ---- Built-in sequence terms ------------------------------------------------------------
+class TemporalTranslationTerm : public SequenceTerm {
+ public:
+  std::string name() const override { return "temporal_translation"; }
+  double Evaluate(const SequenceContext& c, double w, std::vector<FrameGradient>* g) const override {
+    const auto& p = *c.params;
+    MatXd x(p.size(), 3), grad = MatXd::Zero(p.size(), 3);
+    for (size_t t = 0; t < p.size(); ++t) x.row(t) = p[t].translation.transpose();
+    const double loss = SecondDifferenceLoss(x, w, g ? &grad : nullptr);
+    if (g)
+      for (size_t t = 0; t < p.size(); ++t) (*g)[t].translation += grad.row(t).transpose();
+    return loss;
+  }
+};
+class TemporalRotationTerm : public SequenceTerm {
+ public:
+  std::string name() const override { return "temporal_rotation"; }
+  double Evaluate(const SequenceContext& c, double w, std::vector<FrameGradient>* g) const override {
+    const auto& p = *c.params;
+    MatX3d aa(p.size(), 3), grad = MatX3d::Zero(p.size(), 3);
+    for (size_t t = 0; t < p.size(); ++t) aa.row(t) = p[t].pose.row(0);
+    const double loss = RotationSecondDifferenceLoss(aa, w, g ? &grad : nullptr);
+    if (g)
+      for (size_t t = 0; t < p.size(); ++t) (*g)[t].pose.row(0) += grad.row(t);
+    return loss;
+  }
+};
+// Root-relative joints in the root's frame, Q_k = R_0ᵀ (J_k − J_0), R_0 = global orientation.
+class TemporalJointsTerm : public SequenceTerm {
+ public:
+  std::string name() const override { return "temporal_joints"; }
+  double Evaluate(const SequenceContext& c, double w, std::vector<FrameGradient>* g) const override {
+    const auto& bodies = *c.bodies;
+    const auto& p = *c.params;
+    const int t_count = static_cast<int>(bodies.size());
+    if (t_count < 3) return 0.0;
+    const int nj = static_cast<int>(bodies[0].joints.rows());
+    std::vector<Mat3d> r(t_count), dr(3 * t_count);
+    MatXd q(t_count, 3 * nj);
+    for (int t = 0; t < t_count; ++t) {
+      model::AxisAngleToMatrixJacobian(p[t].pose.row(0).transpose(), &r[t], &dr[3 * t]);
+      for (int k = 0; k < nj; ++k) {
+        const Vec3d d = (bodies[t].joints.row(k) - bodies[t].joints.row(0)).transpose();
+        q.block(t, 3 * k, 1, 3) = (r[t].transpose() * d).transpose();
+      }
+    }
+    MatXd gq = MatXd::Zero(t_count, 3 * nj);
+    const double loss = SecondDifferenceLoss(q, w / nj, g ? &gq : nullptr);
+    if (g) {
+      for (int t = 0; t < t_count; ++t) {
+        Mat3d g_r = Mat3d::Zero();
+        for (int k = 1; k < nj; ++k) {
+          const Vec3d gk = gq.block(t, 3 * k, 1, 3).transpose();
+          const Vec3d d = (bodies[t].joints.row(k) - bodies[t].joints.row(0)).transpose();
+          const Vec3d gj = r[t] * gk;  // dL/dJ_k
+          (*g)[t].joints_world.row(k) += gj.transpose();
+          (*g)[t].joints_world.row(0) -= gj.transpose();
+          g_r += d * gk.transpose();   // Q = Rᵀd: dL/dR_ji = d_j g_i
+        }
+        for (int cc = 0; cc < 3; ++cc) (*g)[t].pose(0, cc) += g_r.cwiseProduct(dr[3 * t + cc]).sum();
+      }
+    }
+    return loss / nj;
+  }
+};
+
+}  // namespace
+
+// ---- Observations ----------------------------------------------------------------------
+void PrepareObservation(FrameObservation* obs, double edge_eps, const std::string& context) {
+  const int w = obs->camera.intrinsics.width, h = obs->camera.intrinsics.height;
+  const size_t npix = static_cast<size_t>(w) * h;
+  if (obs->mask.size() != npix)
+    throw ValueError(context, fmt::format("mask has {} pixels but the camera is {}x{}", obs->mask.size(), w, h),
+                     "masks and cameras must describe the same images");
+  if (!obs->depth.empty() && obs->depth.size() != npix)
+    throw ValueError(context, fmt::format("depth has {} pixels but the camera is {}x{}", obs->depth.size(), w, h),
+                     "depth maps and cameras must describe the same images");
+  obs->mask_binary.assign(npix, 0);
+  int64_t n = 0;
+  for (size_t q = 0; q < npix; ++q)
+    if (obs->mask[q] > 0.5) obs->mask_binary[q] = 1, ++n;
+  if (n == 0) throw ValueError(context, "the foreground mask is empty", "check the masks (0 = background, 255 = animal)");
+  obs->mask_edges = SobelMagnitude(obs->mask, w, h, edge_eps);
+}
+
+const std::vector<TermInfo>& BuiltinTerms() {
+  static const std::vector<TermInfo> terms = {
+      {"dice", "app", 1.0, "L_dice = 1 - 2<A,M>/(|A|+|M|+1): soft silhouette overlap"},
+      {"boundary_ratio", "app", 0.1, "L_per = rho(|E(A)|/|E(M)| - 1): total Sobel edge magnitude ratio"},
+      {"boundary", "app", 0.5, "L_bound = sum rho(E(A)-E(M)) / |E(M)|: local Sobel edge alignment"},
+      {"surface_depth", "depth", 1.0, "L_surf: rho of relative rendered-vs-observed depth on the foreground"},
+      {"root_depth", "depth", 1.0, "L_root: rho of relative mean rendered vs mean observed foreground depth"},
+      {"pose_prior", "pose", 0.05, "L_pose = MSE(theta, theta_init) over joints 1..J-1 (rad^2)"},
+      {"temporal_translation", "temp", 200.0, "second differences of world translation (m^2 per frame)"},
+      {"temporal_rotation", "temp", 20.0, "second differences of the global rotation matrices"},
+      {"temporal_joints", "temp", 200.0, "second differences of root-relative joints in the root frame"},
+      {"shape_prior", "shape", 0.01, "|beta - beta_init|^2 / B, only with fit_shape"},
+  };
+  return terms;
+}
+
+FitConfig FitConfig::Default() {
+  FitConfig c;
+  for (const auto& t : BuiltinTerms()) c.weights[t.name] = t.default_weight;
+  return c;
+}
+
+double FitConfig::Weight(const std::string& term) const {
+  auto it = weights.find(term);
+  return it == weights.end() ? 0.0 : it->second;
+}
+
+Json FitConfig::ToJson() const {
+  Json j;
+  Json w = Json::object();
+  for (const auto& t : BuiltinTerms()) w[t.name] = Weight(t.name);
+  for (const auto& [k, v] : weights)
+    if (!w.contains(k)) w[k] = v;
+  j["weights"] = w;
+  j["iterations"] = iterations;
+  j["rigid_iterations"] = rigid_iterations;
+  j["lr_translation"] = lr_translation;
+  j["lr_rotation"] = lr_rotation;
+  j["lr_pose"] = lr_pose;
+  j["lr_betas"] = lr_betas;
+  j["adam_beta1"] = adam_beta1;
+  j["adam_beta2"] = adam_beta2;
+  j["lr_final_fraction"] = lr_final_fraction;
+  j["sigma_start_px2"] = sigma_start_px2;
+  j["sigma_end_px2"] = sigma_end_px2;
+  j["sigma_iterations"] = sigma_iterations;
+  j["patience"] = patience;
+  j["rel_tol"] = rel_tol;
+  j["edge_eps"] = edge_eps;
+  j["boundary_beta"] = boundary_beta;
+  j["depth_beta"] = depth_beta;
+  j["fit_shape"] = fit_shape;
+  j["cull_backfaces"] = cull_backfaces;
+  j["log_every"] = log_every;
+  return j;
+}
+
+void FitConfig::MergeJson(const Json& j, const std::string& file) {
+  if (!j.is_object()) throw FormatError(file, "the fit configuration must be a JSON object", "see docs/reconstruction.md");
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string& key = it.key();
+    try {
+      if (key == "weights") {
+        if (!it->is_object()) throw FormatError(file, "\"weights\" must be an object of term: weight", "");
+        for (auto w = it->begin(); w != it->end(); ++w) {
+          const bool known = std::any_of(BuiltinTerms().begin(), BuiltinTerms().end(),
+                                         [&](const TermInfo& t) { return t.name == w.key(); });
+          if (!known) {
+            std::string names;
+            for (const auto& t : BuiltinTerms()) names += (names.empty() ? "" : ", ") + t.name;
+            throw FormatError(file, fmt::format("unknown loss term \"{}\"", w.key()), "known terms: " + names);
+          }
+          const double value = w->get<double>();
+          if (!std::isfinite(value) || value < 0)
+            throw FormatError(file, fmt::format("weight of \"{}\" must be finite and >= 0, got {}", w.key(), value), "");
+          weights[w.key()] = value;
+        }
+      } else if (key == "iterations") iterations = it->get<int>();
+      else if (key == "rigid_iterations") rigid_iterations = it->get<int>();
+      else if (key == "lr_translation") lr_translation = it->get<double>();
+      else if (key == "lr_rotation") lr_rotation = it->get<double>();
+      else if (key == "lr_pose") lr_pose = it->get<double>();
+      else if (key == "lr_betas") lr_betas = it->get<double>();
+      else if (key == "adam_beta1") adam_beta1 = it->get<double>();
+      else if (key == "adam_beta2") adam_beta2 = it->get<double>();
+      else if (key == "lr_final_fraction") lr_final_fraction = it->get<double>();
+      else if (key == "sigma_start_px2") sigma_start_px2 = it->get<double>();
+      else if (key == "sigma_end_px2") sigma_end_px2 = it->get<double>();
+      else if (key == "sigma_iterations") sigma_iterations = it->get<int>();
+      else if (key == "patience") patience = it->get<int>();
+      else if (key == "rel_tol") rel_tol = it->get<double>();
+      else if (key == "edge_eps") edge_eps = it->get<double>();
+      else if (key == "boundary_beta") boundary_beta = it->get<double>();
+      else if (key == "depth_beta") depth_beta = it->get<double>();
+      else if (key == "fit_shape") fit_shape = it->get<bool>();
+      else if (key == "cull_backfaces") cull_backfaces = it->get<bool>();
+      else if (key == "log_every") log_every = it->get<int>();
+      else
+        throw FormatError(file, fmt::format("unknown fit configuration key \"{}\"", key),
+                          "see docs/reconstruction.md for the keys");
+    } catch (const nlohmann::json::exception& e) {
+      throw FormatError(file, fmt::format("wrong type for \"{}\": {}", key, e.what()), "");
+    }
+  }
+  if (iterations < 0 || rigid_iterations < 0 || sigma_iterations < 0 || patience < 1 || !(sigma_start_px2 > 0) ||
+      !(sigma_end_px2 > 0) || !(lr_translation >= 0) || !(lr_rotation >= 0) || !(lr_pose >= 0) ||
+      !(adam_beta1 >= 0 && adam_beta1 < 1) || !(adam_beta2 >= 0 && adam_beta2 < 1) || !(edge_eps > 0) ||
+      !(boundary_beta > 0) || !(depth_beta > 0))
+    throw FormatError(file, "fit configuration value out of range",
+                      "iterations >= 0, patience >= 1, sigmas/betas/eps > 0, 0 <= adam betas < 1");
+}
+
+void FrameGradient::Reset(int num_pixels, int num_vertices, int num_joints) {
+  silhouette.assign(num_pixels, 0.0);
+  depth.assign(num_pixels, 0.0);
+  vertices_world.setZero(num_vertices, 3);
+  joints_world.setZero(num_joints, 3);
+  pose.setZero(num_joints, 3);
+  translation.setZero();
+}
+
+std::vector<std::string> TermSet::Names() const {
+  std::vector<std::string> names;
+  for (const auto& [t, w] : frame_terms) names.push_back(t->name());
+  for (const auto& [t, w] : sequence_terms) names.push_back(t->name());
+  return names;
+}
+
+TermSet MakeTerms(const FitConfig& config) {
+  TermSet set;
+  auto add_frame = [&](std::unique_ptr<FrameTerm> term) {
+    const double w = config.Weight(term->name());
+    if (w > 0) set.frame_terms.emplace_back(std::move(term), w);
+  };
+  auto add_seq = [&](std::unique_ptr<SequenceTerm> term) {
+    const double w = config.Weight(term->name());
+    if (w > 0) set.sequence_terms.emplace_back(std::move(term), w);
+  };
+  add_frame(std::make_unique<DiceTerm>());
+  add_frame(std::make_unique<BoundaryRatioTerm>());
+  add_frame(std::make_unique<BoundaryAlignTerm>());
+  add_frame(std::make_unique<SurfaceDepthTerm>());
+  add_frame(std::make_unique<RootDepthTerm>());
+  add_frame(std::make_unique<PosePriorTerm>());
+  add_seq(std::make_unique<TemporalTranslationTerm>());
+  add_seq(std::make_unique<TemporalRotationTerm>());
+  add_seq(std::make_unique<TemporalJointsTerm>());
+  return set;
+}
+
+model::ModelOutput PoseModel(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, double scale,
+                             const FrameParams& params) {
+  model::ModelParams mp;
+  mp.betas = betas;
+  mp.pose = params.pose;
+  mp.translation = params.translation;
+  mp.scale = scale;
+  return model::Forward(model, mp);
+}
+
+double MaskIoU(const std::vector<uint8_t>& pred, const std::vector<uint8_t>& obs) {
+  int64_t inter = 0, uni = 0;
+  for (size_t q = 0; q < pred.size(); ++q) {
+    const bool a = pred[q] != 0, b = obs[q] != 0;
+    inter += a && b;
+    uni += a || b;
+  }
+  return uni == 0 ? 1.0 : static_cast<double>(inter) / uni;
+}
+
+// ---- Objective ---------------------------------------------------------------------------
+SequenceObjective::SequenceObjective(const SequenceFitInput& input, const FitConfig& config)
+    : input_(input), config_(config), terms_(MakeTerms(config)) {
+  PAW4D_CHECK(input.model != nullptr, "no model");
+  if (input.frames.empty()) throw ValueError("", "the sequence has no frames", "");
+  if (input.init.size() != input.frames.size())
+    throw ValueError("", fmt::format("{} initial poses for {} frames", input.init.size(), input.frames.size()), "");
+  term_names_ = terms_.Names();
+  if (config.fit_shape && config.Weight("shape_prior") > 0) term_names_.push_back("shape_prior");
+  SoftRasterOptions ro;
+  ro.sigma_px2 = config.sigma_end_px2;
+  ro.cull_backfaces = config.cull_backfaces;
+  for (const auto& f : input.frames) renderers_.push_back(std::make_unique<SoftRenderer>(f.camera.intrinsics, input.model->faces, ro));
+  renders_.resize(input.frames.size());
+}
+
+SequenceObjective::~SequenceObjective() = default;
+
+void SequenceObjective::set_sigma_px2(double sigma) {
+  for (auto& r : renderers_) r->set_sigma_px2(sigma);
+}
+
+Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, const Eigen::VectorXd& betas,
+                                       bool with_gradient, StageTimes* times) {
+  const model::ArticulatedModel& model = *input_.model;
+  const int t_count = static_cast<int>(params.size());
+  const int nv = model.num_vertices(), nj = model.num_joints();
+  std::vector<model::ModelOutput> bodies(t_count);
+  std::vector<MatX3d> vcam(t_count);
+  std::vector<FrameGradient> grads(t_count);
+  const size_t nft = terms_.frame_terms.size(), nst = terms_.sequence_terms.size();
+  std::vector<std::vector<double>> frame_values(t_count, std::vector<double>(nft, 0.0));
+  std::vector<double> ious(t_count, 0.0);
+  std::vector<StageTimes> ftimes(t_count);
+  const double inv_t = 1.0 / t_count;
+
+  tbb::parallel_for(tbb::blocked_range<int>(0, t_count, 1), [&](const tbb::blocked_range<int>& range) {
+    for (int t = range.begin(); t < range.end(); ++t) {
+      const FrameObservation& obs = input_.frames[t];
+      auto t0 = Clock::now();
+      bodies[t] = PoseModel(model, betas, input_.scale, params[t]);
+      const Isometry3d cw = obs.camera.camera_from_world();
+      vcam[t] = (bodies[t].vertices * cw.linear().transpose()).rowwise() + cw.translation().transpose();
+      auto t1 = Clock::now();
+      renderers_[t]->Render(vcam[t], &renders_[t]);
+      auto t2 = Clock::now();
+      const int npix = renders_[t].width * renders_[t].height;
+      FrameGradient& g = grads[t];
+      g.Reset(with_gradient ? npix : 0, nv, nj);
+      FrameContext ctx;
+      ctx.frame = t;
+      ctx.obs = &obs;
+      ctx.render = &renders_[t];
+      ctx.body = &bodies[t];
+      ctx.vertices_in_camera = &vcam[t];
+      ctx.params = &params[t];
+      ctx.init = &input_.init[t];
+      ctx.config = &config_;
+      for (size_t k = 0; k < nft; ++k)
+        frame_values[t][k] =
+            terms_.frame_terms[k].first->Evaluate(ctx, terms_.frame_terms[k].second * inv_t, with_gradient ? &g : nullptr);
+      ious[t] = MaskIoU(renders_[t].coverage, obs.mask_binary);
+      auto t3 = Clock::now();
+      if (with_gradient) {
+        MatX3d gcam;
+        renderers_[t]->Backward(vcam[t], renders_[t], g.silhouette, g.depth, &gcam);
+        g.vertices_world += gcam * cw.linear();
+      }
+      auto t4 = Clock::now();
+      ftimes[t].lbs_forward = Seconds(t0, t1);
+      ftimes[t].render_forward = Seconds(t1, t2);
+      ftimes[t].losses = Seconds(t2, t3);
+      ftimes[t].render_backward = Seconds(t3, t4);
+    }
+  });
+
+  Evaluation ev;
+  ev.terms.assign(term_names_.size(), 0.0);
+  for (int t = 0; t < t_count; ++t)
+    for (size_t k = 0; k < nft; ++k) ev.terms[k] += frame_values[t][k] * inv_t;
+  SequenceContext sctx{&bodies, &params, &config_};
+  for (size_t k = 0; k < nst; ++k)
+    ev.terms[nft + k] = terms_.sequence_terms[k].first->Evaluate(sctx, terms_.sequence_terms[k].second,
+                                                                 with_gradient ? &grads : nullptr);
+  for (size_t k = 0; k < nft; ++k) ev.total += terms_.frame_terms[k].second * ev.terms[k];
+  for (size_t k = 0; k < nst; ++k) ev.total += terms_.sequence_terms[k].second * ev.terms[nft + k];
+  const bool shape_term = config_.fit_shape && config_.Weight("shape_prior") > 0;
+  Eigen::VectorXd betas_init = input_.betas;
+  if (betas_init.size() < betas.size()) betas_init.conservativeResizeLike(Eigen::VectorXd::Zero(betas.size()));
+  if (shape_term) {
+    const double b = std::max<Eigen::Index>(1, betas.size());
+    const double v = (betas - betas_init).squaredNorm() / b;
+    ev.terms.back() = v;
+    ev.total += config_.Weight("shape_prior") * v;
+  }
+  for (double iou : ious) ev.mean_iou += iou * inv_t;
+
+  if (with_gradient) {
+    ev.grad.resize(t_count);
+    std::vector<Eigen::VectorXd> gb(t_count);
+    tbb::parallel_for(tbb::blocked_range<int>(0, t_count, 1), [&](const tbb::blocked_range<int>& range) {
+      for (int t = range.begin(); t < range.end(); ++t) {
+        auto t0 = Clock::now();
+        const model::ModelGradient mg = model::Backward(model, bodies[t], grads[t].vertices_world, grads[t].joints_world);
+        ev.grad[t].pose = mg.pose + grads[t].pose;
+        ev.grad[t].translation = mg.translation + grads[t].translation;
+        gb[t] = mg.betas;
+        ftimes[t].lbs_backward = Seconds(t0, Clock::now());
+      }
+    });
+    ev.grad_betas = Eigen::VectorXd::Zero(betas.size());
+    for (int t = 0; t < t_count; ++t) ev.grad_betas += gb[t].head(betas.size());
+    if (shape_term) ev.grad_betas += config_.Weight("shape_prior") * 2.0 * (betas - betas_init) / std::max<Eigen::Index>(1, betas.size());
+  }
+  if (times)
+    for (const auto& ft : ftimes) {
+      times->lbs_forward += ft.lbs_forward;
+      times->render_forward += ft.render_forward;
+      times->losses += ft.losses;
+      times->render_backward += ft.render_backward;
+      times->lbs_backward += ft.lbs_backward;
+    }
+  return ev;
+}
+
+// ---- Log --------------------------------------------------------------------------------
+std::string FormatLogHeader(const std::vector<std::string>& names) {
+  std::string s = fmt::format("{:>5} {:>12}", "iter", "total");
+  for (const auto& n : names) s += fmt::format(" {:>12}", n.substr(0, 12));
+  s += fmt::format(" {:>7} {:>7} {:>8}", "iou", "sigma", "time_s");
+  return s;
+}
+
+std::string FormatLogRow(const IterationLog& r) {
+  std::string s = fmt::format("{:>5} {:>12.5e}", r.iteration, r.total);
+  for (double v : r.terms) s += fmt::format(" {:>12.4e}", v);
+  s += fmt::format(" {:>7.4f} {:>7.3f} {:>8.3f}", r.mean_iou, r.sigma_px2, r.seconds);
+  return s;
+}
+
+// ---- Fit --------------------------------------------------------------------------------
+SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& config,
+                              const std::function<void(const std::string&)>& log_row) {
+  const auto start = Clock::now();
+  SequenceObjective objective(input, config);
+  const model::ArticulatedModel& model = *input.model;
+  const int t_count = static_cast<int>(input.frames.size());
+  const int nj = model.num_joints();
+  SequenceFitResult result;
+  result.term_names = objective.term_names();
+  result.params = input.init;
+  for (auto& p : result.params)
+    if (p.pose.rows() == 0) p.pose = MatX3d::Zero(nj, 3);
+  for (const auto& p : result.params)
+    if (p.pose.rows() != nj)
+      throw ValueError("", fmt::format("initial pose has {} joints, the model {}", p.pose.rows(), nj), "");
+  Eigen::VectorXd betas = Eigen::VectorXd::Zero(model.num_betas());
+  betas.head(std::min<Eigen::Index>(input.betas.size(), betas.size())) =
+      input.betas.head(std::min<Eigen::Index>(input.betas.size(), betas.size()));
+
+  // Flat parameter layout per frame: pose (3J), translation (3); then betas.
+  const int per_frame = 3 * nj + 3;
+  const int nparams = per_frame * t_count + static_cast<int>(betas.size());
+  Eigen::VectorXd m = Eigen::VectorXd::Zero(nparams), v = Eigen::VectorXd::Zero(nparams);
+  std::vector<int> step_count(nparams, 0);
+
+  auto sigma_at = [&](int it) {
+    if (config.sigma_iterations <= 0) return config.sigma_end_px2;
+    const double a = std::min(1.0, static_cast<double>(it) / config.sigma_iterations);
+    return config.sigma_start_px2 * std::pow(config.sigma_end_px2 / config.sigma_start_px2, a);
+  };
+  auto lr_factor = [&](int it) {
+    if (config.iterations <= 1) return 1.0;
+    const double a = static_cast<double>(it) / (config.iterations - 1);
+    return config.lr_final_fraction + (1 - config.lr_final_fraction) * 0.5 * (1 + std::cos(M_PI * a));
+  };
+  auto finite_params = [&](const std::vector<FrameParams>& ps) {
+    for (const auto& p : ps)
+      if (!p.pose.allFinite() || !p.translation.allFinite()) return false;
+    return true;
+  };
+
+  const int settle = std::max(config.sigma_iterations, config.rigid_iterations);
+  double best = std::numeric_limits<double>::infinity();
+  int best_it = -1;
+  std::vector<FrameParams> best_params;
+  Eigen::VectorXd best_betas;
+  result.stop_reason = "max_iterations";
+  int it = 0;
+  Evaluation ev;
+  for (; it <= config.iterations; ++it) {
+    const auto it_start = Clock::now();
+    const double sigma = sigma_at(it);
+    objective.set_sigma_px2(sigma);
+    const bool last = it == config.iterations;
+    ev = objective.Evaluate(result.params, betas, !last, &result.times);
+    IterationLog row;
+    row.iteration = it;
+    row.total = ev.total;
+    row.terms = ev.terms;
+    row.sigma_px2 = sigma;
+    row.mean_iou = ev.mean_iou;
+    if (it == 0) result.initial = row;
+    if (!std::isfinite(ev.total) || !finite_params(result.params)) {
+      result.diverged = true;
+      result.stop_reason = fmt::format("diverged: non-finite loss or parameters at iteration {}", it);
+      result.final = row;
+      break;
+    }
+    // Early stopping on the loss at the final σ, after the rigid stage.
+    if (it >= settle) {
+      if (ev.total < best - config.rel_tol * std::abs(best) || best_it < 0) {
+        best = ev.total;
+        best_it = it;
+        best_params = result.params;
+        best_betas = betas;
+      } else if (it - best_it >= config.patience) {
+        result.stop_reason = fmt::format("converged: no relative gain > {:g} in {} iterations", config.rel_tol,
+                                         config.patience);
+        row.seconds = Seconds(it_start, Clock::now());
+        result.final = row;
+        result.log.push_back(row);
+        if (log_row) log_row(FormatLogRow(row));
+        break;
+      }
+    }
+    if (last) {
+      row.seconds = Seconds(it_start, Clock::now());
+      result.final = row;
+      if (config.log_every > 0 || it == 0) {
+        result.log.push_back(row);
+        if (log_row) log_row(FormatLogRow(row));
+      }
+      break;
+    }
+    // Adam step.
+    const bool rigid = it < config.rigid_iterations;
+    const double lf = lr_factor(it);
+    auto adam = [&](int idx, double grad, double lr) -> double {
+      m[idx] = config.adam_beta1 * m[idx] + (1 - config.adam_beta1) * grad;
+      v[idx] = config.adam_beta2 * v[idx] + (1 - config.adam_beta2) * grad * grad;
+      const int n = ++step_count[idx];
+      const double mh = m[idx] / (1 - std::pow(config.adam_beta1, n));
+      const double vh = v[idx] / (1 - std::pow(config.adam_beta2, n));
+      return -lr * mh / (std::sqrt(vh) + config.adam_eps);
+    };
+    for (int t = 0; t < t_count; ++t) {
+      FrameParams& p = result.params[t];
+      const FrameParams& g = ev.grad[t];
+      const int base = t * per_frame;
+      for (int k = 0; k < nj; ++k) {
+        if (rigid && k > 0) continue;
+        const double lr = (k == 0 ? config.lr_rotation : config.lr_pose) * lf;
+        for (int c = 0; c < 3; ++c) p.pose(k, c) += adam(base + 3 * k + c, g.pose(k, c), lr);
+      }
+      for (int c = 0; c < 3; ++c) p.translation[c] += adam(base + 3 * nj + c, g.translation[c], config.lr_translation * lf);
+    }
+    if (config.fit_shape)
+      for (int b = 0; b < betas.size(); ++b) betas[b] += adam(per_frame * t_count + b, ev.grad_betas[b], config.lr_betas * lf);
+    row.seconds = Seconds(it_start, Clock::now());
+    if (it == 0 || (config.log_every > 0 && it % config.log_every == 0)) {
+      result.log.push_back(row);
+      if (log_row) log_row(FormatLogRow(row));
+    }
+  }
+  result.iterations = it;
+  if (!result.diverged && best_it >= 0 && best < result.final.total) {
+    result.params = best_params;
+    betas = best_betas;
+    // Re-evaluate the kept parameters so that `final` describes what is returned.
+    objective.set_sigma_px2(config.sigma_end_px2);
+    const Evaluation e = objective.Evaluate(result.params, betas, false);
+    result.final.total = e.total;
+    result.final.terms = e.terms;
+    result.final.mean_iou = e.mean_iou;
+    result.final.iteration = best_it;
+  }
+  result.betas = betas;
+  result.seconds = Seconds(start, Clock::now());
+  return result;
+}
+
+}  // namespace paw4d::recon

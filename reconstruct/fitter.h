@@ -1,0 +1,206 @@
+#pragma once
+// The ORMA motion stage: fit the articulated model to every frame of a sequence at once, in one
+// world frame, by Adam on analytic gradients (render → camera-frame vertices → world vertices →
+// LBS backward from paw4d::model → per-frame pose, global rotation and world translation).
+// The temporal terms couple the frames; everything else is per frame and runs in parallel.
+//
+// Loss terms plug in through two small interfaces (FrameTerm: one frame, gradients to the soft
+// silhouette, the rendered depth, the world vertices / joints and the pose; SequenceTerm: all
+// frames, gradients to the same per-frame buffers). MakeTerms builds the built-in ones from the
+// configuration; part 2 (instance shape, RSC) adds its own terms the same way.
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/json_io.h"
+#include "core/types.h"
+#include "model/model.h"
+#include "reconstruct/losses.h"
+#include "reconstruct/soft_raster.h"
+
+namespace paw4d::recon {
+
+// One frame of the observation, at the fitting resolution.
+struct FrameObservation {
+  Camera camera;                      // world_from_camera and intrinsics at width × height
+  Image mask;                         // observed foreground in [0, 1] (area-averaged when resized)
+  std::vector<uint8_t> mask_binary;   // mask > 0.5
+  Image depth;                        // observed planar depth, metres; 0 = unknown
+  Image mask_edges;                   // E(mask): Sobel magnitude, filled by PrepareObservation
+};
+// Fills mask_binary and mask_edges; throws ValueError on size mismatch or an empty mask
+// (`context` names the frame in the message).
+void PrepareObservation(FrameObservation* obs, double edge_eps, const std::string& context);
+
+// Names of the built-in terms, in log-column order, with default weights.
+struct TermInfo {
+  std::string name;
+  std::string group;  // "app" | "depth" | "pose" | "temp" | "shape"
+  double default_weight;
+  std::string description;
+};
+const std::vector<TermInfo>& BuiltinTerms();
+
+struct FitConfig {
+  std::map<std::string, double> weights;  // term name -> weight; 0 or absent = disabled
+  int iterations = 300;                   // maximum number of epochs (all frames, one Adam step)
+  int rigid_iterations = 40;              // first epochs: only global rotation and translation
+  double lr_translation = 0.01;           // Adam step, metres
+  double lr_rotation = 0.02;              // Adam step, radians (global orientation)
+  double lr_pose = 0.02;                  // Adam step, radians (joints 1..J-1)
+  double lr_betas = 0.05;                 // Adam step for shape coefficients (when fit_shape)
+  double adam_beta1 = 0.9, adam_beta2 = 0.999, adam_eps = 1e-8;
+  double lr_final_fraction = 0.1;         // learning rates decay (cosine) to this fraction
+  double sigma_start_px2 = 8.0;           // coarse-to-fine: σ of the soft silhouette (pixels²)
+  double sigma_end_px2 = 1.5;             // ... reached after sigma_iterations
+  int sigma_iterations = 120;
+  int patience = 30;                      // early stop: no relative gain > rel_tol in this many epochs
+  double rel_tol = 1e-4;
+  double edge_eps = 1e-2;                 // Sobel magnitude smoothing
+  double boundary_beta = 0.1;             // Smooth-L1 β of the boundary terms
+  double depth_beta = 0.02;               // Smooth-L1 β of the depth terms (relative depth)
+  bool fit_shape = false;                 // also fit shared betas during the rigid stage and after
+  bool cull_backfaces = true;
+  int log_every = 10;                     // log row every N epochs (0 = none)
+
+  // The default configuration (weights of BuiltinTerms).
+  static FitConfig Default();
+  double Weight(const std::string& term) const;
+  Json ToJson() const;
+  // Overrides the fields present in `json` (same keys as ToJson); unknown keys or terms are a
+  // FormatError naming `file`.
+  void MergeJson(const Json& json, const std::string& file);
+};
+
+// Per-frame parameters of the model in the world frame.
+struct FrameParams {
+  MatX3d pose;        // J×3 axis-angle, row 0 = global orientation (world)
+  Vec3d translation;  // world translation
+};
+
+// ---- Term interfaces ---------------------------------------------------------------------
+struct FrameContext {
+  int frame = 0;
+  const FrameObservation* obs = nullptr;
+  const RenderBuffers* render = nullptr;
+  const model::ModelOutput* body = nullptr;  // world-frame posed model
+  const MatX3d* vertices_in_camera = nullptr;
+  const FrameParams* params = nullptr;
+  const FrameParams* init = nullptr;         // the initialisation (pose prior target)
+  const FitConfig* config = nullptr;
+};
+struct FrameGradient {
+  Image silhouette;        // dL/dA (H·W)
+  Image depth;             // dL/d(rendered depth) (H·W)
+  MatX3d vertices_world;   // dL/d(world vertices) (V×3)
+  MatX3d joints_world;     // dL/d(world joints) (J×3)
+  MatX3d pose;             // direct dL/dpose (J×3)
+  Vec3d translation = Vec3d::Zero();
+  void Reset(int num_pixels, int num_vertices, int num_joints);
+};
+class FrameTerm {
+ public:
+  virtual ~FrameTerm() = default;
+  virtual std::string name() const = 0;
+  // Returns the unweighted loss; when `grad` is given adds weight × gradient to it.
+  virtual double Evaluate(const FrameContext& ctx, double weight, FrameGradient* grad) const = 0;
+};
+struct SequenceContext {
+  const std::vector<model::ModelOutput>* bodies = nullptr;
+  const std::vector<FrameParams>* params = nullptr;
+  const FitConfig* config = nullptr;
+};
+class SequenceTerm {
+ public:
+  virtual ~SequenceTerm() = default;
+  virtual std::string name() const = 0;
+  virtual double Evaluate(const SequenceContext& ctx, double weight, std::vector<FrameGradient>* grads) const = 0;
+};
+struct TermSet {
+  std::vector<std::pair<std::unique_ptr<FrameTerm>, double>> frame_terms;  // with weights
+  std::vector<std::pair<std::unique_ptr<SequenceTerm>, double>> sequence_terms;
+  std::vector<std::string> Names() const;
+};
+// The built-in terms with non-zero weight in `config`.
+TermSet MakeTerms(const FitConfig& config);
+
+// ---- The fit ------------------------------------------------------------------------------
+struct SequenceFitInput {
+  const model::ArticulatedModel* model = nullptr;
+  Eigen::VectorXd betas;              // shape (fixed unless fit_shape)
+  double scale = 1.0;                 // uniform model scale
+  std::vector<FrameObservation> frames;
+  std::vector<FrameParams> init;      // per-frame initialisation (also the pose-prior target)
+};
+
+struct IterationLog {
+  int iteration = 0;
+  double total = 0;
+  std::vector<double> terms;  // unweighted, summed over frames / mean per frame, TermSet order
+  double sigma_px2 = 0;
+  double mean_iou = 0;        // hard-coverage IoU vs the observed mask, mean over frames
+  double seconds = 0;         // wall time of this epoch
+};
+struct StageTimes {             // seconds summed over all frames and epochs (CPU time per stage)
+  double lbs_forward = 0, render_forward = 0, losses = 0, render_backward = 0, lbs_backward = 0;
+};
+struct SequenceFitResult {
+  std::vector<FrameParams> params;
+  Eigen::VectorXd betas;
+  std::vector<std::string> term_names;
+  std::vector<IterationLog> log;       // one row per logged epoch (and the first and last)
+  IterationLog initial, final;
+  int iterations = 0;
+  bool diverged = false;
+  std::string stop_reason;             // "max_iterations" | "converged" | "diverged: ..."
+  StageTimes times;
+  double seconds = 0;
+};
+
+// Evaluates the loss and (when `grads` non-null) the per-frame parameter gradients once; used by
+// the fit and by tests (finite differences of the whole chain).
+struct Evaluation {
+  double total = 0;
+  std::vector<double> terms;
+  double mean_iou = 0;
+  std::vector<FrameParams> grad;  // dL/dpose, dL/dtranslation per frame
+  Eigen::VectorXd grad_betas;     // summed over frames
+};
+class SequenceObjective {
+ public:
+  SequenceObjective(const SequenceFitInput& input, const FitConfig& config);
+  ~SequenceObjective();
+  void set_sigma_px2(double sigma);
+  Evaluation Evaluate(const std::vector<FrameParams>& params, const Eigen::VectorXd& betas, bool with_gradient,
+                      StageTimes* times = nullptr);
+  const std::vector<std::string>& term_names() const { return term_names_; }
+  const RenderBuffers& last_render(int frame) const { return renders_[frame]; }
+
+ private:
+  const SequenceFitInput& input_;
+  const FitConfig& config_;
+  TermSet terms_;
+  std::vector<std::string> term_names_;
+  std::vector<std::unique_ptr<SoftRenderer>> renderers_;
+  std::vector<RenderBuffers> renders_;
+};
+
+// Runs the schedule. `log_row` (optional) receives each logged row as formatted text.
+SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& config,
+                              const std::function<void(const std::string&)>& log_row = {});
+
+// Header and row of the Ceres-style log table.
+std::string FormatLogHeader(const std::vector<std::string>& term_names);
+std::string FormatLogRow(const IterationLog& row);
+
+// World-frame model outputs for given parameters.
+model::ModelOutput PoseModel(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, double scale,
+                             const FrameParams& params);
+
+// Hard IoU of two binary masks (pred = rendered, obs = observed); 1 when both are empty.
+double MaskIoU(const std::vector<uint8_t>& pred, const std::vector<uint8_t>& obs);
+
+}  // namespace paw4d::recon

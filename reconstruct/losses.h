@@ -1,0 +1,66 @@
+#pragma once
+// Loss terms of the ORMA fitting engine (paper: "Loss Functions" and its appendix;
+// docs/reconstruction.md has the formulas and default weights). Each function returns the
+// unweighted loss and, when asked, ADDS `scale` × its gradient to the given buffers, so the
+// caller passes the term's weight as `scale`.
+//
+// Images are row-major H×W vectors of doubles. "pred" is the rendered (predicted) quantity,
+// "obs" the observation (mask / depth of the input video, i.e. the target of the fit).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/types.h"
+
+namespace paw4d::recon {
+
+using Image = std::vector<double>;  // row-major H×W
+
+// Smooth-L1 (Huber) penalty ρ_β(x) = x²/(2β) for |x| < β, |x| − β/2 otherwise, and ρ'.
+double SmoothL1(double x, double beta);
+double SmoothL1Derivative(double x, double beta);
+
+// L_dice = 1 − 2⟨A, M⟩ / (‖A‖₁ + ‖M‖₁ + ε).
+double DiceLoss(const Image& pred, const Image& obs, double eps, double scale, Image* grad_pred);
+
+// Sobel edge magnitude E(X)_q = sqrt(Gx² + Gy² + eps²) − eps with zero padding outside the
+// image (Gx = [-1 0 1; -2 0 2; -1 0 1] correlation, Gy its transpose). `gx`, `gy` optional.
+Image SobelMagnitude(const Image& image, int width, int height, double eps, Image* gx = nullptr,
+                     Image* gy = nullptr);
+// Adds the adjoint: given dL/dE at `image`, adds dL/d(image) to `grad_image`.
+void SobelMagnitudeBackward(const Image& image, int width, int height, double eps, const Image& grad_magnitude,
+                            Image* grad_image);
+
+// L_per = ρ(‖E(A)‖₁ / (‖E(M)‖₁ + ε) − 1): similar overall boundary length. `obs_edges` = E(M).
+double BoundaryRatioLoss(const Image& pred, const Image& obs_edges, int width, int height, double edge_eps,
+                         double beta, double scale, Image* grad_pred);
+// L_bound = Σ_q ρ(E(A)_q − E(M)_q) / (‖E(M)‖₁ + ε): local boundary alignment, normalised by the
+// observed boundary length so that it does not depend on the image size.
+double BoundaryAlignLoss(const Image& pred, const Image& obs_edges, int width, int height, double edge_eps,
+                         double beta, double scale, Image* grad_pred);
+
+// L_surf = mean over pixels q with pred_depth_q > 0, obs_mask_q and obs_depth_q > 0 of
+// ρ((z_pred − z_obs) / z_ref), z_ref = mean observed foreground depth (a unit-free residual).
+// Returns 0 (no gradient) when no pixel qualifies; `num_pixels` (optional) gets the count.
+double SurfaceDepthLoss(const Image& pred_depth, const Image& obs_depth, const std::vector<uint8_t>& obs_mask,
+                        double beta, double scale, Image* grad_pred_depth, int64_t* num_pixels = nullptr);
+// L_root = ρ((z̄_pred − z̄_obs) / z̄_obs): the whole animal's camera-space depth, with z̄_pred the
+// mean rendered depth over the rendered foreground and z̄_obs the mean observed depth over the
+// observed mask (valid depth only). Places the animal along the viewing ray even where the
+// silhouettes do not overlap yet. 0 when either set is empty.
+double RootDepthLoss(const Image& pred_depth, const Image& obs_depth, const std::vector<uint8_t>& obs_mask,
+                     double beta, double scale, Image* grad_pred_depth);
+
+// L_pose = mean over joints 1..J−1 and axes of (θ − θ_init)² (the root / global orientation
+// row 0 is not included). Adds to `grad_pose` (J×3).
+double PoseMseLoss(const MatX3d& pose, const MatX3d& pose_init, double scale, MatX3d* grad_pose);
+
+// Second-order temporal terms over T frames (0 when T < 3):
+// L = 1/(T−2) Σ_{t=1}^{T−2} ‖x_{t+1} − 2x_t + x_{t−1}‖² for rows of any width (each x_t a
+// row-vector); adds to `grad` (T×D).
+double SecondDifferenceLoss(const MatXd& x, double scale, MatXd* grad);
+// L_rot on global rotations given as axis-angle rows (T×3): the same on the rotation matrices,
+// ‖R_{t+1} − 2R_t + R_{t−1}‖_F², free of the axis-angle wrap-around; adds to `grad` (T×3).
+double RotationSecondDifferenceLoss(const MatX3d& axis_angles, double scale, MatX3d* grad);
+
+}  // namespace paw4d::recon

@@ -1,0 +1,468 @@
+#include "reconstruct/soft_raster.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "core/errors.h"
+
+namespace paw4d::recon {
+namespace {
+
+inline double Cross2(double ax, double ay, double bx, double by) { return ax * by - ay * bx; }
+
+inline double Sigmoid(double x) {
+  if (x >= 0) return 1.0 / (1.0 + std::exp(-x));
+  const double e = std::exp(x);
+  return e / (1.0 + e);
+}
+
+// Per-face 2D data for the soft pass.
+struct Face2D {
+  double x[3], y[3];      // projected vertices
+  double ex[3], ey[3];    // edge i: vertex i -> vertex (i+1)%3
+  double inv_len2[3];     // 1 / |edge|² (0 for a zero-length edge)
+  double area_sign;       // sign of the 2D doubled signed area (0 = degenerate)
+};
+
+Face2D MakeFace2D(const MatX2d& p, int a, int b, int c) {
+  Face2D f;
+  const int idx[3] = {a, b, c};
+  for (int i = 0; i < 3; ++i) {
+    f.x[i] = p(idx[i], 0);
+    f.y[i] = p(idx[i], 1);
+  }
+  for (int i = 0; i < 3; ++i) {
+    const int j = (i + 1) % 3;
+    f.ex[i] = f.x[j] - f.x[i];
+    f.ey[i] = f.y[j] - f.y[i];
+    const double l2 = f.ex[i] * f.ex[i] + f.ey[i] * f.ey[i];
+    f.inv_len2[i] = l2 > 0 ? 1.0 / l2 : 0.0;
+  }
+  const double area2 = Cross2(f.ex[0], f.ey[0], f.x[2] - f.x[0], f.y[2] - f.y[0]);
+  f.area_sign = area2 > 0 ? 1.0 : (area2 < 0 ? -1.0 : 0.0);
+  return f;
+}
+
+// Signed squared distance of (qx, qy) to the face boundary; when `grad` is given, fills the 6
+// derivatives with respect to (x0, y0, x1, y1, x2, y2).
+inline double FaceSignedDist2(const Face2D& f, double qx, double qy, double* grad) {
+  double best = std::numeric_limits<double>::infinity();
+  int best_edge = 0;
+  double best_t = 0, best_rx = 0, best_ry = 0;
+  bool inside = f.area_sign != 0;
+  for (int i = 0; i < 3; ++i) {
+    const double wx = qx - f.x[i], wy = qy - f.y[i];
+    if (inside && Cross2(f.ex[i], f.ey[i], wx, wy) * f.area_sign < 0) inside = false;
+    double t = (wx * f.ex[i] + wy * f.ey[i]) * f.inv_len2[i];
+    t = std::clamp(t, 0.0, 1.0);
+    const double rx = wx - t * f.ex[i], ry = wy - t * f.ey[i];
+    const double d2 = rx * rx + ry * ry;
+    if (d2 < best) {
+      best = d2;
+      best_edge = i;
+      best_t = t;
+      best_rx = rx;
+      best_ry = ry;
+    }
+  }
+  const double sign = inside ? 1.0 : -1.0;
+  if (grad) {
+    for (int k = 0; k < 6; ++k) grad[k] = 0;
+    const int a = best_edge, b = (best_edge + 1) % 3;
+    // d² = |q - a - t (b - a)|² with t optimal (or clamped): ∂/∂a = -2 r (1 - t), ∂/∂b = -2 r t.
+    grad[2 * a] = sign * -2.0 * best_rx * (1.0 - best_t);
+    grad[2 * a + 1] = sign * -2.0 * best_ry * (1.0 - best_t);
+    grad[2 * b] += sign * -2.0 * best_rx * best_t;
+    grad[2 * b + 1] += sign * -2.0 * best_ry * best_t;
+  }
+  return sign * best;
+}
+
+struct BoxI {
+  int u0, v0, u1, v1;  // inclusive; empty when u0 > u1 or v0 > v1
+};
+
+BoxI PixelBox(double xmin, double ymin, double xmax, double ymax, int width, int height) {
+  BoxI b;
+  b.u0 = std::max(0, static_cast<int>(std::ceil(xmin)));
+  b.v0 = std::max(0, static_cast<int>(std::ceil(ymin)));
+  b.u1 = std::min(width - 1, static_cast<int>(std::floor(xmax)));
+  b.v1 = std::min(height - 1, static_cast<int>(std::floor(ymax)));
+  if (!(xmax >= 0 && ymax >= 0 && xmin <= width - 1 && ymin <= height - 1)) b.u0 = 1, b.u1 = 0;
+  return b;
+}
+
+// Bins boxes to tiles in box order: offsets (ntiles + 1) and the concatenated lists.
+void BinBoxes(const std::vector<BoxI>& boxes, const std::vector<uint8_t>& use_tile, int tile, int tiles_x,
+              int tiles_y, std::vector<int32_t>* offsets, std::vector<int32_t>* lists) {
+  const int ntiles = tiles_x * tiles_y;
+  std::vector<int32_t> counts(ntiles + 1, 0);
+  auto visit = [&](auto&& fn) {
+    for (size_t f = 0; f < boxes.size(); ++f) {
+      const BoxI& b = boxes[f];
+      if (b.u0 > b.u1 || b.v0 > b.v1) continue;
+      for (int ty = b.v0 / tile; ty <= b.v1 / tile; ++ty)
+        for (int tx = b.u0 / tile; tx <= b.u1 / tile; ++tx) {
+          const int t = ty * tiles_x + tx;
+          if (use_tile.empty() || use_tile[t]) fn(t, static_cast<int32_t>(f));
+        }
+    }
+  };
+  visit([&](int t, int32_t) { ++counts[t + 1]; });
+  for (int t = 0; t < ntiles; ++t) counts[t + 1] += counts[t];
+  offsets->assign(counts.begin(), counts.end());
+  lists->assign(counts[ntiles], 0);
+  std::vector<int32_t> cursor(counts.begin(), counts.end() - 1);
+  visit([&](int t, int32_t f) { (*lists)[cursor[t]++] = f; });
+}
+
+}  // namespace
+
+double SoftRasterOptions::InfluenceRadius() const { return std::sqrt(sigma_px2 * std::log(1.0 / prob_eps - 1.0)); }
+
+double SignedSquaredEdgeDistance(const Vec2d& q, const Vec2d& p0, const Vec2d& p1, const Vec2d& p2, double* grad) {
+  MatX2d p(3, 2);
+  p.row(0) = p0;
+  p.row(1) = p1;
+  p.row(2) = p2;
+  const Face2D f = MakeFace2D(p, 0, 1, 2);
+  return FaceSignedDist2(f, q.x(), q.y(), grad);
+}
+
+double PlaneDepthAtPixel(const Intrinsics& k, double u, double v, const Vec3d& x0, const Vec3d& x1, const Vec3d& x2,
+                         Vec3d* dz_dx0, Vec3d* dz_dx1, Vec3d* dz_dx2) {
+  // Ray direction with unit z: d = ((u - cx)/fx, (v - cy)/fy, 1); the plane n·x = n·x0 with
+  // n = (x1 - x0) × (x2 - x0). z = a / b with a = x0·(x1 × x2) and b = d·n.
+  const Vec3d d((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+  const Vec3d c12 = x1.cross(x2), c20 = x2.cross(x0), c01 = x0.cross(x1);
+  const double a = x0.dot(c12);
+  const double b = d.dot(c12 + c20 + c01);
+  if (b == 0 || !std::isfinite(b)) {
+    if (dz_dx0) dz_dx0->setZero();
+    if (dz_dx1) dz_dx1->setZero();
+    if (dz_dx2) dz_dx2->setZero();
+    return 0.0;
+  }
+  const double z = a / b;
+  if (dz_dx0) {
+    // ∂a/∂x0 = x1×x2 (cyclic), ∂b/∂x0 = d × (x2 - x1) (cyclic).
+    *dz_dx0 = (c12 - z * d.cross(x2 - x1)) / b;
+    *dz_dx1 = (c20 - z * d.cross(x0 - x2)) / b;
+    *dz_dx2 = (c01 - z * d.cross(x1 - x0)) / b;
+  }
+  return z;
+}
+
+SoftRenderer::SoftRenderer(const Intrinsics& intrinsics, MatX3i faces, SoftRasterOptions options)
+    : intrinsics_(intrinsics), faces_(std::move(faces)), options_(options) {
+  intrinsics_.Check("soft renderer");
+  if (!(options_.sigma_px2 > 0) || !(options_.prob_eps > 0 && options_.prob_eps < 0.5) || options_.tile_size < 4)
+    throw ValueError("", fmt::format("soft rasteriser options out of range: sigma {} px², eps {}, tile {}",
+                                     options_.sigma_px2, options_.prob_eps, options_.tile_size),
+                     "sigma must be > 0, 0 < eps < 0.5, tile >= 4");
+}
+
+void SoftRenderer::set_sigma_px2(double sigma_px2) {
+  if (!(sigma_px2 > 0)) throw ValueError("", fmt::format("sigma must be positive, got {}", sigma_px2));
+  options_.sigma_px2 = sigma_px2;
+}
+
+void SoftRenderer::Render(const MatX3d& vertices, RenderBuffers* out) const {
+  const int nv = static_cast<int>(vertices.rows());
+  if (faces_.size() > 0 && (faces_.minCoeff() < 0 || faces_.maxCoeff() >= nv))
+    throw ValueError("", fmt::format("face index outside [0, {}) in the soft renderer", nv),
+                     "faces and vertices come from different meshes");
+  const int w = intrinsics_.width, h = intrinsics_.height;
+  out->width = w;
+  out->height = h;
+  const size_t npix = static_cast<size_t>(w) * h;
+  out->projected.resize(nv, 2);
+  for (int i = 0; i < nv; ++i) {
+    const double z = vertices(i, 2);
+    out->projected(i, 0) = intrinsics_.fx * vertices(i, 0) / z + intrinsics_.cx;
+    out->projected(i, 1) = intrinsics_.fy * vertices(i, 1) / z + intrinsics_.cy;
+  }
+  const int nf = static_cast<int>(faces_.rows());
+  out->face_valid.assign(nf, 0);
+  out->face_front.assign(nf, 0);
+  for (int f = 0; f < nf; ++f) {
+    const Vec3d x0 = vertices.row(faces_(f, 0)), x1 = vertices.row(faces_(f, 1)), x2 = vertices.row(faces_(f, 2));
+    bool valid = x0.z() > options_.near && x1.z() > options_.near && x2.z() > options_.near && x0.allFinite() &&
+                 x1.allFinite() && x2.allFinite();
+    out->face_valid[f] = valid;
+    // Outward normal n (counter-clockwise seen from outside) faces the camera at the origin.
+    out->face_front[f] = valid && (x1 - x0).cross(x2 - x0).dot(x0) < 0;
+  }
+  out->depth.assign(npix, 0.0);
+  out->face_id.assign(npix, -1);
+  out->coverage.assign(npix, 0);
+  HardPass(vertices, out);
+  ComputeBand(out);
+  BinFaces(out);
+  SoftPass(out);
+}
+
+void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
+  const int w = out->width, h = out->height, tile = options_.tile_size;
+  const int tiles_x = (w + tile - 1) / tile, tiles_y = (h + tile - 1) / tile;
+  const int nf = static_cast<int>(faces_.rows());
+  std::vector<BoxI> boxes(nf, BoxI{1, 1, 0, 0});
+  for (int f = 0; f < nf; ++f) {
+    if (!out->face_valid[f]) continue;
+    double xmin = 1e300, ymin = 1e300, xmax = -1e300, ymax = -1e300;
+    for (int k = 0; k < 3; ++k) {
+      const double x = out->projected(faces_(f, k), 0), y = out->projected(faces_(f, k), 1);
+      xmin = std::min(xmin, x), xmax = std::max(xmax, x), ymin = std::min(ymin, y), ymax = std::max(ymax, y);
+    }
+    boxes[f] = PixelBox(xmin, ymin, xmax, ymax, w, h);
+  }
+  std::vector<int32_t> offsets, lists;
+  BinBoxes(boxes, {}, tile, tiles_x, tiles_y, &offsets, &lists);
+  const MatX2d& p = out->projected;
+  tbb::parallel_for(tbb::blocked_range<int>(0, tiles_x * tiles_y, 1), [&](const tbb::blocked_range<int>& range) {
+    for (int t = range.begin(); t < range.end(); ++t) {
+      const int tu0 = (t % tiles_x) * tile, tv0 = (t / tiles_x) * tile;
+      const int tu1 = std::min(w - 1, tu0 + tile - 1), tv1 = std::min(h - 1, tv0 + tile - 1);
+      for (int i = offsets[t]; i < offsets[t + 1]; ++i) {
+        const int f = lists[i];
+        const int a = faces_(f, 0), b = faces_(f, 1), c = faces_(f, 2);
+        const double x0 = p(a, 0), y0 = p(a, 1), x1 = p(b, 0), y1 = p(b, 1), x2 = p(c, 0), y2 = p(c, 1);
+        const double area2 = Cross2(x1 - x0, y1 - y0, x2 - x0, y2 - y0);
+        if (area2 == 0) continue;
+        const double s = area2 > 0 ? 1.0 : -1.0;
+        const BoxI& bx = boxes[f];
+        const Vec3d X0 = vertices.row(a), X1 = vertices.row(b), X2 = vertices.row(c);
+        for (int v = std::max(bx.v0, tv0); v <= std::min(bx.v1, tv1); ++v)
+          for (int u = std::max(bx.u0, tu0); u <= std::min(bx.u1, tu1); ++u) {
+            const double e0 = s * Cross2(x1 - x0, y1 - y0, u - x0, v - y0);
+            const double e1 = s * Cross2(x2 - x1, y2 - y1, u - x1, v - y1);
+            const double e2 = s * Cross2(x0 - x2, y0 - y2, u - x2, v - y2);
+            if (e0 < 0 || e1 < 0 || e2 < 0) continue;
+            const double z = PlaneDepthAtPixel(intrinsics_, u, v, X0, X1, X2);
+            if (!(z > options_.near)) continue;
+            const size_t q = static_cast<size_t>(v) * w + u;
+            const int cur = out->face_id[q];
+            if (cur < 0 || z < out->depth[q] || (z == out->depth[q] && f < cur)) {
+              out->depth[q] = z;
+              out->face_id[q] = f;
+              out->coverage[q] = 1;
+            }
+          }
+      }
+    }
+  });
+}
+
+void SoftRenderer::ComputeBand(RenderBuffers* out) const {
+  const int w = out->width, h = out->height;
+  const size_t npix = static_cast<size_t>(w) * h;
+  out->band.assign(npix, 0);
+  if (!options_.band) {
+    std::fill(out->band.begin(), out->band.end(), 1);
+    return;
+  }
+  const int radius = static_cast<int>(std::ceil(options_.InfluenceRadius())) + 1;
+  // Pixels where the coverage changes to a 4-neighbour.
+  std::vector<uint8_t> edge(npix, 0);
+  const auto& cov = out->coverage;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const size_t q = static_cast<size_t>(v) * w + u;
+      const uint8_t c = cov[q];
+      if ((u + 1 < w && cov[q + 1] != c) || (u > 0 && cov[q - 1] != c) || (v + 1 < h && cov[q + w] != c) ||
+          (v > 0 && cov[q - w] != c))
+        edge[q] = 1;
+    }
+  // Square dilation by `radius`, separable: distance to the nearest edge pixel along rows, then
+  // along columns.
+  std::vector<uint8_t> rows(npix, 0);
+  for (int v = 0; v < h; ++v) {
+    const uint8_t* e = &edge[static_cast<size_t>(v) * w];
+    uint8_t* r = &rows[static_cast<size_t>(v) * w];
+    int last = -1000000;
+    for (int u = 0; u < w; ++u) {
+      if (e[u]) last = u;
+      if (u - last <= radius) r[u] = 1;
+    }
+    last = 1000000;
+    for (int u = w - 1; u >= 0; --u) {
+      if (e[u]) last = u;
+      if (last - u <= radius) r[u] = 1;
+    }
+  }
+  for (int u = 0; u < w; ++u) {
+    int last = -1000000;
+    for (int v = 0; v < h; ++v) {
+      if (rows[static_cast<size_t>(v) * w + u]) last = v;
+      if (v - last <= radius) out->band[static_cast<size_t>(v) * w + u] = 1;
+    }
+    last = 1000000;
+    for (int v = h - 1; v >= 0; --v) {
+      if (rows[static_cast<size_t>(v) * w + u]) last = v;
+      if (last - v <= radius) out->band[static_cast<size_t>(v) * w + u] = 1;
+    }
+  }
+}
+
+void SoftRenderer::BinFaces(RenderBuffers* out) const {
+  const int w = out->width, h = out->height, tile = options_.tile_size;
+  out->tiles_x = (w + tile - 1) / tile;
+  out->tiles_y = (h + tile - 1) / tile;
+  std::vector<uint8_t> use_tile(out->tiles_x * out->tiles_y, 0);
+  int64_t nband = 0;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u)
+      if (out->band[static_cast<size_t>(v) * w + u]) {
+        use_tile[(v / tile) * out->tiles_x + u / tile] = 1;
+        ++nband;
+      }
+  out->num_band_pixels = nband;
+  const double r = options_.InfluenceRadius();
+  const int nf = static_cast<int>(faces_.rows());
+  std::vector<BoxI> boxes(nf, BoxI{1, 1, 0, 0});
+  for (int f = 0; f < nf; ++f) {
+    if (!(options_.cull_backfaces ? out->face_front[f] : out->face_valid[f])) continue;
+    double xmin = 1e300, ymin = 1e300, xmax = -1e300, ymax = -1e300;
+    for (int k = 0; k < 3; ++k) {
+      const double x = out->projected(faces_(f, k), 0), y = out->projected(faces_(f, k), 1);
+      xmin = std::min(xmin, x), xmax = std::max(xmax, x), ymin = std::min(ymin, y), ymax = std::max(ymax, y);
+    }
+    boxes[f] = PixelBox(xmin - r, ymin - r, xmax + r, ymax + r, w, h);
+  }
+  BinBoxes(boxes, use_tile, tile, out->tiles_x, out->tiles_y, &out->tile_offsets, &out->tile_faces);
+}
+
+void SoftRenderer::SoftPass(RenderBuffers* out) const {
+  const int w = out->width, h = out->height, tile = options_.tile_size;
+  const size_t npix = static_cast<size_t>(w) * h;
+  out->silhouette.assign(npix, 0.0);
+  for (size_t q = 0; q < npix; ++q) out->silhouette[q] = out->coverage[q];
+  const double r = options_.InfluenceRadius();
+  const double inv_sigma = 1.0 / options_.sigma_px2;
+  const double r2 = r * r;
+  const int ntiles = out->tiles_x * out->tiles_y;
+  std::vector<int64_t> pairs(ntiles, 0);
+  tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& range) {
+    std::vector<double> prod(static_cast<size_t>(tile) * tile);
+    for (int t = range.begin(); t < range.end(); ++t) {
+      if (out->tile_offsets[t] == out->tile_offsets[t + 1]) continue;
+      const int tu0 = (t % out->tiles_x) * tile, tv0 = (t / out->tiles_x) * tile;
+      const int tu1 = std::min(w - 1, tu0 + tile - 1), tv1 = std::min(h - 1, tv0 + tile - 1);
+      std::fill(prod.begin(), prod.end(), 1.0);
+      int64_t npairs = 0;
+      for (int i = out->tile_offsets[t]; i < out->tile_offsets[t + 1]; ++i) {
+        const int f = out->tile_faces[i];
+        const Face2D face = MakeFace2D(out->projected, faces_(f, 0), faces_(f, 1), faces_(f, 2));
+        const double xmin = std::min({face.x[0], face.x[1], face.x[2]}) - r;
+        const double xmax = std::max({face.x[0], face.x[1], face.x[2]}) + r;
+        const double ymin = std::min({face.y[0], face.y[1], face.y[2]}) - r;
+        const double ymax = std::max({face.y[0], face.y[1], face.y[2]}) + r;
+        const BoxI b = PixelBox(xmin, ymin, xmax, ymax, w, h);
+        for (int v = std::max(b.v0, tv0); v <= std::min(b.v1, tv1); ++v)
+          for (int u = std::max(b.u0, tu0); u <= std::min(b.u1, tu1); ++u) {
+            const size_t q = static_cast<size_t>(v) * w + u;
+            if (!out->band[q]) continue;
+            ++npairs;
+            const double sd2 = FaceSignedDist2(face, u, v, nullptr);
+            if (sd2 < -r2) continue;
+            prod[(v - tv0) * tile + (u - tu0)] *= 1.0 - Sigmoid(sd2 * inv_sigma);
+          }
+      }
+      for (int v = tv0; v <= tv1; ++v)
+        for (int u = tu0; u <= tu1; ++u) {
+          const size_t q = static_cast<size_t>(v) * w + u;
+          if (out->band[q]) out->silhouette[q] = 1.0 - prod[(v - tv0) * tile + (u - tu0)];
+        }
+      pairs[t] = npairs;
+    }
+  });
+  out->num_pairs = 0;
+  for (int64_t n : pairs) out->num_pairs += n;
+}
+
+void SoftRenderer::Backward(const MatX3d& vertices, const RenderBuffers& buf, const std::vector<double>& grad_sil,
+                            const std::vector<double>& grad_depth, MatX3d* grad_vertices) const {
+  const int nv = static_cast<int>(vertices.rows());
+  if (grad_vertices->rows() != nv) grad_vertices->setZero(nv, 3);
+  const int w = buf.width, h = buf.height, tile = options_.tile_size;
+  const size_t npix = static_cast<size_t>(w) * h;
+  PAW4D_CHECK(grad_sil.empty() || grad_sil.size() == npix, "silhouette gradient size {} != {}", grad_sil.size(), npix);
+  PAW4D_CHECK(grad_depth.empty() || grad_depth.size() == npix, "depth gradient size {} != {}", grad_depth.size(),
+              npix);
+  MatX2d grad2d = MatX2d::Zero(nv, 2);
+
+  if (!grad_sil.empty()) {
+    const double r = options_.InfluenceRadius();
+    const double inv_sigma = 1.0 / options_.sigma_px2;
+    const double r2 = r * r;
+    const int ntiles = buf.tiles_x * buf.tiles_y;
+    std::vector<double> pair_grad(6 * buf.tile_faces.size(), 0.0);
+    tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& range) {
+      for (int t = range.begin(); t < range.end(); ++t) {
+        if (buf.tile_offsets[t] == buf.tile_offsets[t + 1]) continue;
+        const int tu0 = (t % buf.tiles_x) * tile, tv0 = (t / buf.tiles_x) * tile;
+        const int tu1 = std::min(w - 1, tu0 + tile - 1), tv1 = std::min(h - 1, tv0 + tile - 1);
+        for (int i = buf.tile_offsets[t]; i < buf.tile_offsets[t + 1]; ++i) {
+          const int f = buf.tile_faces[i];
+          const Face2D face = MakeFace2D(buf.projected, faces_(f, 0), faces_(f, 1), faces_(f, 2));
+          const double xmin = std::min({face.x[0], face.x[1], face.x[2]}) - r;
+          const double xmax = std::max({face.x[0], face.x[1], face.x[2]}) + r;
+          const double ymin = std::min({face.y[0], face.y[1], face.y[2]}) - r;
+          const double ymax = std::max({face.y[0], face.y[1], face.y[2]}) + r;
+          const BoxI b = PixelBox(xmin, ymin, xmax, ymax, w, h);
+          double acc[6] = {0, 0, 0, 0, 0, 0};
+          double g[6];
+          for (int v = std::max(b.v0, tv0); v <= std::min(b.v1, tv1); ++v)
+            for (int u = std::max(b.u0, tu0); u <= std::min(b.u1, tu1); ++u) {
+              const size_t q = static_cast<size_t>(v) * w + u;
+              if (!buf.band[q] || grad_sil[q] == 0) continue;
+              const double sd2 = FaceSignedDist2(face, u, v, g);
+              if (sd2 < -r2) continue;
+              // A = 1 - Π(1 - D_g): dA/d(sd2_f) = D_f Π_g (1 - D_g) / σ = D_f (1 - A) / σ.
+              const double d = Sigmoid(sd2 * inv_sigma);
+              const double coef = grad_sil[q] * d * (1.0 - buf.silhouette[q]) * inv_sigma;
+              for (int k = 0; k < 6; ++k) acc[k] += coef * g[k];
+            }
+          for (int k = 0; k < 6; ++k) pair_grad[6 * static_cast<size_t>(i) + k] = acc[k];
+        }
+      }
+    });
+    // Fixed-order reduction: tiles in order, faces in bin order.
+    for (size_t i = 0; i < buf.tile_faces.size(); ++i) {
+      const int f = buf.tile_faces[i];
+      for (int k = 0; k < 3; ++k) {
+        grad2d(faces_(f, k), 0) += pair_grad[6 * i + 2 * k];
+        grad2d(faces_(f, k), 1) += pair_grad[6 * i + 2 * k + 1];
+      }
+    }
+  }
+  // Projection u = fx x/z + cx, v = fy y/z + cy.
+  for (int i = 0; i < nv; ++i) {
+    const double gu = grad2d(i, 0), gv = grad2d(i, 1);
+    if (gu == 0 && gv == 0) continue;
+    const double x = vertices(i, 0), y = vertices(i, 1), z = vertices(i, 2);
+    (*grad_vertices)(i, 0) += gu * intrinsics_.fx / z;
+    (*grad_vertices)(i, 1) += gv * intrinsics_.fy / z;
+    (*grad_vertices)(i, 2) -= (gu * intrinsics_.fx * x + gv * intrinsics_.fy * y) / (z * z);
+  }
+  if (!grad_depth.empty()) {
+    Vec3d g0, g1, g2;
+    for (int v = 0; v < h; ++v)
+      for (int u = 0; u < w; ++u) {
+        const size_t q = static_cast<size_t>(v) * w + u;
+        const int f = buf.face_id[q];
+        if (f < 0 || grad_depth[q] == 0) continue;
+        const int a = faces_(f, 0), b = faces_(f, 1), c = faces_(f, 2);
+        PlaneDepthAtPixel(intrinsics_, u, v, vertices.row(a), vertices.row(b), vertices.row(c), &g0, &g1, &g2);
+        grad_vertices->row(a) += grad_depth[q] * g0.transpose();
+        grad_vertices->row(b) += grad_depth[q] * g1.transpose();
+        grad_vertices->row(c) += grad_depth[q] * g2.transpose();
+      }
+  }
+}
+
+}  // namespace paw4d::recon

@@ -1,0 +1,112 @@
+#pragma once
+// Differentiable rendering on the CPU for the fitting engine (docs/reconstruction.md):
+//
+// - a SoftRas-style soft silhouette: for pixel q and face f, d = distance in pixels from q to the
+//   nearest edge of the projected triangle, s = +1 inside and -1 outside,
+//   D_f(q) = sigmoid(s · d² / σ) with σ in squared pixels, and A(q) = 1 − Π_f (1 − D_f(q));
+// - a hard z-buffer giving per-pixel planar depth (camera z, metres), the visible face, and the
+//   hard coverage;
+// - analytic backward passes: dL/dA and dL/d(depth) per pixel → dL/d(vertex) in the camera frame.
+//
+// Speed: the soft term is evaluated only in a band of ceil(r) + 1 pixels around the changes of
+// the hard coverage, where r = sqrt(σ · ln(1/ε − 1)) is the distance beyond which a face
+// contributes less than ε (elsewhere A equals the hard coverage), faces are binned to 16×16
+// tiles by their r-grown bounding boxes, and back faces of the closed model mesh are skipped
+// (their union is the front faces' union). Tiles run in parallel with TBB; every reduction has a
+// fixed order, so results are bit-identical for any thread count.
+//
+// Conventions: OpenCV camera frame (x right, y down, z forward), pixel (u, v) sampled at its
+// centre, the integer coordinate (docs/conventions.md). Faces crossing the near plane are
+// dropped (the animal is in front of the camera).
+#include <cstdint>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/types.h"
+
+namespace paw4d::recon {
+
+struct SoftRasterOptions {
+  double sigma_px2 = 1.5;       // σ of the sigmoid, squared pixels (SoftRas σ 1e-4 at 256² ≈ 1.64)
+  double prob_eps = 1e-4;       // a face whose D_f < ε at a pixel is skipped there
+  bool band = true;             // soft evaluation only near the hard silhouette (false: everywhere)
+  bool cull_backfaces = true;   // skip back faces in the soft term (closed, outward-oriented mesh)
+  double near = 1e-3;           // near plane, metres
+  int tile_size = 16;           // pixels
+
+  // Influence radius r in pixels.
+  double InfluenceRadius() const;
+};
+
+// Everything one render produces, plus what the backward pass needs. Images are row-major,
+// index v * width + u.
+struct RenderBuffers {
+  int width = 0, height = 0;
+  std::vector<double> silhouette;   // A in [0, 1]
+  std::vector<double> depth;        // planar camera z of the visible surface, metres; 0 = none
+  std::vector<int32_t> face_id;     // visible face, -1 = none
+  std::vector<uint8_t> coverage;    // hard coverage 0/1
+  std::vector<uint8_t> band;        // 1 where A was evaluated softly
+  MatX2d projected;                 // #V×2 pixel positions of the vertices
+  std::vector<uint8_t> face_valid;  // 1 if all three vertices are in front of the near plane
+  std::vector<uint8_t> face_front;  // 1 if the face is front-facing (and valid)
+
+  // Soft-evaluation bins: faces listed per tile (tile-major, fixed order).
+  int tiles_x = 0, tiles_y = 0;
+  std::vector<int32_t> tile_offsets;  // tiles_x * tiles_y + 1
+  std::vector<int32_t> tile_faces;
+
+  // Statistics of the last render.
+  int64_t num_band_pixels = 0;
+  int64_t num_pairs = 0;  // (band pixel, face) pairs evaluated
+
+  double Coverage(int u, int v) const { return coverage[static_cast<size_t>(v) * width + u]; }
+};
+
+class SoftRenderer {
+ public:
+  // `faces` #F×3 indices into the vertex arrays given later; throws ValueError on bad options.
+  SoftRenderer(const Intrinsics& intrinsics, MatX3i faces, SoftRasterOptions options = {});
+
+  const Intrinsics& intrinsics() const { return intrinsics_; }
+  const MatX3i& faces() const { return faces_; }
+  const SoftRasterOptions& options() const { return options_; }
+  void set_sigma_px2(double sigma_px2);
+
+  // Renders `vertices_in_camera` (#V×3, OpenCV camera frame, metres). Throws ValueError on a
+  // face index outside [0, #V).
+  void Render(const MatX3d& vertices_in_camera, RenderBuffers* out) const;
+
+  // Backward pass of the last Render of the same vertices: adds dL/dV (camera frame) given
+  // dL/dA (`grad_silhouette`, H·W or empty) and dL/d(depth) (`grad_depth`, H·W or empty) to
+  // `grad_vertices` (#V×3, resized and zeroed when its size differs).
+  // The depth gradient holds the visible face fixed (hard z-buffer, barycentric interpolation).
+  void Backward(const MatX3d& vertices_in_camera, const RenderBuffers& buffers,
+                const std::vector<double>& grad_silhouette, const std::vector<double>& grad_depth,
+                MatX3d* grad_vertices) const;
+
+ private:
+  void HardPass(const MatX3d& vertices, RenderBuffers* out) const;
+  void ComputeBand(RenderBuffers* out) const;
+  void BinFaces(RenderBuffers* out) const;
+  void SoftPass(RenderBuffers* out) const;
+
+  Intrinsics intrinsics_;
+  MatX3i faces_;
+  SoftRasterOptions options_;
+};
+
+// Planar depth z at pixel (u, v) of the plane through camera-frame points x0, x1, x2 (the ray
+// through the pixel centre intersected with the triangle's plane), and optionally its gradient
+// with respect to the three points. Returns 0 when the ray is parallel to the plane.
+double PlaneDepthAtPixel(const Intrinsics& k, double u, double v, const Vec3d& x0, const Vec3d& x1,
+                         const Vec3d& x2, Vec3d* dz_dx0 = nullptr, Vec3d* dz_dx1 = nullptr,
+                         Vec3d* dz_dx2 = nullptr);
+
+// Signed squared distance s·d² (pixels²) from q to the triangle (p0, p1, p2) boundary, positive
+// inside, and its gradient with respect to the three 2D vertices (`grad` = 6 values
+// d/dp0x, d/dp0y, d/dp1x, ...; may be null). Exposed for tests.
+double SignedSquaredEdgeDistance(const Vec2d& q, const Vec2d& p0, const Vec2d& p1, const Vec2d& p2,
+                                 double* grad);
+
+}  // namespace paw4d::recon

@@ -1,0 +1,254 @@
+#include "reconstruct/soft_raster.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include <tbb/global_control.h>
+
+#include "core/errors.h"
+#include "tests/reconstruct/test_meshes.h"
+
+namespace paw4d::recon {
+namespace {
+
+struct Scene {
+  Intrinsics k;
+  MatX3d v;
+  MatX3i f;
+};
+
+Scene MakeScene(int subdiv = 2) {
+  Scene s;
+  s.k = Intrinsics::FromFocal(70, 48, 40);
+  testing::Icosphere(subdiv, 0.3, Vec3d(0.05, -0.03, 2.0), &s.v, &s.f);
+  // An ellipsoid, slightly rotated: no symmetry that could hide a sign error.
+  const Vec3d c(0.05, -0.03, 2.0);
+  const Mat3d r = Eigen::AngleAxisd(0.4, Vec3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
+  for (int i = 0; i < s.v.rows(); ++i) {
+    Vec3d p = s.v.row(i).transpose() - c;
+    p = r * Vec3d(1.4 * p.x(), 0.8 * p.y(), p.z());
+    s.v.row(i) = (p + c).transpose();
+  }
+  return s;
+}
+
+std::vector<double> RandomWeights(size_t n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<double> w(n);
+  for (auto& x : w) x = u(rng);
+  return w;
+}
+
+double Dot(const std::vector<double>& a, const std::vector<double>& b) {
+  double s = 0;
+  for (size_t i = 0; i < a.size(); ++i) s += a[i] * b[i];
+  return s;
+}
+
+TEST(SoftRasterTest, SignedDistanceGradientMatchesFiniteDifferences) {
+  const Vec2d q(0.3, 0.4);
+  Vec2d p[3] = {{0, 0}, {1.2, 0.1}, {0.2, 1.0}};
+  double g[6];
+  const double d = SignedSquaredEdgeDistance(q, p[0], p[1], p[2], g);
+  EXPECT_GT(d, 0);  // inside
+  for (int k = 0; k < 6; ++k) {
+    Vec2d pp[3] = {p[0], p[1], p[2]}, pm[3] = {p[0], p[1], p[2]};
+    const double h = 1e-6;
+    pp[k / 2][k % 2] += h;
+    pm[k / 2][k % 2] -= h;
+    const double fd = (SignedSquaredEdgeDistance(q, pp[0], pp[1], pp[2], nullptr) -
+                       SignedSquaredEdgeDistance(q, pm[0], pm[1], pm[2], nullptr)) / (2 * h);
+    EXPECT_NEAR(g[k], fd, 1e-6) << k;
+  }
+  // Outside, nearest point a vertex: d = -|q - p0|².
+  EXPECT_NEAR(SignedSquaredEdgeDistance(Vec2d(-1, -1), p[0], p[1], p[2], nullptr), -2.0, 1e-12);
+}
+
+TEST(SoftRasterTest, PlaneDepthAndGradient) {
+  const Intrinsics k = Intrinsics::FromFocal(100, 64, 64);
+  const Vec3d x0(0, 0, 2), x1(1, 0, 2), x2(0, 1, 2);
+  EXPECT_NEAR(PlaneDepthAtPixel(k, 40, 31.5, x0, x1, x2), 2.0, 1e-12);  // fronto-parallel plane
+  const Vec3d y0(-0.2, -0.1, 1.5), y1(0.3, 0.0, 2.5), y2(0.0, 0.4, 1.9);
+  Vec3d g[3];
+  const double z = PlaneDepthAtPixel(k, 33, 35, y0, y1, y2, &g[0], &g[1], &g[2]);
+  // The point on the ray at depth z lies on the plane.
+  const Vec3d x((33 - k.cx) / k.fx * z, (35 - k.cy) / k.fy * z, z);
+  EXPECT_NEAR((y1 - y0).cross(y2 - y0).dot(x - y0), 0, 1e-12);
+  for (int i = 0; i < 3; ++i)
+    for (int c = 0; c < 3; ++c) {
+      Vec3d a[3] = {y0, y1, y2}, b[3] = {y0, y1, y2};
+      a[i][c] += 1e-6;
+      b[i][c] -= 1e-6;
+      const double fd = (PlaneDepthAtPixel(k, 33, 35, a[0], a[1], a[2]) - PlaneDepthAtPixel(k, 33, 35, b[0], b[1], b[2])) / 2e-6;
+      EXPECT_NEAR(g[i][c], fd, 1e-6);
+    }
+}
+
+TEST(SoftRasterTest, HardPassCoversTheProjectedSphere) {
+  Scene s;
+  s.k = Intrinsics::FromFocal(100, 64, 64);
+  testing::Icosphere(3, 0.5, Vec3d(0, 0, 3), &s.v, &s.f);
+  SoftRenderer r(s.k, s.f);
+  RenderBuffers b;
+  r.Render(s.v, &b);
+  // Analytic: a sphere of radius R at distance D projects to a disc of radius f·R/sqrt(D²−R²).
+  const double radius_px = 100 * 0.5 / std::sqrt(9 - 0.25);
+  int covered = 0, wrong = 0;
+  for (int v = 0; v < 64; ++v)
+    for (int u = 0; u < 64; ++u) {
+      const double d = std::hypot(u - s.k.cx, v - s.k.cy);
+      const bool c = b.Coverage(u, v);
+      covered += c;
+      if (d < radius_px - 1.0 && !c) ++wrong;
+      if (d > radius_px + 0.5 && c) ++wrong;
+      if (c && d < 0.8 * radius_px) {
+        // Depth close to the sphere's front surface along the ray (faceted: 1 cm).
+        const Vec3d ray((u - s.k.cx) / s.k.fx, (v - s.k.cy) / s.k.fy, 1.0);
+        const double a = ray.squaredNorm(), bb = -2 * 3 * ray.z(), cc = 9 - 0.25;
+        const double disc = bb * bb - 4 * a * cc;
+        if (disc > 0) {
+          const double t = (-bb - std::sqrt(disc)) / (2 * a);
+          EXPECT_NEAR(b.depth[v * 64 + u], t, 0.02);
+        }
+      }
+    }
+  EXPECT_EQ(wrong, 0);
+  EXPECT_NEAR(covered, M_PI * radius_px * radius_px, 0.05 * M_PI * radius_px * radius_px);
+  // Soft silhouette equals the hard coverage outside the band and lies in [0, 1].
+  for (size_t q = 0; q < b.silhouette.size(); ++q) {
+    EXPECT_GE(b.silhouette[q], 0.0);
+    EXPECT_LE(b.silhouette[q], 1.0);
+    if (!b.band[q]) {
+      EXPECT_EQ(b.silhouette[q], b.coverage[q]);
+    }
+  }
+  EXPECT_GT(b.num_band_pixels, 0);
+  EXPECT_LT(b.num_band_pixels, 64 * 64);
+}
+
+void CheckSilhouetteGradient(const SoftRasterOptions& options) {
+  const Scene s = MakeScene();
+  SoftRenderer r(s.k, s.f, options);
+  RenderBuffers b;
+  r.Render(s.v, &b);
+  const auto w = RandomWeights(b.silhouette.size(), 7);
+  MatX3d g;
+  r.Backward(s.v, b, w, {}, &g);
+  ASSERT_EQ(g.rows(), s.v.rows());
+  EXPECT_GT(g.norm(), 0);
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> pick(0, static_cast<int>(s.v.rows()) - 1);
+  int checked = 0;
+  double max_err = 0, max_g = 0;
+  for (int trial = 0; trial < 200 && checked < 40; ++trial) {
+    const int i = pick(rng);
+    if (g.row(i).norm() == 0) continue;
+    for (int c = 0; c < 3; ++c) {
+      const double h = 1e-6;
+      MatX3d vp = s.v, vm = s.v;
+      vp(i, c) += h;
+      vm(i, c) -= h;
+      RenderBuffers bp, bm;
+      r.Render(vp, &bp);
+      r.Render(vm, &bm);
+      if (bp.coverage != b.coverage || bm.coverage != b.coverage) continue;  // hard edge crossed
+      const double fd = (Dot(w, bp.silhouette) - Dot(w, bm.silhouette)) / (2 * h);
+      max_err = std::max(max_err, std::abs(fd - g(i, c)));
+      max_g = std::max(max_g, std::abs(g(i, c)));
+      EXPECT_NEAR(g(i, c), fd, 1e-4 * std::max(1.0, std::abs(fd))) << "vertex " << i << " axis " << c;
+    }
+    ++checked;
+  }
+  EXPECT_GE(checked, 20);
+  EXPECT_GT(max_g, 0.1);
+}
+
+TEST(SoftRasterTest, SilhouetteGradientMatchesFiniteDifferencesInBand) {
+  SoftRasterOptions o;
+  o.sigma_px2 = 2.0;
+  CheckSilhouetteGradient(o);
+}
+
+TEST(SoftRasterTest, SilhouetteGradientMatchesFiniteDifferencesWithoutBandOrCulling) {
+  SoftRasterOptions o;
+  o.sigma_px2 = 3.0;
+  o.band = false;
+  o.cull_backfaces = false;
+  CheckSilhouetteGradient(o);
+}
+
+TEST(SoftRasterTest, BandAgreesWithFullEvaluation) {
+  const Scene s = MakeScene();
+  SoftRasterOptions full;
+  full.band = false;
+  SoftRenderer rb(s.k, s.f), rf(s.k, s.f, full);
+  RenderBuffers bb, bf;
+  rb.Render(s.v, &bb);
+  rf.Render(s.v, &bf);
+  for (size_t q = 0; q < bb.silhouette.size(); ++q) {
+    if (bb.band[q]) {
+      EXPECT_DOUBLE_EQ(bb.silhouette[q], bf.silhouette[q]);
+    } else if (!bb.coverage[q]) {
+      EXPECT_LT(bf.silhouette[q], 1e-3);  // far outside: no face reaches
+    }
+  }
+  EXPECT_LT(bb.num_pairs, bf.num_pairs);
+}
+
+TEST(SoftRasterTest, DepthGradientMatchesFiniteDifferences) {
+  const Scene s = MakeScene();
+  SoftRenderer r(s.k, s.f);
+  RenderBuffers b;
+  r.Render(s.v, &b);
+  std::vector<double> w = RandomWeights(b.depth.size(), 11);
+  MatX3d g;
+  r.Backward(s.v, b, {}, w, &g);
+  int checked = 0;
+  for (int i = 0; i < s.v.rows() && checked < 30; i += 3) {
+    if (g.row(i).norm() == 0) continue;
+    for (int c = 0; c < 3; ++c) {
+      MatX3d vp = s.v, vm = s.v;
+      vp(i, c) += 1e-6;
+      vm(i, c) -= 1e-6;
+      RenderBuffers bp, bm;
+      r.Render(vp, &bp);
+      r.Render(vm, &bm);
+      if (bp.face_id != b.face_id || bm.face_id != b.face_id) continue;
+      const double fd = (Dot(w, bp.depth) - Dot(w, bm.depth)) / 2e-6;
+      EXPECT_NEAR(g(i, c), fd, 1e-5 * std::max(1.0, std::abs(fd)));
+    }
+    ++checked;
+  }
+  EXPECT_GE(checked, 10);
+}
+
+TEST(SoftRasterTest, DeterministicForAnyThreadCount) {
+  const Scene s = MakeScene(3);
+  SoftRenderer r(s.k, s.f);
+  auto run = [&](int threads) {
+    tbb::global_control gc(tbb::global_control::max_allowed_parallelism, threads);
+    RenderBuffers b;
+    r.Render(s.v, &b);
+    MatX3d g;
+    r.Backward(s.v, b, RandomWeights(b.silhouette.size(), 5), RandomWeights(b.silhouette.size(), 6), &g);
+    return std::make_pair(b.silhouette, g);
+  };
+  const auto a = run(1), c = run(4);
+  EXPECT_EQ(a.first, c.first);
+  EXPECT_TRUE(a.second == c.second);
+}
+
+TEST(SoftRasterTest, BadInput) {
+  const Scene s = MakeScene(0);
+  SoftRasterOptions o;
+  o.sigma_px2 = -1;
+  EXPECT_THROW(SoftRenderer(s.k, s.f, o), ValueError);
+  SoftRenderer r(s.k, s.f);
+  RenderBuffers b;
+  EXPECT_THROW(r.Render(s.v.topRows(5), &b), ValueError);
+}
+
+}  // namespace
+}  // namespace paw4d::recon
