@@ -500,7 +500,7 @@ NpzArchive ReadNpz(const fs::path& path) {
   zip_t* raw = zip_open(file.c_str(), ZIP_RDONLY, &error_code);
   if (!raw)
     throw FormatError(file, "cannot open as a zip archive (.npz): " + ZipErrorString(error_code),
-                      "write it with numpy.savez or numpy.savez_compressed");
+                      "the file is truncated or not an .npz; write it with numpy.savez or numpy.savez_compressed");
   std::unique_ptr<zip_t, decltype(&zip_discard)> archive(raw, &zip_discard);
   std::error_code ec;
   const uint64_t file_size = fs::file_size(path, ec);
