@@ -1,0 +1,896 @@
+// The built-in procedural animals: species proportions, skeleton, SDF mesh, skinning.
+// See animal_rig.h for the frame conventions and docs/animals.md for the chosen sizes.
+#include "dataset_gen/animal_rig.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include <tbb/parallel_for.h>
+
+#include "core/errors.h"
+
+namespace paw4d::gen {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+double Deg(double degrees) { return degrees * kPi / 180.0; }
+
+// SplitMix64: a portable deterministic generator (std distributions differ between libraries).
+struct Rng {
+  uint64_t state;
+  explicit Rng(uint64_t seed) : state(seed) {}
+  uint64_t Next() {
+    uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  double Uniform() { return static_cast<double>(Next() >> 11) * (1.0 / 9007199254740992.0); }  // [0, 1)
+  double Symmetric() { return 2.0 * Uniform() - 1.0; }                                          // [-1, 1)
+};
+
+uint64_t IdentitySeed(Species species, uint64_t seed, int identity_index) {
+  Rng rng(seed * 0x100000001B3ull + static_cast<uint64_t>(species) * 7919u + static_cast<uint64_t>(identity_index) * 104729u);
+  rng.Next();
+  return rng.Next();
+}
+
+enum class TailKind { kTaper, kBushy, kHair, kStub };
+
+// Proportions of one species. Lengths are in units of the shoulder height H unless stated.
+struct SpeciesParams {
+  double H, length, tail;  // typical shoulder height, head-body length, tail length (metres)
+  // Torso: spine joint heights at hip and shoulder, rump (hip joint to tail base, x).
+  double hip_z, shoulder_z, rump;
+  double pelvis_rz, pelvis_ry, pelvis_dz;  // ellipsoid radii and centre offset below the spine
+  double belly_rz, belly_ry, belly_dz;
+  double chest_rz, chest_ry, chest_dz;
+  double torso_rx;
+  double hump;  // shoulder hump height above the back (0 = none)
+  // Front leg joints: x relative to the shoulder spine joint, y lateral, z absolute.
+  Vec3d f1, f2, f3;
+  double f4x;                     // foot x relative to the wrist
+  double fr1, fr2, fr3, fr4;      // limb radii at leg1, elbow, wrist, foot
+  Vec3d h1, h2, h3;               // hind leg joints, x relative to the hip joint
+  double h4x;
+  double hr1, hr2, hr3, hr4;
+  bool hooves;
+  double paw_rx, paw_ry, paw_rz;      // paw ellipsoid radii (hoof: top radius, bottom radius, height)
+  double hind_paw_rx;                 // plantigrade hind feet are longer
+  // Neck and head.
+  double neck_dx, neck_z, neck_len, neck_angle, neck_r0, neck_r1;
+  double skull_rx, skull_ry, skull_rz, head_pitch;  // snout direction below horizontal (deg)
+  double snout_len, snout_r0, snout_r1, jaw_r;
+  double ear_len, ear_w, ear_t;
+  bool ear_pointed;
+  double ear_back, ear_out;  // degrees
+  bool mane;
+  TailKind tail_kind;
+  double tail_z, tail_r0, tail_r1, tail_rmax, tail_angle0;  // angle below horizontal (deg)
+  double tail_curve[7];                                     // per-segment bend (deg, + = down)
+  Vec3d body, light, dark, accent;                          // linear RGB
+  bool light_chest, light_belly, dark_socks, light_face;
+};
+
+SpeciesParams ParamsFor(Species species) {
+  SpeciesParams p{};
+  switch (species) {
+    case Species::kDog:  // a husky-like medium dog
+      p.H = 0.60; p.length = 0.95; p.tail = 0.33;
+      p.hip_z = 0.78; p.shoulder_z = 0.84; p.rump = 0.14;
+      p.pelvis_rz = 0.15; p.pelvis_ry = 0.14; p.pelvis_dz = 0.02;
+      p.belly_rz = 0.16; p.belly_ry = 0.14; p.belly_dz = -0.03;
+      p.chest_rz = 0.22; p.chest_ry = 0.16; p.chest_dz = -0.06;
+      p.torso_rx = 0.18; p.hump = 0;
+      p.f1 = {0.0, 0.10, 0.84}; p.f2 = {-0.20, 0.12, 0.46}; p.f3 = {-0.06, 0.11, 0.13}; p.f4x = 0.03;
+      p.fr1 = 0.09; p.fr2 = 0.055; p.fr3 = 0.04; p.fr4 = 0.036;
+      p.h1 = {0.0, 0.10, 0.78}; p.h2 = {0.14, 0.12, 0.48}; p.h3 = {-0.08, 0.11, 0.22}; p.h4x = 0.04;
+      p.hr1 = 0.12; p.hr2 = 0.06; p.hr3 = 0.04; p.hr4 = 0.036;
+      p.hooves = false; p.paw_rx = 0.065; p.paw_ry = 0.05; p.paw_rz = 0.045; p.hind_paw_rx = 0.065;
+      p.neck_dx = 0.10; p.neck_z = 0.92; p.neck_len = 0.28; p.neck_angle = 40; p.neck_r0 = 0.15; p.neck_r1 = 0.09;
+      p.skull_rx = 0.12; p.skull_ry = 0.095; p.skull_rz = 0.09; p.head_pitch = 15;
+      p.snout_len = 0.22; p.snout_r0 = 0.07; p.snout_r1 = 0.036; p.jaw_r = 0.035;
+      p.ear_len = 0.15; p.ear_w = 0.06; p.ear_t = 0.035; p.ear_pointed = true; p.ear_back = 12; p.ear_out = 22;
+      p.mane = false;
+      p.tail_kind = TailKind::kTaper; p.tail_z = 0.90; p.tail_r0 = 0.055; p.tail_r1 = 0.03; p.tail_rmax = 0.06;
+      p.tail_angle0 = -10;
+      { const double c[7] = {-12, -12, -10, -8, -5, -3, 0}; std::copy(c, c + 7, p.tail_curve); }  // curls up
+      p.body = {0.22, 0.22, 0.25}; p.light = {0.80, 0.80, 0.80}; p.dark = {0.02, 0.02, 0.02}; p.accent = p.light;
+      p.light_chest = true; p.light_belly = true; p.dark_socks = false; p.light_face = true;
+      break;
+    case Species::kFox:
+      p.H = 0.40; p.length = 0.66; p.tail = 0.40;
+      p.hip_z = 0.78; p.shoulder_z = 0.82; p.rump = 0.12;
+      p.pelvis_rz = 0.14; p.pelvis_ry = 0.11; p.pelvis_dz = 0.02;
+      p.belly_rz = 0.14; p.belly_ry = 0.10; p.belly_dz = -0.02;
+      p.chest_rz = 0.20; p.chest_ry = 0.12; p.chest_dz = -0.02;
+      p.torso_rx = 0.18; p.hump = 0;
+      p.f1 = {0.0, 0.08, 0.82}; p.f2 = {-0.20, 0.10, 0.45}; p.f3 = {-0.06, 0.09, 0.12}; p.f4x = 0.03;
+      p.fr1 = 0.075; p.fr2 = 0.045; p.fr3 = 0.032; p.fr4 = 0.03;
+      p.h1 = {0.0, 0.08, 0.78}; p.h2 = {0.14, 0.10, 0.48}; p.h3 = {-0.08, 0.09, 0.21}; p.h4x = 0.04;
+      p.hr1 = 0.10; p.hr2 = 0.05; p.hr3 = 0.034; p.hr4 = 0.03;
+      p.hooves = false; p.paw_rx = 0.055; p.paw_ry = 0.042; p.paw_rz = 0.036; p.hind_paw_rx = 0.055;
+      p.neck_dx = 0.10; p.neck_z = 0.88; p.neck_len = 0.26; p.neck_angle = 35; p.neck_r0 = 0.13; p.neck_r1 = 0.08;
+      p.skull_rx = 0.12; p.skull_ry = 0.10; p.skull_rz = 0.085; p.head_pitch = 10;
+      p.snout_len = 0.25; p.snout_r0 = 0.06; p.snout_r1 = 0.024; p.jaw_r = 0.03;
+      p.ear_len = 0.21; p.ear_w = 0.075; p.ear_t = 0.045; p.ear_pointed = true; p.ear_back = 10; p.ear_out = 25;
+      p.mane = false;
+      p.tail_kind = TailKind::kBushy; p.tail_z = 0.86; p.tail_r0 = 0.06; p.tail_r1 = 0.05; p.tail_rmax = 0.15;
+      p.tail_angle0 = 30;
+      { const double c[7] = {4, 2, 0, -3, -5, -6, -6}; std::copy(c, c + 7, p.tail_curve); }
+      p.body = {0.60, 0.20, 0.04}; p.light = {0.90, 0.88, 0.84}; p.dark = {0.04, 0.03, 0.03}; p.accent = p.dark;
+      p.light_chest = true; p.light_belly = true; p.dark_socks = true; p.light_face = false;
+      break;
+    case Species::kPuma:
+      p.H = 0.70; p.length = 1.20; p.tail = 0.72;
+      p.hip_z = 0.80; p.shoulder_z = 0.80; p.rump = 0.12;
+      p.pelvis_rz = 0.16; p.pelvis_ry = 0.14; p.pelvis_dz = 0.02;
+      p.belly_rz = 0.17; p.belly_ry = 0.14; p.belly_dz = -0.06;
+      p.chest_rz = 0.21; p.chest_ry = 0.14; p.chest_dz = -0.01;
+      p.torso_rx = 0.20; p.hump = 0;
+      p.f1 = {0.0, 0.10, 0.80}; p.f2 = {-0.19, 0.12, 0.44}; p.f3 = {-0.05, 0.11, 0.13}; p.f4x = 0.035;
+      p.fr1 = 0.10; p.fr2 = 0.065; p.fr3 = 0.05; p.fr4 = 0.046;
+      p.h1 = {0.0, 0.10, 0.80}; p.h2 = {0.15, 0.12, 0.48}; p.h3 = {-0.09, 0.11, 0.22}; p.h4x = 0.045;
+      p.hr1 = 0.13; p.hr2 = 0.07; p.hr3 = 0.05; p.hr4 = 0.046;
+      p.hooves = false; p.paw_rx = 0.08; p.paw_ry = 0.065; p.paw_rz = 0.05; p.hind_paw_rx = 0.08;
+      p.neck_dx = 0.10; p.neck_z = 0.84; p.neck_len = 0.20; p.neck_angle = 20; p.neck_r0 = 0.15; p.neck_r1 = 0.11;
+      p.skull_rx = 0.11; p.skull_ry = 0.10; p.skull_rz = 0.095; p.head_pitch = 8;
+      p.snout_len = 0.09; p.snout_r0 = 0.075; p.snout_r1 = 0.055; p.jaw_r = 0.045;
+      p.ear_len = 0.08; p.ear_w = 0.05; p.ear_t = 0.03; p.ear_pointed = false; p.ear_back = 15; p.ear_out = 30;
+      p.mane = false;
+      p.tail_kind = TailKind::kTaper; p.tail_z = 0.86; p.tail_r0 = 0.065; p.tail_r1 = 0.05; p.tail_rmax = 0.065;
+      p.tail_angle0 = 55;
+      { const double c[7] = {8, 8, 2, -10, -18, -24, -26}; std::copy(c, c + 7, p.tail_curve); }  // J curve
+      p.body = {0.52, 0.34, 0.18}; p.light = {0.85, 0.76, 0.62}; p.dark = {0.08, 0.06, 0.05}; p.accent = p.body;
+      p.light_chest = true; p.light_belly = true; p.dark_socks = false; p.light_face = true;
+      break;
+    case Species::kBear:  // brown bear; H includes the hump
+      p.H = 1.00; p.length = 1.75; p.tail = 0.12;
+      p.hip_z = 0.66; p.shoulder_z = 0.64; p.rump = 0.16;
+      p.pelvis_rz = 0.24; p.pelvis_ry = 0.24; p.pelvis_dz = 0.02;
+      p.belly_rz = 0.27; p.belly_ry = 0.27; p.belly_dz = -0.03;
+      p.chest_rz = 0.28; p.chest_ry = 0.25; p.chest_dz = -0.02;
+      p.torso_rx = 0.26; p.hump = 0.10;
+      p.f1 = {0.0, 0.16, 0.70}; p.f2 = {-0.17, 0.19, 0.36}; p.f3 = {-0.02, 0.18, 0.10}; p.f4x = 0.05;
+      p.fr1 = 0.15; p.fr2 = 0.11; p.fr3 = 0.09; p.fr4 = 0.085;
+      p.h1 = {0.0, 0.16, 0.66}; p.h2 = {0.12, 0.18, 0.38}; p.h3 = {-0.08, 0.17, 0.12}; p.h4x = 0.10;
+      p.hr1 = 0.17; p.hr2 = 0.12; p.hr3 = 0.09; p.hr4 = 0.085;
+      p.hooves = false; p.paw_rx = 0.11; p.paw_ry = 0.09; p.paw_rz = 0.06; p.hind_paw_rx = 0.16;
+      p.neck_dx = 0.08; p.neck_z = 0.66; p.neck_len = 0.25; p.neck_angle = 10; p.neck_r0 = 0.22; p.neck_r1 = 0.16;
+      p.skull_rx = 0.15; p.skull_ry = 0.13; p.skull_rz = 0.12; p.head_pitch = 14;
+      p.snout_len = 0.17; p.snout_r0 = 0.095; p.snout_r1 = 0.06; p.jaw_r = 0.06;
+      p.ear_len = 0.08; p.ear_w = 0.06; p.ear_t = 0.035; p.ear_pointed = false; p.ear_back = 10; p.ear_out = 35;
+      p.mane = false;
+      p.tail_kind = TailKind::kStub; p.tail_z = 0.80; p.tail_r0 = 0.06; p.tail_r1 = 0.04; p.tail_rmax = 0.06;
+      p.tail_angle0 = 40;
+      { const double c[7] = {0, 0, 0, 0, 0, 0, 0}; std::copy(c, c + 7, p.tail_curve); }
+      p.body = {0.20, 0.11, 0.05}; p.light = {0.36, 0.23, 0.12}; p.dark = {0.04, 0.03, 0.02}; p.accent = p.body;
+      p.light_chest = false; p.light_belly = false; p.dark_socks = true; p.light_face = true;
+      break;
+    case Species::kHorse:
+      p.H = 1.60; p.length = 2.20; p.tail = 0.60;
+      p.hip_z = 0.86; p.shoulder_z = 0.88; p.rump = 0.10;
+      p.pelvis_rz = 0.15; p.pelvis_ry = 0.15; p.pelvis_dz = 0.02;
+      p.belly_rz = 0.20; p.belly_ry = 0.16; p.belly_dz = -0.07;
+      p.chest_rz = 0.22; p.chest_ry = 0.13; p.chest_dz = -0.10;
+      p.torso_rx = 0.17; p.hump = 0;
+      p.f1 = {0.0, 0.09, 0.88}; p.f2 = {-0.18, 0.10, 0.56}; p.f3 = {-0.07, 0.08, 0.30}; p.f4x = 0.03;
+      p.fr1 = 0.08; p.fr2 = 0.05; p.fr3 = 0.033; p.fr4 = 0.026;
+      p.h1 = {0.0, 0.09, 0.86}; p.h2 = {0.12, 0.11, 0.60}; p.h3 = {-0.10, 0.09, 0.34}; p.h4x = 0.04;
+      p.hr1 = 0.11; p.hr2 = 0.055; p.hr3 = 0.034; p.hr4 = 0.026;
+      p.hooves = true; p.paw_rx = 0.028; p.paw_ry = 0.036; p.paw_rz = 0.05; p.hind_paw_rx = 0.028;
+      p.neck_dx = 0.07; p.neck_z = 0.86; p.neck_len = 0.40; p.neck_angle = 52; p.neck_r0 = 0.14; p.neck_r1 = 0.065;
+      p.skull_rx = 0.08; p.skull_ry = 0.06; p.skull_rz = 0.07; p.head_pitch = 58;
+      p.snout_len = 0.30; p.snout_r0 = 0.062; p.snout_r1 = 0.045; p.jaw_r = 0.05;
+      p.ear_len = 0.085; p.ear_w = 0.028; p.ear_t = 0.02; p.ear_pointed = true; p.ear_back = 5; p.ear_out = 15;
+      p.mane = true;
+      p.tail_kind = TailKind::kHair; p.tail_z = 0.97; p.tail_r0 = 0.04; p.tail_r1 = 0.06; p.tail_rmax = 0.07;
+      p.tail_angle0 = 55;
+      { const double c[7] = {8, 6, 4, 0, -2, -2, -2}; std::copy(c, c + 7, p.tail_curve); }
+      p.body = {0.36, 0.15, 0.06}; p.light = {0.60, 0.42, 0.28}; p.dark = {0.03, 0.025, 0.02};
+      p.accent = {0.08, 0.05, 0.035};
+      p.light_chest = false; p.light_belly = false; p.dark_socks = true; p.light_face = false;
+      break;
+  }
+  return p;
+}
+
+// ---- signed distance primitives ---------------------------------------------------------------
+
+struct Primitive {
+  bool ellipsoid = false;
+  Vec3d a = Vec3d::Zero(), b = Vec3d::Zero();  // round cone end points (world)
+  double ra = 0, rb = 0;
+  Mat3d frame = Mat3d::Identity();  // columns: local axes in world
+  Vec3d scale = Vec3d::Ones();      // ellipsoid radii, or squash factors of a round cone (≤ 1)
+  Vec3d b_local = Vec3d::Zero();    // round cone: b in the squashed local frame around a
+  double min_scale = 1;
+  double blend = 0.02;  // smooth-union radius (metres)
+  int owner = 0;        // joint that moves it
+  Vec3d color = Vec3d::Constant(0.5);
+  Vec3d box_min, box_max;  // conservative bounds
+};
+
+double SdEllipsoid(const Vec3d& q, const Vec3d& r) {
+  const double k0 = (q.array() / r.array()).matrix().norm();
+  const double k1 = (q.array() / (r.array() * r.array())).matrix().norm();
+  if (k1 < 1e-12) return -r.minCoeff();
+  return k0 * (k0 - 1.0) / k1;
+}
+
+double EvalPrimitive(const Primitive& p, const Vec3d& x) {
+  if (p.ellipsoid) return SdEllipsoid(p.frame.transpose() * (x - p.a), p.scale);
+  const Vec3d q = (p.frame.transpose() * (x - p.a)).cwiseQuotient(p.scale);
+  return RoundConeDistance(q, Vec3d::Zero(), p.b_local, p.ra, p.rb) * p.min_scale;
+}
+
+// Orthonormal frame whose first column is `dir` and second is as close as possible to `hint`.
+Mat3d FrameAlong(const Vec3d& dir, const Vec3d& hint) {
+  Vec3d x = dir.normalized();
+  Vec3d y = hint - hint.dot(x) * x;
+  if (y.norm() < 1e-9) y = (std::abs(x.z()) < 0.9 ? Vec3d::UnitZ() : Vec3d::UnitY()).cross(x);
+  y.normalize();
+  Mat3d frame;
+  frame.col(0) = x;
+  frame.col(1) = y;
+  frame.col(2) = x.cross(y);
+  return frame;
+}
+
+Primitive Ellipsoid(const Vec3d& centre, const Vec3d& radii, int owner, const Vec3d& color, double blend,
+                    const Mat3d& frame = Mat3d::Identity()) {
+  Primitive p;
+  p.ellipsoid = true;
+  p.a = centre;
+  p.scale = radii;
+  p.frame = frame;
+  p.owner = owner;
+  p.color = color;
+  p.blend = blend;
+  const double r = radii.maxCoeff();
+  p.box_min = centre.array() - r;
+  p.box_max = centre.array() + r;
+  return p;
+}
+
+// Round cone from a (radius ra) to b (radius rb), optionally squashed along the local axes of
+// FrameAlong(b − a, squash_hint): squash = (along, hint axis, third axis).
+Primitive Cone(const Vec3d& a, const Vec3d& b, double ra, double rb, int owner, const Vec3d& color, double blend,
+               const Vec3d& squash = Vec3d::Ones(), const Vec3d& squash_hint = Vec3d::UnitY()) {
+  Primitive p;
+  p.a = a;
+  p.b = b;
+  // Keep the cone well-defined: |ra − rb| must stay below the length.
+  const double len = (b - a).norm();
+  p.ra = ra;
+  p.rb = std::clamp(rb, ra - 0.95 * len, ra + 0.95 * len);
+  p.frame = FrameAlong(b - a, squash_hint);
+  p.scale = squash;
+  p.min_scale = squash.minCoeff();
+  p.b_local = (p.frame.transpose() * (b - a)).cwiseQuotient(squash);
+  p.owner = owner;
+  p.color = color;
+  p.blend = blend;
+  const double r = std::max(ra, rb);
+  p.box_min = a.cwiseMin(b).array() - r;
+  p.box_max = a.cwiseMax(b).array() + r;
+  return p;
+}
+
+double SmoothMin(double a, double b, double k) {
+  if (k <= 0) return std::min(a, b);
+  const double h = std::max(k - std::abs(a - b), 0.0) / k;
+  return std::min(a, b) - h * h * k * 0.25;
+}
+
+struct Body {
+  std::vector<Primitive> prims;
+  bool ground_clip = true;
+
+  double Eval(const Vec3d& x) const {
+    double d = std::numeric_limits<double>::infinity();
+    for (const Primitive& p : prims) {
+      // Lower bound of the primitive's distance: the distance to its bounding box.
+      const Vec3d outside = (p.box_min - x).cwiseMax(x - p.box_max).cwiseMax(0.0);
+      if (outside.norm() > d + p.blend) continue;
+      d = SmoothMin(d, EvalPrimitive(p, x), p.blend);
+    }
+    if (ground_clip) d = std::max(d, -x.z());
+    return d;
+  }
+  Vec3d Gradient(const Vec3d& x, double h) const {
+    Vec3d g;
+    for (int c = 0; c < 3; ++c) {
+      Vec3d e = Vec3d::Zero();
+      e[c] = h;
+      g[c] = (Eval(x + e) - Eval(x - e)) / (2 * h);
+    }
+    return g;
+  }
+};
+
+// ---- skeleton and primitives of one identity --------------------------------------------------
+
+struct Built {
+  MatX3d joints;  // 35×3 metres
+  Body body;
+  std::vector<Vec3d> eyes;  // eye centres (colouring only)
+  double eye_r = 0;
+  double nose_x = 0;
+  double H = 0;
+  SpeciesParams params;
+};
+
+Vec3d Mirror(const Vec3d& v) { return {v.x(), -v.y(), v.z()}; }
+
+// Builds the skeleton and primitives for proportions `p` with shoulder height `H` (metres) and
+// hip-to-shoulder length `torso` (units of H). Everything is computed in units of H, then scaled.
+Built Assemble(const SpeciesParams& p, double H, double torso, double tail_len_m, Rng& color_rng) {
+  Built out;
+  out.params = p;
+  out.H = H;
+  MatX3d J = MatX3d::Zero(kAnimalNumJoints, 3);
+  const double kt = 0.06;  // torso blend radius (units of H)
+  std::vector<Primitive>& prims = out.body.prims;
+
+  Vec3d tint = Vec3d::Ones() + 0.06 * Vec3d(color_rng.Symmetric(), color_rng.Symmetric(), color_rng.Symmetric());
+  const Vec3d body_c = p.body.cwiseProduct(tint).cwiseMin(1.0);
+  const Vec3d light_c = p.light;
+  const Vec3d dark_c = p.dark;
+
+  // Spine: joints 0..6 from the hip (x = 0) to the shoulder (x = torso).
+  const double spine_frac[7] = {0.0, 0.13, 0.30, 0.45, 0.60, 0.80, 1.0};
+  for (int j = 0; j < 7; ++j) {
+    const double f = spine_frac[j];
+    J.row(j) = Vec3d(torso * f, 0, p.hip_z + (p.shoulder_z - p.hip_z) * f).transpose();
+  }
+  auto lerp3 = [](double a, double b, double c, double f) {  // pelvis (0) → belly (0.5) → chest (1)
+    return f < 0.5 ? a + (b - a) * f / 0.5 : b + (c - b) * (f - 0.5) / 0.5;
+  };
+  for (int j = 0; j < 7; ++j) {
+    const double f = spine_frac[j];
+    const double rz = lerp3(p.pelvis_rz, p.belly_rz, p.chest_rz, f);
+    const double ry = lerp3(p.pelvis_ry, p.belly_ry, p.chest_ry, f);
+    const double dz = lerp3(p.pelvis_dz, p.belly_dz, p.chest_dz, f);
+    const Vec3d centre = Vec3d(J.row(j)) + Vec3d(0, 0, dz);
+    prims.push_back(Ellipsoid(centre, Vec3d(p.torso_rx, ry, rz), j, body_c, kt));
+  }
+  // Rump behind the hip, brisket in front of the chest.
+  prims.push_back(Ellipsoid(Vec3d(-0.06, 0, p.hip_z + p.pelvis_dz + 0.01), Vec3d(0.12, p.pelvis_ry * 0.9, p.pelvis_rz * 0.9), 0,
+                            body_c, kt));
+  const Vec3d brisket = Vec3d(torso + 0.10, 0, p.shoulder_z + p.chest_dz - 0.05);
+  prims.push_back(Ellipsoid(brisket, Vec3d(0.10, p.chest_ry * 0.8, p.chest_rz * 0.75), 6, p.light_chest ? light_c : body_c, kt));
+  if (p.hump > 0) {
+    const Vec3d top = Vec3d(torso - 0.06, 0, p.shoulder_z + p.chest_dz + p.chest_rz + p.hump - 0.14);
+    prims.push_back(Ellipsoid(top, Vec3d(0.24, p.chest_ry * 0.7, 0.14), 6, body_c, kt));
+    prims.push_back(Ellipsoid(top + Vec3d(-0.2, 0, -0.05), Vec3d(0.2, p.chest_ry * 0.75, 0.12), 5, body_c, kt));
+  }
+
+  // Legs.
+  for (int side = 0; side < 2; ++side) {
+    const double sy = side == 0 ? 1.0 : -1.0;
+    auto S = [&](const Vec3d& v) { return side == 0 ? v : Mirror(v); };
+    // Front.
+    const int* fc = kAnimalLegChains[side];
+    const Vec3d f1 = S(Vec3d(torso + p.f1.x(), p.f1.y(), p.f1.z()));
+    const Vec3d f2 = S(Vec3d(torso + p.f2.x(), p.f2.y(), p.f2.z()));
+    const Vec3d f3 = S(Vec3d(torso + p.f3.x(), p.f3.y(), p.f3.z()));
+    const double foot_z = p.hooves ? p.paw_rz : p.paw_rz;
+    const Vec3d f4 = S(Vec3d(torso + p.f3.x() + p.f4x, p.f3.y(), foot_z));
+    J.row(fc[0]) = f1.transpose();
+    J.row(fc[1]) = f2.transpose();
+    J.row(fc[2]) = f3.transpose();
+    J.row(fc[3]) = f4.transpose();
+    const Vec3d lower_c = p.dark_socks ? p.accent : body_c;
+    const double kl = 0.03;
+    // Upper arm starts a quarter down the bone: the scapula top lies inside the torso.
+    prims.push_back(Cone(f1 + 0.25 * (f2 - f1), f2, p.fr1, p.fr2, fc[0], body_c, 0.05));
+    prims.push_back(Ellipsoid(f1 + 0.55 * (f2 - f1) + Vec3d(0.02, 0, 0), Vec3d(0.11, p.fr1 * 0.9, 0.16), fc[0], body_c, 0.05,
+                              FrameAlong(f2 - f1, Vec3d::UnitX())));
+    prims.push_back(Cone(f2, f3, p.fr2, p.fr3, fc[1], body_c, kl));
+    prims.push_back(Cone(f3, f4, p.fr3, p.fr4, fc[2], lower_c, kl));
+    // Hind.
+    const int* hc = kAnimalLegChains[2 + side];
+    const Vec3d h1 = S(p.h1);
+    const Vec3d h2 = S(p.h2);
+    const Vec3d h3 = S(p.h3);
+    const Vec3d h4 = S(Vec3d(p.h3.x() + p.h4x, p.h3.y(), foot_z));
+    J.row(hc[0]) = h1.transpose();
+    J.row(hc[1]) = h2.transpose();
+    J.row(hc[2]) = h3.transpose();
+    J.row(hc[3]) = h4.transpose();
+    // Thigh: a thick cone from the hip to the knee, plus the haunch.
+    prims.push_back(Cone(h1 + Vec3d(-0.03, 0, 0.02), h2, p.hr1, p.hr2, hc[0], body_c, 0.05));
+    prims.push_back(Ellipsoid(h1 + 0.45 * (h2 - h1) + Vec3d(-0.04, 0, 0), Vec3d(p.hr1 * 1.1, p.hr1 * 0.75, p.hr1 * 1.6),
+                              hc[0], body_c, 0.05));
+    prims.push_back(Cone(h2, h3, p.hr2, p.hr3, hc[1], body_c, kl));
+    prims.push_back(Cone(h3, h4, p.hr3, p.hr4, hc[2], lower_c, kl));
+    // Feet.
+    for (int leg = 0; leg < 2; ++leg) {
+      const Vec3d foot = leg == 0 ? f4 : h4;
+      const int owner = leg == 0 ? fc[3] : hc[3];
+      if (p.hooves) {
+        // Hoof: a cone widening to the ground, flat sole (ground clip), dark horn.
+        prims.push_back(Cone(foot + Vec3d(0, 0, 0.01), Vec3d(foot.x() + 0.012, foot.y(), -0.01), p.paw_rx, p.paw_ry, owner,
+                             dark_c, 0.008));
+      } else {
+        const double rx = leg == 0 ? p.paw_rx : p.hind_paw_rx;
+        const Vec3d centre = foot + Vec3d(leg == 0 ? 0.02 : (rx - p.paw_rx) * 0.7 + 0.02, 0, -0.15 * p.paw_rz);
+        prims.push_back(Ellipsoid(centre, Vec3d(rx, p.paw_ry, p.paw_rz), owner, lower_c, 0.025));
+        // Toes: two small bumps at the front of the paw.
+        for (int toe = -1; toe <= 1; toe += 2) {
+          const Vec3d tc = centre + Vec3d(rx * 0.7, toe * p.paw_ry * 0.4, -0.2 * p.paw_rz);
+          prims.push_back(Ellipsoid(tc, Vec3d(rx * 0.35, p.paw_ry * 0.42, p.paw_rz * 0.7), owner, lower_c, 0.012));
+        }
+      }
+    }
+    (void)sy;
+  }
+
+  // Neck and head.
+  const Vec3d neck = Vec3d(torso + p.neck_dx, 0, p.neck_z);
+  const double na = Deg(p.neck_angle);
+  const Vec3d head = neck + p.neck_len * Vec3d(std::cos(na), 0, std::sin(na));
+  J.row(15) = neck.transpose();
+  J.row(16) = head.transpose();
+  prims.push_back(Cone(neck + Vec3d(-0.08, 0, -0.04), head + Vec3d(-0.02, 0, -0.01), p.neck_r0, p.neck_r1, 15, body_c, kt));
+  // Throat / underside of the neck.
+  prims.push_back(Ellipsoid(0.5 * (neck + head) + Vec3d(0.01, 0, -0.4 * p.neck_r0),
+                            Vec3d(p.neck_len * 0.45, p.neck_r1 * 0.9, p.neck_r0 * 0.6), 15,
+                            p.light_chest ? light_c : body_c, 0.05, FrameAlong(head - neck, Vec3d::UnitY())));
+  const double hp = Deg(p.head_pitch);
+  const Vec3d snout_dir(std::cos(hp), 0, -std::sin(hp));
+  const Vec3d up_dir(std::sin(hp), 0, std::cos(hp));  // head's up, perpendicular to the snout
+  prims.push_back(Ellipsoid(head, Vec3d(p.skull_rx, p.skull_ry, p.skull_rz), 16, p.light_face ? body_c : body_c, 0.04,
+                            FrameAlong(snout_dir, Vec3d::UnitY())));
+  const Vec3d snout_base = head + 0.45 * p.skull_rx * snout_dir + 0.1 * p.skull_rz * up_dir;
+  const Vec3d snout_tip = head + (0.45 * p.skull_rx + p.snout_len) * snout_dir - 0.05 * p.skull_rz * up_dir;
+  const Vec3d face_c = p.light_face ? (0.5 * (body_c + light_c)) : body_c;
+  prims.push_back(Cone(snout_base, snout_tip, p.snout_r0, p.snout_r1, 16, face_c, 0.035, Vec3d(1, 0.95, 0.85),
+                       Vec3d::UnitY()));
+  const double nose_r = p.snout_r1 * 0.9;
+  prims.push_back(Ellipsoid(snout_tip + 0.35 * p.snout_r1 * snout_dir + 0.3 * p.snout_r1 * up_dir,
+                            Vec3d(nose_r * 0.7, nose_r * 1.0, nose_r * 0.8), 16, dark_c, 0.012,
+                            FrameAlong(snout_dir, Vec3d::UnitY())));
+  const Vec3d mouth = head + (0.45 * p.skull_rx + 0.75 * p.snout_len) * snout_dir - (p.snout_r0 * 0.75) * up_dir;
+  J.row(32) = mouth.transpose();
+  prims.push_back(Cone(head + 0.2 * p.skull_rx * snout_dir - 0.5 * p.skull_rz * up_dir, mouth, p.jaw_r * 1.4, p.jaw_r, 32,
+                       face_c, 0.03));
+  out.nose_x = std::max({snout_tip.x() + 0.35 * p.snout_r1 * snout_dir.x() + nose_r * 0.7, snout_tip.x() + p.snout_r1,
+                         head.x() + p.skull_rx});
+  // Eyes (colour only): on the skull's front-upper side.
+  for (int side = 0; side < 2; ++side) {
+    const double sy = side == 0 ? 1 : -1;
+    Vec3d e = head + 0.55 * p.skull_rx * snout_dir + 0.35 * p.skull_rz * up_dir + Vec3d(0, sy * 0.62 * p.skull_ry, 0);
+    out.eyes.push_back(e);
+  }
+  out.eye_r = 0.028 * (p.skull_rz / 0.09);
+  // Ears.
+  for (int side = 0; side < 2; ++side) {
+    const double sy = side == 0 ? 1 : -1;
+    const int ear = side == 0 ? 33 : 34;
+    const Vec3d base = head - 0.30 * p.skull_rx * snout_dir + 0.70 * p.skull_rz * up_dir + Vec3d(0, sy * 0.50 * p.skull_ry, 0);
+    J.row(ear) = base.transpose();
+    const double back = Deg(p.ear_back), out_a = Deg(p.ear_out);
+    Vec3d dir = Vec3d(-std::sin(back), sy * std::sin(out_a), std::cos(back) * std::cos(out_a)).normalized();
+    const Vec3d tip = base + p.ear_len * dir;
+    if (p.ear_pointed) {
+      // Flattened cone: thin along the ear's front-back axis (x, roughly).
+      prims.push_back(Cone(base, tip, p.ear_w, 0.006, ear, body_c, 0.02, Vec3d(1, p.ear_t / p.ear_w, 1), Vec3d::UnitX()));
+    } else {
+      prims.push_back(Ellipsoid(base + 0.45 * p.ear_len * dir, Vec3d(p.ear_len * 0.55, p.ear_w, p.ear_t), ear, body_c, 0.02,
+                                FrameAlong(dir, Vec3d(0, sy, 0))));
+    }
+  }
+  // Mane: a laterally thin ridge along the top of the neck, plus a forelock.
+  if (p.mane) {
+    const Vec3d neck_up = Vec3d(-std::sin(na), 0, std::cos(na));
+    const Vec3d m0 = neck + Vec3d(-0.10, 0, 0) + 0.75 * p.neck_r0 * neck_up + Vec3d(0, 0, 0.05);
+    const Vec3d m1 = head - 0.35 * p.skull_rx * snout_dir + 0.85 * p.skull_rz * up_dir;
+    prims.push_back(Cone(m0, m1, 0.075, 0.05, 15, dark_c, 0.02, Vec3d(1, 0.35, 1), Vec3d::UnitY()));
+    prims.push_back(Cone(m0 + Vec3d(-0.05, 0, -0.04), m0 + Vec3d(-0.18, 0, -0.07), 0.05, 0.03, 6, dark_c, 0.02,
+                         Vec3d(1, 0.4, 1), Vec3d::UnitY()));
+  }
+
+  // Tail: 7 joints along a curve, then the tip.
+  {
+    const double tail = tail_len_m / H;
+    const int n = 7;
+    Vec3d pos(-p.rump, 0, p.tail_z);
+    double angle = Deg(p.tail_angle0);  // below horizontal, pointing backwards (−x)
+    std::vector<Vec3d> pts;
+    for (int i = 0; i <= n; ++i) {
+      pts.push_back(pos);
+      if (i < n) {
+        angle += Deg(p.tail_curve[i]);
+        pos += (tail / n) * Vec3d(-std::cos(angle), 0, -std::sin(angle));
+      }
+    }
+    for (int i = 0; i < n; ++i) J.row(25 + i) = pts[i].transpose();
+    auto radius = [&](double s) {
+      switch (p.tail_kind) {
+        case TailKind::kBushy: {
+          const double grow = std::min(1.0, s / 0.45);
+          const double shrink = s > 0.8 ? (s - 0.8) / 0.2 : 0.0;
+          return p.tail_r0 + (p.tail_rmax - p.tail_r0) * std::sin(0.5 * kPi * grow) * (1 - 0.55 * shrink * shrink);
+        }
+        case TailKind::kHair: return p.tail_r0 + (p.tail_rmax - p.tail_r0) * std::sqrt(s) - 0.03 * std::pow(s, 4);
+        default: return p.tail_r0 + (p.tail_r1 - p.tail_r0) * s;
+      }
+    };
+    for (int i = 0; i < n; ++i) {
+      const double s0 = double(i) / n, s1 = double(i + 1) / n;
+      Vec3d c = body_c;
+      if (p.tail_kind == TailKind::kHair) c = dark_c;
+      if (p.tail_kind == TailKind::kBushy && i >= n - 1) c = light_c;
+      if (p.tail_kind == TailKind::kTaper && i >= n - 1 && p.accent != p.light && p.dark_socks == false) c = dark_c;
+      const double squash = p.tail_kind == TailKind::kHair ? 0.55 : 1.0;
+      prims.push_back(Cone(pts[i], pts[i + 1], radius(s0), radius(s1), 25 + i, c, p.tail_kind == TailKind::kStub ? 0.05 : 0.03,
+                           Vec3d(1, squash, 1), Vec3d::UnitY()));
+    }
+    if (p.tail_kind == TailKind::kStub)
+      prims.push_back(Ellipsoid(pts[0] + Vec3d(-0.04, 0, -0.01), Vec3d(0.08, 0.07, 0.07), 25, body_c, 0.05));
+  }
+
+  // Scale everything from units of H to metres.
+  out.joints = J * H;
+  for (Primitive& q : out.body.prims) {
+    q.a *= H;
+    q.b *= H;
+    q.ra *= H;
+    q.rb *= H;
+    q.b_local *= H;
+    if (q.ellipsoid) q.scale *= H;
+    q.blend *= H;
+    q.box_min *= H;
+    q.box_max *= H;
+  }
+  for (Vec3d& e : out.eyes) e *= H;
+  out.eye_r *= H;
+  out.nose_x *= H;
+  return out;
+}
+
+// Samples the field on the grid and polygonises it.
+void Polygonise(const Body& body, double spacing, MatX3d* vertices, MatX3i* faces) {
+  Vec3d lo = Vec3d::Constant(std::numeric_limits<double>::infinity());
+  Vec3d hi = -lo;
+  for (const Primitive& p : body.prims) {
+    lo = lo.cwiseMin(p.box_min);
+    hi = hi.cwiseMax(p.box_max);
+  }
+  const double margin = 3 * spacing;
+  lo.array() -= margin;
+  hi.array() += margin;
+  // Grid points never lie exactly on z = 0 (the flat soles): the origin is offset by half a cell.
+  lo.z() = -3.5 * spacing;
+  const int nx = static_cast<int>(std::ceil((hi.x() - lo.x()) / spacing)) + 1;
+  const int ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / spacing)) + 1;
+  const int nz = static_cast<int>(std::ceil((hi.z() - lo.z()) / spacing)) + 1;
+  std::vector<float> values(static_cast<size_t>(nx) * ny * nz);
+  tbb::parallel_for(0, nz, [&](int k) {
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const Vec3d x = lo + spacing * Vec3d(i, j, k);
+        values[i + static_cast<size_t>(nx) * (j + static_cast<size_t>(ny) * k)] = static_cast<float>(body.Eval(x));
+      }
+  });
+  SurfaceNets(values, nx, ny, nz, lo, spacing, vertices, faces);
+}
+
+}  // namespace
+
+// ---- public -------------------------------------------------------------------------------------
+
+const char* SpeciesName(Species species) {
+  switch (species) {
+    case Species::kDog: return "dog";
+    case Species::kFox: return "fox";
+    case Species::kPuma: return "puma";
+    case Species::kBear: return "bear";
+    case Species::kHorse: return "horse";
+  }
+  return "?";
+}
+
+const char* SpeciesObjectWord(Species species) {
+  switch (species) {
+    case Species::kDog: return "doggie";
+    case Species::kFox: return "fox";
+    case Species::kPuma: return "puma";
+    case Species::kBear: return "bear";
+    case Species::kHorse: return "horse";
+  }
+  return "?";
+}
+
+std::vector<Species> AllSpecies() { return {Species::kDog, Species::kFox, Species::kPuma, Species::kBear, Species::kHorse}; }
+
+Species ParseSpecies(std::string_view name) {
+  std::string lower(name);
+  for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (Species s : AllSpecies())
+    if (lower == SpeciesName(s)) return s;
+  throw ValueError("", fmt::format("unknown species '{}'", name), "use one of dog, fox, puma, bear, horse");
+}
+
+const std::array<int, kAnimalNumJoints>& AnimalJointParents() {
+  static const std::array<int, kAnimalNumJoints> parents = {-1, 0,  1,  2,  3,  4,  5,  6,  7,  8,  9,  6,
+                                                            11, 12, 13, 6,  15, 0,  17, 18, 19, 0,  21, 22,
+                                                            23, 0,  25, 26, 27, 28, 29, 30, 16, 16, 16};
+  return parents;
+}
+
+SpeciesSizeRange SizeRange(Species species) {
+  switch (species) {
+    case Species::kFox: return {0.35, 0.50, 0.45, 0.90, 0.30, 0.55};
+    case Species::kDog: return {0.50, 0.65, 0.80, 1.10, 0.25, 0.40};
+    case Species::kPuma: return {0.60, 0.90, 1.00, 1.50, 0.60, 0.90};
+    case Species::kBear: return {0.90, 1.50, 1.50, 2.50, 0.06, 0.20};
+    case Species::kHorse: return {1.40, 1.70, 2.00, 2.40, 0.40, 0.80};
+  }
+  return {};
+}
+
+std::string MakeObjectId(Species species, uint64_t seed, int identity_index) {
+  Rng rng(IdentitySeed(species, seed, identity_index) ^ 0x5DEECE66Dull);
+  const char* letters = "ABCDEFGHJKLMNPQRSTUVWXYZ";  // no I / O (read as digits)
+  const char letter = letters[rng.Next() % 24];
+  const char digit = static_cast<char>('0' + rng.Next() % 10);
+  return std::string(SpeciesObjectWord(species)) + letter + digit;
+}
+
+double RoundConeDistance(const Vec3d& p, const Vec3d& a, const Vec3d& b, double ra, double rb) {
+  // Inigo Quilez, "Round cone - exact" (MIT): sphere ra at a, rb at b, joined by a tangent cone.
+  const Vec3d ba = b - a;
+  const double l2 = ba.dot(ba);
+  const double rr = ra - rb;
+  const double a2 = l2 - rr * rr;
+  const double il2 = 1.0 / l2;
+  const Vec3d pa = p - a;
+  const double y = pa.dot(ba);
+  const double z = y - l2;
+  const double x2 = (pa * l2 - ba * y).squaredNorm();
+  const double y2 = y * y * l2;
+  const double z2 = z * z * l2;
+  const double k = (rr > 0 ? 1.0 : (rr < 0 ? -1.0 : 0.0)) * rr * rr * x2;
+  const double sz = z > 0 ? 1.0 : (z < 0 ? -1.0 : 0.0);
+  const double sy = y > 0 ? 1.0 : (y < 0 ? -1.0 : 0.0);
+  if (sz * a2 * z2 > k) return std::sqrt(x2 + z2) * il2 - rb;
+  if (sy * a2 * y2 < k) return std::sqrt(x2 + y2) * il2 - ra;
+  return (std::sqrt(x2 * a2 * il2) + y * rr) * il2 - ra;
+}
+
+void SurfaceNets(const std::vector<float>& values, int nx, int ny, int nz, const Vec3d& origin, double spacing,
+                 MatX3d* vertices, MatX3i* faces) {
+  PAW4D_CHECK(values.size() == static_cast<size_t>(nx) * ny * nz, "grid size mismatch");
+  auto at = [&](int i, int j, int k) { return values[i + static_cast<size_t>(nx) * (j + static_cast<size_t>(ny) * k)]; };
+  const int cx = nx - 1, cy = ny - 1, cz = nz - 1;
+  std::vector<int> cell_vertex(static_cast<size_t>(std::max(cx, 0)) * std::max(cy, 0) * std::max(cz, 0), -1);
+  std::vector<Vec3d> verts;
+  static const int kCorner[8][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {0, 0, 1}, {1, 0, 1}, {0, 1, 1}, {1, 1, 1}};
+  static const int kEdges[12][2] = {{0, 1}, {2, 3}, {4, 5}, {6, 7}, {0, 2}, {1, 3}, {4, 6}, {5, 7}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+  for (int k = 0; k < cz; ++k)
+    for (int j = 0; j < cy; ++j)
+      for (int i = 0; i < cx; ++i) {
+        float v[8];
+        int inside = 0;
+        for (int c = 0; c < 8; ++c) {
+          v[c] = at(i + kCorner[c][0], j + kCorner[c][1], k + kCorner[c][2]);
+          inside += v[c] < 0 ? 1 : 0;
+        }
+        if (inside == 0 || inside == 8) continue;
+        Vec3d sum = Vec3d::Zero();
+        int count = 0;
+        for (const auto& e : kEdges) {
+          const float a = v[e[0]], b = v[e[1]];
+          if ((a < 0) == (b < 0)) continue;
+          const double t = a / (a - b);
+          const Vec3d pa(kCorner[e[0]][0], kCorner[e[0]][1], kCorner[e[0]][2]);
+          const Vec3d pb(kCorner[e[1]][0], kCorner[e[1]][1], kCorner[e[1]][2]);
+          sum += pa + t * (pb - pa);
+          ++count;
+        }
+        cell_vertex[i + static_cast<size_t>(cx) * (j + static_cast<size_t>(cy) * k)] = static_cast<int>(verts.size());
+        verts.push_back(origin + spacing * (Vec3d(i, j, k) + sum / count));
+      }
+  auto cell = [&](int i, int j, int k) { return cell_vertex[i + static_cast<size_t>(cx) * (j + static_cast<size_t>(cy) * k)]; };
+  std::vector<Eigen::Vector3i> tris;
+  auto emit_quad = [&](int q0, int q1, int q2, int q3) {
+    if (q0 < 0 || q1 < 0 || q2 < 0 || q3 < 0) return;
+    if ((verts[q0] - verts[q2]).squaredNorm() <= (verts[q1] - verts[q3]).squaredNorm()) {
+      tris.emplace_back(q0, q1, q2);
+      tris.emplace_back(q0, q2, q3);
+    } else {
+      tris.emplace_back(q0, q1, q3);
+      tris.emplace_back(q1, q2, q3);
+    }
+  };
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const bool in0 = at(i, j, k) < 0;
+        // Edge along x: the four cells around it differ in (j, k).
+        if (i + 1 < nx && j >= 1 && k >= 1 && j < cy && k < cz && in0 != (at(i + 1, j, k) < 0)) {
+          const int q[4] = {cell(i, j - 1, k - 1), cell(i, j, k - 1), cell(i, j, k), cell(i, j - 1, k)};
+          if (in0) emit_quad(q[0], q[1], q[2], q[3]); else emit_quad(q[3], q[2], q[1], q[0]);
+        }
+        // Edge along y: cyclic axes (z, x).
+        if (j + 1 < ny && k >= 1 && i >= 1 && k < cz && i < cx && in0 != (at(i, j + 1, k) < 0)) {
+          const int q[4] = {cell(i - 1, j, k - 1), cell(i - 1, j, k), cell(i, j, k), cell(i, j, k - 1)};
+          if (in0) emit_quad(q[0], q[1], q[2], q[3]); else emit_quad(q[3], q[2], q[1], q[0]);
+        }
+        // Edge along z: cyclic axes (x, y).
+        if (k + 1 < nz && i >= 1 && j >= 1 && i < cx && j < cy && in0 != (at(i, j, k + 1) < 0)) {
+          const int q[4] = {cell(i - 1, j - 1, k), cell(i, j - 1, k), cell(i, j, k), cell(i - 1, j, k)};
+          if (in0) emit_quad(q[0], q[1], q[2], q[3]); else emit_quad(q[3], q[2], q[1], q[0]);
+        }
+      }
+  vertices->resize(static_cast<int>(verts.size()), 3);
+  for (size_t v = 0; v < verts.size(); ++v) vertices->row(static_cast<int>(v)) = verts[v].transpose();
+  faces->resize(static_cast<int>(tris.size()), 3);
+  for (size_t f = 0; f < tris.size(); ++f) faces->row(static_cast<int>(f)) = tris[f].transpose();
+}
+
+Animal BuildAnimal(Species species, uint64_t seed, int identity_index, const AnimalBuildOptions& options) {
+  PAW4D_CHECK_VALUE(options.target_vertices >= 1000 && options.target_vertices <= 200000,
+                    "target_vertices must be in [1000, 200000], got {}", options.target_vertices);
+  const SpeciesParams p = ParamsFor(species);
+  const SpeciesSizeRange range = SizeRange(species);
+  Rng rng(IdentitySeed(species, seed, identity_index));
+  Animal animal;
+  animal.species = species;
+  animal.seed = seed;
+  animal.object_id = MakeObjectId(species, seed, identity_index);
+  // Sizes: the typical adult, ±6 % per identity, kept inside the species range.
+  const double H = std::clamp(p.H * (1 + 0.06 * rng.Symmetric()), range.shoulder_min, range.shoulder_max);
+  const double length = std::clamp(p.length * (1 + 0.06 * rng.Symmetric()), range.length_min, range.length_max);
+  const double tail = std::clamp(p.tail * (1 + 0.08 * rng.Symmetric()), range.tail_min, range.tail_max);
+  // Torso length such that nose tip − tail base = length (the head and rump scale with H).
+  double torso = 0.8;
+  const Rng color_rng = rng;
+  Rng rng1 = color_rng;
+  Built built = Assemble(p, H, torso, tail, rng1);
+  const double tail_base_x = built.joints(25, 0);
+  const double measured = built.nose_x - tail_base_x;
+  torso += (length - measured) / H;
+  PAW4D_CHECK(torso > 0.3, "torso too short for {}", SpeciesName(species));
+  Rng rng2 = color_rng;
+  built = Assemble(p, H, torso, tail, rng2);
+  animal.sizes.shoulder_height = H;
+  animal.sizes.head_body_length = built.nose_x - built.joints(25, 0);
+  animal.sizes.tail_length = tail;
+  animal.rest_joints = built.joints;
+
+  // Grid spacing for the target vertex count: a coarse pass measures the count (∝ 1/spacing²).
+  MatX3d verts;
+  MatX3i faces;
+  double spacing = H / 40.0;
+  Polygonise(built.body, spacing, &verts, &faces);
+  spacing *= std::sqrt(static_cast<double>(verts.rows()) / options.target_vertices);
+  Polygonise(built.body, spacing, &verts, &faces);
+  animal.grid_spacing = spacing;
+
+  // Project vertices onto the level set (Newton steps along the numeric gradient).
+  const Body& body = built.body;
+  const int nv = static_cast<int>(verts.rows());
+  tbb::parallel_for(0, nv, [&](int v) {
+    Vec3d x = verts.row(v).transpose();
+    const Vec3d x0 = x;
+    for (int it = 0; it < 3; ++it) {
+      const double f = body.Eval(x);
+      const Vec3d g = body.Gradient(x, spacing * 0.25);
+      const double g2 = g.squaredNorm();
+      if (g2 < 1e-12) break;
+      x -= f * g / g2;
+    }
+    if ((x - x0).norm() > spacing) x = x0 + spacing * (x - x0).normalized();
+    verts.row(v) = x.transpose();
+  });
+  animal.rest_vertices = verts;
+  animal.faces = faces;
+
+  // Skinning and colour from the primitives' distances (soft ownership), then smoothed.
+  const std::vector<Primitive>& prims = body.prims;
+  const double tau_skin = 0.025 * H, tau_color = 0.006 * H;
+  MatXd weights = MatXd::Zero(nv, kAnimalNumJoints);
+  MatX3d colors(nv, 3);
+  tbb::parallel_for(0, nv, [&](int v) {
+    const Vec3d x = verts.row(v).transpose();
+    std::vector<double> d(prims.size());
+    double dmin = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < prims.size(); ++i) {
+      d[i] = EvalPrimitive(prims[i], x);
+      dmin = std::min(dmin, d[i]);
+    }
+    Vec3d c = Vec3d::Zero();
+    double cw = 0;
+    for (size_t i = 0; i < prims.size(); ++i) {
+      const double ws = std::exp(-(d[i] - dmin) / tau_skin);
+      weights(v, prims[i].owner) += ws;
+      const double wc = std::exp(-(d[i] - dmin) / tau_color);
+      c += wc * prims[i].color;
+      cw += wc;
+    }
+    colors.row(v) = (c / cw).transpose();
+  });
+  // Neighbours for smoothing.
+  std::vector<std::vector<int>> nbr(nv);
+  for (int f = 0; f < faces.rows(); ++f)
+    for (int e = 0; e < 3; ++e) {
+      const int a = faces(f, e), b = faces(f, (e + 1) % 3);
+      nbr[a].push_back(b);
+      nbr[b].push_back(a);
+    }
+  for (auto& n : nbr) {
+    std::sort(n.begin(), n.end());
+    n.erase(std::unique(n.begin(), n.end()), n.end());
+  }
+  for (int v = 0; v < nv; ++v) weights.row(v) /= weights.row(v).sum();
+  for (int it = 0; it < 4; ++it) {
+    MatXd next = weights;
+    tbb::parallel_for(0, nv, [&](int v) {
+      if (nbr[v].empty()) return;
+      Eigen::RowVectorXd mean = Eigen::RowVectorXd::Zero(kAnimalNumJoints);
+      for (int u : nbr[v]) mean += weights.row(u);
+      next.row(v) = 0.5 * weights.row(v) + 0.5 * mean / static_cast<double>(nbr[v].size());
+    });
+    weights.swap(next);
+  }
+  animal.skin_joints.setZero(nv, 4);
+  animal.skin_weights.setZero(nv, 4);
+  for (int v = 0; v < nv; ++v) {
+    std::array<int, kAnimalNumJoints> order;
+    std::iota(order.begin(), order.end(), 0);
+    std::partial_sort(order.begin(), order.begin() + 4, order.end(), [&](int a, int b) {
+      return weights(v, a) != weights(v, b) ? weights(v, a) > weights(v, b) : a < b;
+    });
+    double sum = 0;
+    for (int s = 0; s < 4; ++s) sum += weights(v, order[s]);
+    for (int s = 0; s < 4; ++s) {
+      animal.skin_joints(v, s) = order[s];
+      animal.skin_weights(v, s) = weights(v, order[s]) / sum;
+    }
+  }
+  // Colour details: eyes, lighter underside.
+  for (int v = 0; v < nv; ++v) {
+    const Vec3d x = verts.row(v).transpose();
+    for (const Vec3d& e : built.eyes)
+      if ((x - e).norm() < built.eye_r) colors.row(v) = p.dark.transpose();
+  }
+  if (p.light_belly) {
+    for (int v = 0; v < nv; ++v) {
+      const int j = animal.skin_joints(v, 0);
+      if (j > 6) continue;
+      const Vec3d n = body.Gradient(verts.row(v).transpose(), spacing * 0.5).normalized();
+      const double t = std::clamp((-n.z() - 0.55) / 0.3, 0.0, 1.0);
+      colors.row(v) = ((1 - t) * colors.row(v).transpose() + t * p.light).transpose();
+    }
+  }
+  animal.colors = colors;
+  for (int leg = 0; leg < 4; ++leg) {
+    const int foot = kAnimalLegChains[leg][3];
+    for (int v = 0; v < nv; ++v)
+      if (animal.skin_joints(v, 0) == foot) animal.paw_vertices[leg].push_back(v);
+  }
+  return animal;
+}
+
+AnimalMeasurements MeasureAnimal(const Animal& animal) {
+  AnimalMeasurements m;
+  const double withers_x = animal.rest_joints(6, 0);
+  m.withers_height = 0;
+  m.min_z = animal.rest_vertices.col(2).minCoeff();
+  for (int v = 0; v < animal.num_vertices(); ++v) {
+    const int j = animal.skin_joints(v, 0);
+    const bool torso = j <= 6 || (j >= 7 && j <= 14);
+    if (torso && std::abs(animal.rest_vertices(v, 0) - withers_x) < 0.03)
+      m.withers_height = std::max(m.withers_height, animal.rest_vertices(v, 2));
+  }
+  m.head_body_length = animal.rest_vertices.col(0).maxCoeff() - animal.rest_joints(25, 0);
+  return m;
+}
+
+}  // namespace paw4d::gen
