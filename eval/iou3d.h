@@ -1,0 +1,47 @@
+#pragma once
+// Volumetric IoU on a shared voxel grid (docs/metrics.md, "IoU3D").
+//
+// Both meshes are voxelised on one lattice: voxel (i, j, k) has its centre at
+// ((i + ½) h, (j + ½) h, (k + ½) h) in the (aligned) world frame, h = voxel size in metres.
+// A voxel is occupied when the generalised winding number of the mesh at its centre is ≥ ½
+// (FastWindingNumber), which is right for closed meshes and robust for open or
+// self-intersecting ones. Occupancy is stored in OpenVDB BoolGrids (8³ leaf-sized tiles for
+// uniformly inside blocks), combined with topologyIntersection / topologyUnion and counted
+// with activeVoxelCount().
+//
+// Evaluation is adaptive in 8³ blocks aligned to OpenVDB leaves: a block that no triangle's
+// bounding box touches (with ½-voxel margin) and whose 8 corner voxels and centre all have
+// |w − ½| > 0.25 on the same side is filled (or left empty) as a whole; every other block is
+// evaluated voxel by voxel.
+#include <cstdint>
+
+#include "core/types.h"
+
+namespace paw4d::eval {
+
+struct VoxelStats {
+  int64_t occupied = 0;          // voxels with w ≥ ½
+  int64_t evaluated = 0;         // voxel centres where w was evaluated individually
+  int64_t ambiguous = 0;         // evaluated voxels with 0.25 < w < 0.75 (open / bad meshes)
+};
+
+struct IoU3dResult {
+  double iou = 0;                // |P ∩ G| / |P ∪ G| in voxels (1 if both are empty)
+  int64_t intersection = 0, union_count = 0;
+  double voxel_size = 0;         // metres
+  VoxelStats pred, gt;
+};
+
+// `pred_*` and `gt_*` in the same frame (metres). voxel_size > 0.
+IoU3dResult VoxelIoU3d(const MatX3d& pred_vertices, const MatX3i& pred_faces, const MatX3d& gt_vertices,
+                       const MatX3i& gt_faces, double voxel_size);
+
+// Reference implementation for tests: brute-force winding number at every voxel centre of
+// the union bounding box, IoU counted directly (no OpenVDB, no adaptivity).
+IoU3dResult VoxelIoU3dBrute(const MatX3d& pred_vertices, const MatX3i& pred_faces, const MatX3d& gt_vertices,
+                            const MatX3i& gt_faces, double voxel_size);
+
+// Length of the diagonal of the axis-aligned bounding box of `vertices` (metres).
+double BoundingBoxDiagonal(const MatX3d& vertices);
+
+}  // namespace paw4d::eval

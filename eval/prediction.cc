@@ -1,0 +1,221 @@
+#include "eval/prediction.h"
+
+#include <set>
+
+#include "core/errors.h"
+#include "core/image.h"
+#include "core/mesh.h"
+#include "core/npy.h"
+#include "core/version.h"
+
+namespace paw4d::eval {
+
+namespace {
+
+const std::vector<std::string> kMeshExtensions = {".ply", ".obj", ".off", ".glb", ".gltf", ".fbx"};
+
+std::string OneOf(const Json& json, const char* key, const std::vector<std::string>& allowed, const std::string& file,
+                  std::optional<std::string> fallback = std::nullopt) {
+  if (!json.contains(key)) {
+    if (fallback) return *fallback;
+    ThrowJsonKeyError(file, key, "missing");
+  }
+  const std::string value = JsonGet<std::string>(json, key, file);
+  for (const auto& a : allowed)
+    if (value == a) return value;
+  std::string list;
+  for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+  throw FormatError(file, fmt::format("\"{}\" is \"{}\"", key, value), "allowed values: " + list);
+}
+
+}  // namespace
+
+PredictionManifest ReadPredictionManifest(const fs::path& pred_dir) {
+  RequireDirectory(pred_dir, "prediction directory");
+  const fs::path path = ResolveInside(pred_dir, "manifest.json");
+  RequireFile(path, "prediction manifest");
+  const std::string file = path.string();
+  PredictionManifest m;
+  m.root = pred_dir;
+  m.json = ReadManifest(path, "paw4d.prediction", kPredictionFormatVersion);
+  m.sha256 = Sha256File(path);
+  m.format_version = JsonGet<std::string>(m.json, "format_version", file);
+  m.method = JsonGet<std::string>(m.json, "method", file);
+  if (m.method.empty()) throw FormatError(file, "\"method\" is empty", "name the method that made the predictions");
+  m.method_version = m.json.contains("method_version") ? JsonGet<std::string>(m.json, "method_version", file) : "";
+  m.mesh_frame = OneOf(m.json, "mesh_frame", {"world", "camera"}, file);
+  m.uses_gt_cameras = JsonGet<bool>(m.json, "uses_gt_cameras", file);
+  m.appearance = OneOf(m.json, "appearance", {"renders", "vertex_colors", "none"}, file);
+  m.scale_free = m.json.contains("scale_free") ? JsonGet<bool>(m.json, "scale_free", file) : m.mesh_frame == "camera";
+  m.vertex_correspondence = OneOf(m.json, "vertex_correspondence", {"none", "gt"}, file, "none");
+  if (m.json.contains("joint_layout")) m.joint_layout = OneOf(m.json, "joint_layout", {"smal35", "custom"}, file);
+  if (m.json.contains("joint_map")) {
+    const Json& map = m.json["joint_map"];
+    if (!map.is_array()) ThrowJsonKeyError(file, "joint_map", "must be a list of [pred_index, gt_index] pairs");
+    for (const Json& pair : map) {
+      if (!pair.is_array() || pair.size() != 2 || !pair[0].is_number_integer() || !pair[1].is_number_integer() ||
+          pair[0].get<int>() < 0 || pair[1].get<int>() < 0)
+        ThrowJsonKeyError(file, "joint_map", "every entry must be [pred_index, gt_index] with indices >= 0");
+      m.joint_map.emplace_back(pair[0].get<int>(), pair[1].get<int>());
+    }
+  }
+  if (m.joint_layout == "custom" && m.joint_map.empty())
+    ThrowJsonKeyError(file, "joint_map", "required (non-empty) when joint_layout is \"custom\"");
+  m.trajectory_point = OneOf(m.json, "trajectory_point", {"root_joint", "centroid"}, file, "root_joint");
+  return m;
+}
+
+DatasetManifest ReadDatasetManifest(const fs::path& dataset_dir) {
+  RequireDirectory(dataset_dir, "dataset directory");
+  const fs::path path = dataset_dir / "manifest.json";
+  RequireFile(path, "dataset manifest");
+  const std::string file = path.string();
+  const Json json = ReadManifest(path, "paw4d.dataset", kDatasetFormatVersion);
+  DatasetManifest d;
+  d.root = dataset_dir;
+  d.sha256 = Sha256File(path);
+  d.format_version = JsonGet<std::string>(json, "format_version", file);
+  const Json sequences = JsonGet<Json>(json, "sequences", file);
+  if (!sequences.is_array()) ThrowJsonKeyError(file, "sequences", "must be a list");
+  std::set<std::string> seen;
+  for (const Json& s : sequences) {
+    DatasetSequence seq;
+    seq.name = JsonGet<std::string>(s, "name", file);
+    seq.species = s.contains("species") ? JsonGet<std::string>(s, "species", file) : "unknown";
+    seq.camera_mode = s.contains("camera_mode") ? JsonGet<std::string>(s, "camera_mode", file) : "unknown";
+    seq.split = s.contains("split") ? JsonGet<std::string>(s, "split", file) : "eval";
+    seq.num_frames = JsonGet<int>(s, "num_frames", file);
+    seq.fps = JsonGet<double>(s, "fps", file);
+    if (seq.num_frames <= 0 || !(seq.fps > 0))
+      throw FormatError(file, fmt::format("sequence '{}' has num_frames {} and fps {}", seq.name, seq.num_frames, seq.fps),
+                        "num_frames and fps must be positive");
+    if (!seen.insert(seq.name).second)
+      throw FormatError(file, fmt::format("sequence '{}' is listed twice", seq.name), "sequence names must be unique");
+    d.sequences.push_back(seq);
+  }
+  return d;
+}
+
+std::optional<fs::path> FindPredictionFile(const fs::path& pred_dir, const std::string& relative) {
+  const fs::path path = ResolveInside(pred_dir, relative);
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return std::nullopt;
+  if (!fs::is_regular_file(path, ec))
+    throw IoError(path.string(), "is not a regular file", "replace it with the file the format describes");
+  return path;
+}
+
+std::optional<fs::path> FindPredictionMesh(const fs::path& pred_dir, const std::string& sequence, int frame) {
+  std::optional<fs::path> found;
+  for (const auto& ext : kMeshExtensions) {
+    auto p = FindPredictionFile(pred_dir, sequence + "/mesh/" + FrameFileName(frame, ext));
+    if (!p) continue;
+    if (found)
+      throw FormatError(p->string(), fmt::format("frame {} has meshes {} and {}", frame, found->filename().string(),
+                                                 p->filename().string()),
+                        "keep exactly one mesh file per frame");
+    found = p;
+  }
+  return found;
+}
+
+std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::optional<fs::path>& dataset_dir) {
+  std::vector<std::string> problems;
+  auto guard = [&](const std::function<void()>& body) {
+    try {
+      body();
+    } catch (const Error& e) {
+      problems.push_back(e.OneLine());
+    } catch (const std::exception& e) {
+      problems.push_back(e.what());
+    }
+  };
+  PredictionManifest manifest;
+  bool ok = false;
+  guard([&] {
+    manifest = ReadPredictionManifest(pred_dir);
+    ok = true;
+  });
+  if (!ok) return problems;
+
+  // Sequences: folders of PRED, or the dataset's sequences.
+  std::vector<std::pair<std::string, int>> sequences;  // name, expected frames (-1 unknown)
+  std::optional<DatasetManifest> dataset;
+  if (dataset_dir) guard([&] { dataset = ReadDatasetManifest(*dataset_dir); });
+  if (dataset) {
+    for (const auto& s : dataset->sequences) {
+      std::error_code ec;
+      if (fs::is_directory(pred_dir / s.name, ec)) sequences.emplace_back(s.name, s.num_frames);
+    }
+    if (sequences.empty()) problems.push_back(pred_dir.string() + ": no folder matches a dataset sequence name");
+  } else {
+    for (const auto& entry : fs::directory_iterator(pred_dir))
+      if (entry.is_directory()) sequences.emplace_back(entry.path().filename().string(), -1);
+    std::sort(sequences.begin(), sequences.end());
+  }
+  if (manifest.json.contains("sequences") && manifest.json["sequences"].is_array()) {
+    std::set<std::string> listed;
+    for (const auto& s : manifest.json["sequences"])
+      if (s.is_string()) listed.insert(s.get<std::string>());
+    for (const auto& [name, n] : sequences)
+      if (!listed.count(name)) problems.push_back(fmt::format("{}: folder '{}' is not in \"sequences\"", (pred_dir / "manifest.json").string(), name));
+  }
+  for (const auto& [name, expected] : sequences) {
+    guard([&, name = name, expected = expected] {
+      const fs::path mesh_dir = ResolveInside(pred_dir, name + "/mesh");
+      RequireDirectory(mesh_dir, "mesh folder");
+      const auto files = ListFiles(mesh_dir, kMeshExtensions);
+      const int count = static_cast<int>(files.size());
+      const int frames = expected >= 0 ? expected : count;
+      if (expected >= 0 && count != expected)
+        problems.push_back(fmt::format("{}: {} mesh files, the dataset has {} frames", mesh_dir.string(), count, expected));
+      for (int t = 0; t < frames; ++t) {
+        guard([&] {
+          auto p = FindPredictionMesh(pred_dir, name, t);
+          if (!p) {
+            problems.push_back(fmt::format("{}: frame {} has no mesh ({})", mesh_dir.string(), t, FrameFileName(t, ".ply")));
+            return;
+          }
+          const Mesh mesh = ReadMesh(*p);
+          if (manifest.appearance == "vertex_colors" && mesh.colors.rows() != mesh.vertices.rows())
+            problems.push_back(p->string() + ": appearance is vertex_colors but the mesh has no vertex colours");
+        });
+      }
+      if (auto cams = FindPredictionFile(pred_dir, name + "/cameras.json")) {
+        const CameraSequence c = ReadCameras(*cams);
+        if (static_cast<int>(c.frames.size()) != frames)
+          problems.push_back(fmt::format("{}: {} cameras for {} frames", cams->string(), c.frames.size(), frames));
+      }
+      for (const char* what : {"joints.npy", "trajectory.npy"}) {
+        if (auto p = FindPredictionFile(pred_dir, name + "/" + what)) {
+          const NpyArray a = ReadNpy(*p);
+          const bool joints = std::string(what) == "joints.npy";
+          if ((joints && (a.ndim() != 3 || a.shape[2] != 3)) || (!joints && (a.ndim() != 2 || a.shape[1] != 3)) ||
+              a.shape[0] != frames)
+            problems.push_back(fmt::format("{}: shape ({}) does not match {} for {} frames", p->string(),
+                                           fmt::join(a.shape, ", "), joints ? "(T, J, 3)" : "(T, 3)", frames));
+        }
+      }
+      if (manifest.appearance == "renders") {
+        for (int t = 0; t < frames; ++t) {
+          auto p = FindPredictionFile(pred_dir, name + "/render/" + FrameFileName(t, ".png"));
+          if (!p) {
+            problems.push_back(fmt::format("{}/render: frame {} has no render (appearance is \"renders\")",
+                                           (pred_dir / name).string(), t));
+            continue;
+          }
+          if (dataset_dir) {
+            const cv::Mat r = ReadImage(*p);
+            const cv::Mat g = ReadImage(*dataset_dir / name / "rgb" / FrameFileName(t, ".png"));
+            if (r.size() != g.size())
+              problems.push_back(fmt::format("{}: {}x{} render for a {}x{} dataset frame", p->string(), r.cols, r.rows,
+                                             g.cols, g.rows));
+          }
+        }
+      }
+    });
+  }
+  return problems;
+}
+
+}  // namespace paw4d::eval

@@ -1,0 +1,59 @@
+#pragma once
+// Reading and validating prediction directories (docs/formats/prediction.md) and the parts of
+// a dataset directory (docs/formats/dataset.md) the evaluator needs.
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/fs.h"
+#include "core/json_io.h"
+
+namespace paw4d::eval {
+
+struct PredictionManifest {
+  fs::path root;            // PRED directory
+  std::string sha256;       // of PRED/manifest.json
+  std::string format_version;
+  std::string method, method_version;
+  std::string mesh_frame;   // "world" | "camera"
+  bool uses_gt_cameras = false;
+  std::string appearance;   // "renders" | "vertex_colors" | "none"
+  bool scale_free = false;
+  std::string vertex_correspondence = "none";  // "none" | "gt"
+  std::string joint_layout;                    // "" | "smal35" | "custom"
+  std::vector<std::pair<int, int>> joint_map;  // (pred index, gt index)
+  std::string trajectory_point = "root_joint";  // "root_joint" | "centroid"
+  Json json;
+};
+
+// Reads and checks PRED/manifest.json (format, major version, keys, allowed values). Throws
+// IoError / FormatError / ValueError naming the file, the key and what to do.
+PredictionManifest ReadPredictionManifest(const fs::path& pred_dir);
+
+struct DatasetSequence {
+  std::string name, species, camera_mode, split;
+  int num_frames = 0;
+  double fps = 0;
+};
+struct DatasetManifest {
+  fs::path root;
+  std::string sha256, format_version;
+  std::vector<DatasetSequence> sequences;
+};
+DatasetManifest ReadDatasetManifest(const fs::path& dataset_dir);
+
+// Per-frame mesh of a predicted sequence: PRED/<seq>/mesh/<frame>.<ext> for the mesh
+// extensions the core reads; std::nullopt when absent. Throws ValueError when the path leaves
+// PRED (symlink, ".."), FormatError when several extensions exist for one frame.
+std::optional<fs::path> FindPredictionMesh(const fs::path& pred_dir, const std::string& sequence, int frame);
+
+// Optional per-sequence file inside PRED (ResolveInside); std::nullopt when absent.
+std::optional<fs::path> FindPredictionFile(const fs::path& pred_dir, const std::string& relative);
+
+// `paw4d-eval check`: every problem found, one line each (empty = valid). With a dataset, also
+// frame counts and image sizes.
+std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::optional<fs::path>& dataset_dir);
+
+}  // namespace paw4d::eval
