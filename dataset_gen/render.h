@@ -1,0 +1,99 @@
+#pragma once
+// paw4d-gen render: turns the jobs of a plan into PAW4D sequences (docs/formats/dataset.md).
+//
+// Per job, C++ computes every piece of geometry: the placed world meshes (mesh/000000.ply, the
+// ground truth), the camera path and cameras.json; then ONE fresh Blender process renders the
+// pixels (blender_scripts/render_job.py: RGB PNG plus a multilayer EXR with Depth and IndexOB),
+// and C++ converts the EXR into mask/000000.png and depth/000000.exr. Work happens in
+// DATASET/<seq>.partial/ (scratch for Blender in DATASET/.work/<seq>/); meta.json is written
+// last and the folder is renamed to DATASET/<seq>/, so a job is finished iff <seq>/meta.json
+// exists and an interrupted job leaves nothing that looks finished. When every job of the plan
+// is finished, DATASET/manifest.json (and a copy of the plan) is written.
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/json_io.h"
+#include "dataset_gen/camera_path.h"
+#include "dataset_gen/plan.h"
+
+namespace paw4d::gen {
+
+inline constexpr const char* kSequenceMetaFormat = "paw4d.sequence";
+inline constexpr const char* kBlenderJobFormat = "paw4d.blender_job";
+inline constexpr const char* kBlenderJobFormatVersion = "1.0.0";
+
+struct RenderOptions {
+  fs::path plan;                 // plan.json
+  fs::path out;                  // DATASET
+  int shard_index = 0, shard_count = 1;  // --jobs I/N: jobs i with i % N == I (plan order)
+  int workers = 1;               // parallel Blender processes
+  int threads = 0;               // Cycles threads per Blender process (0: cores / workers)
+  std::string blender;           // executable; empty: $PAW4D_BLENDER, the build's PAW4D_BLENDER, "blender"
+  fs::path scripts_dir;          // empty: $PAW4D_BLENDER_SCRIPTS, the source tree's blender_scripts/
+  int max_jobs = 0;              // stop after this many rendered jobs (0: no limit)
+  bool finalize_only = false;    // render nothing; write the manifest if every job is finished
+  bool keep_work = false;        // keep DATASET/.work/<seq>/ (Blender inputs, log) for debugging
+  bool transforms_json = false;  // also write a nerfstudio-style transforms.json per sequence
+  fs::path timing_json;          // optional: per-job timings (not part of the dataset)
+  void Check() const;            // throws UsageError
+};
+
+struct JobTiming {
+  std::string name;
+  int frames = 0;
+  double total_s = 0;           // whole job, wall clock
+  double prepare_s = 0;         // C++ before Blender: meshes, cameras, Blender inputs
+  double blender_s = 0;         // the Blender process, wall clock
+  double blender_render_s = 0;  // inside Blender's render calls only (reported by the script)
+  double convert_s = 0;         // C++ after Blender: EXR -> mask/depth, hashes, meta
+  Json ToJson() const;
+};
+
+struct RenderSummary {
+  int jobs_total = 0, jobs_selected = 0, skipped = 0, rendered = 0;
+  std::vector<std::string> failures;  // "job: error"
+  std::vector<JobTiming> timings;
+  bool manifest_written = false;
+  double seconds = 0;
+};
+
+// "I/N" -> (I, N); throws UsageError unless 0 <= I < N.
+std::pair<int, int> ParseShard(const std::string& text);
+// The Blender executable and scripts folder after applying the overrides (see RenderOptions).
+std::string ResolveBlender(const std::string& override_path);
+fs::path ResolveBlenderScripts(const fs::path& override_dir);
+// True when `blender` can be run (`blender --version` exits 0).
+bool BlenderAvailable(const std::string& blender);
+
+// Everything C++ computes for a job before Blender runs.
+struct JobGeometry {
+  std::vector<MatX3d> frames;  // world vertices per frame (metres), rounded to float32
+  MatX3i faces;
+  std::vector<FrameBox> boxes;
+  CameraPath path;
+  MatX3d rest;  // per vertex: frame-0 position minus its bounding-box minimum, / body height
+  MatX3d part;  // per vertex: (extremity in [0,1], frame-0 normal z, height fraction in [0,1])
+  double body_height = 0;
+};
+JobGeometry ComputeJobGeometry(const Plan& plan, const PlanJob& job);
+CameraPathParams CameraParamsForJob(const PlanJob& job);
+
+bool IsJobFinished(const fs::path& out, const std::string& job_name);
+// Renders one job into out/<job.name>/ (see the file comment). Throws on failure, leaving only
+// out/<job.name>.partial/ behind (removed by the next attempt).
+JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, const RenderOptions& options);
+// Writes out/manifest.json and out/plan.json when every job of `plan` is finished; returns false
+// (and writes nothing) otherwise.
+bool WriteDatasetManifest(const Plan& plan, const fs::path& plan_path, const fs::path& out);
+// Renders the selected, unfinished jobs with `workers` parallel Blender processes, with progress
+// and ETA, then writes the manifest if the dataset is complete. Throws an Error naming the failed
+// jobs after finishing the others.
+RenderSummary RenderDataset(const RenderOptions& options);
+
+// Runs argv (argv[0] looked up on PATH) with stdout and stderr to `log_path`; returns the exit
+// code (128 + signal when killed). The child is killed when the calling thread's process dies.
+int RunProcess(const std::vector<std::string>& argv, const fs::path& log_path);
+
+}  // namespace paw4d::gen

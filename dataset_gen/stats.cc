@@ -1,0 +1,145 @@
+#include "dataset_gen/stats.h"
+
+#include <algorithm>
+
+#include "core/errors.h"
+#include "core/fs.h"
+#include "core/version.h"
+
+namespace paw4d::gen {
+namespace {
+
+std::string Capitalise(std::string s) {
+  if (!s.empty()) s[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(s[0])));
+  for (auto& c : s)
+    if (c == '_') c = ' ';
+  return s;
+}
+
+void Add(GroupStats& g, const std::string& animation, const std::string& texture, int frames, double fps) {
+  g.animations.insert(animation);
+  g.textures.insert(texture);
+  ++g.videos;
+  g.frames += frames;
+  g.duration_s += frames / fps;
+}
+
+Json GroupJson(const GroupStats& g) {
+  return Json{{"animations", g.animations.size()},
+              {"textures", g.textures.size()},
+              {"videos", g.videos},
+              {"frames", g.frames},
+              {"duration_s", g.duration_s}};
+}
+
+std::string LatexEscape(std::string s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '_' || c == '&' || c == '%' || c == '#') out += '\\';
+    out += c;
+  }
+  return out;
+}
+
+}  // namespace
+
+Json DatasetStats::ToJson() const {
+  Json j{{"total", GroupJson(total)}, {"texture_variants_total", texture_variants_total}};
+  Json s = Json::object(), m = Json::object(), p = Json::object();
+  for (const auto& name : species) s[name] = GroupJson(per_species.at(name));
+  for (const auto& [k, g] : per_camera_mode) m[k] = GroupJson(g);
+  for (const auto& [k, g] : per_split) p[k] = GroupJson(g);
+  j["per_species"] = s;
+  j["per_camera_mode"] = m;
+  j["per_split"] = p;
+  return j;
+}
+
+DatasetStats ComputeStats(const fs::path& dataset) {
+  Json manifest = ReadManifest(dataset / "manifest.json", "paw4d.dataset", kDatasetFormatVersion);
+  DatasetStats stats;
+  std::set<std::string> species_textures;
+  for (const auto& s : JsonGet<Json>(manifest, "sequences", (dataset / "manifest.json").string())) {
+    std::string name = JsonGet<std::string>(s, "name", "manifest.json");
+    fs::path meta_path = ResolveInside(dataset, name) / "meta.json";
+    Json meta = ReadJson(meta_path);
+    const std::string f = meta_path.string();
+    std::string species = JsonGet<std::string>(meta, "species", f);
+    std::string mode = JsonGet<std::string>(meta, "camera_mode", f);
+    std::string split = JsonGet<std::string>(meta, "split", f);
+    std::string animation = JsonGet<std::string>(JsonGet<Json>(meta, "source", f), "name", f);
+    std::string texture = JsonGet<std::string>(JsonGet<Json>(meta, "texture", f), "name", f);
+    int frames = JsonGet<int>(meta, "num_frames", f);
+    double fps = JsonGet<double>(meta, "fps", f);
+    if (!(fps > 0)) throw FormatError(f, "fps must be positive", "re-render the sequence");
+    Add(stats.per_species[species], animation, texture, frames, fps);
+    Add(stats.per_camera_mode[mode], animation, texture, frames, fps);
+    Add(stats.per_split[split], animation, texture, frames, fps);
+    Add(stats.total, animation, species + "/" + texture, frames, fps);
+    species_textures.insert(species + "/" + texture);
+  }
+  stats.texture_variants_total = static_cast<int>(species_textures.size());
+  for (const char* s : {"dog", "fox", "puma", "bear"})
+    if (stats.per_species.count(s)) stats.species.push_back(s);
+  for (const auto& [name, g] : stats.per_species)
+    if (std::find(stats.species.begin(), stats.species.end(), name) == stats.species.end()) stats.species.push_back(name);
+  return stats;
+}
+
+std::string StatsMarkdown(const DatasetStats& st) {
+  std::string s = "| Asset |";
+  std::string sep = "|---|";
+  for (const auto& name : st.species) {
+    s += " " + Capitalise(name) + " |";
+    sep += "---:|";
+  }
+  s += " Total |\n" + sep + "---:|\n";
+  auto row = [&](const std::string& label, auto value, const std::string& total) {
+    s += "| " + label + " |";
+    for (const auto& name : st.species) s += " " + value(st.per_species.at(name)) + " |";
+    s += " **" + total + "** |\n";
+  };
+  row("Animations", [](const GroupStats& g) { return std::to_string(g.animations.size()); },
+      std::to_string(st.total.animations.size()));
+  row("Textures", [](const GroupStats& g) { return std::to_string(g.textures.size()); },
+      std::to_string(st.texture_variants_total));
+  row("Videos", [](const GroupStats& g) { return std::to_string(g.videos); }, std::to_string(st.total.videos));
+  row("Frames", [](const GroupStats& g) { return std::to_string(g.frames); }, std::to_string(st.total.frames));
+  row("Duration (s)", [](const GroupStats& g) { return fmt::format("{:.1f}", g.duration_s); },
+      fmt::format("{:.1f}", st.total.duration_s));
+  s += "\n| Camera mode | Videos | Frames | Duration (s) |\n|---|---:|---:|---:|\n";
+  for (const auto& [mode, g] : st.per_camera_mode)
+    s += fmt::format("| {} | {} | {} | {:.1f} |\n", mode, g.videos, g.frames, g.duration_s);
+  s += "\n| Split | Videos | Frames |\n|---|---:|---:|\n";
+  for (const auto& [split, g] : st.per_split) s += fmt::format("| {} | {} | {} |\n", split, g.videos, g.frames);
+  return s;
+}
+
+std::string StatsLatex(const DatasetStats& st) {
+  std::string cols(st.species.size() + 1, 'c');
+  std::string s = "\\begin{table}[t]\n\\centering\n\\small\n\\setlength{\\tabcolsep}{6pt}\n\\begin{tabular}{l" + cols +
+                  "}\n\\toprule\n";
+  s += fmt::format("& \\multicolumn{{{}}}{{c}}{{Species}} \\\\\n\\cmidrule(lr){{2-{}}}\nAsset", st.species.size() + 1,
+                   st.species.size() + 2);
+  for (const auto& name : st.species) s += " & " + LatexEscape(Capitalise(name));
+  s += " & Total \\\\\n\\midrule\n";
+  auto row = [&](const std::string& label, auto value, const std::string& total) {
+    s += label;
+    for (const auto& name : st.species) s += " & " + value(st.per_species.at(name));
+    s += " & \\textbf{" + total + "} \\\\\n";
+  };
+  row("Animations", [](const GroupStats& g) { return std::to_string(g.animations.size()); },
+      std::to_string(st.total.animations.size()));
+  row("Textures", [](const GroupStats& g) { return std::to_string(g.textures.size()); },
+      std::to_string(st.texture_variants_total));
+  row("Videos", [](const GroupStats& g) { return std::to_string(g.videos); }, std::to_string(st.total.videos));
+  row("Frames", [](const GroupStats& g) { return std::to_string(g.frames); }, std::to_string(st.total.frames));
+  s += "\\bottomrule\n\\end{tabular}\n";
+  std::string modes;
+  for (const auto& [mode, g] : st.per_camera_mode) modes += fmt::format("{}{} {}", modes.empty() ? "" : ", ", g.videos, mode);
+  s += "\\caption{Statistics of the animal assets of the generated PAW4D dataset: animation sequences, texture "
+       "variants, videos (" + modes + ") and frames.}\n\\label{tab:paw4d_stats}\n\\end{table}\n";
+  return s;
+}
+
+}  // namespace paw4d::gen

@@ -1,0 +1,251 @@
+#include "dataset_gen/validate.h"
+
+#include <algorithm>
+#include <mutex>
+#include <set>
+
+#include <opencv2/core.hpp>
+#include <tbb/parallel_for.h>
+
+#include "core/camera.h"
+#include "core/errors.h"
+#include "core/fs.h"
+#include "core/image.h"
+#include "core/log.h"
+#include "core/mesh.h"
+#include "core/progress.h"
+#include "core/raster.h"
+#include "core/version.h"
+
+namespace paw4d::gen {
+
+void ValidateOptions::Check() const {
+  if (dataset.empty()) throw UsageError("", "the DATASET folder is required", "paw4d-gen validate DATASET");
+  if (!(min_iou >= 0 && min_iou <= 1)) throw UsageError("", "--min-iou must be in [0, 1]", "");
+  if (!(max_depth_rel_error >= 0)) throw UsageError("", "--max-depth-error must be >= 0", "");
+  if (frame_step < 1) throw UsageError("", "--frame-step must be >= 1", "");
+}
+
+Json ValidateReport::ToJson() const {
+  Json bad = Json::array();
+  for (const auto& f : bad_frames)
+    bad.push_back(Json{{"sequence", f.sequence},
+                       {"frame", f.frame},
+                       {"iou", f.iou},
+                       {"depth_median_rel_error", f.depth_median_rel},
+                       {"problem", f.problem}});
+  return Json{{"ok", ok()},
+              {"sequences", sequences},
+              {"frames_checked", frames_checked},
+              {"min_iou", min_iou},
+              {"max_depth_median_rel_error", max_depth_median_rel},
+              {"problems", problems},
+              {"bad_frames", bad}};
+}
+
+std::string ValidateReport::Text(int max_listed) const {
+  std::string s = fmt::format("validate: {} sequences, {} frames checked; worst mask IoU {:.5f}, worst median relative "
+                              "depth error {:.2e}\n",
+                              sequences, frames_checked, min_iou, max_depth_median_rel);
+  for (size_t i = 0; i < problems.size() && static_cast<int>(i) < max_listed; ++i) s += "  problem: " + problems[i] + "\n";
+  if (static_cast<int>(problems.size()) > max_listed) s += fmt::format("  ... {} more problems\n", problems.size() - max_listed);
+  for (size_t i = 0; i < bad_frames.size() && static_cast<int>(i) < max_listed; ++i) {
+    const auto& f = bad_frames[i];
+    s += fmt::format("  bad frame: {} {:06d}: IoU {:.5f}, depth error {:.2e}: {}\n", f.sequence, f.frame, f.iou,
+                     f.depth_median_rel, f.problem);
+  }
+  if (static_cast<int>(bad_frames.size()) > max_listed)
+    s += fmt::format("  ... {} more bad frames\n", bad_frames.size() - max_listed);
+  s += ok() ? "validate: OK\n" : fmt::format("validate: FAILED ({} problems, {} bad frames)\n", problems.size(), bad_frames.size());
+  return s;
+}
+
+FrameCheck CompareFrame(const cv::Mat& blender_mask, const cv::Mat& blender_depth, const cv::Mat& raster_mask,
+                        const cv::Mat& raster_depth) {
+  FrameCheck c;
+  if (blender_mask.size() != raster_mask.size() || blender_depth.size() != raster_mask.size()) {
+    c.problem = fmt::format("size mismatch: mask {}x{}, depth {}x{}, camera {}x{}", blender_mask.cols, blender_mask.rows,
+                            blender_depth.cols, blender_depth.rows, raster_mask.cols, raster_mask.rows);
+    return c;
+  }
+  int inter = 0, uni = 0;
+  std::vector<double> rel;
+  for (int v = 0; v < raster_mask.rows; ++v)
+    for (int u = 0; u < raster_mask.cols; ++u) {
+      bool b = blender_mask.at<uint8_t>(v, u) > 0, r = raster_mask.at<uint8_t>(v, u) > 0;
+      c.mask_pixels += b;
+      inter += b && r;
+      uni += b || r;
+      if (b && r) {
+        double zb = blender_depth.at<float>(v, u), zr = raster_depth.at<float>(v, u);
+        if (zr > 0) rel.push_back(std::abs(zb - zr) / zr);
+      }
+    }
+  c.iou = uni > 0 ? static_cast<double>(inter) / uni : 0.0;
+  if (c.mask_pixels == 0) c.problem = "Blender mask is empty";
+  if (rel.empty()) {
+    c.depth_median_rel = 1.0;
+    if (c.problem.empty()) c.problem = "masks do not overlap";
+  } else {
+    auto mid = rel.begin() + static_cast<long>(rel.size() / 2);
+    std::nth_element(rel.begin(), mid, rel.end());
+    c.depth_median_rel = *mid;
+  }
+  return c;
+}
+
+namespace {
+
+int CountFiles(const fs::path& dir, const std::string& ext) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return 0;
+  return static_cast<int>(ListFiles(dir, {ext}).size());
+}
+
+}  // namespace
+
+ValidateReport ValidateDataset(const ValidateOptions& options) {
+  options.Check();
+  RequireDirectory(options.dataset, "dataset");
+  const fs::path manifest_path = options.dataset / "manifest.json";
+  if (!fs::exists(manifest_path))
+    throw IoError(manifest_path.string(), "missing",
+                  "the dataset is not complete: finish paw4d-gen render (finished jobs are skipped on rerun)");
+  Json manifest = ReadManifest(manifest_path, "paw4d.dataset", kDatasetFormatVersion);
+  ValidateReport report;
+  std::mutex mutex;
+  auto problem = [&](std::string p) {
+    std::lock_guard lock(mutex);
+    report.problems.push_back(std::move(p));
+  };
+
+  Json files = manifest.value("files", Json::object());
+  Json sequences = manifest.value("sequences", Json::array());
+  if (sequences.empty()) problem("manifest.json lists no sequences");
+  if (manifest.contains("num_sequences") && manifest["num_sequences"].get<size_t>() != sequences.size())
+    problem(fmt::format("manifest num_sequences {} but {} sequences listed", manifest["num_sequences"].get<size_t>(),
+                        sequences.size()));
+  for (auto it = files.begin(); it != files.end(); ++it) {
+    fs::path p;
+    try {
+      p = ResolveInside(options.dataset, it.key());
+    } catch (const Error& e) {
+      problem("manifest file entry " + it.key() + ": " + e.problem());
+      continue;
+    }
+    if (!fs::exists(p))
+      problem("missing file " + it.key() + " (listed in manifest.json)");
+    else if (options.check_hashes && Sha256File(p) != it.value().get<std::string>())
+      problem("SHA-256 mismatch: " + it.key());
+  }
+  std::set<std::string> wanted(options.sequences.begin(), options.sequences.end());
+  std::vector<Json> selected;
+  for (const auto& s : sequences)
+    if (wanted.empty() || wanted.count(s.value("name", std::string()))) selected.push_back(s);
+  for (const auto& w : wanted) {
+    bool found = std::any_of(selected.begin(), selected.end(), [&](const Json& s) { return s.value("name", "") == w; });
+    if (!found) problem("sequence " + w + " is not in manifest.json");
+  }
+
+  size_t total_frames = 0;
+  for (const auto& s : selected) total_frames += s.value("num_frames", 0);
+  Progress progress("validate", total_frames, "frame");
+  for (const auto& s : selected) {
+    const std::string name = s.value("name", std::string());
+    const int n = s.value("num_frames", 0);
+    ++report.sequences;
+    fs::path dir;
+    try {
+      dir = ResolveInside(options.dataset, name);
+    } catch (const Error& e) {
+      problem("sequence name " + name + ": " + e.problem());
+      continue;
+    }
+    fs::path meta_path = dir / "meta.json";
+    if (!fs::exists(meta_path)) {
+      problem(name + ": meta.json missing (unfinished job)");
+      progress.Advance(n);
+      continue;
+    }
+    Json meta;
+    try {
+      meta = ReadJson(meta_path);
+      if (JsonGet<int>(meta, "num_frames", meta_path.string()) != n)
+        problem(name + ": meta.json num_frames differs from manifest.json");
+      Json mfiles = JsonGet<Json>(meta, "files", meta_path.string());
+      for (auto it = mfiles.begin(); it != mfiles.end(); ++it) {
+        fs::path p = ResolveInside(dir, it.key());
+        if (!fs::exists(p))
+          problem(name + ": missing file " + it.key());
+        else if (options.check_hashes && Sha256File(p) != it.value().get<std::string>())
+          problem(name + ": SHA-256 mismatch: " + it.key());
+      }
+    } catch (const Error& e) {
+      problem(name + ": " + e.OneLine());
+      progress.Advance(n);
+      continue;
+    }
+    for (const auto& [sub, ext] : std::vector<std::pair<std::string, std::string>>{
+             {"rgb", ".png"}, {"mask", ".png"}, {"depth", ".exr"}, {"mesh", ".ply"}}) {
+      int count = CountFiles(dir / sub, ext);
+      if (count != n) problem(fmt::format("{}: {}/ holds {} {} files, expected {}", name, sub, count, ext, n));
+    }
+    CameraSequence cameras;
+    try {
+      cameras = ReadCameras(dir / "cameras.json");
+    } catch (const Error& e) {
+      problem(name + ": " + e.OneLine());
+      progress.Advance(n);
+      continue;
+    }
+    if (static_cast<int>(cameras.frames.size()) != n) {
+      problem(fmt::format("{}: cameras.json has {} cameras for {} frames", name, cameras.frames.size(), n));
+      progress.Advance(n);
+      continue;
+    }
+    std::vector<FrameCheck> checks(n);
+    tbb::parallel_for(0, n, [&](int f) {
+      FrameCheck& c = checks[f];
+      c.sequence = name;
+      c.frame = f;
+      if (f % options.frame_step != 0) return;
+      try {
+        const Camera& cam = cameras.frames[f];
+        Mesh mesh = ReadMesh(dir / "mesh" / FrameFileName(f, ".ply"));
+        cv::Mat mask = ReadMask(dir / "mask" / FrameFileName(f, ".png"));
+        cv::Mat depth = ReadExr(dir / "depth" / FrameFileName(f, ".exr"));
+        cv::Mat rgb = ReadImage(dir / "rgb" / FrameFileName(f, ".png"));
+        RasterOptions ro;
+        ro.num_threads = 1;
+        RasterResult r = Rasterize(cam, mesh.vertices, mesh.faces, ro);
+        FrameCheck cmp = CompareFrame(mask, depth, r.Mask(), r.depth);
+        c.iou = cmp.iou;
+        c.depth_median_rel = cmp.depth_median_rel;
+        c.mask_pixels = cmp.mask_pixels;
+        c.problem = cmp.problem;
+        if (rgb.cols != cam.intrinsics.width || rgb.rows != cam.intrinsics.height)
+          c.problem = fmt::format("rgb is {}x{}, camera {}x{}", rgb.cols, rgb.rows, cam.intrinsics.width,
+                                  cam.intrinsics.height);
+        if (c.problem.empty() && c.iou < options.min_iou)
+          c.problem = fmt::format("mask IoU {:.5f} < {}", c.iou, options.min_iou);
+        if (c.problem.empty() && c.depth_median_rel > options.max_depth_rel_error)
+          c.problem = fmt::format("median relative depth error {:.2e} > {:.0e}", c.depth_median_rel,
+                                  options.max_depth_rel_error);
+      } catch (const Error& e) {
+        c.problem = e.OneLine();
+      }
+      progress.Advance();
+    });
+    for (const auto& c : checks) {
+      if (c.frame % options.frame_step != 0) continue;
+      ++report.frames_checked;
+      report.min_iou = std::min(report.min_iou, c.iou);
+      report.max_depth_median_rel = std::max(report.max_depth_median_rel, c.depth_median_rel);
+      if (!c.problem.empty()) report.bad_frames.push_back(c);
+    }
+  }
+  progress.Finish();
+  return report;
+}
+
+}  // namespace paw4d::gen
