@@ -235,8 +235,7 @@ Posed PoseAt(const ClipSetup& s, double t, double lower, double* required_lower)
   for (int j = 1; j < kAnimalNumJoints; ++j)
     if (!is_leg(j)) forward(j);
 
-  // Required lowering so that every stance foot is reachable.
-  double need = 0;
+  // Wanted wrist / hock positions from the feet.
   std::array<Mat3d, 4> lower_rot;
   std::array<Vec3d, 4> wrist_target;
   for (int leg = 0; leg < 4; ++leg) {
@@ -247,9 +246,27 @@ Posed PoseAt(const ClipSetup& s, double t, double lower, double* required_lower)
     lower_rot[leg] = Rz(foot.yaw) * Ry(fold);
     const Vec3d c_rest = (J.row(c[3]) - J.row(c[2])).transpose();
     wrist_target[leg] = foot.position - lower_rot[leg] * c_rest;
-    if (!foot.stance) continue;
+  }
+  // Top of each leg. The scapula is not fixed to the ribcage: the front leg's top joint slides
+  // forward / back with the leg (up to 0.1 H), which gives the front legs their stride.
+  const Vec3d forward_dir = Rz(yaw) * Vec3d::UnitX();
+  auto leg_top = [&](int leg) {
+    const int* c = kAnimalLegChains[leg];
     const int p = parents[c[0]];
-    const Vec3d p1 = out.t[p] + out.R[p] * (J.row(c[0]) - J.row(p)).transpose();
+    Vec3d p1 = out.t[p] + out.R[p] * (J.row(c[0]) - J.row(p)).transpose();
+    if (leg < 2) {
+      const double dx = (wrist_target[leg] - p1).dot(forward_dir) - (J(c[2], 0) - J(c[0], 0));
+      p1 += std::clamp(0.5 * dx, -0.1 * H, 0.1 * H) * forward_dir;
+    }
+    return p1;
+  };
+  // Required lowering so that every stance foot is reachable.
+  double need = 0;
+  for (int leg = 0; leg < 4; ++leg) {
+    const int* c = kAnimalLegChains[leg];
+    const FootState& foot = out.feet[leg];
+    if (!foot.stance) continue;
+    const Vec3d p1 = leg_top(leg);
     const double reach = 0.97 * ((J.row(c[1]) - J.row(c[0])).norm() + (J.row(c[2]) - J.row(c[1])).norm());
     const Vec3d d = wrist_target[leg] - p1;
     const double dxy2 = d.x() * d.x() + d.y() * d.y();
@@ -260,7 +277,7 @@ Posed PoseAt(const ClipSetup& s, double t, double lower, double* required_lower)
   for (int leg = 0; leg < 4; ++leg) {
     const int* c = kAnimalLegChains[leg];
     const int p = parents[c[0]];
-    const Vec3d p1 = out.t[p] + out.R[p] * (J.row(c[0]) - J.row(p)).transpose();
+    const Vec3d p1 = leg_top(leg);
     const Vec3d a_rest = (J.row(c[1]) - J.row(c[0])).transpose();
     const Vec3d b_rest = (J.row(c[2]) - J.row(c[1])).transpose();
     Mat3d w1, w2;

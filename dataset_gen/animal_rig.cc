@@ -81,10 +81,10 @@ SpeciesParams ParamsFor(Species species) {
       p.H = 0.60; p.length = 0.95; p.tail = 0.33;
       p.hip_z = 0.78; p.shoulder_z = 0.84; p.rump = 0.14;
       p.pelvis_rz = 0.15; p.pelvis_ry = 0.14; p.pelvis_dz = 0.02;
-      p.belly_rz = 0.16; p.belly_ry = 0.14; p.belly_dz = -0.03;
-      p.chest_rz = 0.22; p.chest_ry = 0.16; p.chest_dz = -0.06;
+      p.belly_rz = 0.18; p.belly_ry = 0.14; p.belly_dz = -0.05;
+      p.chest_rz = 0.25; p.chest_ry = 0.15; p.chest_dz = -0.09;
       p.torso_rx = 0.18; p.hump = 0;
-      p.f1 = {0.0, 0.10, 0.84}; p.f2 = {-0.20, 0.12, 0.46}; p.f3 = {-0.06, 0.11, 0.13}; p.f4x = 0.03;
+      p.f1 = {0.0, 0.10, 0.84}; p.f2 = {-0.17, 0.12, 0.46}; p.f3 = {-0.12, 0.11, 0.13}; p.f4x = 0.03;
       p.fr1 = 0.09; p.fr2 = 0.055; p.fr3 = 0.04; p.fr4 = 0.036;
       p.h1 = {0.0, 0.10, 0.78}; p.h2 = {0.14, 0.12, 0.48}; p.h3 = {-0.08, 0.11, 0.22}; p.h4x = 0.04;
       p.hr1 = 0.12; p.hr2 = 0.06; p.hr3 = 0.04; p.hr4 = 0.036;
@@ -95,8 +95,8 @@ SpeciesParams ParamsFor(Species species) {
       p.ear_len = 0.15; p.ear_w = 0.06; p.ear_t = 0.035; p.ear_pointed = true; p.ear_back = 12; p.ear_out = 22;
       p.mane = false;
       p.tail_kind = TailKind::kTaper; p.tail_z = 0.90; p.tail_r0 = 0.055; p.tail_r1 = 0.03; p.tail_rmax = 0.06;
-      p.tail_angle0 = -10;
-      { const double c[7] = {-12, -12, -10, -8, -5, -3, 0}; std::copy(c, c + 7, p.tail_curve); }  // curls up
+      p.tail_angle0 = 25;
+      { const double c[7] = {-6, -6, -6, -6, -6, -6, -6}; std::copy(c, c + 7, p.tail_curve); }  // sabre
       p.body = {0.22, 0.22, 0.25}; p.light = {0.80, 0.80, 0.80}; p.dark = {0.02, 0.02, 0.02}; p.accent = p.light;
       p.light_chest = true; p.light_belly = true; p.dark_socks = false; p.light_face = true;
       break;
@@ -107,7 +107,7 @@ SpeciesParams ParamsFor(Species species) {
       p.belly_rz = 0.14; p.belly_ry = 0.10; p.belly_dz = -0.02;
       p.chest_rz = 0.20; p.chest_ry = 0.12; p.chest_dz = -0.02;
       p.torso_rx = 0.18; p.hump = 0;
-      p.f1 = {0.0, 0.08, 0.82}; p.f2 = {-0.20, 0.10, 0.45}; p.f3 = {-0.06, 0.09, 0.12}; p.f4x = 0.03;
+      p.f1 = {0.0, 0.08, 0.82}; p.f2 = {-0.17, 0.10, 0.45}; p.f3 = {-0.12, 0.09, 0.12}; p.f4x = 0.03;
       p.fr1 = 0.075; p.fr2 = 0.045; p.fr3 = 0.032; p.fr4 = 0.03;
       p.h1 = {0.0, 0.08, 0.78}; p.h2 = {0.14, 0.10, 0.48}; p.h3 = {-0.08, 0.09, 0.21}; p.h4x = 0.04;
       p.hr1 = 0.10; p.hr2 = 0.05; p.hr3 = 0.034; p.hr4 = 0.03;
@@ -118,8 +118,8 @@ SpeciesParams ParamsFor(Species species) {
       p.ear_len = 0.21; p.ear_w = 0.075; p.ear_t = 0.045; p.ear_pointed = true; p.ear_back = 10; p.ear_out = 25;
       p.mane = false;
       p.tail_kind = TailKind::kBushy; p.tail_z = 0.86; p.tail_r0 = 0.06; p.tail_r1 = 0.05; p.tail_rmax = 0.15;
-      p.tail_angle0 = 30;
-      { const double c[7] = {4, 2, 0, -3, -5, -6, -6}; std::copy(c, c + 7, p.tail_curve); }
+      p.tail_angle0 = 22;
+      { const double c[7] = {2, 0, -2, -4, -5, -6, -6}; std::copy(c, c + 7, p.tail_curve); }
       p.body = {0.60, 0.20, 0.04}; p.light = {0.90, 0.88, 0.84}; p.dark = {0.04, 0.03, 0.03}; p.accent = p.dark;
       p.light_chest = true; p.light_belly = true; p.dark_socks = true; p.light_face = false;
       break;
@@ -130,7 +130,7 @@ SpeciesParams ParamsFor(Species species) {
       p.belly_rz = 0.17; p.belly_ry = 0.14; p.belly_dz = -0.06;
       p.chest_rz = 0.21; p.chest_ry = 0.14; p.chest_dz = -0.01;
       p.torso_rx = 0.20; p.hump = 0;
-      p.f1 = {0.0, 0.10, 0.80}; p.f2 = {-0.19, 0.12, 0.44}; p.f3 = {-0.05, 0.11, 0.13}; p.f4x = 0.035;
+      p.f1 = {0.0, 0.10, 0.80}; p.f2 = {-0.16, 0.12, 0.44}; p.f3 = {-0.10, 0.11, 0.13}; p.f4x = 0.035;
       p.fr1 = 0.10; p.fr2 = 0.065; p.fr3 = 0.05; p.fr4 = 0.046;
       p.h1 = {0.0, 0.10, 0.80}; p.h2 = {0.15, 0.12, 0.48}; p.h3 = {-0.09, 0.11, 0.22}; p.h4x = 0.045;
       p.hr1 = 0.13; p.hr2 = 0.07; p.hr3 = 0.05; p.hr4 = 0.046;
@@ -141,8 +141,8 @@ SpeciesParams ParamsFor(Species species) {
       p.ear_len = 0.08; p.ear_w = 0.05; p.ear_t = 0.03; p.ear_pointed = false; p.ear_back = 15; p.ear_out = 30;
       p.mane = false;
       p.tail_kind = TailKind::kTaper; p.tail_z = 0.86; p.tail_r0 = 0.065; p.tail_r1 = 0.05; p.tail_rmax = 0.065;
-      p.tail_angle0 = 55;
-      { const double c[7] = {8, 8, 2, -10, -18, -24, -26}; std::copy(c, c + 7, p.tail_curve); }  // J curve
+      p.tail_angle0 = 30;
+      { const double c[7] = {6, 6, 0, -8, -14, -18, -18}; std::copy(c, c + 7, p.tail_curve); }  // J curve
       p.body = {0.52, 0.34, 0.18}; p.light = {0.85, 0.76, 0.62}; p.dark = {0.08, 0.06, 0.05}; p.accent = p.body;
       p.light_chest = true; p.light_belly = true; p.dark_socks = false; p.light_face = true;
       break;
@@ -153,7 +153,7 @@ SpeciesParams ParamsFor(Species species) {
       p.belly_rz = 0.27; p.belly_ry = 0.27; p.belly_dz = -0.03;
       p.chest_rz = 0.28; p.chest_ry = 0.25; p.chest_dz = -0.02;
       p.torso_rx = 0.26; p.hump = 0.10;
-      p.f1 = {0.0, 0.16, 0.70}; p.f2 = {-0.17, 0.19, 0.36}; p.f3 = {-0.02, 0.18, 0.10}; p.f4x = 0.05;
+      p.f1 = {0.0, 0.16, 0.70}; p.f2 = {-0.15, 0.19, 0.36}; p.f3 = {-0.06, 0.18, 0.10}; p.f4x = 0.05;
       p.fr1 = 0.15; p.fr2 = 0.11; p.fr3 = 0.09; p.fr4 = 0.085;
       p.h1 = {0.0, 0.16, 0.66}; p.h2 = {0.12, 0.18, 0.38}; p.h3 = {-0.08, 0.17, 0.12}; p.h4x = 0.10;
       p.hr1 = 0.17; p.hr2 = 0.12; p.hr3 = 0.09; p.hr4 = 0.085;
@@ -170,20 +170,20 @@ SpeciesParams ParamsFor(Species species) {
       p.light_chest = false; p.light_belly = false; p.dark_socks = true; p.light_face = true;
       break;
     case Species::kHorse:
-      p.H = 1.60; p.length = 2.20; p.tail = 0.60;
+      p.H = 1.60; p.length = 2.30; p.tail = 0.60;
       p.hip_z = 0.86; p.shoulder_z = 0.88; p.rump = 0.10;
-      p.pelvis_rz = 0.15; p.pelvis_ry = 0.15; p.pelvis_dz = 0.02;
-      p.belly_rz = 0.20; p.belly_ry = 0.16; p.belly_dz = -0.07;
-      p.chest_rz = 0.22; p.chest_ry = 0.13; p.chest_dz = -0.10;
+      p.pelvis_rz = 0.17; p.pelvis_ry = 0.17; p.pelvis_dz = 0.0;
+      p.belly_rz = 0.21; p.belly_ry = 0.19; p.belly_dz = -0.08;
+      p.chest_rz = 0.24; p.chest_ry = 0.15; p.chest_dz = -0.12;
       p.torso_rx = 0.17; p.hump = 0;
-      p.f1 = {0.0, 0.09, 0.88}; p.f2 = {-0.18, 0.10, 0.56}; p.f3 = {-0.07, 0.08, 0.30}; p.f4x = 0.03;
-      p.fr1 = 0.08; p.fr2 = 0.05; p.fr3 = 0.033; p.fr4 = 0.026;
+      p.f1 = {0.0, 0.09, 0.88}; p.f2 = {-0.15, 0.10, 0.56}; p.f3 = {-0.12, 0.09, 0.30}; p.f4x = 0.03;
+      p.fr1 = 0.09; p.fr2 = 0.055; p.fr3 = 0.038; p.fr4 = 0.03;
       p.h1 = {0.0, 0.09, 0.86}; p.h2 = {0.12, 0.11, 0.60}; p.h3 = {-0.10, 0.09, 0.34}; p.h4x = 0.04;
-      p.hr1 = 0.11; p.hr2 = 0.055; p.hr3 = 0.034; p.hr4 = 0.026;
-      p.hooves = true; p.paw_rx = 0.028; p.paw_ry = 0.036; p.paw_rz = 0.05; p.hind_paw_rx = 0.028;
-      p.neck_dx = 0.07; p.neck_z = 0.86; p.neck_len = 0.40; p.neck_angle = 52; p.neck_r0 = 0.14; p.neck_r1 = 0.065;
-      p.skull_rx = 0.08; p.skull_ry = 0.06; p.skull_rz = 0.07; p.head_pitch = 58;
-      p.snout_len = 0.30; p.snout_r0 = 0.062; p.snout_r1 = 0.045; p.jaw_r = 0.05;
+      p.hr1 = 0.12; p.hr2 = 0.06; p.hr3 = 0.038; p.hr4 = 0.03;
+      p.hooves = true; p.paw_rx = 0.032; p.paw_ry = 0.04; p.paw_rz = 0.05; p.hind_paw_rx = 0.028;
+      p.neck_dx = 0.07; p.neck_z = 0.86; p.neck_len = 0.42; p.neck_angle = 55; p.neck_r0 = 0.15; p.neck_r1 = 0.065;
+      p.skull_rx = 0.09; p.skull_ry = 0.06; p.skull_rz = 0.07; p.head_pitch = 50;
+      p.snout_len = 0.27; p.snout_r0 = 0.068; p.snout_r1 = 0.05; p.jaw_r = 0.06;
       p.ear_len = 0.085; p.ear_w = 0.028; p.ear_t = 0.02; p.ear_pointed = true; p.ear_back = 5; p.ear_out = 15;
       p.mane = true;
       p.tail_kind = TailKind::kHair; p.tail_z = 0.97; p.tail_r0 = 0.04; p.tail_r1 = 0.06; p.tail_rmax = 0.07;
@@ -360,8 +360,8 @@ Built Assemble(const SpeciesParams& p, double H, double torso, double tail_len_m
   // Rump behind the hip, brisket in front of the chest.
   prims.push_back(Ellipsoid(Vec3d(-0.06, 0, p.hip_z + p.pelvis_dz + 0.01), Vec3d(0.12, p.pelvis_ry * 0.9, p.pelvis_rz * 0.9), 0,
                             body_c, kt));
-  const Vec3d brisket = Vec3d(torso + 0.10, 0, p.shoulder_z + p.chest_dz - 0.05);
-  prims.push_back(Ellipsoid(brisket, Vec3d(0.10, p.chest_ry * 0.8, p.chest_rz * 0.75), 6, p.light_chest ? light_c : body_c, kt));
+  const Vec3d brisket = Vec3d(torso + 0.07, 0, p.shoulder_z + p.chest_dz - 0.02);
+  prims.push_back(Ellipsoid(brisket, Vec3d(0.09, p.chest_ry * 0.7, p.chest_rz * 0.6), 6, p.light_chest ? light_c : body_c, kt));
   if (p.hump > 0) {
     const Vec3d top = Vec3d(torso - 0.06, 0, p.shoulder_z + p.chest_dz + p.chest_rz + p.hump - 0.14);
     prims.push_back(Ellipsoid(top, Vec3d(0.24, p.chest_ry * 0.7, 0.14), 6, body_c, kt));
@@ -435,10 +435,10 @@ Built Assemble(const SpeciesParams& p, double H, double torso, double tail_len_m
   const Vec3d head = neck + p.neck_len * Vec3d(std::cos(na), 0, std::sin(na));
   J.row(15) = neck.transpose();
   J.row(16) = head.transpose();
-  prims.push_back(Cone(neck + Vec3d(-0.08, 0, -0.04), head + Vec3d(-0.02, 0, -0.01), p.neck_r0, p.neck_r1, 15, body_c, kt));
+  prims.push_back(Cone(neck + Vec3d(-0.06, 0, -0.06), head + Vec3d(-0.02, 0, -0.01), p.neck_r0, p.neck_r1, 15, body_c, kt));
   // Throat / underside of the neck.
-  prims.push_back(Ellipsoid(0.5 * (neck + head) + Vec3d(0.01, 0, -0.4 * p.neck_r0),
-                            Vec3d(p.neck_len * 0.45, p.neck_r1 * 0.9, p.neck_r0 * 0.6), 15,
+  prims.push_back(Ellipsoid(0.5 * (neck + head) + Vec3d(0.01, 0, -0.35 * p.neck_r0),
+                            Vec3d(p.neck_len * 0.4, p.neck_r1 * 0.8, p.neck_r0 * 0.45), 15,
                             p.light_chest ? light_c : body_c, 0.05, FrameAlong(head - neck, Vec3d::UnitY())));
   const double hp = Deg(p.head_pitch);
   const Vec3d snout_dir(std::cos(hp), 0, -std::sin(hp));
@@ -487,11 +487,9 @@ Built Assemble(const SpeciesParams& p, double H, double torso, double tail_len_m
   // Mane: a laterally thin ridge along the top of the neck, plus a forelock.
   if (p.mane) {
     const Vec3d neck_up = Vec3d(-std::sin(na), 0, std::cos(na));
-    const Vec3d m0 = neck + Vec3d(-0.10, 0, 0) + 0.75 * p.neck_r0 * neck_up + Vec3d(0, 0, 0.05);
-    const Vec3d m1 = head - 0.35 * p.skull_rx * snout_dir + 0.85 * p.skull_rz * up_dir;
-    prims.push_back(Cone(m0, m1, 0.075, 0.05, 15, dark_c, 0.02, Vec3d(1, 0.35, 1), Vec3d::UnitY()));
-    prims.push_back(Cone(m0 + Vec3d(-0.05, 0, -0.04), m0 + Vec3d(-0.18, 0, -0.07), 0.05, 0.03, 6, dark_c, 0.02,
-                         Vec3d(1, 0.4, 1), Vec3d::UnitY()));
+    const Vec3d m0 = neck + Vec3d(0.03, 0, -0.04) + 0.9 * p.neck_r0 * neck_up;
+    const Vec3d m1 = head + Vec3d(-0.03, 0, 0) + 1.05 * p.neck_r1 * neck_up;
+    prims.push_back(Cone(m0, m1, 0.06, 0.045, 15, dark_c, 0.015, Vec3d(1, 0.32, 1), Vec3d::UnitY()));
   }
 
   // Tail: 7 joints along a curve, then the tip.
@@ -663,10 +661,37 @@ double RoundConeDistance(const Vec3d& p, const Vec3d& a, const Vec3d& b, double 
   return (std::sqrt(x2 * a2 * il2) + y * rr) * il2 - ra;
 }
 
-void SurfaceNets(const std::vector<float>& values, int nx, int ny, int nz, const Vec3d& origin, double spacing,
+void SurfaceNets(const std::vector<float>& input, int nx, int ny, int nz, const Vec3d& origin, double spacing,
                  MatX3d* vertices, MatX3i* faces) {
-  PAW4D_CHECK(values.size() == static_cast<size_t>(nx) * ny * nz, "grid size mismatch");
-  auto at = [&](int i, int j, int k) { return values[i + static_cast<size_t>(nx) * (j + static_cast<size_t>(ny) * k)]; };
+  PAW4D_CHECK(input.size() == static_cast<size_t>(nx) * ny * nz, "grid size mismatch");
+  // Naive surface nets is non-manifold exactly where a grid face is ambiguous (its corners
+  // alternate in sign): four quads then share one edge. Resolve each such face by flipping the
+  // sign of its corner closest to the level set (the surface moves by less than a cell there),
+  // repeating until no ambiguous face is left.
+  std::vector<float> values = input;
+  auto index = [&](int i, int j, int k) { return i + static_cast<size_t>(nx) * (j + static_cast<size_t>(ny) * k); };
+  for (int pass = 0; pass < 20; ++pass) {
+    int flips = 0;
+    for (int axis = 0; axis < 3; ++axis)
+      for (int k = 0; k + (axis == 2 ? 0 : 1) < nz; ++k)
+        for (int j = 0; j + (axis == 1 ? 0 : 1) < ny; ++j)
+          for (int i = 0; i + (axis == 0 ? 0 : 1) < nx; ++i) {
+            // The face normal to `axis` with minimum corner (i, j, k), corners in cyclic order.
+            size_t c[4];
+            if (axis == 0) c[0] = index(i, j, k), c[1] = index(i, j + 1, k), c[2] = index(i, j + 1, k + 1), c[3] = index(i, j, k + 1);
+            else if (axis == 1) c[0] = index(i, j, k), c[1] = index(i + 1, j, k), c[2] = index(i + 1, j, k + 1), c[3] = index(i, j, k + 1);
+            else c[0] = index(i, j, k), c[1] = index(i + 1, j, k), c[2] = index(i + 1, j + 1, k), c[3] = index(i, j + 1, k);
+            const bool s0 = values[c[0]] < 0, s1 = values[c[1]] < 0, s2 = values[c[2]] < 0, s3 = values[c[3]] < 0;
+            if (!(s0 == s2 && s1 == s3 && s0 != s1)) continue;
+            size_t best = c[0];
+            for (size_t q : c)
+              if (std::abs(values[q]) < std::abs(values[best])) best = q;
+            values[best] = values[best] < 0 ? 1e-7f : -1e-7f;
+            ++flips;
+          }
+    if (flips == 0) break;
+  }
+  auto at = [&](int i, int j, int k) { return values[index(i, j, k)]; };
   const int cx = nx - 1, cy = ny - 1, cz = nz - 1;
   std::vector<int> cell_vertex(static_cast<size_t>(std::max(cx, 0)) * std::max(cy, 0) * std::max(cz, 0), -1);
   std::vector<Vec3d> verts;
@@ -745,9 +770,10 @@ Animal BuildAnimal(Species species, uint64_t seed, int identity_index, const Ani
   animal.seed = seed;
   animal.object_id = MakeObjectId(species, seed, identity_index);
   // Sizes: the typical adult, ±6 % per identity, kept inside the species range.
-  const double H = std::clamp(p.H * (1 + 0.06 * rng.Symmetric()), range.shoulder_min, range.shoulder_max);
-  const double length = std::clamp(p.length * (1 + 0.06 * rng.Symmetric()), range.length_min, range.length_max);
-  const double tail = std::clamp(p.tail * (1 + 0.08 * rng.Symmetric()), range.tail_min, range.tail_max);
+  // The blended surface sits up to ~4 % above the skeleton's nominal withers: keep a margin.
+  const double H = std::clamp(p.H * (1 + 0.06 * rng.Symmetric()), range.shoulder_min * 1.02, range.shoulder_max / 1.05);
+  const double length = std::clamp(p.length * (1 + 0.06 * rng.Symmetric()), range.length_min * 1.02, range.length_max / 1.02);
+  const double tail = std::clamp(p.tail * (1 + 0.08 * rng.Symmetric()), range.tail_min * 1.02, range.tail_max / 1.02);
   // Torso length such that nose tip − tail base = length (the head and rump scale with H).
   double torso = 0.8;
   const Rng color_rng = rng;
@@ -885,7 +911,7 @@ AnimalMeasurements MeasureAnimal(const Animal& animal) {
   m.min_z = animal.rest_vertices.col(2).minCoeff();
   for (int v = 0; v < animal.num_vertices(); ++v) {
     const int j = animal.skin_joints(v, 0);
-    const bool torso = j <= 6 || (j >= 7 && j <= 14);
+    const bool torso = j <= 15;  // spine, front legs, neck (not the head, mane or tail)
     if (torso && std::abs(animal.rest_vertices(v, 0) - withers_x) < 0.03)
       m.withers_height = std::max(m.withers_height, animal.rest_vertices(v, 2));
   }
