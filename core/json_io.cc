@@ -36,7 +36,7 @@ SemVer ParseSemVer(std::string_view text, const std::string& file) {
     bool separator_ok = (i < 2) ? (next < end && *next == '.') : (next == end);
     if (ec != std::errc() || !separator_ok || *parts[i] < 0)
       throw FormatError(file, fmt::format("format_version '{}' is not MAJOR.MINOR.PATCH", text));
-    p = next + 1;
+    if (i < 2) p = next + 1;  // never form a pointer past the end
   }
   return v;
 }
