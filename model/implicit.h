@@ -47,7 +47,7 @@ double SmoothMin(double a, double b, double k);
 
 class ImplicitShape {
  public:
-  void Add(const SdfPrimitive& primitive) { primitives_.push_back(primitive); }
+  void Add(const SdfPrimitive& primitive);
   const std::vector<SdfPrimitive>& primitives() const { return primitives_; }
   // Smooth union in insertion order.
   double Eval(const Vec3d& p) const;
@@ -60,6 +60,7 @@ class ImplicitShape {
 
  private:
   std::vector<SdfPrimitive> primitives_;
+  std::vector<Eigen::Vector4d> spheres_;  // bounding sphere (centre, radius) per primitive
 };
 
 // Marching tetrahedra (Kuhn 6-tet split of each cell) of {f < 0} on the grid with spacing
@@ -70,9 +71,10 @@ Mesh PolygonizeImplicit(const std::function<double(const Vec3d&)>& f, const Vec3
                         double cell);
 
 // Quadric-error edge collapse down to `target_vertices` (or until no collapse is allowed).
-// Collapses that would break the link condition, flip or squash a face are refused, so a closed
-// 2-manifold stays one. Unused vertices are removed; vertex order follows the input order.
-Mesh DecimateMesh(const Mesh& mesh, int target_vertices);
+// Collapses that would break the link condition, flip or squash a face, or make an edge longer
+// than `max_edge_length`, are refused, so a closed 2-manifold stays one. Unused vertices are
+// removed; vertex order follows the input order.
+Mesh DecimateMesh(const Mesh& mesh, int target_vertices, double max_edge_length = 1e30);
 
 // Tangential Laplacian relaxation (step `lambda`) followed by Newton projection onto f = 0,
 // `iterations` times: evens out triangles and puts vertices back on the surface.

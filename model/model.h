@@ -155,5 +155,8 @@ inline constexpr const char* kQuadrupedShapeNames[] = {
     "body_length", "leg_length", "girth", "neck_length", "head_size",
     "snout_length", "ear_size", "tail_length", "overall_size", "chest_depth"};
 ArticulatedModel BuildQuadrupedModel();
+// The designed rest skeleton of the built-in model (35×3, metres, betas = 0), which the model's
+// regressor reproduces: j_regressor · v_template == QuadrupedRestJoints() to 1e-9.
+MatX3d QuadrupedRestJoints();
 
 }  // namespace paw4d::model
