@@ -5,10 +5,13 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <vector>
 
 #include <fmt/format.h>
 #include <tbb/blocked_range.h>
+#include <tbb/concurrent_vector.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -58,11 +61,16 @@ struct Plane {
 
 // Per face, what drawing needs: the snapped screen polygon, its pixel bounds and the affine
 // functions of the pixel centre (u, v) that give 1/z and b1/z, b2/z.
+// (Trivially constructible on purpose: the per-face array is not zero-filled.)
 struct FaceSetup {
-  int num_corners = 0;  // 0: the face draws nothing
-  int x0 = 0, x1 = -1, y0 = 0, y1 = -1;
-  std::array<int64_t, kMaxPolygon> sx{}, sy{};
-  std::array<double, 3> inv_z{}, w1{}, w2{};  // f(u, v) = c[0] u + c[1] v + c[2]
+  int num_corners;  // 0: the face draws nothing
+  int polygon;      // -1: the corners are the face's own snapped vertices; else index of the clipped polygon
+  int x0, x1, y0, y1;
+  std::array<double, 3> inv_z, w1, w2;  // f(u, v) = c[0] u + c[1] v + c[2]
+};
+
+struct ClippedPolygon {
+  std::array<int64_t, kMaxPolygon> sx, sy;
 };
 
 double Affine(const std::array<double, 3>& c, double u, double v) { return c[0] * u + c[1] * v + c[2]; }
@@ -94,10 +102,10 @@ class Rasterizer {
     });
   }
 
-  RasterResult Run() {
+  void Run(RasterResult& result) {
     const int W = k_.width, H = k_.height;
     const Eigen::Index nf = faces_.rows();
-    setups_.resize(nf);
+    setups_.reset(new FaceSetup[static_cast<size_t>(nf)]);
     tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, nf, 1024), [&](const auto& range) {
       for (Eigen::Index f = range.begin(); f < range.end(); ++f) SetUp(f, setups_[f]);
     });
@@ -119,35 +127,40 @@ class Rasterizer {
         for (int b = s.y0 / kBandRows; b <= s.y1 / kBandRows; ++b) band_faces[fill[b]++] = static_cast<int32_t>(f);
       }
     }
-    RasterResult result;
-    result.depth = cv::Mat(H, W, CV_32FC1, cv::Scalar(0));
-    result.face_id = cv::Mat(H, W, CV_32SC1, cv::Scalar(-1));
-    result.bary = cv::Mat(H, W, CV_32FC3, cv::Scalar(0, 0, 0));
-    zbuffer_.assign(static_cast<size_t>(W) * H, std::numeric_limits<double>::infinity());
+    // Every output pixel is written exactly once by the band that owns its row.
+    result.depth.create(H, W, CV_32FC1);
+    result.face_id.create(H, W, CV_32SC1);
+    result.bary.create(H, W, CV_32FC3);
     face_id_ = &result.face_id;
+    tbb::enumerable_thread_specific<std::vector<double>> zbuffers;  // one band's z-buffer per thread
     tbb::parallel_for(tbb::blocked_range<int>(0, num_bands, 1), [&](const tbb::blocked_range<int>& range) {
+      std::vector<double>& zbuffer = zbuffers.local();
       for (int b = range.begin(); b < range.end(); ++b) {
         const int row0 = b * kBandRows, row1 = std::min(H, row0 + kBandRows) - 1;
-        for (int64_t i = band_start[b]; i < band_start[b + 1]; ++i) DrawFace(band_faces[i], row0, row1);
-      }
-    });
-    // Depth and barycentrics of the winning face at each pixel.
-    tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& range) {
-      for (int v = range.begin(); v < range.end(); ++v) {
-        const int32_t* id = result.face_id.ptr<int32_t>(v);
-        float* depth = result.depth.ptr<float>(v);
-        cv::Vec3f* bary = result.bary.ptr<cv::Vec3f>(v);
-        for (int u = 0; u < W; ++u) {
-          if (id[u] < 0) continue;
-          const FaceSetup& s = setups_[id[u]];
-          const double q = Affine(s.inv_z, u, v);
-          const double b1 = Affine(s.w1, u, v) / q, b2 = Affine(s.w2, u, v) / q;
-          depth[u] = static_cast<float>(zbuffer_[static_cast<size_t>(v) * W + u]);
-          bary[u] = cv::Vec3f(static_cast<float>(1.0 - b1 - b2), static_cast<float>(b1), static_cast<float>(b2));
+        zbuffer.assign(static_cast<size_t>(row1 - row0 + 1) * W, std::numeric_limits<double>::infinity());
+        for (int v = row0; v <= row1; ++v) std::fill_n(result.face_id.ptr<int32_t>(v), W, -1);
+        for (int64_t i = band_start[b]; i < band_start[b + 1]; ++i) DrawFace(band_faces[i], row0, row1, zbuffer.data());
+        // Depth and barycentrics of the winning face at each pixel.
+        for (int v = row0; v <= row1; ++v) {
+          const int32_t* id = result.face_id.ptr<int32_t>(v);
+          const double* z = zbuffer.data() + static_cast<size_t>(v - row0) * W;
+          float* depth = result.depth.ptr<float>(v);
+          cv::Vec3f* bary = result.bary.ptr<cv::Vec3f>(v);
+          for (int u = 0; u < W; ++u) {
+            if (id[u] < 0) {
+              depth[u] = 0;
+              bary[u] = cv::Vec3f(0, 0, 0);
+              continue;
+            }
+            const FaceSetup& s = setups_[id[u]];
+            const double q = Affine(s.inv_z, u, v);
+            const double b1 = Affine(s.w1, u, v) / q, b2 = Affine(s.w2, u, v) / q;
+            depth[u] = static_cast<float>(z[u]);
+            bary[u] = cv::Vec3f(static_cast<float>(1.0 - b1 - b2), static_cast<float>(b1), static_cast<float>(b2));
+          }
         }
       }
     });
-    return result;
   }
 
  private:
@@ -156,8 +169,9 @@ class Rasterizer {
     return {std::llround(u * kSubpixel), std::llround(v * kSubpixel)};
   }
 
-  void SetUp(Eigen::Index f, FaceSetup& s) const {
+  void SetUp(Eigen::Index f, FaceSetup& s) {
     s.num_corners = 0;
+    s.polygon = -1;
     const int32_t idx[3] = {faces_(f, 0), faces_(f, 1), faces_(f, 2)};
     const Vec3d& p0 = camera_vertices_[idx[0]];
     const Vec3d& p1 = camera_vertices_[idx[1]];
@@ -183,10 +197,11 @@ class Rasterizer {
     s.w1 = affine(c1);
     s.w2 = affine(c2);
 
+    std::array<int64_t, kMaxPolygon> sx, sy;
     if ((o0 | o1 | o2) == 0) {
       for (int j = 0; j < 3; ++j) {
-        s.sx[j] = snapped_[idx[j]][0];
-        s.sy[j] = snapped_[idx[j]][1];
+        sx[j] = snapped_[idx[j]][0];
+        sy[j] = snapped_[idx[j]][1];
       }
       s.num_corners = 3;
     } else {
@@ -228,17 +243,17 @@ class Rasterizer {
       if (count < 3) return;
       for (int i = 0; i < count; ++i) {
         const std::array<int64_t, 2> q = origin[i] >= 0 ? snapped_[origin[i]] : Snap(poly[i]);
-        s.sx[i] = q[0];
-        s.sy[i] = q[1];
+        sx[i] = q[0];
+        sy[i] = q[1];
       }
       s.num_corners = count;
     }
-    int64_t minx = s.sx[0], maxx = s.sx[0], miny = s.sy[0], maxy = s.sy[0];
+    int64_t minx = sx[0], maxx = sx[0], miny = sy[0], maxy = sy[0];
     for (int i = 1; i < s.num_corners; ++i) {
-      minx = std::min(minx, s.sx[i]);
-      maxx = std::max(maxx, s.sx[i]);
-      miny = std::min(miny, s.sy[i]);
-      maxy = std::max(maxy, s.sy[i]);
+      minx = std::min(minx, sx[i]);
+      maxx = std::max(maxx, sx[i]);
+      miny = std::min(miny, sy[i]);
+      maxy = std::max(maxy, sy[i]);
     }
     const int64_t x0 = std::max<int64_t>(0, CeilDiv(minx, kSubpixel));
     const int64_t x1 = std::min<int64_t>(k_.width - 1, FloorDiv(maxx, kSubpixel));
@@ -252,14 +267,24 @@ class Rasterizer {
     s.x1 = static_cast<int>(x1);
     s.y0 = static_cast<int>(y0);
     s.y1 = static_cast<int>(y1);
+    if ((o0 | o1 | o2) != 0) {
+      // Rare (faces crossing the near plane or the guard band): kept aside. The index depends on
+      // thread timing, the content does not.
+      auto it = clipped_.push_back(ClippedPolygon{sx, sy});
+      s.polygon = static_cast<int>(it - clipped_.begin());
+    }
   }
 
   // Draws face `f` into rows [row0, row1] (one band: no other task touches these rows).
-  void DrawFace(int32_t f, int row0, int row1) {
+  void DrawFace(int32_t f, int row0, int row1, double* zbuffer) {
     const FaceSetup& s = setups_[f];
-    for (int i = 1; i + 1 < s.num_corners; ++i) {
-      DrawTriangle(f, s, {s.sx[0], s.sy[0]}, {s.sx[i], s.sy[i]}, {s.sx[i + 1], s.sy[i + 1]}, row0, row1);
+    if (s.polygon < 0) {
+      DrawTriangle(f, s, snapped_[faces_(f, 0)], snapped_[faces_(f, 1)], snapped_[faces_(f, 2)], row0, row1, zbuffer);
+      return;
     }
+    const ClippedPolygon& p = clipped_[s.polygon];
+    for (int i = 1; i + 1 < s.num_corners; ++i)
+      DrawTriangle(f, s, {p.sx[0], p.sy[0]}, {p.sx[i], p.sy[i]}, {p.sx[i + 1], p.sy[i + 1]}, row0, row1, zbuffer);
   }
 
   struct Edge {
@@ -283,7 +308,7 @@ class Rasterizer {
   }
 
   void DrawTriangle(int32_t f, const FaceSetup& s, std::array<int64_t, 2> p0, std::array<int64_t, 2> p1,
-                    std::array<int64_t, 2> p2, int row0, int row1) {
+                    std::array<int64_t, 2> p2, int row0, int row1, double* zbuffer) {
     const int64_t area = (p1[0] - p0[0]) * (p2[1] - p0[1]) - (p1[1] - p0[1]) * (p2[0] - p0[0]);
     if (area == 0) return;
     if (area < 0) std::swap(p1, p2);  // both orientations are drawn; make the interior positive
@@ -317,7 +342,7 @@ class Rasterizer {
       }
       if (kmin > kmax) continue;
       int32_t* id = face_id_->ptr<int32_t>(static_cast<int>(v));
-      double* zrow = zbuffer_.data() + static_cast<size_t>(v) * W;
+      double* zrow = zbuffer + static_cast<size_t>(v - row0) * W;
       const double qv = s.inv_z[1] * static_cast<double>(v) + s.inv_z[2];
       for (int64_t u = x0 + kmin; u <= x0 + kmax; ++u) {
         const double q = s.inv_z[0] * static_cast<double>(u) + qv;
@@ -338,8 +363,8 @@ class Rasterizer {
   std::vector<Vec3d> camera_vertices_;
   std::vector<unsigned> outside_;
   std::vector<std::array<int64_t, 2>> snapped_;
-  std::vector<FaceSetup> setups_;
-  std::vector<double> zbuffer_;
+  std::unique_ptr<FaceSetup[]> setups_;
+  tbb::concurrent_vector<ClippedPolygon> clipped_;
   cv::Mat* face_id_ = nullptr;
 };
 
@@ -355,8 +380,8 @@ cv::Mat RasterResult::Mask() const {
   return mask;
 }
 
-RasterResult Rasterize(const Camera& camera, const MatX3d& vertices_in_world, const MatX3i& faces,
-                       const RasterOptions& options) {
+void RasterizeInto(const Camera& camera, const MatX3d& vertices_in_world, const MatX3i& faces,
+                   const RasterOptions& options, RasterResult& result) {
   camera.intrinsics.Check("rasterizer camera");
   const Intrinsics& k = camera.intrinsics;
   if (k.width > kMaxImageSide || k.height > kMaxImageSide)
@@ -382,11 +407,16 @@ RasterResult Rasterize(const Camera& camera, const MatX3d& vertices_in_world, co
   const int threads = options.num_threads > 0 ? std::min(options.num_threads, tbb::info::default_concurrency())
                                               : tbb::task_arena::automatic;
   tbb::task_arena arena(threads);
-  RasterResult result;
   arena.execute([&] {
     Rasterizer rasterizer(camera, vertices_in_world, faces, options);
-    result = rasterizer.Run();
+    rasterizer.Run(result);
   });
+}
+
+RasterResult Rasterize(const Camera& camera, const MatX3d& vertices_in_world, const MatX3i& faces,
+                       const RasterOptions& options) {
+  RasterResult result;
+  RasterizeInto(camera, vertices_in_world, faces, options, result);
   return result;
 }
 

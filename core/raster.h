@@ -33,6 +33,11 @@ struct RasterResult {
 RasterResult Rasterize(const Camera& camera, const MatX3d& vertices_in_world, const MatX3i& faces,
                        const RasterOptions& options = {});
 
+// Same, drawing into `result`, whose buffers are reused when they already have the right size and
+// type (saves the page faults of fresh 5 MB outputs per call in loops over frames).
+void RasterizeInto(const Camera& camera, const MatX3d& vertices_in_world, const MatX3i& faces,
+                   const RasterOptions& options, RasterResult& result);
+
 // Interpolates per-vertex attributes (#V×C, C ≤ 4) with the barycentrics: CV_32FC(C), 0 where
 // no face.
 cv::Mat InterpolateVertexAttribute(const RasterResult& raster, const MatX3i& faces, const MatXd& attribute);
