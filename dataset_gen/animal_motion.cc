@@ -170,8 +170,8 @@ Posed PoseAt(const ClipSetup& s, double t, double lower, double* required_lower)
       const double tt = t / s.duration;
       // Look to one side, back through the front, to the other side.
       const double look = s.head_sign * std::sin(2 * kPi * tt * s.idle_rate);
-      neck_yaw = 0.35 * look;
-      head_yaw = 0.40 * look;
+      neck_yaw = 0.45 * look;
+      head_yaw = 0.50 * look;
       head_pitch = 0.12 * std::sin(2 * kPi * tt * 1.5);
       neck_pitch = -0.05 + 0.05 * std::cos(2 * kPi * tt);
       bob = 0.004 * H * std::sin(2 * kPi * 0.6 * t);  // breathing
