@@ -24,9 +24,13 @@ void WritePng(const fs::path& path, const cv::Mat& image);
 // Channel names of an EXR file, in file order.
 std::vector<std::string> ExrChannelNames(const fs::path& path);
 // One channel as CV_32FC1 (half and uint channels are converted). Throws FormatError naming
-// the channels present when `channel` is missing.
+// the channels present when `channel` is missing. `channel` is the full name in the header
+// ("Depth.V"); when no channel has that exact name, the unique channel ending in "." + channel
+// is used (Blender's render-layer prefix: "ViewLayer.Depth.Z" for "Depth.Z"). The result has the
+// display window's size; pixels outside the data window are 0.
 cv::Mat ReadExrChannel(const fs::path& path, const std::string& channel);
-// A single-channel EXR (the first channel, or the only one) as CV_32FC1.
+// A single-channel EXR (the first channel, or the only one; "Z" when there are several and one
+// is named so) as CV_32FC1.
 cv::Mat ReadExr(const fs::path& path);
 // Writes float32 channels (all the same size, CV_32FC1), ZIP-compressed, atomically.
 void WriteExr(const fs::path& path, const std::map<std::string, cv::Mat>& channels);

@@ -5,7 +5,9 @@
 #include <Imath/half.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -376,12 +378,17 @@ MatXd NpyArray::ToMatrix(const std::string& context) const {
 
 // ---------------------------------------------------------------------------------------------
 
-NpyArray ParseNpy(const std::string& bytes, const std::string& context) {
-  if (bytes.size() < kMagicSize || std::memcmp(bytes.data(), kMagic, kMagicSize) != 0)
+namespace {
+
+// Validates magic, version and header length in the first bytes of a .npy stream of
+// `total_size` bytes; returns the offset of the data. `prefix` holds at least
+// min(total_size, 12) bytes.
+uint64_t NpyDataStart(std::string_view prefix, uint64_t total_size, const std::string& context) {
+  if (total_size < kMagicSize || std::memcmp(prefix.data(), kMagic, kMagicSize) != 0)
     throw FormatError(context, "not a .npy file (missing the \\x93NUMPY magic)", kNpyHint);
-  if (bytes.size() < 8) throw FormatError(context, "truncated .npy header (no version)", kNpyHint);
-  const int major = static_cast<unsigned char>(bytes[6]);
-  const int minor = static_cast<unsigned char>(bytes[7]);
+  if (total_size < 8) throw FormatError(context, "truncated .npy header (no version)", kNpyHint);
+  const int major = static_cast<unsigned char>(prefix[6]);
+  const int minor = static_cast<unsigned char>(prefix[7]);
   std::size_t length_bytes = 0;
   if (major == 1 && minor == 0) {
     length_bytes = 2;
@@ -392,17 +399,30 @@ NpyArray ParseNpy(const std::string& bytes, const std::string& context) {
                                            major, minor),
                       kNpyHint);
   }
-  if (bytes.size() < 8 + length_bytes) throw FormatError(context, "truncated .npy header (no header length)", kNpyHint);
+  if (total_size < 8 + length_bytes)
+    throw FormatError(context, "truncated .npy header (no header length)", kNpyHint);
   uint64_t header_length = 0;
   for (std::size_t i = 0; i < length_bytes; ++i)
-    header_length |= static_cast<uint64_t>(static_cast<unsigned char>(bytes[8 + i])) << (8 * i);
+    header_length |= static_cast<uint64_t>(static_cast<unsigned char>(prefix[8 + i])) << (8 * i);
   const uint64_t data_start = 8 + length_bytes + header_length;
-  if (data_start > bytes.size())
+  if (data_start > total_size)
     throw FormatError(context,
                       fmt::format("truncated .npy header: header says {} bytes, file has {}", header_length,
-                                  bytes.size() - 8 - length_bytes),
+                                  total_size - 8 - length_bytes),
                       kNpyHint);
-  std::string_view header(bytes.data() + 8 + length_bytes, header_length);
+  return data_start;
+}
+
+// Parses the header of a .npy stream of `total_size` bytes whose first bytes (at least up to the
+// data) are `prefix`, and checks that the data size matches the shape exactly. Returns the array
+// without its bytes; `*data_start` receives the data offset.
+NpyArray ParseNpyHeader(std::string_view prefix, uint64_t total_size, const std::string& context,
+                        uint64_t* data_start_out) {
+  const uint64_t data_start = NpyDataStart(prefix, total_size, context);
+  PAW4D_CHECK(prefix.size() >= data_start, "npy prefix of {} bytes ends before the data at {}", prefix.size(),
+              data_start);
+  const std::size_t header_begin = prefix[6] == 1 ? 10 : 12;
+  std::string_view header = prefix.substr(header_begin, data_start - header_begin);
   auto dict = HeaderParser(header, context).ParseDict();
 
   auto get = [&](const char* key) -> const HeaderValue& {
@@ -439,7 +459,7 @@ NpyArray ParseNpy(const std::string& bytes, const std::string& context) {
   array.dtype = *dtype;
   array.shape = std::get<std::vector<int64_t>>(shape_value);
   auto count = CheckedProduct(array.shape);
-  const uint64_t available = bytes.size() - data_start;
+  const uint64_t available = total_size - data_start;
   const uint64_t item = DTypeSize(array.dtype);
   if (!count || static_cast<uint64_t>(*count) > std::numeric_limits<uint64_t>::max() / item)
     throw FormatError(context, fmt::format("shape {} is too large", ShapeString(array.shape)), kNpyHint);
@@ -449,6 +469,15 @@ NpyArray ParseNpy(const std::string& bytes, const std::string& context) {
                       fmt::format("shape {} of {} needs {} data bytes, file has {}", ShapeString(array.shape), descr,
                                   expected, available),
                       available < expected ? "the file is truncated" : "the file has trailing bytes");
+  *data_start_out = data_start;
+  return array;
+}
+
+}  // namespace
+
+NpyArray ParseNpy(const std::string& bytes, const std::string& context) {
+  uint64_t data_start = 0;
+  NpyArray array = ParseNpyHeader(bytes, bytes.size(), context, &data_start);
   array.bytes.assign(bytes.begin() + static_cast<std::ptrdiff_t>(data_start), bytes.end());
   return array;
 }
@@ -484,8 +513,23 @@ std::string SerializeNpy(const NpyArray& array) {
 }
 
 NpyArray ReadNpy(const fs::path& path) {
+  // Header first, then the data straight into the array: no second copy of large arrays.
+  const std::string file = path.string();
   RequireFile(path, ".npy file");
-  return ParseNpy(ReadFileBytes(path), path.string());
+  std::error_code ec;
+  const uint64_t size = fs::file_size(path, ec);
+  if (ec) throw IoError(file, "cannot read the file size: " + ec.message());
+  const uint64_t data_start = NpyDataStart(ReadFileRange(path, 0, std::min<uint64_t>(size, 12)), size, file);
+  uint64_t checked_start = 0;
+  NpyArray array = ParseNpyHeader(ReadFileRange(path, 0, data_start), size, file, &checked_start);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(file, "cannot open for reading");
+  in.seekg(static_cast<std::streamoff>(data_start));
+  array.bytes.resize(size - data_start);
+  in.read(reinterpret_cast<char*>(array.bytes.data()), static_cast<std::streamsize>(array.bytes.size()));
+  if (static_cast<uint64_t>(in.gcount()) != array.bytes.size())
+    throw IoError(file, "read failed (the file changed while being read?)");
+  return array;
 }
 
 void WriteNpy(const fs::path& path, const NpyArray& array) { WriteFileAtomic(path, SerializeNpy(array)); }

@@ -166,53 +166,41 @@ TEST(NpyTest, ReadsVersion2And3Headers) {
   EXPECT_EQ(a.shape, (std::vector<int64_t>{1, 2}));
 }
 
+// Bad .npy bytes give the same FormatError from ParseNpy (in memory) and ReadNpy (from a file,
+// which reads the header first and the data separately).
+void ExpectBad(const std::string& bytes, const std::string& needle) {
+  ExpectError<FormatError>([&] { ParseNpy(bytes, "x.npy"); }, "x.npy: ");
+  ExpectError<FormatError>([&] { ParseNpy(bytes, "x.npy"); }, needle);
+  TempDir dir;
+  WriteFileAtomic(dir / "x.npy", bytes);
+  ExpectError<FormatError>([&] { ReadNpy(dir / "x.npy"); }, (dir / "x.npy").string() + ": ");
+  ExpectError<FormatError>([&] { ReadNpy(dir / "x.npy"); }, needle);
+}
+
 TEST(NpyTest, BadInput) {
   const std::string good_dict = "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }";
-  ExpectError<FormatError>([] { ParseNpy("PK\x03\x04 not npy", "x.npy"); }, "x.npy: not a .npy file");
-  ExpectError<FormatError>([] { ParseNpy(std::string("\x93NUMPY\x04\x00", 8), "x.npy"); },
-                           "version 4.0 is not supported");
-  ExpectError<FormatError>([&] { ParseNpy(NpyWithHeader(good_dict, 24 - 4), "x.npy"); },
-                           "needs 24 data bytes, file has 20");
-  ExpectError<FormatError>([&] { ParseNpy(NpyWithHeader(good_dict, 28), "x.npy"); }, "trailing bytes");
-  ExpectError<FormatError>([&] { ParseNpy(NpyWithHeader(good_dict, 24).substr(0, 40), "x.npy"); },
-                           "truncated .npy header");
-  ExpectError<FormatError>(
-      [] { ParseNpy(NpyWithHeader("{'descr': '>f4', 'fortran_order': False, 'shape': (2,), }", 8), "x.npy"); },
-      "big-endian");
-  ExpectError<FormatError>(
-      [] { ParseNpy(NpyWithHeader("{'descr': '|O', 'fortran_order': False, 'shape': (2,), }", 16), "x.npy"); },
-      "object arrays");
-  ExpectError<FormatError>(
-      [] { ParseNpy(NpyWithHeader("{'descr': '<c16', 'fortran_order': False, 'shape': (2,), }", 32), "x.npy"); },
-      "unsupported dtype: '<c16'");
-  ExpectError<FormatError>(
-      [] { ParseNpy(NpyWithHeader("{'descr': '<f4', 'fortran_order': True, 'shape': (2, 3), }", 24), "x.npy"); },
-      "Fortran-order");
-  ExpectError<FormatError>(
-      [] {
-        ParseNpy(NpyWithHeader("{'descr': [('a', '<f4')], 'fortran_order': False, 'shape': (2,), }", 8), "x.npy");
-      },
-      "structured dtypes");
-  ExpectError<FormatError>([] { ParseNpy(NpyWithHeader("{'descr': '<f4', 'shape': (2,), }", 8), "x.npy"); },
-                           "no 'fortran_order'");
-  ExpectError<FormatError>(
-      [] { ParseNpy(NpyWithHeader("{'descr': '<f4', 'fortran_order': False, 'shape': (-2,), }", 8), "x.npy"); },
-      "bad .npy header");
-  ExpectError<FormatError>(
-      [] { ParseNpy(NpyWithHeader("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3) ", 24), "x.npy"); },
-      "bad .npy header");
+  ExpectBad("PK\x03\x04 not npy", "not a .npy file");
+  ExpectBad("\x93NUM", "not a .npy file");
+  ExpectBad(std::string("\x93NUMPY\x01\x00\x10", 9), "no header length");
+  ExpectBad(std::string("\x93NUMPY\x04\x00", 8), "version 4.0 is not supported");
+  ExpectBad(NpyWithHeader(good_dict, 24 - 4), "needs 24 data bytes, file has 20");
+  ExpectBad(NpyWithHeader(good_dict, 28), "trailing bytes");
+  ExpectBad(NpyWithHeader(good_dict, 24).substr(0, 40), "truncated .npy header");
+  ExpectBad(NpyWithHeader("{'descr': '>f4', 'fortran_order': False, 'shape': (2,), }", 8), "big-endian");
+  ExpectBad(NpyWithHeader("{'descr': '|O', 'fortran_order': False, 'shape': (2,), }", 16), "object arrays");
+  ExpectBad(NpyWithHeader("{'descr': '<c16', 'fortran_order': False, 'shape': (2,), }", 32),
+            "unsupported dtype: '<c16'");
+  ExpectBad(NpyWithHeader("{'descr': '<f4', 'fortran_order': True, 'shape': (2, 3), }", 24), "Fortran-order");
+  ExpectBad(NpyWithHeader("{'descr': [('a', '<f4')], 'fortran_order': False, 'shape': (2,), }", 8),
+            "structured dtypes");
+  ExpectBad(NpyWithHeader("{'descr': '<f4', 'shape': (2,), }", 8), "no 'fortran_order'");
+  ExpectBad(NpyWithHeader("{'descr': '<f4', 'fortran_order': False, 'shape': (-2,), }", 8), "bad .npy header");
+  ExpectBad(NpyWithHeader("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3) ", 24), "bad .npy header");
   // Huge shapes: a size mismatch (or overflow), never an allocation.
-  ExpectError<FormatError>(
-      [] {
-        ParseNpy(NpyWithHeader("{'descr': '<f8', 'fortran_order': False, 'shape': (4294967296, 4294967296), }", 8),
-                 "x.npy");
-      },
-      "too large");
-  ExpectError<FormatError>(
-      [] {
-        ParseNpy(NpyWithHeader("{'descr': '<f8', 'fortran_order': False, 'shape': (100000, 100000), }", 8), "x.npy");
-      },
-      "needs 80000000000 data bytes");
+  ExpectBad(NpyWithHeader("{'descr': '<f8', 'fortran_order': False, 'shape': (4294967296, 4294967296), }", 8),
+            "too large");
+  ExpectBad(NpyWithHeader("{'descr': '<f8', 'fortran_order': False, 'shape': (100000, 100000), }", 8),
+            "needs 80000000000 data bytes");
   TempDir dir;
   EXPECT_THROW(ReadNpy(dir / "missing.npy"), IoError);
 }
