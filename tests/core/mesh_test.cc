@@ -290,6 +290,32 @@ TEST(Mesh, GltfThroughAssimpKeepsVertexOrderAndAppliesNodeTransforms) {
     EXPECT_EQ(m.vertices(v, 0), pos[3 * v] + 10);
     EXPECT_EQ(m.vertices(v, 1), pos[3 * v + 1]);
   }
+  // The same scene as binary glTF (GLB): 12-byte header, JSON chunk, BIN chunk.
+  {
+    std::string json = gltf;
+    const std::string uri_start = "\"uri\": \"data:";
+    const size_t a = json.find(uri_start), b = json.find('"', a + uri_start.size());
+    json.erase(a, b + 1 - a);  // no "uri": the buffer is the BIN chunk
+    json.replace(json.find("\"byteLength\": 60, "), 18, "\"byteLength\": 60");
+    while (json.size() % 4) json += ' ';
+    std::string bin = buffer;
+    while (bin.size() % 4) bin += '\0';
+    std::string glb;
+    auto put32 = [&glb](uint32_t v) { glb.append(reinterpret_cast<const char*>(&v), 4); };
+    put32(0x46546C67);  // "glTF"
+    put32(2);
+    put32(static_cast<uint32_t>(12 + 8 + json.size() + 8 + bin.size()));
+    put32(static_cast<uint32_t>(json.size()));
+    put32(0x4E4F534A);  // "JSON"
+    glb += json;
+    put32(static_cast<uint32_t>(bin.size()));
+    put32(0x004E4942);  // "BIN"
+    glb += bin;
+    WriteText(dir / "quad.glb", glb);
+    const Mesh g = ReadMesh(dir / "quad.glb");
+    EXPECT_EQ(g.faces, expected);
+    EXPECT_EQ(g.vertices, m.vertices);
+  }
   WriteText(dir / "junk.glb", "glTF but not really");
   ExpectThrowNaming<FormatError>([&] { ReadMesh(dir / "junk.glb"); }, dir / "junk.glb");
 }
@@ -402,6 +428,36 @@ TEST(Mesh, BadFilesGiveFormatErrorsNamingTheFile) {
   ExpectThrowNaming<FormatError>([&] { ReadMesh(dir / "mesh.xyz"); }, dir / "mesh.xyz");
   ExpectThrowNaming<IoError>([&] { ReadMesh(dir / "missing.ply"); }, dir / "missing.ply");
   ExpectThrowNaming<IoError>([&] { ReadMesh(dir / "missing.glb"); }, dir / "missing.glb");
+}
+
+TEST(Mesh, EveryTruncationOfAPlyOrOffFileIsAFormatError) {
+  TempDir dir;
+  Mesh m = Cube();
+  m.colors = MatX3d::Constant(8, 3, 0.5);
+  WritePly(dir / "cube.ply", m);
+  const std::string ply = ReadFileBytes(dir / "cube.ply");
+  const size_t body = ply.find("end_header\n") + 11;
+  for (size_t n = 0; n < ply.size(); n += n < body ? 5 : 1) {  // every 5th header byte, every body byte
+    WriteText(dir / "cut.ply", ply.substr(0, n));
+    EXPECT_THROW(ReadMesh(dir / "cut.ply"), FormatError) << "cut at " << n;
+  }
+  const std::string off = "OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n";
+  for (size_t n = 0; n + 1 < off.size(); ++n) {  // (only the final newline may go)
+    WriteText(dir / "cut.off", off.substr(0, n));
+    EXPECT_THROW(ReadMesh(dir / "cut.off"), FormatError) << "cut at " << n;
+  }
+  // Random byte corruption: an error or a valid mesh, never a crash.
+  std::mt19937 rng(4);
+  for (int trial = 0; trial < 100; ++trial) {
+    std::string bad = ply;
+    for (int k = 0; k < 3; ++k) bad[rng() % bad.size()] = static_cast<char>(rng());
+    WriteText(dir / "bad.ply", bad);
+    try {
+      const Mesh r = ReadMesh(dir / "bad.ply");
+      CheckMesh(r, "bad.ply");
+    } catch (const Error&) {
+    }
+  }
 }
 
 TEST(Mesh, VertexNormalsPointOutwardAndAreUnit) {

@@ -451,6 +451,25 @@ TEST(Raster, IdenticalOutputForAnyThreadCount) {
   EXPECT_GT(CountCovered(results[0].face_id), 5000);
 }
 
+TEST(Raster, RasterizeIntoReusesBuffersWithoutStaleContent) {
+  Intrinsics k = Intrinsics::FromFocal(60.0, 64, 48);
+  const Camera camera = LookAt(Vec3d(0, -4, 0.5), Vec3d(0, 0, 0), k);
+  Mesh big = Icosphere(2, 1.2, Vec3d(0, 0, 0)), small = Icosphere(1, 0.3, Vec3d(0.2, 0, 0.1));
+  RasterResult reused;
+  RasterizeInto(camera, big.vertices, big.faces, {}, reused);
+  const uchar* data = reused.depth.data;
+  RasterizeInto(camera, small.vertices, small.faces, {}, reused);
+  EXPECT_EQ(reused.depth.data, data);  // same buffer
+  const RasterResult fresh = Rasterize(camera, small.vertices, small.faces);
+  EXPECT_EQ(cv::countNonZero(reused.face_id != fresh.face_id), 0);
+  EXPECT_EQ(cv::norm(reused.depth, fresh.depth, cv::NORM_INF), 0);
+  EXPECT_EQ(cv::norm(reused.bary, fresh.bary, cv::NORM_INF), 0);
+  Camera larger = camera;
+  larger.intrinsics = k.Resized(80, 60);
+  RasterizeInto(larger, small.vertices, small.faces, {}, reused);
+  EXPECT_EQ(reused.depth.size(), cv::Size(80, 60));
+}
+
 TEST(Raster, EqualDepthTieGoesToTheSmallerFaceIdWhateverTheOrder) {
   const Camera camera = IdentityCamera(32, 32, 30.0);
   MatX3d V(3, 3);
