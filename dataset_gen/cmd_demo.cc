@@ -1,0 +1,36 @@
+// paw4d-gen demo: procedural animals -> plan -> render (low resolution) -> validate -> stats.
+#include <memory>
+
+#include "dataset_gen/commands.h"
+#include "dataset_gen/render_demo.h"
+
+namespace paw4d::gen {
+
+void AddDemoCommand(CLI::App& app) {
+  auto o = std::make_shared<DemoOptions>();
+  auto out = std::make_shared<std::string>();
+  CLI::App* cmd = app.add_subcommand(
+      "demo", "End-to-end demo in a few minutes on 2 cores: procedural animals -> plan -> render (low resolution, few "
+              "samples) -> validate -> stats, all under --out");
+  cmd->add_option("--out", *out, "Output folder (created; rerunning skips finished render jobs)")->required();
+  cmd->add_option("--species", o->species, "Species, comma separated; allowed: dog, fox, puma, bear")
+      ->delimiter(',')->default_str("dog,fox,puma,bear");
+  cmd->add_option("--actions", o->actions, "Procedural actions, comma separated; allowed: walk, trot, gallop, idle, turn")
+      ->delimiter(',')->default_str("walk");
+  cmd->add_option("--camera-modes", o->camera_modes, "Camera modes, comma separated; allowed: follow, fixed, orbit")
+      ->delimiter(',')->default_str("follow,fixed,orbit");
+  cmd->add_option("--frames", o->frames, "Frames per sequence (>= 1 s at --fps)")->capture_default_str();
+  cmd->add_option("--fps", o->fps, "Frame rate (frames/s)")->capture_default_str();
+  cmd->add_option("--width", o->width, "Image width (pixels)")->capture_default_str();
+  cmd->add_option("--height", o->height, "Image height (pixels)")->capture_default_str();
+  cmd->add_option("--samples", o->samples, "Cycles samples per pixel")->capture_default_str();
+  cmd->add_option("--vertices", o->vertices, "Approximate vertices per procedural animal")->capture_default_str();
+  cmd->add_option("--workers", o->workers, "Parallel Blender processes")->capture_default_str();
+  cmd->add_option("--seed", o->seed, "Dataset seed (string)")->capture_default_str();
+  cmd->callback([o, out]() {
+    o->out = *out;
+    RunDemo(*o);
+  });
+}
+
+}  // namespace paw4d::gen

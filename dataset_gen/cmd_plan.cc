@@ -1,0 +1,86 @@
+// paw4d-gen plan: scan a DeformingThings4D-layout folder, filter, and sample every job's
+// parameters (docs/formats/plan.md, docs/generator.md).
+#include <cstdio>
+#include <map>
+#include <memory>
+
+#include "core/errors.h"
+#include "core/log.h"
+#include "dataset_gen/commands.h"
+#include "dataset_gen/plan.h"
+
+namespace paw4d::gen {
+
+void AddPlanCommand(CLI::App& app) {
+  auto o = std::make_shared<PlanOptions>();
+  auto source = std::make_shared<std::string>();
+  auto out = std::make_shared<std::string>();
+  auto table = std::make_shared<std::string>();
+  auto deny = std::make_shared<std::string>();
+  auto print_table = std::make_shared<bool>(false);
+  CLI::App* cmd = app.add_subcommand(
+      "plan", "Scan a DeformingThings4D-layout folder, filter sequences (with reasons) and sample every job's render "
+              "parameters into plan.json");
+  cmd->add_option("--source", *source, "Source folder: SOURCE/<objectID>_<action>/<objectID>_<action>.anime (required)");
+  cmd->add_option("--out", *out, "Plan file to write, e.g. plan.json (required)");
+  cmd->add_option("--species-table", *table, "Species table JSON replacing the built-in one (see --print-species-table)")
+      ->default_str("built-in");
+  cmd->add_flag("--print-species-table", *print_table, "Print the built-in species table as JSON and exit");
+  cmd->add_option("--deny-list", *deny, "Text file of sequence names or globs to exclude, one per line, '#' comments")
+      ->default_str("none");
+  cmd->add_option("--species", o->species, "Species to keep, comma separated (names of the species table)")
+      ->delimiter(',')->default_str("dog,fox,puma,bear");
+  cmd->add_option("--camera-modes", o->camera_modes, "Camera modes per sequence, comma separated; allowed: follow, fixed, orbit")
+      ->delimiter(',')->default_str("follow,fixed,orbit");
+  cmd->add_option("--seed", o->seed, "Dataset seed (any string): every job parameter derives from it and the job name")
+      ->capture_default_str();
+  cmd->add_option("--fps", o->fps, "Frame rate (frames/s) for sources without a sidecar fps")->capture_default_str();
+  cmd->add_option("--min-duration", o->min_duration_s, "Shortest kept sequence (seconds)")->capture_default_str();
+  cmd->add_option("--max-frames", o->max_frames, "Keep at most this many frames per sequence (0: all)")->capture_default_str();
+  cmd->add_option("--source-scale", o->source_scale, "Metres per source unit (DeformingThings4D is assumed to be metres)")
+      ->capture_default_str();
+  cmd->add_option("--source-up", o->source_up, "Up axis of the sources: z (as is) or y (rotated to z up)")
+      ->check(CLI::IsMember({"z", "y"}))->capture_default_str();
+  cmd->add_option("--max-penetration", o->max_penetration,
+                  "Exclude when the lowest point sinks below the median contact level by more than this fraction of "
+                  "the body height")->capture_default_str();
+  cmd->add_option("--max-root-step", o->max_root_step,
+                  "Exclude when the root moves more than this fraction of the body length in one frame")
+      ->capture_default_str();
+  cmd->add_option("--max-lift", o->max_lift,
+                  "Exclude when the whole body lifts above the contact level by more than this fraction of the body "
+                  "height")->capture_default_str();
+  cmd->add_option("--width", o->width, "Image width (pixels, 16..8192)")->capture_default_str();
+  cmd->add_option("--height", o->height, "Image height (pixels, 16..8192)")->capture_default_str();
+  cmd->add_option("--samples", o->samples, "Cycles samples per pixel (adaptive sampling on)")->capture_default_str();
+  cmd->add_option("--num-ablation", o->num_ablation, "Jobs put in the ablation split (chosen by hash order)")
+      ->capture_default_str();
+  cmd->add_option("--hdris", o->hdris, "HDRIs to sample from (Blender's shipped studiolights/world files), comma separated")
+      ->delimiter(',')->default_str("forest.exr,courtyard.exr,sunrise.exr,sunset.exr,city.exr");
+  cmd->callback([o, source, out, table, deny, print_table]() {
+    if (*print_table) {
+      std::fputs(DefaultSpeciesTable().ToJson().dump(2).append("\n").c_str(), stdout);
+      return;
+    }
+    if (source->empty() || out->empty())
+      throw UsageError("", "--source and --out are required", "paw4d-gen plan --source DIR --out plan.json");
+    o->source_dir = *source;
+    o->species_table = *table;
+    o->deny_list = *deny;
+    Plan plan = MakePlan(*o);
+    WritePlan(*out, plan);
+    std::map<std::string, int> reasons;
+    for (const auto& s : plan.sources)
+      for (const auto& e : s.exclusions) ++reasons[e.code];
+    LogInfo("plan: {} sources, {} included, {} excluded, {} jobs -> {}", plan.sources.size(), plan.num_included(),
+            plan.sources.size() - plan.num_included(), plan.jobs.size(), *out);
+    for (const auto& [code, n] : reasons) LogInfo("plan:   excluded for {}: {}", code, n);
+    for (const auto& s : plan.sources)
+      for (const auto& e : s.exclusions) LogDebug("plan:   {}: {}: {}", s.name, e.code, e.detail);
+    if (plan.jobs.empty())
+      throw ValueError(*out, "no sequence passed the filters (the plan lists every exclusion with its reason)",
+                       "check --species, the species table and the thresholds");
+  });
+}
+
+}  // namespace paw4d::gen
