@@ -430,6 +430,27 @@ void PredictionWriter::WriteSequence(const std::string& seq, const std::vector<M
 
 // ---- Priors manifest ---------------------------------------------------------------------
 
+void CheckPriorsCompatible(const fs::path& priors_dir, const std::string& seq, int num_frames, int image_width,
+                           int image_height, const std::string& kind) {
+  CheckSequenceName(seq);
+  fs::path path = priors_dir / "manifest.json";
+  if (!fs::exists(path)) return;
+  Json manifest = ReadManifest(path, "paw4d.priors", kPriorsFormatVersion);
+  if (!manifest.contains("sequences") || !manifest["sequences"].contains(seq)) return;
+  const Json& s = manifest["sequences"][seq];
+  auto check = [&](const char* key, int value) {
+    if (value > 0 && s.contains(key) && s[key].is_number_integer() && s[key].get<int>() != value)
+      throw ValueError(path.string(),
+                       fmt::format("sequence '{}' has {} = {} in the priors, but this {} import has {}", seq, key,
+                                   s[key].get<int>(), kind, value),
+                       "priors of one sequence must share frame count and image size; pass --width/--height or "
+                       "--dataset, or use a new --out");
+  };
+  check("num_frames", num_frames);
+  check("image_width", image_width);
+  check("image_height", image_height);
+}
+
 Json MergePriorsManifest(const fs::path& priors_dir, const std::string& seq, int num_frames, int image_width,
                          int image_height, const std::string& kind, Json entry, const Json& options) {
   CheckSequenceName(seq);

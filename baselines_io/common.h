@@ -136,6 +136,11 @@ void CheckSequenceName(const std::string& name);
 
 // ---- Priors manifest ---------------------------------------------------------------------
 
+// Throws ValueError when PRIORS/manifest.json already holds `seq` with another frame count or
+// image size (values ≤ 0 are not checked): importers call it before writing any file.
+void CheckPriorsCompatible(const fs::path& priors_dir, const std::string& seq, int num_frames, int image_width,
+                           int image_height, const std::string& kind);
+
 // Merges one kind's entry into PRIORS/manifest.json (creating it), after checking num_frames
 // and image size against what the manifest already holds for the sequence (ValueError on a
 // mismatch). `entry` gets "tool" and "options" added. Returns the manifest written.

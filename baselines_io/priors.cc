@@ -134,6 +134,7 @@ void ImportMegasamPrior(const PriorOptions& o) {
     cam.world_from_camera.translation() = m.topRightCorner<3, 1>();
     cams.frames.push_back(cam);
   }
+  CheckPriorsCompatible(o.out, o.seq, T, W, H, "megasam");
   fs::path dir = SeqDir(o);
   WriteCameras(dir / "cameras.json", cams);
   ReplaceDir(dir / "depth");
@@ -325,13 +326,21 @@ void ImportSamPrior(const SamOptions& o) {
   else if (format == "rle") regex = ".*\\.json";
   else throw UsageError("", fmt::format("unknown mask format '{}'", format), "png | logits | rle | auto");
   auto files = MatchFrameFiles(o.input, regex, fm, "SAM mask");
+  auto decode = [&](const fs::path& file) {
+    return format == "png" ? MaskFromPng(file, o) : format == "logits" ? MaskFromLogits(file, o) : MaskFromRleJson(file, o);
+  };
+  int W = c.width, H = c.height;
+  if (W <= 0) {
+    cv::Mat first = decode(files[0]);
+    W = first.cols;
+    H = first.rows;
+  }
+  CheckPriorsCompatible(o.out, o.seq, static_cast<int>(files.size()), W, H, "sam");
   fs::path dir = SeqDir(o) / "masks";
   ReplaceDir(dir);
-  int W = c.width, H = c.height;
   Progress progress("import SAM masks", files.size(), "frame");
   for (size_t f = 0; f < files.size(); ++f) {
-    cv::Mat mask = format == "png" ? MaskFromPng(files[f], o) : format == "logits" ? MaskFromLogits(files[f], o)
-                                                                                  : MaskFromRleJson(files[f], o);
+    cv::Mat mask = decode(files[f]);
     if (W <= 0) {
       W = mask.cols;
       H = mask.rows;
@@ -505,6 +514,7 @@ void ImportHunyuanPrior(const HunyuanOptions& o) {
   if (mesh.normals.rows() == mesh.vertices.rows())
     for (int i = 0; i < mesh.num_vertices(); ++i) mesh.normals.row(i) = (R * Vec3d(mesh.normals.row(i).transpose())).transpose();
   std::string texture_kind = mesh.colors.rows() == mesh.vertices.rows() ? "vertex_colors" : "none";
+  CheckPriorsCompatible(o.out, o.seq, c.num_frames, c.width, c.height, "hunyuan3d");
   fs::path dir = SeqDir(o);
   fs::create_directories(dir);
   for (const char* stale : {"reference_texture.png", "reference_mesh_uv.obj", "reference_mesh_uv.mtl"})
@@ -610,6 +620,7 @@ void ImportAnimerPosePrior(const PosePriorOptions& o) {
   npz["valid"] = NpyArray::FromInt64(std::vector<int64_t>(T, 1), {T}, DType::kUInt8);
   npz["pred_cam"] = NpyArray::FromDoubles(cam, {T, 3}, DType::kFloat32);
   npz["crop"] = NpyArray::FromDoubles(crop, {T, 3}, DType::kFloat32);
+  CheckPriorsCompatible(o.out, o.seq, T, W, H, "animer-plus");
   fs::path dir = SeqDir(o);
   WriteNpz(dir / "pose_init.npz", npz);
   Json entry = {{"source", o.source},
@@ -635,6 +646,7 @@ void ImportFeaturePrior(const FeatureOptions& o) {
   FrameMatchOptions fm = o.frames;
   fm.num_frames = c.num_frames;
   auto files = MatchFrameFiles(o.input, ".*\\.npy", fm, "feature map");
+  CheckPriorsCompatible(o.out, o.seq, static_cast<int>(files.size()), c.width, c.height, "features");
   fs::path dir = SeqDir(o) / "features";
   ReplaceDir(dir);
   int gh = 0, gw = 0, C = 0;
