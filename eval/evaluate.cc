@@ -687,7 +687,7 @@ Json Evaluate(const EvalOptions& o, std::string* csv) {
   options["perceptual_proxy"] = "gmsd";
   options["icp"] = {{"starts", 24}, {"coarse_points", IcpOptions{}.coarse_points},
                     {"coarse_iterations", IcpOptions{}.coarse_iterations}, {"fine_iterations", IcpOptions{}.fine_iterations}};
-  options["winding_number"] = {{"beta_coarse", 2.0}, {"beta_precise", 6.0}, {"refine_band", 0.15}, {"inside", ">= 0.5"}};
+  options["winding_number"] = {{"beta_coarse", 2.0}, {"beta_precise", 10.0}, {"refine_band", 0.15}, {"inside", ">= 0.5"}};
   options["psnr_cap_db"] = kPsnrCap;
   options["pa_mpvpe_transform"] = "fitted on vertices (own Procrustes per frame)";
 

@@ -14,8 +14,6 @@ namespace paw4d::eval {
 
 namespace {
 
-constexpr int kBlock = 8;  // == openvdb::BoolTree::LeafNodeType::DIM
-
 struct Lattice {
   double h;
   Vec3d Center(int i, int j, int k) const { return Vec3d((i + 0.5) * h, (j + 0.5) * h, (k + 0.5) * h); }
@@ -28,19 +26,42 @@ struct Lattice {
   }
 };
 
-int FloorDiv(int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
-
-struct BlockResult {
-  enum Kind { kEmpty, kFull, kVoxels } kind = kEmpty;
-  std::vector<openvdb::Coord> voxels;  // kVoxels: occupied voxels
-  int64_t evaluated = 0, ambiguous = 0;
-};
-
 void EnsureOpenVdb() {
   static std::once_flag once;
   std::call_once(once, [] { openvdb::initialize(); });
 }
 
+// Squared distance from p to triangle (a, b, c) (Ericson, Real-Time Collision Detection 5.1.5).
+double PointTriangleDistance2(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
+  const Vec3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return ap.squaredNorm();
+  const Vec3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return bp.squaredNorm();
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return (p - (a + d1 / (d1 - d3) * ab)).squaredNorm();
+  const Vec3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return cp.squaredNorm();
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return (p - (a + d2 / (d2 - d6) * ac)).squaredNorm();
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+    return (p - (b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b))).squaredNorm();
+  const double denom = 1.0 / (va + vb + vc);
+  const double v = vb * denom, w = vc * denom;
+  return (p - (a + ab * v + ac * w)).squaredNorm();
+}
+
+// Dense occupancy of one mesh on the lattice inside its padded bounding box.
+//  1. "Surface" voxels: centre within √3/2·h of a triangle (the cell may touch the surface).
+//  2. The other voxels split into 6-connected components, which no surface crosses, so the
+//     winding number is harmonic inside each of them: constant for a closed mesh, smooth for
+//     an open one. A component is classified by evaluating w at its voxels that touch a
+//     surface voxel or the box border (its boundary; maximum principle); if they disagree,
+//     every voxel of the component is evaluated.
+//  3. Every surface voxel is evaluated.
 openvdb::BoolGrid::Ptr Voxelise(const MatX3d& vertices, const MatX3i& faces, const Lattice& lattice,
                                 VoxelStats* stats) {
   auto grid = openvdb::BoolGrid::create(false);
@@ -48,70 +69,102 @@ openvdb::BoolGrid::Ptr Voxelise(const MatX3d& vertices, const MatX3i& faces, con
   const FastWindingNumber winding(vertices, faces);
   Eigen::Vector3i first, last;
   lattice.Range(winding.bbox_min(), winding.bbox_max(), &first, &last);
-  Eigen::Vector3i b0, b1, nb;
-  for (int a = 0; a < 3; ++a) {
-    b0[a] = FloorDiv(first[a], kBlock);
-    b1[a] = FloorDiv(last[a], kBlock);
-    nb[a] = b1[a] - b0[a] + 1;
+  const int nx = last[0] - first[0] + 1, ny = last[1] - first[1] + 1, nz = last[2] - first[2] + 1;
+  const int64_t n = static_cast<int64_t>(nx) * ny * nz;
+  auto index = [&](int i, int j, int k) { return (static_cast<int64_t>(k) * ny + j) * nx + i; };
+  auto center = [&](int64_t id) {
+    const int i = static_cast<int>(id % nx), j = static_cast<int>((id / nx) % ny), k = static_cast<int>(id / (static_cast<int64_t>(nx) * ny));
+    return lattice.Center(first[0] + i, first[1] + j, first[2] + k);
+  };
+  const double h = lattice.h, reach = 0.5 * std::sqrt(3.0) * h * (1 + 1e-9);
+  // 1. Surface voxels (serial over triangles: a byte per voxel, order-independent result).
+  std::vector<uint8_t> surface(n, 0);
+  for (Eigen::Index f = 0; f < faces.rows(); ++f) {
+    const Vec3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)), c = vertices.row(faces(f, 2));
+    const Vec3d lo = a.cwiseMin(b).cwiseMin(c).array() - reach, hi = a.cwiseMax(b).cwiseMax(c).array() + reach;
+    int i0[3], i1[3];
+    for (int d = 0; d < 3; ++d) {
+      i0[d] = std::max(0, static_cast<int>(std::ceil(lo[d] / h - 0.5)) - first[d]);
+      i1[d] = std::min((d == 0 ? nx : d == 1 ? ny : nz) - 1, static_cast<int>(std::floor(hi[d] / h - 0.5)) - first[d]);
+    }
+    for (int k = i0[2]; k <= i1[2]; ++k)
+      for (int j = i0[1]; j <= i1[1]; ++j)
+        for (int i = i0[0]; i <= i1[0]; ++i) {
+          const int64_t id = index(i, j, k);
+          if (surface[id]) continue;
+          if (PointTriangleDistance2(center(id), a, b, c) <= reach * reach) surface[id] = 1;
+        }
   }
-  const int64_t num_blocks = static_cast<int64_t>(nb[0]) * nb[1] * nb[2];
-  std::vector<BlockResult> blocks(num_blocks);
-  const double h = lattice.h;
-  tbb::parallel_for(tbb::blocked_range<int64_t>(0, num_blocks, 4), [&](const tbb::blocked_range<int64_t>& range) {
-    for (int64_t id = range.begin(); id != range.end(); ++id) {
-      const int bx = b0[0] + static_cast<int>(id % nb[0]);
-      const int by = b0[1] + static_cast<int>((id / nb[0]) % nb[1]);
-      const int bz = b0[2] + static_cast<int>(id / (static_cast<int64_t>(nb[0]) * nb[1]));
-      const int x0 = bx * kBlock, y0 = by * kBlock, z0 = bz * kBlock;
-      BlockResult& out = blocks[id];
-      const Vec3d lo = lattice.Center(x0, y0, z0) - Vec3d::Constant(0.5 * h);
-      const Vec3d hi = lattice.Center(x0 + kBlock - 1, y0 + kBlock - 1, z0 + kBlock - 1) + Vec3d::Constant(0.5 * h);
-      // Outside the mesh's bounding box the winding number is < ½ (the surface lies in a
-      // half-space that does not contain the point).
-      if ((hi.array() < winding.bbox_min().array()).any() || (lo.array() > winding.bbox_max().array()).any()) continue;
-      if (!winding.AnyTriangleBoxOverlaps(lo, hi)) {
-        const int c = kBlock - 1;
-        const int probes[9][3] = {{0, 0, 0}, {c, 0, 0}, {0, c, 0}, {c, c, 0}, {0, 0, c},
-                                  {c, 0, c}, {0, c, c}, {c, c, c}, {kBlock / 2, kBlock / 2, kBlock / 2}};
-        int inside = 0, outside = 0;
-        for (const auto& p : probes) {
-          const double w = winding.Coarse(lattice.Center(x0 + p[0], y0 + p[1], z0 + p[2]));
-          if (w > 0.75) ++inside;
-          else if (w < 0.25) ++outside;
+  // 2. Components of non-surface voxels (BFS in scan order: deterministic labels).
+  std::vector<int32_t> label(n, -1);
+  std::vector<std::vector<int64_t>> boundary;  // per component
+  std::vector<int64_t> queue;
+  int32_t components = 0;
+  for (int64_t seed = 0; seed < n; ++seed) {
+    if (surface[seed] || label[seed] >= 0) continue;
+    boundary.emplace_back();
+    queue.assign(1, seed);
+    label[seed] = components;
+    for (size_t q = 0; q < queue.size(); ++q) {
+      const int64_t id = queue[q];
+      const int i = static_cast<int>(id % nx), j = static_cast<int>((id / nx) % ny), k = static_cast<int>(id / (static_cast<int64_t>(nx) * ny));
+      bool on_boundary = i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1;
+      const int nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k}, {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
+      for (const auto& m : nb) {
+        if (m[0] < 0 || m[1] < 0 || m[2] < 0 || m[0] >= nx || m[1] >= ny || m[2] >= nz) continue;
+        const int64_t other = index(m[0], m[1], m[2]);
+        if (surface[other]) {
+          on_boundary = true;
+        } else if (label[other] < 0) {
+          label[other] = components;
+          queue.push_back(other);
         }
-        out.evaluated += 9;
-        if (inside == 9) {
-          out.kind = BlockResult::kFull;
-          continue;
-        }
-        if (outside == 9) continue;
       }
-      out.kind = BlockResult::kVoxels;
-      for (int k = 0; k < kBlock; ++k)
-        for (int j = 0; j < kBlock; ++j)
-          for (int i = 0; i < kBlock; ++i) {
-            double w;
-            const bool inside = winding.Classify(lattice.Center(x0 + i, y0 + j, z0 + k), &w);
-            ++out.evaluated;
-            if (w > 0.25 && w < 0.75) ++out.ambiguous;
-            if (inside) out.voxels.emplace_back(x0 + i, y0 + j, z0 + k);
-          }
+      if (on_boundary) boundary.back().push_back(id);
     }
-  });
-  // Serial insertion in block order: the grid (and every count) is independent of threading.
+    ++components;
+  }
+  // 3. Evaluate: boundary voxels of every component and all surface voxels.
+  std::vector<int64_t> todo;
+  for (const auto& b : boundary) todo.insert(todo.end(), b.begin(), b.end());
+  for (int64_t id = 0; id < n; ++id)
+    if (surface[id]) todo.push_back(id);
+  std::vector<uint8_t> inside(n, 0), evaluated(n, 0);
+  std::vector<double> wvalue(todo.size());
+  auto evaluate = [&](const std::vector<int64_t>& ids) {
+    std::vector<double> w(ids.size());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, ids.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t x = r.begin(); x != r.end(); ++x) winding.Classify(center(ids[x]), &w[x]);
+    });
+    for (size_t x = 0; x < ids.size(); ++x) {
+      inside[ids[x]] = w[x] >= 0.5;
+      evaluated[ids[x]] = 1;
+      stats->ambiguous += w[x] > 0.25 && w[x] < 0.75;
+    }
+    stats->evaluated += static_cast<int64_t>(ids.size());
+  };
+  evaluate(todo);
+  // Components: uniform boundary → uniform component; mixed → evaluate all of its voxels.
+  std::vector<int8_t> component_class(components, -1);  // 0 out, 1 in, 2 mixed
+  for (int32_t c = 0; c < components; ++c) {
+    int in = 0;
+    for (int64_t id : boundary[c]) in += inside[id];
+    component_class[c] = in == 0 ? 0 : in == static_cast<int>(boundary[c].size()) ? 1 : 2;
+  }
+  std::vector<int64_t> mixed;
+  for (int64_t id = 0; id < n; ++id) {
+    if (surface[id] || evaluated[id]) continue;
+    const int8_t cls = component_class[label[id]];
+    if (cls == 2) mixed.push_back(id);
+    else inside[id] = cls;
+  }
+  evaluate(mixed);
+  // 4. Into the OpenVDB grid.
   auto accessor = grid->getAccessor();
-  for (int64_t id = 0; id < num_blocks; ++id) {
-    const BlockResult& block = blocks[id];
-    stats->evaluated += block.evaluated;
-    stats->ambiguous += block.ambiguous;
-    if (block.kind == BlockResult::kFull) {
-      const int bx = b0[0] + static_cast<int>(id % nb[0]);
-      const int by = b0[1] + static_cast<int>((id / nb[0]) % nb[1]);
-      const int bz = b0[2] + static_cast<int>(id / (static_cast<int64_t>(nb[0]) * nb[1]));
-      accessor.addTile(1, openvdb::Coord(bx * kBlock, by * kBlock, bz * kBlock), true, true);
-    } else if (block.kind == BlockResult::kVoxels) {
-      for (const auto& c : block.voxels) accessor.setValueOn(c, true);
-    }
+  for (int64_t id = 0; id < n; ++id) {
+    if (!inside[id]) continue;
+    const int i = static_cast<int>(id % nx), j = static_cast<int>((id / nx) % ny), k = static_cast<int>(id / (static_cast<int64_t>(nx) * ny));
+    accessor.setValueOn(openvdb::Coord(first[0] + i, first[1] + j, first[2] + k), true);
   }
   stats->occupied = static_cast<int64_t>(grid->activeVoxelCount());
   return grid;

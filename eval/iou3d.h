@@ -4,15 +4,15 @@
 // Both meshes are voxelised on one lattice: voxel (i, j, k) has its centre at
 // ((i + ½) h, (j + ½) h, (k + ½) h) in the (aligned) world frame, h = voxel size in metres.
 // A voxel is occupied when the generalised winding number of the mesh at its centre is ≥ ½
-// (FastWindingNumber), which is right for closed meshes and robust for open or
-// self-intersecting ones. Occupancy is stored in OpenVDB BoolGrids (8³ leaf-sized tiles for
-// uniformly inside blocks), combined with topologyIntersection / topologyUnion and counted
-// with activeVoxelCount().
+// (FastWindingNumber::Classify), which is right for closed meshes and robust for open or
+// self-intersecting ones. Occupancy is stored in OpenVDB BoolGrids, combined with
+// topologyIntersection / topologyUnion and counted with activeVoxelCount().
 //
-// Evaluation is adaptive in 8³ blocks aligned to OpenVDB leaves: a block that no triangle's
-// bounding box touches (with ½-voxel margin) and whose 8 corner voxels and centre all have
-// |w − ½| > 0.25 on the same side is filled (or left empty) as a whole; every other block is
-// evaluated voxel by voxel.
+// Speed: w is evaluated at every voxel whose centre is within √3/2·h of a triangle, and at
+// the boundary voxels of each 6-connected component of the remaining voxels; a component
+// whose boundary voxels all agree takes their class as a whole (w is harmonic there: maximum
+// principle), any other component is evaluated voxel by voxel. Outside its bounding box a
+// mesh's w is < ½ (the surface lies in a half-space without the point).
 #include <cstdint>
 
 #include "core/types.h"
@@ -21,7 +21,7 @@ namespace paw4d::eval {
 
 struct VoxelStats {
   int64_t occupied = 0;          // voxels with w ≥ ½
-  int64_t evaluated = 0;         // voxel centres where w was evaluated individually
+  int64_t evaluated = 0;         // voxel centres where w was evaluated
   int64_t ambiguous = 0;         // evaluated voxels with 0.25 < w < 0.75 (open / bad meshes)
 };
 

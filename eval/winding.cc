@@ -9,7 +9,7 @@ namespace paw4d::eval {
 
 namespace {
 constexpr double kFourPi = 4.0 * 3.14159265358979323846;
-constexpr int kLeafSize = 8;
+constexpr int kLeafSize = 2;
 }  // namespace
 
 double TriangleSolidAngle(const Vec3d& a0, const Vec3d& b0, const Vec3d& c0, const Vec3d& q) {

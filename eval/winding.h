@@ -9,7 +9,7 @@
 // beta × its radius contributes its second-order far-field expansion (area-weighted normal
 // dipole N and its first moment D about the area centroid); leaves and near nodes use exact
 // solid angles. Two accuracies: `Coarse` (beta = 2, |error| up to ~0.07 on a unit sphere of
-// 1280 faces) and `Precise` (beta = 6, |error| < 2e-3 there). `Classify` decides w ≥ ½ with the
+// 1280 faces) and `Precise` (beta = 10, |error| < 2e-3 there). `Classify` decides w ≥ ½ with the
 // coarse value and recomputes precisely whenever |w_coarse − ½| < 0.15, so the decision equals
 // the precise one wherever the coarse error is below 0.15.
 #include <cmath>
@@ -27,7 +27,7 @@ double WindingNumberBrute(const MatX3d& vertices, const MatX3i& faces, const Vec
 
 class FastWindingNumber {
  public:
-  FastWindingNumber(const MatX3d& vertices, const MatX3i& faces, double beta_coarse = 2.0, double beta_precise = 6.0);
+  FastWindingNumber(const MatX3d& vertices, const MatX3i& faces, double beta_coarse = 2.0, double beta_precise = 10.0);
   double Coarse(const Vec3d& q) const { return nodes_.empty() ? 0.0 : Eval(0, q, beta_coarse_ * beta_coarse_); }
   double Precise(const Vec3d& q) const { return nodes_.empty() ? 0.0 : Eval(0, q, beta_precise_ * beta_precise_); }
   // w ≥ ½ (inside); `w` receives the value used for the decision.
