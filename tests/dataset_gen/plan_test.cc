@@ -1,0 +1,275 @@
+// Plan: filtering with reasons, determinism, stability when a source is added, bad sources.
+#include "dataset_gen/plan.h"
+
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include "core/errors.h"
+#include "core/fs.h"
+#include "tests/dataset_gen/gen_test_util.h"
+#include "tests/test_util.h"
+
+namespace paw4d::gen {
+namespace {
+
+using paw4d::testing::TempDir;
+using testing::BoxAnimal;
+using testing::WriteSource;
+
+std::map<std::string, std::vector<std::string>> ReasonsByName(const Plan& plan) {
+  std::map<std::string, std::vector<std::string>> out;
+  for (const auto& s : plan.sources) {
+    out[s.name];
+    for (const auto& e : s.exclusions) out[s.name].push_back(e.code);
+  }
+  return out;
+}
+
+bool Has(const std::vector<std::string>& v, const std::string& x) { return std::find(v.begin(), v.end(), x) != v.end(); }
+
+TEST(GlobMatch, Wildcards) {
+  EXPECT_TRUE(GlobMatch("doggie*", "doggieMN5"));
+  EXPECT_TRUE(GlobMatch("DOGGIE*", "doggieMN5"));  // case-insensitive
+  EXPECT_TRUE(GlobMatch("*swim*", "swimming"));
+  EXPECT_TRUE(GlobMatch("f?x*", "foxXAT"));
+  EXPECT_FALSE(GlobMatch("fox*", "afox"));
+  EXPECT_FALSE(GlobMatch("*swim*", "walk"));
+  EXPECT_TRUE(GlobMatch("*", ""));
+}
+
+TEST(SpeciesTable, DefaultMapsIssueExamplesAndRoundTrips) {
+  SpeciesTable t = DefaultSpeciesTable();
+  EXPECT_EQ(t.Match("doggieMN5")->name, "dog");
+  EXPECT_EQ(t.Match("huskydog")->name, "dog");
+  EXPECT_EQ(t.Match("canieMTT")->name, "dog");
+  EXPECT_EQ(t.Match("foxXAT")->name, "fox");
+  EXPECT_EQ(t.Match("pumaRW")->name, "puma");
+  EXPECT_EQ(t.Match("bear3EP")->name, "bear");
+  EXPECT_EQ(t.Match("grizzlyA")->name, "bear");
+  EXPECT_EQ(t.Match("dragonOF")->category, "fantasy");
+  EXPECT_EQ(t.Match("sharkB")->category, "aquatic");
+  EXPECT_EQ(t.Match("zzzUnknown"), nullptr);
+  for (const char* s : {"dog", "fox", "puma", "bear"}) EXPECT_GE(t.Find(s)->textures.size(), 3u) << s;
+  SpeciesTable back = SpeciesTable::FromJson(t.ToJson(), "test");
+  EXPECT_EQ(back.ToJson().dump(), t.ToJson().dump());
+}
+
+TEST(SpeciesTable, RejectsBadFile) {
+  Json j = DefaultSpeciesTable().ToJson();
+  j["species"][0]["category"] = "flying_pig";
+  EXPECT_THROW(SpeciesTable::FromJson(j, "x.json"), FormatError);
+  Json k = DefaultSpeciesTable().ToJson();
+  k["format"] = "something.else";
+  EXPECT_THROW(SpeciesTable::FromJson(k, "x.json"), FormatError);
+}
+
+TEST(HashRandom, RangeAndMoments) {
+  double sum = 0, sum2 = 0;
+  const int n = 4000;
+  for (int i = 0; i < n; ++i) {
+    double u = HashUniform("k" + std::to_string(i));
+    ASSERT_GE(u, 0.0);
+    ASSERT_LT(u, 1.0);
+    double z = HashNormal("z" + std::to_string(i));
+    sum += z;
+    sum2 += z * z;
+  }
+  EXPECT_NEAR(sum / n, 0.0, 0.06);        // 4 sigma of the mean
+  EXPECT_NEAR(sum2 / n, 1.0, 0.1);
+  EXPECT_EQ(SeedFromKey("abc"), SeedFromKey("abc"));
+  EXPECT_NE(SeedFromKey("abc"), SeedFromKey("abd"));
+  // SHA-256("abc") starts with ba7816bf8f01cfea.
+  EXPECT_EQ(SeedFromKey("abc"), 0xba7816bf8f01cfeaULL);
+}
+
+class PlanFixture : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    src_ = dir_ / "src";
+    WriteSource(src_, "doggieA1_walk", BoxAnimal(45, 30));
+    WriteSource(src_, "foxB2_trot", BoxAnimal(40, 30, 1.5));
+    // Exclusions, one reason each (plus the fantasy one, which also has an implausible action).
+    WriteSource(src_, "dragonC3_fly", BoxAnimal(40, 30));
+    WriteSource(src_, "sharkD4_swim", BoxAnimal(40, 30));
+    WriteSource(src_, "foxE5_short", BoxAnimal(20, 30));
+    WriteSource(src_, "pumaF6_teleport", BoxAnimal(40, 30, 1.0, [](int t, MatX3d& x) {
+                  if (t >= 20) x.col(0).array() += 5.0;
+                }));
+    WriteSource(src_, "bearG7_sink", BoxAnimal(40, 30, 1.0, [](int t, MatX3d& x) {
+                  if (t % 10 == 0) x.col(2).array() -= 0.2;
+                }));
+    WriteSource(src_, "bearH8_hover", BoxAnimal(40, 30, 1.0, [](int t, MatX3d& x) {
+                  if (t >= 20) x.col(2).array() += 0.06 * (t - 19);  // gradual: no jump, but flies
+                }));
+    WriteSource(src_, "zzzI9_walk", BoxAnimal(40, 30));
+    WriteSource(src_, "deerJ1_walk", BoxAnimal(40, 30));
+    WriteSource(src_, "foxK2_denied", BoxAnimal(40, 30));
+    WriteSource(src_, "pumaL3_swimming", BoxAnimal(40, 30));
+    fs::path bad = WriteSource(src_, "bearM4_corrupt", BoxAnimal(40, 30));
+    fs::resize_file(bad, fs::file_size(bad) - 100);
+    fs::create_directories(src_ / "canieN5_walk");  // folder without .anime
+    WriteFileAtomic(dir_ / "deny.txt", "# comment\nfoxK2_*  # trailing comment\n\n");
+    options_.source_dir = src_;
+    options_.deny_list = dir_ / "deny.txt";
+  }
+  TempDir dir_;
+  fs::path src_;
+  PlanOptions options_;
+};
+
+TEST_F(PlanFixture, FiltersWithReasons) {
+  Plan plan = MakePlan(options_);
+  auto r = ReasonsByName(plan);
+  EXPECT_TRUE(r["doggieA1_walk"].empty());
+  EXPECT_TRUE(r["foxB2_trot"].empty());
+  EXPECT_TRUE(Has(r["dragonC3_fly"], "non_terrestrial_species"));
+  EXPECT_TRUE(Has(r["dragonC3_fly"], "implausible_action"));
+  EXPECT_TRUE(Has(r["sharkD4_swim"], "non_terrestrial_species"));
+  EXPECT_EQ(r["foxE5_short"], std::vector<std::string>{"too_short"});
+  EXPECT_EQ(r["pumaF6_teleport"], std::vector<std::string>{"root_jump"});
+  EXPECT_EQ(r["bearG7_sink"], std::vector<std::string>{"ground_penetration"});
+  EXPECT_EQ(r["bearH8_hover"], std::vector<std::string>{"root_jump"});
+  EXPECT_EQ(r["zzzI9_walk"], std::vector<std::string>{"unknown_species"});
+  EXPECT_EQ(r["deerJ1_walk"], std::vector<std::string>{"species_not_selected"});
+  EXPECT_EQ(r["foxK2_denied"], std::vector<std::string>{"deny_list"});
+  EXPECT_EQ(r["pumaL3_swimming"], std::vector<std::string>{"implausible_action"});
+  EXPECT_EQ(r["bearM4_corrupt"], std::vector<std::string>{"corrupt_source"});
+  EXPECT_EQ(r["canieN5_walk"], std::vector<std::string>{"missing_anime"});
+  // The corrupt file's reason names the file.
+  for (const auto& s : plan.sources)
+    if (s.name == "bearM4_corrupt") {
+      EXPECT_NE(s.exclusions[0].detail.find("bearM4_corrupt.anime"), std::string::npos);
+    }
+  // Two included sources × three modes.
+  ASSERT_EQ(plan.jobs.size(), 6u);
+  EXPECT_EQ(plan.jobs[0].name, "doggieA1_walk_follow");
+  EXPECT_EQ(plan.jobs[1].camera_mode, CameraMode::kFixed);
+  // Reasons are written to plan.json.
+  WritePlan(dir_ / "plan.json", plan);
+  Json j = ReadJson(dir_ / "plan.json");
+  EXPECT_EQ(j["summary"]["excluded"], 12);
+  bool found = false;
+  for (const auto& s : j["sources"])
+    if (s["name"] == "bearG7_sink") found = s["exclusions"][0]["code"] == "ground_penetration";
+  EXPECT_TRUE(found);
+}
+
+TEST_F(PlanFixture, PlacementPutsAnimalOnTheGround) {
+  Plan plan = MakePlan(options_);
+  const SourceInfo* s = plan.FindSource("foxB2_trot");
+  ASSERT_NE(s, nullptr);
+  Anime a = ReadAnime(src_ / s->file);
+  double min_z = 1e9;
+  for (const auto& f : a.frames) min_z = std::min(min_z, s->placement.Apply(f).col(2).minCoeff());
+  EXPECT_NEAR(min_z, 0.0, 1e-12);
+  Vec3d c0 = s->placement.Apply(a.frames[0]).colwise().mean().transpose();
+  EXPECT_NEAR(c0.x(), 0.0, 1e-12);
+  EXPECT_NEAR(c0.y(), 0.0, 1e-12);
+  EXPECT_NEAR(s->body_height, 0.62, 1e-6);  // float32 in .anime
+}
+
+TEST(Placement, YUpBecomesZUp) {
+  Placement p;
+  p.up = "y";
+  p.scale = 0.5;
+  Vec3d x = p.Apply(Vec3d(0, 2, 0));
+  EXPECT_NEAR((x - Vec3d(0, 0, 1)).norm(), 0, 1e-15);
+  EXPECT_NEAR(p.Rotation().determinant(), 1.0, 1e-15);
+}
+
+TEST_F(PlanFixture, DeterministicBytesAndSplit) {
+  options_.num_ablation = 2;
+  WritePlan(dir_ / "a.json", MakePlan(options_));
+  WritePlan(dir_ / "b.json", MakePlan(options_));
+  EXPECT_EQ(ReadFileBytes(dir_ / "a.json"), ReadFileBytes(dir_ / "b.json"));
+  Plan p = ReadPlan(dir_ / "a.json");
+  int ablation = 0;
+  for (const auto& j : p.jobs) ablation += j.split == "ablation";
+  EXPECT_EQ(ablation, 2);
+  // Round trip through the file.
+  EXPECT_EQ(PlanToJson(p).dump(), ReadJson(dir_ / "a.json").dump());
+  // A different seed changes the parameters.
+  options_.seed = "other";
+  Plan q = MakePlan(options_);
+  EXPECT_NE(q.jobs[0].params.azimuth_rad, p.jobs[0].params.azimuth_rad);
+}
+
+TEST_F(PlanFixture, AddingASourceKeepsOtherJobs) {
+  Plan before = MakePlan(options_);
+  WriteSource(src_, "bearZ9_walk", BoxAnimal(40, 30));
+  WriteSource(src_, "aaaDog_walk", BoxAnimal(40, 30));  // sorts first, unknown species
+  Plan after = MakePlan(options_);
+  EXPECT_EQ(after.jobs.size(), before.jobs.size() + 3);
+  for (const auto& job : before.jobs) {
+    auto it = std::find_if(after.jobs.begin(), after.jobs.end(), [&](const PlanJob& j) { return j.name == job.name; });
+    ASSERT_NE(it, after.jobs.end()) << job.name;
+    EXPECT_EQ(it->seed, job.seed);
+    EXPECT_EQ(it->params.ToJson().dump(), job.params.ToJson().dump()) << job.name;
+  }
+  // All modes of one source share the texture (it belongs to the animal).
+  EXPECT_EQ(after.jobs[0].params.texture_variant, after.jobs[1].params.texture_variant);
+}
+
+TEST_F(PlanFixture, SampledParametersInDocumentedRanges) {
+  Plan plan = MakePlan(options_);
+  for (const auto& j : plan.jobs) {
+    const JobParams& p = j.params;
+    EXPECT_GE(p.elevation_rad, 5 * M_PI / 180 - 1e-12);
+    EXPECT_LE(p.elevation_rad, 30 * M_PI / 180 + 1e-12);
+    EXPECT_GE(p.fov_x_rad, 40 * M_PI / 180 - 1e-12);
+    EXPECT_LE(p.fov_x_rad, 65 * M_PI / 180 + 1e-12);
+    EXPECT_LE(p.target_offset.norm(), 0.1 + 1e-12);
+    if (j.camera_mode == CameraMode::kOrbit) {
+      EXPECT_EQ(p.jitter_rotation_sigma_rad, 0.0);
+      EXPECT_GE(std::abs(p.orbit_angle_rad), 60 * M_PI / 180 - 1e-12);
+      EXPECT_LE(std::abs(p.orbit_angle_rad), 180 * M_PI / 180 + 1e-12);
+    } else {
+      EXPECT_EQ(p.orbit_angle_rad, 0.0);
+      EXPECT_GT(p.jitter_rotation_sigma_rad, 0.0);
+    }
+  }
+}
+
+TEST(Plan, EmptyFolderIsAClearError) {
+  TempDir dir;
+  PlanOptions o;
+  o.source_dir = dir.path();
+  try {
+    MakePlan(o);
+    FAIL() << "expected IoError";
+  } catch (const IoError& e) {
+    EXPECT_NE(e.problem().find("no sequences found"), std::string::npos);
+    EXPECT_FALSE(e.hint().empty());
+  }
+  o.source_dir = dir / "missing";
+  EXPECT_THROW(MakePlan(o), IoError);
+}
+
+TEST(Plan, UnknownSpeciesOptionIsAUsageError) {
+  TempDir dir;
+  WriteSource(dir.path(), "doggieA_walk", BoxAnimal(40, 30));
+  PlanOptions o;
+  o.source_dir = dir.path();
+  o.species = {"dog", "unicorn"};
+  EXPECT_THROW(MakePlan(o), UsageError);
+  o.species = {"dragon"};
+  EXPECT_THROW(MakePlan(o), UsageError);
+}
+
+TEST(Plan, SidecarFpsAndSpecies) {
+  TempDir dir;
+  WriteSource(dir.path(), "blobX_walk", BoxAnimal(20, 30));
+  WriteJson(dir / "blobX_walk/blobX_walk.json", Json{{"fps", 15.0}, {"species", "puma"}});
+  PlanOptions o;
+  o.source_dir = dir.path();
+  Plan plan = MakePlan(o);
+  ASSERT_EQ(plan.sources.size(), 1u);
+  EXPECT_EQ(plan.sources[0].species, "puma");
+  EXPECT_EQ(plan.sources[0].species_from, "sidecar");
+  EXPECT_EQ(plan.sources[0].fps, 15.0);
+  EXPECT_TRUE(plan.sources[0].included);  // 20 frames at 15 fps = 1.33 s
+}
+
+}  // namespace
+}  // namespace paw4d::gen
