@@ -525,7 +525,8 @@ Built Assemble(const SpeciesParams& p, double H, double torso, double tail_len_m
       if (p.tail_kind == TailKind::kBushy && i >= n - 1) c = light_c;
       if (p.tail_kind == TailKind::kTaper && i >= n - 1 && p.accent != p.light && p.dark_socks == false) c = dark_c;
       const double squash = p.tail_kind == TailKind::kHair ? 0.55 : 1.0;
-      prims.push_back(Cone(pts[i], pts[i + 1], radius(s0), radius(s1), 25 + i, c, p.tail_kind == TailKind::kStub ? 0.05 : 0.03,
+      const double blend = p.tail_kind == TailKind::kStub ? 0.05 : (p.tail_kind == TailKind::kBushy ? 0.08 : 0.03);
+      prims.push_back(Cone(pts[i], pts[i + 1], radius(s0), radius(s1), 25 + i, c, blend,
                            Vec3d(1, squash, 1), Vec3d::UnitY()));
     }
     if (p.tail_kind == TailKind::kStub)

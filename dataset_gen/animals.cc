@@ -229,6 +229,23 @@ Json GenerateAnimals(const AnimalsOptions& options) {
                                                 Vec3d(centre.x(), centre.y(), 0.45 * animal.sizes.shoulder_height),
                                                 extent, -1.2, 0.30);
       WritePng(preview_dir / (AnimalSequenceName(animal, clip.action) + ".png"), image);
+      // A strip of 6 frames seen from the side (camera fixed on the clip's mean position).
+      Vec3d mean = Vec3d::Zero();
+      for (const MatX3d& j : clip.joints) mean += j.row(0).transpose();
+      mean /= clip.num_frames();
+      const double travel = (clip.joints.back().row(0) - clip.joints.front().row(0)).norm();
+      std::vector<cv::Mat> tiles;
+      for (int i = 0; i < 6; ++i) {
+        const int g = std::min(clip.num_frames() - 1, i * clip.num_frames() / 6);
+        const Vec3d c = clip.joints[g].row(0).transpose();
+        tiles.push_back(RenderAnimalPreview(clip.vertices[g], animal.faces, animal.colors,
+                                            Vec3d(travel > 0.5 * extent ? c.x() + 0.3 * animal.sizes.head_body_length : mean.x() + 0.3 * animal.sizes.head_body_length,
+                                                  mean.y(), 0.45 * animal.sizes.shoulder_height),
+                                            0.75 * extent, -kPi / 2, 0.08, 160, 120));
+      }
+      cv::Mat strip;
+      cv::hconcat(tiles, strip);
+      WritePng(preview_dir / (AnimalSequenceName(animal, clip.action) + "_strip.png"), strip);
     }
     progress.Advance();
   });
