@@ -1,0 +1,75 @@
+// 2-D metrics: analytic values (PSNR of known noise, IoU of known masks) and invariants.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "eval/image_metrics.h"
+
+namespace paw4d::eval {
+namespace {
+
+cv::Mat Pattern(int h, int w) {
+  cv::Mat m(h, w, CV_8UC3);
+  for (int r = 0; r < h; ++r)
+    for (int c = 0; c < w; ++c) m.at<cv::Vec3b>(r, c) = cv::Vec3b((r * 3) % 200 + 20, (c * 5) % 200 + 20, ((r + c) * 7) % 200 + 20);
+  return m;
+}
+
+TEST(Psnr, KnownNoise) {
+  const cv::Mat gt = Pattern(40, 50);
+  cv::Mat pred = gt.clone();
+  // ±5 on every channel in a checkerboard: MSE = 25 exactly.
+  for (int r = 0; r < pred.rows; ++r)
+    for (int c = 0; c < pred.cols; ++c)
+      for (int k = 0; k < 3; ++k) pred.at<cv::Vec3b>(r, c)[k] += ((r + c) % 2 ? 5 : -5);
+  EXPECT_NEAR(Psnr(pred, gt), 10 * std::log10(255.0 * 255.0 / 25.0), 1e-12);
+  EXPECT_EQ(Psnr(gt, gt), kPsnrCap);
+  // Masked: errors only inside the region count.
+  cv::Mat region = cv::Mat::zeros(40, 50, CV_8UC1);
+  region(cv::Rect(0, 0, 10, 10)).setTo(255);
+  cv::Mat partial = gt.clone();
+  pred(cv::Rect(0, 0, 10, 10)).copyTo(partial(cv::Rect(0, 0, 10, 10)));
+  EXPECT_NEAR(Psnr(partial, gt, region), 10 * std::log10(255.0 * 255.0 / 25.0), 1e-12);
+  EXPECT_NEAR(Psnr(partial, gt), 10 * std::log10(255.0 * 255.0 / (25.0 * 100 / 2000)), 1e-9);
+  EXPECT_TRUE(std::isnan(Psnr(partial, gt, cv::Mat::zeros(40, 50, CV_8UC1))));
+}
+
+TEST(MaskIoU, KnownMasks) {
+  cv::Mat a = cv::Mat::zeros(10, 10, CV_8UC1), b = a.clone();
+  a(cv::Rect(0, 0, 6, 10)).setTo(255);  // 60 px
+  b(cv::Rect(3, 0, 6, 10)).setTo(255);  // 60 px, overlap 30
+  EXPECT_NEAR(MaskIoU(a, b), 30.0 / 90.0, 1e-15);
+  EXPECT_EQ(MaskIoU(cv::Mat::zeros(4, 4, CV_8UC1), cv::Mat::zeros(4, 4, CV_8UC1)), 1.0);
+}
+
+TEST(Perceptual, IdentityAndMonotonicInNoise) {
+  const cv::Mat gt = Pattern(200, 180);
+  EXPECT_NEAR(Ssim(gt, gt), 1.0, 1e-12);
+  EXPECT_NEAR(MsSsim(gt, gt), 1.0, 1e-12);
+  EXPECT_NEAR(Gmsd(gt, gt), 0.0, 1e-12);
+  double last_ms = 1, last_g = 0;
+  for (double sigma : {4.0, 12.0, 30.0}) {
+    cv::Mat noise(gt.size(), CV_8UC3), noisy;
+    cv::RNG rng(1);
+    rng.fill(noise, cv::RNG::NORMAL, 0, sigma);
+    cv::Mat gt16, n16;
+    gt.convertTo(gt16, CV_16SC3);
+    noise.convertTo(n16, CV_16SC3);
+    cv::Mat sum = gt16 + n16;
+    sum.convertTo(noisy, CV_8UC3);
+    const double ms = MsSsim(noisy, gt), g = Gmsd(noisy, gt);
+    EXPECT_LT(ms, last_ms);
+    EXPECT_GT(g, last_g);
+    last_ms = ms;
+    last_g = g;
+  }
+  EXPECT_TRUE(std::isnan(MsSsim(Pattern(100, 300), Pattern(100, 300))));  // ≤ 160 px side
+  // Odd sizes exercise the padding rules.
+  EXPECT_NEAR(MsSsim(Pattern(201, 199), Pattern(201, 199)), 1.0, 1e-12);
+  EXPECT_NEAR(Gmsd(Pattern(31, 17), Pattern(31, 17)), 0.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace paw4d::eval
