@@ -298,11 +298,11 @@ class PlyBodyReader {
 
   // Throws the "file ends inside element ..." error.
   [[noreturn]] void Truncated() const {
-    throw FormatError(file_, fmt::format("file ends inside element '{}' (row {} of {})", element_, row_, count_),
+    throw FormatError(file_, fmt::format("file ends inside element '{}' (row {} of {})", *element_, row_, count_),
                       "the PLY file is truncated or its header counts are wrong; re-export it");
   }
   void SetContext(const std::string& element, uint64_t row, uint64_t count) {
-    element_ = element;
+    element_ = &element;
     row_ = row;
     count_ = count;
   }
@@ -332,7 +332,7 @@ class PlyBodyReader {
   int64_t ReadInteger(PlyType type) {
     double v = ReadDouble(type);
     if (!(v == std::floor(v)) || std::abs(v) > 9.0e15)
-      throw FormatError(file_, fmt::format("element '{}' row {}: expected an integer, got {}", element_, row_, v));
+      throw FormatError(file_, fmt::format("element '{}' row {}: expected an integer, got {}", *element_, row_, v));
     return static_cast<int64_t>(v);
   }
 
@@ -359,7 +359,7 @@ class PlyBodyReader {
     double v;
     std::string_view token = body_.substr(start, pos_ - start);
     if (!ParseDouble(token, v))
-      throw FormatError(file_, fmt::format("element '{}' row {}: bad number '{}'", element_, row_, token),
+      throw FormatError(file_, fmt::format("element '{}' row {}: bad number '{}'", *element_, row_, token),
                         "the ASCII PLY body is malformed");
     return v;
   }
@@ -368,7 +368,8 @@ class PlyBodyReader {
   PlyFormat format_;
   const std::string& file_;
   size_t pos_ = 0;
-  std::string element_;
+  static inline const std::string kNoElement = "header";
+  const std::string* element_ = &kNoElement;
   uint64_t row_ = 0, count_ = 0;
 };
 
