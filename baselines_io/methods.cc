@@ -229,7 +229,7 @@ void ImportAnimer(const AnimerOptions& o) {
     model::ArticulatedModel model = model::LoadModel(o.model);
     if (model.num_joints() != model::kSmalNumJoints)
       throw ValueError(o.model.string(), fmt::format("model has {} joints; AniMer poses the 35-joint SMAL", model.num_joints()),
-                       "convert my_smpl_00781_4_all.pkl (AniMer's SMAL) with scripts/convert_smal.py");
+                       "convert my_smpl_00781_4_all.pkl (AniMer's SMAL) with scripts/convert_smal_pkl.py");
     files = MatchFrameFiles(o.input, ".*\\.npz", c.frames, name + " parameter dump");
     options["mode"] = "parameters";
     options["model"] = o.model.string();

@@ -97,6 +97,42 @@ TEST(AnimerObj, OpenGlObjComesBackInOpenCvAndProjectsLikeAniMer) {
   EXPECT_THROW(ImportAnimer(o), ValueError);
 }
 
+TEST(AnimerObj, DatasetGivesSizeAndGtPlacement) {
+  TempDir tmp;
+  Mesh m = TestMesh(0.4);
+  m.vertices.col(2).array() -= 10;  // OpenGL camera: in front is −z
+  for (int t = 0; t < 3; ++t) WriteText(tmp / "in" / fmt::format("im{}_0.obj", t), ObjText(m.vertices, m.faces));
+  CameraSequence gt;
+  std::mt19937 rng(1);
+  for (int t = 0; t < 3; ++t) {
+    Camera c;
+    c.intrinsics = Intrinsics::FromFocal(700, 320, 240);
+    c.world_from_camera.linear() = RandomRotation(rng);
+    c.world_from_camera.translation() = Vec3d(t, 1, 2);
+    gt.frames.push_back(c);
+  }
+  WriteMiniDataset(tmp / "ds", "s", gt);
+  AnimerOptions o;
+  o.input = tmp / "in";
+  o.out = tmp / "pred";
+  o.seq = "s";
+  o.dataset = tmp / "ds";
+  o.gt_placement = true;
+  ImportAnimer(o);
+  Imported r = ReadPrediction(o.out, "s");
+  EXPECT_EQ(r.manifest["uses_gt_cameras"], true);
+  for (int t = 0; t < 3; ++t) {
+    EXPECT_LT((r.cameras.frames[t].world_from_camera.matrix() - gt.frames[t].world_from_camera.matrix()).norm(), 1e-9);
+    EXPECT_EQ(r.cameras.frames[t].intrinsics.width, 320);
+    EXPECT_NEAR(r.cameras.frames[t].intrinsics.fx, 1000.0 / 256 * 320, 1e-9);  // AniMer's focal, not the GT's
+  }
+  // The dataset has 3 frames: a 4th OBJ is an extra frame.
+  WriteText(tmp / "in" / "im3_0.obj", ObjText(m.vertices, m.faces));
+  EXPECT_THROW(ImportAnimer(o), ValueError);
+  o.seq = "unknown_seq";
+  EXPECT_THROW(ImportAnimer(o), ValueError);
+}
+
 // ---- AniMer parameter dumps ----------------------------------------------------------------
 
 TEST(AnimerParams, FullImageCameraAgreesWithTheCropCameraOnThePlaneZ0) {
