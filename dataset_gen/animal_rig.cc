@@ -182,8 +182,8 @@ SpeciesParams ParamsFor(Species species) {
       p.hr1 = 0.12; p.hr2 = 0.06; p.hr3 = 0.038; p.hr4 = 0.03;
       p.hooves = true; p.paw_rx = 0.032; p.paw_ry = 0.04; p.paw_rz = 0.05; p.hind_paw_rx = 0.028;
       p.neck_dx = 0.07; p.neck_z = 0.86; p.neck_len = 0.42; p.neck_angle = 55; p.neck_r0 = 0.15; p.neck_r1 = 0.065;
-      p.skull_rx = 0.09; p.skull_ry = 0.06; p.skull_rz = 0.07; p.head_pitch = 50;
-      p.snout_len = 0.27; p.snout_r0 = 0.068; p.snout_r1 = 0.05; p.jaw_r = 0.06;
+      p.skull_rx = 0.10; p.skull_ry = 0.062; p.skull_rz = 0.075; p.head_pitch = 50;
+      p.snout_len = 0.26; p.snout_r0 = 0.075; p.snout_r1 = 0.055; p.jaw_r = 0.065;
       p.ear_len = 0.085; p.ear_w = 0.028; p.ear_t = 0.02; p.ear_pointed = true; p.ear_back = 5; p.ear_out = 15;
       p.mane = true;
       p.tail_kind = TailKind::kHair; p.tail_z = 0.97; p.tail_r0 = 0.04; p.tail_r1 = 0.06; p.tail_rmax = 0.07;

@@ -240,8 +240,8 @@ Json GenerateAnimals(const AnimalsOptions& options) {
         const Vec3d c = clip.joints[g].row(0).transpose();
         tiles.push_back(RenderAnimalPreview(clip.vertices[g], animal.faces, animal.colors,
                                             Vec3d(travel > 0.5 * extent ? c.x() + 0.3 * animal.sizes.head_body_length : mean.x() + 0.3 * animal.sizes.head_body_length,
-                                                  mean.y(), 0.45 * animal.sizes.shoulder_height),
-                                            0.75 * extent, -kPi / 2, 0.08, 160, 120));
+                                                  mean.y(), 0.6 * animal.sizes.shoulder_height),
+                                            0.85 * extent, -kPi / 2, 0.08, 160, 120));
       }
       cv::Mat strip;
       cv::hconcat(tiles, strip);
