@@ -20,15 +20,22 @@ std::vector<FrameBox> FrameBoxes(const std::vector<MatX3d>& frames_in_world) {
 
 std::vector<Vec3d> SmoothTrajectory(const std::vector<Vec3d>& points, double sigma_frames) {
   if (sigma_frames <= 0 || points.size() < 2) return points;
-  int n = static_cast<int>(points.size());
-  int radius = static_cast<int>(std::ceil(3 * sigma_frames));
+  const int n = static_cast<int>(points.size());
+  const int radius = static_cast<int>(std::ceil(3 * sigma_frames));
+  // Odd reflection at both ends (p[-k] = 2 p[0] - p[k]): straight-line motion is kept exactly,
+  // so the tracked point does not lag at the start and end of the sequence.
+  auto at = [&](int j) -> Vec3d {
+    if (j < 0) return 2.0 * points[0] - points[std::min(-j, n - 1)];
+    if (j >= n) return 2.0 * points[n - 1] - points[std::max(2 * (n - 1) - j, 0)];
+    return points[j];
+  };
   std::vector<Vec3d> out(n);
   for (int i = 0; i < n; ++i) {
     Vec3d sum = Vec3d::Zero();
     double wsum = 0;
-    for (int j = std::max(0, i - radius); j <= std::min(n - 1, i + radius); ++j) {
+    for (int j = i - radius; j <= i + radius; ++j) {
       double w = std::exp(-0.5 * (j - i) * (j - i) / (sigma_frames * sigma_frames));
-      sum += w * points[j];
+      sum += w * at(j);
       wsum += w;
     }
     out[i] = sum / wsum;

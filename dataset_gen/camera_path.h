@@ -69,7 +69,8 @@ struct ViewCheck {
 };
 ViewCheck CheckInView(const CameraSequence& cameras, const std::vector<FrameBox>& boxes, double near = 0.05);
 
-// Gaussian smoothing of a per-frame trajectory (sigma in frames; renormalised at the ends).
+// Gaussian smoothing of a per-frame trajectory (sigma in frames), odd reflection at the ends so
+// that straight-line motion is unchanged.
 std::vector<Vec3d> SmoothTrajectory(const std::vector<Vec3d>& points, double sigma_frames);
 
 }  // namespace paw4d::gen
