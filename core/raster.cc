@@ -387,6 +387,8 @@ void RasterizeInto(const Camera& camera, const MatX3d& vertices_in_world, const 
   if (k.width > kMaxImageSide || k.height > kMaxImageSide)
     throw ValueError("", fmt::format("rasterizer: image {}x{} is larger than {} pixels per side", k.width, k.height,
                                      kMaxImageSide));
+  if (k.fx > 1e9 || k.fy > 1e9)
+    throw ValueError("", fmt::format("rasterizer: focal lengths fx={} fy={} px are implausibly large", k.fx, k.fy));
   if (!std::isfinite(k.cx) || !std::isfinite(k.cy) || std::abs(k.cx) > 4.0 * kMaxImageSide ||
       std::abs(k.cy) > 4.0 * kMaxImageSide)
     throw ValueError("", fmt::format("rasterizer: principal point ({}, {}) is far outside the image", k.cx, k.cy));
@@ -400,9 +402,16 @@ void RasterizeInto(const Camera& camera, const MatX3d& vertices_in_world, const 
       if (faces(f, j) < 0 || faces(f, j) >= nv)
         throw ValueError("", fmt::format("rasterizer: face {} refers to vertex {}, the mesh has {} vertices", f,
                                          faces(f, j), nv));
+  // Coordinates beyond 1e12 m are rejected so that no product in the set-up can overflow.
+  constexpr double kMaxCoordinate = 1e12;
   for (Eigen::Index v = 0; v < nv; ++v)
-    if (!vertices_in_world.row(v).allFinite())
-      throw ValueError("", fmt::format("rasterizer: vertex {} is not finite", v), "check the mesh with ValidateMesh");
+    if (!vertices_in_world.row(v).allFinite() || !(vertices_in_world.row(v).cwiseAbs().maxCoeff() < kMaxCoordinate))
+      throw ValueError("", fmt::format("rasterizer: vertex {} is not finite or beyond 1e12 m: ({}, {}, {})", v,
+                                       vertices_in_world(v, 0), vertices_in_world(v, 1), vertices_in_world(v, 2)),
+                       "check the mesh with ValidateMesh");
+  if (!camera.world_from_camera.matrix().allFinite() ||
+      !(camera.world_from_camera.matrix().cwiseAbs().maxCoeff() < kMaxCoordinate))
+    throw ValueError("", "rasterizer: camera pose is not finite or beyond 1e12 m");
   // More threads than TBB's worker limit would only print a warning: cap at the core count.
   const int threads = options.num_threads > 0 ? std::min(options.num_threads, tbb::info::default_concurrency())
                                               : tbb::task_arena::automatic;

@@ -532,8 +532,13 @@ TEST(Raster, BadInputsThrowValueError) {
   MatX3d bad = V;
   bad(1, 1) = std::nan("");
   EXPECT_THROW(Rasterize(camera, bad, F), ValueError);
+  bad(1, 1) = 1e300;
+  EXPECT_THROW(Rasterize(camera, bad, F), ValueError);
   RasterOptions options;
   options.near = 0;
+  EXPECT_THROW(Rasterize(camera, V, F, options), ValueError);
+  options.near = 1e-3;
+  options.num_threads = -1;
   EXPECT_THROW(Rasterize(camera, V, F, options), ValueError);
   Camera no_focal = camera;
   no_focal.intrinsics.fx = 0;
