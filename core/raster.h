@@ -42,8 +42,9 @@ void RasterizeInto(const Camera& camera, const MatX3d& vertices_in_world, const 
 // no face.
 cv::Mat InterpolateVertexAttribute(const RasterResult& raster, const MatX3i& faces, const MatXd& attribute);
 
-// Simple Lambert shading for looking at meshes: light from `light_dir_in_camera`, per-vertex
-// colours (or grey when empty), over `background` (BGR 0..255). Returns CV_8UC3.
+// Simple two-sided Lambert shading for looking at meshes: a fixed light from the upper left behind
+// the viewer (direction towards the light in camera axes: (-0.3, -0.5, -1)), interpolated vertex
+// normals, per-vertex colours (or grey when empty), over `background` (BGR 0..255). Returns CV_8UC3.
 cv::Mat ShadeMesh(const Camera& camera, const MatX3d& vertices_in_world, const MatX3i& faces,
                   const MatX3d& vertex_colors = {}, const cv::Scalar& background = cv::Scalar(255, 255, 255));
 
