@@ -345,13 +345,18 @@ class Decimator {
   }
 
  private:
-  std::vector<int> Neighbours(int v) const {
-    std::vector<int> n;
+  // Sorted one-ring of v, into `out` (reused buffers avoid allocations in the hot loop).
+  void Neighbours(int v, std::vector<int>* out) const {
+    out->clear();
     for (int f : vert_faces_[v])
       for (int c = 0; c < 3; ++c)
-        if (faces_[f][c] != v) n.push_back(faces_[f][c]);
-    std::sort(n.begin(), n.end());
-    n.erase(std::unique(n.begin(), n.end()), n.end());
+        if (faces_[f][c] != v) out->push_back(faces_[f][c]);
+    std::sort(out->begin(), out->end());
+    out->erase(std::unique(out->begin(), out->end()), out->end());
+  }
+  std::vector<int> Neighbours(int v) const {
+    std::vector<int> n;
+    Neighbours(v, &n);
     return n;
   }
 
@@ -401,13 +406,15 @@ class Decimator {
     for (int f : vert_faces_[a])
       if (faces_[f][0] == b || faces_[f][1] == b || faces_[f][2] == b) ++shared;
     if (shared != 2) return Refuse(0);
-    const std::vector<int> na = Neighbours(a), nb = Neighbours(b);
-    std::vector<int> common;
-    std::set_intersection(na.begin(), na.end(), nb.begin(), nb.end(), std::back_inserter(common));
-    if (common.size() != 2) return Refuse(1);
-    if (na.size() + nb.size() < 4 + 4) return Refuse(2);  // the merged vertex keeps valence ≥ 4
-    for (int c : common)
-      if (Neighbours(c).size() <= 3) return Refuse(2);  // its valence drops by one
+    Neighbours(a, &na_);
+    Neighbours(b, &nb_);
+    common_.clear();
+    std::set_intersection(na_.begin(), na_.end(), nb_.begin(), nb_.end(), std::back_inserter(common_));
+    if (common_.size() != 2) return Refuse(1);
+    if (na_.size() + nb_.size() < 4 + 4) return Refuse(2);  // the merged vertex keeps valence ≥ 4
+    // On a closed manifold a vertex's valence is its face count; the common ones lose one.
+    for (int c : common_)
+      if (vert_faces_[c].size() <= 3) return Refuse(2);
     double cost;
     const Vec3d p = Placement(a, b, &cost);
     // No face may flip or become a sliver.
@@ -453,7 +460,8 @@ class Decimator {
     ++stamp_[a];
     ++stamp_[b];
     // Edges at a changed cost (edges refused earlier get another chance here too).
-    for (int n : Neighbours(a)) Push(std::min(a, n), std::max(a, n));
+    Neighbours(a, &na_);
+    for (int n : na_) Push(std::min(a, n), std::max(a, n));
     return true;
   }
 
@@ -487,6 +495,7 @@ class Decimator {
   std::priority_queue<Candidate> heap_;
   int num_alive_ = 0;
   double max_edge_ = 1e30;
+  std::vector<int> na_, nb_, common_;
 
  public:
   bool Refuse(int reason) {

@@ -19,51 +19,40 @@ namespace {
 
 namespace s = smal;
 constexpr int kJ = kSmalNumJoints;
-constexpr double kBodyDrop = 0.04;  // metres
 
 // ---- Skeleton (metres; x forward, y left, z up; ground z = 0) ------------------------------
 
 std::vector<Vec3d> RestJoints() {
   std::vector<Vec3d> j(kJ);
-  j[0] = {-0.30, 0, 0.490};   // root (hips)
-  j[1] = {-0.20, 0, 0.500};   // pelvis0
-  j[2] = {-0.09, 0, 0.505};   // spine
-  j[3] = {0.02, 0, 0.510};    // spine0
-  j[4] = {0.12, 0, 0.515};    // spine1
-  j[5] = {0.21, 0, 0.520};    // spine2
-  j[6] = {0.29, 0, 0.520};    // spine3 (withers)
+  j[0] = {-0.30, 0, 0.450};   // root (hips)
+  j[1] = {-0.20, 0, 0.460};   // pelvis0
+  j[2] = {-0.09, 0, 0.465};   // spine
+  j[3] = {0.02, 0, 0.470};    // spine0
+  j[4] = {0.12, 0, 0.475};    // spine1
+  j[5] = {0.21, 0, 0.480};    // spine2
+  j[6] = {0.29, 0, 0.480};    // spine3 (withers)
   for (int side = 0; side < 2; ++side) {
     const double y = side == 0 ? 1.0 : -1.0;
     const int f = side == 0 ? 7 : 11;   // front leg1
     const int h = side == 0 ? 17 : 21;  // hind leg1
-    j[f + 0] = {0.270, 0.085 * y, 0.440};  // shoulder
+    j[f + 0] = {0.270, 0.085 * y, 0.410};  // shoulder
     j[f + 1] = {0.235, 0.090 * y, 0.290};  // elbow
     j[f + 2] = {0.265, 0.090 * y, 0.085};  // wrist
     j[f + 3] = {0.310, 0.090 * y, 0.030};  // front foot (paw)
-    j[h + 0] = {-0.300, 0.080 * y, 0.455};  // hip
+    j[h + 0] = {-0.300, 0.080 * y, 0.425};  // hip
     j[h + 1] = {-0.200, 0.095 * y, 0.300};  // stifle (knee)
     j[h + 2] = {-0.320, 0.095 * y, 0.125};  // hock
     j[h + 3] = {-0.290, 0.095 * y, 0.030};  // hind foot (paw)
   }
-  j[15] = {0.370, 0, 0.610};  // neck
-  j[16] = {0.500, 0, 0.760};  // head
+  j[15] = {0.370, 0, 0.570};  // neck
+  j[16] = {0.500, 0, 0.720};  // head
   // Tail: 7 joints curving back and down.
   const double tx[7] = {-0.400, -0.450, -0.495, -0.535, -0.570, -0.600, -0.625};
-  const double tz[7] = {0.530, 0.515, 0.495, 0.470, 0.440, 0.405, 0.365};
+  const double tz[7] = {0.490, 0.475, 0.455, 0.430, 0.400, 0.365, 0.325};
   for (int t = 0; t < 7; ++t) j[25 + t] = {tx[t], 0, tz[t]};
-  j[32] = {0.530, 0, 0.740};       // mouth (jaw hinge)
-  j[33] = {0.495, 0.045, 0.815};   // left ear (base)
-  j[34] = {0.495, -0.045, 0.815};  // right ear
-  // The numbers above were drawn for a taller dog: lower the body onto the legs.
-  for (int k = 0; k < kJ; ++k) {
-    bool leg_lower = false, leg_top = false;
-    for (const auto& chain : s::kLegChains) {
-      leg_top |= k == chain[0];
-      leg_lower |= k == chain[1] || k == chain[2] || k == chain[3];
-    }
-    if (leg_top) j[k].z() -= 0.03;
-    else if (!leg_lower) j[k].z() -= kBodyDrop;
-  }
+  j[32] = {0.530, 0, 0.700};       // mouth (jaw hinge)
+  j[33] = {0.495, 0.045, 0.775};   // left ear (base)
+  j[34] = {0.495, -0.045, 0.775};  // right ear
   return j;
 }
 
@@ -73,11 +62,11 @@ struct Landmarks {
 };
 Landmarks RestLandmarks() {
   Landmarks l;
-  l.nose = {0.680, 0, 0.770 - kBodyDrop};
-  l.chin = {0.650, 0, 0.735 - kBodyDrop};
-  l.tail_tip = {-0.645, 0, 0.325 - kBodyDrop};
-  l.ear_tip[0] = {0.475, 0.070, 0.925 - kBodyDrop};
-  l.ear_tip[1] = {0.475, -0.070, 0.925 - kBodyDrop};
+  l.nose = {0.680, 0, 0.730};
+  l.chin = {0.650, 0, 0.695};
+  l.tail_tip = {-0.645, 0, 0.285};
+  l.ear_tip[0] = {0.475, 0.070, 0.885};
+  l.ear_tip[1] = {0.475, -0.070, 0.885};
   return l;
 }
 
@@ -482,7 +471,7 @@ ArticulatedModel BuildQuadrupedModel() {
   m.presets["fox"] = preset({{"overall_size", -1.2}, {"body_length", 0.4}, {"leg_length", -0.3}, {"girth", -1.2},
                              {"snout_length", 1.2}, {"ear_size", 1.6}, {"tail_length", 1.6}, {"head_size", -0.2},
                              {"chest_depth", -0.5}});
-  m.presets["puma"] = preset({{"overall_size", 0.3}, {"body_length", 1.5}, {"leg_length", -0.8}, {"girth", 0.3},
+  m.presets["puma"] = preset({{"overall_size", 0.6}, {"body_length", 1.4}, {"leg_length", -0.8}, {"girth", 0.3},
                               {"neck_length", -0.5}, {"head_size", -0.3}, {"snout_length", -1.8},
                               {"ear_size", -1.0}, {"tail_length", 3.0}, {"chest_depth", 0.2}});
   m.presets["bear"] = preset({{"overall_size", 2.9}, {"body_length", 0.3}, {"leg_length", -1.2}, {"girth", 2.5},

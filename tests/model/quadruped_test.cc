@@ -14,6 +14,7 @@
 #include "core/mesh.h"
 #include "core/raster.h"
 #include "model/model.h"
+#include "tests/test_util.h"
 
 namespace paw4d::model {
 namespace {
@@ -50,13 +51,28 @@ double ShoulderHeight(const ArticulatedModel& m, const Eigen::VectorXd& betas) {
   return best;
 }
 
-cv::Mat Render(const MatX3d& verts, const MatX3i& faces, const Vec3d& dir, int size = 480) {
+// Shaded picture looking at the mesh's bounding box centre from direction `dir`; `zoom` > 1
+// moves closer (around `focus` when given).
+cv::Mat Render(const MatX3d& verts, const MatX3i& faces, const Vec3d& dir, int size = 480, const MatX3d& colors = {},
+               double zoom = 1.0, const Vec3d* focus = nullptr) {
   const Vec3d lo = verts.colwise().minCoeff(), hi = verts.colwise().maxCoeff();
-  const Vec3d centre = 0.5 * (lo + hi);
-  const double radius = 0.5 * (hi - lo).norm();
+  const Vec3d centre = focus ? *focus : Vec3d(0.5 * (lo + hi));
+  const double radius = 0.5 * (hi - lo).norm() / zoom;
   const Intrinsics k = Intrinsics::FromHorizontalFov(0.5, size, size);
-  const Camera cam = LookAt(centre + dir.normalized() * radius / std::tan(0.25) * 1.05, centre, k);
-  return ShadeMesh(cam, verts, faces);
+  const Camera cam = LookAt(centre + dir.normalized() * radius / std::tan(0.25) * 0.8, centre, k);
+  return ShadeMesh(cam, verts, faces, colors);
+}
+
+// A colour per joint (golden-ratio hues), blended by the skinning weights.
+MatX3d WeightColors(const ArticulatedModel& m) {
+  MatX3d palette(m.num_joints(), 3);
+  for (int k = 0; k < m.num_joints(); ++k) {
+    const double h = std::fmod(k * 0.618034, 1.0) * 6.0;
+    const double x = 1 - std::abs(std::fmod(h, 2.0) - 1);
+    Vec3d c = h < 1 ? Vec3d(1, x, 0) : h < 2 ? Vec3d(x, 1, 0) : h < 3 ? Vec3d(0, 1, x) : h < 4 ? Vec3d(0, x, 1) : h < 5 ? Vec3d(x, 0, 1) : Vec3d(1, 0, x);
+    palette.row(k) = (0.25 + 0.75 * c.array()).matrix().transpose();
+  }
+  return MatXd(m.weights) * palette;
 }
 
 TEST(Quadruped, ClosedManifoldMesh) {
@@ -249,6 +265,26 @@ TEST(Quadruped, GradientsMatchFiniteDifferences) {
   }
 }
 
+TEST(Quadruped, DeterministicAndLoadsThroughTheSameLoader) {
+  const ArticulatedModel& m = Quad();
+  const ArticulatedModel again = BuildQuadrupedModel();
+  EXPECT_EQ(again.v_template, m.v_template);  // bit-identical
+  EXPECT_EQ(again.faces, m.faces);
+  EXPECT_EQ(again.shapedirs, m.shapedirs);
+  EXPECT_EQ(MatXd(again.weights), MatXd(m.weights));
+  EXPECT_EQ(MatXd(again.j_regressor), MatXd(m.j_regressor));
+  paw4d::testing::TempDir dir;
+  SaveModel(dir / "quad.npz", m);
+  const ArticulatedModel back = LoadModel(dir / "quad.npz");
+  EXPECT_EQ(back.v_template, m.v_template);
+  EXPECT_EQ(back.units, "metres");
+  EXPECT_EQ(back.presets.size(), 5u);
+  ModelParams p = ModelParams::Zero(m);
+  p.betas = m.Preset("horse");
+  p.pose.row(8) << 0.1, -0.7, 0.2;
+  EXPECT_EQ(Forward(back, p).vertices, Forward(m, p).vertices);
+}
+
 // Renders the pictures of docs/model.md; writes them when PAW4D_MODEL_PICTURES names a folder.
 TEST(Quadruped, Pictures) {
   const ArticulatedModel& m = Quad();
@@ -282,9 +318,19 @@ TEST(Quadruped, Pictures) {
   for (const char* name : {"fox", "dog", "puma", "bear", "horse"}) presets.push_back(Render(Shaped(m, m.Preset(name)), m.faces, Vec3d(0.2, 1, 0.25), 320));
   cv::Mat preset_row;
   cv::hconcat(presets, preset_row);
+  // Skinning weights (a colour per joint) and a close-up of the head.
+  cv::Mat weights_pair, weights_a = Render(m.v_template, m.faces, Vec3d(0.15, 1, 0.25), 400, WeightColors(m));
+  cv::Mat weights_b = Render(m.v_template, m.faces, Vec3d(-0.5, -1, -0.3), 400, WeightColors(m));
+  cv::hconcat(weights_a, weights_b, weights_pair);
+  const Vec3d head = QuadrupedRestJoints().row(smal::kHead).transpose();
+  cv::Mat head_pair;
+  cv::hconcat(Render(m.v_template, m.faces, Vec3d(0.3, 1, 0.2), 400, {}, 4.0, &head),
+              Render(m.v_template, m.faces, Vec3d(1, 0.5, 0.3), 400, {}, 4.0, &head), head_pair);
   if (dir) {
     WritePng(fs::path(dir) / "model_views.png", grid);
     WritePng(fs::path(dir) / "model_presets.png", preset_row);
+    WritePng(fs::path(dir) / "model_weights.png", weights_pair);
+    WritePng(fs::path(dir) / "model_head.png", head_pair);
   }
 }
 
