@@ -92,7 +92,8 @@ cv::Mat ReadChannelFromFile(Imf::InputFile& file, const std::string& name, const
   const int width = display.max.x - display.min.x + 1, height = display.max.y - display.min.y + 1;
   if (dw <= 0 || dh <= 0 || width <= 0 || height <= 0)
     throw FormatError(path.string(), "EXR has an empty data or display window");
-  constexpr int64_t kMaxPixels = int64_t{1} << 30;  // refuse absurd headers before allocating
+  // Refuse absurd windows (corrupt headers) before allocating: 2^26 pixels = 8192², 256 MB.
+  constexpr int64_t kMaxPixels = int64_t{1} << 26;
   if (int64_t{dw} * dh > kMaxPixels || int64_t{width} * height > kMaxPixels)
     throw FormatError(path.string(), fmt::format("EXR window {}×{} (display {}×{}) is implausibly large", dw, dh,
                                                  width, height),
