@@ -460,7 +460,6 @@ void Import4dFauna(const FourDFaunaOptions& o) {
   Context c = MakeContext(o);
   std::vector<fs::path> files = MatchFrameFiles(o.input, ".*_mesh_4dfauna\\.obj", c.frames, "4D-Fauna mesh");
   const int T = static_cast<int>(files.size());
-  RequireImageSize(c, "4D-Fauna");
   Json options = BaseOptionsJson(o, "4dfauna");
   options["max_fit_error_px"] = o.max_fit_error_px;
   fs::path meta_dir = o.metadata_dir.empty() ? o.input : o.metadata_dir;
@@ -484,6 +483,21 @@ void Import4dFauna(const FourDFaunaOptions& o) {
     auto xyxy = JsonGet<std::vector<double>>(mj, "crop_box_xyxy", meta.string());
     if (xyxy.size() != 4 || !(xyxy[2] > xyxy[0]) || !(xyxy[3] > xyxy[1]))
       throw ValueError(meta.string(), "crop_box_xyxy must be [x0, y0, x1, y1] with x1 > x0, y1 > y0");
+    // frame_size_wh: the frame the crop box refers to. Without --width/--height/--dataset it is
+    // the image size; otherwise a different size rescales the box to the image.
+    if (mj.contains("frame_size_wh")) {
+      auto wh = JsonGet<std::vector<double>>(mj, "frame_size_wh", meta.string());
+      if (wh.size() != 2 || !(wh[0] > 0) || !(wh[1] > 0)) throw ValueError(meta.string(), "frame_size_wh must be [w, h] > 0");
+      if (c.width <= 0) {
+        c.width = static_cast<int>(std::lround(wh[0]));
+        c.height = static_cast<int>(std::lround(wh[1]));
+      } else if (std::abs(wh[0] - c.width) > 0.5 || std::abs(wh[1] - c.height) > 0.5) {
+        const double sx = c.width / wh[0], sy = c.height / wh[1];
+        xyxy = {xyxy[0] * sx, xyxy[1] * sy, xyxy[2] * sx, xyxy[3] * sy};
+        if (f == 0) LogInfo("4D-Fauna: crop boxes rescaled from {}x{} to {}x{}", wh[0], wh[1], c.width, c.height);
+      }
+    }
+    RequireImageSize(c, "4D-Fauna");
     // NDC (y down) → continuous full-image pixels → toolkit pixel centres.
     MatX2d px(rows.size(), 2);
     for (size_t i = 0; i < rows.size(); ++i) {

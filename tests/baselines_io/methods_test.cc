@@ -334,7 +334,9 @@ TEST(Fauna4d, CameraFittedFromNdcReprojectsOntoTheCrop) {
     WriteText(tmp / "aif" / (id + "_mesh_4dfauna.obj"), ObjText(v, m.faces));
     WriteText(tmp / "aif" / (id + "_eval_aux_4dfauna.txt"), aux);
     WriteText(tmp / "aif" / (id + "_keypoint_4dfauna.txt"), "0 0 0 0\n");
-    Json meta = {{"crop_box_xyxy", {crops[t][0], crops[t][1], crops[t][2], crops[t][3]}}, {"full_size", {W, H}}};
+    // frame_size_wh at twice the image size: the box is given in that frame and must be halved.
+    Json meta = {{"crop_box_xyxy", {2 * crops[t][0], 2 * crops[t][1], 2 * crops[t][2], 2 * crops[t][3]}},
+                 {"frame_size_wh", {2 * W, 2 * H}}, {"video_id", "test"}};
     WriteJson(tmp / "aif" / (id + "_metadata.json"), meta);
   }
   FourDFaunaOptions o;
