@@ -338,6 +338,10 @@ TEST(Raster, NearPlaneClipping) {
   MatX3d through = V;
   through.row(0) << 0, 0, 0;
   EXPECT_NO_THROW(Rasterize(camera, through, F));
+  // Edge-on (its plane contains the camera centre): a line on screen, no area, no pixels.
+  MatX3d edge_on(3, 3);
+  edge_on << -1, 0.05, 2, 1, 0.05, 2, 0, 0.1, 4;  // on the row of pixel centres v = 32
+  EXPECT_EQ(CountCovered(Rasterize(camera, edge_on, F).face_id), 0);
 }
 
 TEST(Raster, HugeTrianglesNearTheCameraAreClippedToTheGuardBand) {
