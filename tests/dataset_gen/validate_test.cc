@@ -1,0 +1,335 @@
+// The render pipeline and the validator without Blender: this test binary doubles as a fake
+// Blender (when started as "<self> -b ... -P render_job.py -- JOB.json" it renders the job with
+// the core rasteriser and writes the same files Blender's compositor would: rgb/000000.png and a
+// multilayer exr/000000.exr with Depth.V and IndexOB.V). RenderDataset then runs exactly as with
+// Blender: cameras go through the Blender matrix_world/lens conversion and back, the EXR is
+// converted, hashes, meta.json, manifest. Tests: a clean render validates; resuming after an
+// interrupted run gives identical bytes; the validator catches wrong masks, depth, hashes and
+// missing files; stats count what was rendered.
+#include "dataset_gen/validate.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <map>
+
+#include "core/camera.h"
+#include "core/errors.h"
+#include "core/image.h"
+#include "core/raster.h"
+#include "dataset_gen/render.h"
+#include "dataset_gen/stats.h"
+#include "tests/dataset_gen/gen_test_util.h"
+#include "tests/test_util.h"
+
+namespace paw4d::gen {
+namespace {
+
+using paw4d::testing::TempDir;
+
+std::vector<std::string> SelfArgs() {
+  std::ifstream f("/proc/self/cmdline", std::ios::binary);
+  std::string all((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  std::vector<std::string> args;
+  std::string cur;
+  for (char c : all) {
+    if (c == '\0') {
+      args.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  return args;
+}
+
+// Fake Blender: reads the job exactly like render_job.py and writes its outputs.
+int FakeBlender(const fs::path& job_path) {
+  Json job = ReadJson(job_path);
+  fs::path base = job_path.parent_path();
+  const int nv = job["num_vertices"], nf = job["num_faces"], nt = job["num_frames"];
+  const int w = job["width"], h = job["height"];
+  std::string vbytes = ReadFileBytes(base / job["vertices_file"].get<std::string>());
+  std::string fbytes = ReadFileBytes(base / job["faces_file"].get<std::string>());
+  if (vbytes.size() != size_t(nt) * nv * 3 * 4 || fbytes.size() != size_t(nf) * 3 * 4) return 3;
+  const float* v = reinterpret_cast<const float*>(vbytes.data());
+  MatX3i faces = Eigen::Map<const MatX3i>(reinterpret_cast<const int32_t*>(fbytes.data()), nf, 3);
+  fs::path out = base / job["output_dir"].get<std::string>();
+  for (int f = 0; f < nt; ++f) {
+    MatX3d x = Eigen::Map<const MatX3f>(v + size_t(f) * nv * 3, nv, 3).cast<double>();
+    const Json& c = job["cameras"][f];
+    Mat4d m;
+    for (int i = 0; i < 16; ++i) m(i / 4, i % 4) = c["matrix_world"][i];
+    Camera cam;
+    double fx = c["lens_mm"].get<double>() / c["sensor_width_mm"].get<double>() * w;
+    cam.intrinsics = Intrinsics::FromFocal(fx, w, h);
+    cam.world_from_camera = WorldFromOpenCvCameraFromBlender(m);
+    RasterResult r = Rasterize(cam, x, faces);
+    cv::Mat depth = r.depth.clone(), index;
+    depth.setTo(1e10f, r.Mask() == 0);
+    r.Mask().convertTo(index, CV_32F, 1.0 / 255.0);
+    WriteExr(out / "exr" / FrameFileName(f, ".exr"), {{"Depth.V", depth}, {"IndexOB.V", index}});
+    WritePng(out / "rgb" / FrameFileName(f, ".png"), ShadeMesh(cam, x, faces));
+  }
+  WriteJson(base / "blender_info.json", Json{{"blender_version", "fake"}, {"render_s", 0.0}});
+  return 0;
+}
+
+// Runs before main: act as Blender when called like Blender.
+const bool kFakeBlender = [] {
+  auto args = SelfArgs();
+  if (args.size() >= 2 && args[1] == "-b") {
+    if (std::find(args.begin(), args.end(), "--version") != args.end()) std::_Exit(0);
+    auto dash = std::find(args.begin(), args.end(), "--");
+    if (dash == args.end() || dash + 1 == args.end()) std::_Exit(2);
+    int rc = 4;
+    try {
+      rc = FakeBlender(*(dash + 1));
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "fake blender: %s\n", e.what());
+    }
+    std::_Exit(rc);
+  }
+  return false;
+}();
+
+std::string SelfPath() { return fs::read_symlink("/proc/self/exe").string(); }
+
+// Every file under `dir` with its bytes.
+std::map<std::string, std::string> Snapshot(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) files[fs::relative(e.path(), dir).generic_string()] = ReadFileBytes(e.path());
+  return files;
+}
+
+class FakeRender : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    testing::WriteSource(dir_ / "src", "doggieT1_walk", testing::BoxAnimal(12, 10, 1.0));
+    testing::WriteSource(dir_ / "src", "foxT2_trot", testing::BoxAnimal(12, 10, 2.0));
+    PlanOptions po;
+    po.source_dir = dir_ / "src";
+    po.fps = 10;
+    po.width = 64;
+    po.height = 48;
+    po.camera_modes = {"follow", "orbit"};
+    po.num_ablation = 1;
+    WritePlan(dir_ / "plan.json", MakePlan(po));
+    options_.plan = dir_ / "plan.json";
+    options_.blender = SelfPath();
+    options_.scripts_dir = dir_.path();  // render_job.py must exist; the fake ignores it
+    WriteFileAtomic(dir_ / "render_job.py", "# fake\n");
+  }
+  RenderSummary Render(const fs::path& out, int max_jobs = 0) {
+    RenderOptions o = options_;
+    o.out = out;
+    o.max_jobs = max_jobs;
+    return RenderDataset(o);
+  }
+  TempDir dir_;
+  RenderOptions options_;
+};
+
+TEST_F(FakeRender, CleanRenderValidates) {
+  RenderSummary s = Render(dir_ / "ds");
+  EXPECT_EQ(s.rendered, 4);
+  EXPECT_TRUE(s.manifest_written);
+  ValidateOptions vo;
+  vo.dataset = dir_ / "ds";
+  ValidateReport r = ValidateDataset(vo);
+  EXPECT_TRUE(r.ok()) << r.Text();
+  EXPECT_EQ(r.frames_checked, 48);
+  EXPECT_GT(r.min_iou, 0.999);
+  EXPECT_LT(r.max_depth_median_rel, 1e-5);
+  // Layout of a sequence.
+  fs::path seq = dir_ / "ds" / "doggieT1_walk_follow";
+  for (const char* f : {"rgb/000011.png", "mask/000000.png", "depth/000005.exr", "mesh/000011.ply", "cameras.json",
+                        "meta.json"})
+    EXPECT_TRUE(fs::exists(seq / f)) << f;
+  EXPECT_FALSE(fs::exists(dir_ / "ds" / ".work"));
+  cv::Mat depth = ReadExr(seq / "depth/000000.exr");
+  cv::Mat mask = ReadMask(seq / "mask/000000.png");
+  double min_bg = 0, max_bg = 0;
+  cv::minMaxLoc(depth, &min_bg, &max_bg, nullptr, nullptr, mask == 0);
+  EXPECT_EQ(max_bg, 0.0);  // background depth is 0 (Blender's 1e10 converted)
+  EXPECT_EQ(ExrChannelNames(seq / "depth/000000.exr"), std::vector<std::string>{"Z"});
+  // Manifest content.
+  Json m = ReadJson(dir_ / "ds" / "manifest.json");
+  EXPECT_EQ(m["format"], "paw4d.dataset");
+  EXPECT_EQ(m["sequences"].size(), 4u);
+  EXPECT_TRUE(m["files"].contains("doggieT1_walk_follow/meta.json"));
+  // A second run renders nothing and changes nothing.
+  auto before = Snapshot(dir_ / "ds");
+  RenderSummary again = Render(dir_ / "ds");
+  EXPECT_EQ(again.rendered, 0);
+  EXPECT_EQ(again.skipped, 4);
+  EXPECT_EQ(Snapshot(dir_ / "ds"), before);
+  // Stats.
+  DatasetStats st = ComputeStats(dir_ / "ds");
+  EXPECT_EQ(st.total.videos, 4);
+  EXPECT_EQ(st.total.frames, 48);
+  EXPECT_EQ(st.per_species.at("dog").animations.size(), 1u);
+  EXPECT_EQ(st.per_camera_mode.at("orbit").videos, 2);
+  EXPECT_EQ(st.per_split.at("ablation").videos, 1);
+  EXPECT_NEAR(st.total.duration_s, 4.8, 1e-12);
+  std::string md = StatsMarkdown(st), tex = StatsLatex(st);
+  EXPECT_NE(md.find("| Animations | 1 | 1 | **2** |"), std::string::npos) << md;
+  EXPECT_NE(tex.find("\\toprule"), std::string::npos);
+}
+
+TEST_F(FakeRender, ResumeAfterInterruptionGivesIdenticalBytes) {
+  Render(dir_ / "clean");
+  // Interrupted run: one job finished, then a job killed half-way (partial folder, scratch, and
+  // even a sequence folder without meta.json).
+  RenderSummary first = Render(dir_ / "resumed", 1);
+  EXPECT_EQ(first.rendered, 1);
+  EXPECT_FALSE(first.manifest_written);
+  EXPECT_FALSE(fs::exists(dir_ / "resumed" / "manifest.json"));
+  fs::create_directories(dir_ / "resumed" / "foxT2_trot_follow.partial" / "mesh");
+  WriteFileAtomic(dir_ / "resumed" / "foxT2_trot_follow.partial" / "mesh" / "000000.ply", "half written");
+  fs::create_directories(dir_ / "resumed" / ".work" / "foxT2_trot_follow");
+  fs::create_directories(dir_ / "resumed" / "doggieT1_walk_orbit" / "rgb");
+  WriteFileAtomic(dir_ / "resumed" / "doggieT1_walk_orbit" / "rgb" / "000000.png", "junk");
+  EXPECT_FALSE(IsJobFinished(dir_ / "resumed", "foxT2_trot_follow"));
+  EXPECT_FALSE(IsJobFinished(dir_ / "resumed", "doggieT1_walk_orbit"));
+  RenderSummary second = Render(dir_ / "resumed");
+  EXPECT_EQ(second.skipped, 1);
+  EXPECT_EQ(second.rendered, 3);
+  EXPECT_TRUE(second.manifest_written);
+  EXPECT_EQ(Snapshot(dir_ / "resumed"), Snapshot(dir_ / "clean"));
+}
+
+TEST_F(FakeRender, ShardsPartitionTheJobs) {
+  RenderOptions o = options_;
+  o.out = dir_ / "sharded";
+  o.shard_count = 3;
+  int rendered = 0;
+  for (int i = 0; i < 3; ++i) {
+    o.shard_index = i;
+    RenderSummary s = RenderDataset(o);
+    rendered += s.rendered;
+    EXPECT_EQ(s.manifest_written, i == 2);
+  }
+  EXPECT_EQ(rendered, 4);
+  Render(dir_ / "whole");
+  EXPECT_EQ(Snapshot(dir_ / "sharded"), Snapshot(dir_ / "whole"));
+}
+
+TEST_F(FakeRender, ValidatorCatchesBadFrames) {
+  Render(dir_ / "ds");
+  fs::path seq = dir_ / "ds" / "foxT2_trot_orbit";
+  // Wrong mask (shifted by 3 pixels) in frame 4: the IoU drops; the hash no longer matches.
+  cv::Mat mask = ReadMask(seq / "mask/000004.png"), shifted = cv::Mat::zeros(mask.size(), CV_8U);
+  mask(cv::Rect(0, 0, mask.cols - 3, mask.rows)).copyTo(shifted(cv::Rect(3, 0, mask.cols - 3, mask.rows)));
+  WritePng(seq / "mask/000004.png", shifted);
+  // Depth 1 % too far in frame 7.
+  cv::Mat depth = ReadExr(seq / "depth/000007.exr");
+  WriteExrDepth(seq / "depth/000007.exr", depth * 1.01);
+  // A missing RGB frame in another sequence.
+  fs::remove(dir_ / "ds" / "doggieT1_walk_follow" / "rgb/000003.png");
+  ValidateOptions vo;
+  vo.dataset = dir_ / "ds";
+  ValidateReport r = ValidateDataset(vo);
+  EXPECT_FALSE(r.ok());
+  std::map<std::string, FrameCheck> bad;
+  for (const auto& f : r.bad_frames) bad[f.sequence + "/" + std::to_string(f.frame)] = f;
+  ASSERT_TRUE(bad.count("foxT2_trot_orbit/4"));
+  EXPECT_LT(bad["foxT2_trot_orbit/4"].iou, 0.99);
+  ASSERT_TRUE(bad.count("foxT2_trot_orbit/7"));
+  EXPECT_NEAR(bad["foxT2_trot_orbit/7"].depth_median_rel, 0.01, 1e-4);
+  EXPECT_TRUE(bad.count("doggieT1_walk_follow/3"));
+  std::string problems;
+  for (const auto& p : r.problems) problems += p + "\n";
+  EXPECT_NE(problems.find("SHA-256 mismatch: mask/000004.png"), std::string::npos) << problems;
+  EXPECT_NE(problems.find("missing file rgb/000003.png"), std::string::npos) << problems;
+  EXPECT_NE(problems.find("rgb/ holds 11 .png files, expected 12"), std::string::npos) << problems;
+  EXPECT_NE(r.Text().find("FAILED"), std::string::npos);
+  // Without hashes, only the frame checks remain.
+  vo.check_hashes = false;
+  vo.sequences = {"foxT2_trot_orbit"};
+  ValidateReport q = ValidateDataset(vo);
+  EXPECT_TRUE(q.problems.empty()) << q.Text();
+  EXPECT_EQ(q.bad_frames.size(), 2u);
+}
+
+TEST(Validate, MissingManifestIsAClearError) {
+  TempDir dir;
+  ValidateOptions vo;
+  vo.dataset = dir.path();
+  EXPECT_THROW(ValidateDataset(vo), IoError);
+}
+
+TEST(CompareFrame, AnalyticCases) {
+  cv::Mat m = cv::Mat::zeros(10, 10, CV_8U), d = cv::Mat::zeros(10, 10, CV_32F);
+  m(cv::Rect(2, 2, 4, 4)).setTo(255);  // 16 pixels
+  d.setTo(2.0f, m);
+  FrameCheck same = CompareFrame(m, d, m, d);
+  EXPECT_EQ(same.iou, 1.0);
+  EXPECT_EQ(same.depth_median_rel, 0.0);
+  EXPECT_TRUE(same.problem.empty());
+  cv::Mat m2 = cv::Mat::zeros(10, 10, CV_8U);
+  m2(cv::Rect(4, 2, 4, 4)).setTo(255);  // overlap 8, union 24
+  FrameCheck half = CompareFrame(m2, d * 1.5, m, d);
+  EXPECT_NEAR(half.iou, 8.0 / 24.0, 1e-15);
+  cv::Mat d2 = d.clone();
+  d2.setTo(3.0f, m2);
+  FrameCheck dz = CompareFrame(m2, d2, m, d);
+  EXPECT_NEAR(dz.depth_median_rel, 0.5, 1e-7);
+  FrameCheck empty = CompareFrame(cv::Mat::zeros(10, 10, CV_8U), d, m, d);
+  EXPECT_FALSE(empty.problem.empty());
+  FrameCheck size = CompareFrame(cv::Mat::zeros(5, 5, CV_8U), d, m, d);
+  EXPECT_NE(size.problem.find("size"), std::string::npos);
+}
+
+TEST(RenderJob, FailingBlenderLeavesNothingFinished) {
+  TempDir dir;
+  testing::WriteSource(dir / "src", "doggieF_walk", testing::BoxAnimal(12, 10));
+  PlanOptions po;
+  po.source_dir = dir / "src";
+  po.fps = 10;
+  po.width = po.height = 32;
+  po.camera_modes = {"fixed"};
+  Plan plan = MakePlan(po);
+  WriteFileAtomic(dir / "render_job.py", "# fake\n");
+  RenderOptions o;
+  o.blender = "/bin/false";
+  o.scripts_dir = dir.path();
+  try {
+    RenderJob(plan, plan.jobs[0], dir / "ds", o);
+    FAIL() << "expected an error";
+  } catch (const IoError& e) {
+    EXPECT_NE(e.problem().find("exited with code 1"), std::string::npos) << e.OneLine();
+  }
+  EXPECT_FALSE(IsJobFinished(dir / "ds", "doggieF_walk_fixed"));
+  EXPECT_FALSE(fs::exists(dir / "ds" / "doggieF_walk_fixed"));
+  // The whole command refuses an unusable Blender up front.
+  WritePlan(dir / "plan.json", plan);
+  o.plan = dir / "plan.json";
+  o.out = dir / "ds";
+  o.blender = (dir / "no-such-blender").string();
+  EXPECT_THROW(RenderDataset(o), IoError);
+}
+
+TEST(RenderJob, SourceChangedSincePlanningIsAnError) {
+  TempDir dir;
+  testing::WriteSource(dir / "src", "doggieG_walk", testing::BoxAnimal(12, 10));
+  PlanOptions po;
+  po.source_dir = dir / "src";
+  po.fps = 10;
+  po.camera_modes = {"fixed"};
+  Plan plan = MakePlan(po);
+  testing::WriteSource(dir / "src", "doggieG_walk", testing::BoxAnimal(12, 10, 2.0));
+  RenderOptions o;
+  EXPECT_THROW(RenderJob(plan, plan.jobs[0], dir / "ds", o), FormatError);
+}
+
+TEST(ParseShard, AcceptsAndRejects) {
+  EXPECT_EQ(ParseShard("0/1"), std::make_pair(0, 1));
+  EXPECT_EQ(ParseShard("3/8"), std::make_pair(3, 8));
+  for (const char* bad : {"8/8", "-1/2", "1", "a/b", "1/0", "1/2x"}) EXPECT_THROW(ParseShard(bad), UsageError) << bad;
+}
+
+}  // namespace
+}  // namespace paw4d::gen
