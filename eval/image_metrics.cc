@@ -42,25 +42,59 @@ cv::Mat GaussianKernel1d() {
   return k / sum;
 }
 
-// Valid-region filtering: filter with any border, then crop 5 pixels each side.
-cv::Mat FilterValid(const cv::Mat& x, const cv::Mat& k) {
-  cv::Mat out;
-  cv::sepFilter2D(x, out, CV_64F, k, k, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
-  return out(cv::Rect(5, 5, x.cols - 10, x.rows - 10)).clone();
-}
-
-// piq _ssim_per_channel for one channel: (ssim, cs) means over the valid region.
+// piq _ssim_per_channel for one channel: (ssim, cs) means over the valid region. The five
+// Gaussian-filtered maps (x, y, x², y², xy) are computed in one separable valid-region pass in
+// double precision (no padding: border pixels only feed their neighbours' windows).
 std::pair<double, double> SsimCs(const cv::Mat& x, const cv::Mat& y) {
-  static const cv::Mat k = GaussianKernel1d();
+  static const cv::Mat kernel = GaussianKernel1d();
+  const double* g = kernel.ptr<double>();
   constexpr double c1 = 0.01 * 0.01, c2 = 0.03 * 0.03;
-  const cv::Mat mx = FilterValid(x, k), my = FilterValid(y, k);
-  const cv::Mat sxx = FilterValid(x.mul(x), k) - mx.mul(mx);
-  const cv::Mat syy = FilterValid(y.mul(y), k) - my.mul(my);
-  const cv::Mat sxy = FilterValid(x.mul(y), k) - mx.mul(my);
-  cv::Mat cs = (2 * sxy + c2) / (sxx + syy + c2);
-  cv::Mat ssim = (2 * mx.mul(my) + c1) / (mx.mul(mx) + my.mul(my) + c1);
-  ssim = ssim.mul(cs);
-  return {cv::mean(ssim)[0], cv::mean(cs)[0]};
+  const int h = x.rows, w = x.cols, wv = w - 10, hv = h - 10;
+  std::vector<double> horiz(static_cast<size_t>(5) * h * wv), q(static_cast<size_t>(5) * w);
+  for (int r = 0; r < h; ++r) {
+    const double* px = x.ptr<double>(r);
+    const double* py = y.ptr<double>(r);
+    for (int c = 0; c < w; ++c) {
+      q[c] = px[c];
+      q[w + c] = py[c];
+      q[2 * w + c] = px[c] * px[c];
+      q[3 * w + c] = py[c] * py[c];
+      q[4 * w + c] = px[c] * py[c];
+    }
+    for (int m = 0; m < 5; ++m) {
+      const double* src = &q[static_cast<size_t>(m) * w];
+      double* dst = &horiz[(static_cast<size_t>(m) * h + r) * wv];
+      for (int c = 0; c < wv; ++c) {
+        double acc = 0;
+        for (int k = 0; k < 11; ++k) acc += g[k] * src[c + k];
+        dst[c] = acc;
+      }
+    }
+  }
+  double sum_ssim = 0, sum_cs = 0;
+  std::vector<double> f(static_cast<size_t>(5) * wv);
+  for (int r = 0; r < hv; ++r) {
+    std::fill(f.begin(), f.end(), 0.0);
+    for (int m = 0; m < 5; ++m)
+      for (int k = 0; k < 11; ++k) {
+        const double* src = &horiz[(static_cast<size_t>(m) * h + r + k) * wv];
+        double* dst = &f[static_cast<size_t>(m) * wv];
+        const double gk = g[k];
+        for (int c = 0; c < wv; ++c) dst[c] += gk * src[c];
+      }
+    double row_ssim = 0, row_cs = 0;
+    for (int c = 0; c < wv; ++c) {
+      const double mx = f[c], my = f[wv + c];
+      const double sxx = f[2 * wv + c] - mx * mx, syy = f[3 * wv + c] - my * my, sxy = f[4 * wv + c] - mx * my;
+      const double cs = (2 * sxy + c2) / (sxx + syy + c2);
+      row_cs += cs;
+      row_ssim += (2 * mx * my + c1) / (mx * mx + my * my + c1) * cs;
+    }
+    sum_ssim += row_ssim;
+    sum_cs += row_cs;
+  }
+  const double n = static_cast<double>(hv) * wv;
+  return {sum_ssim / n, sum_cs / n};
 }
 
 // 2×2 average pooling with symmetric zero padding `p` (0 or 1) per axis, count_include_pad.

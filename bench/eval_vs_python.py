@@ -1,0 +1,94 @@
+#!/usr/bin/python3
+"""Times the Python stack a user would otherwise write on the exact inputs bench_eval exports.
+
+    bench_eval --export DIR && /usr/bin/python3 bench/eval_vs_python.py DIR
+Prints one line per kernel: median wall ms over repetitions (same machine, same run).
+"""
+import json
+import sys
+import time
+
+import numpy as np
+
+
+def median_ms(fn, reps=5):
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        times.append((time.perf_counter() - t0) * 1000)
+    return float(np.median(times))
+
+
+d = sys.argv[1]
+out = {}
+P = np.load(d + "/pred_samples.npy")
+G = np.load(d + "/gt_samples.npy")
+
+from scipy.spatial import cKDTree
+
+
+def chamfer_scipy():
+    a = cKDTree(G).query(P, workers=1)[0]
+    b = cKDTree(P).query(G, workers=1)[0]
+    return 0.5 * (a.mean() + b.mean())
+
+
+out["chamfer_scipy_ms"] = median_ms(chamfer_scipy)
+out["chamfer_scipy_value"] = chamfer_scipy()
+
+try:
+    import open3d as o3d
+
+    def pc(a):
+        return o3d.geometry.PointCloud(o3d.utility.Vector3dVector(a))
+
+    def chamfer_o3d():
+        p, g = pc(P), pc(G)
+        a = np.asarray(p.compute_point_cloud_distance(g))
+        b = np.asarray(g.compute_point_cloud_distance(p))
+        return 0.5 * (a.mean() + b.mean())
+
+    out["chamfer_open3d_ms"] = median_ms(chamfer_o3d)
+
+    grid = np.load(d + "/grid.npy")
+    lo, hi, h = grid[:3], grid[3:6], grid[6]
+    first = np.floor(lo / h - 0.5).astype(int) - 1
+    last = np.ceil(hi / h - 0.5).astype(int) + 1
+    axes = [(np.arange(first[k], last[k] + 1) + 0.5) * h for k in range(3)]
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3).astype(np.float32)
+
+    def mesh(name):
+        v = np.load(d + f"/{name}_vertices.npy").astype(np.float32)
+        f = np.load(d + f"/{name}_faces.npy").astype(np.uint32)
+        return o3d.t.geometry.TriangleMesh(o3d.core.Tensor(v), o3d.core.Tensor(f))
+
+    def iou3d_o3d():
+        occ = []
+        for name in ("pred", "gt"):
+            scene = o3d.t.geometry.RaycastingScene()
+            scene.add_triangles(mesh(name))
+            occ.append(scene.compute_occupancy(o3d.core.Tensor(pts)).numpy() > 0.5)
+        return (occ[0] & occ[1]).sum() / (occ[0] | occ[1]).sum()
+
+    out["iou3d_open3d_ms"] = median_ms(iou3d_o3d, reps=3)
+    out["iou3d_open3d_value"] = float(iou3d_o3d())
+    out["iou3d_points"] = int(len(pts))
+except ImportError:
+    pass
+
+from skimage.metrics import peak_signal_noise_ratio, structural_similarity
+
+A = np.load(d + "/img_a.npy")
+B = np.load(d + "/img_b.npy")
+
+
+def images():
+    peak_signal_noise_ratio(A, B, data_range=255)
+    structural_similarity(A, B, channel_axis=2, gaussian_weights=True, sigma=1.5,
+                          use_sample_covariance=False, data_range=255)
+
+
+out["psnr_ssim_skimage_ms"] = median_ms(images)
+out["iou3d_cpp_value"] = float(np.load(d + "/iou3d.npy")[0])
+print(json.dumps(out, indent=1))
