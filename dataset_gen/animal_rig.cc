@@ -370,14 +370,13 @@ Built Assemble(const SpeciesParams& p, double H, double torso, double tail_len_m
 
   // Legs.
   for (int side = 0; side < 2; ++side) {
-    const double sy = side == 0 ? 1.0 : -1.0;
     auto S = [&](const Vec3d& v) { return side == 0 ? v : Mirror(v); };
     // Front.
     const int* fc = kAnimalLegChains[side];
     const Vec3d f1 = S(Vec3d(torso + p.f1.x(), p.f1.y(), p.f1.z()));
     const Vec3d f2 = S(Vec3d(torso + p.f2.x(), p.f2.y(), p.f2.z()));
     const Vec3d f3 = S(Vec3d(torso + p.f3.x(), p.f3.y(), p.f3.z()));
-    const double foot_z = p.hooves ? p.paw_rz : p.paw_rz;
+    const double foot_z = p.paw_rz;  // foot joint: paw centre / hoof top
     const Vec3d f4 = S(Vec3d(torso + p.f3.x() + p.f4x, p.f3.y(), foot_z));
     J.row(fc[0]) = f1.transpose();
     J.row(fc[1]) = f2.transpose();
@@ -426,7 +425,6 @@ Built Assemble(const SpeciesParams& p, double H, double torso, double tail_len_m
         }
       }
     }
-    (void)sy;
   }
 
   // Neck and head.
@@ -443,7 +441,7 @@ Built Assemble(const SpeciesParams& p, double H, double torso, double tail_len_m
   const double hp = Deg(p.head_pitch);
   const Vec3d snout_dir(std::cos(hp), 0, -std::sin(hp));
   const Vec3d up_dir(std::sin(hp), 0, std::cos(hp));  // head's up, perpendicular to the snout
-  prims.push_back(Ellipsoid(head, Vec3d(p.skull_rx, p.skull_ry, p.skull_rz), 16, p.light_face ? body_c : body_c, 0.04,
+  prims.push_back(Ellipsoid(head, Vec3d(p.skull_rx, p.skull_ry, p.skull_rz), 16, body_c, 0.04,
                             FrameAlong(snout_dir, Vec3d::UnitY())));
   const Vec3d snout_base = head + 0.45 * p.skull_rx * snout_dir + 0.1 * p.skull_rz * up_dir;
   const Vec3d snout_tip = head + (0.45 * p.skull_rx + p.snout_len) * snout_dir - 0.05 * p.skull_rz * up_dir;
@@ -865,6 +863,35 @@ Animal BuildAnimal(Species species, uint64_t seed, int identity_index, const Ani
       next.row(v) = 0.5 * weights.row(v) + 0.5 * mean / static_cast<double>(nbr[v].size());
     });
     weights.swap(next);
+  }
+  // Soles move rigidly with the lower leg segment: near the ground, a leg vertex's weight goes to
+  // that leg's leg3 and foot joints only (which share one rotation while the foot is planted), so
+  // planted paws do not slide; blended back to the smooth weights between 1 and 2 paw heights.
+  for (int v = 0; v < nv; ++v) {
+    const double z = verts(v, 2);
+    int leg = -1;
+    for (int l = 0; l < 4 && leg < 0; ++l) {
+      const double foot_z = animal.rest_joints(kAnimalLegChains[l][3], 2);
+      if (z > 2.0 * foot_z) continue;
+      int dominant = 0;
+      weights.row(v).maxCoeff(&dominant);
+      for (int c = 0; c < 4; ++c)
+        if (kAnimalLegChains[l][c] == dominant) leg = l;
+    }
+    if (leg < 0) continue;
+    const int leg3 = kAnimalLegChains[leg][2], foot = kAnimalLegChains[leg][3];
+    const double foot_z = animal.rest_joints(foot, 2);
+    const double t = std::clamp((z - foot_z) / foot_z, 0.0, 1.0);
+    const double s = t * t * (3 - 2 * t);  // 0 at the foot joint height and below, 1 at twice it
+    Eigen::RowVectorXd rigid = Eigen::RowVectorXd::Zero(kAnimalNumJoints);
+    const double lower = weights(v, leg3) + weights(v, foot);
+    if (lower > 1e-9) {
+      rigid(leg3) = weights(v, leg3) / lower;
+      rigid(foot) = weights(v, foot) / lower;
+    } else {
+      rigid(foot) = 1;
+    }
+    weights.row(v) = s * weights.row(v) / weights.row(v).sum() + (1 - s) * rigid;
   }
   animal.skin_joints.setZero(nv, 4);
   animal.skin_weights.setZero(nv, 4);

@@ -247,7 +247,7 @@ TEST_P(AnimalClips, PlausibleMotionWithPlantedFeet) {
     }
   }
   EXPECT_GT(stance_samples, T);  // at least one foot down on average... much more in practice
-  EXPECT_LT(worst_slide, 0.01 * H + 0.002) << "stance feet slide";
+  EXPECT_LT(worst_slide, 0.001) << "stance soles slide (metres per frame)";
   // Root motion and gait character.
   const Vec3d start = clip.joints.front().row(0), end = clip.joints.back().row(0);
   auto heading = [&](int f) {
