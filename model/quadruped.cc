@@ -476,7 +476,7 @@ ArticulatedModel BuildQuadrupedModel() {
                               {"ear_size", -1.0}, {"tail_length", 3.0}, {"chest_depth", 0.2}});
   m.presets["bear"] = preset({{"overall_size", 2.9}, {"body_length", 0.3}, {"leg_length", -1.2}, {"girth", 2.5},
                               {"neck_length", -1.0}, {"head_size", 0.4}, {"snout_length", 0.3},
-                              {"ear_size", -1.5}, {"tail_length", -3.4}, {"chest_depth", 1.0}});
+                              {"ear_size", -1.5}, {"tail_length", -5.0}, {"chest_depth", 1.0}});
   m.presets["horse"] = preset({{"overall_size", 3.6}, {"body_length", 0.0}, {"leg_length", 4.5}, {"girth", -0.3},
                                {"neck_length", 2.5}, {"head_size", 1.0}, {"snout_length", 2.5},
                                {"ear_size", -0.6}, {"tail_length", 0.8}, {"chest_depth", 0.5}});

@@ -53,13 +53,15 @@ double ShoulderHeight(const ArticulatedModel& m, const Eigen::VectorXd& betas) {
 
 // Shaded picture looking at the mesh's bounding box centre from direction `dir`; `zoom` > 1
 // moves closer (around `focus` when given).
+// `radius` > 0 fixes the framed radius (metres) so that several pictures share one scale.
 cv::Mat Render(const MatX3d& verts, const MatX3i& faces, const Vec3d& dir, int size = 480, const MatX3d& colors = {},
-               double zoom = 1.0, const Vec3d* focus = nullptr) {
+               double zoom = 1.0, const Vec3d* focus = nullptr, double radius = 0) {
   const Vec3d lo = verts.colwise().minCoeff(), hi = verts.colwise().maxCoeff();
   const Vec3d centre = focus ? *focus : Vec3d(0.5 * (lo + hi));
-  const double radius = 0.5 * (hi - lo).norm() / zoom;
+  if (radius <= 0) radius = 0.5 * (hi - lo).norm();
+  radius /= zoom;
   const Intrinsics k = Intrinsics::FromHorizontalFov(0.5, size, size);
-  const Camera cam = LookAt(centre + dir.normalized() * radius / std::tan(0.25) * 0.8, centre, k);
+  const Camera cam = LookAt(centre + dir.normalized() * radius / std::tan(0.25) * (zoom > 1 ? 0.8 : 1.0), centre, k);
   return ShadeMesh(cam, verts, faces, colors);
 }
 
@@ -315,7 +317,14 @@ TEST(Quadruped, Pictures) {
   cv::hconcat(std::vector<cv::Mat>(row.begin() + 2, row.end()), bottom);
   cv::vconcat(top, bottom, grid);
   std::vector<cv::Mat> presets;
-  for (const char* name : {"fox", "dog", "puma", "bear", "horse"}) presets.push_back(Render(Shaped(m, m.Preset(name)), m.faces, Vec3d(0.2, 1, 0.25), 320));
+  const MatX3d horse = Shaped(m, m.Preset("horse"));
+  const double common = 0.5 * (horse.colwise().maxCoeff() - horse.colwise().minCoeff()).norm();
+  for (const char* name : {"fox", "dog", "puma", "bear", "horse"}) {
+    const MatX3d v = Shaped(m, m.Preset(name));
+    // Same scale for all; each stands on the picture's ground line.
+    const Vec3d focus(0.5 * (v.col(0).maxCoeff() + v.col(0).minCoeff()), 0, 0.5 * (horse.col(2).maxCoeff()));
+    presets.push_back(Render(v, m.faces, Vec3d(0.2, 1, 0.15), 320, {}, 1.0, &focus, common * 0.85));
+  }
   cv::Mat preset_row;
   cv::hconcat(presets, preset_row);
   // Skinning weights (a colour per joint) and a close-up of the head.
