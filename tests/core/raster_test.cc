@@ -344,6 +344,54 @@ TEST(Raster, NearPlaneClipping) {
   EXPECT_EQ(CountCovered(Rasterize(camera, edge_on, F).face_id), 0);
 }
 
+TEST(Raster, ClippedFacesSharingEdgesStillCoverEachPixelOnce) {
+  const int W = 48, H = 40;
+  const Camera camera = IdentityCamera(W, H, 20.0);
+  // A floor y = 1 from z = -6 (behind the camera) to z = 30, x in [-2e4, 2e4] (far beyond the
+  // guard band near the camera), as a jittered grid: many shared edges cross the near plane and
+  // the guard band planes, so both faces of such an edge are clipped.
+  const int nx = 9, nz = 8;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> jitter(-0.3, 0.3);
+  MatX3d V(nx * nz, 3);
+  for (int j = 0; j < nz; ++j)
+    for (int i = 0; i < nx; ++i) {
+      double x = i == 0 ? -2e4 : i == nx - 1 ? 2e4 : -6 + 1.5 * (i - 1) + jitter(rng);
+      double z = j == 0 ? -6 : j == nz - 1 ? 30 : -2 + 1.2 * j + jitter(rng);
+      V.row(j * nx + i) << x, 1, z;
+    }
+  MatX3i F(2 * (nx - 1) * (nz - 1), 3);
+  int f = 0;
+  for (int j = 0; j + 1 < nz; ++j)
+    for (int i = 0; i + 1 < nx; ++i) {
+      const int a = j * nx + i, b = a + 1, c = a + nx + 1, d = a + nx;
+      F.row(f++) << a, b, c;
+      F.row(f++) << a, c, d;
+    }
+  for (double near : {0.05, 0.5, 1.3}) {
+    cv::Mat count(H, W, CV_32SC1, cv::Scalar(0));
+    for (Eigen::Index g = 0; g < F.rows(); ++g) {
+      RasterOptions options;
+      options.near = near;
+      count += (Rasterize(camera, V, F.row(g), options).face_id >= 0) / 255;
+    }
+    const Intrinsics& k = camera.intrinsics;
+    int interior = 0;
+    for (int v = 0; v < H; ++v)
+      for (int u = 0; u < W; ++u) {
+        ASSERT_LE(count.at<int32_t>(v, u), 1) << u << "," << v << " near " << near;
+        const double dy = (v - k.cy) / k.fy;
+        if (dy <= 0) continue;
+        const double z = 1 / dy;  // where the pixel's ray meets the floor
+        if (z > near * 1.01 && z < 29) {
+          ASSERT_EQ(count.at<int32_t>(v, u), 1) << "crack at " << u << "," << v << " near " << near;
+          ++interior;
+        }
+      }
+    EXPECT_GT(interior, 100);
+  }
+}
+
 TEST(Raster, HugeTrianglesNearTheCameraAreClippedToTheGuardBand) {
   const Camera camera = IdentityCamera(40, 30, 1000.0);
   // A wall at z = 2 m whose corners project to ~5e6 px, beyond the 2^20 px guard band.
