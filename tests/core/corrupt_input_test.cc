@@ -3,6 +3,7 @@
 // succeed or throw a paw4d::Error (one-line message naming the file): never crash, hang, throw
 // something else or allocate absurd amounts of memory. Deterministic (fixed seeds).
 #include <cstring>
+#include <fstream>
 #include <functional>
 #include <random>
 
@@ -47,26 +48,33 @@ std::vector<std::string> Corruptions(const std::string& good, unsigned seed, int
   return out;
 }
 
-// Writes each corruption to `path` and calls `read`; counts outcomes.
-void ExpectOnlyToolkitErrors(const fs::path& path, const std::string& good, unsigned seed, int count,
-                             const std::function<void()>& read) {
-  int ok = 0, errors = 0;
+// Writes each corruption to a fresh file in `dir` (new files, not rewritten ones: no forced
+// flushes, so the test stays fast on a busy disk) and calls `read(path)`; counts outcomes.
+void ExpectOnlyToolkitErrors(const fs::path& dir, const std::string& extension, const std::string& good,
+                             unsigned seed, int count, const std::function<void(const fs::path&)>& read) {
+  int ok = 0, errors = 0, n = 0;
   for (const std::string& bad : Corruptions(good, seed, count)) {
-    WriteFileAtomic(path, bad);
+    const fs::path path = dir / ("bad" + std::to_string(n++) + extension);
+    {
+      std::ofstream out(path, std::ios::binary);
+      out.write(bad.data(), static_cast<std::streamsize>(bad.size()));
+    }
     try {
-      read();
+      read(path);
       ++ok;
     } catch (const Error& e) {
       ++errors;
       EXPECT_NE(e.OneLine().find(path.filename().string()), std::string::npos) << e.OneLine();
       EXPECT_EQ(e.OneLine().find('\n'), std::string::npos);
     } catch (const std::exception& e) {
-      ADD_FAILURE() << "non-toolkit exception for a corrupted " << path.extension() << " of " << bad.size()
+      ADD_FAILURE() << "non-toolkit exception for a corrupted " << extension << " of " << bad.size()
                     << " bytes: " << e.what();
     }
+    std::error_code ec;
+    fs::remove(path, ec);
   }
   EXPECT_GT(errors, 0);
-  ::testing::Test::RecordProperty("accepted", ok);
+  ::testing::Test::RecordProperty("accepted" + extension, ok);
 }
 
 std::string ValidAnime(const fs::path& dir) {
@@ -81,8 +89,7 @@ std::string ValidAnime(const fs::path& dir) {
 TEST(CorruptInputTest, Anime) {
   TempDir dir;
   std::string good = ValidAnime(dir.path());
-  fs::path path = dir / "bad.anime";
-  ExpectOnlyToolkitErrors(path, good, 1, 600, [&] {
+  ExpectOnlyToolkitErrors(dir.path(), ".anime", good, 1, 800, [](const fs::path& path) {
     AnimeReader reader(path);
     for (int i = 0; i < reader.num_frames(); ++i) reader.Frame(i);
     ReadAnime(path);
@@ -93,8 +100,7 @@ TEST(CorruptInputTest, Npy) {
   TempDir dir;
   WriteNpy(dir / "valid.npy", NpyArray::FromDoubles(std::vector<double>(30, 1.25), {5, 6}, DType::kFloat32));
   std::string good = ReadFileBytes(dir / "valid.npy");
-  fs::path path = dir / "bad.npy";
-  ExpectOnlyToolkitErrors(path, good, 2, 600, [&] { ReadNpy(path).ToDoubles(); });
+  ExpectOnlyToolkitErrors(dir.path(), ".npy", good, 2, 800, [](const fs::path& path) { ReadNpy(path).ToDoubles(); });
 }
 
 TEST(CorruptInputTest, Npz) {
@@ -105,8 +111,7 @@ TEST(CorruptInputTest, Npz) {
   for (bool compress : {true, false}) {
     WriteNpz(dir / "valid.npz", archive, compress);
     std::string good = ReadFileBytes(dir / "valid.npz");
-    fs::path path = dir / "bad.npz";
-    ExpectOnlyToolkitErrors(path, good, compress ? 3 : 4, 400, [&] { ReadNpz(path); });
+    ExpectOnlyToolkitErrors(dir.path(), ".npz", good, compress ? 3 : 4, 500, [](const fs::path& path) { ReadNpz(path); });
   }
 }
 
@@ -116,9 +121,8 @@ TEST(CorruptInputTest, Png) {
   cv::randu(image, 0, 255);
   WritePng(dir / "valid.png", image);
   std::string good = ReadFileBytes(dir / "valid.png");
-  fs::path path = dir / "bad.png";
-  ExpectOnlyToolkitErrors(path, good, 5, 200, [&] { ReadImage(path); });
-  ExpectOnlyToolkitErrors(path, good, 6, 100, [&] { ReadMask(path); });
+  ExpectOnlyToolkitErrors(dir.path(), ".png", good, 5, 300, [](const fs::path& path) { ReadImage(path); });
+  ExpectOnlyToolkitErrors(dir.path(), ".png", good, 6, 150, [](const fs::path& path) { ReadMask(path); });
 }
 
 TEST(CorruptInputTest, Exr) {
@@ -127,8 +131,14 @@ TEST(CorruptInputTest, Exr) {
   cv::randu(depth, 0.5, 4.0);
   WriteExr(dir / "valid.exr", {{"Depth.V", depth}, {"IndexOB.V", depth * 0}});
   std::string good = ReadFileBytes(dir / "valid.exr");
-  fs::path path = dir / "bad.exr";
-  ExpectOnlyToolkitErrors(path, good, 7, 200, [&] {
+  // OpenEXR allocates (without touching) buffers of the sizes a corrupt header declares, up to
+  // ~2 GB, before it finds the file too short: instant normally, seconds each under ASan.
+#if defined(__SANITIZE_ADDRESS__)
+  const int count = 60;
+#else
+  const int count = 400;
+#endif
+  ExpectOnlyToolkitErrors(dir.path(), ".exr", good, 7, count, [](const fs::path& path) {
     ExrChannelNames(path);
     ReadExrChannel(path, "Depth.V");
   });
