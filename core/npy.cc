@@ -288,22 +288,32 @@ int64_t NpyArray::size() const {
   return *n;
 }
 
+namespace {
+// out[k] = convert(element k) for the array's element type T (one loop per dtype, no switch per
+// element: feature maps reach 10^8 elements).
+template <typename T, typename Out, typename F>
+void ConvertAll(const std::vector<uint8_t>& bytes, std::vector<Out>& out, F convert) {
+  const uint8_t* p = bytes.data();
+  for (std::size_t k = 0; k < out.size(); ++k) out[k] = convert(LoadLe<T>(p + sizeof(T) * k), k);
+}
+}  // namespace
+
 std::vector<double> NpyArray::ToDoubles() const {
   const int64_t n = size();
   PAW4D_CHECK(bytes.size() == static_cast<std::size_t>(n) * DTypeSize(dtype), "npy byte count {} != {}×{}",
               bytes.size(), n, DTypeSize(dtype));
   std::vector<double> out(n);
-  const uint8_t* p = bytes.data();
-  for (int64_t k = 0; k < n; ++k) {
-    switch (dtype) {
-      case DType::kFloat64: out[k] = LoadLe<double>(p + 8 * k); break;
-      case DType::kFloat32: out[k] = LoadLe<float>(p + 4 * k); break;
-      case DType::kFloat16: out[k] = imath_half_to_float(LoadLe<uint16_t>(p + 2 * k)); break;
-      case DType::kInt32: out[k] = LoadLe<int32_t>(p + 4 * k); break;
-      case DType::kInt64: out[k] = static_cast<double>(LoadLe<int64_t>(p + 8 * k)); break;
-      case DType::kUInt8: out[k] = p[k]; break;
-      case DType::kBool: out[k] = p[k] != 0 ? 1.0 : 0.0; break;
-    }
+  auto same = [](auto v, std::size_t) { return static_cast<double>(v); };
+  switch (dtype) {
+    case DType::kFloat64: ConvertAll<double>(bytes, out, same); break;
+    case DType::kFloat32: ConvertAll<float>(bytes, out, same); break;
+    case DType::kFloat16:
+      ConvertAll<uint16_t>(bytes, out, [](uint16_t h, std::size_t) { return double{imath_half_to_float(h)}; });
+      break;
+    case DType::kInt32: ConvertAll<int32_t>(bytes, out, same); break;
+    case DType::kInt64: ConvertAll<int64_t>(bytes, out, same); break;
+    case DType::kUInt8: ConvertAll<uint8_t>(bytes, out, same); break;
+    case DType::kBool: ConvertAll<uint8_t>(bytes, out, [](uint8_t b, std::size_t) { return b != 0 ? 1.0 : 0.0; }); break;
   }
   return out;
 }
@@ -313,23 +323,23 @@ std::vector<int64_t> NpyArray::ToInt64() const {
   PAW4D_CHECK(bytes.size() == static_cast<std::size_t>(n) * DTypeSize(dtype), "npy byte count {} != {}×{}",
               bytes.size(), n, DTypeSize(dtype));
   std::vector<int64_t> out(n);
-  const uint8_t* p = bytes.data();
-  auto from_float = [&](double v, int64_t k) {
+  auto from_float = [&](double v, std::size_t k) {
     if (!(v == std::floor(v) && v >= -9223372036854775808.0 && v < 9223372036854775808.0))
       throw ValueError("", fmt::format("element {} is {}, not an integer (dtype {})", k, v, DTypeDescr(dtype)),
                        "store integer data with an integer dtype");
     return static_cast<int64_t>(v);
   };
-  for (int64_t k = 0; k < n; ++k) {
-    switch (dtype) {
-      case DType::kFloat64: out[k] = from_float(LoadLe<double>(p + 8 * k), k); break;
-      case DType::kFloat32: out[k] = from_float(LoadLe<float>(p + 4 * k), k); break;
-      case DType::kFloat16: out[k] = from_float(imath_half_to_float(LoadLe<uint16_t>(p + 2 * k)), k); break;
-      case DType::kInt32: out[k] = LoadLe<int32_t>(p + 4 * k); break;
-      case DType::kInt64: out[k] = LoadLe<int64_t>(p + 8 * k); break;
-      case DType::kUInt8: out[k] = p[k]; break;
-      case DType::kBool: out[k] = p[k] != 0 ? 1 : 0; break;
-    }
+  auto same = [](auto v, std::size_t) { return static_cast<int64_t>(v); };
+  switch (dtype) {
+    case DType::kFloat64: ConvertAll<double>(bytes, out, from_float); break;
+    case DType::kFloat32: ConvertAll<float>(bytes, out, from_float); break;
+    case DType::kFloat16:
+      ConvertAll<uint16_t>(bytes, out, [&](uint16_t h, std::size_t k) { return from_float(imath_half_to_float(h), k); });
+      break;
+    case DType::kInt32: ConvertAll<int32_t>(bytes, out, same); break;
+    case DType::kInt64: ConvertAll<int64_t>(bytes, out, same); break;
+    case DType::kUInt8: ConvertAll<uint8_t>(bytes, out, same); break;
+    case DType::kBool: ConvertAll<uint8_t>(bytes, out, [](uint8_t b, std::size_t) { return int64_t{b != 0}; }); break;
   }
   return out;
 }

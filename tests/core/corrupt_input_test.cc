@@ -121,8 +121,13 @@ TEST(CorruptInputTest, Png) {
   cv::randu(image, 0, 255);
   WritePng(dir / "valid.png", image);
   std::string good = ReadFileBytes(dir / "valid.png");
+  // libpng reports each broken file on stderr itself ("libpng error: IDAT: CRC error"): keep
+  // those lines out of the test log.
+  ::testing::internal::CaptureStderr();
   ExpectOnlyToolkitErrors(dir.path(), ".png", good, 5, 300, [](const fs::path& path) { ReadImage(path); });
   ExpectOnlyToolkitErrors(dir.path(), ".png", good, 6, 150, [](const fs::path& path) { ReadMask(path); });
+  const std::string libpng_messages = ::testing::internal::GetCapturedStderr();
+  EXPECT_NE(libpng_messages.find("libpng"), std::string::npos);
 }
 
 TEST(CorruptInputTest, Exr) {
