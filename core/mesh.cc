@@ -482,6 +482,7 @@ Mesh ParsePly(std::string_view data, const std::string& file) {
       if (uvs) mesh.uvs.resize(n, 2);
     }
     if (is_face && iface < 0) throw header_error("element 'face' has no vertex_indices list");
+    if (props.empty()) continue;  // an element without properties occupies no bytes
     // Colour scale: integers are divided by their type's maximum.
     double color_scale = 1.0;
     if (colors) {
@@ -584,7 +585,8 @@ Mesh ParseOff(std::string_view text, const std::string& file) {
   int64_t nv = -1, nf = -1;
   if (counts.size() < 2 || !ParseInt(counts[0], nv) || !ParseInt(counts[1], nf) || nv < 0 || nf < 0)
     throw fail("expected 'num_vertices num_faces num_edges'");
-  if (static_cast<uint64_t>(nv + nf) > text.size()) throw fail("counts exceed the file size (truncated file?)");
+  if (static_cast<uint64_t>(nv) > text.size() || static_cast<uint64_t>(nf) > text.size())
+    throw fail("counts exceed the file size (truncated file?)");
   Mesh mesh;
   mesh.vertices.resize(nv, 3);
   if (has_n) mesh.normals.resize(nv, 3);

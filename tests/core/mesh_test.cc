@@ -232,6 +232,8 @@ TEST(Mesh, OffVariants) {
   ExpectThrowNaming<FormatError>([&] { ReadMesh(dir / "extra.off"); }, dir / "extra.off");
   WriteText(dir / "short.off", "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
   ExpectThrowNaming<FormatError>([&] { ReadMesh(dir / "short.off"); }, dir / "short.off");
+  WriteText(dir / "counts.off", "OFF\n9223372036854775807 9223372036854775807 0\n0 0 0\n");
+  ExpectThrowNaming<FormatError>([&] { ReadMesh(dir / "counts.off"); }, dir / "counts.off");
   WriteText(dir / "range.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n");
   ExpectThrowNaming<FormatError>([&] { ReadMesh(dir / "range.off"); }, dir / "range.off");
 }
@@ -398,6 +400,13 @@ TEST(Mesh, BadFilesGiveFormatErrorsNamingTheFile) {
   huge.replace(huge.find("element vertex 100"), 18, "element vertex 1000000000000");
   WriteText(dir / "huge.ply", huge);
   ExpectThrowNaming<FormatError>([&] { ReadMesh(dir / "huge.ply"); }, dir / "huge.ply");
+  // An element without properties and an absurd count takes no bytes and no time.
+  WriteText(dir / "empty_element.ply",
+            "ply\nformat binary_little_endian 1.0\nelement nothing 1000000000000\nelement vertex 3\n"
+            "property float x\nproperty float y\nproperty float z\nelement face 1\n"
+            "property list uchar int vertex_indices\nend_header\n" +
+                std::string(36, '\0') + std::string("\x03\x00\x00\x00\x00\x01\x00\x00\x00\x02\x00\x00\x00", 13));
+  EXPECT_EQ(ReadMesh(dir / "empty_element.ply").num_faces(), 1);
   // Out-of-range face index.
   WriteText(dir / "range.ply",
             "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
