@@ -11,11 +11,14 @@
 #include <gtest/gtest.h>
 
 #include "core/errors.h"
+#include "core/npy.h"
 #include "tests/test_util.h"
 
 namespace paw4d {
 namespace {
 
+using testing::RunCommand;
+using testing::SystemPythonWith;
 using testing::TempDir;
 
 void PutInt(std::string& out, int32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); }
@@ -271,6 +274,85 @@ TEST(AnimeTest, WriterRefusesBadInput) {
   anime.frames[1](2, 1) = 1.0;
   WriteAnime(path, anime);
   EXPECT_TRUE(fs::exists(path));
+}
+
+// Independent implementation: DeformingThings4D's own reader (anime_read of
+// code/anime_renderer.py, numpy.fromfile) on a file we wrote, and our reader on a file numpy
+// wrote with that layout. Skipped without /usr/bin/python3 + numpy.
+TEST(AnimeTest, AgreesWithTheReferenceNumpyReader) {
+  std::string python = SystemPythonWith("numpy");
+  if (python.empty()) GTEST_SKIP() << "system python3 with numpy not available";
+  TempDir dir;
+  Anime ours;
+  const int nv = 23, nt = 11, nf = 4;
+  ours.faces.resize(nt, 3);
+  for (int j = 0; j < nt; ++j) ours.faces.row(j) << j, (j + 5) % nv, (2 * j + 1) % nv;
+  for (int i = 0; i < nf; ++i) {
+    MatX3d v(nv, 3);
+    for (int k = 0; k < nv; ++k) v.row(k) << 0.1 * k + i, std::sin(k + 0.5 * i), -0.25 * k * i;
+    ours.frames.push_back(v);
+  }
+  WriteAnime(dir / "ours.anime", ours);
+  const std::string script = R"PY(
+import sys
+import numpy as np
+d = sys.argv[1]
+def anime_read(filename):  # as in DeformingThings4D code/anime_renderer.py
+    f = open(filename, 'rb')
+    nf = np.fromfile(f, dtype=np.int32, count=1)[0]
+    nv = np.fromfile(f, dtype=np.int32, count=1)[0]
+    nt = np.fromfile(f, dtype=np.int32, count=1)[0]
+    vert_data = np.fromfile(f, dtype=np.float32, count=nv * 3)
+    face_data = np.fromfile(f, dtype=np.int32, count=nt * 3)
+    offset_data = np.fromfile(f, dtype=np.float32, count=-1)
+    vert_data = vert_data.reshape((-1, 3))
+    face_data = face_data.reshape((-1, 3))
+    offset_data = offset_data.reshape((nf - 1, nv, 3))
+    return nf, nv, nt, vert_data, face_data, offset_data
+nf, nv, nt, v, f, off = anime_read(f'{d}/ours.anime')
+frames = np.concatenate([v[None], v[None] + off], 0)
+np.save(f'{d}/frames.npy', frames)
+np.save(f'{d}/faces.npy', f)
+rng = np.random.default_rng(3)
+nf, nv, nt = 5, 17, 9
+v0 = rng.normal(size=(nv, 3)).astype(np.float32)
+off = rng.normal(size=(nf - 1, nv, 3)).astype(np.float32)
+faces = rng.integers(0, nv, size=(nt, 3)).astype(np.int32)
+with open(f'{d}/theirs.anime', 'wb') as out:
+    np.array([nf, nv, nt], np.int32).tofile(out)
+    v0.tofile(out); faces.tofile(out); off.tofile(out)
+np.save(f'{d}/theirs_frames.npy', np.concatenate([v0[None], v0[None] + off], 0))
+np.save(f'{d}/theirs_faces.npy', faces)
+)PY";
+  std::ofstream(dir / "ref.py") << script;
+  ASSERT_EQ(RunCommand(python + " " + (dir / "ref.py").string() + " " + dir.path().string()), 0);
+
+  // Their reader on our file: same faces, frames equal to float32 precision of the input.
+  std::vector<double> frames = ReadNpy(dir / "frames.npy").ToDoubles();
+  ASSERT_EQ(frames.size(), static_cast<std::size_t>(nf * nv * 3));
+  AnimeReader reader(dir / "ours.anime");
+  for (int i = 0; i < nf; ++i) {
+    MatX3d frame = reader.Frame(i);
+    for (int k = 0; k < 3 * nv; ++k) {
+      EXPECT_FLOAT_EQ(static_cast<float>(frames[(i * nv * 3) + k]), static_cast<float>(frame.data()[k]));
+      EXPECT_NEAR(frame.data()[k], ours.frames[i].data()[k], 1e-6);
+    }
+  }
+  EXPECT_EQ(ReadNpy(dir / "faces.npy").ToInt64(),
+            std::vector<int64_t>(ours.faces.data(), ours.faces.data() + ours.faces.size()));
+
+  // Our reader on their file.
+  AnimeReader theirs(dir / "theirs.anime");
+  ASSERT_EQ(theirs.num_frames(), 5);
+  ASSERT_EQ(theirs.num_vertices(), 17);
+  std::vector<double> expected = ReadNpy(dir / "theirs_frames.npy").ToDoubles();
+  for (int i = 0; i < 5; ++i) {
+    MatX3d frame = theirs.Frame(i);
+    for (int k = 0; k < 3 * 17; ++k)
+      EXPECT_FLOAT_EQ(static_cast<float>(frame.data()[k]), static_cast<float>(expected[i * 17 * 3 + k])) << i;
+  }
+  std::vector<int64_t> faces = ReadNpy(dir / "theirs_faces.npy").ToInt64();
+  EXPECT_EQ(std::vector<int64_t>(theirs.faces().data(), theirs.faces().data() + theirs.faces().size()), faces);
 }
 
 }  // namespace
