@@ -44,7 +44,9 @@ TEST(Rodrigues, MatchesAngleAxisAndDerivatives) {
       const Mat3d fd = (AxisAngleToMatrix(wp) - AxisAngleToMatrix(wm)) / (2 * h);
       EXPECT_LT((fd - dr[c]).norm(), 1e-8) << "angle " << w.transpose() << " component " << c;
     }
-    if (w.norm() > 1e-6 && w.norm() < 3.1) EXPECT_LT((MatrixToAxisAngle(ref) - w).norm(), 1e-9);
+    if (w.norm() > 1e-6 && w.norm() < 3.1) {
+      EXPECT_LT((MatrixToAxisAngle(ref) - w).norm(), 1e-9);
+    }
   }
 }
 

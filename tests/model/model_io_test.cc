@@ -74,8 +74,11 @@ TEST(ModelIo, JointCountsAndDefaultNames) {
     EXPECT_EQ(back.num_joints(), nj);
     EXPECT_EQ(back.units, "unknown");
     EXPECT_EQ(back.shape_names[0], "shape_0");
-    if (nj <= 35) EXPECT_EQ(back.joint_names[32], "mouth");
-    if (nj == 36) EXPECT_EQ(back.joint_names[35], "joint_35");
+    if (nj <= 35) {
+      EXPECT_EQ(back.joint_names[32], "mouth");
+    } else {
+      EXPECT_EQ(back.joint_names[35], "joint_35");
+    }
     const ModelOutput out = Forward(back, ModelParams::Zero(back));
     EXPECT_LT((out.vertices - m.v_template).cwiseAbs().maxCoeff(), 1e-12);
   }
