@@ -29,7 +29,7 @@ class BoundaryRatioTerm : public FrameTerm {
   std::string name() const override { return "boundary_ratio"; }
   double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
     return BoundaryRatioLoss(c.render->silhouette, c.obs->mask_edges, c.render->width, c.render->height,
-                             c.config->edge_eps, c.config->boundary_beta, w, g ? &g->silhouette : nullptr);
+                             c.config->edge_eps, c.config->boundary_beta, w, g ? &g->silhouette : nullptr, &c.edge_roi);
   }
 };
 class BoundaryAlignTerm : public FrameTerm {
@@ -37,7 +37,7 @@ class BoundaryAlignTerm : public FrameTerm {
   std::string name() const override { return "boundary"; }
   double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
     return BoundaryAlignLoss(c.render->silhouette, c.obs->mask_edges, c.render->width, c.render->height,
-                             c.config->edge_eps, c.config->boundary_beta, w, g ? &g->silhouette : nullptr);
+                             c.config->edge_eps, c.config->boundary_beta, w, g ? &g->silhouette : nullptr, &c.edge_roi);
   }
 };
 class SurfaceDepthTerm : public FrameTerm {
@@ -150,15 +150,20 @@ void PrepareObservation(FrameObservation* obs, double edge_eps, const std::strin
     if (obs->mask[q] > 0.5) obs->mask_binary[q] = 1, ++n;
   if (n == 0) throw ValueError(context, "the foreground mask is empty", "check the masks (0 = background, 255 = animal)");
   obs->mask_edges = SobelMagnitude(obs->mask, w, h, edge_eps);
+  PixelRect r;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u)
+      if (obs->mask_edges[static_cast<size_t>(v) * w + u] > 0) r = r.Union(PixelRect{u, v, u, v});
+  obs->mask_edge_rect = r.Grown(1, w, h);
 }
 
 const std::vector<TermInfo>& BuiltinTerms() {
   static const std::vector<TermInfo> terms = {
       {"dice", "app", 1.0, "L_dice = 1 - 2<A,M>/(|A|+|M|+1): soft silhouette overlap"},
       {"boundary_ratio", "app", 0.1, "L_per = rho(|E(A)|/|E(M)| - 1): total Sobel edge magnitude ratio"},
-      {"boundary", "app", 0.5, "L_bound = sum rho(E(A)-E(M)) / |E(M)|: local Sobel edge alignment"},
-      {"surface_depth", "depth", 1.0, "L_surf: rho of relative rendered-vs-observed depth on the foreground"},
-      {"root_depth", "depth", 1.0, "L_root: rho of relative mean rendered vs mean observed foreground depth"},
+      {"boundary", "app", 0.2, "L_bound = sum rho(E(A)-E(M)) / |E(M)|: local Sobel edge alignment"},
+      {"surface_depth", "depth", 5.0, "L_surf: rho of relative rendered-vs-observed depth on the foreground"},
+      {"root_depth", "depth", 5.0, "L_root: rho of relative mean rendered vs mean observed foreground depth"},
       {"pose_prior", "pose", 0.05, "L_pose = MSE(theta, theta_init) over joints 1..J-1 (rad^2)"},
       {"temporal_translation", "temp", 200.0, "second differences of world translation (m^2 per frame)"},
       {"temporal_rotation", "temp", 20.0, "second differences of the global rotation matrices"},
@@ -380,6 +385,21 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
       ctx.params = &params[t];
       ctx.init = &input_.init[t];
       ctx.config = &config_;
+      {
+        const RenderBuffers& rb = renders_[t];
+        PixelRect band;
+        for (int v = 0; v < rb.height; ++v) {
+          const uint8_t* row = &rb.band[static_cast<size_t>(v) * rb.width];
+          int first = -1, last = -1;
+          for (int u = 0; u < rb.width; ++u)
+            if (row[u]) {
+              if (first < 0) first = u;
+              last = u;
+            }
+          if (first >= 0) band = band.Union(PixelRect{first, v, last, v});
+        }
+        ctx.edge_roi = band.Grown(1, rb.width, rb.height).Union(obs.mask_edge_rect);
+      }
       for (size_t k = 0; k < nft; ++k)
         frame_values[t][k] =
             terms_.frame_terms[k].first->Evaluate(ctx, terms_.frame_terms[k].second * inv_t, with_gradient ? &g : nullptr);
@@ -516,6 +536,11 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
     const auto it_start = Clock::now();
     const double sigma = sigma_at(it);
     objective.set_sigma_px2(sigma);
+    if (!finite_params(result.params)) {
+      result.diverged = true;
+      result.stop_reason = fmt::format("diverged: non-finite parameters at iteration {}", it);
+      break;
+    }
     const bool last = it == config.iterations;
     ev = objective.Evaluate(result.params, betas, !last, &result.times);
     IterationLog row;

@@ -30,6 +30,7 @@ struct FrameObservation {
   std::vector<uint8_t> mask_binary;   // mask > 0.5
   Image depth;                        // observed planar depth, metres; 0 = unknown
   Image mask_edges;                   // E(mask): Sobel magnitude, filled by PrepareObservation
+  PixelRect mask_edge_rect;           // where mask_edges > 0, grown by one pixel
 };
 // Fills mask_binary and mask_edges; throws ValueError on size mismatch or an empty mask
 // (`context` names the frame in the message).
@@ -54,9 +55,9 @@ struct FitConfig {
   double lr_betas = 0.05;                 // Adam step for shape coefficients (when fit_shape)
   double adam_beta1 = 0.9, adam_beta2 = 0.999, adam_eps = 1e-8;
   double lr_final_fraction = 0.1;         // learning rates decay (cosine) to this fraction
-  double sigma_start_px2 = 8.0;           // coarse-to-fine: σ of the soft silhouette (pixels²)
-  double sigma_end_px2 = 1.5;             // ... reached after sigma_iterations
-  int sigma_iterations = 120;
+  double sigma_start_px2 = 3.0;           // coarse-to-fine: σ of the soft silhouette (pixels²)
+  double sigma_end_px2 = 0.4;             // ... reached after sigma_iterations
+  int sigma_iterations = 100;
   int patience = 30;                      // early stop: no relative gain > rel_tol in this many epochs
   double rel_tol = 1e-4;
   double edge_eps = 1e-2;                 // Sobel magnitude smoothing
@@ -91,6 +92,7 @@ struct FrameContext {
   const FrameParams* params = nullptr;
   const FrameParams* init = nullptr;         // the initialisation (pose prior target)
   const FitConfig* config = nullptr;
+  PixelRect edge_roi;  // rectangle outside which E(A) and E(M) vanish (band ∪ mask edges)
 };
 struct FrameGradient {
   Image silhouette;        // dL/dA (H·W)

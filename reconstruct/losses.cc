@@ -1,5 +1,6 @@
 #include "reconstruct/losses.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/errors.h"
@@ -33,57 +34,80 @@ double DiceLoss(const Image& pred, const Image& obs, double eps, double scale, I
   return loss;
 }
 
+PixelRect PixelRect::Union(const PixelRect& o) const {
+  if (empty()) return o;
+  if (o.empty()) return *this;
+  return {std::min(u0, o.u0), std::min(v0, o.v0), std::max(u1, o.u1), std::max(v1, o.v1)};
+}
+
+PixelRect PixelRect::Grown(int pixels, int width, int height) const {
+  if (empty()) return *this;
+  return {std::max(0, u0 - pixels), std::max(0, v0 - pixels), std::min(width - 1, u1 + pixels),
+          std::min(height - 1, v1 + pixels)};
+}
+
 namespace {
 
-// Correlation with the Sobel kernels, zero padding.
-void SobelXY(const Image& x, int w, int h, Image* gx, Image* gy) {
-  gx->assign(x.size(), 0.0);
-  gy->assign(x.size(), 0.0);
+// Correlation with the Sobel kernels, zero padding, inside `r` only.
+void SobelXY(const Image& x, int w, int h, const PixelRect& r, Image* gx, Image* gy) {
   auto at = [&](int u, int v) -> double {
     return (u < 0 || v < 0 || u >= w || v >= h) ? 0.0 : x[static_cast<size_t>(v) * w + u];
   };
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u) {
-      const double a = at(u - 1, v - 1), b = at(u, v - 1), c = at(u + 1, v - 1);
-      const double d = at(u - 1, v), f = at(u + 1, v);
-      const double g = at(u - 1, v + 1), hh = at(u, v + 1), i = at(u + 1, v + 1);
+  for (int v = r.v0; v <= r.v1; ++v)
+    for (int u = r.u0; u <= r.u1; ++u) {
       const size_t q = static_cast<size_t>(v) * w + u;
+      double a, b, c, d, f, g, hh, i;
+      if (u > 0 && v > 0 && u + 1 < w && v + 1 < h) {
+        const double* p = &x[q];
+        a = p[-w - 1], b = p[-w], c = p[-w + 1], d = p[-1], f = p[1], g = p[w - 1], hh = p[w], i = p[w + 1];
+      } else {
+        a = at(u - 1, v - 1), b = at(u, v - 1), c = at(u + 1, v - 1), d = at(u - 1, v), f = at(u + 1, v);
+        g = at(u - 1, v + 1), hh = at(u, v + 1), i = at(u + 1, v + 1);
+      }
       (*gx)[q] = (c + 2 * f + i) - (a + 2 * d + g);
       (*gy)[q] = (g + 2 * hh + i) - (a + 2 * b + c);
     }
 }
 
+PixelRect RoiOrFull(const PixelRect* roi, int w, int h) { return roi ? *roi : PixelRect::Full(w, h); }
+
 }  // namespace
 
-Image SobelMagnitude(const Image& image, int width, int height, double eps, Image* gx_out, Image* gy_out) {
+Image SobelMagnitude(const Image& image, int width, int height, double eps, const PixelRect* roi) {
   PAW4D_CHECK(image.size() == static_cast<size_t>(width) * height, "sobel: size {} != {}x{}", image.size(), width,
               height);
-  Image gx, gy;
-  SobelXY(image, width, height, &gx, &gy);
-  Image mag(image.size());
-  for (size_t q = 0; q < image.size(); ++q) mag[q] = std::sqrt(gx[q] * gx[q] + gy[q] * gy[q] + eps * eps) - eps;
-  if (gx_out) *gx_out = std::move(gx);
-  if (gy_out) *gy_out = std::move(gy);
+  const PixelRect r = RoiOrFull(roi, width, height);
+  Image gx(image.size(), 0.0), gy(image.size(), 0.0), mag(image.size(), 0.0);
+  SobelXY(image, width, height, r, &gx, &gy);
+  for (int v = r.v0; v <= r.v1; ++v)
+    for (int u = r.u0; u <= r.u1; ++u) {
+      const size_t q = static_cast<size_t>(v) * width + u;
+      mag[q] = std::sqrt(gx[q] * gx[q] + gy[q] * gy[q] + eps * eps) - eps;
+    }
   return mag;
 }
 
-void SobelMagnitudeBackward(const Image& image, int w, int h, double eps, const Image& grad_mag, Image* grad_image) {
-  Image gx, gy;
-  SobelXY(image, w, h, &gx, &gy);
-  // dE/dGx = Gx / sqrt(Gx² + Gy² + eps²).
-  Image dgx(image.size()), dgy(image.size());
-  for (size_t q = 0; q < image.size(); ++q) {
-    const double n = std::sqrt(gx[q] * gx[q] + gy[q] * gy[q] + eps * eps);
-    dgx[q] = grad_mag[q] * gx[q] / n;
-    dgy[q] = grad_mag[q] * gy[q] / n;
-  }
+void SobelMagnitudeBackward(const Image& image, int w, int h, double eps, const Image& grad_mag, Image* grad_image,
+                            const PixelRect* roi) {
+  const PixelRect r = RoiOrFull(roi, w, h);
+  Image gx(image.size(), 0.0), gy(image.size(), 0.0);
+  SobelXY(image, w, h, r, &gx, &gy);
+  // dE/dGx = Gx / sqrt(Gx² + Gy² + eps²); zero outside r.
+  Image dgx(image.size(), 0.0), dgy(image.size(), 0.0);
+  for (int v = r.v0; v <= r.v1; ++v)
+    for (int u = r.u0; u <= r.u1; ++u) {
+      const size_t q = static_cast<size_t>(v) * w + u;
+      const double n = std::sqrt(gx[q] * gx[q] + gy[q] * gy[q] + eps * eps);
+      dgx[q] = grad_mag[q] * gx[q] / n;
+      dgy[q] = grad_mag[q] * gy[q] / n;
+    }
   // Adjoint of correlation with kernel K: dX(p) = Σ_k K(k) dG(p − k).
   auto at = [&](const Image& img, int u, int v) -> double {
     return (u < 0 || v < 0 || u >= w || v >= h) ? 0.0 : img[static_cast<size_t>(v) * w + u];
   };
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u) {
-      // Kx(dx, dy): dx = +1 → +{1,2,1}, dx = −1 → −{1,2,1} over dy = −1, 0, 1.
+  const PixelRect out = r.Grown(1, w, h);
+  for (int v = out.v0; v <= out.v1; ++v)
+    for (int u = out.u0; u <= out.u1; ++u) {
       double s = 0;
       s += (at(dgx, u - 1, v + 1) + 2 * at(dgx, u - 1, v) + at(dgx, u - 1, v - 1));
       s -= (at(dgx, u + 1, v + 1) + 2 * at(dgx, u + 1, v) + at(dgx, u + 1, v - 1));
@@ -94,34 +118,45 @@ void SobelMagnitudeBackward(const Image& image, int w, int h, double eps, const 
 }
 
 double BoundaryRatioLoss(const Image& pred, const Image& obs_edges, int width, int height, double edge_eps,
-                         double beta, double scale, Image* grad_pred) {
-  const Image e = SobelMagnitude(pred, width, height, edge_eps);
+                         double beta, double scale, Image* grad_pred, const PixelRect* roi) {
+  const PixelRect r = RoiOrFull(roi, width, height);
+  const Image e = SobelMagnitude(pred, width, height, edge_eps, &r);
   double sum_pred = 0, sum_obs = 1e-6;
-  for (size_t q = 0; q < e.size(); ++q) {
-    sum_pred += e[q];
-    sum_obs += obs_edges[q];
-  }
+  for (int v = r.v0; v <= r.v1; ++v)
+    for (int u = r.u0; u <= r.u1; ++u) {
+      const size_t q = static_cast<size_t>(v) * width + u;
+      sum_pred += e[q];
+      sum_obs += obs_edges[q];
+    }
   const double x = sum_pred / sum_obs - 1.0;
   const double loss = SmoothL1(x, beta);
   if (grad_pred) {
     Image grad_e(e.size(), scale * SmoothL1Derivative(x, beta) / sum_obs);
-    SobelMagnitudeBackward(pred, width, height, edge_eps, grad_e, grad_pred);
+    SobelMagnitudeBackward(pred, width, height, edge_eps, grad_e, grad_pred, &r);
   }
   return loss;
 }
 
 double BoundaryAlignLoss(const Image& pred, const Image& obs_edges, int width, int height, double edge_eps,
-                         double beta, double scale, Image* grad_pred) {
-  const Image e = SobelMagnitude(pred, width, height, edge_eps);
+                         double beta, double scale, Image* grad_pred, const PixelRect* roi) {
+  const PixelRect r = RoiOrFull(roi, width, height);
+  const Image e = SobelMagnitude(pred, width, height, edge_eps, &r);
   double sum_obs = 1e-6, total = 0;
-  for (size_t q = 0; q < e.size(); ++q) {
-    sum_obs += obs_edges[q];
-    total += SmoothL1(e[q] - obs_edges[q], beta);
-  }
+  Image grad_e;
+  if (grad_pred) grad_e.assign(e.size(), 0.0);
+  for (int v = r.v0; v <= r.v1; ++v)
+    for (int u = r.u0; u <= r.u1; ++u) {
+      const size_t q = static_cast<size_t>(v) * width + u;
+      sum_obs += obs_edges[q];
+      total += SmoothL1(e[q] - obs_edges[q], beta);
+    }
   if (grad_pred) {
-    Image grad_e(e.size());
-    for (size_t q = 0; q < e.size(); ++q) grad_e[q] = scale * SmoothL1Derivative(e[q] - obs_edges[q], beta) / sum_obs;
-    SobelMagnitudeBackward(pred, width, height, edge_eps, grad_e, grad_pred);
+    for (int v = r.v0; v <= r.v1; ++v)
+      for (int u = r.u0; u <= r.u1; ++u) {
+        const size_t q = static_cast<size_t>(v) * width + u;
+        grad_e[q] = scale * SmoothL1Derivative(e[q] - obs_edges[q], beta) / sum_obs;
+      }
+    SobelMagnitudeBackward(pred, width, height, edge_eps, grad_e, grad_pred, &r);
   }
   return total / sum_obs;
 }

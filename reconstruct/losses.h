@@ -16,6 +16,17 @@ namespace paw4d::recon {
 
 using Image = std::vector<double>;  // row-major H×W
 
+// Inclusive pixel rectangle. Edge terms are evaluated only inside it: callers pass a rectangle
+// outside of which both edge maps vanish (the band of the soft silhouette and the observed mask
+// boundary), which makes the result exact and the cost proportional to the animal's size.
+struct PixelRect {
+  int u0 = 0, v0 = 0, u1 = -1, v1 = -1;
+  bool empty() const { return u1 < u0 || v1 < v0; }
+  static PixelRect Full(int width, int height) { return {0, 0, width - 1, height - 1}; }
+  PixelRect Union(const PixelRect& o) const;
+  PixelRect Grown(int pixels, int width, int height) const;  // clamped to the image
+};
+
 // Smooth-L1 (Huber) penalty ρ_β(x) = x²/(2β) for |x| < β, |x| − β/2 otherwise, and ρ'.
 double SmoothL1(double x, double beta);
 double SmoothL1Derivative(double x, double beta);
@@ -25,19 +36,20 @@ double DiceLoss(const Image& pred, const Image& obs, double eps, double scale, I
 
 // Sobel edge magnitude E(X)_q = sqrt(Gx² + Gy² + eps²) − eps with zero padding outside the
 // image (Gx = [-1 0 1; -2 0 2; -1 0 1] correlation, Gy its transpose). `gx`, `gy` optional.
-Image SobelMagnitude(const Image& image, int width, int height, double eps, Image* gx = nullptr,
-                     Image* gy = nullptr);
-// Adds the adjoint: given dL/dE at `image`, adds dL/d(image) to `grad_image`.
+// Only pixels inside `roi` (default: the whole image) are computed; the others are 0.
+Image SobelMagnitude(const Image& image, int width, int height, double eps, const PixelRect* roi = nullptr);
+// Adds the adjoint: given dL/dE at `image` (read inside `roi` only), adds dL/d(image) to
+// `grad_image` (written inside `roi` grown by one pixel).
 void SobelMagnitudeBackward(const Image& image, int width, int height, double eps, const Image& grad_magnitude,
-                            Image* grad_image);
+                            Image* grad_image, const PixelRect* roi = nullptr);
 
 // L_per = ρ(‖E(A)‖₁ / (‖E(M)‖₁ + ε) − 1): similar overall boundary length. `obs_edges` = E(M).
 double BoundaryRatioLoss(const Image& pred, const Image& obs_edges, int width, int height, double edge_eps,
-                         double beta, double scale, Image* grad_pred);
+                         double beta, double scale, Image* grad_pred, const PixelRect* roi = nullptr);
 // L_bound = Σ_q ρ(E(A)_q − E(M)_q) / (‖E(M)‖₁ + ε): local boundary alignment, normalised by the
 // observed boundary length so that it does not depend on the image size.
 double BoundaryAlignLoss(const Image& pred, const Image& obs_edges, int width, int height, double edge_eps,
-                         double beta, double scale, Image* grad_pred);
+                         double beta, double scale, Image* grad_pred, const PixelRect* roi = nullptr);
 
 // L_surf = mean over pixels q with pred_depth_q > 0, obs_mask_q and obs_depth_q > 0 of
 // ρ((z_pred − z_obs) / z_ref), z_ref = mean observed foreground depth (a unit-free residual).

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <unordered_map>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -26,10 +27,12 @@ struct Face2D {
   double ex[3], ey[3];    // edge i: vertex i -> vertex (i+1)%3
   double inv_len2[3];     // 1 / |edge|² (0 for a zero-length edge)
   double area_sign;       // sign of the 2D doubled signed area (0 = degenerate)
+  int edge_mask = 7;      // bit i: edge i takes part in the distance (a contour edge)
 };
 
-Face2D MakeFace2D(const MatX2d& p, int a, int b, int c) {
+Face2D MakeFace2D(const MatX2d& p, int a, int b, int c, int edge_mask = 7) {
   Face2D f;
+  f.edge_mask = edge_mask;
   const int idx[3] = {a, b, c};
   for (int i = 0; i < 3; ++i) {
     f.x[i] = p(idx[i], 0);
@@ -57,6 +60,7 @@ inline double FaceSignedDist2(const Face2D& f, double qx, double qy, double* gra
   for (int i = 0; i < 3; ++i) {
     const double wx = qx - f.x[i], wy = qy - f.y[i];
     if (inside && Cross2(f.ex[i], f.ey[i], wx, wy) * f.area_sign < 0) inside = false;
+    if (!(f.edge_mask & (1 << i))) continue;
     double t = (wx * f.ex[i] + wy * f.ey[i]) * f.inv_len2[i];
     t = std::clamp(t, 0.0, 1.0);
     const double rx = wx - t * f.ex[i], ry = wy - t * f.ey[i];
@@ -70,6 +74,11 @@ inline double FaceSignedDist2(const Face2D& f, double qx, double qy, double* gra
     }
   }
   const double sign = inside ? 1.0 : -1.0;
+  if (f.edge_mask == 0) {  // interior face: hard inside / outside, no gradient
+    if (grad)
+      for (int k = 0; k < 6; ++k) grad[k] = 0;
+    return sign * std::numeric_limits<double>::infinity();
+  }
   if (grad) {
     for (int k = 0; k < 6; ++k) grad[k] = 0;
     const int a = best_edge, b = (best_edge + 1) % 3;
@@ -160,6 +169,31 @@ double PlaneDepthAtPixel(const Intrinsics& k, double u, double v, const Vec3d& x
 SoftRenderer::SoftRenderer(const Intrinsics& intrinsics, MatX3i faces, SoftRasterOptions options)
     : intrinsics_(intrinsics), faces_(std::move(faces)), options_(options) {
   intrinsics_.Check("soft renderer");
+  // Edge adjacency (topology is fixed for the renderer's lifetime).
+  const int nf = static_cast<int>(faces_.rows());
+  neighbors_.assign(3 * static_cast<size_t>(nf), -1);
+  std::unordered_map<uint64_t, int32_t> first;  // undirected edge -> first half-edge index
+  first.reserve(3 * static_cast<size_t>(nf));
+  for (int f = 0; f < nf; ++f)
+    for (int i = 0; i < 3; ++i) {
+      const uint32_t a = static_cast<uint32_t>(faces_(f, i)), b = static_cast<uint32_t>(faces_(f, (i + 1) % 3));
+      const uint64_t key = (static_cast<uint64_t>(std::min(a, b)) << 32) | std::max(a, b);
+      auto [it, inserted] = first.emplace(key, 3 * f + i);
+      if (inserted) continue;
+      const int32_t other = it->second;
+      if (other < 0) {  // already non-manifold
+        neighbors_[3 * f + i] = -2;
+        continue;
+      }
+      if (neighbors_[other] == -1) {
+        neighbors_[other] = f;
+        neighbors_[3 * f + i] = other / 3;
+      } else {  // a third face on this edge: mark all as non-manifold (always contour)
+        neighbors_[other] = -2;
+        neighbors_[3 * f + i] = -2;
+        it->second = -1;
+      }
+    }
   if (!(options_.sigma_px2 > 0) || !(options_.prob_eps > 0 && options_.prob_eps < 0.5) || options_.tile_size < 4)
     throw ValueError("", fmt::format("soft rasteriser options out of range: sigma {} px², eps {}, tile {}",
                                      options_.sigma_px2, options_.prob_eps, options_.tile_size),
@@ -197,6 +231,16 @@ void SoftRenderer::Render(const MatX3d& vertices, RenderBuffers* out) const {
     // Outward normal n (counter-clockwise seen from outside) faces the camera at the origin.
     out->face_front[f] = valid && (x1 - x0).cross(x2 - x0).dot(x0) < 0;
   }
+  out->face_edges.assign(nf, 7);
+  if (options_.contour_edges)
+    for (int f = 0; f < nf; ++f) {
+      int mask = 0;
+      for (int i = 0; i < 3; ++i) {
+        const int32_t g = neighbors_[3 * f + i];
+        if (g < 0 || !out->face_valid[g] || out->face_front[g] != out->face_front[f]) mask |= 1 << i;
+      }
+      out->face_edges[f] = static_cast<uint8_t>(mask);
+    }
   out->depth.assign(npix, 0.0);
   out->face_id.assign(npix, -1);
   out->coverage.assign(npix, 0);
@@ -331,7 +375,8 @@ void SoftRenderer::BinFaces(RenderBuffers* out) const {
       const double x = out->projected(faces_(f, k), 0), y = out->projected(faces_(f, k), 1);
       xmin = std::min(xmin, x), xmax = std::max(xmax, x), ymin = std::min(ymin, y), ymax = std::max(ymax, y);
     }
-    boxes[f] = PixelBox(xmin - r, ymin - r, xmax + r, ymax + r, w, h);
+    const double rf = out->face_edges[f] ? r : 0.0;
+    boxes[f] = PixelBox(xmin - rf, ymin - rf, xmax + rf, ymax + rf, w, h);
   }
   BinBoxes(boxes, use_tile, tile, out->tiles_x, out->tiles_y, &out->tile_offsets, &out->tile_faces);
 }
@@ -344,6 +389,7 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
   const double r = options_.InfluenceRadius();
   const double inv_sigma = 1.0 / options_.sigma_px2;
   const double r2 = r * r;
+  const double eps = options_.prob_eps, inv_one_minus_eps = 1.0 / (1.0 - options_.prob_eps);
   const int ntiles = out->tiles_x * out->tiles_y;
   std::vector<int64_t> pairs(ntiles, 0);
   tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& range) {
@@ -356,11 +402,12 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
       int64_t npairs = 0;
       for (int i = out->tile_offsets[t]; i < out->tile_offsets[t + 1]; ++i) {
         const int f = out->tile_faces[i];
-        const Face2D face = MakeFace2D(out->projected, faces_(f, 0), faces_(f, 1), faces_(f, 2));
-        const double xmin = std::min({face.x[0], face.x[1], face.x[2]}) - r;
-        const double xmax = std::max({face.x[0], face.x[1], face.x[2]}) + r;
-        const double ymin = std::min({face.y[0], face.y[1], face.y[2]}) - r;
-        const double ymax = std::max({face.y[0], face.y[1], face.y[2]}) + r;
+        const Face2D face = MakeFace2D(out->projected, faces_(f, 0), faces_(f, 1), faces_(f, 2), out->face_edges[f]);
+        const double rf = face.edge_mask ? r : 0.0;
+        const double xmin = std::min({face.x[0], face.x[1], face.x[2]}) - rf;
+        const double xmax = std::max({face.x[0], face.x[1], face.x[2]}) + rf;
+        const double ymin = std::min({face.y[0], face.y[1], face.y[2]}) - rf;
+        const double ymax = std::max({face.y[0], face.y[1], face.y[2]}) + rf;
         const BoxI b = PixelBox(xmin, ymin, xmax, ymax, w, h);
         for (int v = std::max(b.v0, tv0); v <= std::min(b.v1, tv1); ++v)
           for (int u = std::max(b.u0, tu0); u <= std::min(b.u1, tu1); ++u) {
@@ -369,7 +416,11 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
             ++npairs;
             const double sd2 = FaceSignedDist2(face, u, v, nullptr);
             if (sd2 < -r2) continue;
-            prod[(v - tv0) * tile + (u - tu0)] *= 1.0 - Sigmoid(sd2 * inv_sigma);
+            // D̃ = (D − ε)/(1 − ε) so that a face fades out continuously at the cut-off radius:
+            // 1 − D̃ = (1 − D)/(1 − ε).
+            const double d = Sigmoid(sd2 * inv_sigma);
+            if (d <= eps) continue;
+            prod[(v - tv0) * tile + (u - tu0)] *= (1.0 - d) * inv_one_minus_eps;
           }
       }
       for (int v = tv0; v <= tv1; ++v)
@@ -408,11 +459,13 @@ void SoftRenderer::Backward(const MatX3d& vertices, const RenderBuffers& buf, co
         const int tu1 = std::min(w - 1, tu0 + tile - 1), tv1 = std::min(h - 1, tv0 + tile - 1);
         for (int i = buf.tile_offsets[t]; i < buf.tile_offsets[t + 1]; ++i) {
           const int f = buf.tile_faces[i];
-          const Face2D face = MakeFace2D(buf.projected, faces_(f, 0), faces_(f, 1), faces_(f, 2));
-          const double xmin = std::min({face.x[0], face.x[1], face.x[2]}) - r;
-          const double xmax = std::max({face.x[0], face.x[1], face.x[2]}) + r;
-          const double ymin = std::min({face.y[0], face.y[1], face.y[2]}) - r;
-          const double ymax = std::max({face.y[0], face.y[1], face.y[2]}) + r;
+          if (buf.face_edges[f] == 0) continue;  // interior face: no gradient
+          const Face2D face = MakeFace2D(buf.projected, faces_(f, 0), faces_(f, 1), faces_(f, 2), buf.face_edges[f]);
+          const double rf = face.edge_mask ? r : 0.0;
+          const double xmin = std::min({face.x[0], face.x[1], face.x[2]}) - rf;
+          const double xmax = std::max({face.x[0], face.x[1], face.x[2]}) + rf;
+          const double ymin = std::min({face.y[0], face.y[1], face.y[2]}) - rf;
+          const double ymax = std::max({face.y[0], face.y[1], face.y[2]}) + rf;
           const BoxI b = PixelBox(xmin, ymin, xmax, ymax, w, h);
           double acc[6] = {0, 0, 0, 0, 0, 0};
           double g[6];
@@ -422,8 +475,9 @@ void SoftRenderer::Backward(const MatX3d& vertices, const RenderBuffers& buf, co
               if (!buf.band[q] || grad_sil[q] == 0) continue;
               const double sd2 = FaceSignedDist2(face, u, v, g);
               if (sd2 < -r2) continue;
-              // A = 1 - Π(1 - D_g): dA/d(sd2_f) = D_f Π_g (1 - D_g) / σ = D_f (1 - A) / σ.
+              // A = 1 − Π(1 − D̃_g) with 1 − D̃ = (1 − D)/(1 − ε): dA/d(sd2_f) = D_f (1 − A) / σ.
               const double d = Sigmoid(sd2 * inv_sigma);
+              if (d <= options_.prob_eps) continue;
               const double coef = grad_sil[q] * d * (1.0 - buf.silhouette[q]) * inv_sigma;
               for (int k = 0; k < 6; ++k) acc[k] += coef * g[k];
             }

@@ -3,7 +3,8 @@
 //
 // - a SoftRas-style soft silhouette: for pixel q and face f, d = distance in pixels from q to the
 //   nearest edge of the projected triangle, s = +1 inside and -1 outside,
-//   D_f(q) = sigmoid(s · d² / σ) with σ in squared pixels, and A(q) = 1 − Π_f (1 − D_f(q));
+//   D_f(q) = sigmoid(s · d² / σ) with σ in squared pixels, and A(q) = 1 − Π_f (1 − D̃_f(q)) where
+//   D̃ = max(0, (D − ε)/(1 − ε)) fades a face out continuously at its cut-off radius;
 // - a hard z-buffer giving per-pixel planar depth (camera z, metres), the visible face, and the
 //   hard coverage;
 // - analytic backward passes: dL/dA and dL/d(depth) per pixel → dL/d(vertex) in the camera frame.
@@ -31,6 +32,11 @@ struct SoftRasterOptions {
   double prob_eps = 1e-4;       // a face whose D_f < ε at a pixel is skipped there
   bool band = true;             // soft evaluation only near the hard silhouette (false: everywhere)
   bool cull_backfaces = true;   // skip back faces in the soft term (closed, outward-oriented mesh)
+  // Distances only to contour edges (edges between a front and a back face, or open edges):
+  // interior edges then leave no seam (SoftRas gives A ≈ 0.5–0.9 inside a finely tessellated
+  // silhouette, which biases the fit), and faces without a contour edge are hard (A = 1
+  // inside, no gradient). false = classic SoftRas over all three edges.
+  bool contour_edges = true;
   double near = 1e-3;           // near plane, metres
   int tile_size = 16;           // pixels
 
@@ -50,6 +56,7 @@ struct RenderBuffers {
   MatX2d projected;                 // #V×2 pixel positions of the vertices
   std::vector<uint8_t> face_valid;  // 1 if all three vertices are in front of the near plane
   std::vector<uint8_t> face_front;  // 1 if the face is front-facing (and valid)
+  std::vector<uint8_t> face_edges;  // bit i: edge i (vertex i → i+1) is used by the soft distance
 
   // Soft-evaluation bins: faces listed per tile (tile-major, fixed order).
   int tiles_x = 0, tiles_y = 0;
@@ -94,6 +101,7 @@ class SoftRenderer {
   Intrinsics intrinsics_;
   MatX3i faces_;
   SoftRasterOptions options_;
+  std::vector<int32_t> neighbors_;  // 3·F: face across edge i, -1 = open edge, -2 = non-manifold
 };
 
 // Planar depth z at pixel (u, v) of the plane through camera-frame points x0, x1, x2 (the ray

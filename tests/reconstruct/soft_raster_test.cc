@@ -179,6 +179,45 @@ TEST(SoftRasterTest, SilhouetteGradientMatchesFiniteDifferencesWithoutBandOrCull
   CheckSilhouetteGradient(o);
 }
 
+TEST(SoftRasterTest, ClassicSoftRasGradientMatchesFiniteDifferences) {
+  SoftRasterOptions o;
+  o.sigma_px2 = 2.0;
+  o.contour_edges = false;
+  CheckSilhouetteGradient(o);
+}
+
+TEST(SoftRasterTest, ContourEdgesLeaveNoInteriorSeams) {
+  // A finely tessellated sphere: with contour edges the inside is exactly 1 once a pixel is
+  // farther than r from the outline; classic SoftRas has A < 1 along interior edges there.
+  Intrinsics k = Intrinsics::FromFocal(100, 64, 64);
+  MatX3d v;
+  MatX3i f;
+  testing::Icosphere(4, 0.5, Vec3d(0, 0, 3), &v, &f);
+  SoftRasterOptions classic;
+  classic.contour_edges = false;
+  classic.band = false;
+  SoftRasterOptions contour = classic;
+  contour.contour_edges = true;
+  RenderBuffers a, b;
+  SoftRenderer(k, f, contour).Render(v, &a);
+  SoftRenderer(k, f, classic).Render(v, &b);
+  const double radius_px = 100 * 0.5 / std::sqrt(9 - 0.25), r = contour.InfluenceRadius();
+  double min_contour = 1, min_classic = 1;
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x)
+      if (std::hypot(x - k.cx, y - k.cy) < radius_px - r - 1) {
+        min_contour = std::min(min_contour, a.silhouette[y * 64 + x]);
+        min_classic = std::min(min_classic, b.silhouette[y * 64 + x]);
+      }
+  EXPECT_EQ(min_contour, 1.0);
+  EXPECT_LT(min_classic, 0.99);
+  // Only faces near the outline carry soft edges.
+  int contour_faces = 0;
+  for (uint8_t m : a.face_edges) contour_faces += m != 0;
+  EXPECT_GT(contour_faces, 0);
+  EXPECT_LT(contour_faces, f.rows() / 4);
+}
+
 TEST(SoftRasterTest, BandAgreesWithFullEvaluation) {
   const Scene s = MakeScene();
   SoftRasterOptions full;

@@ -1,0 +1,215 @@
+#include "reconstruct/fitter.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "core/errors.h"
+#include "core/raster.h"
+#include "model/model.h"
+#include "tests/reconstruct/test_model.h"
+
+namespace paw4d::recon {
+namespace {
+
+const model::ArticulatedModel& Model() {
+  static const model::ArticulatedModel m = testing::ToyQuadruped();
+  return m;
+}
+
+// A walking-ish ground-truth motion: the animal moves along x with a slight turn.
+std::vector<FrameParams> TruthMotion(int frames) {
+  const int nj = Model().num_joints();
+  std::vector<FrameParams> p(frames);
+  for (int t = 0; t < frames; ++t) {
+    p[t].pose = MatX3d::Zero(nj, 3);
+    p[t].pose(0, 2) = 0.3 + 0.05 * t;             // yaw (world z)
+    p[t].pose(testing::kToyHead, 1) = 0.25;       // head down a little
+    p[t].pose(testing::kToyLegLF, 1) = 0.3 * std::sin(0.8 * t);
+    p[t].pose(testing::kToyLegRH, 1) = -0.3 * std::sin(0.8 * t);
+    p[t].pose(testing::kToyTail, 1) = -0.4;
+    p[t].translation = Vec3d(0.04 * t, 0.01 * t, 0.0);
+  }
+  return p;
+}
+
+// Observations rendered with the core rasteriser (an independent implementation).
+std::vector<FrameObservation> RenderTruth(const std::vector<FrameParams>& truth, int size) {
+  std::vector<FrameObservation> obs;
+  const Intrinsics k = Intrinsics::FromFocal(1.2 * size, size, size);
+  for (size_t t = 0; t < truth.size(); ++t) {
+    const model::ModelOutput body = PoseModel(Model(), Eigen::VectorXd(), 1.0, truth[t]);
+    const Camera cam = LookAt(Vec3d(0.3 + 0.04 * t, -2.6, 1.1), Vec3d(0.04 * t, 0, 0.35), k);
+    const RasterResult r = Rasterize(cam, body.vertices, Model().faces);
+    FrameObservation o;
+    o.camera = cam;
+    o.mask.assign(size * size, 0.0);
+    o.depth.assign(size * size, 0.0);
+    for (int v = 0; v < size; ++v)
+      for (int u = 0; u < size; ++u) {
+        if (r.face_id.at<int32_t>(v, u) >= 0) {
+          o.mask[v * size + u] = 1.0;
+          o.depth[v * size + u] = r.depth.at<float>(v, u);
+        }
+      }
+    PrepareObservation(&o, 1e-2, "frame");
+    obs.push_back(std::move(o));
+  }
+  return obs;
+}
+
+void CheckChain(const FitConfig& config);
+TEST(FitterTest, ChainGradientMatchesFiniteDifferences) {
+  CheckChain(FitConfig::Default());
+}
+TEST(FitterTest, ChainGradientOfEachTermMatchesFiniteDifferences) {
+  for (const auto& term : BuiltinTerms()) {
+    if (term.name == "shape_prior") continue;
+    FitConfig c = FitConfig::Default();
+    for (auto& [k, w] : c.weights) w = k == term.name ? 1.0 : 0.0;
+    SCOPED_TRACE(term.name);
+    CheckChain(c);
+  }
+}
+void CheckChain(const FitConfig& config) {
+  const auto truth = TruthMotion(3);
+  SequenceFitInput in;
+  in.model = &Model();
+  in.frames = RenderTruth(truth, 64);
+  in.init = truth;
+  std::vector<FrameParams> p = truth;
+  for (auto& f : p) {
+    f.translation += Vec3d(0.03, -0.02, 0.02);
+    f.pose(0, 2) += 0.08;
+    f.pose(testing::kToyHead, 1) += 0.1;
+  }
+  SequenceObjective obj(in, config);
+  obj.set_sigma_px2(3.0);
+  const Evaluation ev = obj.Evaluate(p, Eigen::VectorXd::Zero(Model().num_betas()), true);
+  EXPECT_TRUE(std::isfinite(ev.total));
+  auto loss_at = [&](const std::vector<FrameParams>& q, bool* same) {
+    std::vector<std::vector<int32_t>> ids;
+    for (int t = 0; t < 3; ++t) ids.push_back(obj.last_render(t).face_id);
+    const double l = obj.Evaluate(q, Eigen::VectorXd::Zero(Model().num_betas()), false).total;
+    for (int t = 0; t < 3; ++t) *same = *same && ids[t] == obj.last_render(t).face_id;
+    return l;
+  };
+  struct Probe {
+    int frame, row, col;  // row -1 = translation
+  };
+  const std::vector<Probe> probes = {{0, -1, 0}, {1, -1, 1}, {2, -1, 2}, {1, 0, 2}, {0, 0, 0},
+                                     {1, testing::kToyHead, 1}, {2, testing::kToyLegLF, 1},
+                                     {1, testing::kToyTail, 1}};
+  int checked = 0;
+  for (const Probe& pr : probes) {
+    const double h = 1e-6;
+    auto qp = p, qm = p;
+    double* xp = pr.row < 0 ? &qp[pr.frame].translation[pr.col] : &qp[pr.frame].pose(pr.row, pr.col);
+    double* xm = pr.row < 0 ? &qm[pr.frame].translation[pr.col] : &qm[pr.frame].pose(pr.row, pr.col);
+    *xp += h;
+    *xm -= h;
+    bool same = true;
+    obj.Evaluate(p, Eigen::VectorXd::Zero(Model().num_betas()), false);
+    const double lp = loss_at(qp, &same);
+    obj.Evaluate(p, Eigen::VectorXd::Zero(Model().num_betas()), false);
+    const double lm = loss_at(qm, &same);
+    if (!same) continue;  // a pixel centre crossed a hard edge: not differentiable there
+    const double fd = (lp - lm) / (2 * h);
+    const double an = pr.row < 0 ? ev.grad[pr.frame].translation[pr.col] : ev.grad[pr.frame].pose(pr.row, pr.col);
+    EXPECT_NEAR(an, fd, 2e-3 * std::max(1.0, std::abs(fd))) << pr.frame << " " << pr.row << " " << pr.col;
+    ++checked;
+  }
+  EXPECT_GE(checked, 5);
+}
+
+TEST(FitterTest, SyntheticFitConvergesAndRecoversTranslation) {
+  const int frames = 4;
+  const auto truth = TruthMotion(frames);
+  SequenceFitInput in;
+  in.model = &Model();
+  in.frames = RenderTruth(truth, 128);
+  // Perturbed initialisation: 8 cm, 10°, and a wrong neck and leg.
+  in.init = truth;
+  for (int t = 0; t < frames; ++t) {
+    in.init[t].translation += Vec3d(0.06, -0.05, 0.03);
+    in.init[t].pose(0, 2) += 0.17;
+    in.init[t].pose(testing::kToyHead, 1) -= 0.2;
+    if (std::getenv("RECON_LEGS")) in.init[t].pose(testing::kToyLegLF, 1) = 0;
+    if (std::getenv("RECON_LEGS")) in.init[t].pose(testing::kToyLegRH, 1) = 0;
+  }
+  FitConfig config = FitConfig::Default();
+  config.iterations = 150;
+  config.rigid_iterations = 30;
+  config.sigma_iterations = 80;
+  config.weights["pose_prior"] = 0.0;  // the initial pose is deliberately wrong
+  config.log_every = 10;
+  if (const char* extra = std::getenv("RECON_TEST_CONFIG")) config.MergeJson(Json::parse(extra), "env");
+  std::printf("%s\n", FormatLogHeader(FitConfig().weights.empty() ? MakeTerms(config).Names() : MakeTerms(config).Names()).c_str());
+  const SequenceFitResult r = FitSequence(in, config, [](const std::string& row) { std::printf("%s\n", row.c_str()); });
+  std::printf("%s, %d iterations, %.2f s; lbs %.2f render %.2f losses %.2f render_bwd %.2f lbs_bwd %.2f\n", r.stop_reason.c_str(), r.iterations, r.seconds,
+              r.times.lbs_forward, r.times.render_forward, r.times.losses, r.times.render_backward, r.times.lbs_backward);
+  {
+    SequenceObjective obj(in, config);
+    obj.set_sigma_px2(config.sigma_end_px2);
+    const Evaluation et = obj.Evaluate(truth, Eigen::VectorXd::Zero(1), false);
+    std::printf("at truth: total %.5e iou %.4f terms", et.total, et.mean_iou);
+    for (double x : et.terms) std::printf(" %.4e", x);
+    std::printf("\n");
+  }
+  EXPECT_FALSE(r.diverged) << r.stop_reason;
+  EXPECT_LT(r.initial.mean_iou, 0.8);
+  EXPECT_GT(r.final.mean_iou, 0.9) << "initial IoU " << r.initial.mean_iou;
+  EXPECT_LT(r.final.total, r.initial.total);
+  for (int t = 0; t < frames; ++t) {
+    std::printf("frame %d dt %.3f %.3f %.3f yaw %.3f head %.3f lf %.3f rh %.3f tail %.3f lr %.3f\n", t,
+      r.params[t].translation.x()-truth[t].translation.x(), r.params[t].translation.y()-truth[t].translation.y(), r.params[t].translation.z()-truth[t].translation.z(),
+      r.params[t].pose(0,2)-truth[t].pose(0,2), r.params[t].pose(1,1)-truth[t].pose(1,1), r.params[t].pose(2,1)-truth[t].pose(2,1), r.params[t].pose(5,1)-truth[t].pose(5,1), r.params[t].pose(6,1)-truth[t].pose(6,1), (r.params[t].pose.row(0)-truth[t].pose.row(0)).norm());
+  }
+  for (int t = 0; t < frames; ++t) {
+    const double err0 = (in.init[t].translation - truth[t].translation).norm();
+    const double err = (r.params[t].translation - truth[t].translation).norm();
+    EXPECT_LT(err, 0.03) << "frame " << t << " initial error " << err0;
+  }
+}
+
+TEST(FitterTest, DivergenceIsReported) {
+  const auto truth = TruthMotion(3);
+  SequenceFitInput in;
+  in.model = &Model();
+  in.frames = RenderTruth(truth, 48);
+  in.init = truth;
+  // A NaN in the observed soft mask poisons the Dice term.
+  in.frames[1].mask[100] = std::nan("");
+  FitConfig config = FitConfig::Default();
+  config.iterations = 5;
+  const SequenceFitResult r = FitSequence(in, config);
+  EXPECT_TRUE(r.diverged);
+  EXPECT_NE(r.stop_reason.find("diverged"), std::string::npos);
+}
+
+TEST(FitterTest, ConfigJsonRoundTripAndErrors) {
+  FitConfig c = FitConfig::Default();
+  c.iterations = 17;
+  c.weights["dice"] = 2.5;
+  FitConfig d = FitConfig::Default();
+  d.MergeJson(c.ToJson(), "cfg.json");
+  EXPECT_EQ(d.iterations, 17);
+  EXPECT_EQ(d.Weight("dice"), 2.5);
+  EXPECT_EQ(d.ToJson().dump(), c.ToJson().dump());
+  EXPECT_THROW(d.MergeJson(Json::parse(R"({"weights": {"dcie": 1}})"), "cfg.json"), FormatError);
+  EXPECT_THROW(d.MergeJson(Json::parse(R"({"iterationz": 3})"), "cfg.json"), FormatError);
+  EXPECT_THROW(d.MergeJson(Json::parse(R"({"iterations": "many"})"), "cfg.json"), FormatError);
+  EXPECT_THROW(d.MergeJson(Json::parse(R"({"weights": {"dice": -1}})"), "cfg.json"), FormatError);
+}
+
+TEST(FitterTest, EmptyMaskAndSizeMismatchAreErrors) {
+  FrameObservation o;
+  o.camera.intrinsics = Intrinsics::FromFocal(50, 8, 6);
+  o.mask.assign(48, 0.0);
+  EXPECT_THROW(PrepareObservation(&o, 1e-2, "frame 3"), ValueError);
+  o.mask.assign(40, 1.0);
+  EXPECT_THROW(PrepareObservation(&o, 1e-2, "frame 3"), ValueError);
+}
+
+}  // namespace
+}  // namespace paw4d::recon

@@ -1,0 +1,220 @@
+#include "reconstruct/losses.h"
+
+#include <gtest/gtest.h>
+
+#include <functional>
+#include <random>
+
+#include "model/model.h"
+
+namespace paw4d::recon {
+namespace {
+
+constexpr int kW = 20, kH = 16;
+
+Image SoftBlob(double cx, double cy, double r, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> noise(-0.05, 0.05);
+  Image img(kW * kH);
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      const double d = std::hypot(u - cx, v - cy) - r;
+      img[v * kW + u] = std::clamp(1.0 / (1.0 + std::exp(2 * d)) + noise(rng), 0.0, 1.0);
+    }
+  return img;
+}
+
+Image HardBlob(double cx, double cy, double r) {
+  Image img(kW * kH);
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) img[v * kW + u] = std::hypot(u - cx, v - cy) < r ? 1.0 : 0.0;
+  return img;
+}
+
+// Checks an image loss gradient against central differences at every pixel.
+void CheckImageGradient(const std::function<double(const Image&, Image*)>& loss, Image x, double tol = 1e-6) {
+  Image g(x.size(), 0.0);
+  loss(x, &g);
+  double norm = 0;
+  for (size_t q = 0; q < x.size(); ++q) {
+    const double h = 1e-6, x0 = x[q];
+    x[q] = x0 + h;
+    const double lp = loss(x, nullptr);
+    x[q] = x0 - h;
+    const double lm = loss(x, nullptr);
+    x[q] = x0;
+    EXPECT_NEAR(g[q], (lp - lm) / (2 * h), tol) << "pixel " << q;
+    norm += g[q] * g[q];
+  }
+  EXPECT_GT(norm, 0);
+}
+
+TEST(LossesTest, SmoothL1) {
+  EXPECT_DOUBLE_EQ(SmoothL1(0.05, 0.1), 0.5 * 0.0025 / 0.1);
+  EXPECT_DOUBLE_EQ(SmoothL1(-2.0, 0.1), 2.0 - 0.05);
+  EXPECT_DOUBLE_EQ(SmoothL1Derivative(-2.0, 0.1), -1.0);
+  EXPECT_DOUBLE_EQ(SmoothL1Derivative(0.05, 0.1), 0.5);
+}
+
+TEST(LossesTest, DiceValuesAndGradient) {
+  const Image m = HardBlob(9, 8, 5);
+  EXPECT_NEAR(DiceLoss(m, m, 1e-9, 1, nullptr), 0.0, 1e-9);
+  EXPECT_NEAR(DiceLoss(Image(m.size(), 0.0), m, 1e-9, 1, nullptr), 1.0, 1e-12);
+  // Half overlap: A = left half of M: 1 − 2·|M|/2 / (|M|/2 + |M|) = 1/3.
+  Image half = m;
+  double n = 0, nh = 0;
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      n += m[v * kW + u];
+      if (u >= 9) half[v * kW + u] = 0;
+      nh += half[v * kW + u];
+    }
+  EXPECT_NEAR(DiceLoss(half, m, 0, 1, nullptr), 1 - 2 * nh / (nh + n), 1e-12);
+  CheckImageGradient([&](const Image& a, Image* g) { return DiceLoss(a, m, 1.0, 1.0, g); }, SoftBlob(10, 7, 4, 1));
+}
+
+TEST(LossesTest, SobelMagnitudeOfAStep) {
+  // A vertical step 0 → 1 between columns 9 and 10: Gx = 4 on both columns, away from the border.
+  Image step(kW * kH, 0.0);
+  for (int v = 0; v < kH; ++v)
+    for (int u = 10; u < kW; ++u) step[v * kW + u] = 1.0;
+  const Image e = SobelMagnitude(step, kW, kH, 1e-9);
+  EXPECT_NEAR(e[8 * kW + 9], 4.0, 1e-6);
+  EXPECT_NEAR(e[8 * kW + 10], 4.0, 1e-6);
+  EXPECT_NEAR(e[8 * kW + 5], 0.0, 1e-6);
+  EXPECT_NEAR(e[8 * kW + 14], 0.0, 1e-6);
+  CheckImageGradient(
+      [&](const Image& a, Image* g) {
+        const Image w = SoftBlob(3, 3, 8, 9);  // weights for a scalar: Σ w·E
+        const Image mag = SobelMagnitude(a, kW, kH, 0.01);
+        double s = 0;
+        for (size_t q = 0; q < a.size(); ++q) s += w[q] * mag[q];
+        if (g) SobelMagnitudeBackward(a, kW, kH, 0.01, w, g);
+        return s;
+      },
+      SoftBlob(10, 7, 4, 2));
+}
+
+TEST(LossesTest, BoundaryTermsValuesAndGradients) {
+  const Image m = HardBlob(9, 8, 5);
+  const Image em = SobelMagnitude(m, kW, kH, 0.01);
+  EXPECT_NEAR(BoundaryRatioLoss(m, em, kW, kH, 0.01, 0.1, 1, nullptr), 0.0, 1e-9);
+  EXPECT_NEAR(BoundaryAlignLoss(m, em, kW, kH, 0.01, 0.1, 1, nullptr), 0.0, 1e-9);
+  // A blob of twice the radius has about twice the boundary: L_per ≈ ρ(1) = 1 − β/2 > 0.5.
+  const Image big = HardBlob(9, 8, 7.5);
+  EXPECT_GT(BoundaryRatioLoss(big, em, kW, kH, 0.01, 0.1, 1, nullptr), 0.2);
+  EXPECT_GT(BoundaryAlignLoss(HardBlob(12, 8, 5), em, kW, kH, 0.01, 0.1, 1, nullptr), 0.3);
+  const Image x = SoftBlob(10, 7, 4, 3);
+  CheckImageGradient([&](const Image& a, Image* g) { return BoundaryRatioLoss(a, em, kW, kH, 0.01, 0.1, 1.0, g); }, x);
+  CheckImageGradient([&](const Image& a, Image* g) { return BoundaryAlignLoss(a, em, kW, kH, 0.01, 0.1, 1.0, g); }, x);
+}
+
+TEST(LossesTest, DepthTermsValuesAndGradients) {
+  const Image m = HardBlob(9, 8, 5);
+  std::vector<uint8_t> mb(m.size());
+  Image obs(m.size(), 0.0), pred(m.size(), 0.0);
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(-0.1, 0.1);
+  for (size_t q = 0; q < m.size(); ++q) {
+    mb[q] = m[q] > 0.5;
+    if (mb[q]) obs[q] = 2.0 + u(rng);
+  }
+  const Image pm = HardBlob(10, 8, 5);
+  for (size_t q = 0; q < m.size(); ++q)
+    if (pm[q] > 0.5) pred[q] = 2.3 + u(rng);
+  // Perfect prediction: zero loss.
+  EXPECT_NEAR(SurfaceDepthLoss(obs, obs, mb, 0.02, 1, nullptr), 0.0, 1e-15);
+  EXPECT_NEAR(RootDepthLoss(obs, obs, mb, 0.02, 1, nullptr), 0.0, 1e-15);
+  // Constant offset of 0.3 m at 2 m: relative 0.15, linear regime: ρ = 0.15 − 0.01.
+  Image shifted = obs;
+  for (auto& z : shifted)
+    if (z > 0) z += 0.3;
+  double mean = 0;
+  int n = 0;
+  for (double z : obs)
+    if (z > 0) mean += z, ++n;
+  mean /= n;
+  EXPECT_NEAR(RootDepthLoss(shifted, obs, mb, 0.02, 1, nullptr), 0.3 / mean - 0.01, 1e-12);
+  EXPECT_NEAR(SurfaceDepthLoss(shifted, obs, mb, 0.02, 1, nullptr), 0.3 / mean - 0.01, 1e-12);
+  // Gradients w.r.t. the rendered depth (the coverage, pred > 0, is held fixed).
+  auto check = [&](auto fn) {
+    Image g(pred.size(), 0.0);
+    fn(pred, &g);
+    for (size_t q = 0; q < pred.size(); ++q) {
+      if (pred[q] == 0) {
+        EXPECT_EQ(g[q], 0.0);
+        continue;
+      }
+      Image a = pred, b = pred;
+      a[q] += 1e-7;
+      b[q] -= 1e-7;
+      EXPECT_NEAR(g[q], (fn(a, nullptr) - fn(b, nullptr)) / 2e-7, 1e-6);
+    }
+  };
+  check([&](const Image& p, Image* g) { return SurfaceDepthLoss(p, obs, mb, 0.02, 1.0, g); });
+  check([&](const Image& p, Image* g) { return RootDepthLoss(p, obs, mb, 0.02, 1.0, g); });
+}
+
+TEST(LossesTest, PoseMse) {
+  MatX3d p = MatX3d::Zero(4, 3), p0 = MatX3d::Zero(4, 3);
+  p(0, 0) = 5;  // the root row is not part of the prior
+  p(2, 1) = 0.3;
+  MatX3d g = MatX3d::Zero(4, 3);
+  EXPECT_NEAR(PoseMseLoss(p, p0, 2.0, &g), 0.09 / 9, 1e-15);
+  EXPECT_NEAR(g(2, 1), 2.0 * 2 * 0.3 / 9, 1e-15);
+  EXPECT_EQ(g(0, 0), 0.0);
+}
+
+TEST(LossesTest, SecondDifferenceAnalytic) {
+  // Constant velocity: zero. x_t = a t²: every second difference is 2a.
+  MatXd lin(6, 2), quad(6, 2);
+  for (int t = 0; t < 6; ++t) {
+    lin.row(t) << 1 + 0.5 * t, -2 + 0.1 * t;
+    quad.row(t) << 0.3 * t * t, -0.1 * t * t;
+  }
+  EXPECT_NEAR(SecondDifferenceLoss(lin, 1, nullptr), 0.0, 1e-20);
+  EXPECT_NEAR(SecondDifferenceLoss(quad, 1, nullptr), 0.36 + 0.04, 1e-12);
+  EXPECT_EQ(SecondDifferenceLoss(quad.topRows(2), 1, nullptr), 0.0);
+  MatXd g = MatXd::Zero(6, 2);
+  SecondDifferenceLoss(quad, 1.5, &g);
+  for (int t = 0; t < 6; ++t)
+    for (int c = 0; c < 2; ++c) {
+      MatXd a = quad, b = quad;
+      a(t, c) += 1e-6;
+      b(t, c) -= 1e-6;
+      EXPECT_NEAR(g(t, c), 1.5 * (SecondDifferenceLoss(a, 1, nullptr) - SecondDifferenceLoss(b, 1, nullptr)) / 2e-6,
+                  1e-6);
+    }
+}
+
+TEST(LossesTest, RotationSecondDifference) {
+  // Constant angular velocity about a fixed axis is not zero on matrices (R(t) is not linear),
+  // but a constant rotation is, and so is any rotation for T < 3. Also check it is invariant to
+  // the 2π wrap-around of axis-angle, and its gradient.
+  MatX3d constant(5, 3);
+  for (int t = 0; t < 5; ++t) constant.row(t) << 0.2, -0.4, 1.1;
+  EXPECT_NEAR(RotationSecondDifferenceLoss(constant, 1, nullptr), 0.0, 1e-20);
+  // Small angular acceleration about z: R_{t±1} − 2R_t ≈ α·K for α ≪ 1; value matches the matrix formula.
+  MatX3d acc(3, 3);
+  acc << 0, 0, 0.0, 0, 0, 0.1, 0, 0, 0.3;  // angles 0, 0.1, 0.3: second difference 0.1
+  const Mat3d d = model::AxisAngleToMatrix(Vec3d(0, 0, 0.3)) - 2 * model::AxisAngleToMatrix(Vec3d(0, 0, 0.1)) + Mat3d::Identity();
+  EXPECT_NEAR(RotationSecondDifferenceLoss(acc, 1, nullptr), d.squaredNorm(), 1e-12);
+  MatX3d wrapped = acc;
+  wrapped.row(2) << 0, 0, 0.3 - 2 * M_PI;
+  EXPECT_NEAR(RotationSecondDifferenceLoss(wrapped, 1, nullptr), d.squaredNorm(), 1e-9);
+  MatX3d x(4, 3);
+  x << 0.1, 0.2, 0.3, 0.15, 0.1, 0.35, 0.3, -0.1, 0.2, 0.2, 0.0, 0.5;
+  MatX3d g = MatX3d::Zero(4, 3);
+  RotationSecondDifferenceLoss(x, 1.0, &g);
+  for (int t = 0; t < 4; ++t)
+    for (int c = 0; c < 3; ++c) {
+      MatX3d a = x, b = x;
+      a(t, c) += 1e-6;
+      b(t, c) -= 1e-6;
+      EXPECT_NEAR(g(t, c), (RotationSecondDifferenceLoss(a, 1, nullptr) - RotationSecondDifferenceLoss(b, 1, nullptr)) / 2e-6,
+                  1e-6);
+    }
+}
+
+}  // namespace
+}  // namespace paw4d::recon
