@@ -34,7 +34,8 @@ RasterResult Rasterize(const Camera& camera, const MatX3d& vertices_in_world, co
                        const RasterOptions& options = {});
 
 // Same, drawing into `result`, whose buffers are reused when they already have the right size and
-// type (saves the page faults of fresh 5 MB outputs per call in loops over frames).
+// type (saves the page faults of fresh 5 MB outputs per call in loops over frames). Like
+// cv::Mat::create, this overwrites the old pixels, also in any cv::Mat that shares them.
 void RasterizeInto(const Camera& camera, const MatX3d& vertices_in_world, const MatX3i& faces,
                    const RasterOptions& options, RasterResult& result);
 
