@@ -71,8 +71,15 @@ try:
             occ.append(scene.compute_occupancy(o3d.core.Tensor(pts)).numpy() > 0.5)
         return (occ[0] & occ[1]).sum() / (occ[0] | occ[1]).sum()
 
-    out["iou3d_open3d_ms"] = median_ms(iou3d_o3d, reps=3)
-    out["iou3d_open3d_value"] = float(iou3d_o3d())
+    # Sanity check: some Open3D builds (Debian 12's 0.16 on this VM) report zero ray
+    # intersections, so every point is "outside"; timing them would be meaningless.
+    probe = o3d.t.geometry.RaycastingScene()
+    probe.add_triangles(o3d.t.geometry.TriangleMesh.from_legacy(o3d.geometry.TriangleMesh.create_sphere(1.0)))
+    if probe.compute_occupancy(o3d.core.Tensor(np.zeros((1, 3), np.float32))).numpy()[0] > 0.5:
+        out["iou3d_open3d_ms"] = median_ms(iou3d_o3d, reps=3)
+        out["iou3d_open3d_value"] = float(iou3d_o3d())
+    else:
+        out["iou3d_open3d_broken"] = "RaycastingScene.compute_occupancy says a sphere's centre is outside"
     out["iou3d_points"] = int(len(pts))
 except ImportError:
     pass

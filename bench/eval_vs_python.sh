@@ -21,7 +21,8 @@ ratio("chamfer_scipy_ms", "BM_ChamferKdTree10k")
 ratio("chamfer_open3d_ms", "BM_ChamferKdTree10k")
 ratio("iou3d_open3d_ms", "BM_IoU3dDefaultGrid")
 ratio("psnr_ssim_skimage_ms", "BM_ImageMetrics512")
-print("iou3d values: open3d (ray parity)", py.get("iou3d_open3d_value"), " ours (winding number)", py["iou3d_cpp_value"])
+print("iou3d values: open3d (ray parity)", py.get("iou3d_open3d_value", py.get("iou3d_open3d_broken")),
+      " ours (winding number)", py["iou3d_cpp_value"], " grid points", py.get("iou3d_points"))
 for k in ("BM_Sequence60AllMetrics/2/iterations:1/real_time",
           "BM_Sequence60DecodeOnly/real_time"):
     if k in cpp: print(f"{k:50s} {cpp[k]:9.1f} ms")
