@@ -146,11 +146,12 @@ MatXd Jacobian(const ArticulatedModel& model, const ModelOutput& forward, const 
                const std::vector<int>& joint_ids);
 
 // ---- The built-in procedural quadruped (docs/model.md) -----------------------------------
-// Deterministic: the same bytes on every call and machine. 35-joint SMAL layout and names;
-// metres, x forward, y left, z up, standing on z = 0 at zero pose and betas = 0 (a medium dog,
-// shoulder height ≈ 0.6 m); closed manifold mesh of a few thousand vertices; top-4 skinning
-// weights; shape directions named in kQuadrupedShapeNames (one unit ≈ ±1 standard deviation,
-// sensible range [-3, 3]); presets "dog", "fox", "puma", "bear", "horse"; no posedirs.
+// Deterministic: bit-identical on every call (single-threaded, fixed order). 35-joint SMAL
+// layout and names; metres, x forward, y left, z up, standing on z = 0 at zero pose and
+// betas = 0 (a medium dog, shoulder height 0.62 m); closed 2-manifold genus-0 mesh of 4257
+// vertices; top-4 skinning weights; the shape directions of kQuadrupedShapeNames (what one unit
+// does: docs/model.md; presets use values in about [-5, 5]); presets "dog", "fox", "puma",
+// "bear", "horse"; no posedirs. Takes ≈ 1.5 s of CPU time: build it once and share it.
 inline constexpr const char* kQuadrupedShapeNames[] = {
     "body_length", "leg_length", "girth", "neck_length", "head_size",
     "snout_length", "ear_size", "tail_length", "overall_size", "chest_depth"};
