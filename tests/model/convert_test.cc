@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <map>
+#include <unistd.h>
 
 #include "core/npy.h"
 #include "model/model.h"
@@ -88,22 +90,44 @@ with open(os.path.join(out, 'evil.pkl'), 'wb') as fh:
 
 std::string Script() { return paw4d::testing::EnvOr("PAW4D_SOURCE_DIR", ".") + "/scripts/convert_smal_pkl.py"; }
 
+// The pickles of one protocol, written once per test binary (each python start costs ~1 s),
+// in a folder of their own that is removed at exit.
+struct PickleDir {
+  fs::path path;
+  ~PickleDir() {
+    std::error_code ec;
+    if (!path.empty()) fs::remove_all(path, ec);
+  }
+};
+const fs::path& Pickles(const std::string& python, int protocol) {
+  static std::map<int, PickleDir> dirs;
+  PickleDir& dir = dirs[protocol];
+  if (dir.path.empty()) {
+    dir.path = fs::temp_directory_path() /
+               ("paw4d_convert_pickles_" + std::to_string(::getpid()) + "_" + std::to_string(protocol));
+    fs::remove_all(dir.path);
+    fs::create_directories(dir.path);
+    std::ofstream(dir.path / "make.py") << kMakePickle;
+    const int rc = paw4d::testing::RunCommand(python + " " + (dir.path / "make.py").string() + " " +
+                                              dir.path.string() + " " + std::to_string(protocol));
+    EXPECT_EQ(rc, 0) << "writing the test pickles failed";
+  }
+  return dir.path;
+}
+
 class ConvertTest : public ::testing::TestWithParam<int> {};
 
 TEST_P(ConvertTest, RoundTripThroughLoadModel) {
   const std::string python = paw4d::testing::SystemPythonWith("numpy");
   if (python.empty()) GTEST_SKIP() << "/usr/bin/python3 with numpy not available";
+  const fs::path& in = Pickles(python, GetParam());
   paw4d::testing::TempDir dir;
-  std::ofstream(dir / "make.py") << kMakePickle;
-  ASSERT_EQ(paw4d::testing::RunCommand(python + " " + (dir / "make.py").string() + " " + dir.path().string() + " " +
-                                       std::to_string(GetParam())),
-            0);
-  const std::string cmd = python + " " + Script() + " --pkl " + (dir / "model.pkl").string() + " --data-pkl " +
-                          (dir / "data.pkl").string() + " --out " + (dir / "out/model.npz").string();
+  const std::string cmd = python + " " + Script() + " --pkl " + (in / "model.pkl").string() + " --data-pkl " +
+                          (in / "data.pkl").string() + " --out " + (dir / "out/model.npz").string();
   ASSERT_EQ(paw4d::testing::RunCommand(cmd), 0) << cmd;
 
   const ArticulatedModel m = LoadModel(dir / "out/model.npz");
-  const NpzArchive expected = ReadNpz(dir / "expected.npz");
+  const NpzArchive expected = ReadNpz(in / "expected.npz");
   ASSERT_EQ(m.num_vertices(), 50);
   ASSERT_EQ(m.num_joints(), 35);
   ASSERT_EQ(m.num_betas(), 7);
@@ -146,15 +170,12 @@ TEST_P(ConvertTest, RoundTripThroughLoadModel) {
 TEST_P(ConvertTest, RefusesPickleThatRunsCode) {
   const std::string python = paw4d::testing::SystemPythonWith("numpy");
   if (python.empty()) GTEST_SKIP() << "/usr/bin/python3 with numpy not available";
+  const fs::path& in = Pickles(python, GetParam());
   paw4d::testing::TempDir dir;
-  std::ofstream(dir / "make.py") << kMakePickle;
-  ASSERT_EQ(paw4d::testing::RunCommand(python + " " + (dir / "make.py").string() + " " + dir.path().string() + " " +
-                                       std::to_string(GetParam())),
-            0);
-  const std::string cmd = python + " " + Script() + " --pkl " + (dir / "evil.pkl").string() + " --out " +
+  const std::string cmd = python + " " + Script() + " --pkl " + (in / "evil.pkl").string() + " --out " +
                           (dir / "evil.npz").string() + " 2> " + (dir / "err.txt").string();
   EXPECT_EQ(paw4d::testing::RunCommand(cmd), 1);
-  EXPECT_FALSE(fs::exists(dir / "pwned"));
+  EXPECT_FALSE(fs::exists(in / "pwned"));
   EXPECT_FALSE(fs::exists(dir / "evil.npz"));
   std::ifstream err(dir / "err.txt");
   const std::string message((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
