@@ -150,6 +150,8 @@ void AddImportCommands(CLI::App& app) {
     cmd->add_option("--crop-focal", o->crop_focal, "Focal length (pixels) of the crop camera")->check(CLI::PositiveNumber);
     cmd->add_option("--crop-size", o->crop_size, "Network crop size in pixels")->check(CLI::PositiveNumber);
     cmd->add_option("--source-name", o->source, "Name recorded as the source");
+    cmd->add_flag("--allow-missing", o->allow_missing,
+                  "With --pattern: frames without a dump get valid = 0 (identity pose) instead of an error");
     cmd->callback([o]() { ImportAnimerPosePrior(*o); });
   }
   {

@@ -129,14 +129,15 @@ std::vector<fs::path> MatchFrameFiles(const fs::path& dir, const std::string& de
     if (!by_frame.count(f)) missing.push_back(f);
   for (const auto& [f, p] : by_frame)
     if (f >= count) extra.push_back(f);
-  if (!missing.empty())
+  if (!missing.empty() && !options.allow_missing)
     throw ValueError(dir.string(), fmt::format("{} files missing for frames {} (of 0..{})", what, FrameList(missing), count - 1),
                      "every frame needs a file; check --first-frame and --num-frames");
   if (!extra.empty())
     throw ValueError(dir.string(), fmt::format("{} files for frames {} beyond the last frame {}", what, FrameList(extra), count - 1),
                      "check --num-frames / --first-frame");
   std::vector<fs::path> files;
-  for (int f = 0; f < count; ++f) files.push_back(by_frame[f]);
+  for (int f = 0; f < count; ++f) files.push_back(by_frame.count(f) ? by_frame[f] : fs::path());
+  if (!missing.empty()) LogWarning("{}: no {} file for frames {}", dir.string(), what, FrameList(missing));
   return files;
 }
 

@@ -32,6 +32,9 @@ struct FrameMatchOptions {
   std::string pattern;
   int first_frame = 0;  // with `pattern`: the number in the name of frame 0
   int num_frames = -1;  // expected frame count; -1 = as many as found (pattern: 0..max)
+  // With `pattern`: a missing frame gets an empty path instead of an error (for priors that
+  // mark frames without a detection as invalid).
+  bool allow_missing = false;
 };
 
 // Files in `dir` for frames 0..T-1. `default_regex` (whole-name match) selects candidate files

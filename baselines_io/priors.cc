@@ -564,13 +564,21 @@ void ImportAnimerPosePrior(const PosePriorOptions& o) {
   PriorContext c = MakePriorContext(o);
   FrameMatchOptions fm = o.frames;
   fm.num_frames = c.num_frames;
+  if (o.allow_missing && fm.pattern.empty())
+    throw UsageError("", "--allow-missing needs --pattern (frame numbers come from the file names)");
+  fm.allow_missing = o.allow_missing;
   auto files = MatchFrameFiles(o.input, ".*\\.npz", fm, "AniMer+ parameter dump");
   const int T = static_cast<int>(files.size());
   const int J = model::kSmalNumJoints;
-  std::vector<double> pose(T * J * 3), global(T * 3), transl(T * 3), Ks(T * 9), cam(T * 3), crop(T * 3);
+  std::vector<double> pose(T * J * 3, 0.0), global(T * 3, 0.0), transl(T * 3, 0.0), Ks(T * 9, 0.0), cam(T * 3, 0.0),
+      crop(T * 3, 0.0);
+  std::vector<int64_t> valid(T, 0);
   std::vector<Eigen::VectorXd> betas;
+  std::vector<fs::path> used;
   int W = c.width, H = c.height;
   for (int t = 0; t < T; ++t) {
+    if (files[t].empty()) continue;
+    used.push_back(files[t]);
     AnimerFrame fr = ReadAnimerFrame(files[t]);
     int w = W, h = H;
     if (fr.img_width > 0) {
@@ -583,8 +591,9 @@ void ImportAnimerPosePrior(const PosePriorOptions& o) {
     W = w;
     H = h;
     if (!betas.empty() && betas[0].size() != fr.betas.size())
-      throw FormatError(files[t].string(), fmt::format("{} betas, frame 0 has {}", fr.betas.size(), betas[0].size()));
+      throw FormatError(files[t].string(), fmt::format("{} betas, the first dump has {}", fr.betas.size(), betas[0].size()));
     betas.push_back(fr.betas);
+    valid[t] = 1;
     for (int k = 0; k < J; ++k) {
       Vec3d aa = model::MatrixToAxisAngle(fr.rotations[k]);
       for (int d = 0; d < 3; ++d) pose[(t * J + k) * 3 + d] = aa[d];
@@ -602,11 +611,22 @@ void ImportAnimerPosePrior(const PosePriorOptions& o) {
     crop[t * 3 + 1] = fr.box_center.y();
     crop[t * 3 + 2] = fr.box_size;
   }
+  if (betas.empty()) throw ValueError(o.input.string(), "no frame has a parameter dump");
+  // Frames without a dump: the camera intrinsics of the others (same image), identity pose.
+  {
+    const double f = o.crop_focal / o.crop_size * std::max(W, H);
+    Mat3d Km = Intrinsics{f, f, CornerToCentre(W / 2.0), CornerToCentre(H / 2.0), W, H}.K();
+    for (int t = 0; t < T; ++t)
+      if (!valid[t])
+        for (int r = 0; r < 9; ++r) Ks[t * 9 + r] = Km(r / 3, r % 3);
+  }
+  const int num_valid = static_cast<int>(betas.size());
   const int B = static_cast<int>(betas[0].size());
   Eigen::VectorXd mean = Eigen::VectorXd::Zero(B);
+  for (const auto& b : betas) mean += b / num_valid;
   std::vector<double> per_frame;
-  for (const auto& b : betas) {
-    mean += b / T;
+  for (int t = 0, k = 0; t < T; ++t) {
+    const Eigen::VectorXd& b = valid[t] ? betas[k++] : mean;  // frames without a dump: the mean
     for (int i = 0; i < B; ++i) per_frame.push_back(b[i]);
   }
   NpzArchive npz;
@@ -617,7 +637,7 @@ void ImportAnimerPosePrior(const PosePriorOptions& o) {
   npz["transl"] = NpyArray::FromDoubles(transl, {T, 3}, DType::kFloat32);
   npz["K"] = NpyArray::FromDoubles(Ks, {T, 3, 3}, DType::kFloat64);
   npz["image_size"] = NpyArray::FromInt64({W, H}, {2}, DType::kInt32);
-  npz["valid"] = NpyArray::FromInt64(std::vector<int64_t>(T, 1), {T}, DType::kUInt8);
+  npz["valid"] = NpyArray::FromInt64(valid, {T}, DType::kUInt8);
   npz["pred_cam"] = NpyArray::FromDoubles(cam, {T, 3}, DType::kFloat32);
   npz["crop"] = NpyArray::FromDoubles(crop, {T, 3}, DType::kFloat32);
   CheckPriorsCompatible(o.out, o.seq, T, W, H, "animer-plus");
@@ -630,12 +650,13 @@ void ImportAnimerPosePrior(const PosePriorOptions& o) {
                 {"num_betas", B},
                 {"rotation", "axis-angle"},
                 {"frame", "camera"},
-                {"valid_frames", T},
+                {"valid_frames", num_valid},
                 {"focal_convention", fmt::format("f = {}/{} * max(W, H)", o.crop_focal, o.crop_size)},
-                {"source_files", SourceFilesJson(files)}};
+                {"source_files", SourceFilesJson(used)}};
   Json opts = PriorOptionsJson(o, "animer-plus");
   opts["crop_focal"] = o.crop_focal;
   opts["crop_size"] = o.crop_size;
+  opts["allow_missing"] = o.allow_missing;
   MergePriorsManifest(o.out, o.seq, T, W, H, "pose_init", entry, opts);
 }
 

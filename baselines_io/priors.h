@@ -52,8 +52,11 @@ struct HunyuanOptions : PriorOptions {
 Mat3d ToolkitFromGltfAxes();  // [[0,0,1],[1,0,0],[0,1,0]]
 void ImportHunyuanPrior(const HunyuanOptions& options);
 
-// AniMer+ per-frame parameter dumps (the AniMer importer's npz) → pose_init.npz.
+// AniMer+ per-frame parameter dumps (the AniMer importer's npz) → pose_init.npz. With
+// `allow_missing` (needs --pattern) frames without a dump get valid = 0, zero pose and
+// translation.
 struct PosePriorOptions : PriorOptions {
+  bool allow_missing = false;
   double crop_focal = 1000, crop_size = 256;
   std::string source = "animer-plus";
 };

@@ -392,6 +392,19 @@ TEST(AnimerPosePrior, RotationsBecomeAxisAngleWithFullImageCamera) {
   Json e = PriorEntry(o.out, "s", "pose_init");
   EXPECT_EQ(e["rotation"], "axis-angle");
   EXPECT_EQ(e["num_betas"], 41);
+  // Frame 1 without a dump: an error by default, valid = 0 with --allow-missing.
+  fs::remove(tmp / "dumps" / "1.npz");
+  o.frames.pattern = "(\\d+)\\.npz";
+  o.frames.num_frames = 3;
+  EXPECT_THROW(ImportAnimerPosePrior(o), ValueError);
+  o.allow_missing = true;
+  o.out = tmp / "priors_missing";
+  ImportAnimerPosePrior(o);
+  NpzArchive gap = ReadNpz(o.out / "s" / "pose_init.npz");
+  EXPECT_EQ(gap.at("valid").ToInt64(), (std::vector<int64_t>{1, 0, 1}));
+  EXPECT_EQ(gap.at("pose").ToDoubles()[35 * 3 + 4], 0.0);
+  EXPECT_NEAR(gap.at("betas").ToDoubles()[0], 0.1, 1e-6);  // mean of 0 and 0.2
+  EXPECT_EQ(PriorEntry(o.out, "s", "pose_init")["valid_frames"], 2);
   o.width = o.height = 0;
   EXPECT_THROW(ImportAnimerPosePrior(o), UsageError);  // dumps without img_size need the size
 }
