@@ -62,7 +62,7 @@ TEST(AnimalRig, SkeletonIsTheSmal35Layout) {
 TEST(AnimalRig, RoundConeDistance) {
   const Vec3d a(0, 0, 0), b(1, 0, 0);
   // Equal radii: a capsule, distance = |p − closest point on the segment| − r.
-  for (const Vec3d p : {Vec3d(0.5, 0.7, 0), Vec3d(-0.5, 0, 0.1), Vec3d(1.3, 0.2, -0.4), Vec3d(0.2, 0.05, 0)}) {
+  for (const Vec3d& p : {Vec3d(0.5, 0.7, 0), Vec3d(-0.5, 0, 0.1), Vec3d(1.3, 0.2, -0.4), Vec3d(0.2, 0.05, 0)}) {
     const double t = std::clamp(p.x(), 0.0, 1.0);
     const double expected = (p - Vec3d(t, 0, 0)).norm() - 0.25;
     EXPECT_NEAR(RoundConeDistance(p, a, b, 0.25, 0.25), expected, 1e-12);
@@ -139,13 +139,14 @@ TEST_P(AnimalSpecies, RealWorldSizeStandingOnTheGround) {
   EXPECT_NEAR(m.min_z, 0.0, 0.003);
   // The belly is well above the ground: every torso vertex is above 30 % of the shoulder height.
   for (int v = 0; v < a.num_vertices(); ++v)
-    if (a.skin_joints(v, 0) <= 6 && a.skin_weights(v, 0) > 0.9)
+    if (a.skin_joints(v, 0) <= 6 && a.skin_weights(v, 0) > 0.9) {
       ASSERT_GT(a.rest_vertices(v, 2), 0.3 * a.sizes.shoulder_height) << "vertex " << v;
+    }
 }
 
 INSTANTIATE_TEST_SUITE_P(All, AnimalSpecies,
                          ::testing::Values(Species::kDog, Species::kFox, Species::kPuma, Species::kBear, Species::kHorse),
-                         [](const auto& info) { return std::string(SpeciesName(info.param)); });
+                         [](const auto& test_info) { return std::string(SpeciesName(test_info.param)); });
 
 // Largest distance of tail vertices from the tail chain, relative to the shoulder height.
 double TailThickness(const Animal& a) {
@@ -189,7 +190,7 @@ TEST(AnimalRig, SpeciesDetail) {
 TEST(AnimalMotion, TwoBoneIkReachesTargets) {
   const Vec3d a(-0.1, 0.0, -0.4), b(0.05, 0.0, -0.35), p1(0.3, 0.2, 0.9);
   const Mat3d parent = Eigen::AngleAxisd(0.4, Vec3d::UnitZ()).toRotationMatrix();
-  for (const Vec3d target : {Vec3d(0.35, 0.2, 0.2), Vec3d(0.1, 0.25, 0.25), Vec3d(0.5, 0.1, 0.3)}) {
+  for (const Vec3d& target : {Vec3d(0.35, 0.2, 0.2), Vec3d(0.1, 0.25, 0.25), Vec3d(0.5, 0.1, 0.3)}) {
     Mat3d w1, w2;
     TwoBoneIk(a, b, p1, parent, target, &w1, &w2);
     EXPECT_NEAR((p1 + w1 * a + w2 * b - target).norm(), 0.0, 1e-9);
@@ -331,8 +332,8 @@ std::vector<ClipCase> AllClipCases() {
   return cases;
 }
 
-INSTANTIATE_TEST_SUITE_P(All, AnimalClips, ::testing::ValuesIn(AllClipCases()), [](const auto& info) {
-  return std::string(SpeciesName(info.param.species)) + "_" + ActionName(info.param.action);
+INSTANTIATE_TEST_SUITE_P(All, AnimalClips, ::testing::ValuesIn(AllClipCases()), [](const auto& test_info) {
+  return std::string(SpeciesName(test_info.param.species)) + "_" + ActionName(test_info.param.action);
 });
 
 TEST(AnimalMotion, DeterministicAndSeedDependent) {
