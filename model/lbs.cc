@@ -171,7 +171,7 @@ ModelGradient Backward(const ArticulatedModel& model, const ModelOutput& fwd, co
     throw ValueError("", fmt::format("d_vertices has {} rows, the model {} vertices", d_vertices.rows(), nv), "");
   if (has_j && d_joints.rows() != nj)
     throw ValueError("", fmt::format("d_joints has {} rows, the model {} joints", d_joints.rows(), nj), "");
-  if (fwd.vertices.rows() != nv || static_cast<int>(fwd.global_rotations.size()) != nj)
+  if (fwd.vertices.rows() != nv || static_cast<int>(fwd.global_rotations.size()) != nj || fwd.pose.rows() != nj)
     throw ValueError("", "the forward output does not belong to this model", "call Forward with the same model");
   const double s = fwd.scale;
 
@@ -316,6 +316,8 @@ MatXd Jacobian(const ArticulatedModel& model, const ModelOutput& fwd, const std:
     if (v < 0 || v >= nv) throw ValueError("", fmt::format("vertex id {} outside [0, {})", v, nv), "");
   for (int j : joint_ids)
     if (j < 0 || j >= nj) throw ValueError("", fmt::format("joint id {} outside [0, {})", j, nj), "");
+  if (fwd.vertices.rows() != nv || static_cast<int>(fwd.global_rotations.size()) != nj || fwd.pose.rows() != nj)
+    throw ValueError("", "the forward output does not belong to this model", "call Forward with the same model");
   const int n_v = static_cast<int>(vertex_ids.size()), n_j = static_cast<int>(joint_ids.size());
   const int np = NumParams(model);
   const double s = fwd.scale;

@@ -200,6 +200,12 @@ TEST(Lbs, RejectsBadParams) {
   p = ModelParams::Zero(m);
   p.scale = 0;
   EXPECT_THROW(Forward(m, p), ValueError);
+  // A forward output of another model.
+  const ArticulatedModel other = RandomModel(20, 5, true, 9);
+  const ModelOutput out_other = Forward(other, ModelParams::Zero(other));
+  EXPECT_THROW(Backward(m, out_other, MatX3d(), MatX3d()), ValueError);
+  EXPECT_THROW(Jacobian(m, out_other, {0}, {}), ValueError);
+  EXPECT_THROW(Jacobian(m, Forward(m, ModelParams::Zero(m)), {m.num_vertices()}, {}), ValueError);
   // Shorter betas are zero-padded.
   p = ModelParams::Zero(m);
   p.betas = Eigen::VectorXd::Ones(2);
