@@ -19,6 +19,8 @@ void AddDemoCommand(CLI::App& app) {
       ->delimiter(',')->default_str("walk");
   cmd->add_option("--camera-modes", o->camera_modes, "Camera modes, comma separated; allowed: follow, fixed, orbit")
       ->delimiter(',')->default_str("follow,fixed,orbit");
+  cmd->add_option("--modes-per-source", o->modes_per_source,
+                  "Camera modes per animal (rotating through --camera-modes); 0: all")->capture_default_str();
   cmd->add_option("--frames", o->frames, "Frames per sequence (>= 1 s at --fps)")->capture_default_str();
   cmd->add_option("--fps", o->fps, "Frame rate (frames/s)")->capture_default_str();
   cmd->add_option("--width", o->width, "Image width (pixels)")->capture_default_str();

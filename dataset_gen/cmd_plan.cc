@@ -32,6 +32,9 @@ void AddPlanCommand(CLI::App& app) {
       ->delimiter(',')->default_str("dog,fox,puma,bear");
   cmd->add_option("--camera-modes", o->camera_modes, "Camera modes per sequence, comma separated; allowed: follow, fixed, orbit")
       ->delimiter(',')->default_str("follow,fixed,orbit");
+  cmd->add_option("--modes-per-source", o->modes_per_source,
+                  "0: every camera mode per source; k: the i-th source gets modes i..i+k-1 (demo-sized plans)")
+      ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Dataset seed (any string): every job parameter derives from it and the job name")
       ->capture_default_str();
   cmd->add_option("--fps", o->fps, "Frame rate (frames/s) for sources without a sidecar fps")->capture_default_str();

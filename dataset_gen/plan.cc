@@ -251,6 +251,7 @@ void PlanOptions::Check() const {
   for (const auto& m : camera_modes) ParseCameraMode(m);
   if (hdris.empty()) bad("--hdris is empty", "e.g. --hdris forest.exr,courtyard.exr");
   if (max_frames < 0) bad("--max-frames must be >= 0", "0 keeps all frames");
+  if (modes_per_source < 0) bad("--modes-per-source must be >= 0", "0: every camera mode for every source");
 }
 
 Json PlanOptions::ToJson() const {
@@ -259,6 +260,7 @@ Json PlanOptions::ToJson() const {
               {"deny_list", deny_list.string()},
               {"species", species},
               {"camera_modes", camera_modes},
+              {"modes_per_source", modes_per_source},
               {"seed", seed},
               {"fps", fps},
               {"min_duration_s", min_duration_s},
@@ -520,10 +522,19 @@ Plan MakePlan(const PlanOptions& options) {
   }
   std::sort(plan.sources.begin(), plan.sources.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
 
+  int included_index = 0;
   for (const auto& s : plan.sources) {
     if (!s.included) continue;
     const SpeciesEntry& species = *table.Find(s.species);
-    for (const auto& mode_name : options.camera_modes) {
+    std::vector<std::string> modes = options.camera_modes;
+    if (options.modes_per_source > 0) {
+      const int n = static_cast<int>(options.camera_modes.size());
+      modes.clear();
+      for (int k = 0; k < std::min(options.modes_per_source, n); ++k)
+        modes.push_back(options.camera_modes[(included_index + k) % n]);
+    }
+    ++included_index;
+    for (const auto& mode_name : modes) {
       PlanJob job;
       job.camera_mode = ParseCameraMode(mode_name);
       job.name = s.name + "_" + mode_name;

@@ -117,6 +117,10 @@ struct PlanOptions {
   fs::path deny_list;      // empty: none. Lines: sequence names or globs; '#' comments
   std::vector<std::string> species = {"dog", "fox", "puma", "bear"};
   std::vector<std::string> camera_modes = {"follow", "fixed", "orbit"};
+  // 0: every source gets every camera mode (the benchmark). k > 0: the i-th included source (in
+  // name order) gets modes i, i+1, ..., i+k-1 (mod the mode count): a small demo that still
+  // shows every mode. Not stable when sources are added (job names change); keep 0 for PAW4D.
+  int modes_per_source = 0;
   std::string seed = "paw4d";  // dataset seed (any string)
   double fps = 30;             // used when a source has no sidecar fps
   double min_duration_s = 1.0;
@@ -132,7 +136,7 @@ struct PlanOptions {
   // Sampling ranges (degrees where named so; see docs/generator.md).
   double elevation_min_deg = 5, elevation_max_deg = 30;
   double fov_min_deg = 40, fov_max_deg = 65;
-  double fill_min = 0.45, fill_max = 0.7;              // follow, orbit
+  double fill_min = 0.5, fill_max = 0.75;             // follow, orbit
   double fixed_fill_min = 0.6, fixed_fill_max = 0.85;  // fixed: of the whole trajectory
   double target_offset_max = 0.1;                      // fraction of body length
   double jitter_rotation_min_deg = 0.1, jitter_rotation_max_deg = 0.3;

@@ -45,6 +45,7 @@ DemoResult RunDemo(const DemoOptions& o) {
   po.source_dir = animals.out;
   po.species = o.species;
   po.camera_modes = o.camera_modes;
+  po.modes_per_source = o.modes_per_source;
   po.seed = o.seed;
   po.fps = o.fps;
   po.width = o.width;
@@ -61,6 +62,7 @@ DemoResult RunDemo(const DemoOptions& o) {
   ro.plan = o.out / "plan.json";
   ro.out = o.out / "dataset";
   ro.workers = o.workers;
+  ro.timing_json = o.out / "render_timing.json";  // per-job timings, outside the dataset
   auto tr = Clock::now();
   RenderSummary rs = RenderDataset(ro);
   result.render_seconds = std::chrono::duration<double>(Clock::now() - tr).count();

@@ -7,6 +7,7 @@
 //   DIR/dataset/      the PAW4D dataset (docs/formats/dataset.md)
 //   DIR/validate.json the validation report
 //   DIR/stats.md, DIR/stats.tex
+//   DIR/render_timing.json  per-job timings of the last render run (not part of the dataset)
 // Rerunning skips finished render jobs.
 #include <string>
 #include <vector>
@@ -21,12 +22,13 @@ struct DemoOptions {
   std::vector<std::string> species = {"dog", "fox", "puma", "bear"};
   std::vector<std::string> actions = {"walk"};
   std::vector<std::string> camera_modes = {"follow", "fixed", "orbit"};
+  int modes_per_source = 1;  // one mode per animal, rotating: dog follow, fox fixed, puma orbit, ...
   int frames = 24;
   double fps = 24;
   int width = 160, height = 120, samples = 6;
   int vertices = 6000;  // approximate vertices per procedural animal
   int workers = 1;
-  int num_ablation = 2;
+  int num_ablation = 1;
   std::string seed = "paw4d-demo";
   void Check() const;  // throws UsageError
 };

@@ -273,3 +273,29 @@ TEST(Plan, SidecarFpsAndSpecies) {
 
 }  // namespace
 }  // namespace paw4d::gen
+
+namespace paw4d::gen {
+namespace {
+
+TEST(Plan, ModesPerSourceRotates) {
+  paw4d::testing::TempDir dir;
+  for (const char* n : {"bearA_walk", "doggieB_walk", "foxC_walk", "pumaD_walk"})
+    testing::WriteSource(dir.path(), n, testing::BoxAnimal(40, 30));
+  PlanOptions o;
+  o.source_dir = dir.path();
+  o.modes_per_source = 1;
+  Plan plan = MakePlan(o);
+  std::vector<std::string> names;
+  for (const auto& j : plan.jobs) names.push_back(j.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"bearA_walk_follow", "doggieB_walk_fixed", "foxC_walk_orbit",
+                                             "pumaD_walk_follow"}));
+  // Parameters of a job depend only on its name: same as in the all-modes plan.
+  o.modes_per_source = 0;
+  Plan all = MakePlan(o);
+  EXPECT_EQ(all.jobs.size(), 12u);
+  EXPECT_EQ(all.jobs[4].name, "doggieB_walk_fixed");
+  EXPECT_EQ(all.jobs[4].params.ToJson().dump(), plan.jobs[1].params.ToJson().dump());
+}
+
+}  // namespace
+}  // namespace paw4d::gen
