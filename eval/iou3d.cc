@@ -59,8 +59,9 @@ double PointTriangleDistance2(const Vec3d& p, const Vec3d& a, const Vec3d& b, co
 //  2. The other voxels split into 6-connected components, which no surface crosses, so the
 //     winding number is harmonic inside each of them: constant for a closed mesh, smooth for
 //     an open one. A component is classified by evaluating w at its voxels that touch a
-//     surface voxel or the box border (its boundary; maximum principle); if they disagree,
-//     every voxel of the component is evaluated.
+//     surface voxel (its boundary; maximum principle), the box border counting as outside
+//     (it lies outside the bounding box, where w < ½); if they disagree, every voxel of the
+//     component is evaluated.
 //  3. Every surface voxel is evaluated.
 openvdb::BoolGrid::Ptr Voxelise(const MatX3d& vertices, const MatX3i& faces, const Lattice& lattice,
                                 VoxelStats* stats) {
@@ -97,18 +98,22 @@ openvdb::BoolGrid::Ptr Voxelise(const MatX3d& vertices, const MatX3i& faces, con
   }
   // 2. Components of non-surface voxels (BFS in scan order: deterministic labels).
   std::vector<int32_t> label(n, -1);
-  std::vector<std::vector<int64_t>> boundary;  // per component
+  std::vector<std::vector<int64_t>> boundary;  // per component: voxels next to a surface voxel
+  std::vector<uint8_t> touches_border;         // per component
   std::vector<int64_t> queue;
   int32_t components = 0;
   for (int64_t seed = 0; seed < n; ++seed) {
     if (surface[seed] || label[seed] >= 0) continue;
     boundary.emplace_back();
+    touches_border.push_back(0);
     queue.assign(1, seed);
     label[seed] = components;
     for (size_t q = 0; q < queue.size(); ++q) {
       const int64_t id = queue[q];
       const int i = static_cast<int>(id % nx), j = static_cast<int>((id / nx) % ny), k = static_cast<int>(id / (static_cast<int64_t>(nx) * ny));
-      bool on_boundary = i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1;
+      // The box border lies a voxel outside the bounding box: known outside, never evaluated.
+      if (i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1) touches_border.back() = 1;
+      bool on_boundary = false;
       const int nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k}, {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
       for (const auto& m : nb) {
         if (m[0] < 0 || m[1] < 0 || m[2] < 0 || m[0] >= nx || m[1] >= ny || m[2] >= nz) continue;
@@ -149,7 +154,8 @@ openvdb::BoolGrid::Ptr Voxelise(const MatX3d& vertices, const MatX3i& faces, con
   for (int32_t c = 0; c < components; ++c) {
     int in = 0;
     for (int64_t id : boundary[c]) in += inside[id];
-    component_class[c] = in == 0 ? 0 : in == static_cast<int>(boundary[c].size()) ? 1 : 2;
+    const bool all_in = in == static_cast<int>(boundary[c].size()) && !touches_border[c] && in > 0;
+    component_class[c] = in == 0 ? 0 : all_in ? 1 : 2;
   }
   std::vector<int64_t> mixed;
   for (int64_t id = 0; id < n; ++id) {
