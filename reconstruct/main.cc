@@ -1,0 +1,8 @@
+// paw4d-recon: the ORMA reconstruction core (docs/reconstruction.md).
+#include "core/cli.h"
+#include "reconstruct/recon_command.h"
+
+int main(int argc, char** argv) {
+  return paw4d::RunTool({"paw4d-recon", "Reconstruct quadruped motion in world space by fitting an articulated model (ORMA)."},
+                        argc, argv, [](CLI::App& app) { paw4d::recon::AddRunCommand(app); });
+}

@@ -1,0 +1,439 @@
+// ORMA instance-specific shape stage (see shape_stage.h).
+#include "reconstruct/shape_stage.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <set>
+
+#include <Eigen/SVD>
+#include <Eigen/SparseCholesky>
+#include <fmt/format.h>
+
+#include "core/errors.h"
+#include "core/log.h"
+#include "core/npy.h"
+#include "eval/icp.h"
+#include "eval/kdtree.h"
+
+namespace paw4d::recon {
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+// Area-weighted vertex normals (unnormalised directions are fine for a sign test).
+MatX3d VertexNormals(const MatX3d& v, const MatX3i& f) {
+  MatX3d n = MatX3d::Zero(v.rows(), 3);
+  for (int i = 0; i < f.rows(); ++i) {
+    const Vec3d a = v.row(f(i, 0)), b = v.row(f(i, 1)), c = v.row(f(i, 2));
+    const Vec3d fn = (b - a).cross(c - a);
+    for (int k = 0; k < 3; ++k) n.row(f(i, k)) += fn.transpose();
+  }
+  return n;
+}
+
+// Vertices that take part in the model→target direction.
+std::vector<int> ActiveVertices(const MatX3d& v, const MatX3i& f, bool use_view, const Vec3d& center) {
+  std::vector<int> ids;
+  ids.reserve(v.rows());
+  if (!use_view || f.rows() == 0) {
+    for (int i = 0; i < v.rows(); ++i) ids.push_back(i);
+    return ids;
+  }
+  const MatX3d n = VertexNormals(v, f);
+  for (int i = 0; i < v.rows(); ++i) {
+    const Vec3d to_cam = center - v.row(i).transpose();
+    if (n.row(i).dot(to_cam) > 0) ids.push_back(i);
+  }
+  if (ids.empty())
+    for (int i = 0; i < v.rows(); ++i) ids.push_back(i);
+  return ids;
+}
+
+// Threshold on squared distances keeping the `keep` fraction of smallest values.
+double KeepThreshold(std::vector<double> d2, double keep) {
+  if (d2.empty()) return 0;
+  const size_t k = std::clamp<size_t>(static_cast<size_t>(std::ceil(keep * d2.size())), 1, d2.size());
+  std::nth_element(d2.begin(), d2.begin() + (k - 1), d2.end());
+  return d2[k - 1];
+}
+
+double TrimmedMean(std::vector<double> values, double keep) {
+  if (values.empty()) return 0;
+  std::sort(values.begin(), values.end());
+  const size_t k = std::clamp<size_t>(static_cast<size_t>(std::ceil(keep * values.size())), 1, values.size());
+  double sum = 0;
+  for (size_t i = 0; i < k; ++i) sum += values[i];
+  return sum / k;
+}
+
+}  // namespace
+
+MatX3d BackProjectDepth(const cv::Mat& depth, const cv::Mat& mask, const Camera& camera, int stride) {
+  if (depth.empty() || mask.empty())
+    throw ValueError("reference frame", "empty depth or mask image", "check the dataset's depth/ and mask/ folders");
+  if (depth.type() != CV_32F || mask.type() != CV_8U)
+    throw ValueError("reference frame", fmt::format("depth must be CV_32F and mask CV_8U (got types {} and {})",
+                                                    depth.type(), mask.type()),
+                     "read depth with ReadExrChannel(path, \"Z\") and masks with ReadMask");
+  if (depth.size() != mask.size())
+    throw ValueError("reference frame",
+                     fmt::format("depth {}x{} and mask {}x{} differ in size", depth.cols, depth.rows, mask.cols, mask.rows),
+                     "use the depth and mask of the same frame and resolution");
+  if (camera.intrinsics.width != depth.cols || camera.intrinsics.height != depth.rows)
+    throw ValueError("reference frame",
+                     fmt::format("camera is {}x{} but the images are {}x{}", camera.intrinsics.width,
+                                 camera.intrinsics.height, depth.cols, depth.rows),
+                     "resize the intrinsics with Intrinsics::Resized");
+  stride = std::max(1, stride);
+  std::vector<Vec3d> pts;
+  for (int y = 0; y < depth.rows; y += stride)
+    for (int x = 0; x < depth.cols; x += stride) {
+      const float z = depth.at<float>(y, x);
+      if (mask.at<uint8_t>(y, x) > 127 && std::isfinite(z) && z > 0) pts.push_back(camera.Unproject({x, y}, z));
+    }
+  MatX3d out(pts.size(), 3);
+  for (size_t i = 0; i < pts.size(); ++i) out.row(i) = pts[i].transpose();
+  return out;
+}
+
+int ChooseReferenceFrame(const std::vector<cv::Mat>& masks, int border_px, double min_area_fraction) {
+  std::vector<int> area(masks.size(), 0);
+  std::vector<bool> inside(masks.size(), false);
+  int best = -1;
+  for (size_t t = 0; t < masks.size(); ++t) {
+    const cv::Mat& m = masks[t];
+    if (m.empty()) continue;
+    int x0 = m.cols, y0 = m.rows, x1 = -1, y1 = -1;
+    for (int y = 0; y < m.rows; ++y)
+      for (int x = 0; x < m.cols; ++x)
+        if (m.at<uint8_t>(y, x) > 127) {
+          ++area[t];
+          x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+        }
+    inside[t] = area[t] > 0 && x0 >= border_px && y0 >= border_px && x1 < m.cols - border_px && y1 < m.rows - border_px;
+    if (area[t] > 0 && (best < 0 || area[t] > area[best])) best = static_cast<int>(t);
+  }
+  if (best < 0)
+    throw ValueError("reference frame", fmt::format("all {} masks are empty", masks.size()),
+                     "the shape stage needs at least one frame with a visible animal");
+  for (size_t t = 0; t < masks.size(); ++t)
+    if (inside[t] && area[t] >= min_area_fraction * area[best]) return static_cast<int>(t);
+  return best;
+}
+
+void CheckReferenceGeometry(const MatX3d& points, const std::string& context, int min_points, double min_radius) {
+  if (points.rows() < min_points)
+    throw ValueError(context, fmt::format("reference geometry has {} points, fewer than the {} needed", points.rows(), min_points),
+                     "pick a reference frame with a larger mask and valid depth, or give a reference mesh");
+  if (!points.allFinite())
+    throw ValueError(context, "reference geometry has NaN or infinite coordinates",
+                     "check the depth map (background must be 0) or the reference mesh");
+  const Vec3d mean = points.colwise().mean().transpose();
+  const double rms = std::sqrt((points.rowwise() - mean.transpose()).rowwise().squaredNorm().mean());
+  if (!(rms >= min_radius))
+    throw ValueError(context, fmt::format("reference geometry is far too small (RMS radius {:.3g} m < {:.3g} m)", rms, min_radius),
+                     "check the depth units (metres) or the reference mesh scale");
+}
+
+MatX3d SubsamplePoints(const MatX3d& points, int max_points) {
+  if (max_points <= 0 || points.rows() <= max_points) return points;
+  MatX3d out(max_points, 3);
+  for (int i = 0; i < max_points; ++i) out.row(i) = points.row(static_cast<Eigen::Index>((static_cast<double>(i) * points.rows()) / max_points));
+  return out;
+}
+
+double TrimmedChamfer(const MatX3d& a, const MatX3d& b, double keep) {
+  if (a.rows() == 0 || b.rows() == 0) return std::numeric_limits<double>::quiet_NaN();
+  const eval::KdTree3 ta(a), tb(b);
+  std::vector<double> ab = eval::NearestSquaredDistances(a, tb), ba = eval::NearestSquaredDistances(b, ta);
+  for (double& d : ab) d = std::sqrt(d);
+  for (double& d : ba) d = std::sqrt(d);
+  return 0.5 * (TrimmedMean(ab, keep) + TrimmedMean(ba, keep));
+}
+
+model::ModelParams ApplySimilarityToParams(const model::ArticulatedModel& model, const model::ModelParams& params,
+                                           double s, const Mat3d& R, const Vec3d& t) {
+  const model::ModelOutput f = model::Forward(model, params);
+  model::ModelParams out = params;
+  if (out.pose.rows() == 0) out.pose = MatX3d::Zero(model.num_joints(), 3);
+  const Vec3d j0 = f.rest_joints.row(0).transpose();
+  // The root bone is [R0 | J0] applied to (v − J0): u = R0 (v − J0) + J0 + (children).
+  // R·u(R0) = u(R·R0) + (R J0 − J0), hence the translation below.
+  out.pose.row(0) = model::MatrixToAxisAngle(R * model::AxisAngleToMatrix(out.pose.row(0).transpose())).transpose();
+  out.scale = s * params.scale;
+  out.translation = s * params.scale * (R * j0 - j0) + s * (R * params.translation) + t;
+  return out;
+}
+
+RigidAlignment AlignMultiStart(const MatX3d& source, const MatX3d& target, bool with_scale, int coarse_points,
+                               double keep) {
+  CheckReferenceGeometry(source, "alignment source", 3, 0);
+  CheckReferenceGeometry(target, "alignment target", 3, 0);
+  eval::IcpOptions opt;
+  opt.coarse_points = coarse_points;
+  opt.with_scale = with_scale;
+  const eval::IcpResult icp = eval::AlignSimilarityIcp(source, target, opt);
+  RigidAlignment r;
+  r.scale = icp.transform.scale;
+  r.rotation = icp.transform.rotation;
+  r.translation = icp.transform.translation;
+  r.best_start = icp.best_start;
+  r.residual = icp.residual;
+  r.trimmed_chamfer = TrimmedChamfer(icp.transform.Apply(source), target, keep);
+  return r;
+}
+
+ShapeFitResult FitModelToPoints(const model::ArticulatedModel& model, const model::ModelParams& init,
+                                const MatX3d& target, const ShapeFitOptions& o) {
+  CheckReferenceGeometry(target, "shape fit target", 3, 0);
+  const eval::KdTree3 target_tree(target);
+  const int B = model.num_betas(), J = model.num_joints(), P = model::NumParams(model);
+  Eigen::VectorXd x = model::PackParams(model, init);
+  const Eigen::VectorXd x0 = x;
+  Eigen::VectorXd lr = Eigen::VectorXd::Zero(P);
+  if (o.fit_betas) lr.head(B).setConstant(o.learning_rate);
+  if (o.fit_global) lr.segment(B, 3).setConstant(o.learning_rate);
+  if (o.fit_pose) lr.segment(B + 3, 3 * (J - 1)).setConstant(o.learning_rate);
+  if (o.fit_global) lr.segment(B + 3 * J, 3).setConstant(o.translation_rate);
+  if (o.fit_scale) lr(P - 1) = o.scale_rate;
+  Eigen::VectorXd m = Eigen::VectorXd::Zero(P), v = Eigen::VectorXd::Zero(P);
+  const double b1 = 0.9, b2 = 0.999, eps = 1e-12;
+
+  auto loss_grad = [&](const Eigen::VectorXd& xx, Eigen::VectorXd* grad, MatX3d* verts) {
+    const model::ModelParams p = model::UnpackParams(model, xx);
+    const model::ModelOutput f = model::Forward(model, p);
+    const MatX3d& V = f.vertices;
+    if (verts) *verts = V;
+    MatX3d dV = MatX3d::Zero(V.rows(), 3);
+    // model → target over the active vertices.
+    const std::vector<int> active = ActiveVertices(V, model.faces, o.use_view, o.view_center);
+    std::vector<double> d2(active.size());
+    std::vector<int> nn(active.size());
+    for (size_t a = 0; a < active.size(); ++a) {
+      const Vec3d q = V.row(active[a]).transpose();
+      nn[a] = target_tree.Nearest(q.data(), &d2[a]);
+    }
+    double thr = KeepThreshold(d2, o.keep), loss = 0;
+    int kept = 0;
+    for (double d : d2) kept += d <= thr;
+    for (size_t a = 0; a < active.size(); ++a)
+      if (d2[a] <= thr) {
+        loss += 0.5 * d2[a] / kept;
+        dV.row(active[a]) += (V.row(active[a]) - target.row(nn[a])) / kept;
+      }
+    // target → model.
+    const eval::KdTree3 vtree(V);
+    std::vector<double> e2(target.rows());
+    std::vector<int> mm(target.rows());
+    for (int i = 0; i < target.rows(); ++i) {
+      const Vec3d q = target.row(i).transpose();
+      mm[i] = vtree.Nearest(q.data(), &e2[i]);
+    }
+    thr = KeepThreshold(e2, o.keep);
+    kept = 0;
+    for (double d : e2) kept += d <= thr;
+    for (int i = 0; i < target.rows(); ++i)
+      if (e2[i] <= thr) {
+        loss += 0.5 * e2[i] / kept;
+        dV.row(mm[i]) += (V.row(mm[i]) - target.row(i)) / kept;
+      }
+    Eigen::VectorXd g = model::PackGradient(model, model::Backward(model, f, dV, MatX3d()));
+    // Priors.
+    loss += o.beta_prior * xx.head(B).squaredNorm();
+    g.head(B) += 2 * o.beta_prior * xx.head(B);
+    const Eigen::VectorXd dp = xx.segment(B + 3, 3 * (J - 1)) - x0.segment(B + 3, 3 * (J - 1));
+    loss += o.pose_prior * dp.squaredNorm();
+    g.segment(B + 3, 3 * (J - 1)) += 2 * o.pose_prior * dp;
+    if (grad) *grad = g;
+    return loss;
+  };
+
+  ShapeFitResult r;
+  {
+    const MatX3d V = model::Forward(model, init).vertices;
+    r.chamfer_before = TrimmedChamfer(V, target, o.keep);
+  }
+  Eigen::VectorXd g;
+  for (int it = 0; it < o.iterations; ++it) {
+    loss_grad(x, &g, nullptr);
+    if (!g.allFinite()) throw ValueError("shape fit", fmt::format("non-finite gradient at iteration {}", it),
+                                         "check the reference geometry and the initial pose");
+    m = b1 * m + (1 - b1) * g;
+    v = b2 * v + (1 - b2) * g.cwiseProduct(g);
+    const double c1 = 1 - std::pow(b1, it + 1), c2 = 1 - std::pow(b2, it + 1);
+    x -= (lr.array() * (m.array() / c1) / ((v.array() / c2).sqrt() + eps)).matrix();
+    x(P - 1) = std::max(x(P - 1), 1e-3);
+    r.iterations = it + 1;
+  }
+  r.params = model::UnpackParams(model, x);
+  r.chamfer_after = TrimmedChamfer(model::Forward(model, r.params).vertices, target, o.keep);
+  return r;
+}
+
+MatX3d ArapRefine(const MatX3d& p, const MatX3i& faces, const MatX3d& target, const ArapOptions& o) {
+  const int n = static_cast<int>(p.rows());
+  if (n == 0 || faces.rows() == 0) throw ValueError("ARAP refinement", "empty mesh", "give a mesh with faces");
+  CheckReferenceGeometry(target, "ARAP target", 1, 0);
+  std::vector<std::vector<int>> nbr(n);
+  {
+    std::set<std::pair<int, int>> edges;
+    for (int f = 0; f < faces.rows(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        int a = faces(f, k), b = faces(f, (k + 1) % 3);
+        if (a < 0 || b < 0 || a >= n || b >= n)
+          throw ValueError("ARAP refinement", fmt::format("face {} has an index outside [0, {})", f, n), "validate the mesh");
+        if (a > b) std::swap(a, b);
+        if (a != b) edges.insert({a, b});
+      }
+    for (auto [a, b] : edges) nbr[a].push_back(b), nbr[b].push_back(a);
+  }
+  double mean_deg = 0;
+  for (auto& l : nbr) mean_deg += l.size();
+  mean_deg /= n;
+  const double lambda = o.data_weight * mean_deg;
+  std::vector<Eigen::Triplet<double>> trip;
+  for (int i = 0; i < n; ++i) {
+    trip.emplace_back(i, i, static_cast<double>(nbr[i].size()) + lambda);
+    for (int j : nbr[i]) trip.emplace_back(i, j, -1.0);
+  }
+  Eigen::SparseMatrix<double> A(n, n);
+  A.setFromTriplets(trip.begin(), trip.end());
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(A);
+  if (ldlt.info() != Eigen::Success) throw InternalError("", "ARAP: factorisation of (L + λI) failed");
+  const eval::KdTree3 tree(target);
+  const double max_d2 = o.max_distance * o.max_distance;
+  MatX3d x = p;
+  std::vector<Mat3d> R(n);
+  for (int it = 0; it < o.iterations; ++it) {
+    // Local step: best rotation per vertex (3×3 SVD).
+    for (int i = 0; i < n; ++i) {
+      Mat3d S = Mat3d::Zero();
+      for (int j : nbr[i]) S += (p.row(i) - p.row(j)).transpose() * (x.row(i) - x.row(j));
+      Eigen::JacobiSVD<Mat3d> svd(S, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      Mat3d U = svd.matrixU(), V = svd.matrixV();
+      Mat3d Ri = V * U.transpose();
+      if (Ri.determinant() < 0) {
+        U.col(2) *= -1;
+        Ri = V * U.transpose();
+      }
+      R[i] = Ri;
+    }
+    // Data: closest target points of the active vertices, x_i itself otherwise.
+    const std::vector<int> active = ActiveVertices(x, faces, o.use_view, o.view_center);
+    MatX3d c = x;
+    for (int i : active) {
+      const Vec3d q = x.row(i).transpose();
+      double d2 = 0;
+      const int k = tree.Nearest(q.data(), &d2);
+      if (d2 <= max_d2) c.row(i) = target.row(k);
+    }
+    MatX3d b = lambda * c;
+    for (int i = 0; i < n; ++i)
+      for (int j : nbr[i]) b.row(i) += (0.5 * (R[i] + R[j]) * (p.row(i) - p.row(j)).transpose()).transpose();
+    for (int k = 0; k < 3; ++k) x.col(k) = ldlt.solve(b.col(k));
+  }
+  return x;
+}
+
+namespace {
+// Per-vertex linear part of the posed-from-rest map: s·Σ_k w_ik·Rg_k.
+Mat3d VertexLinearPart(const model::ArticulatedModel& model, const model::ModelOutput& f, int i) {
+  Mat3d A = Mat3d::Zero();
+  for (model::SparseRowMat::InnerIterator it(model.weights, i); it; ++it) A += it.value() * f.global_rotations[it.col()];
+  return f.scale * A;
+}
+}  // namespace
+
+MatX3d RestOffsetsFromPosed(const model::ArticulatedModel& model, const model::ModelOutput& f, const MatX3d& refined) {
+  PAW4D_CHECK(refined.rows() == f.vertices.rows(), "refined has {} rows, model {}", refined.rows(), f.vertices.rows());
+  MatX3d off(refined.rows(), 3);
+  for (int i = 0; i < refined.rows(); ++i) {
+    const Mat3d A = VertexLinearPart(model, f, i);
+    off.row(i) = A.fullPivLu().solve((refined.row(i) - f.vertices.row(i)).transpose()).transpose();
+  }
+  return off;
+}
+
+MatX3d PosedWithOffsets(const model::ArticulatedModel& model, const model::ModelParams& params, const MatX3d& offsets) {
+  const model::ModelOutput f = model::Forward(model, params);
+  MatX3d v = f.vertices;
+  if (offsets.rows() == 0) return v;
+  PAW4D_CHECK_VALUE(offsets.rows() == v.rows(), "offsets have {} rows but the model has {} vertices", offsets.rows(), v.rows());
+  for (int i = 0; i < v.rows(); ++i) v.row(i) += (VertexLinearPart(model, f, i) * offsets.row(i).transpose()).transpose();
+  return v;
+}
+
+ShapeResult RunShapeStage(const model::ArticulatedModel& model, const model::ModelParams& init, const MatX3d& reference,
+                          const ShapeStageOptions& o) {
+  CheckReferenceGeometry(reference, "shape stage reference geometry");
+  const auto t0 = std::chrono::steady_clock::now();
+  const MatX3d target = SubsamplePoints(reference, o.max_points);
+  const double keep = o.fit.keep;
+  ShapeResult res;
+  Json& rep = res.report;
+  rep["reference_points"] = reference.rows();
+  rep["used_points"] = target.rows();
+  const MatX3d v_init = model::Forward(model, init).vertices;
+  rep["chamfer_initial_m"] = TrimmedChamfer(v_init, target, keep);
+
+  auto t = std::chrono::steady_clock::now();
+  const RigidAlignment icp = AlignMultiStart(v_init, target, o.align_scale, o.icp_points, keep);
+  const model::ModelParams aligned = ApplySimilarityToParams(model, init, icp.scale, icp.rotation, icp.translation);
+  const std::vector<Mat3d> starts = eval::CubeRotations();
+  rep["alignment"] = {{"chosen_start", icp.best_start},
+                      {"num_starts", starts.size()},
+                      {"scale", icp.scale},
+                      {"icp_residual_m", icp.residual},
+                      {"chamfer_after_m", TrimmedChamfer(model::Forward(model, aligned).vertices, target, keep)},
+                      {"seconds", Seconds(t)}};
+
+  t = std::chrono::steady_clock::now();
+  const ShapeFitResult fit = FitModelToPoints(model, aligned, target, o.fit);
+  res.params = fit.params;
+  res.betas = model::Forward(model, fit.params).betas;
+  rep["model_fit"] = {{"chamfer_before_m", fit.chamfer_before}, {"chamfer_after_m", fit.chamfer_after},
+                      {"iterations", fit.iterations}, {"scale", fit.params.scale}, {"seconds", Seconds(t)}};
+
+  const model::ModelOutput f = model::Forward(model, fit.params);
+  t = std::chrono::steady_clock::now();
+  if (o.refine) {
+    res.refined_vertices = ArapRefine(f.vertices, model.faces, target, o.arap);
+    res.offsets = RestOffsetsFromPosed(model, f, res.refined_vertices);
+  } else {
+    res.refined_vertices = f.vertices;
+    res.offsets = MatX3d::Zero(f.vertices.rows(), 3);
+  }
+  rep["arap"] = {{"enabled", o.refine},
+                 {"chamfer_before_m", fit.chamfer_after},
+                 {"chamfer_after_m", TrimmedChamfer(res.refined_vertices, target, keep)},
+                 {"iterations", o.refine ? o.arap.iterations : 0},
+                 {"max_offset_m", res.offsets.rows() ? res.offsets.rowwise().norm().maxCoeff() : 0.0},
+                 {"seconds", Seconds(t)}};
+  rep["trim_keep"] = keep;
+  rep["seconds"] = Seconds(t0);
+  LogInfo("shape stage: chamfer {:.4f} → aligned {:.4f} → fit {:.4f} → ARAP {:.4f} m (start {})",
+          rep["chamfer_initial_m"].get<double>(), rep["alignment"]["chamfer_after_m"].get<double>(), fit.chamfer_after,
+          rep["arap"]["chamfer_after_m"].get<double>(), icp.best_start);
+  return res;
+}
+
+void WriteShapeResult(const fs::path& dir, const ShapeResult& r) {
+  fs::create_directories(dir);
+  NpzArchive npz;
+  npz["betas"] = NpyArray::FromDoubles(std::vector<double>(r.betas.data(), r.betas.data() + r.betas.size()),
+                                       {static_cast<int64_t>(r.betas.size())});
+  npz["offsets"] = NpyArray::FromMatrix(r.offsets);
+  npz["scale"] = NpyArray::FromDoubles({r.params.scale}, {1});
+  npz["pose"] = NpyArray::FromMatrix(r.params.pose);
+  npz["translation"] = NpyArray::FromDoubles({r.params.translation.x(), r.params.translation.y(), r.params.translation.z()}, {3});
+  WriteNpz(dir / "shape.npz", npz);
+  Json rep = r.report;
+  rep["format"] = "paw4d.shape_report";
+  rep["format_version"] = "1.0.0";
+  WriteJson(dir / "shape_report.json", rep);
+}
+
+}  // namespace paw4d::recon
