@@ -274,8 +274,10 @@ FrameResult EvaluateFrame(const SequenceContext& ctx, int t) {
   cv::bitwise_or(pred_pixels, gt_mask, region);
   set("psnr", Psnr(composite, gt_rgb));
   set("psnr_masked", Psnr(composite, gt_rgb, region));
-  set("ssim", Ssim(composite, gt_rgb));
-  set("ms_ssim", MsSsim(composite, gt_rgb));
+  double ssim, ms_ssim;
+  SsimAndMsSsim(composite, gt_rgb, &ssim, &ms_ssim);
+  set("ssim", ssim);
+  set("ms_ssim", ms_ssim);
   set("gmsd", Gmsd(composite, gt_rgb));
 
   // --- 3D geometry: alignment, IoU3D, Chamfer.

@@ -160,28 +160,38 @@ double Ssim(const cv::Mat& pred, const cv::Mat& gt) {
   return sum / static_cast<double>(x.size());
 }
 
-double MsSsim(const cv::Mat& pred, const cv::Mat& gt) {
-  CheckPair(pred, gt, "MS-SSIM");
-  if (pred.rows <= 160 || pred.cols <= 160) return kNaN;
+void SsimAndMsSsim(const cv::Mat& pred, const cv::Mat& gt, double* ssim_out, double* ms_ssim_out) {
+  CheckPair(pred, gt, "SSIM");
+  *ssim_out = *ms_ssim_out = kNaN;
+  if (pred.rows < 11 || pred.cols < 11) return;
   static constexpr std::array<double, 5> kWeights = {0.0448, 0.2856, 0.3001, 0.2363, 0.1333};
+  const bool multi = pred.rows > 160 && pred.cols > 160;
   auto x = Channels01(pred), y = Channels01(gt);
-  double total = 0;
+  double total_ms = 0, total_ssim = 0;
   for (size_t c = 0; c < x.size(); ++c) {
     cv::Mat xc = x[c], yc = y[c];
     double value = 1;
-    for (int level = 0; level < 5; ++level) {
+    for (int level = 0; level < (multi ? 5 : 1); ++level) {
       if (level > 0) {
         const int py = xc.rows % 2, px = xc.cols % 2;
         xc = AvgPool2(xc, py, px);
         yc = AvgPool2(yc, py, px);
       }
       const auto [ssim, cs] = SsimCs(xc, yc);
+      if (level == 0) total_ssim += ssim;
       const double v = std::max(0.0, level < 4 ? cs : ssim);
       value *= std::pow(v, kWeights[level]);
     }
-    total += value;
+    total_ms += value;
   }
-  return total / static_cast<double>(x.size());
+  *ssim_out = total_ssim / static_cast<double>(x.size());
+  if (multi) *ms_ssim_out = total_ms / static_cast<double>(x.size());
+}
+
+double MsSsim(const cv::Mat& pred, const cv::Mat& gt) {
+  double ssim, ms_ssim;
+  SsimAndMsSsim(pred, gt, &ssim, &ms_ssim);
+  return ms_ssim;
 }
 
 double Gmsd(const cv::Mat& pred, const cv::Mat& gt) {

@@ -28,6 +28,9 @@ double Ssim(const cv::Mat& pred, const cv::Mat& gt);
 // scales, mean over channels. NaN when a side is ≤ 160 pixels.
 double MsSsim(const cv::Mat& pred, const cv::Mat& gt);
 
+// Ssim and MsSsim in one pass (the first MS-SSIM scale is the SSIM computation); same values.
+void SsimAndMsSsim(const cv::Mat& pred, const cv::Mat& gt, double* ssim, double* ms_ssim);
+
 // GMSD (Xue et al. 2014) as piq.gmsd (defaults): luminance Y = 0.299 R + 0.587 G + 0.114 B of
 // the images scaled to [0, 1], bottom/right zero padding of max(H mod 2, W mod 2), 2×2 average
 // pooling, Prewitt gradient magnitudes (kernels / 3, zero padding 1), GMS = (2 g_p g_g + c) /

@@ -66,6 +66,17 @@ TEST(Perceptual, IdentityAndMonotonicInNoise) {
     last_g = g;
   }
   EXPECT_TRUE(std::isnan(MsSsim(Pattern(100, 300), Pattern(100, 300))));  // ≤ 160 px side
+  {
+    cv::Mat noise(gt.size(), CV_8UC3), noisy;
+    cv::RNG rng(5);
+    rng.fill(noise, cv::RNG::UNIFORM, 0, 30);
+    noisy = gt + noise;
+    double s, ms;
+    SsimAndMsSsim(noisy, gt, &s, &ms);
+    EXPECT_EQ(s, Ssim(noisy, gt));  // the fused pass gives the same numbers
+    EXPECT_LT(ms, 1.0);
+    EXPECT_GT(ms, 0.0);
+  }
   // Odd sizes exercise the padding rules.
   EXPECT_NEAR(MsSsim(Pattern(201, 199), Pattern(201, 199)), 1.0, 1e-12);
   EXPECT_NEAR(Gmsd(Pattern(31, 17), Pattern(31, 17)), 0.0, 1e-12);
