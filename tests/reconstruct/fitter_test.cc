@@ -128,14 +128,12 @@ TEST(FitterTest, SyntheticFitConvergesAndRecoversTranslation) {
   SequenceFitInput in;
   in.model = &Model();
   in.frames = RenderTruth(truth, 128);
-  // Perturbed initialisation: 8 cm, 10°, and a wrong neck and leg.
+  // Perturbed initialisation: 8 cm, 10° of heading, and a wrong head.
   in.init = truth;
   for (int t = 0; t < frames; ++t) {
     in.init[t].translation += Vec3d(0.06, -0.05, 0.03);
     in.init[t].pose(0, 2) += 0.17;
     in.init[t].pose(testing::kToyHead, 1) -= 0.2;
-    if (std::getenv("RECON_LEGS")) in.init[t].pose(testing::kToyLegLF, 1) = 0;
-    if (std::getenv("RECON_LEGS")) in.init[t].pose(testing::kToyLegRH, 1) = 0;
   }
   FitConfig config = FitConfig::Default();
   config.iterations = 150;

@@ -96,8 +96,10 @@ TEST(ShapeStage, FitRecoversKnownBetas) {
 }
 
 // ARAP keeps a rigidly moved target rigid: the result is the rigid motion of the source.
+// (The built-in quadruped: one connected, non-symmetric surface; the toy's separate
+// ellipsoids could slide along their own symmetry axes at zero cost.)
 TEST(ShapeStage, ArapFollowsRigidMotionRigidly) {
-  const MatX3d src = model::Forward(Toy(), model::ModelParams::Zero(Toy())).vertices;
+  const MatX3d src = model::Forward(Quadruped(), model::ModelParams::Zero(Quadruped())).vertices;
   const Mat3d R = Eigen::AngleAxisd(0.05, Vec3d(0.3, 0.2, 1).normalized()).toRotationMatrix();
   const Vec3d t(0.01, -0.008, 0.005);
   const MatX3d dst = ((R * src.transpose()).colwise() + t).transpose();
@@ -105,7 +107,13 @@ TEST(ShapeStage, ArapFollowsRigidMotionRigidly) {
   o.iterations = 60;
   o.data_weight = 0.2;
   o.max_distance = 0.2;
-  const MatX3d out = ArapRefine(src, Toy().faces, dst, o);
+  for (int its : {0, 1, 5, 20}) {
+    ArapOptions q = o;
+    q.iterations = its;
+    const MatX3d o2 = ArapRefine(src, Quadruped().faces, dst, q);
+    std::printf("its %d err %.5f rms %.5f\n", its, (o2 - dst).rowwise().norm().maxCoeff(), std::sqrt((o2 - dst).rowwise().squaredNorm().mean()));
+  }
+  const MatX3d out = ArapRefine(src, Quadruped().faces, dst, o);
   const double err = (out - dst).rowwise().norm().maxCoeff();
   const double moved = (src - dst).rowwise().norm().maxCoeff();
   std::printf("ARAP rigid target: max vertex error %.5f m (motion up to %.4f m)\n", err, moved);
@@ -183,7 +191,8 @@ TEST(ShapeStage, BackProjectAndReferenceFrame) {
   border(cv::Rect(0, 0, 20, 20)).setTo(255);  // larger but touches the border
   cv::Mat small(30, 40, CV_8U, cv::Scalar(0));
   small(cv::Rect(15, 12, 3, 3)).setTo(255);
-  EXPECT_EQ(ChooseReferenceFrame({small, border, mask}), 2);
+  EXPECT_EQ(ChooseReferenceFrame({small, border, mask}), 1);  // mask is < 60% of border's area
+  EXPECT_EQ(ChooseReferenceFrame({small, border, mask}, 4, 0.25), 2);
   EXPECT_EQ(ChooseReferenceFrame({border}), 0);
   EXPECT_THROW(ChooseReferenceFrame({cv::Mat(30, 40, CV_8U, cv::Scalar(0))}), ValueError);
 }

@@ -1,0 +1,155 @@
+#include "reconstruct/recon_command.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/core.hpp>
+
+#include "core/errors.h"
+#include "core/image.h"
+#include "core/mesh.h"
+#include "core/npy.h"
+#include "core/raster.h"
+#include "tests/reconstruct/test_model.h"
+#include "tests/test_util.h"
+
+namespace paw4d::recon {
+namespace {
+
+// A tiny dataset in the PAW4D layout rendered from the toy model with the core rasteriser.
+void WriteToyDataset(const fs::path& root, const fs::path& model_path, int frames = 4, int size = 64) {
+  const model::ArticulatedModel m = testing::ToyQuadruped();
+  model::SaveModel(model_path, m);
+  const std::string name = "toyA1_walk_follow";
+  const fs::path seq = root / name;
+  fs::create_directories(seq / "rgb");
+  fs::create_directories(seq / "mask");
+  fs::create_directories(seq / "depth");
+  CameraSequence cams;
+  const Intrinsics k = Intrinsics::FromFocal(1.2 * size, size, size);
+  for (int t = 0; t < frames; ++t) {
+    FrameParams p;
+    p.pose = MatX3d::Zero(m.num_joints(), 3);
+    p.pose(0, 2) = 0.2;
+    p.translation = Vec3d(0.05 * t, 0, 0);
+    const model::ModelOutput body = PoseModel(m, Eigen::VectorXd(), 1.0, p);
+    const Camera cam = LookAt(Vec3d(0.05 * t + 0.3, -2.6, 1.1), Vec3d(0.05 * t, 0, 0.35), k);
+    cams.frames.push_back(cam);
+    const RasterResult r = Rasterize(cam, body.vertices, m.faces);
+    cv::Mat rgb(size, size, CV_8UC3, cv::Scalar(40, 120, 60));
+    rgb.setTo(cv::Scalar(20, 90, 200), r.Mask());
+    WritePng(seq / "rgb" / FrameFileName(t, ".png"), rgb);
+    WritePng(seq / "mask" / FrameFileName(t, ".png"), r.Mask());
+    WriteExrDepth(seq / "depth" / FrameFileName(t, ".exr"), r.depth);
+  }
+  WriteCameras(seq / "cameras.json", cams);
+  WriteJson(seq / "meta.json", Json{{"format", "paw4d.sequence"}, {"name", name}, {"species", "toy"},
+                                    {"num_frames", frames}, {"width", size}, {"height", size}, {"split", "eval"}});
+  Json manifest = MakeManifest("paw4d.dataset", "1.0.0", "test");
+  manifest["sequences"] = Json::array({Json{{"name", name}, {"species", "toy"}, {"split", "eval"}, {"num_frames", frames}}});
+  WriteJson(root / "manifest.json", manifest);
+}
+
+RunOptions Options(const paw4d::testing::TempDir& dir) {
+  RunOptions o;
+  o.all = dir / "data";
+  o.out = dir / "pred";
+  o.model = dir / "toy.npz";
+  o.iterations = 80;
+  o.fit_size = 64;
+  return o;
+}
+
+TEST(ReconCommandTest, WritesAPredictionDirectory) {
+  paw4d::testing::TempDir dir;
+  WriteToyDataset(dir / "data", dir / "toy.npz");
+  RunOptions o = Options(dir);
+  ASSERT_EQ(RunRecon(o), 0);
+  const fs::path seq = dir / "pred" / "toyA1_walk_follow";
+  const Json manifest = ReadManifest(dir / "pred" / "manifest.json", "paw4d.prediction", "1.0.0");
+  EXPECT_EQ(manifest["mesh_frame"], "world");
+  EXPECT_EQ(manifest["uses_gt_cameras"], true);
+  EXPECT_EQ(manifest["appearance"], "vertex_colors");
+  EXPECT_EQ(manifest["options"]["config"]["iterations"], 80);
+  EXPECT_EQ(manifest["options"]["inputs"]["toyA1_walk_follow"]["masks"]["source"], "dataset (ground truth)");
+  EXPECT_EQ(manifest["options"]["inputs"]["toyA1_walk_follow"]["pose_init"]["source"],
+            "rest pose placed by mask and depth");
+  for (int t = 0; t < 4; ++t) {
+    const Mesh mesh = ReadMesh(seq / "mesh" / FrameFileName(t, ".ply"));
+    EXPECT_EQ(mesh.num_vertices(), testing::ToyQuadruped().num_vertices());
+    ASSERT_EQ(mesh.colors.rows(), mesh.num_vertices());
+    // The toy animal is orange-ish (BGR 20,90,200 → RGB 200,90,20): baked colours are reddish.
+    EXPECT_GT(mesh.colors.col(0).mean(), mesh.colors.col(2).mean());
+  }
+  const NpyArray traj = ReadNpy(seq / "trajectory.npy");
+  ASSERT_EQ(traj.shape, (std::vector<int64_t>{4, 3}));
+  const NpzArchive params = ReadNpz(seq / "params.npz");
+  EXPECT_EQ(params.at("pose").shape, (std::vector<int64_t>{4, 7, 3}));
+  EXPECT_EQ(params.at("transl").shape, (std::vector<int64_t>{4, 3}));
+  const Json log = ReadJson(seq / "fit_log.json");
+  EXPECT_GT(log["final"]["mean_iou"].get<double>(), log["initial"]["mean_iou"].get<double>() + 0.1);
+  // The trajectory follows the truth's x motion (0.05 m per frame) to a few centimetres.
+  const auto tv = traj.ToDoubles();
+  EXPECT_NEAR(tv[9] - tv[0], 0.15, 0.06);
+  // A rerun with the same configuration skips the sequence.
+  const auto mtime = fs::last_write_time(seq / "fit_log.json");
+  ASSERT_EQ(RunRecon(o), 0);
+  EXPECT_EQ(fs::last_write_time(seq / "fit_log.json"), mtime);
+}
+
+TEST(ReconCommandTest, BadInputsGiveClearErrors) {
+  paw4d::testing::TempDir dir;
+  WriteToyDataset(dir / "data", dir / "toy.npz", 3, 32);
+  RunOptions o = Options(dir);
+  o.iterations = 0;
+  const fs::path seq = dir / "data" / "toyA1_walk_follow";
+  // Missing frame.
+  fs::rename(seq / "mask" / "000001.png", dir / "m1.png");
+  try {
+    RunRecon(o);
+    FAIL() << "missing mask accepted";
+  } catch (const IoError& e) {
+    EXPECT_NE(e.OneLine().find("missing mask frame 1"), std::string::npos) << e.OneLine();
+  }
+  fs::rename(dir / "m1.png", seq / "mask" / "000001.png");
+  // Empty mask.
+  const cv::Mat keep = ReadMask(seq / "mask" / "000002.png");
+  WritePng(seq / "mask" / "000002.png", cv::Mat::zeros(32, 32, CV_8UC1));
+  EXPECT_THROW(RunRecon(o), ValueError);
+  WritePng(seq / "mask" / "000002.png", keep);
+  // Cameras and frames disagree in count.
+  CameraSequence cams = ReadCameras(seq / "cameras.json");
+  cams.frames.pop_back();
+  WriteCameras(seq / "cameras.json", cams);
+  EXPECT_THROW(RunRecon(o), FormatError);
+  // ... and in size.
+  cams.frames.push_back(cams.frames.back());
+  for (auto& c : cams.frames) c.intrinsics = c.intrinsics.Resized(40, 40);
+  WriteCameras(seq / "cameras.json", cams);
+  EXPECT_THROW(RunRecon(o), FormatError);
+  // Usage errors.
+  RunOptions bad = o;
+  bad.weights = {"dcie=1"};
+  EXPECT_THROW(RunRecon(bad), UsageError);
+  bad = o;
+  bad.seq = seq;  // both --seq and --all
+  EXPECT_THROW(RunRecon(bad), UsageError);
+}
+
+TEST(ReconCommandTest, EffectiveConfigAppliesFlagsAfterTheFile) {
+  paw4d::testing::TempDir dir;
+  WriteJson(dir / "cfg.json", Json{{"iterations", 12}, {"weights", {{"dice", 3.0}, {"boundary", 0.7}}}});
+  RunOptions o;
+  o.config = dir / "cfg.json";
+  o.weights = {"boundary=0.25"};
+  o.no_depth = true;
+  const FitConfig c = EffectiveConfig(o);
+  EXPECT_EQ(c.iterations, 12);
+  EXPECT_EQ(c.Weight("dice"), 3.0);
+  EXPECT_EQ(c.Weight("boundary"), 0.25);
+  EXPECT_EQ(c.Weight("surface_depth"), 0.0);
+  EXPECT_EQ(c.Weight("root_depth"), 0.0);
+  EXPECT_GT(c.Weight("temporal_translation"), 0.0);
+}
+
+}  // namespace
+}  // namespace paw4d::recon
