@@ -1,0 +1,106 @@
+// Per-iteration cost of the ORMA fitting engine per frame at 256×256 for the built-in model,
+// split into LBS forward, rendering forward, losses, rendering backward and LBS backward.
+// docs/performance.md "## Reconstruction" lists the figures.
+#include <benchmark/benchmark.h>
+
+#include "core/camera.h"
+#include "core/raster.h"
+#include "model/model.h"
+#include "reconstruct/fitter.h"
+
+namespace {
+
+using namespace paw4d;
+using namespace paw4d::recon;
+
+const model::ArticulatedModel& Model() {
+  static const model::ArticulatedModel m = model::BuildQuadrupedModel();
+  return m;
+}
+
+// One frame: the model posed, seen by a camera 2.2 m away, observed as a slightly different pose.
+struct Frame {
+  SequenceFitInput input;
+  std::vector<FrameParams> params;
+};
+
+Frame MakeFrame(int size) {
+  Frame f;
+  const auto& m = Model();
+  FrameParams truth;
+  truth.pose = MatX3d::Zero(m.num_joints(), 3);
+  truth.pose(0, 2) = 0.4;
+  truth.translation = Vec3d::Zero();
+  const Camera cam = LookAt(Vec3d(0.8, -2.0, 0.9), Vec3d(0, 0, 0.35), Intrinsics::FromFocal(1.2 * size, size, size));
+  const model::ModelOutput body = PoseModel(m, Eigen::VectorXd(), 1.0, truth);
+  const RasterResult r = Rasterize(cam, body.vertices, m.faces);
+  FrameObservation o;
+  o.camera = cam;
+  o.mask.assign(size * size, 0.0);
+  o.depth.assign(size * size, 0.0);
+  for (int v = 0; v < size; ++v)
+    for (int u = 0; u < size; ++u)
+      if (r.face_id.at<int32_t>(v, u) >= 0) {
+        o.mask[v * size + u] = 1;
+        o.depth[v * size + u] = r.depth.at<float>(v, u);
+      }
+  PrepareObservation(&o, 1e-2, "bench");
+  f.input.model = &m;
+  f.input.frames = {o};
+  FrameParams init = truth;
+  init.translation += Vec3d(0.03, -0.02, 0.01);
+  init.pose(0, 2) += 0.05;
+  f.input.init = {init};
+  f.params = {init};
+  return f;
+}
+
+void BM_FrameIteration(benchmark::State& state) {
+  const int size = static_cast<int>(state.range(0));
+  Frame f = MakeFrame(size);
+  FitConfig config = FitConfig::Default();
+  SequenceObjective obj(f.input, config);
+  obj.set_sigma_px2(config.sigma_end_px2);
+  StageTimes t;
+  int64_t n = 0;
+  for (auto _ : state) {
+    Evaluation e = obj.Evaluate(f.params, Eigen::VectorXd::Zero(Model().num_betas()), true, &t);
+    benchmark::DoNotOptimize(e.total);
+    ++n;
+  }
+  state.counters["lbs_fwd_ms"] = 1e3 * t.lbs_forward / n;
+  state.counters["render_fwd_ms"] = 1e3 * t.render_forward / n;
+  state.counters["losses_ms"] = 1e3 * t.losses / n;
+  state.counters["render_bwd_ms"] = 1e3 * t.render_backward / n;
+  state.counters["lbs_bwd_ms"] = 1e3 * t.lbs_backward / n;
+  state.counters["band_px"] = static_cast<double>(obj.last_render(0).num_band_pixels);
+  state.counters["pairs"] = static_cast<double>(obj.last_render(0).num_pairs);
+  state.counters["vertices"] = Model().num_vertices();
+  state.counters["faces"] = Model().num_faces();
+}
+BENCHMARK(BM_FrameIteration)->Arg(256)->Arg(128)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_SoftRender(benchmark::State& state) {
+  Frame f = MakeFrame(256);
+  const auto& m = Model();
+  const FrameObservation& o = f.input.frames[0];
+  const model::ModelOutput body = PoseModel(m, Eigen::VectorXd(), 1.0, f.params[0]);
+  const Isometry3d cw = o.camera.camera_from_world();
+  const MatX3d vc = (body.vertices * cw.linear().transpose()).rowwise() + cw.translation().transpose();
+  SoftRasterOptions ro;
+  ro.sigma_px2 = static_cast<double>(state.range(0)) / 10.0;
+  ro.contour_edges = state.range(1) != 0;
+  SoftRenderer r(o.camera.intrinsics, m.faces, ro);
+  RenderBuffers b;
+  for (auto _ : state) {
+    r.Render(vc, &b);
+    benchmark::DoNotOptimize(b.silhouette.data());
+  }
+  state.counters["pairs"] = static_cast<double>(b.num_pairs);
+}
+// σ (tenths of px²) × {classic SoftRas edges, contour edges}.
+BENCHMARK(BM_SoftRender)->Args({4, 1})->Args({30, 1})->Args({4, 0})->Args({30, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();
