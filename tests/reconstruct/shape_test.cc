@@ -6,6 +6,8 @@
 #include <cmath>
 #include <random>
 
+#include <Eigen/Geometry>
+
 #include "core/errors.h"
 #include "model/model.h"
 #include "tests/reconstruct/test_model.h"
@@ -95,29 +97,43 @@ TEST(ShapeStage, FitRecoversKnownBetas) {
   EXPECT_LT((r.params.betas - truth.betas).norm(), 0.15 * truth.betas.norm());
 }
 
-// ARAP keeps a rigidly moved target rigid: the result is the rigid motion of the source.
-// (The built-in quadruped: one connected, non-symmetric surface; the toy's separate
-// ellipsoids could slide along their own symmetry axes at zero cost.)
+// ARAP keeps a rigidly moved target rigid. (The built-in quadruped: one connected,
+// non-symmetric surface; the toy's separate ellipsoids could spin about their own symmetry axes
+// at zero cost.)
+// (a) A motion below the vertex spacing: closest points are the true correspondences and the
+//     refined mesh equals the rigid motion of the source.
+// (b) A larger motion (≈5 vertex spacings): the result stays rigid (a rigid motion of the
+//     source up to a small residual) and converges onto the target.
 TEST(ShapeStage, ArapFollowsRigidMotionRigidly) {
   const MatX3d src = model::Forward(Quadruped(), model::ModelParams::Zero(Quadruped())).vertices;
-  const Mat3d R = Eigen::AngleAxisd(0.05, Vec3d(0.3, 0.2, 1).normalized()).toRotationMatrix();
-  const Vec3d t(0.01, -0.008, 0.005);
-  const MatX3d dst = ((R * src.transpose()).colwise() + t).transpose();
+  auto moved = [&](double angle, const Vec3d& t) {
+    const Mat3d R = Eigen::AngleAxisd(angle, Vec3d(0.3, 0.2, 1).normalized()).toRotationMatrix();
+    return MatX3d(((R * src.transpose()).colwise() + t).transpose());
+  };
   ArapOptions o;
   o.iterations = 60;
-  o.data_weight = 0.2;
+  o.data_weight = 0.05;  // too strong a data term (e.g. 0.2) snaps dense regions to wrong points
   o.max_distance = 0.2;
-  for (int its : {0, 1, 5, 20}) {
-    ArapOptions q = o;
-    q.iterations = its;
-    const MatX3d o2 = ArapRefine(src, Quadruped().faces, dst, q);
-    std::printf("its %d err %.5f rms %.5f\n", its, (o2 - dst).rowwise().norm().maxCoeff(), std::sqrt((o2 - dst).rowwise().squaredNorm().mean()));
+  {
+    const MatX3d dst = moved(0.004, Vec3d(0.002, -0.001, 0.001));
+    const MatX3d out = ArapRefine(src, Quadruped().faces, dst, o);
+    const double err = (out - dst).rowwise().norm().maxCoeff(), motion = (src - dst).rowwise().norm().maxCoeff();
+    std::printf("ARAP small rigid motion: max vertex error %.6f m (motion up to %.5f m)\n", err, motion);
+    EXPECT_LT(err, 0.01 * motion);
   }
-  const MatX3d out = ArapRefine(src, Quadruped().faces, dst, o);
-  const double err = (out - dst).rowwise().norm().maxCoeff();
-  const double moved = (src - dst).rowwise().norm().maxCoeff();
-  std::printf("ARAP rigid target: max vertex error %.5f m (motion up to %.4f m)\n", err, moved);
-  EXPECT_LT(err, 0.1 * moved);
+  {
+    const MatX3d dst = moved(0.05, Vec3d(0.01, -0.008, 0.005));
+    const MatX3d out = ArapRefine(src, Quadruped().faces, dst, o);
+    // Best rigid motion of the source onto the result (Umeyama, no scale).
+    const Eigen::Matrix4d T = Eigen::umeyama(src.transpose(), out.transpose(), false);
+    const MatX3d rigid = ((T.topLeftCorner<3, 3>() * src.transpose()).colwise() + T.topRightCorner<3, 1>()).transpose();
+    const double nonrigid = (out - rigid).rowwise().norm().maxCoeff();
+    const double before = TrimmedChamfer(src, dst, 1.0), after = TrimmedChamfer(out, dst, 1.0);
+    std::printf("ARAP larger rigid motion: non-rigid residual %.5f m, chamfer %.5f -> %.5f m\n", nonrigid, before, after);
+    EXPECT_LT(nonrigid, 0.001);
+    EXPECT_LT(after, 0.1 * before);
+    EXPECT_LT((out - dst).rowwise().norm().maxCoeff(), 0.01 * (src - dst).rowwise().norm().maxCoeff());
+  }
 }
 
 // Offsets in the rest frame reproduce the refined posed vertices exactly.
