@@ -254,6 +254,23 @@ TEST_F(FakeRender, ValidatorCatchesBadFrames) {
   EXPECT_EQ(q.bad_frames.size(), 2u);
 }
 
+TEST_F(FakeRender, TransformsJsonMatchesCameras) {
+  options_.transforms_json = true;
+  Render(dir_ / "ds", 1);
+  fs::path seq = dir_ / "ds" / "doggieT1_walk_follow";
+  Json t = ReadJson(seq / "transforms.json");
+  CameraSequence cams = ReadCameras(seq / "cameras.json");
+  ASSERT_EQ(t["frames"].size(), cams.frames.size());
+  EXPECT_DOUBLE_EQ(t["cx"].get<double>(), cams.frames[0].intrinsics.cx + 0.5);
+  for (size_t f = 0; f < cams.frames.size(); ++f) {
+    Mat4d gl = WorldFromOpenGlCameraFromOpenCv(cams.frames[f].world_from_camera);
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) EXPECT_NEAR(t["frames"][f]["transform_matrix"][r][c].get<double>(), gl(r, c), 1e-12);
+  }
+  // Listed in meta.json like every other file.
+  EXPECT_TRUE(ReadJson(seq / "meta.json")["files"].contains("transforms.json"));
+}
+
 TEST(Validate, MissingManifestIsAClearError) {
   TempDir dir;
   ValidateOptions vo;
