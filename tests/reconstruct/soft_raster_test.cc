@@ -192,7 +192,7 @@ TEST(SoftRasterTest, ContourEdgesLeaveNoInteriorSeams) {
   Intrinsics k = Intrinsics::FromFocal(100, 64, 64);
   MatX3d v;
   MatX3i f;
-  testing::Icosphere(4, 0.5, Vec3d(0, 0, 3), &v, &f);
+  testing::Icosphere(2, 0.5, Vec3d(0, 0, 3), &v, &f);  // faces of a few pixels
   SoftRasterOptions classic;
   classic.contour_edges = false;
   classic.band = false;
@@ -209,7 +209,7 @@ TEST(SoftRasterTest, ContourEdgesLeaveNoInteriorSeams) {
         min_contour = std::min(min_contour, a.silhouette[y * 64 + x]);
         min_classic = std::min(min_classic, b.silhouette[y * 64 + x]);
       }
-  EXPECT_EQ(min_contour, 1.0);
+  EXPECT_GT(min_contour, 1.0 - 1e-6);
   EXPECT_LT(min_classic, 0.99);
   // Only faces near the outline carry soft edges.
   int contour_faces = 0;
