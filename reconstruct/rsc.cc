@@ -1,0 +1,126 @@
+// Robust semantic correspondences (see rsc.h).
+#include "reconstruct/rsc.h"
+
+#include <cmath>
+
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+
+#include "core/errors.h"
+
+namespace paw4d::recon {
+
+DescriptorImage ComputeDenseDescriptor(const cv::Mat& bgr) {
+  if (bgr.empty() || bgr.type() != CV_8UC3)
+    throw ValueError("RSC descriptor", fmt::format("expected a non-empty 8-bit 3-channel image (got type {})", bgr.type()),
+                     "read RGB frames with ReadImage");
+  cv::Mat lab, grey;
+  cv::Mat f;
+  bgr.convertTo(f, CV_32FC3, 1.0 / 255);
+  cv::cvtColor(f, lab, cv::COLOR_BGR2Lab);
+  cv::cvtColor(f, grey, cv::COLOR_BGR2GRAY);
+  std::vector<cv::Mat> chans;
+  for (double sigma : {1.0, 2.0, 4.0}) {
+    cv::Mat lb, gb, gx, gy;
+    cv::GaussianBlur(lab, lb, cv::Size(), sigma);
+    std::vector<cv::Mat> lc;
+    cv::split(lb, lc);
+    for (auto& c : lc) chans.push_back(c);
+    cv::GaussianBlur(grey, gb, cv::Size(), sigma);
+    cv::Sobel(gb, gx, CV_32F, 1, 0);
+    cv::Sobel(gb, gy, CV_32F, 0, 1);
+    for (int b = 0; b < 4; ++b) {
+      cv::Mat h(grey.size(), CV_32F, cv::Scalar(0));
+      for (int y = 0; y < grey.rows; ++y)
+        for (int x = 0; x < grey.cols; ++x) {
+          const float dx = gx.at<float>(y, x), dy = gy.at<float>(y, x);
+          double a = std::atan2(dy, dx);  // unsigned orientation in [0, π)
+          if (a < 0) a += M_PI;
+          const double pos = a / M_PI * 4;
+          const int bin = static_cast<int>(pos) % 4;
+          if (bin == b) h.at<float>(y, x) = std::sqrt(dx * dx + dy * dy);
+        }
+      cv::GaussianBlur(h, h, cv::Size(), sigma);
+      chans.push_back(h);
+    }
+  }
+  DescriptorImage d;
+  d.width = bgr.cols, d.height = bgr.rows, d.channels = static_cast<int>(chans.size());
+  d.data.assign(static_cast<size_t>(d.width) * d.height * d.channels, 0.f);
+  for (int c = 0; c < d.channels; ++c) {
+    cv::Scalar mean, std;
+    cv::meanStdDev(chans[c], mean, std);
+    const double s = std[0] > 1e-8 ? std[0] : 1.0;
+    for (int y = 0; y < d.height; ++y)
+      for (int x = 0; x < d.width; ++x)
+        d.data[(static_cast<size_t>(y) * d.width + x) * d.channels + c] = static_cast<float>((chans[c].at<float>(y, x) - mean[0]) / s);
+  }
+  for (size_t p = 0; p < static_cast<size_t>(d.width) * d.height; ++p) {
+    float* v = d.data.data() + p * d.channels;
+    double n = 0;
+    for (int c = 0; c < d.channels; ++c) n += v[c] * v[c];
+    n = std::sqrt(n);
+    if (n > 1e-12)
+      for (int c = 0; c < d.channels; ++c) v[c] = static_cast<float>(v[c] / n);
+  }
+  return d;
+}
+
+MatXd SampleDescriptor(const DescriptorImage& desc, const MatXd& uv) {
+  MatXd out = MatXd::Zero(uv.rows(), desc.channels);
+  for (int i = 0; i < uv.rows(); ++i) {
+    if (!std::isfinite(uv(i, 0)) || !std::isfinite(uv(i, 1))) continue;
+    const long x = std::lround(uv(i, 0)), y = std::lround(uv(i, 1));
+    if (x < 0 || y < 0 || x >= desc.width || y >= desc.height) continue;
+    const float* v = desc.At(static_cast<int>(x), static_cast<int>(y));
+    for (int c = 0; c < desc.channels; ++c) out(i, c) = v[c];
+  }
+  return out;
+}
+
+std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const cv::Mat& mask, const MatXd& uv, const MatXd& features,
+                                  const std::vector<bool>& visible, const RscOptions& o) {
+  if (mask.empty() || mask.type() != CV_8U || mask.cols != desc.width || mask.rows != desc.height)
+    throw ValueError("RSC matching", "the mask must be 8-bit and the size of the descriptor image", "resize the mask");
+  if (features.rows() != uv.rows() || features.cols() != desc.channels || static_cast<Eigen::Index>(visible.size()) != uv.rows())
+    throw ValueError("RSC matching", fmt::format("uv ({}), features ({}x{}) and visible ({}) disagree", uv.rows(), features.rows(),
+                                                 features.cols(), visible.size()),
+                     "bake features with SampleDescriptor on the same vertices");
+  std::vector<RscMatch> out;
+  for (int i = 0; i < uv.rows(); ++i) {
+    if (!visible[i] || !std::isfinite(uv(i, 0)) || !std::isfinite(uv(i, 1))) continue;
+    const double fn = features.row(i).norm();
+    if (fn < 1e-12) continue;
+    const long cx = std::lround(uv(i, 0)), cy = std::lround(uv(i, 1));
+    double best = -2;
+    int bx = -1, by = -1;
+    for (long y = std::max(0L, cy - o.radius); y <= std::min<long>(desc.height - 1, cy + o.radius); ++y)
+      for (long x = std::max(0L, cx - o.radius); x <= std::min<long>(desc.width - 1, cx + o.radius); ++x) {
+        if (mask.at<uint8_t>(y, x) <= 127) continue;
+        const float* v = desc.At(static_cast<int>(x), static_cast<int>(y));
+        double dot = 0, vn = 0;
+        for (int c = 0; c < desc.channels; ++c) dot += features(i, c) * v[c], vn += double(v[c]) * v[c];
+        if (vn < 1e-24) continue;
+        const double s = dot / (fn * std::sqrt(vn));
+        if (s > best) best = s, bx = static_cast<int>(x), by = static_cast<int>(y);
+      }
+    if (bx >= 0 && best > o.eta) out.push_back({i, Vec2d(bx, by), best, std::exp(best / o.tau)});
+  }
+  return out;
+}
+
+double RscLoss(const MatXd& uv, const std::vector<RscMatch>& matches, MatXd* grad) {
+  if (grad) *grad = MatXd::Zero(uv.rows(), 2);
+  double wsum = 0, loss = 0;
+  for (const auto& m : matches) wsum += m.weight;
+  if (wsum <= 0) return 0;
+  for (const auto& m : matches) {
+    PAW4D_CHECK(m.vertex >= 0 && m.vertex < uv.rows(), "match vertex {} outside [0, {})", m.vertex, uv.rows());
+    const Eigen::Vector2d d = uv.row(m.vertex).transpose() - m.target;
+    loss += m.weight * d.squaredNorm() / wsum;
+    if (grad) grad->row(m.vertex) += (2 * m.weight / wsum) * d.transpose();
+  }
+  return loss;
+}
+
+}  // namespace paw4d::recon

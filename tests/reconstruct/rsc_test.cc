@@ -1,0 +1,84 @@
+// Robust semantic correspondences: gradient vs finite differences, shift recovery, bad input.
+#include "reconstruct/rsc.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/errors.h"
+
+namespace paw4d::recon {
+namespace {
+
+cv::Mat Texture(int w, int h, int seed) {
+  cv::Mat noise(h, w, CV_8UC3);
+  cv::RNG rng(seed);
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
+  cv::GaussianBlur(noise, noise, cv::Size(), 2.0);
+  cv::normalize(noise, noise, 0, 255, cv::NORM_MINMAX);
+  return noise;
+}
+
+TEST(Rsc, LossGradientMatchesFiniteDifferences) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0, 50);
+  MatXd uv(30, 2);
+  for (int i = 0; i < uv.rows(); ++i) uv(i, 0) = u(rng), uv(i, 1) = u(rng);
+  std::vector<RscMatch> matches;
+  for (int i = 0; i < uv.rows(); i += 2) matches.push_back({i, Vec2d(u(rng), u(rng)), 0.8 + 0.005 * i, std::exp((0.8 + 0.005 * i) / 0.1)});
+  MatXd grad;
+  RscLoss(uv, matches, &grad);
+  const double h = 1e-5;
+  double max_err = 0;
+  for (int i = 0; i < uv.rows(); ++i)
+    for (int c = 0; c < 2; ++c) {
+      MatXd p = uv, m = uv;
+      p(i, c) += h, m(i, c) -= h;
+      const double fd = (RscLoss(p, matches) - RscLoss(m, matches)) / (2 * h);
+      max_err = std::max(max_err, std::abs(fd - grad(i, c)));
+    }
+  EXPECT_LT(max_err, 1e-6);
+  EXPECT_GT(grad.cwiseAbs().maxCoeff(), 1e-3);  // not trivially zero
+  EXPECT_EQ(RscLoss(uv, {}), 0.0);
+}
+
+// Features baked from one image are found again in a shifted copy at the shifted positions.
+TEST(Rsc, MatchingRecoversAShift) {
+  const cv::Mat a = Texture(96, 80, 3);
+  cv::Mat b(a.size(), a.type(), cv::Scalar(0, 0, 0));
+  const int sx = 3, sy = 2;
+  a(cv::Rect(0, 0, a.cols - sx, a.rows - sy)).copyTo(b(cv::Rect(sx, sy, a.cols - sx, a.rows - sy)));
+  const DescriptorImage da = ComputeDenseDescriptor(a), db = ComputeDenseDescriptor(b);
+  EXPECT_EQ(da.channels, 21);
+  MatXd uv(0, 2);
+  std::vector<Vec2d> pts;
+  for (int y = 20; y < 60; y += 4)
+    for (int x = 20; x < 76; x += 4) pts.emplace_back(x, y);
+  uv.resize(pts.size(), 2);
+  for (size_t i = 0; i < pts.size(); ++i) uv.row(i) = pts[i].transpose();
+  const MatXd feats = SampleDescriptor(da, uv);
+  cv::Mat mask(a.size(), CV_8U, cv::Scalar(255));
+  RscOptions o;
+  o.eta = 0.5;
+  const auto matches = FindMatches(db, mask, uv, feats, std::vector<bool>(uv.rows(), true), o);
+  int correct = 0;
+  for (const auto& m : matches) correct += (m.target - (uv.row(m.vertex).transpose() + Vec2d(sx, sy))).norm() < 1.01;
+  std::printf("RSC shift recovery: %d of %zu matched, %d correct (%zu queries)\n", static_cast<int>(matches.size()), pts.size(),
+              correct, pts.size());
+  EXPECT_GE(correct, 0.85 * pts.size());  // 127 / 140 here
+  // A mask without foreground gives no matches.
+  EXPECT_TRUE(FindMatches(db, cv::Mat(a.size(), CV_8U, cv::Scalar(0)), uv, feats, std::vector<bool>(uv.rows(), true), o).empty());
+}
+
+TEST(Rsc, BadInputIsValueError) {
+  EXPECT_THROW(ComputeDenseDescriptor(cv::Mat()), ValueError);
+  EXPECT_THROW(ComputeDenseDescriptor(cv::Mat(10, 10, CV_8U)), ValueError);
+  const DescriptorImage d = ComputeDenseDescriptor(Texture(20, 20, 1));
+  EXPECT_THROW(FindMatches(d, cv::Mat(10, 10, CV_8U), MatXd::Zero(1, 2), MatXd::Zero(1, d.channels), {true}), ValueError);
+  EXPECT_THROW(FindMatches(d, cv::Mat(20, 20, CV_8U), MatXd::Zero(2, 2), MatXd::Zero(1, d.channels), {true}), ValueError);
+}
+
+}  // namespace
+}  // namespace paw4d::recon
