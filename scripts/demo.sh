@@ -13,7 +13,9 @@ mkdir -p "$out"
 step() { printf '\n== %s ==\n' "$*" >&2; }
 
 step "1/4 generate the demo dataset (paw4d-gen demo)"
-"$bin/paw4d-gen" demo --out "$out/dataset"
+# Writes $out/gen/{animals,plan.json,dataset,stats...}; the dataset itself is $out/gen/dataset.
+"$bin/paw4d-gen" demo --out "$out/gen"
+dataset="$out/gen/dataset"
 
 step "2/4 reconstruct with ORMA and ablations (paw4d-recon)"
 declare -A variants=(
@@ -24,17 +26,17 @@ declare -A variants=(
 )
 for name in orma orma-no-depth orma-no-temporal init-only; do
   # shellcheck disable=SC2086
-  "$bin/paw4d-recon" run --all "$out/dataset" --out "$out/predictions/$name" --method-name "$name" ${variants[$name]}
+  "$bin/paw4d-recon" run --all "$dataset" --out "$out/predictions/$name" --method-name "$name" ${variants[$name]}
 done
 
 step "3/4 evaluate (paw4d-eval)"
 mkdir -p "$out/results"
 for name in orma orma-no-depth orma-no-temporal init-only; do
-  "$bin/paw4d-eval" --pred "$out/predictions/$name" --gt "$out/dataset" --split all \
+  "$bin/paw4d-eval" --pred "$out/predictions/$name" --gt "$dataset" --split all \
     --out "$out/results/$name.json"
 done
 
 step "4/4 leaderboard (paw4d-board)"
 "$bin/paw4d-board" "$out"/results/*.json --out "$out/leaderboard"
 
-printf '\nDemo finished. Dataset: %s/dataset  Leaderboard: %s/leaderboard/leaderboard.md (and .html)\n' "$out" "$out" >&2
+printf '\nDemo finished. Dataset: %s/gen/dataset  Leaderboard: %s/leaderboard/leaderboard.md (and .html)\n' "$out" "$out" >&2
