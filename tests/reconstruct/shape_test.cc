@@ -46,7 +46,7 @@ TEST(ShapeStage, MultiStartIcpRecoversRandomSimilarities) {
     // A different sample of the surface: a strided half of the points.
     MatX3d dst_sub(dst.rows() / 2, 3);
     for (int i = 0; i < dst_sub.rows(); ++i) dst_sub.row(i) = dst.row(2 * i + 1);
-    const RigidAlignment a = AlignMultiStart(src, dst_sub, true, 600, 1.0);
+    const RigidAlignment a = AlignMultiStart(src, dst_sub, true, 400, 1.0);
     const double rot_err = Eigen::AngleAxisd(a.rotation.transpose() * R).angle();
     const bool good = rot_err < 0.05 && std::abs(a.scale / s - 1) < 0.02 && (a.translation - t).norm() < 0.03 * s;
     ok += good;
