@@ -1,4 +1,5 @@
 #include "reconstruct/recon_command.h"
+#include "reconstruct/shape_stage.h"
 
 #include <algorithm>
 #include <cmath>
@@ -487,6 +488,10 @@ int RunRecon(const RunOptions& o) {
       betas = model.Preset(o.preset);
       shape_source = "preset " + o.preset;
     }
+    if (!o.shape.empty()) {  // shape stage result (reconstruct/shape_stage.h); offsets not used by the fitter yet
+      betas = ReadShapeFile(o.shape, model).betas;
+      shape_source = "shape stage " + o.shape.string();
+    }
     in.sources["shape"] = {{"source", shape_source}, {"fit_shape", config.fit_shape}};
     SequenceFitInput fit;
     fit.model = &model;
@@ -610,6 +615,7 @@ void AddRunCommand(CLI::App& app) {
   run->add_flag("--no-temporal", opts->no_temporal, "switch off the three temporal terms (ablation)");
   run->add_flag("--fit-shape", opts->fit_shape, "also fit shape coefficients shared by all frames");
   run->add_flag("--force", opts->force, "redo sequences already reconstructed with the same configuration");
+  run->add_option("--shape", opts->shape, "shape.npz (or its folder) from `paw4d-recon shape`: its betas replace --preset (per-vertex offsets are not used by the fitter yet)");
   run->add_option("--init-yaws", opts->init_yaws, "heading candidates of the mask/depth initialisation (>= 1)")->default_val(8);
   run->callback([opts]() {
     const int failed = RunRecon(*opts);

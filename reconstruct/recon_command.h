@@ -30,6 +30,7 @@ struct RunOptions {
   std::vector<std::string> weights;   // "term=value"
   std::vector<std::string> disable;   // term names
   int init_yaws = 8;       // yaw candidates of the mask/depth placement
+  fs::path shape;          // shape.npz of `paw4d-recon shape` (its betas fix the shape), optional
 };
 
 // Registers the `run` subcommand on `app`.

@@ -436,4 +436,29 @@ void WriteShapeResult(const fs::path& dir, const ShapeResult& r) {
   WriteJson(dir / "shape_report.json", rep);
 }
 
+ShapeFile ReadShapeFile(const fs::path& path, const model::ArticulatedModel& model) {
+  const fs::path file = fs::is_directory(path) ? path / "shape.npz" : path;
+  const NpzArchive a = ReadNpz(file);
+  auto get = [&](const char* key) -> const NpyArray& {
+    auto it = a.find(key);
+    if (it == a.end())
+      throw FormatError(file.string(), fmt::format("missing array '{}'", key), "write it with `paw4d-recon shape`");
+    return it->second;
+  };
+  ShapeFile out;
+  const std::vector<double> b = get("betas").ToDoubles();
+  if (static_cast<int>(b.size()) != model.num_betas())
+    throw FormatError(file.string(), fmt::format("betas has {} values but the model has {} shape directions", b.size(), model.num_betas()),
+                      "use the model the shape was fitted with (--model)");
+  out.betas = Eigen::Map<const Eigen::VectorXd>(b.data(), b.size());
+  const MatXd off = get("offsets").ToMatrix(file.string());
+  if (off.rows() != model.num_vertices() || off.cols() != 3)
+    throw FormatError(file.string(), fmt::format("offsets is {}x{} but the model has {} vertices", off.rows(), off.cols(), model.num_vertices()),
+                      "use the model the shape was fitted with (--model)");
+  out.offsets = off;
+  if (!out.betas.allFinite() || !out.offsets.allFinite())
+    throw FormatError(file.string(), "non-finite betas or offsets", "re-run `paw4d-recon shape`");
+  return out;
+}
+
 }  // namespace paw4d::recon

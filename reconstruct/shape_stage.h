@@ -137,4 +137,12 @@ ShapeResult RunShapeStage(const model::ArticulatedModel& model, const model::Mod
 // and DIR/shape_report.json.
 void WriteShapeResult(const fs::path& dir, const ShapeResult& result);
 
+// Reads DIR/shape.npz (or a path to the npz itself) written by WriteShapeResult; checks the
+// betas against the model's B and the offsets against its V (FormatError naming the file).
+struct ShapeFile {
+  Eigen::VectorXd betas;  // B
+  MatX3d offsets;         // V×3 rest-frame offsets (model units)
+};
+ShapeFile ReadShapeFile(const fs::path& path, const model::ArticulatedModel& model);
+
 }  // namespace paw4d::recon

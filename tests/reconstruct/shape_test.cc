@@ -173,6 +173,10 @@ TEST(ShapeStage, StageImprovesChamferOnFlippedTarget) {
   WriteShapeResult(dir.path(), r);
   EXPECT_TRUE(fs::exists(dir.path() / "shape.npz"));
   EXPECT_TRUE(fs::exists(dir.path() / "shape_report.json"));
+  const ShapeFile back = ReadShapeFile(dir.path(), Toy());
+  EXPECT_LT((back.betas - r.betas).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((back.offsets - r.offsets).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_THROW(ReadShapeFile(dir.path(), Quadruped()), FormatError);  // wrong model
 }
 
 TEST(ShapeStage, BadReferenceGeometryIsValueError) {
