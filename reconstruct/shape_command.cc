@@ -75,6 +75,10 @@ ShapeResult RunShapeCommand(const ShapeCommandOptions& o) {
   r.report["initial_shape"] = shape_source;
   r.report["sequence"] = o.seq.filename().string();
   WriteShapeResult(o.out, r);
+  Mesh refined;  // the refined mesh in the reference geometry's frame (world for depth)
+  refined.vertices = r.refined_vertices;
+  refined.faces = model.faces;
+  WritePly(o.out / "refined.ply", refined);
   LogInfo("wrote {} and {}", (o.out / "shape.npz").string(), (o.out / "shape_report.json").string());
   return r;
 }

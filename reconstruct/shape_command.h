@@ -1,6 +1,7 @@
 #pragma once
 // `paw4d-recon shape`: the instance-specific shape stage of one sequence (docs/reconstruction.md,
-// "Shape stage"): writes OUT/shape.npz and OUT/shape_report.json.
+// "Shape stage"): writes OUT/shape.npz, OUT/shape_report.json and OUT/refined.ply (the refined
+// mesh in the reference geometry's frame: world for depth).
 #include <string>
 
 #include <CLI/CLI.hpp>
