@@ -208,6 +208,7 @@ Json FitConfig::ToJson() const {
   j["edge_eps"] = edge_eps;
   j["boundary_beta"] = boundary_beta;
   j["depth_beta"] = depth_beta;
+  j["temporal_ramp_iterations"] = temporal_ramp_iterations;
   j["fit_shape"] = fit_shape;
   j["cull_backfaces"] = cull_backfaces;
   j["log_every"] = log_every;
@@ -252,6 +253,7 @@ void FitConfig::MergeJson(const Json& j, const std::string& file) {
       else if (key == "boundary_beta") boundary_beta = it->get<double>();
       else if (key == "depth_beta") depth_beta = it->get<double>();
       else if (key == "fit_shape") fit_shape = it->get<bool>();
+      else if (key == "temporal_ramp_iterations") temporal_ramp_iterations = it->get<int>();
       else if (key == "cull_backfaces") cull_backfaces = it->get<bool>();
       else if (key == "log_every") log_every = it->get<int>();
       else
@@ -424,10 +426,10 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
     for (size_t k = 0; k < nft; ++k) ev.terms[k] += frame_values[t][k] * inv_t;
   SequenceContext sctx{&bodies, &params, &config_};
   for (size_t k = 0; k < nst; ++k)
-    ev.terms[nft + k] = terms_.sequence_terms[k].first->Evaluate(sctx, terms_.sequence_terms[k].second,
+    ev.terms[nft + k] = terms_.sequence_terms[k].first->Evaluate(sctx, sequence_factor_ * terms_.sequence_terms[k].second,
                                                                  with_gradient ? &grads : nullptr);
   for (size_t k = 0; k < nft; ++k) ev.total += terms_.frame_terms[k].second * ev.terms[k];
-  for (size_t k = 0; k < nst; ++k) ev.total += terms_.sequence_terms[k].second * ev.terms[nft + k];
+  for (size_t k = 0; k < nst; ++k) ev.total += sequence_factor_ * terms_.sequence_terms[k].second * ev.terms[nft + k];
   const bool shape_term = config_.fit_shape && config_.Weight("shape_prior") > 0;
   Eigen::VectorXd betas_init = input_.betas;
   if (betas_init.size() < betas.size()) betas_init.conservativeResizeLike(Eigen::VectorXd::Zero(betas.size()));
@@ -524,7 +526,12 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
     return true;
   };
 
-  const int settle = std::max(config.sigma_iterations, config.rigid_iterations);
+  auto temporal_factor = [&](int it) {
+    if (config.temporal_ramp_iterations <= 0) return 1.0;
+    return std::clamp(static_cast<double>(it - config.rigid_iterations) / config.temporal_ramp_iterations, 0.0, 1.0);
+  };
+  const int settle = std::max({config.sigma_iterations, config.rigid_iterations,
+                               config.rigid_iterations + std::max(0, config.temporal_ramp_iterations)});
   double best = std::numeric_limits<double>::infinity();
   int best_it = -1;
   std::vector<FrameParams> best_params;
@@ -536,6 +543,7 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
     const auto it_start = Clock::now();
     const double sigma = sigma_at(it);
     objective.set_sigma_px2(sigma);
+    objective.set_sequence_weight_factor(temporal_factor(it));
     if (!finite_params(result.params)) {
       result.diverged = true;
       result.stop_reason = fmt::format("diverged: non-finite parameters at iteration {}", it);
@@ -618,6 +626,7 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
     betas = best_betas;
     // Re-evaluate the kept parameters so that `final` describes what is returned.
     objective.set_sigma_px2(config.sigma_end_px2);
+    objective.set_sequence_weight_factor(1.0);
     const Evaluation e = objective.Evaluate(result.params, betas, false);
     result.final.total = e.total;
     result.final.terms = e.terms;

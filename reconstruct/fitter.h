@@ -63,6 +63,7 @@ struct FitConfig {
   double edge_eps = 1e-2;                 // Sobel magnitude smoothing
   double boundary_beta = 0.1;             // Smooth-L1 β of the boundary terms
   double depth_beta = 0.02;               // Smooth-L1 β of the depth terms (relative depth)
+  int temporal_ramp_iterations = 100;     // temporal weights: 0 in the rigid stage, then a linear ramp to 1
   bool fit_shape = false;                 // also fit shared betas during the rigid stage and after
   bool cull_backfaces = true;
   int log_every = 10;                     // log row every N epochs (0 = none)
@@ -176,6 +177,8 @@ class SequenceObjective {
   SequenceObjective(const SequenceFitInput& input, const FitConfig& config);
   ~SequenceObjective();
   void set_sigma_px2(double sigma);
+  // Multiplies the weights of the sequence (temporal) terms, for the schedule's ramp.
+  void set_sequence_weight_factor(double factor) { sequence_factor_ = factor; }
   Evaluation Evaluate(const std::vector<FrameParams>& params, const Eigen::VectorXd& betas, bool with_gradient,
                       StageTimes* times = nullptr);
   const std::vector<std::string>& term_names() const { return term_names_; }
@@ -188,6 +191,7 @@ class SequenceObjective {
   std::vector<std::string> term_names_;
   std::vector<std::unique_ptr<SoftRenderer>> renderers_;
   std::vector<RenderBuffers> renders_;
+  double sequence_factor_ = 1.0;
 };
 
 // Runs the schedule. `log_row` (optional) receives each logged row as formatted text.
