@@ -527,6 +527,9 @@ struct SequenceResult {
   std::vector<FrameResult> frames;
   std::vector<double> values;  // kNumMetrics
   std::vector<int> counts;     // frames entering each frame-level value
+  // World trajectory used for the trajectory metrics (GT, and prediction after the trajectory
+  // alignment), for plots in paw4d-board; empty when no trajectory was formed.
+  MatX3d trajectory_gt, trajectory_pred_aligned;
 };
 
 void Aggregate(SequenceResult* s, AlignMode traj_mode) {
@@ -555,6 +558,8 @@ void Aggregate(SequenceResult* s, AlignMode traj_mode) {
       for (int k = 0; k < 6; ++k) s->values[MetricIndex(names[k])] = stats[k], s->counts[MetricIndex(names[k])] = static_cast<int>(pts.size());
       // Jitter of the aligned prediction over runs of consecutive frames.
       const MatX3d aligned = tr.alignment.Apply(pred);
+      s->trajectory_gt = gt;
+      s->trajectory_pred_aligned = aligned;
       double sum = 0;
       int n = 0;
       for (size_t i = 0; i + 3 < pts.size(); ++i) {
@@ -754,6 +759,15 @@ Json Evaluate(const EvalOptions& o, std::string* csv) {
     for (int m = 0; m < kNumMetrics; ++m) mv[Metrics()[m].name] = r.values.empty() ? Json(nullptr) : Number(r.values[m]);
     s["metrics"] = mv;
     s["notes"] = std::vector<std::string>(notes.begin(), notes.end());
+    if (r.trajectory_gt.rows() > 0) {
+      // Positions in metres, world frame; "pred" is after the trajectory alignment (options).
+      auto rows = [](const MatX3d& m) {
+        Json a = Json::array();
+        for (Eigen::Index i = 0; i < m.rows(); ++i) a.push_back({Number(m(i, 0)), Number(m(i, 1)), Number(m(i, 2))});
+        return a;
+      };
+      s["trajectory"] = {{"gt", rows(r.trajectory_gt)}, {"pred", rows(r.trajectory_pred_aligned)}};
+    }
     sequences.push_back(s);
     frames_expected += c.seq.num_frames;
     frames_scored += static_cast<int>(r.frames.size());

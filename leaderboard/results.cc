@@ -30,7 +30,13 @@ SequenceResult ParseSequence(const Json& j, const std::string& file) {
   s.species = j.value("species", std::string("unknown"));
   s.camera_mode = j.value("camera_mode", std::string("unknown"));
   s.num_frames = j.value("num_frames", 0);
-  s.coverage = j.value("coverage", 1.0);
+  // paw4d-eval writes {"fraction": f, ...}; a bare number is accepted too.
+  if (j.contains("coverage")) {
+    const Json& c = j["coverage"];
+    if (c.is_number()) s.coverage = c.get<double>();
+    else if (c.is_object() && c.contains("fraction") && c["fraction"].is_number()) s.coverage = c["fraction"].get<double>();
+    else throw FormatError(file, fmt::format("sequence '{}': 'coverage' must be a number or an object with 'fraction'", s.name));
+  }
   const Json& metrics = j.contains("metrics") ? j["metrics"] : Json::object();
   if (!metrics.is_object()) throw FormatError(file, fmt::format("sequence '{}': 'metrics' must be an object", s.name));
   for (auto it = metrics.begin(); it != metrics.end(); ++it) {
