@@ -13,9 +13,16 @@
 namespace paw4d::board {
 namespace {
 
-std::vector<MetricInfo> SelectMetrics(const std::vector<MethodResult>& results, const std::vector<std::string>& names) {
+std::vector<MetricInfo> SelectMetrics(const std::vector<MethodResult>& results, const std::vector<std::string>& names,
+                                      bool all_metrics) {
   std::vector<MetricInfo> all = MergeMetrics(results);
-  if (names.empty()) return all;
+  if (names.empty()) {
+    // Default: the paper's table shape, when the files say which metrics those are.
+    std::vector<MetricInfo> paper;
+    for (const MetricInfo& m : all)
+      if (m.paper_column) paper.push_back(m);
+    return paper.empty() || all_metrics ? all : paper;
+  }
   std::vector<MetricInfo> selected;
   for (const std::string& name : names) {
     auto it = std::find_if(all.begin(), all.end(), [&](const MetricInfo& m) { return m.name == name; });
@@ -45,7 +52,7 @@ std::vector<std::string> RunBoard(const BoardOptions& options) {
 
   TableOptions table_options = options.table;
   if (options.ablation) table_options.reference_row = 0;
-  const std::vector<MetricInfo> metrics = SelectMetrics(results, options.metrics);
+  const std::vector<MetricInfo> metrics = SelectMetrics(results, options.metrics, options.all_metrics);
   const std::string base = options.ablation ? "ablation" : "leaderboard";
   const std::string title = !options.title.empty() ? options.title : options.ablation ? "Ablation" : "PAW4D leaderboard";
 

@@ -14,6 +14,7 @@ struct BoardOptions {
   bool ablation = false;
   bool allow_mixed = false;
   bool no_html = false;
+  bool all_metrics = false;          // every metric, not only the paper's columns
   std::vector<std::string> metrics;  // subset and order of metric names (empty = all)
   TableOptions table;
 };

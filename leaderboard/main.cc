@@ -27,7 +27,9 @@ int main(int argc, char** argv) {
         app.add_option("--alpha", options.table.alpha, "Significance level of the paired test (dagger marker)")
             ->check(CLI::Range(0.0001, 0.5));
         app.add_option("--seed", options.table.seed, "Seed of the bootstrap and permutation samples");
-        app.add_option("--metrics", options.metrics, "Only these metrics, in this order (default: all, grouped)");
+        app.add_option("--metrics", options.metrics, "Only these metrics (names as in results.json), in this order");
+        app.add_flag("--all-metrics", options.all_metrics,
+                     "Every metric of the files (default: the paper's table columns when the files mark them)");
         app.add_flag("--no-html", options.no_html, "Do not write the HTML page");
         app.callback([&]() { paw4d::board::RunBoard(options); });
       });

@@ -14,7 +14,13 @@ namespace {
 MetricInfo ParseMetric(const Json& j, const std::string& file) {
   MetricInfo m;
   m.name = JsonGet<std::string>(j, "name", file);
-  m.label = j.contains("label") ? JsonGet<std::string>(j, "label", file) : m.name;
+  // paw4d-eval names the paper's table column in "column" (null for extra metrics).
+  if (j.contains("column") && j["column"].is_string()) {
+    m.label = j["column"].get<std::string>();
+    m.paper_column = true;
+  } else {
+    m.label = j.contains("label") ? JsonGet<std::string>(j, "label", file) : m.name;
+  }
   std::string direction = JsonGet<std::string>(j, "direction", file);
   if (direction != "higher" && direction != "lower")
     throw FormatError(file, fmt::format("metric '{}': direction must be 'higher' or 'lower', got '{}'", m.name, direction));
@@ -101,7 +107,7 @@ std::string CheckComparable(const std::vector<MethodResult>& results, bool allow
 
 std::vector<MetricInfo> MergeMetrics(const std::vector<MethodResult>& results) {
   std::vector<MetricInfo> merged;
-  std::vector<std::string> groups;
+  std::vector<std::string> groups = {"2D Appearance", "3D Geometry", "Trajectory", "3D Pose"};
   for (const MethodResult& r : results)
     for (const MetricInfo& m : r.metrics) {
       if (std::none_of(merged.begin(), merged.end(), [&](const MetricInfo& x) { return x.name == m.name; }))

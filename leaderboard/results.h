@@ -16,6 +16,7 @@ struct MetricInfo {
   bool higher_is_better = true;
   std::string unit;       // "m", "mm", "dB", "" ...
   std::string group;      // "2D Appearance", "3D Geometry", "Trajectory", "3D Pose", ...
+  bool paper_column = false;  // the results file names it as a column of the paper's tables
 };
 
 struct SequenceResult {
@@ -43,8 +44,9 @@ MethodResult LoadResult(const fs::path& path);
 // the tables print. Returns "" when everything matches.
 std::string CheckComparable(const std::vector<MethodResult>& results, bool allow_mixed);
 
-// The union of the metrics of all results, in the order they first appear, grouped by group
-// (groups in order of first appearance).
+// The union of the metrics of all results, in the order they first appear, grouped by group:
+// the paper's groups first in the paper's order (2D Appearance, 3D Geometry, Trajectory,
+// 3D Pose), then other groups in order of first appearance.
 std::vector<MetricInfo> MergeMetrics(const std::vector<MethodResult>& results);
 
 }  // namespace paw4d::board

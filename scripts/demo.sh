@@ -37,6 +37,10 @@ for name in orma orma-no-depth orma-no-temporal init-only; do
 done
 
 step "4/4 leaderboard (paw4d-board)"
-"$bin/paw4d-board" "$out"/results/*.json --out "$out/leaderboard"
+results=()
+for name in orma orma-no-depth orma-no-temporal init-only; do results+=("$out/results/$name.json"); done
+"$bin/paw4d-board" "${results[@]}" --out "$out/leaderboard"
+# The same files as an ablation table: every row tested against the full method (first row).
+"$bin/paw4d-board" "${results[@]}" --ablation --title "ORMA ablation (demo data)" --out "$out/leaderboard"
 
 printf '\nDemo finished. Dataset: %s/gen/dataset  Leaderboard: %s/leaderboard/leaderboard.md (and .html)\n' "$out" "$out" >&2
