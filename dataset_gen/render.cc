@@ -112,7 +112,17 @@ std::string ResolveBlender(const std::string& override_path) {
 fs::path ResolveBlenderScripts(const fs::path& override_dir) {
   if (!override_dir.empty()) return override_dir;
   if (auto env = EnvString("PAW4D_BLENDER_SCRIPTS"); !env.empty()) return env;
-  return fs::path(PAW4D_BLENDER_SCRIPTS_DIR);
+  // The source tree's folder when it exists (build tree), else the installed copy next to the
+  // executable: <prefix>/bin/paw4d-gen -> <prefix>/share/paw4d/blender_scripts.
+  const fs::path source_dir(PAW4D_BLENDER_SCRIPTS_DIR);
+  std::error_code ec;
+  if (!source_dir.empty() && fs::is_directory(source_dir, ec)) return source_dir;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path installed = exe.parent_path().parent_path() / "share/paw4d/blender_scripts";
+    if (fs::is_directory(installed, ec)) return installed;
+  }
+  return source_dir;
 }
 
 int RunProcess(const std::vector<std::string>& argv, const fs::path& log_path) {
