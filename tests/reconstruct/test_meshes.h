@@ -1,49 +1,19 @@
 #pragma once
-// Small closed meshes for the reconstruction tests.
-#include <cmath>
-#include <map>
-#include <vector>
+// Small closed meshes for the reconstruction tests (built on the evaluator tests' analytic
+// meshes, so there is one icosphere in the test tree).
 #include <utility>
 
 #include "core/types.h"
+#include "tests/eval/test_meshes.h"
 
 namespace paw4d::recon::testing {
 
 // Icosphere of radius `radius` centred at `centre`, outward (counter-clockwise) faces.
 inline void Icosphere(int subdivisions, double radius, const Vec3d& centre, MatX3d* vertices, MatX3i* faces) {
-  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Vec3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                          {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-  std::vector<Eigen::Vector3i> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
-                                    {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
-                                    {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
-                                    {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
-  for (auto& p : v) p.normalize();
-  for (int s = 0; s < subdivisions; ++s) {
-    std::map<std::pair<int, int>, int> mid;
-    auto midpoint = [&](int a, int b) {
-      auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      v.push_back((v[a] + v[b]).normalized());
-      mid[key] = static_cast<int>(v.size()) - 1;
-      return static_cast<int>(v.size()) - 1;
-    };
-    std::vector<Eigen::Vector3i> nf;
-    for (const auto& tri : f) {
-      const int a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]), c = midpoint(tri[2], tri[0]);
-      nf.push_back({tri[0], a, c});
-      nf.push_back({tri[1], b, a});
-      nf.push_back({tri[2], c, b});
-      nf.push_back({a, b, c});
-    }
-    f = nf;
-  }
-  vertices->resize(v.size(), 3);
-  for (size_t i = 0; i < v.size(); ++i) vertices->row(i) = (centre + radius * v[i]).transpose();
-  faces->resize(f.size(), 3);
-  for (size_t i = 0; i < f.size(); ++i) faces->row(i) = f[i].transpose();
-  // Make the orientation outward: flip if the first face's normal points to the centre.
+  eval::testing::TriMesh sphere = eval::testing::Icosphere(radius, centre, subdivisions);
+  *vertices = std::move(sphere.v);
+  *faces = std::move(sphere.f);
+  // Make the orientation outward: flip any face whose normal points to the centre.
   for (int i = 0; i < faces->rows(); ++i) {
     const Vec3d a = vertices->row((*faces)(i, 0)), b = vertices->row((*faces)(i, 1)), c = vertices->row((*faces)(i, 2));
     if ((b - a).cross(c - a).dot(a - centre) < 0) std::swap((*faces)(i, 1), (*faces)(i, 2));
