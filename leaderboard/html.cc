@@ -148,7 +148,10 @@ function renderSequences(el) {
 }
 const sortKey = (location.hash.match(/sort=([^&]+)/) || [])[1] || '';
 renderTable(data.overall, document.getElementById('overall'), sortKey);
-document.getElementById('charts').innerHTML = data.overall.metrics.map(m => barChart(m, data.per_species)).join('');
+const palette = ['#4e79a7','#f28e2b','#e15759','#76b7b2','#59a14f','#edc948','#b07aa1','#ff9da7'];
+const legend = '<p class="small">' + data.overall.rows.map((r, j) => '<span style="display:inline-block;width:10px;height:10px;background:' +
+               palette[j % palette.length] + '"></span> ' + r.method).join(' &nbsp; ') + '</p>';
+document.getElementById('charts').innerHTML = legend + data.overall.metrics.map(m => barChart(m, data.per_species)).join('');
 const modes = document.getElementById('modes');
 for (const t of data.per_camera_mode) { const d = document.createElement('div'); d.innerHTML = '<h3>' + t.subset + '</h3><div></div>'; modes.appendChild(d); renderTable(t, d.lastChild, ''); }
 renderSequences(document.getElementById('sequences'));
