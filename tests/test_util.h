@@ -55,4 +55,17 @@ inline int RunCommand(const std::string& command) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+// Expects `fn()` to throw E whose one-line message contains `needle`; any other outcome fails.
+template <typename E, typename F>
+void ExpectError(F&& fn, const std::string& needle) {
+  try {
+    fn();
+    FAIL() << "expected an error containing '" << needle << "'";
+  } catch (const E& e) {
+    EXPECT_NE(e.OneLine().find(needle), std::string::npos) << e.OneLine();
+  } catch (const std::exception& e) {
+    FAIL() << "wrong exception type: " << e.what();
+  }
+}
+
 }  // namespace paw4d::testing

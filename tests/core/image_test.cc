@@ -48,17 +48,7 @@ cv::Mat Pattern(int rows, int cols, int type) {
   return m;
 }
 
-template <typename E, typename F>
-void ExpectError(F&& fn, const std::string& needle) {
-  try {
-    fn();
-    FAIL() << "expected an error containing '" << needle << "'";
-  } catch (const E& e) {
-    EXPECT_NE(e.OneLine().find(needle), std::string::npos) << e.OneLine();
-  } catch (const std::exception& e) {
-    FAIL() << "wrong exception type: " << e.what();
-  }
-}
+using paw4d::testing::ExpectError;
 
 int RegularFiles(const fs::path& dir) {
   int n = 0;

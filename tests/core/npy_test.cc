@@ -38,17 +38,7 @@ std::vector<double> SampleValues(DType dtype, int n) {
   return v;
 }
 
-template <typename E, typename F>
-void ExpectError(F&& fn, const std::string& needle) {
-  try {
-    fn();
-    FAIL() << "expected an error containing '" << needle << "'";
-  } catch (const E& e) {
-    EXPECT_NE(e.OneLine().find(needle), std::string::npos) << e.OneLine();
-  } catch (const std::exception& e) {
-    FAIL() << "wrong exception type: " << e.what();
-  }
-}
+using paw4d::testing::ExpectError;
 
 TEST(NpyTest, DescrAndSize) {
   EXPECT_STREQ(DTypeDescr(DType::kFloat32), "<f4");
