@@ -90,7 +90,10 @@ std::vector<std::string> RunBoard(const BoardOptions& options) {
   write(base + "_table.tex", ToLatex(overall, false));
   write(base + ".csv", ToCsv(overall));
   write(base + ".json", json.dump(2) + "\n");
-  if (!options.no_html) write(options.ablation ? "ablation.html" : "index.html", ToHtml(results, overall, per_species, per_mode));
+  if (!options.no_html) {
+    const OverlayIndex overlays = WriteOverlays(results, options.overlays, out, &written);
+    write(options.ablation ? "ablation.html" : "index.html", ToHtml(results, overall, per_species, per_mode, overlays));
+  }
   LogInfo("{} table of {} methods over {} sequences written to {}", base, results.size(), overall.num_sequences,
           out.string());
   return written;

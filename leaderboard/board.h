@@ -3,6 +3,7 @@
 #include <string>
 #include <vector>
 
+#include "leaderboard/overlay.h"
 #include "leaderboard/table.h"
 
 namespace paw4d::board {
@@ -17,10 +18,12 @@ struct BoardOptions {
   bool all_metrics = false;          // every metric, not only the paper's columns
   std::vector<std::string> metrics;  // subset and order of metric names (empty = all)
   TableOptions table;
+  OverlayOptions overlays;           // overlay frames of the HTML drill-down (not with no_html)
 };
 
 // Writes <out>/{leaderboard|ablation}.{md,tex,csv,json}, <name>_table.tex (the tabular alone)
-// and index.html (leaderboards only, unless no_html). Returns the files written.
+// and index.html / ablation.html (unless no_html) with its overlay thumbnails under
+// <out>/overlays/ (leaderboard/overlay.h). Returns the files written.
 std::vector<std::string> RunBoard(const BoardOptions& options);
 
 }  // namespace paw4d::board

@@ -20,7 +20,7 @@ std::string ScriptSafe(const std::string& json) {
   return out;
 }
 
-Json SequencesJson(const std::vector<MethodResult>& results) {
+Json SequencesJson(const std::vector<MethodResult>& results, const OverlayIndex& overlays) {
   Json sequences = Json::object();
   for (const MethodResult& r : results)
     for (const SequenceResult& s : r.sequences) {
@@ -30,6 +30,13 @@ Json SequencesJson(const std::vector<MethodResult>& results) {
       entry["num_frames"] = s.num_frames;
       Json method = {{"coverage", s.coverage}, {"metrics", s.metrics}};
       if (s.extra.contains("trajectory")) method["trajectory"] = s.extra["trajectory"];
+      if (auto m = overlays.find(r.method); m != overlays.end())
+        if (auto q = m->second.find(s.name); q != m->second.end() && !q->second.empty()) {
+          Json images = Json::array();
+          for (const OverlayImage& image : q->second)
+            images.push_back({{"frame", image.frame}, {"src", image.file}, {"predicted", image.predicted}});
+          method["overlays"] = images;
+        }
       entry["methods"][r.method] = method;
     }
   return sequences;
@@ -41,6 +48,8 @@ table{border-collapse:collapse;margin:1em 0}th,td{padding:4px 10px;border-bottom
 th:first-child,td:first-child{text-align:left}th.sortable{cursor:pointer;user-select:none}th.sorted{background:#eef}
 th.group{text-align:center;border-bottom:2px solid #888}.best{font-weight:bold}.second{text-decoration:underline}
 .note{color:#a00}.small{color:#666;font-size:90%}svg{background:#fafafa;margin:4px}details{margin:4px 0}
+.overlays{display:flex;flex-wrap:wrap;align-items:flex-start;gap:6px;margin:4px 0}.overlays .method{width:9em;font-weight:bold}
+figure{margin:0}figcaption{font-size:80%;color:#666}img.overlay{display:block;image-rendering:pixelated}
 )CSS";
 
 constexpr const char* kScript = R"JS(
@@ -128,12 +137,28 @@ function trajectoryPlot(methods) {
   }
   return svg + '</svg>';
 }
+function overlayFrames(methods) {
+  let html = '';
+  for (const [name, m] of Object.entries(methods)) {
+    if (!m.overlays) continue;
+    html += '<div class="overlays" data-method="' + name + '"><span class="method">' + name + '</span>';
+    for (const o of m.overlays)
+      html += '<figure><img class="overlay" src="' + o.src + '" alt="' + name + ', frame ' + o.frame + '" ' +
+              'onload="this.dataset.loaded=this.naturalWidth" onerror="this.dataset.broken=\'yes\'">' +
+              '<figcaption>frame ' + o.frame + (o.predicted ? '' : ' (no prediction)') + '</figcaption></figure>';
+    html += '</div>';
+  }
+  if (!html) return '';
+  return '<p class="small">Overlays: GT mask contour <span style="color:#0b0">green</span>, predicted ' +
+         'silhouette (as scored by IoU) <span style="color:#f0f">magenta</span>.</p>' + html;
+}
+const openSeq = decodeURIComponent((location.hash.match(/open=([^&]+)/) || [])[1] || '');
 function renderSequences(el) {
   const names = Object.keys(data.sequences).sort();
   let html = '';
   for (const name of names) {
     const s = data.sequences[name];
-    html += '<details class="sequence" data-sequence="' + name + '"><summary>' + name + ' <span class="small">' +
+    html += '<details class="sequence" data-sequence="' + name + '"' + (name === openSeq ? ' open' : '') + '><summary>' + name + ' <span class="small">' +
             s.species + ', ' + s.camera_mode + ', ' + s.num_frames + ' frames</span></summary><table><tr><th>Method</th>';
     for (const m of data.overall.metrics) html += '<th>' + m.label + '</th>';
     html += '</tr>';
@@ -142,7 +167,7 @@ function renderSequences(el) {
       for (const m of data.overall.metrics) { const x = v.metrics[m.name]; html += '<td>' + (x === undefined ? '\u2013' : x.toFixed(4)) + '</td>'; }
       html += '</tr>';
     }
-    html += '</table>' + trajectoryPlot(s.methods) + '</details>';
+    html += '</table>' + trajectoryPlot(s.methods) + overlayFrames(s.methods) + '</details>';
   }
   el.innerHTML = html;
 }
@@ -161,14 +186,15 @@ document.body.dataset.rendered = 'yes';
 }  // namespace
 
 std::string ToHtml(const std::vector<MethodResult>& results, const Table& overall,
-                   const std::vector<Table>& per_species, const std::vector<Table>& per_camera_mode) {
+                   const std::vector<Table>& per_species, const std::vector<Table>& per_camera_mode,
+                   const OverlayIndex& overlays) {
   Json data;
   data["overall"] = ToJson(overall);
   data["per_species"] = Json::array();
   for (const Table& t : per_species) data["per_species"].push_back(ToJson(t));
   data["per_camera_mode"] = Json::array();
   for (const Table& t : per_camera_mode) data["per_camera_mode"].push_back(ToJson(t));
-  data["sequences"] = SequencesJson(results);
+  data["sequences"] = SequencesJson(results, overlays);
   std::string note = overall.note.empty() ? "" : "<p class=\"note\">" + overall.note + "</p>";
   return std::string("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>") + overall.title +
          "</title><style>" + kStyle + "</style></head><body>\n<h1>" + overall.title + "</h1>" + note +

@@ -69,7 +69,16 @@ MethodResult LoadResult(const fs::path& path) {
   r.method = JsonGet<std::string>(j, "method", file);
   r.protocol_version = JsonGet<std::string>(j, "protocol_version", file);
   ParseSemVer(r.protocol_version, file);
-  if (j.contains("dataset") && j["dataset"].is_object()) r.dataset_id = j["dataset"].value("manifest_sha256", "");
+  // Optional string fields of the "dataset" / "prediction" objects ("" when absent or not a string).
+  auto text = [&](const char* object, const char* key) {
+    if (!j.contains(object) || !j[object].is_object() || !j[object].contains(key) || !j[object][key].is_string())
+      return std::string();
+    return j[object][key].get<std::string>();
+  };
+  r.dataset_id = text("dataset", "manifest_sha256");
+  r.dataset_path = text("dataset", "path");
+  r.prediction_id = text("prediction", "manifest_sha256");
+  r.prediction_path = text("prediction", "path");
   const Json& metrics = j.contains("metrics") ? j["metrics"] : Json();
   if (!metrics.is_array() || metrics.empty()) throw FormatError(file, "'metrics' must be a non-empty array");
   for (const Json& m : metrics) r.metrics.push_back(ParseMetric(m, file));

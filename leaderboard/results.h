@@ -32,6 +32,8 @@ struct MethodResult {
   std::string method;
   std::string protocol_version;
   std::string dataset_id;                  // dataset manifest SHA-256 (or "" if absent)
+  std::string prediction_id;               // prediction manifest SHA-256 (or "" if absent)
+  std::string dataset_path, prediction_path;  // directories evaluated (dataset.path, prediction.path; "" if absent)
   std::vector<MetricInfo> metrics;
   std::vector<SequenceResult> sequences;
 };

@@ -39,8 +39,10 @@ done
 step "4/4 leaderboard (paw4d-board)"
 results=()
 for name in orma orma-no-depth orma-no-temporal init-only; do results+=("$out/results/$name.json"); done
-"$bin/paw4d-board" "${results[@]}" --out "$out/leaderboard"
+# --overlays 3: overlay frames in the page's drill-down from the dataset and prediction
+# directories the results record (explicit, so a missing directory fails the demo).
+"$bin/paw4d-board" "${results[@]}" --overlays 3 --out "$out/leaderboard"
 # The same files as an ablation table: every row tested against the full method (first row).
-"$bin/paw4d-board" "${results[@]}" --ablation --title "ORMA ablation (demo data)" --out "$out/leaderboard"
+"$bin/paw4d-board" "${results[@]}" --overlays 3 --ablation --title "ORMA ablation (demo data)" --out "$out/leaderboard"
 
 printf '\nDemo finished. Dataset: %s/gen/dataset  Leaderboard: %s/leaderboard/leaderboard.md (and .html)\n' "$out" "$out" >&2
