@@ -111,6 +111,7 @@ struct FrameResult {
   double voxel_size = kNaN, icp_residual = kNaN;
   int pred_watertight = 0, gt_watertight = 0;
   int64_t winding_evaluated = 0, winding_ambiguous = 0;
+  int pred_ray_crossing = 0, gt_ray_crossing = 0;  // IoU3D inside test: exact ray path (closed mesh)
   bool has_point = false;
   Vec3d pred_point = Vec3d::Zero(), gt_point = Vec3d::Zero();
   std::vector<std::string> notes;
@@ -307,6 +308,8 @@ FrameResult EvaluateFrame(const SequenceContext& ctx, int t) {
   set("iou3d", vox.iou);
   r.winding_evaluated = vox.pred.evaluated;
   r.winding_ambiguous = vox.pred.ambiguous;
+  r.pred_ray_crossing = vox.pred.method == VoxelMethod::kRayCrossing;
+  r.gt_ray_crossing = vox.gt.method == VoxelMethod::kRayCrossing;
   const ChamferResult ch = ChamferFromSamples(pred_samples, gt_samples, FscoreThresholds());
   set("chamfer", ch.chamfer);
   set("chamfer_acc", ch.accuracy);
@@ -741,11 +744,12 @@ Json Evaluate(const EvalOptions& o, std::string* csv) {
                      {"missing", c.missing}};
     s["appearance_source"] = pm.appearance == "none" ? "baked_first_frame" : pm.appearance;
     s["trajectory_source"] = c.trajectory_source.empty() ? Json(nullptr) : Json(c.trajectory_source);
-    double wt = 0, gwt = 0, amb = 0, ev = 0, vs = 0, icp = 0;
+    double wt = 0, gwt = 0, amb = 0, ev = 0, vs = 0, icp = 0, pray = 0, gray = 0;
     int icp_n = 0;
     std::set<std::string> notes = c.notes;
     for (const auto& f : r.frames) {
       wt += f.pred_watertight, gwt += f.gt_watertight, amb += f.winding_ambiguous, ev += f.winding_evaluated, vs += f.voxel_size;
+      pray += f.pred_ray_crossing, gray += f.gt_ray_crossing;
       if (std::isfinite(f.icp_residual)) icp += f.icp_residual, ++icp_n;
       for (const auto& n : f.notes) notes.insert(n);
     }
@@ -753,6 +757,8 @@ Json Evaluate(const EvalOptions& o, std::string* csv) {
     s["diagnostics"] = {{"pred_watertight_fraction", nf > 0 ? Number(wt / nf) : Json(nullptr)},
                         {"gt_watertight_fraction", nf > 0 ? Number(gwt / nf) : Json(nullptr)},
                         {"pred_winding_ambiguous_fraction", ev > 0 ? Number(amb / ev) : Json(nullptr)},
+                        {"pred_ray_crossing_fraction", nf > 0 ? Number(pray / nf) : Json(nullptr)},
+                        {"gt_ray_crossing_fraction", nf > 0 ? Number(gray / nf) : Json(nullptr)},
                         {"voxel_size_m_mean", nf > 0 ? Number(vs / nf) : Json(nullptr)},
                         {"icp_mean_residual_m", icp_n > 0 ? Number(icp / icp_n) : Json(nullptr)}};
     Json mv = Json::object();

@@ -1,10 +1,15 @@
 #include "eval/iou3d.h"
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <limits>
 #include <mutex>
+#include <numeric>
 #include <vector>
 
 #include <openvdb/openvdb.h>
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include "core/errors.h"
@@ -13,6 +18,8 @@
 namespace paw4d::eval {
 
 namespace {
+
+constexpr int64_t kMaxBoxVoxels = int64_t{1} << 30;
 
 struct Lattice {
   double h;
@@ -26,10 +33,182 @@ struct Lattice {
   }
 };
 
-void EnsureOpenVdb() {
-  static std::once_flag once;
-  std::call_once(once, [] { openvdb::initialize(); });
+// Dense occupancy of one mesh on the lattice, inside the box of voxels first + [0, n).
+// Voxel (first + (i, j, k)) is inside[(k · ny + j) · nx + i]: x fastest, one row per (j, k).
+struct Occupancy {
+  Eigen::Vector3i first = Eigen::Vector3i::Zero();
+  int nx = 0, ny = 0, nz = 0;
+  std::vector<uint8_t> inside;
+};
+
+// The padded lattice box of the corners of `faces` (Lattice::Range), checked for size.
+void MeshBox(const MatX3d& vertices, const MatX3i& faces, const Lattice& lattice, Occupancy* occ) {
+  Vec3d lo = Vec3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (Eigen::Index f = 0; f < faces.rows(); ++f)
+    for (int c = 0; c < 3; ++c) {
+      const Vec3d p = vertices.row(faces(f, c));
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+  PAW4D_CHECK_VALUE(lo.allFinite() && hi.allFinite(), "IoU3D: mesh has non-finite vertex coordinates");
+  const Vec3d extent = (hi - lo) / lattice.h;
+  PAW4D_CHECK_VALUE(extent.maxCoeff() < 1e6 && std::abs(lo.cwiseAbs().maxCoeff() / lattice.h) < 1e9 &&
+                        std::abs(hi.cwiseAbs().maxCoeff() / lattice.h) < 1e9,
+                    "IoU3D: voxel size {} m is too small for a mesh of extent {} m (hint: a larger --voxel-size "
+                    "or --voxel-rel)",
+                    lattice.h, (hi - lo).maxCoeff());
+  Eigen::Vector3i last;
+  lattice.Range(lo, hi, &occ->first, &last);
+  occ->nx = last[0] - occ->first[0] + 1;
+  occ->ny = last[1] - occ->first[1] + 1;
+  occ->nz = last[2] - occ->first[2] + 1;
+  const int64_t n = static_cast<int64_t>(occ->nx) * occ->ny * occ->nz;
+  PAW4D_CHECK_VALUE(n <= kMaxBoxVoxels,
+                    "IoU3D: a mesh's bounding box spans {}×{}×{} voxels of {} m, more than 2^30 (hint: a larger "
+                    "--voxel-size or --voxel-rel)",
+                    occ->nx, occ->ny, occ->nz, lattice.h);
+  occ->inside.assign(static_cast<size_t>(n), 0);
 }
+
+// ---------------------------------------------------------------------------------------
+// Ray crossings (closed oriented meshes).
+//
+// Lattice units: u = p / h − ½ − first, so voxel centre (first + (i, j, k)) is at u = (i, j, k).
+// The (y, z) lattice coordinates of the vertices are snapped to 2^−30 voxel (int64); every
+// vertex snaps by the same function of its coordinates, so faces sharing an edge share it
+// exactly. A row (j, k) is the line through (j, k) along x. Whether a row meets a projected
+// triangle is decided for the row perturbed to (j + ε, k + ε²), ε → 0⁺: that point never lies
+// on a line through two lattice points, so it is inside exactly the projected triangles a
+// generic nearby point is inside, and every closed fan or shared edge counts once. Per edge
+// (p → q) with E(r) = (q − p) × (r − p) (triangle oriented so that its area is positive):
+// inside iff E > 0, or E = 0 and −dz > 0, or E = 0, dz = 0 and dy > 0 (d = q − p).
+// The sign of the projected area is the sign of the face normal's x component; the crossing's
+// x comes from the exact barycentrics applied to the unsnapped x lattice coordinates.
+// Along a row, w(x) = −Σ_{crossings x_c < x} sign(n_x): the ray from the voxel centre towards
+// −x counts +1 where it leaves through a face whose normal points along it.
+constexpr double kSnap = 1073741824.0;  // 2^30 steps per voxel
+constexpr int64_t kSnapInt = int64_t{1} << 30;
+__extension__ typedef __int128 Int128;
+
+Int128 FloorDiv(Int128 a, Int128 b) {  // b > 0
+  Int128 q = a / b;
+  if (a % b != 0 && a < 0) --q;
+  return q;
+}
+Int128 CeilDiv(Int128 a, Int128 b) { return -FloorDiv(-a, b); }  // b > 0
+
+struct Crossing {
+  int32_t row;    // k · ny + j
+  int32_t first;  // first voxel index i whose centre lies beyond the crossing (0..nx)
+  int32_t delta;  // change of w for voxels i ≥ first: −sign(n_x)
+};
+
+// Returns false (and leaves occ->inside unspecified) if some row's crossings do not sum to
+// zero, which cannot happen for a closed oriented mesh: the caller then uses the winding path.
+bool RayVoxelise(const MatX3d& vertices, const MatX3i& faces, const Lattice& lattice, Occupancy* occ,
+                 VoxelStats* stats) {
+  const int nx = occ->nx, ny = occ->ny, nz = occ->nz;
+  const double h = lattice.h;
+  const Eigen::Index nv = vertices.rows();
+  std::vector<double> ux(nv);
+  std::vector<int64_t> sy(nv), sz(nv);
+  for (Eigen::Index v = 0; v < nv; ++v) {
+    ux[v] = vertices(v, 0) / h - 0.5 - occ->first[0];
+    // Clamped only for vertices no face uses (the box holds every used one).
+    auto snap = [&](double u) { return std::llround(std::clamp(u, -2147483648.0, 2147483648.0) * kSnap); };
+    sy[v] = snap(vertices(v, 1) / h - 0.5 - occ->first[1]);
+    sz[v] = snap(vertices(v, 2) / h - 0.5 - occ->first[2]);
+  }
+  std::vector<Crossing> crossings;
+  for (Eigen::Index f = 0; f < faces.rows(); ++f) {
+    int c[3] = {faces(f, 0), faces(f, 1), faces(f, 2)};
+    const Int128 area = static_cast<Int128>(sy[c[1]] - sy[c[0]]) * (sz[c[2]] - sz[c[0]]) -
+                        static_cast<Int128>(sz[c[1]] - sz[c[0]]) * (sy[c[2]] - sy[c[0]]);
+    if (area == 0) continue;  // edge-on to x (or degenerate): no crossing
+    const int32_t delta = area > 0 ? -1 : 1;
+    if (area < 0) std::swap(c[1], c[2]);
+    const Int128 positive_area = area > 0 ? area : -area;
+    const int64_t ymin = std::min({sy[c[0]], sy[c[1]], sy[c[2]]}), ymax = std::max({sy[c[0]], sy[c[1]], sy[c[2]]});
+    const int64_t zmin = std::min({sz[c[0]], sz[c[1]], sz[c[2]]}), zmax = std::max({sz[c[0]], sz[c[1]], sz[c[2]]});
+    const int64_t j0 = std::max<int64_t>(0, static_cast<int64_t>(CeilDiv(ymin, kSnapInt)));
+    const int64_t j1 = std::min<int64_t>(ny - 1, static_cast<int64_t>(FloorDiv(ymax, kSnapInt)));
+    const int64_t k0 = std::max<int64_t>(0, static_cast<int64_t>(CeilDiv(zmin, kSnapInt)));
+    const int64_t k1 = std::min<int64_t>(nz - 1, static_cast<int64_t>(FloorDiv(zmax, kSnapInt)));
+    if (j0 > j1 || k0 > k1) continue;
+    // Edge e runs from corner e to corner e + 1; its function is the barycentric weight of
+    // corner e + 2 times the area.
+    Int128 ey[3], ez[3];
+    int64_t py[3], pz[3];
+    int64_t bias[3];
+    for (int e = 0; e < 3; ++e) {
+      const int p = c[e], q = c[(e + 1) % 3];
+      py[e] = sy[p];
+      pz[e] = sz[p];
+      ey[e] = sy[q] - sy[p];
+      ez[e] = sz[q] - sz[p];
+      const bool tie_inside = ez[e] < 0 || (ez[e] == 0 && ey[e] > 0);
+      bias[e] = tie_inside ? 0 : 1;  // inside iff E ≥ bias
+    }
+    const double x_of[3] = {ux[c[2]], ux[c[0]], ux[c[1]]};  // corner weighted by edge e's function
+    for (int64_t k = k0; k <= k1; ++k) {
+      const Int128 rz = static_cast<Int128>(k) * kSnapInt;
+      // E_e(j) = ey (rz − pz) − ez (j·S − py) = a j + b
+      Int128 a[3], b[3];
+      int64_t jmin = j0, jmax = j1;
+      for (int e = 0; e < 3 && jmin <= jmax; ++e) {
+        a[e] = -ez[e] * kSnapInt;
+        b[e] = ey[e] * (rz - pz[e]) + ez[e] * py[e];
+        if (a[e] > 0) jmin = std::max<int64_t>(jmin, static_cast<int64_t>(CeilDiv(bias[e] - b[e], a[e])));
+        else if (a[e] < 0) jmax = std::min<int64_t>(jmax, static_cast<int64_t>(FloorDiv(b[e] - bias[e], -a[e])));
+        else if (b[e] < bias[e]) jmax = jmin - 1;
+      }
+      for (int64_t j = jmin; j <= jmax; ++j) {
+        double x = 0;
+        for (int e = 0; e < 3; ++e) x += static_cast<double>(a[e] * j + b[e]) * x_of[e];
+        x /= static_cast<double>(positive_area);
+        const double first = std::floor(x) + 1;  // first voxel centre beyond x
+        const int32_t i = static_cast<int32_t>(std::clamp(first, 0.0, static_cast<double>(nx)));
+        crossings.push_back({static_cast<int32_t>(k * ny + j), i, delta});
+      }
+    }
+  }
+  stats->crossings = static_cast<int64_t>(crossings.size());
+  // Bucket by row (counting sort: the result does not depend on the order of the faces beyond
+  // the order within a row, which the sweep sorts).
+  const int64_t rows = static_cast<int64_t>(ny) * nz;
+  std::vector<int64_t> start(rows + 1, 0);
+  for (const Crossing& x : crossings) ++start[x.row + 1];
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<Crossing> sorted(crossings.size());
+  {
+    std::vector<int64_t> fill(start.begin(), start.end() - 1);
+    for (const Crossing& x : crossings) sorted[fill[x.row]++] = x;
+  }
+  std::atomic<bool> consistent{true};
+  tbb::parallel_for(tbb::blocked_range<int64_t>(0, rows, 256), [&](const tbb::blocked_range<int64_t>& r) {
+    for (int64_t row = r.begin(); row != r.end(); ++row) {
+      if (start[row] == start[row + 1]) continue;
+      Crossing* begin = sorted.data() + start[row];
+      Crossing* end = sorted.data() + start[row + 1];
+      std::sort(begin, end, [](const Crossing& p, const Crossing& q) { return p.first < q.first; });
+      uint8_t* line = occ->inside.data() + row * nx;
+      int w = 0;
+      int32_t at = 0;
+      for (const Crossing* x = begin; x != end; ++x) {
+        if (w != 0) std::fill(line + at, line + x->first, uint8_t{1});
+        w += x->delta;
+        at = x->first;
+      }
+      if (w != 0) consistent = false;
+    }
+  });
+  if (!consistent) return false;
+  stats->method = VoxelMethod::kRayCrossing;
+  return true;
+}
+
+// ---------------------------------------------------------------------------------------
+// Winding number (any mesh).
 
 // Squared distance from p to triangle (a, b, c) (Ericson, Real-Time Collision Detection 5.1.5).
 double PointTriangleDistance2(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
@@ -54,23 +233,24 @@ double PointTriangleDistance2(const Vec3d& p, const Vec3d& a, const Vec3d& b, co
   return (p - (a + ab * v + ac * w)).squaredNorm();
 }
 
-// Dense occupancy of one mesh on the lattice inside its padded bounding box.
+// Class of a winding number value: +1 (w ≥ ½), −1 (w ≤ −½), 0 (outside).
+int8_t WindingClass(double w) { return w >= 0.5 ? 1 : w <= -0.5 ? -1 : 0; }
+
+// Dense occupancy of one mesh from the generalised winding number.
 //  1. "Surface" voxels: centre within √3/2·h of a triangle (the cell may touch the surface).
 //  2. The other voxels split into 6-connected components, which no surface crosses, so the
 //     winding number is harmonic inside each of them: constant for a closed mesh, smooth for
 //     an open one. A component is classified by evaluating w at its voxels that touch a
 //     surface voxel (its boundary; maximum principle), the box border counting as outside
-//     (it lies outside the bounding box, where w < ½); if they disagree, every voxel of the
-//     component is evaluated.
+//     (it lies outside the bounding box); if they disagree, every voxel of the component is
+//     evaluated.
 //  3. Every surface voxel is evaluated.
-openvdb::BoolGrid::Ptr Voxelise(const MatX3d& vertices, const MatX3i& faces, const Lattice& lattice,
-                                VoxelStats* stats) {
-  auto grid = openvdb::BoolGrid::create(false);
-  if (faces.rows() == 0) return grid;
+void WindingVoxelise(const MatX3d& vertices, const MatX3i& faces, const Lattice& lattice, Occupancy* occ,
+                     VoxelStats* stats) {
+  stats->method = VoxelMethod::kWindingNumber;
   const FastWindingNumber winding(vertices, faces);
-  Eigen::Vector3i first, last;
-  lattice.Range(winding.bbox_min(), winding.bbox_max(), &first, &last);
-  const int nx = last[0] - first[0] + 1, ny = last[1] - first[1] + 1, nz = last[2] - first[2] + 1;
+  const Eigen::Vector3i first = occ->first;
+  const int nx = occ->nx, ny = occ->ny, nz = occ->nz;
   const int64_t n = static_cast<int64_t>(nx) * ny * nz;
   auto index = [&](int i, int j, int k) { return (static_cast<int64_t>(k) * ny + j) * nx + i; };
   auto center = [&](int64_t id) {
@@ -134,49 +314,139 @@ openvdb::BoolGrid::Ptr Voxelise(const MatX3d& vertices, const MatX3i& faces, con
   for (const auto& b : boundary) todo.insert(todo.end(), b.begin(), b.end());
   for (int64_t id = 0; id < n; ++id)
     if (surface[id]) todo.push_back(id);
-  std::vector<uint8_t> inside(n, 0), evaluated(n, 0);
-  std::vector<double> wvalue(todo.size());
+  std::vector<int8_t> cls(n, 0);
+  std::vector<uint8_t> evaluated(n, 0);
   auto evaluate = [&](const std::vector<int64_t>& ids) {
     std::vector<double> w(ids.size());
     tbb::parallel_for(tbb::blocked_range<size_t>(0, ids.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t x = r.begin(); x != r.end(); ++x) winding.Classify(center(ids[x]), &w[x]);
     });
     for (size_t x = 0; x < ids.size(); ++x) {
-      inside[ids[x]] = w[x] >= 0.5;
+      cls[ids[x]] = WindingClass(w[x]);
       evaluated[ids[x]] = 1;
-      stats->ambiguous += w[x] > 0.25 && w[x] < 0.75;
+      stats->ambiguous += std::abs(w[x]) > 0.25 && std::abs(w[x]) < 0.75;
     }
     stats->evaluated += static_cast<int64_t>(ids.size());
   };
   evaluate(todo);
   // Components: uniform boundary → uniform component; mixed → evaluate all of its voxels.
-  std::vector<int8_t> component_class(components, -1);  // 0 out, 1 in, 2 mixed
+  constexpr int8_t kMixed = 2;
+  std::vector<int8_t> component_class(components, 0);
   for (int32_t c = 0; c < components; ++c) {
-    int in = 0;
-    for (int64_t id : boundary[c]) in += inside[id];
-    const bool all_in = in == static_cast<int>(boundary[c].size()) && !touches_border[c] && in > 0;
-    component_class[c] = in == 0 ? 0 : all_in ? 1 : 2;
+    int8_t common = touches_border[c] ? 0 : boundary[c].empty() ? kMixed : cls[boundary[c][0]];
+    for (int64_t id : boundary[c])
+      if (cls[id] != common) common = kMixed;
+    component_class[c] = common;
   }
   std::vector<int64_t> mixed;
   for (int64_t id = 0; id < n; ++id) {
     if (surface[id] || evaluated[id]) continue;
-    const int8_t cls = component_class[label[id]];
-    if (cls == 2) mixed.push_back(id);
-    else inside[id] = cls;
+    const int8_t c = component_class[label[id]];
+    if (c == kMixed) mixed.push_back(id);
+    else cls[id] = c;
   }
   evaluate(mixed);
-  // 4. Into the OpenVDB grid.
-  auto accessor = grid->getAccessor();
-  for (int64_t id = 0; id < n; ++id) {
-    if (!inside[id]) continue;
-    const int i = static_cast<int>(id % nx), j = static_cast<int>((id / nx) % ny), k = static_cast<int>(id / (static_cast<int64_t>(nx) * ny));
-    accessor.setValueOn(openvdb::Coord(first[0] + i, first[1] + j, first[2] + k), true);
+  for (int64_t id = 0; id < n; ++id) occ->inside[id] = cls[id] != 0;
+}
+
+// Faces with no repeated corner, corners renumbered so that equal coordinates share an id.
+// Returns false if a coordinate is not finite.
+bool WeldedFaces(const MatX3d& vertices, const MatX3i& faces, std::vector<Eigen::Vector3i>* welded) {
+  const Eigen::Index nv = vertices.rows();
+  if (!vertices.allFinite()) return false;
+  std::vector<int32_t> order(nv), canon(nv);
+  std::iota(order.begin(), order.end(), 0);
+  auto less = [&](int32_t a, int32_t b) {
+    for (int d = 0; d < 3; ++d)
+      if (vertices(a, d) != vertices(b, d)) return vertices(a, d) < vertices(b, d);
+    return a < b;
+  };
+  std::sort(order.begin(), order.end(), less);
+  for (Eigen::Index x = 0; x < nv; ++x) {
+    const int32_t v = order[x];
+    canon[v] = x > 0 && vertices.row(v) == vertices.row(order[x - 1]) ? canon[order[x - 1]] : v;
   }
-  stats->occupied = static_cast<int64_t>(grid->activeVoxelCount());
+  welded->clear();
+  welded->reserve(faces.rows());
+  for (Eigen::Index f = 0; f < faces.rows(); ++f) {
+    const Eigen::Vector3i t(canon[faces(f, 0)], canon[faces(f, 1)], canon[faces(f, 2)]);
+    if (t[0] != t[1] && t[1] != t[2] && t[2] != t[0]) welded->push_back(t);
+  }
+  return true;
+}
+
+// Fills an OpenVDB BoolGrid with the occupied voxels (active, value true).
+openvdb::BoolGrid::Ptr ToGrid(const Occupancy& occ) {
+  auto grid = openvdb::BoolGrid::create(false);
+  auto accessor = grid->getAccessor();
+  for (int k = 0; k < occ.nz; ++k)
+    for (int j = 0; j < occ.ny; ++j) {
+      const uint8_t* line = occ.inside.data() + (static_cast<int64_t>(k) * occ.ny + j) * occ.nx;
+      for (int i = 0; i < occ.nx; ++i)
+        if (line[i]) accessor.setValueOn(openvdb::Coord(occ.first[0] + i, occ.first[1] + j, occ.first[2] + k), true);
+    }
   return grid;
 }
 
+void EnsureOpenVdb() {
+  static std::once_flag once;
+  std::call_once(once, [] { openvdb::initialize(); });
+}
+
+Occupancy Voxelise(const MatX3d& vertices, const MatX3i& faces, const Lattice& lattice, IoU3dPath path,
+                   VoxelStats* stats) {
+  Occupancy occ;
+  *stats = VoxelStats{};
+  if (faces.rows() == 0) return occ;
+  for (Eigen::Index f = 0; f < faces.rows(); ++f)
+    for (int c = 0; c < 3; ++c)
+      PAW4D_CHECK_VALUE(faces(f, c) >= 0 && faces(f, c) < vertices.rows(),
+                        "IoU3D: face {} uses vertex {}, the mesh has {} vertices", f, faces(f, c), vertices.rows());
+  MeshBox(vertices, faces, lattice, &occ);
+  if (path == IoU3dPath::kAuto && IsClosedOriented(vertices, faces) &&
+      RayVoxelise(vertices, faces, lattice, &occ, stats)) {
+  } else {
+    std::fill(occ.inside.begin(), occ.inside.end(), uint8_t{0});
+    const int64_t crossings = stats->crossings;
+    WindingVoxelise(vertices, faces, lattice, &occ, stats);
+    stats->crossings = crossings;
+  }
+  stats->occupied = std::count(occ.inside.begin(), occ.inside.end(), uint8_t{1});
+  return occ;
+}
+
 }  // namespace
+
+std::string_view VoxelMethodName(VoxelMethod method) {
+  switch (method) {
+    case VoxelMethod::kEmpty: return "empty";
+    case VoxelMethod::kRayCrossing: return "ray_crossing";
+    case VoxelMethod::kWindingNumber: return "winding_number";
+  }
+  return "unknown";
+}
+
+bool IsClosedOriented(const MatX3d& vertices, const MatX3i& faces) {
+  std::vector<Eigen::Vector3i> welded;
+  if (!WeldedFaces(vertices, faces, &welded)) return false;
+  // Key: (min id, max id, direction), sorted; each undirected edge needs as many of both.
+  std::vector<uint64_t> keys;
+  keys.reserve(3 * welded.size());
+  for (const auto& t : welded)
+    for (int e = 0; e < 3; ++e) {
+      const uint32_t u = static_cast<uint32_t>(t[e]), v = static_cast<uint32_t>(t[(e + 1) % 3]);
+      keys.push_back((static_cast<uint64_t>(std::min(u, v)) << 32 | std::max(u, v)) << 1 | (u < v ? 1 : 0));
+    }
+  std::sort(keys.begin(), keys.end());
+  for (size_t x = 0; x < keys.size();) {
+    size_t y = x;
+    int64_t balance = 0;
+    while (y < keys.size() && (keys[y] >> 1) == (keys[x] >> 1)) balance += (keys[y++] & 1) ? 1 : -1;
+    if (balance != 0) return false;
+    x = y;
+  }
+  return true;
+}
 
 double BoundingBoxDiagonal(const MatX3d& vertices) {
   if (vertices.rows() == 0) return 0;
@@ -184,14 +454,15 @@ double BoundingBoxDiagonal(const MatX3d& vertices) {
 }
 
 IoU3dResult VoxelIoU3d(const MatX3d& pred_vertices, const MatX3i& pred_faces, const MatX3d& gt_vertices,
-                       const MatX3i& gt_faces, double voxel_size) {
+                       const MatX3i& gt_faces, double voxel_size, IoU3dPath path) {
   PAW4D_CHECK_VALUE(voxel_size > 0 && std::isfinite(voxel_size), "voxel size must be positive, got {}", voxel_size);
   EnsureOpenVdb();
   const Lattice lattice{voxel_size};
   IoU3dResult result;
   result.voxel_size = voxel_size;
-  auto pred = Voxelise(pred_vertices, pred_faces, lattice, &result.pred);
-  auto gt = Voxelise(gt_vertices, gt_faces, lattice, &result.gt);
+  const Occupancy pred_occ = Voxelise(pred_vertices, pred_faces, lattice, path, &result.pred);
+  const Occupancy gt_occ = Voxelise(gt_vertices, gt_faces, lattice, path, &result.gt);
+  auto pred = ToGrid(pred_occ), gt = ToGrid(gt_occ);
   auto intersection = pred->deepCopy();
   intersection->topologyIntersection(*gt);
   auto union_grid = pred->deepCopy();
@@ -200,6 +471,19 @@ IoU3dResult VoxelIoU3d(const MatX3d& pred_vertices, const MatX3i& pred_faces, co
   result.union_count = static_cast<int64_t>(union_grid->activeVoxelCount());
   result.iou = result.union_count > 0 ? static_cast<double>(result.intersection) / result.union_count : 1.0;
   return result;
+}
+
+std::vector<Eigen::Vector3i> OccupiedVoxels(const MatX3d& vertices, const MatX3i& faces, double voxel_size,
+                                            IoU3dPath path, VoxelStats* stats) {
+  PAW4D_CHECK_VALUE(voxel_size > 0 && std::isfinite(voxel_size), "voxel size must be positive, got {}", voxel_size);
+  VoxelStats local;
+  const Occupancy occ = Voxelise(vertices, faces, Lattice{voxel_size}, path, stats ? stats : &local);
+  std::vector<Eigen::Vector3i> out;
+  for (int k = 0; k < occ.nz; ++k)
+    for (int j = 0; j < occ.ny; ++j)
+      for (int i = 0; i < occ.nx; ++i)
+        if (occ.inside[(static_cast<int64_t>(k) * occ.ny + j) * occ.nx + i]) out.push_back(occ.first + Eigen::Vector3i(i, j, k));
+  return out;
 }
 
 IoU3dResult VoxelIoU3dBrute(const MatX3d& pred_vertices, const MatX3i& pred_faces, const MatX3d& gt_vertices,
@@ -211,17 +495,20 @@ IoU3dResult VoxelIoU3dBrute(const MatX3d& pred_vertices, const MatX3i& pred_face
   lattice.Range(all.colwise().minCoeff().transpose(), all.colwise().maxCoeff().transpose(), &first, &last);
   IoU3dResult result;
   result.voxel_size = voxel_size;
+  result.pred.method = result.gt.method = VoxelMethod::kWindingNumber;
   for (int k = first[2]; k <= last[2]; ++k)
     for (int j = first[1]; j <= last[1]; ++j)
       for (int i = first[0]; i <= last[0]; ++i) {
         const Vec3d q = lattice.Center(i, j, k);
-        const bool p = WindingNumberBrute(pred_vertices, pred_faces, q) >= 0.5;
-        const bool g = WindingNumberBrute(gt_vertices, gt_faces, q) >= 0.5;
+        const bool p = std::abs(WindingNumberBrute(pred_vertices, pred_faces, q)) >= 0.5;
+        const bool g = std::abs(WindingNumberBrute(gt_vertices, gt_faces, q)) >= 0.5;
         result.pred.occupied += p;
         result.gt.occupied += g;
         result.intersection += p && g;
         result.union_count += p || g;
       }
+  result.pred.evaluated = result.gt.evaluated = static_cast<int64_t>(last[0] - first[0] + 1) *
+                                                (last[1] - first[1] + 1) * (last[2] - first[2] + 1);
   result.iou = result.union_count > 0 ? static_cast<double>(result.intersection) / result.union_count : 1.0;
   return result;
 }

@@ -9,9 +9,10 @@
 // beta × its radius contributes its second-order far-field expansion (area-weighted normal
 // dipole N and its first moment D about the area centroid); leaves and near nodes use exact
 // solid angles. Two accuracies: `Coarse` (beta = 2, |error| up to ~0.07 on a unit sphere of
-// 1280 faces) and `Precise` (beta = 10, |error| < 2e-3 there). `Classify` decides w ≥ ½ with the
-// coarse value and recomputes precisely whenever |w_coarse − ½| < 0.15, so the decision equals
-// the precise one wherever the coarse error is below 0.15.
+// 1280 faces) and `Precise` (beta = 10, |error| < 2e-3 there). `Classify` decides |w| ≥ ½ with
+// the coarse value and recomputes precisely whenever ||w_coarse| − ½| < 0.15, so the decision
+// equals the precise one wherever the coarse error is below 0.15. (|w|: an inward-oriented
+// closed mesh has w = −1 inside and counts as solid, as in the exact ray path of iou3d.cc.)
 #include <cmath>
 #include <vector>
 
@@ -30,11 +31,12 @@ class FastWindingNumber {
   FastWindingNumber(const MatX3d& vertices, const MatX3i& faces, double beta_coarse = 2.0, double beta_precise = 10.0);
   double Coarse(const Vec3d& q) const { return nodes_.empty() ? 0.0 : Eval(0, q, beta_coarse_ * beta_coarse_); }
   double Precise(const Vec3d& q) const { return nodes_.empty() ? 0.0 : Eval(0, q, beta_precise_ * beta_precise_); }
-  // w ≥ ½ (inside); `w` receives the value used for the decision.
+  // |w| ≥ ½ (inside, for outward- and inward-oriented meshes alike); `w` receives the signed
+  // value used for the decision.
   bool Classify(const Vec3d& q, double* w) const {
     *w = Coarse(q);
-    if (std::abs(*w - 0.5) < 0.15) *w = Precise(q);
-    return *w >= 0.5;
+    if (std::abs(std::abs(*w) - 0.5) < 0.15) *w = Precise(q);
+    return std::abs(*w) >= 0.5;
   }
 
   // True when some triangle's bounding box overlaps the axis-aligned box [lo, hi].

@@ -135,7 +135,7 @@ TEST(Winding, FastMatchesBruteOnClosedAndOpenMeshes) {
       max_coarse = std::max(max_coarse, std::abs(fast.Coarse(q) - exact));
       max_precise = std::max(max_precise, std::abs(fast.Precise(q) - exact));
       double w;
-      EXPECT_EQ(fast.Classify(q, &w), exact >= 0.5) << exact;
+      EXPECT_EQ(fast.Classify(q, &w), std::abs(exact) >= 0.5) << exact;
     }
     EXPECT_LT(max_coarse, 0.1);
     EXPECT_LT(max_precise, 2e-3);
