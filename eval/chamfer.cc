@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <mutex>
 #include <random>
 #include <string_view>
 
@@ -77,10 +79,49 @@ ChamferResult ChamferFromDistances(const std::vector<double>& pred_to_gt_d2, con
   return r;
 }
 
+namespace {
+// Grids and distance buffers reused across calls: rebuilding into warm buffers avoids the page
+// faults of fresh allocations, which cost as much as the queries themselves at 10k samples.
+// A pool (not thread_local): a TBB worker blocked in a nested parallel_for may run another
+// frame's Chamfer on the same thread while the first still holds its workspace.
+struct ChamferWorkspace {
+  PointGrid3 pred_grid, gt_grid;
+  std::vector<double> pred_to_gt, gt_to_pred;
+};
+class WorkspacePool {
+ public:
+  std::unique_ptr<ChamferWorkspace> Acquire() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (free_.empty()) return std::make_unique<ChamferWorkspace>();
+    auto w = std::move(free_.back());
+    free_.pop_back();
+    return w;
+  }
+  void Release(std::unique_ptr<ChamferWorkspace> w) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (free_.size() < 64) free_.push_back(std::move(w));
+  }
+
+ private:
+  std::mutex mutex_;
+  std::vector<std::unique_ptr<ChamferWorkspace>> free_;
+};
+WorkspacePool& Pool() {
+  static WorkspacePool* pool = new WorkspacePool;  // never destroyed: usable during exit
+  return *pool;
+}
+}  // namespace
+
 ChamferResult ChamferFromSamples(const MatX3d& pred, const MatX3d& gt, const std::vector<double>& thresholds) {
-  const KdTree3 gt_tree(gt), pred_tree(pred);
-  return ChamferFromDistances(NearestSquaredDistances(pred, gt_tree), NearestSquaredDistances(gt, pred_tree),
-                              thresholds);
+  std::unique_ptr<ChamferWorkspace> w = Pool().Acquire();
+  // Each grid serves as the target of one direction and as the coherent query order of the other.
+  w->gt_grid.Build(gt);
+  w->pred_grid.Build(pred);
+  NearestSquaredDistances(w->pred_grid, w->gt_grid, &w->pred_to_gt);
+  NearestSquaredDistances(w->gt_grid, w->pred_grid, &w->gt_to_pred);
+  ChamferResult r = ChamferFromDistances(w->pred_to_gt, w->gt_to_pred, thresholds);
+  Pool().Release(std::move(w));
+  return r;
 }
 
 }  // namespace paw4d::eval

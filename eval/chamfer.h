@@ -30,7 +30,7 @@ struct ChamferResult {
   std::vector<double> fscore;      // one per threshold
 };
 
-// `pred` and `gt` sample sets #N×3 in one frame (metres). kd-tree based.
+// `pred` and `gt` sample sets #N×3 in one frame (metres). Exact nearest neighbours (PointGrid3).
 ChamferResult ChamferFromSamples(const MatX3d& pred, const MatX3d& gt, const std::vector<double>& thresholds);
 // Same from given nearest squared distances (pred→gt and gt→pred).
 ChamferResult ChamferFromDistances(const std::vector<double>& pred_to_gt_d2, const std::vector<double>& gt_to_pred_d2,

@@ -1,0 +1,111 @@
+// PointGrid3 (exact nearest neighbours on a uniform grid) against brute force: random volumes,
+// surface samples, flat and degenerate sets, far-away queries, ties, and the Chamfer path.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "core/errors.h"
+#include "eval/chamfer.h"
+#include "eval/kdtree.h"
+#include "tests/eval/test_meshes.h"
+
+namespace paw4d::eval {
+namespace {
+
+MatX3d RandomPoints(int n, uint64_t seed, double scale, const Vec3d& offset = Vec3d::Zero()) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-scale, scale);
+  MatX3d p(n, 3);
+  for (int i = 0; i < n; ++i) p.row(i) << u(rng) + offset.x(), u(rng) + offset.y(), u(rng) + offset.z();
+  return p;
+}
+
+// Brute-force index with the documented tie rule (lowest index among equal distances).
+int BruteNearest(const MatX3d& targets, const Vec3d& q, double* d2_out) {
+  int best = -1;
+  double best_d2 = std::numeric_limits<double>::infinity();
+  for (Eigen::Index j = 0; j < targets.rows(); ++j) {
+    const double dx = targets(j, 0) - q.x(), dy = targets(j, 1) - q.y(), dz = targets(j, 2) - q.z();
+    const double d2 = dx * dx + dy * dy + dz * dz;
+    if (d2 < best_d2) best_d2 = d2, best = static_cast<int>(j);
+  }
+  *d2_out = best_d2;
+  return best;
+}
+
+void ExpectMatchesBrute(const MatX3d& targets, const MatX3d& queries, const char* what) {
+  const PointGrid3 grid(targets);
+  ASSERT_EQ(grid.size(), targets.rows());
+  const std::vector<double> batch = NearestSquaredDistances(queries, grid);
+  const std::vector<double> brute = NearestSquaredDistancesBrute(queries, targets);
+  ASSERT_EQ(batch.size(), brute.size());
+  for (size_t i = 0; i < batch.size(); ++i) {
+    // Same formula on the same doubles: identical, not merely close.
+    ASSERT_EQ(batch[i], brute[i]) << what << " query " << i;
+    double d2_brute, d2_grid;
+    const int j_brute = BruteNearest(targets, queries.row(i).transpose(), &d2_brute);
+    const int j_grid = grid.Nearest(queries.row(i).data(), &d2_grid);
+    ASSERT_EQ(d2_grid, d2_brute) << what << " query " << i;
+    ASSERT_EQ(j_grid, j_brute) << what << " query " << i;
+  }
+}
+
+TEST(PointGrid, RandomVolumeMatchesBruteForce) {
+  ExpectMatchesBrute(RandomPoints(5000, 1, 1.0), RandomPoints(700, 2, 1.5), "volume");
+  // Queries far outside the grid and a small target set.
+  ExpectMatchesBrute(RandomPoints(300, 3, 0.1), RandomPoints(200, 4, 10.0, Vec3d(30, -5, 2)), "far");
+  ExpectMatchesBrute(RandomPoints(1, 5, 1.0), RandomPoints(50, 6, 2.0), "single point");
+}
+
+TEST(PointGrid, SurfaceSamplesMatchBruteForce) {
+  const auto a = testing::Icosphere(0.5, Vec3d(0.1, 0, 0), 3), b = testing::Icosphere(0.45, Vec3d(0, 0.05, 0), 3);
+  const MatX3d pa = SampleSurface(a.v, a.f, 4000, 1), pb = SampleSurface(b.v, b.f, 3000, 2);
+  ExpectMatchesBrute(pa, pb, "sphere a<-b");
+  ExpectMatchesBrute(pb, pa, "sphere b<-a");
+  // Chamfer through the grid path equals Chamfer from brute-force distances.
+  const std::vector<double> t = {0.01, 0.02, 0.05};
+  const ChamferResult fast = ChamferFromSamples(pb, pa, t);
+  const ChamferResult brute =
+      ChamferFromDistances(NearestSquaredDistancesBrute(pb, pa), NearestSquaredDistancesBrute(pa, pb), t);
+  EXPECT_EQ(fast.accuracy, brute.accuracy);
+  EXPECT_EQ(fast.completeness, brute.completeness);
+  EXPECT_EQ(fast.chamfer_sq, brute.chamfer_sq);
+  EXPECT_EQ(fast.fscore, brute.fscore);
+  EXPECT_GT(fast.fscore[2], 0.2);  // the spheres are 5 cm apart: F-scores neither 0 nor 1
+  EXPECT_LT(fast.fscore[2], 1.0);
+}
+
+TEST(PointGrid, FlatDegenerateAndTiedSets) {
+  // A flat square (one grid layer), a line, coincident points (one cell) and a lattice whose
+  // lattice-centre queries are equidistant from several points (ties → lowest index).
+  MatX3d flat = RandomPoints(2000, 7, 1.0);
+  flat.col(2).setConstant(0.25);
+  ExpectMatchesBrute(flat, RandomPoints(300, 8, 1.2), "flat");
+  MatX3d line = RandomPoints(500, 9, 1.0);
+  line.col(1).setZero();
+  line.col(2).setZero();
+  ExpectMatchesBrute(line, RandomPoints(200, 10, 1.2), "line");
+  MatX3d same(40, 3);
+  same.setConstant(0.25);
+  ExpectMatchesBrute(same, RandomPoints(20, 11, 1.0), "coincident");
+  MatX3d lattice(1000, 3), centres(729, 3);
+  for (int i = 0; i < 1000; ++i) lattice.row(i) << i % 10, (i / 10) % 10, i / 100;
+  for (int i = 0; i < 729; ++i) centres.row(i) << i % 9 + 0.5, (i / 9) % 9 + 0.5, i / 81 + 0.5;
+  ExpectMatchesBrute(lattice, centres, "lattice ties");
+  ExpectMatchesBrute(lattice, lattice, "self");
+}
+
+TEST(PointGrid, RejectsNonFiniteAndEmptyQueries) {
+  MatX3d bad = RandomPoints(10, 12, 1.0);
+  bad(3, 1) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(PointGrid3{bad}, ValueError);
+  const PointGrid3 empty{MatX3d(0, 3)};
+  EXPECT_EQ(empty.size(), 0);
+  EXPECT_THROW(NearestSquaredDistances(RandomPoints(3, 13, 1.0), empty), Error);
+  EXPECT_TRUE(NearestSquaredDistances(MatX3d(0, 3), PointGrid3(RandomPoints(3, 14, 1.0))).empty());
+}
+
+}  // namespace
+}  // namespace paw4d::eval
