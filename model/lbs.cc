@@ -125,6 +125,13 @@ ModelOutput Forward(const ArticulatedModel& model, const ModelParams& params) {
     Eigen::Map<Eigen::VectorXd> flat(out.v_posed.data(), 3 * nv);
     flat.noalias() += model.posedirs * feat;
   }
+  if (params.offsets.size() > 0) {
+    if (params.offsets.rows() != nv)
+      throw ValueError("", fmt::format("offsets have {} rows but the model has {} vertices", params.offsets.rows(), nv),
+                       "use offsets fitted for this model (paw4d-recon shape)");
+    if (!params.offsets.allFinite()) throw ValueError("", "offsets contain NaN or infinity", "refit the shape");
+    out.v_posed += params.offsets;
+  }
 
   // Kinematic chain.
   out.global_rotations.resize(nj);

@@ -12,6 +12,7 @@
 //   J_rest   = j_regressor·v_shaped                              (J×3, rest joints)
 //   v_posed  = v_shaped + posedirs·vec(R_k − I, k = 1..J−1)      (optional pose blendshapes;
 //              element 9(k−1) + 3r + c holds (R_k − I)(r, c), row-major as in SMPL)
+//              + offsets                                         (optional instance offsets)
 //   G_0 = [R_0 | J_0],  G_k = G_parent(k) · [R_k | J_k − J_parent(k)]   (world_from_bone_k)
 //   u_i = Σ_k w_ik · (Rg_k · (v_posed_i − J_k) + tg_k)           (skinned vertex)
 //   vertices_i = s · u_i + t,    joints_k = s · tg_k + t         (posed joint = bone origin)
@@ -89,6 +90,10 @@ struct ModelParams {
   MatX3d pose;                      // J×3 axis-angle (radians); row 0 = global orientation
   Vec3d translation = Vec3d::Zero();  // model units, added after scaling
   double scale = 1.0;               // uniform scale about the model origin
+  // Optional V×3 per-vertex offsets of an instance-specific shape (model units, rest frame),
+  // added to v_posed after the joint regression: joints do not move, the posed offset is
+  // s·Σ_k w_ik·Rg_k·offset_i. Empty = none. Fixed data, not a parameter: PackParams ignores it.
+  MatX3d offsets;
 
   // Zero pose, mean shape for `model` (pose sized J×3, betas sized B).
   static ModelParams Zero(const ArticulatedModel& model);

@@ -66,6 +66,44 @@ class PosePriorTerm : public FrameTerm {
   }
 };
 
+// L_RSC: the sparse baked vertices visible in this frame are matched in a local foreground
+// window (rsc.h FindMatches) and attracted to their soft targets; the value is in units of the
+// window radius squared, so that it does not depend on the fitting resolution.
+class RscTerm : public FrameTerm {
+ public:
+  std::string name() const override { return "rsc"; }
+  double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
+    if (c.input == nullptr || !c.input->rsc) return 0.0;
+    const RscInput& rsc = *c.input->rsc;
+    const RenderBuffers& rb = *c.render;
+    const MatX3d& vc = *c.vertices_in_camera;
+    const int n = static_cast<int>(rsc.vertices.size());
+    MatXd uv(n, 2);
+    std::vector<bool> visible(n);
+    for (int k = 0; k < n; ++k) {
+      const int id = rsc.vertices[k];
+      uv.row(k) = rb.projected.row(id);
+      visible[k] = VertexVisible(uv.row(k).transpose(), vc(id, 2), rb.depth, rb.width, rb.height);
+    }
+    const auto matches = FindMatches(rsc.frames[c.frame], rsc.masks[c.frame], uv, rsc.features, visible, rsc.options);
+    const double inv_r2 = 1.0 / std::max(1.0, static_cast<double>(rsc.options.radius * rsc.options.radius));
+    MatXd g_uv;
+    const double loss = RscLoss(uv, matches, g ? &g_uv : nullptr) * inv_r2;
+    if (g == nullptr) return loss;
+    // Pinhole projection u = fx·x/z + cx, v = fy·y/z + cy; camera-frame gradient → world rows.
+    const Intrinsics& K = c.obs->camera.intrinsics;
+    const Mat3d r_cw = c.obs->camera.camera_from_world().linear();
+    for (const RscMatch& m : matches) {
+      const int id = rsc.vertices[m.vertex];
+      const double x = vc(id, 0), y = vc(id, 1), z = vc(id, 2);
+      const double gu = w * inv_r2 * g_uv(m.vertex, 0), gv = w * inv_r2 * g_uv(m.vertex, 1);
+      const Vec3d d_cam(K.fx / z * gu, K.fy / z * gv, -(K.fx * x * gu + K.fy * y * gv) / (z * z));
+      g->vertices_world.row(id) += (r_cw.transpose() * d_cam).transpose();
+    }
+    return loss;
+  }
+};
+
 // ---- Built-in sequence terms ------------------------------------------------------------
 class TemporalTranslationTerm : public SequenceTerm {
  public:
@@ -164,6 +202,7 @@ const std::vector<TermInfo>& BuiltinTerms() {
       {"boundary", "app", 0.2, "L_bound = sum rho(E(A)-E(M)) / |E(M)|: local Sobel edge alignment"},
       {"surface_depth", "depth", 5.0, "L_surf: rho of relative rendered-vs-observed depth on the foreground"},
       {"root_depth", "depth", 5.0, "L_root: rho of relative mean rendered vs mean observed foreground depth"},
+      {"rsc", "rsc", 0.5, "L_RSC: visible baked vertices attracted to their soft semantic matches (px^2 / radius^2)"},
       {"pose_prior", "pose", 0.05, "L_pose = MSE(theta, theta_init) over joints 1..J-1 (rad^2)"},
       {"temporal_translation", "temp", 200.0, "second differences of world translation (m^2 per frame)"},
       {"temporal_rotation", "temp", 20.0, "second differences of the global rotation matrices"},
@@ -302,6 +341,7 @@ TermSet MakeTerms(const FitConfig& config) {
   add_frame(std::make_unique<BoundaryAlignTerm>());
   add_frame(std::make_unique<SurfaceDepthTerm>());
   add_frame(std::make_unique<RootDepthTerm>());
+  add_frame(std::make_unique<RscTerm>());
   add_frame(std::make_unique<PosePriorTerm>());
   add_seq(std::make_unique<TemporalTranslationTerm>());
   add_seq(std::make_unique<TemporalRotationTerm>());
@@ -310,8 +350,9 @@ TermSet MakeTerms(const FitConfig& config) {
 }
 
 model::ModelOutput PoseModel(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, double scale,
-                             const FrameParams& params) {
+                             const FrameParams& params, const MatX3d& offsets) {
   model::ModelParams mp;
+  mp.offsets = offsets;
   mp.betas = betas;
   mp.pose = params.pose;
   mp.translation = params.translation;
@@ -330,12 +371,36 @@ double MaskIoU(const std::vector<uint8_t>& pred, const std::vector<uint8_t>& obs
 }
 
 // ---- Objective ---------------------------------------------------------------------------
+namespace {
+void CheckRscInput(const RscInput& rsc, const SequenceFitInput& input) {
+  const size_t t_count = input.frames.size();
+  if (rsc.frames.size() != t_count || rsc.masks.size() != t_count)
+    throw ValueError("RSC input", fmt::format("{} descriptor images and {} masks for {} frames", rsc.frames.size(), rsc.masks.size(), t_count),
+                     "compute one descriptor per frame");
+  if (rsc.features.rows() != static_cast<Eigen::Index>(rsc.vertices.size()))
+    throw ValueError("RSC input", fmt::format("{} features for {} vertices", rsc.features.rows(), rsc.vertices.size()), "");
+  for (int id : rsc.vertices)
+    if (id < 0 || id >= input.model->num_vertices())
+      throw ValueError("RSC input", fmt::format("vertex {} outside the model's {}", id, input.model->num_vertices()), "");
+  for (size_t t = 0; t < t_count; ++t) {
+    const Intrinsics& k = input.frames[t].camera.intrinsics;
+    if (rsc.frames[t].channels != rsc.features.cols() || rsc.frames[t].width != k.width || rsc.frames[t].height != k.height ||
+        rsc.masks[t].cols != k.width || rsc.masks[t].rows != k.height)
+      throw ValueError("RSC input", fmt::format("frame {}: descriptor {}x{}x{} / mask {}x{} do not match the {}x{} fit and {} feature channels", t,
+                                                rsc.frames[t].width, rsc.frames[t].height, rsc.frames[t].channels, rsc.masks[t].cols,
+                                                rsc.masks[t].rows, k.width, k.height, rsc.features.cols()),
+                       "compute the descriptors at the fitting resolution");
+  }
+}
+}  // namespace
+
 SequenceObjective::SequenceObjective(const SequenceFitInput& input, const FitConfig& config)
     : input_(input), config_(config), terms_(MakeTerms(config)) {
   PAW4D_CHECK(input.model != nullptr, "no model");
   if (input.frames.empty()) throw ValueError("", "the sequence has no frames", "");
   if (input.init.size() != input.frames.size())
     throw ValueError("", fmt::format("{} initial poses for {} frames", input.init.size(), input.frames.size()), "");
+  if (input.rsc) CheckRscInput(*input.rsc, input);
   term_names_ = terms_.Names();
   if (config.fit_shape && config.Weight("shape_prior") > 0) term_names_.push_back("shape_prior");
   SoftRasterOptions ro;
@@ -369,7 +434,7 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
     for (int t = range.begin(); t < range.end(); ++t) {
       const FrameObservation& obs = input_.frames[t];
       auto t0 = Clock::now();
-      bodies[t] = PoseModel(model, betas, input_.scale, params[t]);
+      bodies[t] = PoseModel(model, betas, input_.scale, params[t], input_.offsets);
       const Isometry3d cw = obs.camera.camera_from_world();
       vcam[t] = (bodies[t].vertices * cw.linear().transpose()).rowwise() + cw.translation().transpose();
       auto t1 = Clock::now();
@@ -387,6 +452,7 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
       ctx.params = &params[t];
       ctx.init = &input_.init[t];
       ctx.config = &config_;
+      ctx.input = &input_;
       {
         const RenderBuffers& rb = renders_[t];
         PixelRect band;

@@ -19,6 +19,7 @@
 #include "core/types.h"
 #include "model/model.h"
 #include "reconstruct/losses.h"
+#include "reconstruct/rsc.h"
 #include "reconstruct/soft_raster.h"
 
 namespace paw4d::recon {
@@ -77,6 +78,16 @@ struct FitConfig {
   void MergeJson(const Json& json, const std::string& file);
 };
 
+// Inputs of L_RSC (docs/reconstruction.md, "Robust semantic correspondences"): features baked on
+// a sparse set of model vertices and each frame's dense descriptor and foreground.
+struct RscInput {
+  std::vector<int> vertices;              // model vertex ids with a baked feature
+  MatXd features;                         // #vertices × C, L2-normalised
+  std::vector<DescriptorImage> frames;    // per frame, at the fitting resolution, C channels
+  std::vector<cv::Mat> masks;             // per frame CV_8U 0/255: where matches may lie
+  RscOptions options;
+};
+
 // Per-frame parameters of the model in the world frame.
 struct FrameParams {
   MatX3d pose;        // J×3 axis-angle, row 0 = global orientation (world)
@@ -84,6 +95,7 @@ struct FrameParams {
 };
 
 // ---- Term interfaces ---------------------------------------------------------------------
+struct SequenceFitInput;
 struct FrameContext {
   int frame = 0;
   const FrameObservation* obs = nullptr;
@@ -93,6 +105,7 @@ struct FrameContext {
   const FrameParams* params = nullptr;
   const FrameParams* init = nullptr;         // the initialisation (pose prior target)
   const FitConfig* config = nullptr;
+  const SequenceFitInput* input = nullptr;  // the whole input (RSC data, model, ...)
   PixelRect edge_roi;  // rectangle outside which E(A) and E(M) vanish (band ∪ mask edges)
 };
 struct FrameGradient {
@@ -135,6 +148,8 @@ struct SequenceFitInput {
   const model::ArticulatedModel* model = nullptr;
   Eigen::VectorXd betas;              // shape (fixed unless fit_shape)
   double scale = 1.0;                 // uniform model scale
+  MatX3d offsets;                     // V×3 rest-frame instance offsets (shape stage), or empty
+  std::shared_ptr<const RscInput> rsc;  // L_RSC inputs, or null (the term is then 0)
   std::vector<FrameObservation> frames;
   std::vector<FrameParams> init;      // per-frame initialisation (also the pose-prior target)
 };
@@ -202,9 +217,10 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
 std::string FormatLogHeader(const std::vector<std::string>& term_names);
 std::string FormatLogRow(const IterationLog& row);
 
-// World-frame model outputs for given parameters.
+// World-frame model outputs for given parameters (`offsets`: rest-frame instance offsets or
+// empty, see model::ModelParams::offsets).
 model::ModelOutput PoseModel(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, double scale,
-                             const FrameParams& params);
+                             const FrameParams& params, const MatX3d& offsets = MatX3d());
 
 // Hard IoU of two binary masks (pred = rendered, obs = observed); 1 when both are empty.
 double MaskIoU(const std::vector<uint8_t>& pred, const std::vector<uint8_t>& obs);

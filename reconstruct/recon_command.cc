@@ -1,4 +1,5 @@
 #include "reconstruct/recon_command.h"
+#include "reconstruct/reference_stage.h"
 #include "reconstruct/shape_stage.h"
 
 #include <algorithm>
@@ -118,6 +119,7 @@ SequenceInputs LoadSequenceInputs(const fs::path& seq_dir, const fs::path& prior
     }
   }
   auto has_prior = [&](const char* kind) { return priors_seq.is_object() && priors_seq.contains(kind); };
+  if (priors_seq.is_object()) in.prior_dir = prior_dir, in.priors = priors_seq;
 
   // Cameras.
   fs::path cam_path = seq_dir / "cameras.json";
@@ -346,6 +348,7 @@ FitConfig EffectiveConfig(const RunOptions& o) {
     c.weights[d] = 0;
   }
   if (o.no_depth) c.weights["surface_depth"] = c.weights["root_depth"] = 0;
+  if (o.no_rsc) c.weights["rsc"] = 0;
   if (o.no_temporal) c.weights["temporal_translation"] = c.weights["temporal_rotation"] = c.weights["temporal_joints"] = 0;
   if (o.iterations >= 0) c.iterations = o.iterations;
   if (o.fit_shape) c.fit_shape = true;
@@ -466,8 +469,9 @@ int RunRecon(const RunOptions& o) {
     const std::string name = seq_dir.filename().string();
     const fs::path final_dir = o.out / name;
     const Json config_json = config.ToJson();
-    const std::string config_hash = Sha256Bytes(config_json.dump() + o.priors.string() + o.preset + o.model.string() +
-                                                std::to_string(o.fit_size));
+    const std::string config_hash =
+        Sha256Bytes(config_json.dump() + o.priors.string() + o.preset + o.model.string() + std::to_string(o.fit_size) +
+                    fmt::format("|shape={}|noref={}|reff={}", o.shape.string(), o.no_reference_shape, o.reference_frame));
     if (!o.force && fs::exists(final_dir / "fit_log.json")) {
       const Json old = ReadJson(final_dir / "fit_log.json");
       if (old.value("config_sha256", std::string()) == config_hash) {
@@ -488,23 +492,45 @@ int RunRecon(const RunOptions& o) {
       betas = model.Preset(o.preset);
       shape_source = "preset " + o.preset;
     }
-    if (!o.shape.empty()) {  // shape stage result (reconstruct/shape_stage.h); offsets not used by the fitter yet
-      betas = ReadShapeFile(o.shape, model).betas;
+    // Reference stage: instance shape (betas + offsets + scale) and the L_RSC inputs.
+    MatX3d offsets;
+    double scale = 1.0;
+    ReferenceStageOptions ref_options;
+    ref_options.use_shape = !o.no_reference_shape && o.shape.empty();
+    ref_options.use_rsc = config.Weight("rsc") > 0;
+    ref_options.frame = o.reference_frame;
+    const ReferenceStageResult ref = RunReferenceStage(model, betas, in, ref_options);
+    if (ref.has_shape) {
+      betas = ref.betas, offsets = ref.offsets, scale = ref.scale;
+      shape_source = fmt::format("shape stage on reference frame {}", ref.frame);
+    }
+    if (!o.shape.empty()) {  // a shape fitted beforehand by `paw4d-recon shape`
+      const ShapeFile file = ReadShapeFile(o.shape, model);
+      betas = file.betas, offsets = file.offsets, scale = file.scale;
       shape_source = "shape stage " + o.shape.string();
     }
-    in.sources["shape"] = {{"source", shape_source}, {"fit_shape", config.fit_shape}};
+    FitConfig seq_config = config;
+    if (!ref.rsc) seq_config.weights["rsc"] = 0;
+    in.sources["shape"] = {{"source", shape_source}, {"fit_shape", config.fit_shape}, {"offsets", offsets.rows() > 0},
+                           {"scale", scale}};
+    in.sources["rsc"] = ref.rsc ? Json{{"source", "built-in descriptor"}, {"vertices", ref.rsc->vertices.size()}}
+                                : Json{{"source", "off"}};
     SequenceFitInput fit;
     fit.model = &model;
     fit.betas = betas;
+    fit.scale = scale;
+    fit.offsets = offsets;
+    fit.rsc = ref.rsc;
     fit.frames = in.frames;
     fit.init = in.has_pose_init ? in.pose_init : InitialiseFromMasks(model, betas, in.frames, o.init_yaws);
-    LogInfo("{}: {} frames at {}x{} (fit {}x{}), terms: {}", name, in.frames.size(), in.width, in.height,
-            in.frames[0].camera.intrinsics.width, in.frames[0].camera.intrinsics.height, WeightsSummary(config));
-    const auto names = MakeTerms(config).Names();
+    LogInfo("{}: {} frames at {}x{} (fit {}x{}), shape: {}, terms: {}", name, in.frames.size(), in.width, in.height,
+            in.frames[0].camera.intrinsics.width, in.frames[0].camera.intrinsics.height, shape_source,
+            WeightsSummary(seq_config));
+    const auto names = MakeTerms(seq_config).Names();
     std::vector<std::string> header_names = names;
-    if (config.fit_shape && config.Weight("shape_prior") > 0) header_names.push_back("shape_prior");
+    if (seq_config.fit_shape && seq_config.Weight("shape_prior") > 0) header_names.push_back("shape_prior");
     LogInfo("{}", FormatLogHeader(header_names));
-    const SequenceFitResult r = FitSequence(fit, config, [](const std::string& row) { LogInfo("{}", row); });
+    const SequenceFitResult r = FitSequence(fit, seq_config, [](const std::string& row) { LogInfo("{}", row); });
     LogInfo("{}: {} iterations, IoU {:.4f} -> {:.4f}, loss {:.5g} -> {:.5g}, {}, {:.1f} s", name, r.iterations,
             r.initial.mean_iou, r.final.mean_iou, r.initial.total, r.final.total, r.stop_reason, r.seconds);
     if (r.diverged) {
@@ -520,7 +546,7 @@ int RunRecon(const RunOptions& o) {
     fs::remove_all(partial);
     fs::create_directories(partial / "mesh");
     std::vector<model::ModelOutput> bodies(r.params.size());
-    for (size_t t = 0; t < r.params.size(); ++t) bodies[t] = PoseModel(model, r.betas, 1.0, r.params[t]);
+    for (size_t t = 0; t < r.params.size(); ++t) bodies[t] = PoseModel(model, r.betas, scale, r.params[t], offsets);
     const MatX3d colours = BakeColours(model, in, bodies);
     const int t_count = static_cast<int>(bodies.size()), nj = model.num_joints();
     std::vector<double> pose, transl, traj, joints, gorient;
@@ -544,7 +570,10 @@ int RunRecon(const RunOptions& o) {
     params["pose"] = NpyArray::FromDoubles(pose, {t_count, nj, 3});
     params["global_orient"] = NpyArray::FromDoubles(gorient, {t_count, 3});
     params["transl"] = NpyArray::FromDoubles(transl, {t_count, 3});
-    params["scale"] = NpyArray::FromDoubles({1.0}, {1});
+    params["scale"] = NpyArray::FromDoubles({scale}, {1});
+    if (offsets.rows() > 0)
+      params["offsets"] = NpyArray::FromDoubles(std::vector<double>(offsets.data(), offsets.data() + offsets.size()),
+                                                {offsets.rows(), 3});
     WriteNpz(partial / "params.npz", params);
     WriteNpy(partial / "trajectory.npy", NpyArray::FromDoubles(traj, {t_count, 3}));
     WriteNpy(partial / "joints.npy", NpyArray::FromDoubles(joints, {t_count, nj, 3}));
@@ -560,6 +589,7 @@ int RunRecon(const RunOptions& o) {
                {"losses", r.times.losses}, {"render_backward", r.times.render_backward},
                {"lbs_backward", r.times.lbs_backward}}},
              {"inputs", in.sources},
+             {"reference_stage", ref.report},
              {"log", LogToJson(r)}};
     WriteJson(partial / "fit_log.json", log);
     if (fs::exists(final_dir)) fs::remove_all(final_dir);
@@ -609,13 +639,16 @@ void AddRunCommand(CLI::App& app) {
   run->add_option("--method-name", opts->method_name, "method name written to the prediction manifest")->default_val("ORMA");
   run->add_option("--fit-size", opts->fit_size, "longest image side used for fitting, pixels (>= 16)")->default_val(256);
   run->add_option("--iterations", opts->iterations, "maximum epochs (0 = write the initialisation; -1 = config value, default 300)")->default_val(-1);
-  run->add_option("--weight", opts->weights, "TERM=VALUE: set a loss weight (repeatable); terms: dice boundary_ratio boundary surface_depth root_depth pose_prior temporal_translation temporal_rotation temporal_joints shape_prior");
+  run->add_option("--weight", opts->weights, "TERM=VALUE: set a loss weight (repeatable); terms: dice boundary_ratio boundary surface_depth root_depth rsc pose_prior temporal_translation temporal_rotation temporal_joints shape_prior");
   run->add_option("--disable", opts->disable, "TERM: switch a loss term off (repeatable)");
   run->add_flag("--no-depth", opts->no_depth, "switch off surface_depth and root_depth (ablation)");
   run->add_flag("--no-temporal", opts->no_temporal, "switch off the three temporal terms (ablation)");
   run->add_flag("--fit-shape", opts->fit_shape, "also fit shape coefficients shared by all frames");
   run->add_flag("--force", opts->force, "redo sequences already reconstructed with the same configuration");
-  run->add_option("--shape", opts->shape, "shape.npz (or its folder) from `paw4d-recon shape`: its betas replace --preset (per-vertex offsets are not used by the fitter yet)");
+  run->add_option("--shape", opts->shape, "shape.npz (or its folder) from `paw4d-recon shape`: its betas, per-vertex offsets and scale replace the reference stage's shape");
+  run->add_flag("--no-reference-shape", opts->no_reference_shape, "ablation: keep the preset shape (--preset) instead of the reference stage's instance shape (betas + offsets + scale); RSC still bakes on the model the shape stage placed");
+  run->add_flag("--no-rsc", opts->no_rsc, "ablation: switch off the robust semantic correspondence term (same as --disable rsc)");
+  run->add_option("--reference-frame", opts->reference_frame, "reference frame of the shape stage and of RSC feature baking (0-based); -1 = the first frame with the mask away from the border and a large area")->default_val(-1);
   run->add_option("--init-yaws", opts->init_yaws, "heading candidates of the mask/depth initialisation (>= 1)")->default_val(8);
   run->callback([opts]() {
     const int failed = RunRecon(*opts);

@@ -30,7 +30,10 @@ struct RunOptions {
   std::vector<std::string> weights;   // "term=value"
   std::vector<std::string> disable;   // term names
   int init_yaws = 8;       // yaw candidates of the mask/depth placement
-  fs::path shape;          // shape.npz of `paw4d-recon shape` (its betas fix the shape), optional
+  fs::path shape;          // shape.npz of `paw4d-recon shape` (betas + offsets + scale), optional
+  bool no_reference_shape = false;  // ablation: keep the preset shape (no shape stage result)
+  bool no_rsc = false;     // ablation: no L_RSC
+  int reference_frame = -1;  // -1 = automatic (shape_stage.h ChooseReferenceFrame)
 };
 
 // Registers the `run` subcommand on `app`.
@@ -54,6 +57,8 @@ struct SequenceInputs {
   Eigen::VectorXd pose_init_betas;
   Json sources = Json::object();       // input -> where it came from
   bool uses_gt_cameras = true;
+  fs::path prior_dir;                  // PRIORS/<seq> when the priors have this sequence
+  Json priors = Json::object();        // its manifest entry ("features", "reference_mesh", ...)
 };
 SequenceInputs LoadSequenceInputs(const fs::path& seq_dir, const fs::path& priors, int fit_size, double edge_eps,
                                   const model::ArticulatedModel& model);

@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/errors.h"
+#include "core/raster.h"
 
 namespace paw4d::recon {
 
@@ -87,13 +88,18 @@ std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const cv::Mat& ma
                                                  features.cols(), visible.size()),
                      "bake features with SampleDescriptor on the same vertices");
   std::vector<RscMatch> out;
+  struct Candidate {
+    int x, y;
+    double s;
+  };
+  std::vector<Candidate> valid;
   for (int i = 0; i < uv.rows(); ++i) {
     if (!visible[i] || !std::isfinite(uv(i, 0)) || !std::isfinite(uv(i, 1))) continue;
     const double fn = features.row(i).norm();
     if (fn < 1e-12) continue;
     const long cx = std::lround(uv(i, 0)), cy = std::lround(uv(i, 1));
+    valid.clear();
     double best = -2;
-    int bx = -1, by = -1;
     for (long y = std::max(0L, cy - o.radius); y <= std::min<long>(desc.height - 1, cy + o.radius); ++y)
       for (long x = std::max(0L, cx - o.radius); x <= std::min<long>(desc.width - 1, cx + o.radius); ++x) {
         if (mask.at<uint8_t>(y, x) <= 127) continue;
@@ -102,25 +108,88 @@ std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const cv::Mat& ma
         for (int c = 0; c < desc.channels; ++c) dot += features(i, c) * v[c], vn += double(v[c]) * v[c];
         if (vn < 1e-24) continue;
         const double s = dot / (fn * std::sqrt(vn));
-        if (s > best) best = s, bx = static_cast<int>(x), by = static_cast<int>(y);
+        if (s > o.eta) valid.push_back({static_cast<int>(x), static_cast<int>(y), s});
+        best = std::max(best, s);
       }
-    if (bx >= 0 && best > o.eta) out.push_back({i, Vec2d(bx, by), best, std::exp(best / o.tau)});
+    if (valid.empty()) continue;
+    // α ∝ exp(s/τ), shifted by the best similarity for numerical safety.
+    double wsum = 0;
+    Vec2d target = Vec2d::Zero();
+    for (const Candidate& c : valid) {
+      const double a = std::exp((c.s - best) / o.tau);
+      wsum += a;
+      target += a * Vec2d(c.x, c.y);
+    }
+    out.push_back({i, target / wsum, best, static_cast<int>(valid.size())});
   }
   return out;
 }
 
 double RscLoss(const MatXd& uv, const std::vector<RscMatch>& matches, MatXd* grad) {
   if (grad) *grad = MatXd::Zero(uv.rows(), 2);
-  double wsum = 0, loss = 0;
-  for (const auto& m : matches) wsum += m.weight;
-  if (wsum <= 0) return 0;
+  if (matches.empty()) return 0;
+  const double inv = 1.0 / static_cast<double>(matches.size());
+  double loss = 0;
   for (const auto& m : matches) {
     PAW4D_CHECK(m.vertex >= 0 && m.vertex < uv.rows(), "match vertex {} outside [0, {})", m.vertex, uv.rows());
     const Eigen::Vector2d d = uv.row(m.vertex).transpose() - m.target;
-    loss += m.weight * d.squaredNorm() / wsum;
-    if (grad) grad->row(m.vertex) += (2 * m.weight / wsum) * d.transpose();
+    loss += inv * d.squaredNorm();
+    if (grad) grad->row(m.vertex) += (2 * inv) * d.transpose();
   }
   return loss;
+}
+
+bool VertexVisible(const Vec2d& uv, double z, const std::vector<double>& depth, int width, int height, double tolerance) {
+  if (!(z > 0) || !std::isfinite(uv.x()) || !std::isfinite(uv.y())) return false;
+  const long x = std::lround(uv.x()), y = std::lround(uv.y());
+  if (x < 0 || y < 0 || x >= width || y >= height) return false;
+  const double d = depth[static_cast<size_t>(y) * width + x];
+  return d > 0 && z <= d * (1 + tolerance);
+}
+
+FeatureBaker::FeatureBaker(int num_vertices, int channels) : sum_(MatXd::Zero(num_vertices, channels)), count_(num_vertices, 0) {}
+
+void FeatureBaker::AddView(const DescriptorImage& desc, const MatX2d& projected, const MatX3d& vertices_in_camera,
+                           const std::vector<double>& depth, double depth_tolerance) {
+  if (desc.channels != sum_.cols() || projected.rows() != sum_.rows() || vertices_in_camera.rows() != sum_.rows() ||
+      depth.size() != static_cast<size_t>(desc.width) * desc.height)
+    throw ValueError("RSC feature baking",
+                     fmt::format("view sizes disagree: {} channels (expected {}), {} projected and {} camera vertices "
+                                 "(expected {}), depth of {} pixels for a {}x{} descriptor",
+                                 desc.channels, sum_.cols(), projected.rows(), vertices_in_camera.rows(), sum_.rows(),
+                                 depth.size(), desc.width, desc.height),
+                     "render the same mesh at the descriptor's resolution");
+  for (int i = 0; i < sum_.rows(); ++i) {
+    const Vec2d uv = projected.row(i).transpose();
+    if (!VertexVisible(uv, vertices_in_camera(i, 2), depth, desc.width, desc.height, depth_tolerance)) continue;
+    const float* f = desc.At(static_cast<int>(std::lround(uv.x())), static_cast<int>(std::lround(uv.y())));
+    for (int c = 0; c < sum_.cols(); ++c) sum_(i, c) += f[c];
+    ++count_[i];
+  }
+}
+
+void FeatureBaker::AddRenderedView(const DescriptorImage& desc, const Camera& camera, const MatX3d& vertices_world,
+                                   const MatX3i& faces) {
+  const RasterResult raster = Rasterize(camera, vertices_world, faces);
+  const Isometry3d cw = camera.camera_from_world();
+  const MatX3d vcam = (vertices_world * cw.linear().transpose()).rowwise() + cw.translation().transpose();
+  MatX2d uv(vcam.rows(), 2);
+  for (int i = 0; i < vcam.rows(); ++i) uv.row(i) = camera.ProjectFromCamera(vcam.row(i).transpose()).transpose();
+  std::vector<double> depth(raster.depth.total());
+  for (size_t q = 0; q < depth.size(); ++q) depth[q] = raster.depth.ptr<float>()[q];
+  AddView(desc, uv, vcam, depth);
+}
+
+FeatureBaker::Result FeatureBaker::Finish(int max_vertices) const {
+  std::vector<int> seen;
+  for (int i = 0; i < sum_.rows(); ++i)
+    if (count_[i] > 0 && sum_.row(i).norm() > 1e-12) seen.push_back(i);
+  Result r;
+  const size_t n = max_vertices > 0 ? std::min<size_t>(seen.size(), static_cast<size_t>(max_vertices)) : seen.size();
+  for (size_t k = 0; k < n; ++k) r.vertices.push_back(seen[k * seen.size() / n]);  // evenly strided, ascending
+  r.features.resize(static_cast<Eigen::Index>(r.vertices.size()), sum_.cols());
+  for (size_t k = 0; k < r.vertices.size(); ++k) r.features.row(k) = sum_.row(r.vertices[k]).normalized();
+  return r;
 }
 
 }  // namespace paw4d::recon

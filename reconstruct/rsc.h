@@ -27,24 +27,62 @@ DescriptorImage ComputeDenseDescriptor(const cv::Mat& bgr);
 MatXd SampleDescriptor(const DescriptorImage& desc, const MatXd& uv);
 
 struct RscOptions {
-  int radius = 6;          // search window half-size (pixels)
-  double eta = 0.7;        // minimum cosine similarity kept
-  double tau = 0.1;        // soft weight exp(s / τ)
+  int radius = 6;          // search window half-size N(u) (pixels at the fitting resolution)
+  double eta = 0.7;        // a vertex is reliable when its best cosine similarity exceeds η
+  double tau = 0.02;       // soft weights α_{u,p} ∝ exp(s_{u,p} / τ) over the valid matches
 };
 struct RscMatch {
   int vertex = 0;          // index into the rows given to FindMatches
-  Vec2d target;            // matched pixel (u, v)
-  double similarity = 0;   // cosine similarity
-  double weight = 0;       // exp(similarity / τ)
+  Vec2d target;            // soft target p̄_u = Σ_p α_{u,p}·p (pixel centres, (u, v))
+  double similarity = 0;   // best cosine similarity max_p s_{u,p} (> η)
+  int num_valid = 0;       // window pixels with s_{u,p} > η that form the soft target
 };
-// For every row i with `visible[i]`: the foreground pixel (mask > 127) within the window around
-// round(uv_i) whose descriptor has the largest cosine similarity with `features.row(i)`; kept
-// when it exceeds η.
+// For every row i with `visible[i]`: cosine similarities s_{i,p} between `features.row(i)` and
+// the descriptor at the foreground pixels p (mask > 127) of the window of half-size `radius`
+// around round(uv_i); the vertex is kept when max_p s_{i,p} > η, and its target is the α-weighted
+// mean of the pixels with s_{i,p} > η, α ∝ exp(s/τ) (paper, "Robust Semantic Correspondence").
 std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const cv::Mat& mask, const MatXd& uv,
                                   const MatXd& features, const std::vector<bool>& visible, const RscOptions& options = {});
 
-// L = Σ_m w_m ‖uv_{v_m} − target_m‖² / Σ_m w_m (pixels²; 0 without matches); when `grad` is
-// given it receives dL/duv (#N×2), matches held fixed.
+// L = (1/|U|) Σ_{u∈U} ‖uv_u − p̄_u‖² (pixels²; 0 without matches), U = the matched vertices; when
+// `grad` is given it receives dL/duv (#N×2), the matches held fixed. (The paper prints
+// Σ_p α(1 − s) as the loss; as written it has no derivative with respect to the projection, so
+// the fit uses this attraction to the soft match, which has the same minimiser when the
+// descriptors are sharp; docs/reconstruction.md.)
 double RscLoss(const MatXd& uv, const std::vector<RscMatch>& matches, MatXd* grad = nullptr);
+
+// Features baked on vertices from one or more views (docs/reconstruction.md, "Feature baking"):
+// per view, the vertices visible in it (in front of the image, inside it, and not behind the
+// rendered depth of the same mesh by more than `depth_tolerance` relative) get the descriptor
+// at their projected pixel; the views are averaged per vertex and L2-normalised.
+class FeatureBaker {
+ public:
+  FeatureBaker(int num_vertices, int channels);
+  // `projected` #V×2 pixel positions, `vertices_in_camera` #V×3 (metres), `depth` H×W planar
+  // depth of the rendered mesh in this view (metres, 0 = background), `desc` of the same size.
+  void AddView(const DescriptorImage& desc, const MatX2d& projected, const MatX3d& vertices_in_camera,
+               const std::vector<double>& depth, double depth_tolerance = 0.02);
+  // Same for the mesh (`vertices_world`, `faces`) seen by `camera` (intrinsics of the
+  // descriptor's size): projects it and renders its depth with the core rasteriser.
+  void AddRenderedView(const DescriptorImage& desc, const Camera& camera, const MatX3d& vertices_world,
+                       const MatX3i& faces);
+  // The vertices seen in at least one view (ascending ids), at most `max_vertices` of them
+  // (evenly strided: RSC uses sparse correspondences), and their averaged, normalised features.
+  struct Result {
+    std::vector<int> vertices;
+    MatXd features;  // #vertices × C
+  };
+  Result Finish(int max_vertices) const;
+
+ private:
+  MatXd sum_;
+  std::vector<int> count_;
+};
+
+// Pixel-wise visibility of a vertex in a rendered view (the rule of FeatureBaker::AddView and of
+// the fitter's RSC term): inside the image, z > 0, and z ≤ depth(round(uv))·(1 + tolerance) at a
+// foreground pixel.
+bool VertexVisible(const Vec2d& uv, double z, const std::vector<double>& depth, int width, int height,
+                   double tolerance = 0.02);
 
 }  // namespace paw4d::recon

@@ -35,13 +35,17 @@ ShapeResult RunShapeCommand(const ShapeCommandOptions& o) {
   so.fit.iterations = o.iterations;
   so.arap.iterations = o.arap_iterations;
   so.refine = o.arap_iterations > 0;
-  MatX3d reference;
+  ShapeResult r;
   Json source;
   if (!o.reference_mesh.empty()) {
     const Mesh mesh = ReadMesh(o.reference_mesh);
-    reference = mesh.vertices;
     so.align_scale = true;  // imported meshes are scale-free
     source = {{"kind", "reference_mesh"}, {"file", o.reference_mesh.string()}};
+    // Initial placement: mean pose, model centroid on the reference centroid (the multi-start
+    // alignment chooses the heading).
+    const MatX3d v0 = model::Forward(model, init).vertices;
+    init.translation = (mesh.vertices.colwise().mean() - v0.colwise().mean()).transpose();
+    r = RunShapeStage(model, init, mesh.vertices, so);
   } else {
     const CameraSequence cams = ReadCameras(o.seq / "cameras.json");
     const int n = static_cast<int>(cams.frames.size());
@@ -57,20 +61,9 @@ ShapeResult RunShapeCommand(const ShapeCommandOptions& o) {
     const fs::path depth_file = o.seq / "depth" / FrameFileName(frame, ".exr");
     const cv::Mat depth = ReadExrChannel(depth_file, "Z");
     const cv::Mat mask = ReadMask(o.seq / "mask" / FrameFileName(frame, ".png"));
-    reference = BackProjectDepth(depth, mask, cams.frames[frame], o.stride);
-    CheckReferenceGeometry(reference, depth_file.string());
-    // Metric depth: rigid alignment without scale; the model→data Chamfer direction only for
-    // vertices facing the reference camera (the depth sees one side).
-    so.align_scale = false;
-    so.fit.use_view = so.arap.use_view = true;
-    so.fit.view_center = so.arap.view_center = cams.frames[frame].center_in_world();
     source = {{"kind", "depth"}, {"frame", frame}, {"file", depth_file.string()}, {"stride", o.stride}};
+    r = RunShapeStageOnDepth(model, init.betas, depth, mask, cams.frames[frame], o.stride, so, depth_file.string());
   }
-  // Initial placement: mean pose, model centroid on the reference centroid (the multi-start
-  // alignment chooses the heading).
-  const MatX3d v0 = model::Forward(model, init).vertices;
-  init.translation = (reference.colwise().mean() - v0.colwise().mean()).transpose();
-  ShapeResult r = RunShapeStage(model, init, reference, so);
   r.report["reference"] = source;
   r.report["initial_shape"] = shape_source;
   r.report["sequence"] = o.seq.filename().string();

@@ -358,12 +358,9 @@ MatX3d RestOffsetsFromPosed(const model::ArticulatedModel& model, const model::M
 }
 
 MatX3d PosedWithOffsets(const model::ArticulatedModel& model, const model::ModelParams& params, const MatX3d& offsets) {
-  const model::ModelOutput f = model::Forward(model, params);
-  MatX3d v = f.vertices;
-  if (offsets.rows() == 0) return v;
-  PAW4D_CHECK_VALUE(offsets.rows() == v.rows(), "offsets have {} rows but the model has {} vertices", offsets.rows(), v.rows());
-  for (int i = 0; i < v.rows(); ++i) v.row(i) += (VertexLinearPart(model, f, i) * offsets.row(i).transpose()).transpose();
-  return v;
+  model::ModelParams p = params;
+  p.offsets = offsets;
+  return model::Forward(model, p).vertices;
 }
 
 ShapeResult RunShapeStage(const model::ArticulatedModel& model, const model::ModelParams& init, const MatX3d& reference,
@@ -420,6 +417,21 @@ ShapeResult RunShapeStage(const model::ArticulatedModel& model, const model::Mod
   return res;
 }
 
+ShapeResult RunShapeStageOnDepth(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, const cv::Mat& depth,
+                                 const cv::Mat& mask, const Camera& camera, int stride, ShapeStageOptions options,
+                                 const std::string& context) {
+  const MatX3d reference = BackProjectDepth(depth, mask, camera, stride);
+  CheckReferenceGeometry(reference, context);
+  options.align_scale = false;
+  options.fit.use_view = options.arap.use_view = true;
+  options.fit.view_center = options.arap.view_center = camera.center_in_world();
+  model::ModelParams init = model::ModelParams::Zero(model);
+  init.betas = betas;
+  const MatX3d v0 = model::Forward(model, init).vertices;
+  init.translation = (reference.colwise().mean() - v0.colwise().mean()).transpose();
+  return RunShapeStage(model, init, reference, options);
+}
+
 void WriteShapeResult(const fs::path& dir, const ShapeResult& r) {
   fs::create_directories(dir);
   NpzArchive npz;
@@ -456,7 +468,11 @@ ShapeFile ReadShapeFile(const fs::path& path, const model::ArticulatedModel& mod
     throw FormatError(file.string(), fmt::format("offsets is {}x{} but the model has {} vertices", off.rows(), off.cols(), model.num_vertices()),
                       "use the model the shape was fitted with (--model)");
   out.offsets = off;
-  if (!out.betas.allFinite() || !out.offsets.allFinite())
+  const std::vector<double> scale = get("scale").ToDoubles();
+  if (scale.size() != 1 || !(scale[0] > 0))
+    throw FormatError(file.string(), "scale must hold one positive value", "re-run `paw4d-recon shape`");
+  out.scale = scale[0];
+  if (!out.betas.allFinite() || !out.offsets.allFinite() || !std::isfinite(out.scale))
     throw FormatError(file.string(), "non-finite betas or offsets", "re-run `paw4d-recon shape`");
   return out;
 }

@@ -133,6 +133,15 @@ struct ShapeResult {
 ShapeResult RunShapeStage(const model::ArticulatedModel& model, const model::ModelParams& init,
                           const MatX3d& reference, const ShapeStageOptions& options = {});
 
+// The built-in path: the reference geometry is the back-projected `depth` (CV_32F planar metres)
+// of one frame under `mask` (CV_8U) and `camera` (world frame, metric): rigid alignment without
+// scale, the model→data Chamfer direction only for vertices facing the camera (one side is
+// seen). `betas` is the initial shape (mean pose, centroid placed on the reference centroid;
+// the multi-start alignment chooses the heading). Throws ValueError for bad reference geometry.
+ShapeResult RunShapeStageOnDepth(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, const cv::Mat& depth,
+                                 const cv::Mat& mask, const Camera& camera, int stride, ShapeStageOptions options,
+                                 const std::string& context);
+
 // Writes DIR/shape.npz (betas (B,), offsets (V,3), scale (1,), pose (J,3), translation (3,))
 // and DIR/shape_report.json.
 void WriteShapeResult(const fs::path& dir, const ShapeResult& result);
@@ -142,6 +151,7 @@ void WriteShapeResult(const fs::path& dir, const ShapeResult& result);
 struct ShapeFile {
   Eigen::VectorXd betas;  // B
   MatX3d offsets;         // V×3 rest-frame offsets (model units)
+  double scale = 1.0;     // model scale of the fit
 };
 ShapeFile ReadShapeFile(const fs::path& path, const model::ArticulatedModel& model);
 

@@ -113,13 +113,18 @@ void CheckGradients(const ArticulatedModel& m, const ModelParams& p, double tol)
   const ModelGradient g = Backward(m, out, gv, gj);
   const Eigen::VectorXd analytic = PackGradient(m, g);
   const Eigen::VectorXd x = PackParams(m, p);
+  auto unpack = [&](const Eigen::VectorXd& v) {  // PackParams leaves the fixed offsets out
+    ModelParams q = UnpackParams(m, v);
+    q.offsets = p.offsets;
+    return q;
+  };
   const double h = 1e-6;
   double max_err = 0, max_mag = 0;
   for (int i = 0; i < x.size(); ++i) {
     Eigen::VectorXd xp = x, xm = x;
     xp[i] += h;
     xm[i] -= h;
-    const double fd = (Loss(m, UnpackParams(m, xp), gv, gj) - Loss(m, UnpackParams(m, xm), gv, gj)) / (2 * h);
+    const double fd = (Loss(m, unpack(xp), gv, gj) - Loss(m, unpack(xm), gv, gj)) / (2 * h);
     max_err = std::max(max_err, std::abs(fd - analytic[i]));
     max_mag = std::max(max_mag, std::abs(fd));
     EXPECT_NEAR(analytic[i], fd, tol * std::max(1.0, std::abs(fd))) << "parameter " << i;
@@ -140,7 +145,7 @@ void CheckGradients(const ArticulatedModel& m, const ModelParams& p, double tol)
     Eigen::VectorXd xp = x, xm = x;
     xp[col] += h;
     xm[col] -= h;
-    const ModelOutput op = Forward(m, UnpackParams(m, xp)), om = Forward(m, UnpackParams(m, xm));
+    const ModelOutput op = Forward(m, unpack(xp)), om = Forward(m, unpack(xm));
     for (int i = 0; i < m.num_vertices(); ++i)
       for (int c = 0; c < 3; ++c)
         EXPECT_NEAR(jac(3 * i + c, col), (op.vertices(i, c) - om.vertices(i, c)) / (2 * h), tol);
@@ -161,6 +166,31 @@ TEST(Lbs, BackwardAtZeroPose) {
   const ArticulatedModel m = RandomModel();
   ModelParams p = ModelParams::Zero(m);
   CheckGradients(m, p, 1e-6);
+}
+
+// Instance offsets: the posed offset is the vertex's skinning linear part applied to it
+// (independent formula from the global rotations), joints do not move, gradients still exact.
+TEST(Lbs, OffsetsAreSkinnedWithoutMovingJoints) {
+  const ArticulatedModel m = RandomModel();
+  ModelParams p = RandomParams(m);
+  const ModelOutput base = Forward(m, p);
+  p.offsets = MatX3d(m.num_vertices(), 3);
+  RandomFill(&p.offsets, 7);
+  p.offsets *= 0.05;
+  const ModelOutput with = Forward(m, p);
+  EXPECT_LT((with.joints - base.joints).cwiseAbs().maxCoeff(), 1e-12);
+  for (int i = 0; i < m.num_vertices(); ++i) {
+    Mat3d a = Mat3d::Zero();
+    for (SparseRowMat::InnerIterator it(m.weights, i); it; ++it) a += it.value() * base.global_rotations[it.col()];
+    const Vec3d expect = base.vertices.row(i).transpose() + p.scale * a * p.offsets.row(i).transpose();
+    EXPECT_LT((with.vertices.row(i).transpose() - expect).norm(), 1e-12);
+  }
+  CheckGradients(m, p, 1e-6);
+  p.offsets = MatX3d::Zero(m.num_vertices() + 1, 3);
+  EXPECT_THROW(Forward(m, p), ValueError);
+  p.offsets = MatX3d::Zero(m.num_vertices(), 3);
+  p.offsets(0, 0) = std::nan("");
+  EXPECT_THROW(Forward(m, p), ValueError);
 }
 
 TEST(Lbs, EmptyUpstreamGradients) {

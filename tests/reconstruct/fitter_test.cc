@@ -6,6 +6,7 @@
 
 #include "core/errors.h"
 #include "core/raster.h"
+#include "reconstruct/rsc.h"
 #include "model/model.h"
 #include "tests/reconstruct/test_model.h"
 
@@ -33,13 +34,35 @@ std::vector<FrameParams> TruthMotion(int frames) {
   return p;
 }
 
-// Observations rendered with the core rasteriser (an independent implementation).
-std::vector<FrameObservation> RenderTruth(const std::vector<FrameParams>& truth, int size) {
+// Vertex colours of the toy (BGR in [0, 1]): one colour per part, stripes along the legs and
+// the body so that a descriptor can localise along them.
+MatXd ToyColours() {
+  const model::ArticulatedModel& m = Model();
+  const double part_colours[7][3] = {{0.5, 0.5, 0.5}, {0.9, 0.9, 0.9}, {0.9, 0.2, 0.1}, {0.1, 0.2, 0.9},
+                                     {0.2, 0.8, 0.2}, {0.1, 0.8, 0.9}, {0.3, 0.3, 0.6}};
+  MatXd c(m.num_vertices(), 3);
+  for (int i = 0; i < m.num_vertices(); ++i) {
+    int part = 0;
+    for (model::SparseRowMat::InnerIterator it(m.weights, i); it; ++it) part = static_cast<int>(it.col());
+    const Vec3d v = m.v_template.row(i).transpose();
+    const double stripe = 0.65 + 0.35 * std::cos(40.0 * (part == 0 ? v.x() : v.z()));
+    for (int ch = 0; ch < 3; ++ch) c(i, ch) = part_colours[part][ch] * stripe;
+  }
+  return c;
+}
+
+// Observations rendered with the core rasteriser (an independent implementation). `side_view`:
+// a camera looking along +y at the body height, where left and right legs overlap; `rgb`
+// (optional) receives 8-bit BGR renders of ToyColours over grey.
+std::vector<FrameObservation> RenderTruth(const std::vector<FrameParams>& truth, int size, bool side_view = false,
+                                          std::vector<cv::Mat>* rgb = nullptr) {
   std::vector<FrameObservation> obs;
   const Intrinsics k = Intrinsics::FromFocal(1.2 * size, size, size);
   for (size_t t = 0; t < truth.size(); ++t) {
     const model::ModelOutput body = PoseModel(Model(), Eigen::VectorXd(), 1.0, truth[t]);
-    const Camera cam = LookAt(Vec3d(0.3 + 0.04 * t, -2.6, 1.1), Vec3d(0.04 * t, 0, 0.35), k);
+    const Vec3d centre(0.04 * t, 0, 0.35);
+    const Camera cam = side_view ? LookAt(centre + Vec3d(0, -2.6, 0.1), centre, k)
+                                 : LookAt(Vec3d(0.3 + 0.04 * t, -2.6, 1.1), centre, k);
     const RasterResult r = Rasterize(cam, body.vertices, Model().faces);
     FrameObservation o;
     o.camera = cam;
@@ -54,8 +77,41 @@ std::vector<FrameObservation> RenderTruth(const std::vector<FrameParams>& truth,
       }
     PrepareObservation(&o, 1e-2, "frame");
     obs.push_back(std::move(o));
+    if (rgb) {
+      const cv::Mat colour = InterpolateVertexAttribute(r, Model().faces, ToyColours());
+      cv::Mat img(size, size, CV_8UC3, cv::Scalar(128, 128, 128));
+      for (int v = 0; v < size; ++v)
+        for (int u = 0; u < size; ++u)
+          if (r.face_id.at<int32_t>(v, u) >= 0) {
+            const cv::Vec3f c = colour.at<cv::Vec3f>(v, u);
+            img.at<cv::Vec3b>(v, u) = cv::Vec3b(cv::saturate_cast<uint8_t>(255 * c[0]), cv::saturate_cast<uint8_t>(255 * c[1]),
+                                                cv::saturate_cast<uint8_t>(255 * c[2]));
+          }
+      rgb->push_back(img);
+    }
   }
   return obs;
+}
+
+// L_RSC inputs of rendered frames, features baked from `bake_frame` with the model at `pose`.
+std::shared_ptr<RscInput> ToyRscInput(const std::vector<FrameObservation>& obs, const std::vector<cv::Mat>& rgb,
+                                      int bake_frame, const FrameParams& pose, int radius) {
+  auto rsc = std::make_shared<RscInput>();
+  for (size_t t = 0; t < obs.size(); ++t) {
+    rsc->frames.push_back(ComputeDenseDescriptor(rgb[t]));
+    const Intrinsics& k = obs[t].camera.intrinsics;
+    cv::Mat m(k.height, k.width, CV_8U);
+    for (int q = 0; q < k.width * k.height; ++q) m.data[q] = obs[t].mask_binary[q] ? 255 : 0;
+    rsc->masks.push_back(m);
+  }
+  FeatureBaker baker(Model().num_vertices(), rsc->frames[0].channels);
+  baker.AddRenderedView(rsc->frames[bake_frame], obs[bake_frame].camera,
+                        PoseModel(Model(), Eigen::VectorXd(), 1.0, pose).vertices, Model().faces);
+  FeatureBaker::Result baked = baker.Finish(300);
+  rsc->vertices = baked.vertices;
+  rsc->features = baked.features;
+  rsc->options.radius = radius;
+  return rsc;
 }
 
 void CheckChain(const FitConfig& config);
@@ -75,8 +131,10 @@ void CheckChain(const FitConfig& config) {
   const auto truth = TruthMotion(3);
   SequenceFitInput in;
   in.model = &Model();
-  in.frames = RenderTruth(truth, 64);
+  std::vector<cv::Mat> rgb;
+  in.frames = RenderTruth(truth, 64, false, &rgb);
   in.init = truth;
+  in.rsc = ToyRscInput(in.frames, rgb, 0, truth[0], 6);
   std::vector<FrameParams> p = truth;
   for (auto& f : p) {
     f.translation += Vec3d(0.03, -0.02, 0.02);
@@ -168,6 +226,53 @@ TEST(FitterTest, SyntheticFitConvergesAndRecoversTranslation) {
     const double err = (r.params[t].translation - truth[t].translation).norm();
     EXPECT_LT(err, 0.03) << "frame " << t << " initial error " << err0;
   }
+}
+
+// Seen from the side, the left and right legs overlap: a fit whose legs are swapped has nearly
+// the silhouette of the truth, so without depth the silhouette terms keep the swap (a local
+// minimum, paper "Robust Semantic Correspondence"); the differently coloured legs let L_RSC
+// (features baked on frame 0 at the true pose) pull them back.
+TEST(FitterTest, RscUnswapsLegsThatTheSilhouetteCannotTellApart) {
+  const int frames = 4;
+  const int nj = Model().num_joints();
+  std::vector<FrameParams> truth(frames);
+  for (int t = 0; t < frames; ++t) {
+    truth[t].pose = MatX3d::Zero(nj, 3);
+    truth[t].pose(testing::kToyLegLF, 1) = 0.2 + 0.03 * t;
+    truth[t].pose(testing::kToyLegRF, 1) = -0.2 - 0.03 * t;
+    truth[t].translation = Vec3d(0.04 * t, 0, 0);
+  }
+  std::vector<cv::Mat> rgb;
+  SequenceFitInput in;
+  in.model = &Model();
+  in.frames = RenderTruth(truth, 128, true, &rgb);
+  in.init = truth;
+  for (auto& p : in.init) std::swap(p.pose(testing::kToyLegLF, 1), p.pose(testing::kToyLegRF, 1));
+  auto leg_error = [&](const std::vector<FrameParams>& params) {  // worst front-leg angle error (rad)
+    double e = 0;
+    for (int t = 0; t < frames; ++t)
+      for (int leg : {testing::kToyLegLF, testing::kToyLegRF})
+        e = std::max(e, std::abs(params[t].pose(leg, 1) - truth[t].pose(leg, 1)));
+    return e;
+  };
+  FitConfig config = FitConfig::Default();
+  config.iterations = 120;
+  config.rigid_iterations = 10;
+  config.sigma_iterations = 60;
+  config.log_every = 0;
+  config.weights["pose_prior"] = 0.0;  // the initial legs are deliberately wrong
+  config.weights["surface_depth"] = config.weights["root_depth"] = 0.0;  // depth would tell near from far
+  config.weights["rsc"] = 0.0;
+  const SequenceFitResult without = FitSequence(in, config);
+  in.rsc = ToyRscInput(in.frames, rgb, 0, truth[0], 8);
+  config.weights["rsc"] = 3.0;
+  const SequenceFitResult with = FitSequence(in, config);
+  std::printf("front-leg error: initial %.3f rad, silhouette only %.3f, with RSC %.3f (IoU %.3f / %.3f), %zu baked vertices\n",
+              leg_error(in.init), leg_error(without.params), leg_error(with.params), without.final.mean_iou,
+              with.final.mean_iou, in.rsc->vertices.size());
+  EXPECT_GT(leg_error(without.params), 0.25);  // the swap is a local minimum of the silhouette terms
+  EXPECT_LT(leg_error(with.params), 0.35 * leg_error(in.init));  // 0.58 -> 0.13 rad here
+  EXPECT_GT(with.final.mean_iou, without.final.mean_iou);
 }
 
 TEST(FitterTest, DivergenceIsReported) {

@@ -27,7 +27,7 @@ TEST(Rsc, LossGradientMatchesFiniteDifferences) {
   MatXd uv(30, 2);
   for (int i = 0; i < uv.rows(); ++i) uv(i, 0) = u(rng), uv(i, 1) = u(rng);
   std::vector<RscMatch> matches;
-  for (int i = 0; i < uv.rows(); i += 2) matches.push_back({i, Vec2d(u(rng), u(rng)), 0.8 + 0.005 * i, std::exp((0.8 + 0.005 * i) / 0.1)});
+  for (int i = 0; i < uv.rows(); i += 2) matches.push_back({i, Vec2d(u(rng), u(rng)), 0.8 + 0.005 * i, 1});
   MatXd grad;
   RscLoss(uv, matches, &grad);
   const double h = 1e-5;
@@ -44,7 +44,8 @@ TEST(Rsc, LossGradientMatchesFiniteDifferences) {
   EXPECT_EQ(RscLoss(uv, {}), 0.0);
 }
 
-// Features baked from one image are found again in a shifted copy at the shifted positions.
+// Features baked from one image are found again in a shifted copy at the shifted positions (the
+// soft target averages the window's pixels above η, so it sits within a pixel or so).
 TEST(Rsc, MatchingRecoversAShift) {
   const cv::Mat a = Texture(96, 80, 3);
   cv::Mat b(a.size(), a.type(), cv::Scalar(0, 0, 0));
@@ -64,10 +65,16 @@ TEST(Rsc, MatchingRecoversAShift) {
   o.eta = 0.5;
   const auto matches = FindMatches(db, mask, uv, feats, std::vector<bool>(uv.rows(), true), o);
   int correct = 0;
-  for (const auto& m : matches) correct += (m.target - (uv.row(m.vertex).transpose() + Vec2d(sx, sy))).norm() < 1.01;
-  std::printf("RSC shift recovery: %d of %zu matched, %d correct (%zu queries)\n", static_cast<int>(matches.size()), pts.size(),
-              correct, pts.size());
-  EXPECT_GE(correct, 0.85 * pts.size());  // 127 / 140 here
+  double mean_error = 0;
+  for (const auto& m : matches) {
+    const double e = (m.target - (uv.row(m.vertex).transpose() + Vec2d(sx, sy))).norm();
+    correct += e < 1.5;
+    mean_error += e / matches.size();
+  }
+  std::printf("RSC shift recovery: %d of %zu matched, %d within 1.5 px, mean error %.2f px\n", static_cast<int>(matches.size()),
+              pts.size(), correct, mean_error);
+  EXPECT_GE(correct, 0.85 * pts.size());
+  EXPECT_LT(mean_error, 1.0);  // vs 3.6 px without matching
   // A mask without foreground gives no matches.
   EXPECT_TRUE(FindMatches(db, cv::Mat(a.size(), CV_8U, cv::Scalar(0)), uv, feats, std::vector<bool>(uv.rows(), true), o).empty());
 }
