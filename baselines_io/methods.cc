@@ -367,8 +367,17 @@ void ImportGenzoo(const GenzooOptions& o) {
       else if (c.width > 0) S = c.width;
       else throw UsageError("", "GenZoo input size unknown", "pass --input-size, --boxes or --width/--height");
     }
-    CropBox box = boxes.empty() ? CropBox{0, 0, S, S} : boxes[f];
+    // GenZoo's input image: the crop box (or the full frame, when known) resized to S pixels
+    // wide. Its network sees the centred square of side max(width, height) of that image, zero
+    // padded (inference_genzoo.py: bbox = whole image; vitdet_dataset.py /
+    // generate_image_patch_cv2_resize), so s, tx, ty are relative to that square. GenZoo's own
+    // vertices_2d scale by the image width alone, which is the same only for square inputs.
+    const bool full_known = fw > 0 && fh > 0;
+    CropBox box = !boxes.empty() ? boxes[f] : full_known ? CropBox{0, 0, double(fw), double(fh)} : CropBox{0, 0, S, S};
     int W = fw > 0 ? fw : static_cast<int>(std::lround(S)), H = fh > 0 ? fh : static_cast<int>(std::lround(S));
+    const double k = box.w / S;                       // full-image pixels per input pixel
+    const double in_h = box.h / k, side = std::max(S, in_h);  // input height, network square (input px)
+    const CropBox square{box.x0 + k * (S - side) / 2, box.y0 + k * (in_h - side) / 2, k * side, k * side};
     // Faces.
     Mesh mesh;
     fs::path obj = obj_dir / (file.stem().string() + ".obj");
@@ -386,8 +395,8 @@ void ImportGenzoo(const GenzooOptions& o) {
       throw IoError(obj.string(), "no OBJ next to the GenZoo npz, and no --model for the faces",
                     "keep GenZoo's output/obj folder or pass --model smal_plus.npz");
     }
-    // Far perspective camera: X' = X + tx/s, Y' = Y + ty/s, Z' = Z + D, f = s·S·D gives
-    // u = f·X'/Z' + S/2 → (s·X + tx + 0.5)·S as Z/D → 0.
+    // Far perspective camera: X' = X + tx/s, Y' = Y + ty/s, Z' = Z + D, f = s·B·D gives
+    // u = f·X'/Z' + B/2 → (s·X + tx + 0.5)·B as Z/D → 0 in the network square of side B.
     Eigen::RowVector3d lo = V.colwise().minCoeff(), hi = V.colwise().maxCoeff();
     double diag = (hi - lo).norm();
     if (!(diag > 0)) throw ValueError(file.string(), "vertices_3d are all equal");
@@ -398,8 +407,8 @@ void ImportGenzoo(const GenzooOptions& o) {
       mesh.vertices(i, 1) += ty / s;
       mesh.vertices(i, 2) += D;
     }
-    double fcrop = s * S * D;
-    intrinsics.push_back(FullImageIntrinsicsFromCrop(fcrop, S / 2, S / 2, S, box, W, H));
+    double fcrop = s * side * D;
+    intrinsics.push_back(FullImageIntrinsicsFromCrop(fcrop, side / 2, side / 2, side, square, W, H));
     meshes.push_back(std::move(mesh));
     progress.Advance();
   }

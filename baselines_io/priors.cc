@@ -114,10 +114,29 @@ void ImportMegasamPrior(const PriorOptions& o) {
   Mat3d K;
   for (int r = 0; r < 3; ++r)
     for (int k = 0; k < 3; ++k) K(r, k) = kv[3 * r + k];
-  // MegaSaM's K: continuous pixel coordinates (principal point ≈ W/2): shift to centres.
-  Intrinsics stored{K(0, 0), K(1, 1), CornerToCentre(K(0, 2)), CornerToCentre(K(1, 2)), w, h};
+  // MegaSaM's K is used as is in pixel-index coordinates: cvd_opt.py unprojects depth pixel
+  // (x, y) as depth·K⁻¹(x, y, 1) with x, y = arange(0, W), arange(0, H) — the toolkit's
+  // pixel-centre convention, so no shift. (Its initial principal point (W/2, H/2) in
+  // test_demo.py is only the start of an optimisation of the intrinsics.)
+  Intrinsics stored{K(0, 0), K(1, 1), K(0, 2), K(1, 2), w, h};
   stored.Check(o.input.string() + " intrinsic");
-  Intrinsics image_k = stored.Resized(W, H);
+  // MegaSaM's stored frames (camera_tracking_scripts/test_demo.py image_stream): the W×H video
+  // frame resized to w1×h1 = int(W·r)×int(H·r), r = √(384·512 / (W·H)) (cv2 INTER_AREA), then
+  // cropped at the top left to multiples of 8, with K scaled by w1/W, h1/H. So the full-frame
+  // intrinsics are K resized from w1×h1 (not from the cropped w×h) to W×H.
+  const double r = std::sqrt((384.0 * 512.0) / (static_cast<double>(W) * H));
+  const int w1 = static_cast<int>(W * r), h1 = static_cast<int>(H * r);
+  const bool megasam_resize = w1 - w1 % 8 == w && h1 - h1 % 8 == h;
+  if (!megasam_resize && (W != w || H != h))
+    LogWarning("{}: depth maps are {}x{}, not MegaSaM's resize of {}x{} frames ({}x{} cropped to {}x{}); treating "
+               "them as the whole frame scaled",
+               o.input.string(), w, h, W, H, w1, h1, w1 - w1 % 8, h1 - h1 % 8);
+  Intrinsics uncropped = stored;
+  if (megasam_resize) {
+    uncropped.width = w1;
+    uncropped.height = h1;
+  }
+  Intrinsics image_k = uncropped.Resized(W, H);
   auto c2w = c2w_arr.ToDoubles();
   CameraSequence cams;
   for (int t = 0; t < T; ++t) {
@@ -164,10 +183,13 @@ void ImportMegasamPrior(const PriorOptions& o) {
                     {"world_frame", "source"},
                     {"source_width", w},
                     {"source_height", h},
-                    {"notes", fmt::format("MegaSaM cam_c2w (OpenCV camera-to-world) stored as is; K moved from continuous to "
-                                          "centre pixel coordinates (-0.5) and rescaled from {}x{} to {}x{}; translations share "
+                    {"source_resize", megasam_resize ? fmt::format("megasam: {}x{} resized to {}x{}, cropped to {}x{}", W, H,
+                                                                   w1, h1, w, h)
+                                                     : std::string("whole frame scaled")},
+                    {"notes", fmt::format("MegaSaM cam_c2w (OpenCV camera-to-world) stored as is; K (pixel-index "
+                                          "coordinates, as MegaSaM uses it) rescaled from {}x{} to {}x{}; translations share "
                                           "one unknown per-video scale with the depth",
-                                          w, h, W, H)},
+                                          uncropped.width, uncropped.height, W, H)},
                     {"source_files", files}};
   MergePriorsManifest(o.out, o.seq, T, W, H, "cameras", cam_entry, opts);
   Intrinsics dk = stored;

@@ -19,10 +19,11 @@ struct PriorOptions {
 };
 
 // MegaSaM `*_sgd_cvd_hr.npz` (or `*_droid.npz`): images (T,H,W,3), depths (T,H,W) float16/32,
-// intrinsic (3,3) at H×W, cam_c2w (T,4,4) OpenCV camera-to-world. Writes cameras.json (K at the
-// image size, resized from the stored one with Intrinsics::Resized after moving MegaSaM's
-// principal point from continuous to centre coordinates) and depth/*.exr at the stored
-// resolution, scale recorded as "arbitrary".
+// intrinsic (3,3) at H×W in pixel-index coordinates (as MegaSaM's cvd_opt.py uses it),
+// cam_c2w (T,4,4) OpenCV camera-to-world. Writes cameras.json (K at the image size: resized with
+// Intrinsics::Resized from MegaSaM's uncropped resize of the image, int(W·r)×int(H·r) with
+// r = √(384·512/(W·H)), when the stored size is that cropped to multiples of 8; else from the
+// stored size) and depth/*.exr at the stored resolution, scale recorded as "arbitrary".
 void ImportMegasamPrior(const PriorOptions& options);
 
 // SAM / SAM2 masks: a folder of per-frame PNGs (value > png_threshold is animal, or == object_id

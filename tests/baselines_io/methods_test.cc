@@ -416,6 +416,47 @@ TEST(Genzoo, OrthographicCameraBecomesAFarPerspectiveCameraWithinTolerance) {
   EXPECT_THROW(ImportGenzoo(o), ValueError);
 }
 
+// A non-square frame given to GenZoo whole: its network sees the centred, zero-padded square of
+// side max(W, H) (inference_genzoo.py passes bbox = [0, 0, W, H]; generate_image_patch_cv2_resize
+// pads), so s, tx, ty are relative to that square, while GenZoo's own vertices_2d scale by W only.
+TEST(Genzoo, NonSquareFrameUsesThePaddedSquareCrop) {
+  for (const auto& [W, H] : {std::pair{160, 120}, std::pair{120, 160}}) {
+    SCOPED_TRACE(fmt::format("{}x{}", W, H));
+    TempDir tmp;
+    Mesh m = TestMesh(0.9);
+    const double s = 0.3, tx = 0.04, ty = -0.03, B = std::max(W, H);
+    NpzArchive npz;
+    npz["vertices_3d"] = NpyArray::FromMatrix(m.vertices, DType::kFloat32);
+    MatXd v2(m.num_vertices(), 2);  // as inference_genzoo.py writes them: resolution = W
+    for (int i = 0; i < m.num_vertices(); ++i) {
+      v2(i, 0) = (s * m.vertices(i, 0) + tx + 0.5) * W;
+      v2(i, 1) = (s * m.vertices(i, 1) + ty + 0.5) * W;
+    }
+    npz["vertices_2d"] = NpyArray::FromMatrix(v2, DType::kFloat32);
+    npz["scale"] = Scalar(s);
+    npz["tx"] = Scalar(tx);
+    npz["ty"] = Scalar(ty);
+    WriteNpz(tmp / "genzoo" / "data" / "img_0.npz", npz);
+    WriteText(tmp / "genzoo" / "obj" / "img_0.obj", ObjText(m.vertices, m.faces));
+    GenzooOptions o;
+    o.input = tmp / "genzoo";
+    o.out = tmp / "pred";
+    o.seq = "cat_jump_fixed";
+    o.width = W;
+    o.height = H;
+    ImportGenzoo(o);
+    Imported r = ReadPrediction(o.out, o.seq);
+    ASSERT_EQ(r.meshes.size(), 1u);
+    for (int i = 0; i < m.num_vertices(); ++i) {
+      // Network square in continuous full-image pixels: corner ((W − B)/2, (H − B)/2), side B.
+      Vec2d expected((W - B) / 2 + (s * m.vertices(i, 0) + tx + 0.5) * B - 0.5,
+                     (H - B) / 2 + (s * m.vertices(i, 1) + ty + 0.5) * B - 0.5);
+      Vec2d got = r.cameras.frames[0].ProjectFromCamera(r.meshes[0].vertices.row(i).transpose());
+      EXPECT_LT((got - expected).norm(), 0.05) << "vertex " << i;
+    }
+  }
+}
+
 // ---- ORMA ----------------------------------------------------------------------------------
 
 TEST(Orma, IdentityImportCopiesAndValidates) {

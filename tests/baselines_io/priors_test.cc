@@ -83,11 +83,13 @@ TEST(MegasamPrior, CamerasResizedDepthKeptScaleArbitrary) {
   CameraSequence cams = ReadCameras(o.out / o.seq / "cameras.json");
   ASSERT_EQ(cams.frames.size(), 2u);
   const Intrinsics& k = cams.frames[0].intrinsics;
-  // Continuous principal point (3, 2) at 6x4 → centres (2.5, 1.5) → doubled: (5.5, 3.5).
+  // Principal point (3, 2) in pixel-index coordinates at 6x4 (as MegaSaM's cvd_opt.py uses
+  // K), doubled about pixel corners: (3.5·2 − 0.5, 2.5·2 − 0.5). 6x4 is not MegaSaM's resize of
+  // 12x8, so the depth maps are taken as the whole frame scaled.
   EXPECT_NEAR(k.fx, 10, 1e-6);
   EXPECT_NEAR(k.fy, 11, 1e-6);
-  EXPECT_NEAR(k.cx, 5.5, 1e-6);
-  EXPECT_NEAR(k.cy, 3.5, 1e-6);
+  EXPECT_NEAR(k.cx, 6.5, 1e-6);
+  EXPECT_NEAR(k.cy, 4.5, 1e-6);
   EXPECT_EQ(k.width, 12);
   for (int t = 0; t < T; ++t) EXPECT_LT((cams.frames[t].world_from_camera.matrix() - c2w[t]).norm(), 1e-5);
   for (int t = 0; t < T; ++t) {
@@ -100,7 +102,7 @@ TEST(MegasamPrior, CamerasResizedDepthKeptScaleArbitrary) {
   Json depth = PriorEntry(o.out, o.seq, "depth");
   EXPECT_EQ(depth["depth_scale"], "arbitrary");
   EXPECT_EQ(depth["width"], w);
-  EXPECT_NEAR(depth["intrinsics"]["cx"].get<double>(), 2.5, 1e-9);
+  EXPECT_NEAR(depth["intrinsics"]["cx"].get<double>(), 3.0, 1e-9);  // the stored K, unchanged
   EXPECT_EQ(PriorEntry(o.out, o.seq, "cameras")["scale"], "arbitrary");
   EXPECT_EQ(ReadJson(o.out / "manifest.json")["sequences"][o.seq]["image_width"], 12);
   // Wrong frame count for the sequence.
@@ -112,6 +114,45 @@ TEST(MegasamPrior, CamerasResizedDepthKeptScaleArbitrary) {
   o.frames.num_frames = -1;
   o.input = tmp / "bad.npz";
   EXPECT_THROW(ImportMegasamPrior(o), FormatError);
+}
+
+// MegaSaM's own resolution for a 16:9 video (camera_tracking_scripts/test_demo.py): frames
+// resized to int(W·r)×int(H·r), r = √(384·512/(W·H)) → 591×332, then cropped at the top left to
+// 584×328 with K only scaled. The full-frame camera must undo the resize (591, not 584, wide).
+TEST(MegasamPrior, StoredResolutionIsMegasamsResizeThenCrop) {
+  TempDir tmp;
+  const int W = 160, H = 90, w = 584, h = 328, w1 = 591, h1 = 332;
+  NpyArray depths;
+  depths.dtype = DType::kFloat16;
+  depths.shape = {1, h, w};
+  depths.bytes.resize(static_cast<size_t>(h) * w * 2);
+  for (int i = 0; i < h * w; ++i) {
+    const uint16_t b = HalfBits(2.25);
+    std::memcpy(depths.bytes.data() + 2 * i, &b, 2);
+  }
+  const double fx = 450, fy = 452, cx = 296.0, cy = 167.5;  // pixel-index coordinates of the 584×328 maps
+  NpzArchive npz;
+  npz["depths"] = depths;
+  npz["intrinsic"] = NpyArray::FromDoubles({fx, 0, cx, 0, fy, cy, 0, 0, 1}, {3, 3}, DType::kFloat64);
+  npz["cam_c2w"] = NpyArray::FromDoubles({1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}, {1, 4, 4}, DType::kFloat64);
+  WriteNpz(tmp / "v_sgd_cvd_hr.npz", npz);
+  PriorOptions o;
+  o.input = tmp / "v_sgd_cvd_hr.npz";
+  o.out = tmp / "priors";
+  o.seq = "fox_walk_follow";
+  o.width = W;
+  o.height = H;
+  ImportMegasamPrior(o);
+  const Intrinsics k = ReadCameras(o.out / o.seq / "cameras.json").frames[0].intrinsics;
+  // A camera-frame point seen at stored pixel index (u, v) is at original pixel centre
+  // (u + 0.5)·W/w1 − 0.5 (cv2.resize maps pixel centres so; the crop keeps indices).
+  for (const Vec3d x : {Vec3d(0.3, -0.2, 2.0), Vec3d(-0.5, 0.4, 3.0)}) {
+    const double u = fx * x.x() / x.z() + cx, v = fy * x.y() / x.z() + cy;
+    EXPECT_NEAR(k.fx * x.x() / x.z() + k.cx, (u + 0.5) * W / w1 - 0.5, 1e-9);
+    EXPECT_NEAR(k.fy * x.y() / x.z() + k.cy, (v + 0.5) * H / h1 - 0.5, 1e-9);
+  }
+  EXPECT_EQ(k.width, W);
+  EXPECT_EQ(PriorEntry(o.out, o.seq, "cameras")["source_resize"], "megasam: 160x90 resized to 591x332, cropped to 584x328");
 }
 
 // ---- SAM -----------------------------------------------------------------------------------
