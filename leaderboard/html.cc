@@ -49,7 +49,7 @@ th:first-child,td:first-child{text-align:left}th.sortable{cursor:pointer;user-se
 th.group{text-align:center;border-bottom:2px solid #888}.best{font-weight:bold}.second{text-decoration:underline}
 .note{color:#a00}.small{color:#666;font-size:90%}svg{background:#fafafa;margin:4px}details{margin:4px 0}
 .overlays{display:flex;flex-wrap:wrap;align-items:flex-start;gap:6px;margin:4px 0}.overlays .method{width:9em;font-weight:bold}
-figure{margin:0}figcaption{font-size:80%;color:#666}img.overlay{display:block;image-rendering:pixelated}
+figure{margin:0}figcaption{font-size:80%;color:#666}img.overlay{display:block;min-width:240px;height:auto;image-rendering:pixelated}
 )CSS";
 
 constexpr const char* kScript = R"JS(
