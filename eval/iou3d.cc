@@ -4,11 +4,9 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
-#include <mutex>
 #include <numeric>
 #include <vector>
 
-#include <openvdb/openvdb.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -33,12 +31,22 @@ struct Lattice {
   }
 };
 
-// Dense occupancy of one mesh on the lattice, inside the box of voxels first + [0, n).
-// Voxel (first + (i, j, k)) is inside[(k · ny + j) · nx + i]: x fastest, one row per (j, k).
+// Occupancy of one mesh on the lattice, inside the box of voxels first + [0, n): per row
+// (j, k) (row index k · ny + j) the sorted, disjoint runs [begin, end) of occupied voxel
+// indices i (box-relative). O(rows + runs) memory whatever the grid resolution.
 struct Occupancy {
   Eigen::Vector3i first = Eigen::Vector3i::Zero();
   int nx = 0, ny = 0, nz = 0;
-  std::vector<uint8_t> inside;
+  struct Run {
+    int32_t begin, end;
+  };
+  std::vector<int64_t> row_start;  // rows + 1 offsets into runs
+  std::vector<Run> runs;
+  int64_t Count() const {
+    int64_t n = 0;
+    for (const Run& r : runs) n += r.end - r.begin;
+    return n;
+  }
 };
 
 // The padded lattice box of the corners of `faces` (Lattice::Range), checked for size.
@@ -62,12 +70,10 @@ void MeshBox(const MatX3d& vertices, const MatX3i& faces, const Lattice& lattice
   occ->nx = last[0] - occ->first[0] + 1;
   occ->ny = last[1] - occ->first[1] + 1;
   occ->nz = last[2] - occ->first[2] + 1;
-  const int64_t n = static_cast<int64_t>(occ->nx) * occ->ny * occ->nz;
-  PAW4D_CHECK_VALUE(n <= kMaxBoxVoxels,
-                    "IoU3D: a mesh's bounding box spans {}×{}×{} voxels of {} m, more than 2^30 (hint: a larger "
+  PAW4D_CHECK_VALUE(static_cast<int64_t>(occ->ny) * occ->nz <= kMaxBoxVoxels,
+                    "IoU3D: a mesh's bounding box spans {}×{} voxel rows of {} m, more than 2^30 (hint: a larger "
                     "--voxel-size or --voxel-rel)",
-                    occ->nx, occ->ny, occ->nz, lattice.h);
-  occ->inside.assign(static_cast<size_t>(n), 0);
+                    occ->ny, occ->nz, lattice.h);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -103,7 +109,7 @@ struct Crossing {
   int32_t delta;  // change of w for voxels i ≥ first: −sign(n_x)
 };
 
-// Returns false (and leaves occ->inside unspecified) if some row's crossings do not sum to
+// Returns false (and leaves occ's runs unspecified) if some row's crossings do not sum to
 // zero, which cannot happen for a closed oriented mesh: the caller then uses the winding path.
 bool RayVoxelise(const MatX3d& vertices, const MatX3i& faces, const Lattice& lattice, Occupancy* occ,
                  VoxelStats* stats) {
@@ -184,25 +190,39 @@ bool RayVoxelise(const MatX3d& vertices, const MatX3i& faces, const Lattice& lat
     std::vector<int64_t> fill(start.begin(), start.end() - 1);
     for (const Crossing& x : crossings) sorted[fill[x.row]++] = x;
   }
+  // Sweep each row (in parallel; rows are independent): runs where w ≠ 0. A row has at most
+  // one run per crossing, so row r writes its runs into slots start[r].. of `slots`.
+  std::vector<Occupancy::Run> slots(sorted.size());
+  std::vector<int32_t> run_count(rows, 0);
   std::atomic<bool> consistent{true};
   tbb::parallel_for(tbb::blocked_range<int64_t>(0, rows, 256), [&](const tbb::blocked_range<int64_t>& r) {
     for (int64_t row = r.begin(); row != r.end(); ++row) {
       if (start[row] == start[row + 1]) continue;
       Crossing* begin = sorted.data() + start[row];
       Crossing* end = sorted.data() + start[row + 1];
-      std::sort(begin, end, [](const Crossing& p, const Crossing& q) { return p.first < q.first; });
-      uint8_t* line = occ->inside.data() + row * nx;
+      std::sort(begin, end, [](const Crossing& p, const Crossing& q) {
+        return p.first < q.first || (p.first == q.first && p.delta < q.delta);
+      });
+      Occupancy::Run* out = slots.data() + start[row];
+      int32_t n = 0;
       int w = 0;
-      int32_t at = 0;
+      int32_t open = 0;
       for (const Crossing* x = begin; x != end; ++x) {
-        if (w != 0) std::fill(line + at, line + x->first, uint8_t{1});
-        w += x->delta;
-        at = x->first;
+        const int next = w + x->delta;
+        if (w == 0 && next != 0) open = x->first;
+        if (w != 0 && next == 0 && x->first > open) out[n++] = {open, x->first};
+        w = next;
       }
+      run_count[row] = n;
       if (w != 0) consistent = false;
     }
   });
   if (!consistent) return false;
+  occ->row_start.assign(rows + 1, 0);
+  for (int64_t row = 0; row < rows; ++row) occ->row_start[row + 1] = occ->row_start[row] + run_count[row];
+  occ->runs.resize(occ->row_start[rows]);
+  for (int64_t row = 0; row < rows; ++row)
+    std::copy(slots.begin() + start[row], slots.begin() + start[row] + run_count[row], occ->runs.begin() + occ->row_start[row]);
   stats->method = VoxelMethod::kRayCrossing;
   return true;
 }
@@ -252,6 +272,10 @@ void WindingVoxelise(const MatX3d& vertices, const MatX3i& faces, const Lattice&
   const Eigen::Vector3i first = occ->first;
   const int nx = occ->nx, ny = occ->ny, nz = occ->nz;
   const int64_t n = static_cast<int64_t>(nx) * ny * nz;
+  PAW4D_CHECK_VALUE(n <= kMaxBoxVoxels,
+                    "IoU3D: the bounding box of an open or non-manifold mesh spans {}×{}×{} voxels of {} m, more "
+                    "than 2^30 (hint: a larger --voxel-size or --voxel-rel)",
+                    nx, ny, nz, lattice.h);
   auto index = [&](int i, int j, int k) { return (static_cast<int64_t>(k) * ny + j) * nx + i; };
   auto center = [&](int64_t id) {
     const int i = static_cast<int>(id % nx), j = static_cast<int>((id / nx) % ny), k = static_cast<int>(id / (static_cast<int64_t>(nx) * ny));
@@ -346,7 +370,53 @@ void WindingVoxelise(const MatX3d& vertices, const MatX3i& faces, const Lattice&
     else cls[id] = c;
   }
   evaluate(mixed);
-  for (int64_t id = 0; id < n; ++id) occ->inside[id] = cls[id] != 0;
+  // Dense classes → runs per row.
+  const int64_t rows = static_cast<int64_t>(ny) * nz;
+  occ->row_start.assign(rows + 1, 0);
+  occ->runs.clear();
+  for (int64_t row = 0; row < rows; ++row) {
+    const int8_t* line = cls.data() + row * nx;
+    for (int32_t i = 0; i < nx;) {
+      if (line[i] == 0) {
+        ++i;
+        continue;
+      }
+      const int32_t begin = i;
+      while (i < nx && line[i] != 0) ++i;
+      occ->runs.push_back({begin, i});
+    }
+    occ->row_start[row + 1] = static_cast<int64_t>(occ->runs.size());
+  }
+}
+
+// True when every undirected edge of `tris` (corner ids < nv) is used as often in each
+// direction. Edges are bucketed by their smaller corner (counting sort), then each small
+// bucket is sorted: O(F) plus tiny sorts.
+bool BalancedEdges(const std::vector<Eigen::Vector3i>& tris, Eigen::Index nv) {
+  std::vector<int64_t> start(nv + 1, 0);
+  for (const auto& t : tris)
+    for (int e = 0; e < 3; ++e) ++start[std::min(t[e], t[(e + 1) % 3]) + 1];
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<int64_t> fill(start.begin(), start.end() - 1);
+  std::vector<int64_t> other(3 * tris.size());  // (larger corner << 1) | (direction: from the smaller)
+  for (const auto& t : tris)
+    for (int e = 0; e < 3; ++e) {
+      const int32_t u = t[e], v = t[(e + 1) % 3];
+      other[fill[std::min(u, v)]++] = static_cast<int64_t>(std::max(u, v)) << 1 | (u < v ? 1 : 0);
+    }
+  for (Eigen::Index v = 0; v < nv; ++v) {
+    int64_t* begin = other.data() + start[v];
+    int64_t* end = other.data() + start[v + 1];
+    std::sort(begin, end);
+    for (int64_t* x = begin; x != end;) {
+      int64_t balance = 0;
+      int64_t* y = x;
+      while (y != end && (*y >> 1) == (*x >> 1)) balance += (*y++ & 1) ? 1 : -1;
+      if (balance != 0) return false;
+      x = y;
+    }
+  }
+  return true;
 }
 
 // Faces with no repeated corner, corners renumbered so that equal coordinates share an id.
@@ -375,22 +445,25 @@ bool WeldedFaces(const MatX3d& vertices, const MatX3i& faces, std::vector<Eigen:
   return true;
 }
 
-// Fills an OpenVDB BoolGrid with the occupied voxels (active, value true).
-openvdb::BoolGrid::Ptr ToGrid(const Occupancy& occ) {
-  auto grid = openvdb::BoolGrid::create(false);
-  auto accessor = grid->getAccessor();
-  for (int k = 0; k < occ.nz; ++k)
-    for (int j = 0; j < occ.ny; ++j) {
-      const uint8_t* line = occ.inside.data() + (static_cast<int64_t>(k) * occ.ny + j) * occ.nx;
-      for (int i = 0; i < occ.nx; ++i)
-        if (line[i]) accessor.setValueOn(openvdb::Coord(occ.first[0] + i, occ.first[1] + j, occ.first[2] + k), true);
+// |A ∩ B| over the rows the two boxes share (runs merged per row).
+int64_t CountIntersection(const Occupancy& a, const Occupancy& b) {
+  if (a.runs.empty() || b.runs.empty()) return 0;
+  const int dx = a.first[0] - b.first[0];  // box-relative index in b = index in a + dx
+  int64_t count = 0;
+  for (int z = std::max(a.first[2], b.first[2]); z < std::min(a.first[2] + a.nz, b.first[2] + b.nz); ++z)
+    for (int y = std::max(a.first[1], b.first[1]); y < std::min(a.first[1] + a.ny, b.first[1] + b.ny); ++y) {
+      const int64_t ra = static_cast<int64_t>(z - a.first[2]) * a.ny + (y - a.first[1]);
+      const int64_t rb = static_cast<int64_t>(z - b.first[2]) * b.ny + (y - b.first[1]);
+      const Occupancy::Run *pa = a.runs.data() + a.row_start[ra], *ea = a.runs.data() + a.row_start[ra + 1];
+      const Occupancy::Run *pb = b.runs.data() + b.row_start[rb], *eb = b.runs.data() + b.row_start[rb + 1];
+      while (pa != ea && pb != eb) {
+        const int64_t lo = std::max<int64_t>(pa->begin + dx, pb->begin), hi = std::min<int64_t>(pa->end + dx, pb->end);
+        if (hi > lo) count += hi - lo;
+        if (pa->end + dx < pb->end) ++pa;
+        else ++pb;
+      }
     }
-  return grid;
-}
-
-void EnsureOpenVdb() {
-  static std::once_flag once;
-  std::call_once(once, [] { openvdb::initialize(); });
+  return count;
 }
 
 Occupancy Voxelise(const MatX3d& vertices, const MatX3i& faces, const Lattice& lattice, IoU3dPath path,
@@ -403,15 +476,14 @@ Occupancy Voxelise(const MatX3d& vertices, const MatX3i& faces, const Lattice& l
       PAW4D_CHECK_VALUE(faces(f, c) >= 0 && faces(f, c) < vertices.rows(),
                         "IoU3D: face {} uses vertex {}, the mesh has {} vertices", f, faces(f, c), vertices.rows());
   MeshBox(vertices, faces, lattice, &occ);
-  if (path == IoU3dPath::kAuto && IsClosedOriented(vertices, faces) &&
-      RayVoxelise(vertices, faces, lattice, &occ, stats)) {
-  } else {
-    std::fill(occ.inside.begin(), occ.inside.end(), uint8_t{0});
+  const bool ray = path == IoU3dPath::kAuto && IsClosedOriented(vertices, faces) &&
+                   RayVoxelise(vertices, faces, lattice, &occ, stats);
+  if (!ray) {
     const int64_t crossings = stats->crossings;
     WindingVoxelise(vertices, faces, lattice, &occ, stats);
     stats->crossings = crossings;
   }
-  stats->occupied = std::count(occ.inside.begin(), occ.inside.end(), uint8_t{1});
+  stats->occupied = occ.Count();
   return occ;
 }
 
@@ -427,25 +499,20 @@ std::string_view VoxelMethodName(VoxelMethod method) {
 }
 
 bool IsClosedOriented(const MatX3d& vertices, const MatX3i& faces) {
-  std::vector<Eigen::Vector3i> welded;
-  if (!WeldedFaces(vertices, faces, &welded)) return false;
-  // Key: (min id, max id, direction), sorted; each undirected edge needs as many of both.
-  std::vector<uint64_t> keys;
-  keys.reserve(3 * welded.size());
-  for (const auto& t : welded)
-    for (int e = 0; e < 3; ++e) {
-      const uint32_t u = static_cast<uint32_t>(t[e]), v = static_cast<uint32_t>(t[(e + 1) % 3]);
-      keys.push_back((static_cast<uint64_t>(std::min(u, v)) << 32 | std::max(u, v)) << 1 | (u < v ? 1 : 0));
-    }
-  std::sort(keys.begin(), keys.end());
-  for (size_t x = 0; x < keys.size();) {
-    size_t y = x;
-    int64_t balance = 0;
-    while (y < keys.size() && (keys[y] >> 1) == (keys[x] >> 1)) balance += (keys[y++] & 1) ? 1 : -1;
-    if (balance != 0) return false;
-    x = y;
+  for (Eigen::Index f = 0; f < faces.rows(); ++f)
+    for (int c = 0; c < 3; ++c)
+      PAW4D_CHECK_VALUE(faces(f, c) >= 0 && faces(f, c) < vertices.rows(),
+                        "face {} uses vertex {}, the mesh has {} vertices", f, faces(f, c), vertices.rows());
+  // By index first (the usual, welded mesh); if that fails, by position: balanced edges stay
+  // balanced when vertices merge (and a face that collapses has two opposite edges left).
+  std::vector<Eigen::Vector3i> tris;
+  tris.reserve(faces.rows());
+  for (Eigen::Index f = 0; f < faces.rows(); ++f) {
+    const Eigen::Vector3i t = faces.row(f).transpose();
+    if (t[0] != t[1] && t[1] != t[2] && t[2] != t[0]) tris.push_back(t);
   }
-  return true;
+  if (BalancedEdges(tris, vertices.rows())) return true;
+  return WeldedFaces(vertices, faces, &tris) && BalancedEdges(tris, vertices.rows());
 }
 
 double BoundingBoxDiagonal(const MatX3d& vertices) {
@@ -456,19 +523,14 @@ double BoundingBoxDiagonal(const MatX3d& vertices) {
 IoU3dResult VoxelIoU3d(const MatX3d& pred_vertices, const MatX3i& pred_faces, const MatX3d& gt_vertices,
                        const MatX3i& gt_faces, double voxel_size, IoU3dPath path) {
   PAW4D_CHECK_VALUE(voxel_size > 0 && std::isfinite(voxel_size), "voxel size must be positive, got {}", voxel_size);
-  EnsureOpenVdb();
   const Lattice lattice{voxel_size};
   IoU3dResult result;
   result.voxel_size = voxel_size;
   const Occupancy pred_occ = Voxelise(pred_vertices, pred_faces, lattice, path, &result.pred);
   const Occupancy gt_occ = Voxelise(gt_vertices, gt_faces, lattice, path, &result.gt);
-  auto pred = ToGrid(pred_occ), gt = ToGrid(gt_occ);
-  auto intersection = pred->deepCopy();
-  intersection->topologyIntersection(*gt);
-  auto union_grid = pred->deepCopy();
-  union_grid->topologyUnion(*gt);
-  result.intersection = static_cast<int64_t>(intersection->activeVoxelCount());
-  result.union_count = static_cast<int64_t>(union_grid->activeVoxelCount());
+  // Counted directly on the shared lattice: |P ∪ G| = |P| + |G| − |P ∩ G|.
+  result.intersection = CountIntersection(pred_occ, gt_occ);
+  result.union_count = result.pred.occupied + result.gt.occupied - result.intersection;
   result.iou = result.union_count > 0 ? static_cast<double>(result.intersection) / result.union_count : 1.0;
   return result;
 }
@@ -480,9 +542,11 @@ std::vector<Eigen::Vector3i> OccupiedVoxels(const MatX3d& vertices, const MatX3i
   const Occupancy occ = Voxelise(vertices, faces, Lattice{voxel_size}, path, stats ? stats : &local);
   std::vector<Eigen::Vector3i> out;
   for (int k = 0; k < occ.nz; ++k)
-    for (int j = 0; j < occ.ny; ++j)
-      for (int i = 0; i < occ.nx; ++i)
-        if (occ.inside[(static_cast<int64_t>(k) * occ.ny + j) * occ.nx + i]) out.push_back(occ.first + Eigen::Vector3i(i, j, k));
+    for (int j = 0; j < occ.ny; ++j) {
+      const int64_t row = static_cast<int64_t>(k) * occ.ny + j;
+      for (int64_t r = occ.row_start[row]; r < occ.row_start[row + 1]; ++r)
+        for (int i = occ.runs[r].begin; i < occ.runs[r].end; ++i) out.push_back(occ.first + Eigen::Vector3i(i, j, k));
+    }
   return out;
 }
 

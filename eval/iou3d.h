@@ -21,8 +21,9 @@
 //    other component is evaluated voxel by voxel. Outside its bounding box a mesh counts as
 //    empty.
 //
-// Occupancy is stored in OpenVDB BoolGrids, combined with topologyIntersection /
-// topologyUnion and counted with activeVoxelCount().
+// Each mesh's occupancy is kept as runs of occupied voxels per row of its padded bounding box
+// on the shared lattice; |P ∩ G| merges the runs of the rows both boxes share,
+// |P ∪ G| = |P| + |G| − |P ∩ G|.
 #include <cstdint>
 #include <string_view>
 #include <vector>
@@ -59,7 +60,8 @@ struct IoU3dResult {
 };
 
 // `pred_*` and `gt_*` in the same frame (metres). voxel_size > 0. Face indices must be valid.
-// Throws ValueError when a mesh's bounding box holds more than 2^30 voxels.
+// Throws ValueError when a mesh's bounding box has more than 2^30 voxel rows, or, for a mesh
+// that needs the winding path, more than 2^30 voxels.
 IoU3dResult VoxelIoU3d(const MatX3d& pred_vertices, const MatX3i& pred_faces, const MatX3d& gt_vertices,
                        const MatX3i& gt_faces, double voxel_size, IoU3dPath path = IoU3dPath::kAuto);
 
