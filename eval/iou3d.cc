@@ -83,15 +83,17 @@ void MeshBox(const MatX3d& vertices, const MatX3i& faces, const Lattice& lattice
 // The (y, z) lattice coordinates of the vertices are snapped to 2^−30 voxel (int64); every
 // vertex snaps by the same function of its coordinates, so faces sharing an edge share it
 // exactly. A row (j, k) is the line through (j, k) along x. Whether a row meets a projected
-// triangle is decided for the row perturbed to (j + ε, k + ε²), ε → 0⁺: that point never lies
-// on a line through two lattice points, so it is inside exactly the projected triangles a
-// generic nearby point is inside, and every closed fan or shared edge counts once. Per edge
+// triangle is decided for the row perturbed to (j + ε, k + ε²), ε → 0⁺: for small enough ε
+// that point lies on no edge line (ε² ≠ (dz/dy)·ε for every direction d ≠ 0), so it is inside
+// exactly the projected triangles a generic nearby point is inside, and every closed fan or
+// shared edge counts once. Per edge
 // (p → q) with E(r) = (q − p) × (r − p) (triangle oriented so that its area is positive):
 // inside iff E > 0, or E = 0 and −dz > 0, or E = 0, dz = 0 and dy > 0 (d = q − p).
 // The sign of the projected area is the sign of the face normal's x component; the crossing's
 // x comes from the exact barycentrics applied to the unsnapped x lattice coordinates.
 // Along a row, w(x) = −Σ_{crossings x_c < x} sign(n_x): the ray from the voxel centre towards
-// −x counts +1 where it leaves through a face whose normal points along it.
+// −x counts +1 where it leaves through a face whose normal points along it. A voxel centre
+// exactly on a crossing counts as beyond it (half-open along x too).
 constexpr double kSnap = 1073741824.0;  // 2^30 steps per voxel
 constexpr int64_t kSnapInt = int64_t{1} << 30;
 __extension__ typedef __int128 Int128;

@@ -10,9 +10,13 @@
 
 #include <tbb/global_control.h>
 
+#include "core/mesh.h"
+#include "eval/evaluate.h"
 #include "eval/iou3d.h"
 #include "eval/winding.h"
+#include "tests/eval/fixture.h"
 #include "tests/eval/test_meshes.h"
+#include "tests/test_util.h"
 
 namespace paw4d::eval {
 namespace {
@@ -301,6 +305,36 @@ TEST(IoU3dClosed, SameResultForAnyThreadCount) {
   EXPECT_EQ(one.pred.evaluated, many.pred.evaluated);
   EXPECT_EQ(one.pred.ambiguous, many.pred.ambiguous);
   EXPECT_EQ(one.gt.crossings, many.gt.crossings);
+}
+
+TEST(IoU3dClosed, ResultsReportWhichInsideTestRan) {
+  paw4d::testing::TempDir tmp;
+  testing::WriteDataset(tmp / "gt");
+  testing::WritePrediction(tmp / "pred", {});
+  EvalOptions o;
+  o.pred_dir = tmp / "pred";
+  o.gt_dir = tmp / "gt";
+  o.samples = 500;
+  o.voxel_rel = 1.0 / 48;
+  auto diagnostics = [&] {
+    const Json r = Evaluate(o);
+    for (const Json& seq : r["sequences"])
+      if (seq["name"] == "foxA_walk_follow") return seq["diagnostics"];
+    return Json();
+  };
+  const Json closed = diagnostics();
+  EXPECT_EQ(closed["pred_ray_crossing_fraction"], 1.0);
+  EXPECT_EQ(closed["gt_ray_crossing_fraction"], 1.0);
+  EXPECT_TRUE(closed["pred_winding_ambiguous_fraction"].is_null());  // no winding evaluations
+  // Open one predicted frame (drop 20 faces): that frame takes the winding path.
+  const fs::path frame = tmp / "pred" / "foxA_walk_follow" / "mesh" / "000002.ply";
+  Mesh m = ReadMesh(frame);
+  m.faces = MatX3i(m.faces.topRows(m.faces.rows() - 20));
+  WritePly(frame, m, true);
+  const Json open = diagnostics();
+  EXPECT_NEAR(open["pred_ray_crossing_fraction"].get<double>(), 1.0 - 1.0 / testing::kFrames, 1e-12);
+  EXPECT_EQ(open["gt_ray_crossing_fraction"], 1.0);
+  EXPECT_FALSE(open["pred_winding_ambiguous_fraction"].is_null());
 }
 
 }  // namespace
