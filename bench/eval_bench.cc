@@ -1,6 +1,6 @@
-// Evaluator kernels (docs/performance.md, "## Evaluator"): Chamfer at 10k samples, IoU3D at the
-// default grid, PSNR + SSIM + MS-SSIM + GMSD on a 512×512 frame, and a full 60-frame sequence
-// with every metric (vs just decoding its files).
+// Evaluator kernels (docs/performance.md, "## Evaluator"): Chamfer at 10k samples (1 and 2
+// threads), IoU3D at the default grid, PSNR + SSIM and all 2-D metrics on a 512×512 frame, and
+// a full 60-frame sequence with every metric vs just decoding its files (1 and 2 threads each).
 //
 //   bench_eval [--export DIR] [google benchmark flags]
 // --export writes the exact inputs of the kernels (samples, meshes, voxel centres, images) as
@@ -11,6 +11,8 @@
 #include <filesystem>
 
 #include <opencv2/imgproc.hpp>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "core/image.h"
 #include "core/mesh.h"
@@ -56,18 +58,34 @@ cv::Mat Frame(int seed, double noise) {
   return img + n;
 }
 
-void BM_ChamferKdTree10k(benchmark::State& state) {
-  for (auto _ : state) benchmark::DoNotOptimize(ChamferFromSamples(PredSamples(), GtSamples(), FscoreThresholds()));
+// Chamfer + accuracy/completeness + squared variant + the three F-scores from the 10k/10k
+// samples (both directions, grids built inside), on state.range(0) TBB threads.
+void BM_Chamfer10k(benchmark::State& state) {
+  tbb::task_arena arena(static_cast<int>(state.range(0)));
+  for (auto _ : state)
+    arena.execute([] { benchmark::DoNotOptimize(ChamferFromSamples(PredSamples(), GtSamples(), FscoreThresholds())); });
 }
-BENCHMARK(BM_ChamferKdTree10k)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Chamfer10k)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-void BM_ChamferWithSampling10k(benchmark::State& state) {
+// The previous structure (kd-tree, both directions) for reference.
+void BM_ChamferOldKdTree10k(benchmark::State& state) {
+  tbb::task_arena arena(1);
+  for (auto _ : state)
+    arena.execute([] {
+      const KdTree3 gt_tree(GtSamples()), pred_tree(PredSamples());
+      benchmark::DoNotOptimize(ChamferFromDistances(NearestSquaredDistances(PredSamples(), gt_tree),
+                                                    NearestSquaredDistances(GtSamples(), pred_tree), FscoreThresholds()));
+    });
+}
+BENCHMARK(BM_ChamferOldKdTree10k)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_SampleSurface2x10k(benchmark::State& state) {
   for (auto _ : state) {
-    const MatX3d p = SampleSurface(Pred().v, Pred().f, 10000, 1), g = SampleSurface(Gt().v, Gt().f, 10000, 2);
-    benchmark::DoNotOptimize(ChamferFromSamples(p, g, FscoreThresholds()));
+    benchmark::DoNotOptimize(SampleSurface(Pred().v, Pred().f, 10000, 1));
+    benchmark::DoNotOptimize(SampleSurface(Gt().v, Gt().f, 10000, 2));
   }
 }
-BENCHMARK(BM_ChamferWithSampling10k)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SampleSurface2x10k)->Unit(benchmark::kMillisecond);
 
 void BM_ChamferBrute2k(benchmark::State& state) {
   const MatX3d p = PredSamples().topRows(2000), g = GtSamples().topRows(2000);
@@ -86,6 +104,7 @@ void BM_IoU3dDefaultGrid(benchmark::State& state) {
 }
 BENCHMARK(BM_IoU3dDefaultGrid)->Unit(benchmark::kMillisecond);
 
+// PSNR + SSIM (the work skimage does in eval_vs_python.py); one thread (no TBB inside).
 void BM_ImageMetrics512(benchmark::State& state) {
   const cv::Mat a = Frame(1, 1), b = Frame(2, 40);
   for (auto _ : state) {
@@ -93,7 +112,17 @@ void BM_ImageMetrics512(benchmark::State& state) {
     benchmark::DoNotOptimize(Ssim(b, a));
   }
 }
-BENCHMARK(BM_ImageMetrics512)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ImageMetrics512)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Every 2-D appearance metric of one frame as the evaluator computes them (PSNR, masked PSNR,
+// SSIM, MS-SSIM, GMSD).
+void BM_AllImageMetrics512(benchmark::State& state) {
+  const cv::Mat a = Frame(1, 1), b = Frame(2, 40);
+  cv::Mat region = cv::Mat::zeros(a.size(), CV_8UC1);
+  cv::circle(region, cv::Point(256, 256), 150, cv::Scalar(255), -1);
+  for (auto _ : state) benchmark::DoNotOptimize(ComputeImageMetrics(b, a, region));
+}
+BENCHMARK(BM_AllImageMetrics512)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_PerceptualProxies512(benchmark::State& state) {
   const cv::Mat a = Frame(1, 1), b = Frame(2, 40);
@@ -166,22 +195,26 @@ void BM_Sequence60AllMetrics(benchmark::State& state) {
   o.threads = static_cast<int>(state.range(0));
   for (auto _ : state) benchmark::DoNotOptimize(Evaluate(o));
 }
-BENCHMARK(BM_Sequence60AllMetrics)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_Sequence60AllMetrics)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(2)->UseRealTime();
 
-// Just decoding the files the evaluation reads (GT rgb, mask, mesh; predicted mesh, render).
+// Just decoding the files the evaluation reads (GT rgb, mask, mesh; predicted mesh, render),
+// frames in parallel on the same number of TBB threads as the scoring run (state.range(0)).
 void BM_Sequence60DecodeOnly(benchmark::State& state) {
   const fs::path g = SequenceDir() / "gt" / "benchA_walk_orbit", p = SequenceDir() / "pred" / "benchA_walk_orbit";
+  tbb::task_arena arena(static_cast<int>(state.range(0)));
   for (auto _ : state) {
-    for (int t = 0; t < 60; ++t) {
-      benchmark::DoNotOptimize(ReadImage(g / "rgb" / FrameFileName(t, ".png")));
-      benchmark::DoNotOptimize(ReadMask(g / "mask" / FrameFileName(t, ".png")));
-      benchmark::DoNotOptimize(ReadImage(p / "render" / FrameFileName(t, ".png")));
-      benchmark::DoNotOptimize(ReadMesh(g / "mesh" / FrameFileName(t, ".ply")));
-      benchmark::DoNotOptimize(ReadMesh(p / "mesh" / FrameFileName(t, ".ply")));
-    }
+    arena.execute([&] {
+      tbb::parallel_for(0, 60, [&](int t) {
+        benchmark::DoNotOptimize(ReadImage(g / "rgb" / FrameFileName(t, ".png")));
+        benchmark::DoNotOptimize(ReadMask(g / "mask" / FrameFileName(t, ".png")));
+        benchmark::DoNotOptimize(ReadImage(p / "render" / FrameFileName(t, ".png")));
+        benchmark::DoNotOptimize(ReadMesh(g / "mesh" / FrameFileName(t, ".ply")));
+        benchmark::DoNotOptimize(ReadMesh(p / "mesh" / FrameFileName(t, ".ply")));
+      });
+    });
   }
 }
-BENCHMARK(BM_Sequence60DecodeOnly)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Sequence60DecodeOnly)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
 
 void Export(const fs::path& dir) {
   WriteNpy(dir / "pred_samples.npy", NpyArray::FromMatrix(PredSamples()));

@@ -28,14 +28,28 @@ G = np.load(d + "/gt_samples.npy")
 from scipy.spatial import cKDTree
 
 
-def chamfer_scipy():
-    a = cKDTree(G).query(P, workers=1)[0]
-    b = cKDTree(P).query(G, workers=1)[0]
-    return 0.5 * (a.mean() + b.mean())
+THRESHOLDS = (0.01, 0.02, 0.05)  # metres, as FscoreThresholds()
 
 
-out["chamfer_scipy_ms"] = median_ms(chamfer_scipy)
-out["chamfer_scipy_value"] = chamfer_scipy()
+def scores(a, b):
+    """The same outputs as ChamferFromDistances: accuracy, completeness, Chamfer, squared
+    Chamfer and the F-scores, from the two nearest-distance arrays."""
+    out = [a.mean(), b.mean(), 0.5 * (a.mean() + b.mean()), (a * a).mean() + (b * b).mean()]
+    for t in THRESHOLDS:
+        p, r = (a < t).mean(), (b < t).mean()
+        out.append(2 * p * r / (p + r) if p + r > 0 else 0.0)
+    return out
+
+
+def chamfer_scipy(workers):
+    a = cKDTree(G).query(P, workers=workers)[0]
+    b = cKDTree(P).query(G, workers=workers)[0]
+    return scores(a, b)
+
+
+out["chamfer_scipy_ms"] = median_ms(lambda: chamfer_scipy(1), reps=9)
+out["chamfer_scipy_all_cores_ms"] = median_ms(lambda: chamfer_scipy(-1), reps=9)
+out["chamfer_scipy_value"] = chamfer_scipy(1)[2]
 
 try:
     import open3d as o3d
@@ -47,9 +61,9 @@ try:
         p, g = pc(P), pc(G)
         a = np.asarray(p.compute_point_cloud_distance(g))
         b = np.asarray(g.compute_point_cloud_distance(p))
-        return 0.5 * (a.mean() + b.mean())
+        return scores(a, b)
 
-    out["chamfer_open3d_ms"] = median_ms(chamfer_o3d)
+    out["chamfer_open3d_ms"] = median_ms(chamfer_o3d, reps=9)
 
     grid = np.load(d + "/grid.npy")
     lo, hi, h = grid[:3], grid[3:6], grid[6]
@@ -97,5 +111,6 @@ def images():
 
 
 out["psnr_ssim_skimage_ms"] = median_ms(images)
+out["python_threads_note"] = "scipy workers=1 and workers=-1 (all cores); Open3D and skimage as they run by default"
 out["iou3d_cpp_value"] = float(np.load(d + "/iou3d.npy")[0])
 print(json.dumps(out, indent=1))

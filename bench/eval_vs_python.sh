@@ -5,6 +5,7 @@
 set -eu
 build=${1:-build}
 dir=$(mktemp -d)
+uptime
 "$build/bench/bench_eval" --export "$dir" \
   --benchmark_out="$dir/cpp.json" --benchmark_out_format=json
 /usr/bin/python3 "$(dirname "$0")/eval_vs_python.py" "$dir" > "$dir/python.json"
@@ -14,17 +15,23 @@ d = sys.argv[1]
 cpp = {b["run_name"]: b["real_time"] for b in json.load(open(d + "/cpp.json"))["benchmarks"]
        }
 py = json.load(open(d + "/python.json"))
-def ratio(name, c):
+def ratio(name, c, note):
     if name in py and c in cpp:
-        print(f"{name:24s} python {py[name]:9.1f} ms   ours {cpp[c]:9.1f} ms   ratio {py[name] / cpp[c]:6.1f}x")
-ratio("chamfer_scipy_ms", "BM_ChamferKdTree10k")
-ratio("chamfer_open3d_ms", "BM_ChamferKdTree10k")
-ratio("iou3d_open3d_ms", "BM_IoU3dDefaultGrid")
-ratio("psnr_ssim_skimage_ms", "BM_ImageMetrics512")
+        print(f"{name:28s} python {py[name]:9.1f} ms   ours {cpp[c]:9.1f} ms   ratio {py[name] / cpp[c]:6.1f}x {note}")
+ratio("chamfer_scipy_ms", "BM_Chamfer10k/1/real_time", "(scipy workers=1 vs ours 1 thread)")
+ratio("chamfer_scipy_ms", "BM_Chamfer10k/2/real_time", "(scipy workers=1 vs ours 2 threads)")
+ratio("chamfer_scipy_all_cores_ms", "BM_Chamfer10k/2/real_time", "(scipy workers=-1 vs ours 2 threads)")
+ratio("chamfer_open3d_ms", "BM_Chamfer10k/2/real_time", "(Open3D default threads vs ours 2 threads)")
+ratio("iou3d_open3d_ms", "BM_IoU3dDefaultGrid", "")
+ratio("psnr_ssim_skimage_ms", "BM_ImageMetrics512/real_time", "(both 1 thread)")
 print("iou3d values: open3d (ray parity)", py.get("iou3d_open3d_value", py.get("iou3d_open3d_broken")),
-      " ours (winding number)", py["iou3d_cpp_value"], " grid points", py.get("iou3d_points"))
-for k in ("BM_Sequence60AllMetrics/2/iterations:1/real_time",
-          "BM_Sequence60DecodeOnly/real_time"):
+      " ours", py["iou3d_cpp_value"], " grid points", py.get("iou3d_points"))
+for k in ("BM_ChamferOldKdTree10k/real_time", "BM_SampleSurface2x10k", "BM_AllImageMetrics512/real_time",
+          "BM_IoU3dDefaultGrid"):
     if k in cpp: print(f"{k:50s} {cpp[k]:9.1f} ms")
+for n in (1, 2):
+    s, d = f"BM_Sequence60AllMetrics/{n}/iterations:2/real_time", f"BM_Sequence60DecodeOnly/{n}/iterations:3/real_time"
+    if s in cpp and d in cpp:
+        print(f"sequence, {n} thread(s): score {cpp[s]:9.1f} ms  decode {cpp[d]:9.1f} ms  ratio {cpp[s] / cpp[d]:5.2f}x")
 PY
 echo "raw results in $dir"

@@ -41,12 +41,28 @@ MatX3d SampleSurface(const MatX3d& vertices, const MatX3i& faces, int count, uin
   if (!(total > 0) || !std::isfinite(total))
     throw ValueError("", fmt::format("cannot sample a surface of area {} ({} faces)", total, nf),
                      "the mesh is empty, degenerate or has non-finite vertices");
+  // Face lookup = std::upper_bound(cdf, r) (the first face with cdf > r), found by a guide
+  // table: guide[b] = upper_bound of bucket b's lower edge b·total/B. Starting one bucket early
+  // keeps the start at or before the answer whatever the rounding, then a short forward scan.
+  const Eigen::Index buckets = std::max<Eigen::Index>(1, nf);
+  std::vector<int32_t> guide(buckets);
+  {
+    Eigen::Index f = 0;
+    for (Eigen::Index b = 0; b < buckets; ++b) {
+      const double edge = static_cast<double>(b) * total / static_cast<double>(buckets);
+      while (f < nf && cdf[f] <= edge) ++f;
+      guide[b] = static_cast<int32_t>(f);
+    }
+  }
+  const double bucket_scale = static_cast<double>(buckets) / total;
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
   MatX3d out(count, 3);
   for (int i = 0; i < count; ++i) {
     const double r = uniform(rng) * total;
-    Eigen::Index f = std::upper_bound(cdf.begin(), cdf.end(), r) - cdf.begin();
+    const Eigen::Index bucket = std::clamp<Eigen::Index>(static_cast<Eigen::Index>(r * bucket_scale) - 1, 0, buckets - 1);
+    Eigen::Index f = guide[bucket];
+    while (f < nf && cdf[f] <= r) ++f;
     if (f >= nf) f = nf - 1;
     double r1 = std::sqrt(uniform(rng)), r2 = uniform(rng);
     const Vec3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)), c = vertices.row(faces(f, 2));

@@ -1,15 +1,25 @@
 #include "eval/image_metrics.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
+#include <tuple>
 #include <vector>
-
-#include <opencv2/imgproc.hpp>
 
 #include "core/errors.h"
 
 namespace paw4d::eval {
+
+// Implementation notes (docs/performance.md, "## Evaluator"). Everything is float64: SSIM's
+// variances are differences of second moments (E[x²] − E[x]²) that cancel to ~1e-4 of the
+// moments in flat regions, so float32 moments would miss skimage's float64 values by far more
+// than 1e-6. Speed comes from structure instead: 8-bit rows converted on the fly (no full-image
+// float planes), four moment maps instead of five, symmetric 11-tap passes (6 multiplies), a
+// ring of 11 horizontally filtered rows per moment so that the vertical pass, the SSIM/CS
+// formula and the sums are fused per output row, AVX2 clones of the hot loops, and per-thread
+// scratch buffers (no allocation per call once warm). No TBB inside: frames are the parallel
+// unit, so the per-thread scratch is never shared by two calls at once.
 
 namespace {
 
@@ -20,94 +30,316 @@ void CheckPair(const cv::Mat& a, const cv::Mat& b, const char* what) {
     throw ValueError("", fmt::format("{}: images differ in size or type ({}x{} vs {}x{})", what, a.cols, a.rows, b.cols,
                                      b.rows),
                      "renders must have the dataset's image size");
+  if (a.depth() != CV_8U)
+    throw ValueError("", fmt::format("{}: expected 8-bit images, got depth {}", what, a.depth()),
+                     "convert to 8-bit (CV_8UC1 / CV_8UC3) first");
 }
 
-// Channels as CV_64F in [0, 1].
-std::vector<cv::Mat> Channels01(const cv::Mat& image) {
-  cv::Mat f;
-  image.convertTo(f, CV_64F, 1.0 / 255.0);
-  std::vector<cv::Mat> channels;
-  cv::split(f, channels);
-  return channels;
-}
-
-cv::Mat GaussianKernel1d() {
-  cv::Mat k(11, 1, CV_64F);
-  double sum = 0;
-  for (int i = 0; i < 11; ++i) {
-    const double x = i - 5;
-    k.at<double>(i) = std::exp(-(x * x) / (2 * 1.5 * 1.5));
-    sum += k.at<double>(i);
+// Row-major float64 plane.
+struct Plane {
+  int rows = 0, cols = 0;
+  std::vector<double> data;
+  void Resize(int r, int c) {
+    rows = r;
+    cols = c;
+    data.resize(static_cast<size_t>(r) * c);  // keeps capacity
   }
-  return k / sum;
+  double* row(int r) { return data.data() + static_cast<size_t>(r) * cols; }
+  const double* row(int r) const { return data.data() + static_cast<size_t>(r) * cols; }
+};
+
+// 11-tap σ = 1.5 Gaussian, normalised (skimage / scipy.ndimage truncate 3.5 → radius 5).
+const std::array<double, 11>& Gaussian11() {
+  static const std::array<double, 11> g = [] {
+    std::array<double, 11> k{};
+    double sum = 0;
+    for (int i = 0; i < 11; ++i) {
+      const double x = i - 5;
+      k[i] = std::exp(-(x * x) / (2 * 1.5 * 1.5));
+      sum += k[i];
+    }
+    for (double& v : k) v /= sum;
+    return k;
+  }();
+  return g;
 }
 
-// piq _ssim_per_channel for one channel: (ssim, cs) means over the valid region. The five
-// Gaussian-filtered maps (x, y, x², y², xy) are computed in one separable valid-region pass in
-// double precision (no padding: border pixels only feed their neighbours' windows).
-std::pair<double, double> SsimCs(const cv::Mat& x, const cv::Mat& y) {
-  static const cv::Mat kernel = GaussianKernel1d();
-  const double* g = kernel.ptr<double>();
+// d[c] = Σ_k g[k] s[c + k] for c < n, folded on the kernel's symmetry.
+inline __attribute__((always_inline)) void Horizontal11(const double* __restrict s, double* __restrict d, int n,
+                                                        const double* g) {
+  const double g0 = g[0], g1 = g[1], g2 = g[2], g3 = g[3], g4 = g[4], g5 = g[5];
+  for (int c = 0; c < n; ++c)
+    d[c] = g5 * s[c + 5] + g0 * (s[c] + s[c + 10]) + g1 * (s[c + 1] + s[c + 9]) + g2 * (s[c + 2] + s[c + 8]) +
+           g3 * (s[c + 3] + s[c + 7]) + g4 * (s[c + 4] + s[c + 6]);
+}
+
+// d[c] = Σ_k g[k] rows[k][c] for c < n.
+inline __attribute__((always_inline)) void Vertical11(const double* const* rows, double* __restrict d, int n,
+                                                      const double* g) {
+  const double g0 = g[0], g1 = g[1], g2 = g[2], g3 = g[3], g4 = g[4], g5 = g[5];
+  const double *__restrict r0 = rows[0], *__restrict r1 = rows[1], *__restrict r2 = rows[2], *__restrict r3 = rows[3];
+  const double *__restrict r4 = rows[4], *__restrict r5 = rows[5], *__restrict r6 = rows[6], *__restrict r7 = rows[7];
+  const double *__restrict r8 = rows[8], *__restrict r9 = rows[9], *__restrict r10 = rows[10];
+  for (int c = 0; c < n; ++c)
+    d[c] = g5 * r5[c] + g0 * (r0[c] + r10[c]) + g1 * (r1[c] + r9[c]) + g2 * (r2[c] + r8[c]) + g3 * (r3[c] + r7[c]) +
+           g4 * (r4[c] + r6[c]);
+}
+
+// Σ v[c] in four interleaved partial sums (fixed order: same bits for any vector width).
+inline __attribute__((always_inline)) double Sum4(const double* v, int n) {
+  double a0 = 0, a1 = 0, a2 = 0, a3 = 0;
+  int c = 0;
+  for (; c + 4 <= n; c += 4) a0 += v[c], a1 += v[c + 1], a2 += v[c + 2], a3 += v[c + 3];
+  for (; c < n; ++c) a0 += v[c];
+  return (a0 + a1) + (a2 + a3);
+}
+
+struct SsimScratch {
+  std::vector<double> ring;  // 4 moments × 11 rows × wv: horizontally filtered rows
+  std::vector<double> row;   // 4 × w: x, y, x² + y², xy of one input row
+  std::vector<double> v;     // 4 × wv: vertically filtered moments of one output row
+  std::vector<double> out;   // 2 × wv: SSIM and CS of one output row
+};
+SsimScratch& Scratch() {
+  thread_local SsimScratch s;
+  return s;
+}
+
+// piq _ssim_per_channel for one channel of h × w: (ssim, cs) means over the valid region (no
+// padding: border pixels only feed their neighbours' windows). `load_row(i, x, y)` returns input
+// row i of both images (values in [0, 1]), written to the scratch rows x, y or elsewhere (w
+// values each). Four moment maps suffice:
+// SSIM needs σx² + σy² only as a sum, = E[x² + y²] − μx² − μy².
+template <class LoadRow>
+inline __attribute__((always_inline)) std::pair<double, double> SsimCsImpl(int h, int w, const LoadRow& load_row) {
+  const double* g = Gaussian11().data();
   constexpr double c1 = 0.01 * 0.01, c2 = 0.03 * 0.03;
-  const int h = x.rows, w = x.cols, wv = w - 10, hv = h - 10;
-  std::vector<double> horiz(static_cast<size_t>(5) * h * wv), q(static_cast<size_t>(5) * w);
-  for (int r = 0; r < h; ++r) {
-    const double* px = x.ptr<double>(r);
-    const double* py = y.ptr<double>(r);
-    for (int c = 0; c < w; ++c) {
-      q[c] = px[c];
-      q[w + c] = py[c];
-      q[2 * w + c] = px[c] * px[c];
-      q[3 * w + c] = py[c] * py[c];
-      q[4 * w + c] = px[c] * py[c];
-    }
-    for (int m = 0; m < 5; ++m) {
-      const double* src = &q[static_cast<size_t>(m) * w];
-      double* dst = &horiz[(static_cast<size_t>(m) * h + r) * wv];
-      for (int c = 0; c < wv; ++c) {
-        double acc = 0;
-        for (int k = 0; k < 11; ++k) acc += g[k] * src[c + k];
-        dst[c] = acc;
-      }
-    }
-  }
+  const int wv = w - 10, hv = h - 10;
+  SsimScratch& s = Scratch();
+  s.ring.resize(static_cast<size_t>(44) * wv);
+  s.row.resize(static_cast<size_t>(4) * w);
+  s.v.resize(static_cast<size_t>(4) * wv);
+  s.out.resize(static_cast<size_t>(2) * wv);
+  auto ring = [&](int m, int slot) { return s.ring.data() + (static_cast<size_t>(m) * 11 + slot) * wv; };
+  double* const x_row = s.row.data();
+  double* const y_row = x_row + w;
+  double* __restrict sq = y_row + w;
+  double* __restrict xy = sq + w;
   double sum_ssim = 0, sum_cs = 0;
-  std::vector<double> f(static_cast<size_t>(5) * wv);
-  for (int r = 0; r < hv; ++r) {
-    std::fill(f.begin(), f.end(), 0.0);
-    for (int m = 0; m < 5; ++m)
-      for (int k = 0; k < 11; ++k) {
-        const double* src = &horiz[(static_cast<size_t>(m) * h + r + k) * wv];
-        double* dst = &f[static_cast<size_t>(m) * wv];
-        const double gk = g[k];
-        for (int c = 0; c < wv; ++c) dst[c] += gk * src[c];
-      }
-    double row_ssim = 0, row_cs = 0;
-    for (int c = 0; c < wv; ++c) {
-      const double mx = f[c], my = f[wv + c];
-      const double sxx = f[2 * wv + c] - mx * mx, syy = f[3 * wv + c] - my * my, sxy = f[4 * wv + c] - mx * my;
-      const double cs = (2 * sxy + c2) / (sxx + syy + c2);
-      row_cs += cs;
-      row_ssim += (2 * mx * my + c1) / (mx * mx + my * my + c1) * cs;
+  for (int i = 0; i < h; ++i) {
+    const int slot = i % 11;
+    const auto [px, py] = load_row(i, x_row, y_row);
+    for (int c = 0; c < w; ++c) {
+      sq[c] = px[c] * px[c] + py[c] * py[c];
+      xy[c] = px[c] * py[c];
     }
-    sum_ssim += row_ssim;
-    sum_cs += row_cs;
+    Horizontal11(px, ring(0, slot), wv, g);
+    Horizontal11(py, ring(1, slot), wv, g);
+    Horizontal11(sq, ring(2, slot), wv, g);
+    Horizontal11(xy, ring(3, slot), wv, g);
+    if (i < 10) continue;
+    const int first = i - 10;  // output row `first` uses input rows first .. i
+    for (int m = 0; m < 4; ++m) {
+      const double* rows[11];
+      for (int k = 0; k < 11; ++k) rows[k] = ring(m, (first + k) % 11);
+      Vertical11(rows, s.v.data() + static_cast<size_t>(m) * wv, wv, g);
+    }
+    const double *__restrict mx = s.v.data(), *__restrict my = mx + wv, *__restrict esq = my + wv;
+    const double* __restrict exy = esq + wv;
+    double *__restrict ssim = s.out.data(), *__restrict cs = ssim + wv;
+    for (int c = 0; c < wv; ++c) {
+      const double mxx = mx[c] * mx[c], myy = my[c] * my[c], mxy = mx[c] * my[c];
+      const double v = (2 * (exy[c] - mxy) + c2) / ((esq[c] - mxx - myy) + c2);
+      cs[c] = v;
+      ssim[c] = (2 * mxy + c1) / (mxx + myy + c1) * v;
+    }
+    sum_ssim += Sum4(ssim, wv);
+    sum_cs += Sum4(cs, wv);
   }
   const double n = static_cast<double>(hv) * wv;
   return {sum_ssim / n, sum_cs / n};
 }
 
-// 2×2 average pooling with symmetric zero padding `p` (0 or 1) per axis, count_include_pad.
-cv::Mat AvgPool2(const cv::Mat& x, int pad_y, int pad_x) {
-  const int h = (x.rows + 2 * pad_y - 2) / 2 + 1, w = (x.cols + 2 * pad_x - 2) / 2 + 1;
-  cv::Mat out(h, w, CV_64F);
-  auto at = [&](int r, int c) { return r < 0 || c < 0 || r >= x.rows || c >= x.cols ? 0.0 : x.at<double>(r, c); };
-  for (int r = 0; r < h; ++r)
-    for (int c = 0; c < w; ++c) {
-      const int r0 = 2 * r - pad_y, c0 = 2 * c - pad_x;
-      out.at<double>(r, c) = 0.25 * (at(r0, c0) + at(r0, c0 + 1) + at(r0 + 1, c0) + at(r0 + 1, c0 + 1));
+// Compiled twice where the compiler supports it (AVX2 and baseline, chosen at load time): both
+// perform the same IEEE operations in the same order (no FMA contraction), so the numbers do
+// not depend on the machine.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__)
+#define PAW4D_SIMD_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define PAW4D_SIMD_CLONES
+#endif
+
+constexpr double kInv255 = 1.0 / 255.0;
+
+// Channel k of two 8-bit images (level 0 of SSIM / MS-SSIM).
+PAW4D_SIMD_CLONES std::pair<double, double> SsimCs8(const cv::Mat& pred, const cv::Mat& gt, int k) {
+  const int nc = pred.channels();
+  return SsimCsImpl(pred.rows, pred.cols, [&](int i, double* x, double* y) {
+    const uint8_t* a = pred.ptr<uint8_t>(i) + k;
+    const uint8_t* b = gt.ptr<uint8_t>(i) + k;
+    for (int c = 0; c < pred.cols; ++c) {
+      x[c] = a[static_cast<size_t>(c) * nc] * kInv255;
+      y[c] = b[static_cast<size_t>(c) * nc] * kInv255;
     }
-  return out;
+    return std::pair<const double*, const double*>(x, y);
+  });
+}
+
+// Two float64 planes (pooled MS-SSIM levels).
+PAW4D_SIMD_CLONES std::pair<double, double> SsimCsPlanes(const Plane& xp, const Plane& yp) {
+  return SsimCsImpl(xp.rows, xp.cols, [&](int i, double*, double*) {
+    return std::pair<const double*, const double*>(xp.row(i), yp.row(i));
+  });
+}
+
+// 2×2 average pooling with symmetric zero padding (pad_y, pad_x ∈ {0, 1}) per axis,
+// count_include_pad (piq / torch avg_pool2d): out = ¼ (a + b + c + d), zeros outside.
+// `value(r, c)` is the input at [0, rows) × [0, cols), `row_values(r, buffer)` writes row r.
+template <class RowValues>
+inline __attribute__((always_inline)) void AvgPool2Impl(int rows, int cols, int pad_y, int pad_x,
+                                                        const RowValues& row_values, Plane* out) {
+  const int h = (rows + 2 * pad_y - 2) / 2 + 1, w = (cols + 2 * pad_x - 2) / 2 + 1;
+  out->Resize(h, w);
+  thread_local std::vector<double> buffer;
+  buffer.assign(static_cast<size_t>(2) * (cols + 2), 0.0);  // two rows with a zero column each side
+  double* a = buffer.data() + 1;
+  double* b = a + cols + 2;
+  for (int r = 0; r < h; ++r) {
+    const int r0 = 2 * r - pad_y;
+    if (r0 >= 0 && r0 < rows) row_values(r0, a);
+    else std::fill(a, a + cols, 0.0);
+    if (r0 + 1 < rows) row_values(r0 + 1, b);
+    else std::fill(b, b + cols, 0.0);
+    double* dst = out->row(r);
+    const double* pa = a - pad_x;  // pa[2c] is input column 2c - pad_x (the zero column at -1)
+    const double* pb = b - pad_x;
+    for (int c = 0; c < w; ++c) dst[c] = 0.25 * (pa[2 * c] + pa[2 * c + 1] + pb[2 * c] + pb[2 * c + 1]);
+  }
+}
+void AvgPool2(const Plane& x, int pad_y, int pad_x, Plane* out) {
+  AvgPool2Impl(x.rows, x.cols, pad_y, pad_x,
+               [&](int r, double* d) { std::copy(x.row(r), x.row(r) + x.cols, d); }, out);
+}
+PAW4D_SIMD_CLONES void AvgPool2(const cv::Mat& image, int k, int pad_y, int pad_x, Plane* out) {
+  const int nc = image.channels();
+  AvgPool2Impl(image.rows, image.cols, pad_y, pad_x,
+               [&](int r, double* d) {
+                 const uint8_t* src = image.ptr<uint8_t>(r) + k;
+                 for (int c = 0; c < image.cols; ++c) d[c] = src[static_cast<size_t>(c) * nc] * kInv255;
+               },
+               out);
+}
+
+// SSIM (and MS-SSIM when `ms_ssim_out`) of two 8-bit images; see image_metrics.h.
+void SsimImpl(const cv::Mat& pred, const cv::Mat& gt, double* ssim_out, double* ms_ssim_out) {
+  *ssim_out = kNaN;
+  if (ms_ssim_out) *ms_ssim_out = kNaN;
+  if (pred.rows < 11 || pred.cols < 11) return;
+  static constexpr std::array<double, 5> kWeights = {0.0448, 0.2856, 0.3001, 0.2363, 0.1333};
+  const bool multi = ms_ssim_out && pred.rows > 160 && pred.cols > 160;
+  thread_local Plane xa, ya, xb, yb;
+  double total_ms = 0, total_ssim = 0;
+  const int nc = pred.channels();
+  for (int k = 0; k < nc; ++k) {
+    double value = 1;
+    const Plane *xc = nullptr, *yc = nullptr;
+    for (int level = 0; level < (multi ? 5 : 1); ++level) {
+      double ssim, cs;
+      if (level == 0) {
+        std::tie(ssim, cs) = SsimCs8(pred, gt, k);
+      } else {
+        Plane* nx = (level % 2) ? &xa : &xb;
+        Plane* ny = (level % 2) ? &ya : &yb;
+        if (level == 1) {
+          AvgPool2(pred, k, pred.rows % 2, pred.cols % 2, nx);
+          AvgPool2(gt, k, gt.rows % 2, gt.cols % 2, ny);
+        } else {
+          AvgPool2(*xc, xc->rows % 2, xc->cols % 2, nx);
+          AvgPool2(*yc, yc->rows % 2, yc->cols % 2, ny);
+        }
+        xc = nx;
+        yc = ny;
+        std::tie(ssim, cs) = SsimCsPlanes(*xc, *yc);
+      }
+      if (level == 0) total_ssim += ssim;
+      const double v = std::max(0.0, level < 4 ? cs : ssim);
+      value *= std::pow(v, kWeights[level]);
+    }
+    total_ms += value;
+  }
+  *ssim_out = total_ssim / nc;
+  if (multi) *ms_ssim_out = total_ms / nc;
+}
+
+// GMSD of two 8-bit images; see image_metrics.h.
+PAW4D_SIMD_CLONES double GmsdImpl(const cv::Mat& pred, const cv::Mat& gt) {
+  thread_local Plane pooled_p, pooled_g, gms;
+  thread_local std::vector<double> lum;
+  // Luminance (from the [0, 1] channels), bottom/right zero padding to even sides, 2×2 average
+  // pooling, written into a plane with a one-pixel zero border (the Prewitt zero padding).
+  auto prepare = [&](const cv::Mat& image, Plane* pooled) {
+    const int h = image.rows, w = image.cols, nc = image.channels();
+    const int pad = std::max(h % 2, w % 2);
+    const int ph = (h + pad) / 2, pw = (w + pad) / 2;
+    pooled->Resize(ph + 2, pw + 2);
+    std::fill(pooled->data.begin(), pooled->data.end(), 0.0);
+    lum.assign(static_cast<size_t>(2) * (w + pad), 0.0);
+    for (int r = 0; r < ph; ++r) {
+      for (int k = 0; k < 2; ++k) {
+        double* d = lum.data() + static_cast<size_t>(k) * (w + pad);
+        const int y = 2 * r + k;
+        if (y >= h) {
+          std::fill(d, d + w, 0.0);
+          continue;
+        }
+        const uint8_t* src = image.ptr<uint8_t>(y);
+        if (nc == 1) {
+          for (int c = 0; c < w; ++c) d[c] = src[c] * kInv255;
+        } else {  // BGR order: Y = 0.299 R + 0.587 G + 0.114 B
+          for (int c = 0; c < w; ++c) {
+            const uint8_t* px = src + static_cast<size_t>(c) * nc;
+            d[c] = 0.299 * (px[2] * kInv255) + 0.587 * (px[1] * kInv255) + 0.114 * (px[0] * kInv255);
+          }
+        }
+      }
+      const double* a = lum.data();
+      const double* b = a + (w + pad);
+      double* d = pooled->row(r + 1) + 1;
+      for (int c = 0; c < pw; ++c) d[c] = 0.25 * (a[2 * c] + a[2 * c + 1] + b[2 * c] + b[2 * c + 1]);
+    }
+  };
+  prepare(pred, &pooled_p);
+  prepare(gt, &pooled_g);
+  // Prewitt / 3 cross-correlation (torch conv2d), gradient magnitudes of both images, GMS.
+  const int h = pooled_p.rows - 2, w = pooled_p.cols - 2;
+  gms.Resize(h, w);
+  constexpr double k3 = 1.0 / 3.0, t = 170.0 / (255.0 * 255.0);
+  auto magnitude = [](const double* up, const double* mid, const double* down, int c) {
+    const double gx = k3 * ((up[c + 1] - up[c - 1]) + (mid[c + 1] - mid[c - 1]) + (down[c + 1] - down[c - 1]));
+    const double gy = k3 * ((down[c - 1] - up[c - 1]) + (down[c] - up[c]) + (down[c + 1] - up[c + 1]));
+    return std::sqrt(gx * gx + gy * gy);
+  };
+  for (int r = 0; r < h; ++r) {
+    const double *pu = pooled_p.row(r) + 1, *pm = pooled_p.row(r + 1) + 1, *pd = pooled_p.row(r + 2) + 1;
+    const double *gu = pooled_g.row(r) + 1, *gm = pooled_g.row(r + 1) + 1, *gd = pooled_g.row(r + 2) + 1;
+    double* d = gms.row(r);
+    for (int c = 0; c < w; ++c) {
+      const double a = magnitude(pu, pm, pd, c), b = magnitude(gu, gm, gd, c);
+      d[c] = (2 * a * b + t) / (a * a + b * b + t);
+    }
+  }
+  // Population standard deviation, two passes.
+  const size_t n = gms.data.size();
+  const double mean = Sum4(gms.data.data(), static_cast<int>(n)) / static_cast<double>(n);
+  double a0 = 0, a1 = 0;
+  size_t i = 0;
+  for (; i + 2 <= n; i += 2) {
+    const double d0 = gms.data[i] - mean, d1 = gms.data[i + 1] - mean;
+    a0 += d0 * d0;
+    a1 += d1 * d1;
+  }
+  for (; i < n; ++i) a0 += (gms.data[i] - mean) * (gms.data[i] - mean);
+  return std::sqrt((a0 + a1) / static_cast<double>(n));
 }
 
 }  // namespace
@@ -118,74 +350,67 @@ double MaskIoU(const cv::Mat& pred_mask, const cv::Mat& gt_mask) {
   for (int r = 0; r < pred_mask.rows; ++r) {
     const uint8_t* p = pred_mask.ptr<uint8_t>(r);
     const uint8_t* g = gt_mask.ptr<uint8_t>(r);
+    int row_inter = 0, row_union = 0;
     for (int c = 0; c < pred_mask.cols; ++c) {
-      const bool a = p[c] > 0, b = g[c] > 0;
-      inter += a && b;
-      uni += a || b;
+      const int a = p[c] > 0, b = g[c] > 0;
+      row_inter += a & b;
+      row_union += a | b;
     }
+    inter += row_inter;
+    uni += row_union;
   }
   return uni > 0 ? static_cast<double>(inter) / static_cast<double>(uni) : 1.0;
 }
 
 double Psnr(const cv::Mat& pred, const cv::Mat& gt, const cv::Mat& region) {
   CheckPair(pred, gt, "PSNR");
+  if (!region.empty() && (region.size() != pred.size() || region.type() != CV_8UC1))
+    throw ValueError("", fmt::format("PSNR: region is {}x{} type {}, the images {}x{}", region.cols, region.rows,
+                                     region.type(), pred.cols, pred.rows),
+                     "pass an 8-bit single-channel mask of the image size");
   const int channels = pred.channels();
-  double sse = 0;
-  int64_t count = 0;
+  // Integer sums of squared 8-bit differences: exact (as the float64 sum was).
+  int64_t sse = 0, count = 0;
   for (int r = 0; r < pred.rows; ++r) {
     const uint8_t* p = pred.ptr<uint8_t>(r);
     const uint8_t* g = gt.ptr<uint8_t>(r);
-    const uint8_t* m = region.empty() ? nullptr : region.ptr<uint8_t>(r);
-    for (int c = 0; c < pred.cols; ++c) {
-      if (m && !m[c]) continue;
-      for (int k = 0; k < channels; ++k) {
-        const double d = static_cast<double>(p[c * channels + k]) - g[c * channels + k];
-        sse += d * d;
+    int64_t row_sse = 0;
+    if (region.empty()) {
+      const int n = pred.cols * channels;
+      for (int i = 0; i < n; ++i) {
+        const int d = static_cast<int>(p[i]) - g[i];
+        row_sse += d * d;
       }
-      count += channels;
+      count += n;
+    } else {
+      const uint8_t* m = region.ptr<uint8_t>(r);
+      for (int c = 0; c < pred.cols; ++c) {
+        if (!m[c]) continue;
+        for (int k = 0; k < channels; ++k) {
+          const int d = static_cast<int>(p[c * channels + k]) - g[c * channels + k];
+          row_sse += d * d;
+        }
+        count += channels;
+      }
     }
+    sse += row_sse;
   }
   if (count == 0) return kNaN;
-  const double mse = sse / static_cast<double>(count);
+  const double mse = static_cast<double>(sse) / static_cast<double>(count);
   if (mse == 0) return kPsnrCap;
   return std::min(kPsnrCap, 10.0 * std::log10(255.0 * 255.0 / mse));
 }
 
 double Ssim(const cv::Mat& pred, const cv::Mat& gt) {
   CheckPair(pred, gt, "SSIM");
-  if (pred.rows < 11 || pred.cols < 11) return kNaN;
-  const auto x = Channels01(pred), y = Channels01(gt);
-  double sum = 0;
-  for (size_t c = 0; c < x.size(); ++c) sum += SsimCs(x[c], y[c]).first;
-  return sum / static_cast<double>(x.size());
+  double ssim;
+  SsimImpl(pred, gt, &ssim, nullptr);
+  return ssim;
 }
 
 void SsimAndMsSsim(const cv::Mat& pred, const cv::Mat& gt, double* ssim_out, double* ms_ssim_out) {
   CheckPair(pred, gt, "SSIM");
-  *ssim_out = *ms_ssim_out = kNaN;
-  if (pred.rows < 11 || pred.cols < 11) return;
-  static constexpr std::array<double, 5> kWeights = {0.0448, 0.2856, 0.3001, 0.2363, 0.1333};
-  const bool multi = pred.rows > 160 && pred.cols > 160;
-  auto x = Channels01(pred), y = Channels01(gt);
-  double total_ms = 0, total_ssim = 0;
-  for (size_t c = 0; c < x.size(); ++c) {
-    cv::Mat xc = x[c], yc = y[c];
-    double value = 1;
-    for (int level = 0; level < (multi ? 5 : 1); ++level) {
-      if (level > 0) {
-        const int py = xc.rows % 2, px = xc.cols % 2;
-        xc = AvgPool2(xc, py, px);
-        yc = AvgPool2(yc, py, px);
-      }
-      const auto [ssim, cs] = SsimCs(xc, yc);
-      if (level == 0) total_ssim += ssim;
-      const double v = std::max(0.0, level < 4 ? cs : ssim);
-      value *= std::pow(v, kWeights[level]);
-    }
-    total_ms += value;
-  }
-  *ssim_out = total_ssim / static_cast<double>(x.size());
-  if (multi) *ms_ssim_out = total_ms / static_cast<double>(x.size());
+  SsimImpl(pred, gt, ssim_out, ms_ssim_out);
 }
 
 double MsSsim(const cv::Mat& pred, const cv::Mat& gt) {
@@ -196,34 +421,17 @@ double MsSsim(const cv::Mat& pred, const cv::Mat& gt) {
 
 double Gmsd(const cv::Mat& pred, const cv::Mat& gt) {
   CheckPair(pred, gt, "GMSD");
-  auto luminance = [](const cv::Mat& image) {
-    const auto ch = Channels01(image);
-    if (ch.size() == 1) return ch[0].clone();
-    return cv::Mat(0.299 * ch[2] + 0.587 * ch[1] + 0.114 * ch[0]);  // BGR order
-  };
-  auto prepare = [&](const cv::Mat& image) {
-    cv::Mat yl = luminance(image);
-    const int pad = std::max(yl.rows % 2, yl.cols % 2);
-    cv::Mat padded;
-    cv::copyMakeBorder(yl, padded, 0, pad, 0, pad, cv::BORDER_CONSTANT, 0);
-    return AvgPool2(padded, 0, 0);
-  };
-  auto gradient = [](const cv::Mat& x) {
-    // Cross-correlation with Prewitt/3, zero padding 1 (as torch conv2d).
-    cv::Mat kx = (cv::Mat_<double>(3, 3) << -1, 0, 1, -1, 0, 1, -1, 0, 1) / 3.0;
-    cv::Mat ky = kx.t();
-    cv::Mat gx, gy, mag;
-    cv::filter2D(x, gx, CV_64F, kx, cv::Point(-1, -1), 0, cv::BORDER_CONSTANT);
-    cv::filter2D(x, gy, CV_64F, ky, cv::Point(-1, -1), 0, cv::BORDER_CONSTANT);
-    cv::sqrt(gx.mul(gx) + gy.mul(gy), mag);
-    return mag;
-  };
-  const cv::Mat gp = gradient(prepare(pred)), gg = gradient(prepare(gt));
-  constexpr double t = 170.0 / (255.0 * 255.0);
-  const cv::Mat gms = (2 * gp.mul(gg) + t) / (gp.mul(gp) + gg.mul(gg) + t);
-  cv::Scalar mean, stddev;
-  cv::meanStdDev(gms, mean, stddev);
-  return stddev[0];
+  return GmsdImpl(pred, gt);
+}
+
+ImageMetrics ComputeImageMetrics(const cv::Mat& pred, const cv::Mat& gt, const cv::Mat& region) {
+  CheckPair(pred, gt, "image metrics");
+  ImageMetrics m;
+  m.psnr = Psnr(pred, gt);
+  m.psnr_masked = Psnr(pred, gt, region);
+  SsimImpl(pred, gt, &m.ssim, &m.ms_ssim);
+  m.gmsd = GmsdImpl(pred, gt);
+  return m;
 }
 
 }  // namespace paw4d::eval

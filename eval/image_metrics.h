@@ -2,6 +2,8 @@
 // 2-D metrics on 8-bit images (docs/metrics.md, "2D Appearance"). Images are cv::Mat CV_8UC3
 // in OpenCV's BGR order (channel order matters only for GMSD's luminance), masks CV_8UC1 0/255.
 // `pred` is the composited prediction, `gt` the dataset frame; both the same size.
+#include <limits>
+
 #include <opencv2/core.hpp>
 
 namespace paw4d::eval {
@@ -36,5 +38,17 @@ void SsimAndMsSsim(const cv::Mat& pred, const cv::Mat& gt, double* ssim, double*
 // pooling, Prewitt gradient magnitudes (kernels / 3, zero padding 1), GMS = (2 g_p g_g + c) /
 // (g_p² + g_g² + c) with c = 170 / 255², score = population std of GMS. Lower is better.
 double Gmsd(const cv::Mat& pred, const cv::Mat& gt);
+
+// Every 2-D appearance metric of one frame in one pass over shared float64 channel planes
+// (same values as the functions above): PSNR over all pixels, PSNR over `region` (e.g. the
+// union of the silhouettes), SSIM, MS-SSIM (NaN when a side is ≤ 160 px) and GMSD.
+struct ImageMetrics {
+  double psnr = std::numeric_limits<double>::quiet_NaN();
+  double psnr_masked = std::numeric_limits<double>::quiet_NaN();
+  double ssim = std::numeric_limits<double>::quiet_NaN();
+  double ms_ssim = std::numeric_limits<double>::quiet_NaN();
+  double gmsd = std::numeric_limits<double>::quiet_NaN();
+};
+ImageMetrics ComputeImageMetrics(const cv::Mat& pred, const cv::Mat& gt, const cv::Mat& region);
 
 }  // namespace paw4d::eval

@@ -2,10 +2,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <tuple>
 
 #include <opencv2/imgproc.hpp>
 
 #include "eval/image_metrics.h"
+#include "tests/eval/image_metrics_reference.h"
 
 namespace paw4d::eval {
 namespace {
@@ -80,6 +82,46 @@ TEST(Perceptual, IdentityAndMonotonicInNoise) {
   // Odd sizes exercise the padding rules.
   EXPECT_NEAR(MsSsim(Pattern(201, 199), Pattern(201, 199)), 1.0, 1e-12);
   EXPECT_NEAR(Gmsd(Pattern(31, 17), Pattern(31, 17)), 0.0, 1e-12);
+}
+
+// The fused float64 kernels against the straightforward reference implementation (the code
+// before the optimisation) on noisy natural-ish images of even, odd and small sizes.
+TEST(ImageMetrics, FastKernelsMatchReference) {
+  auto rel = [](double a, double b) { return std::abs(a - b) / std::max(1e-300, std::abs(b)); };
+  int seed = 0;
+  for (const auto& [h, w, channels] : {std::tuple{512, 512, 3}, std::tuple{201, 199, 3}, std::tuple{170, 333, 1},
+                                       std::tuple{31, 17, 3}, std::tuple{11, 12, 1}}) {
+    cv::Mat gt(h, w, CV_8UC(channels)), noise(h, w, CV_8UC(channels)), pred;
+    for (int r = 0; r < h; ++r)
+      for (int c = 0; c < w * channels; ++c) gt.ptr<uint8_t>(r)[c] = static_cast<uint8_t>((r * 3 + c * 5 + (r * c) % 17) % 256);
+    cv::RNG rng(++seed);
+    rng.fill(noise, cv::RNG::UNIFORM, 0, 40);
+    pred = gt + noise;
+    cv::Mat region = cv::Mat::zeros(h, w, CV_8UC1);
+    cv::circle(region, cv::Point(w / 2, h / 2), std::min(h, w) / 3, cv::Scalar(255), -1);
+    SCOPED_TRACE(::testing::Message() << h << "x" << w << "x" << channels);
+    EXPECT_EQ(Psnr(pred, gt), reference::Psnr(pred, gt));
+    EXPECT_EQ(Psnr(pred, gt, region), reference::Psnr(pred, gt, region));
+    EXPECT_EQ(MaskIoU(region, gt.channels() == 1 ? gt : region), reference::MaskIoU(region, gt.channels() == 1 ? gt : region));
+    EXPECT_LT(rel(Ssim(pred, gt), reference::Ssim(pred, gt)), 1e-12);
+    const double ms = MsSsim(pred, gt), ms_ref = reference::MsSsim(pred, gt);
+    EXPECT_EQ(std::isnan(ms), std::isnan(ms_ref));
+    if (!std::isnan(ms_ref)) {
+      EXPECT_LT(rel(ms, ms_ref), 1e-12);
+    }
+    EXPECT_LT(rel(Gmsd(pred, gt), reference::Gmsd(pred, gt)), 1e-10);
+    const ImageMetrics all = ComputeImageMetrics(pred, gt, region);
+    EXPECT_EQ(all.psnr, Psnr(pred, gt));
+    EXPECT_EQ(all.psnr_masked, Psnr(pred, gt, region));
+    EXPECT_EQ(all.ssim, Ssim(pred, gt));
+    EXPECT_EQ(std::isnan(all.ms_ssim), std::isnan(ms));
+    if (!std::isnan(ms)) {
+      EXPECT_EQ(all.ms_ssim, ms);
+    }
+    EXPECT_EQ(all.gmsd, Gmsd(pred, gt));
+  }
+  EXPECT_THROW(Ssim(cv::Mat::zeros(20, 20, CV_8UC3), cv::Mat::zeros(20, 21, CV_8UC3)), ValueError);
+  EXPECT_THROW(Psnr(cv::Mat::zeros(20, 20, CV_32FC1), cv::Mat::zeros(20, 20, CV_32FC1)), ValueError);
 }
 
 }  // namespace

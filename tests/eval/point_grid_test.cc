@@ -2,6 +2,7 @@
 // surface samples, flat and degenerate sets, far-away queries, ties, and the Chamfer path.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -95,6 +96,45 @@ TEST(PointGrid, FlatDegenerateAndTiedSets) {
   for (int i = 0; i < 729; ++i) centres.row(i) << i % 9 + 0.5, (i / 9) % 9 + 0.5, i / 81 + 0.5;
   ExpectMatchesBrute(lattice, centres, "lattice ties");
   ExpectMatchesBrute(lattice, lattice, "self");
+}
+
+// The sampler before its guide-table lookup (std::upper_bound per sample): the fast one must
+// give bit-identical samples for the same seed (protocol 1.0.0 outputs unchanged).
+MatX3d SampleSurfaceBinarySearch(const MatX3d& vertices, const MatX3i& faces, int count, uint64_t seed) {
+  const Eigen::Index nf = faces.rows();
+  std::vector<double> cdf(nf);
+  double total = 0;
+  for (Eigen::Index f = 0; f < nf; ++f) {
+    const Vec3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)), c = vertices.row(faces(f, 2));
+    total += 0.5 * (b - a).cross(c - a).norm();
+    cdf[f] = total;
+  }
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  MatX3d out(count, 3);
+  for (int i = 0; i < count; ++i) {
+    const double r = uniform(rng) * total;
+    Eigen::Index f = std::upper_bound(cdf.begin(), cdf.end(), r) - cdf.begin();
+    if (f >= nf) f = nf - 1;
+    double r1 = std::sqrt(uniform(rng)), r2 = uniform(rng);
+    const Vec3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)), c = vertices.row(faces(f, 2));
+    out.row(i) = (1 - r1) * a + r1 * (1 - r2) * b + r1 * r2 * c;
+  }
+  return out;
+}
+
+TEST(SampleSurface, GuideTableGivesTheBinarySearchSamples) {
+  // A sphere, and a mesh of wildly different face areas (tiny slivers next to a huge face, and
+  // zero-area faces that must never be drawn).
+  const auto sphere = testing::Icosphere(0.3, Vec3d(0.2, 0.1, 0), 3);
+  MatX3d v(7, 3);
+  v << 0, 0, 0, 100, 0, 0, 0, 100, 0, 1e-4, 0, 0, 0, 1e-4, 0, 0, 0, 1e-4, 2e-4, 0, 0;
+  MatX3i f(5, 3);
+  f << 0, 3, 4, 0, 3, 3, 0, 1, 2, 0, 4, 5, 3, 6, 6;
+  for (uint64_t seed : {1ull, 2ull, 99ull}) {
+    EXPECT_EQ(SampleSurface(sphere.v, sphere.f, 20000, seed), SampleSurfaceBinarySearch(sphere.v, sphere.f, 20000, seed));
+    EXPECT_EQ(SampleSurface(v, f, 20000, seed), SampleSurfaceBinarySearch(v, f, 20000, seed));
+  }
 }
 
 TEST(PointGrid, RejectsNonFiniteAndEmptyQueries) {
