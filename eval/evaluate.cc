@@ -92,6 +92,9 @@ struct SequenceContext {
   CameraSequence gt_cameras;
   std::optional<CameraSequence> pred_cameras;
   std::optional<NpyArray> gt_joints, pred_joints, pred_trajectory;
+  // Their values as float64, converted once per sequence (not once per frame).
+  std::vector<double> gt_joints_values, pred_joints_values, pred_trajectory_values;
+  std::vector<fs::path> pred_mesh_paths;         // per frame; empty where missing (resolved once)
   std::vector<std::pair<int, int>> joint_pairs;  // (pred, gt)
   int pred_root = -1;                            // pred joint index matched to GT joint 0
   std::string align;                             // resolved: none | icp | se3 | sim3
@@ -130,9 +133,9 @@ Vec3d SurfaceCentroid(const MatX3d& v, const MatX3i& f) {
   return area > 0 ? Vec3d(sum / area) : Vec3d(v.colwise().mean().transpose());
 }
 
-MatX3d JointsAt(const NpyArray& joints, int t) {
+// Frame t of (T, J, 3) joints whose float64 values are `all`.
+MatX3d JointsAt(const NpyArray& joints, const std::vector<double>& all, int t) {
   const int64_t j = joints.shape[1];
-  const std::vector<double> all = joints.ToDoubles();
   MatX3d out(j, 3);
   for (int64_t k = 0; k < j; ++k)
     for (int c = 0; c < 3; ++c) out(k, c) = all[(static_cast<int64_t>(t) * j + k) * 3 + c];
@@ -188,7 +191,8 @@ FrameResult EvaluateFrame(const SequenceContext& ctx, int t) {
                       "the dataset is inconsistent: regenerate or validate it with paw4d-gen validate");
 
   // Prediction.
-  const auto pred_path = FindPredictionMesh(pm.root, ctx.seq.name, t);
+  const std::optional<fs::path> pred_path =
+      ctx.pred_mesh_paths[t].empty() ? std::nullopt : std::optional<fs::path>(ctx.pred_mesh_paths[t]);
   PAW4D_CHECK(pred_path.has_value(), "frame {} vanished", t);
   const Mesh pred = ReadMesh(*pred_path);
   if (pred.num_faces() == 0)
@@ -273,13 +277,12 @@ FrameResult EvaluateFrame(const SequenceContext& ctx, int t) {
   }
   cv::Mat region;
   cv::bitwise_or(pred_pixels, gt_mask, region);
-  set("psnr", Psnr(composite, gt_rgb));
-  set("psnr_masked", Psnr(composite, gt_rgb, region));
-  double ssim, ms_ssim;
-  SsimAndMsSsim(composite, gt_rgb, &ssim, &ms_ssim);
-  set("ssim", ssim);
-  set("ms_ssim", ms_ssim);
-  set("gmsd", Gmsd(composite, gt_rgb));
+  const ImageMetrics im = ComputeImageMetrics(composite, gt_rgb, region);  // one pass, same values
+  set("psnr", im.psnr);
+  set("psnr_masked", im.psnr_masked);
+  set("ssim", im.ssim);
+  set("ms_ssim", im.ms_ssim);
+  set("gmsd", im.gmsd);
 
   // --- 3D geometry: alignment, IoU3D, Chamfer.
   const MeshReport pred_report = ValidateMesh(pred), gt_report = ValidateMesh(gt);
@@ -330,11 +333,11 @@ FrameResult EvaluateFrame(const SequenceContext& ctx, int t) {
   }
   MatX3d pred_joints_world, gt_joints;
   if (ctx.pred_joints && ctx.gt_joints) {
-    MatX3d pj = JointsAt(*ctx.pred_joints, t);
+    MatX3d pj = JointsAt(*ctx.pred_joints, ctx.pred_joints_values, t);
     if (pm.mesh_frame == "camera")
       pj = Transform(ctx.pred_cameras ? ctx.pred_cameras->frames[t].world_from_camera : gt_cam.world_from_camera, pj);
     pred_joints_world = pj;
-    gt_joints = JointsAt(*ctx.gt_joints, t);
+    gt_joints = JointsAt(*ctx.gt_joints, ctx.gt_joints_values, t);
     if (ctx.joint_pairs.size() >= 3) {
       MatX3d a(ctx.joint_pairs.size(), 3), b(ctx.joint_pairs.size(), 3);
       for (size_t i = 0; i < ctx.joint_pairs.size(); ++i) {
@@ -349,9 +352,9 @@ FrameResult EvaluateFrame(const SequenceContext& ctx, int t) {
   if (ctx.world_placement) {
     r.has_point = true;
     if (ctx.trajectory_source == "trajectory_npy") {
-      const auto v = ctx.pred_trajectory->ToDoubles();
+      const std::vector<double>& v = ctx.pred_trajectory_values;
       r.pred_point = Vec3d(v[3 * t], v[3 * t + 1], v[3 * t + 2]);
-      r.gt_point = pm.trajectory_point == "root_joint" && ctx.gt_joints ? Vec3d(JointsAt(*ctx.gt_joints, t).row(0).transpose())
+      r.gt_point = pm.trajectory_point == "root_joint" && ctx.gt_joints ? Vec3d(JointsAt(*ctx.gt_joints, ctx.gt_joints_values, t).row(0).transpose())
                                                                           : SurfaceCentroid(gt.vertices, gt.faces);
     } else if (ctx.trajectory_source == "root_joint") {
       r.pred_point = pred_joints_world.row(ctx.pred_root).transpose();
@@ -368,8 +371,7 @@ FrameResult EvaluateFrame(const SequenceContext& ctx, int t) {
 // frame; vertices whose depth matches the z-buffer take the pixel colour (BGR), others the mean.
 void BakeColors(SequenceContext* ctx) {
   const int t = ctx->frames.front();
-  const auto path = FindPredictionMesh(ctx->pred->root, ctx->seq.name, t);
-  const Mesh pred = ReadMesh(*path);
+  const Mesh pred = ReadMesh(ctx->pred_mesh_paths[t]);
   const cv::Mat rgb = To8UC3(ReadImage(ctx->gt_dir / "rgb" / FrameFileName(t, ".png")), ctx->gt_dir / "rgb");
   Camera cam = ctx->gt_cameras.frames[t];
   if (ctx->pred->mesh_frame == "camera") {
@@ -447,7 +449,9 @@ SequenceContext PrepareSequence(const EvalOptions& o, const PredictionManifest& 
                       "validate the dataset with paw4d-gen validate");
   // Coverage.
   for (int t = 0; t < seq.num_frames; ++t) {
-    if (FindPredictionMesh(pm.root, seq.name, t)) ctx.frames.push_back(t);
+    const auto path = FindPredictionMesh(pm.root, seq.name, t);
+    ctx.pred_mesh_paths.push_back(path ? *path : fs::path());
+    if (path) ctx.frames.push_back(t);
     else ctx.missing.push_back(t);
   }
   {
@@ -522,6 +526,9 @@ SequenceContext PrepareSequence(const EvalOptions& o, const PredictionManifest& 
   else if (ctx.joint_pairs.size() < 3) ctx.notes.insert("pa_mpjpe: fewer than 3 corresponding joints");
   if (pm.vertex_correspondence != "gt")
     ctx.notes.insert("pa_mpvpe: no vertex correspondence (manifest vertex_correspondence = none)");
+  if (ctx.gt_joints) ctx.gt_joints_values = ctx.gt_joints->ToDoubles();
+  if (ctx.pred_joints) ctx.pred_joints_values = ctx.pred_joints->ToDoubles();
+  if (ctx.pred_trajectory) ctx.pred_trajectory_values = ctx.pred_trajectory->ToDoubles();
   return ctx;
 }
 
