@@ -177,9 +177,14 @@ PAW4D_SIMD_CLONES std::pair<double, double> SsimCs8(const cv::Mat& pred, const c
   return SsimCsImpl(pred.rows, pred.cols, [&](int i, double* x, double* y) {
     const uint8_t* a = pred.ptr<uint8_t>(i) + k;
     const uint8_t* b = gt.ptr<uint8_t>(i) + k;
-    for (int c = 0; c < pred.cols; ++c) {
-      x[c] = a[static_cast<size_t>(c) * nc] * kInv255;
-      y[c] = b[static_cast<size_t>(c) * nc] * kInv255;
+    if (nc == 1) {
+      for (int c = 0; c < pred.cols; ++c) x[c] = a[c] * kInv255;
+      for (int c = 0; c < pred.cols; ++c) y[c] = b[c] * kInv255;
+    } else {
+      for (int c = 0; c < pred.cols; ++c) {
+        x[c] = a[static_cast<size_t>(c) * nc] * kInv255;
+        y[c] = b[static_cast<size_t>(c) * nc] * kInv255;
+      }
     }
     return std::pair<const double*, const double*>(x, y);
   });
@@ -225,13 +230,30 @@ PAW4D_SIMD_CLONES void AvgPool2(const cv::Mat& image, int k, int pad_y, int pad_
   AvgPool2Impl(image.rows, image.cols, pad_y, pad_x,
                [&](int r, double* d) {
                  const uint8_t* src = image.ptr<uint8_t>(r) + k;
-                 for (int c = 0; c < image.cols; ++c) d[c] = src[static_cast<size_t>(c) * nc] * kInv255;
+                 if (nc == 1) {
+                   for (int c = 0; c < image.cols; ++c) d[c] = src[c] * kInv255;
+                 } else {
+                   for (int c = 0; c < image.cols; ++c) d[c] = src[static_cast<size_t>(c) * nc] * kInv255;
+                 }
                },
                out);
 }
 
 // SSIM (and MS-SSIM when `ms_ssim_out`) of two 8-bit images; see image_metrics.h.
-void SsimImpl(const cv::Mat& pred, const cv::Mat& gt, double* ssim_out, double* ms_ssim_out) {
+// Contiguous 8-bit channel planes of both images (reused per-thread buffers), so that the
+// per-row conversions vectorise.
+struct SplitChannels {
+  std::vector<cv::Mat> pred, gt;
+};
+SplitChannels& Split(const cv::Mat& pred, const cv::Mat& gt) {
+  thread_local SplitChannels s;
+  cv::split(pred, s.pred);
+  cv::split(gt, s.gt);
+  return s;
+}
+
+void SsimImpl(const cv::Mat& pred, const cv::Mat& gt, const SplitChannels& ch, double* ssim_out,
+              double* ms_ssim_out) {
   *ssim_out = kNaN;
   if (ms_ssim_out) *ms_ssim_out = kNaN;
   if (pred.rows < 11 || pred.cols < 11) return;
@@ -240,19 +262,21 @@ void SsimImpl(const cv::Mat& pred, const cv::Mat& gt, double* ssim_out, double* 
   thread_local Plane xa, ya, xb, yb;
   double total_ms = 0, total_ssim = 0;
   const int nc = pred.channels();
+  const std::vector<cv::Mat>& pred_ch = ch.pred;
+  const std::vector<cv::Mat>& gt_ch = ch.gt;
   for (int k = 0; k < nc; ++k) {
     double value = 1;
     const Plane *xc = nullptr, *yc = nullptr;
     for (int level = 0; level < (multi ? 5 : 1); ++level) {
       double ssim, cs;
       if (level == 0) {
-        std::tie(ssim, cs) = SsimCs8(pred, gt, k);
+        std::tie(ssim, cs) = SsimCs8(pred_ch[k], gt_ch[k], 0);
       } else {
         Plane* nx = (level % 2) ? &xa : &xb;
         Plane* ny = (level % 2) ? &ya : &yb;
         if (level == 1) {
-          AvgPool2(pred, k, pred.rows % 2, pred.cols % 2, nx);
-          AvgPool2(gt, k, gt.rows % 2, gt.cols % 2, ny);
+          AvgPool2(pred_ch[k], 0, pred.rows % 2, pred.cols % 2, nx);
+          AvgPool2(gt_ch[k], 0, gt.rows % 2, gt.cols % 2, ny);
         } else {
           AvgPool2(*xc, xc->rows % 2, xc->cols % 2, nx);
           AvgPool2(*yc, yc->rows % 2, yc->cols % 2, ny);
@@ -272,13 +296,13 @@ void SsimImpl(const cv::Mat& pred, const cv::Mat& gt, double* ssim_out, double* 
 }
 
 // GMSD of two 8-bit images; see image_metrics.h.
-PAW4D_SIMD_CLONES double GmsdImpl(const cv::Mat& pred, const cv::Mat& gt) {
+PAW4D_SIMD_CLONES double GmsdImpl(const SplitChannels& ch) {
   thread_local Plane pooled_p, pooled_g, gms;
   thread_local std::vector<double> lum;
   // Luminance (from the [0, 1] channels), bottom/right zero padding to even sides, 2×2 average
   // pooling, written into a plane with a one-pixel zero border (the Prewitt zero padding).
-  auto prepare = [&](const cv::Mat& image, Plane* pooled) {
-    const int h = image.rows, w = image.cols, nc = image.channels();
+  auto prepare = [&](const std::vector<cv::Mat>& planes, Plane* pooled) {
+    const int h = planes[0].rows, w = planes[0].cols, nc = static_cast<int>(planes.size());
     const int pad = std::max(h % 2, w % 2);
     const int ph = (h + pad) / 2, pw = (w + pad) / 2;
     pooled->Resize(ph + 2, pw + 2);
@@ -292,14 +316,12 @@ PAW4D_SIMD_CLONES double GmsdImpl(const cv::Mat& pred, const cv::Mat& gt) {
           std::fill(d, d + w, 0.0);
           continue;
         }
-        const uint8_t* src = image.ptr<uint8_t>(y);
         if (nc == 1) {
+          const uint8_t* src = planes[0].ptr<uint8_t>(y);
           for (int c = 0; c < w; ++c) d[c] = src[c] * kInv255;
         } else {  // BGR order: Y = 0.299 R + 0.587 G + 0.114 B
-          for (int c = 0; c < w; ++c) {
-            const uint8_t* px = src + static_cast<size_t>(c) * nc;
-            d[c] = 0.299 * (px[2] * kInv255) + 0.587 * (px[1] * kInv255) + 0.114 * (px[0] * kInv255);
-          }
+          const uint8_t *b = planes[0].ptr<uint8_t>(y), *g = planes[1].ptr<uint8_t>(y), *rr = planes[2].ptr<uint8_t>(y);
+          for (int c = 0; c < w; ++c) d[c] = 0.299 * (rr[c] * kInv255) + 0.587 * (g[c] * kInv255) + 0.114 * (b[c] * kInv255);
         }
       }
       const double* a = lum.data();
@@ -308,8 +330,8 @@ PAW4D_SIMD_CLONES double GmsdImpl(const cv::Mat& pred, const cv::Mat& gt) {
       for (int c = 0; c < pw; ++c) d[c] = 0.25 * (a[2 * c] + a[2 * c + 1] + b[2 * c] + b[2 * c + 1]);
     }
   };
-  prepare(pred, &pooled_p);
-  prepare(gt, &pooled_g);
+  prepare(ch.pred, &pooled_p);
+  prepare(ch.gt, &pooled_g);
   // Prewitt / 3 cross-correlation (torch conv2d), gradient magnitudes of both images, GMS.
   const int h = pooled_p.rows - 2, w = pooled_p.cols - 2;
   gms.Resize(h, w);
@@ -404,13 +426,13 @@ double Psnr(const cv::Mat& pred, const cv::Mat& gt, const cv::Mat& region) {
 double Ssim(const cv::Mat& pred, const cv::Mat& gt) {
   CheckPair(pred, gt, "SSIM");
   double ssim;
-  SsimImpl(pred, gt, &ssim, nullptr);
+  SsimImpl(pred, gt, Split(pred, gt), &ssim, nullptr);
   return ssim;
 }
 
 void SsimAndMsSsim(const cv::Mat& pred, const cv::Mat& gt, double* ssim_out, double* ms_ssim_out) {
   CheckPair(pred, gt, "SSIM");
-  SsimImpl(pred, gt, ssim_out, ms_ssim_out);
+  SsimImpl(pred, gt, Split(pred, gt), ssim_out, ms_ssim_out);
 }
 
 double MsSsim(const cv::Mat& pred, const cv::Mat& gt) {
@@ -421,7 +443,7 @@ double MsSsim(const cv::Mat& pred, const cv::Mat& gt) {
 
 double Gmsd(const cv::Mat& pred, const cv::Mat& gt) {
   CheckPair(pred, gt, "GMSD");
-  return GmsdImpl(pred, gt);
+  return GmsdImpl(Split(pred, gt));
 }
 
 ImageMetrics ComputeImageMetrics(const cv::Mat& pred, const cv::Mat& gt, const cv::Mat& region) {
@@ -429,8 +451,9 @@ ImageMetrics ComputeImageMetrics(const cv::Mat& pred, const cv::Mat& gt, const c
   ImageMetrics m;
   m.psnr = Psnr(pred, gt);
   m.psnr_masked = Psnr(pred, gt, region);
-  SsimImpl(pred, gt, &m.ssim, &m.ms_ssim);
-  m.gmsd = GmsdImpl(pred, gt);
+  const SplitChannels& ch = Split(pred, gt);
+  SsimImpl(pred, gt, ch, &m.ssim, &m.ms_ssim);
+  m.gmsd = GmsdImpl(ch);
   return m;
 }
 
