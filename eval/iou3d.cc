@@ -17,7 +17,8 @@ namespace paw4d::eval {
 
 namespace {
 
-constexpr int64_t kMaxBoxVoxels = int64_t{1} << 30;
+constexpr int64_t kMaxBoxVoxels = int64_t{1} << 30;  // winding path: dense per-voxel arrays
+constexpr int64_t kMaxBoxRows = int64_t{1} << 26;    // ray path: per-row offsets (16 B a row)
 
 struct Lattice {
   double h;
@@ -70,8 +71,8 @@ void MeshBox(const MatX3d& vertices, const MatX3i& faces, const Lattice& lattice
   occ->nx = last[0] - occ->first[0] + 1;
   occ->ny = last[1] - occ->first[1] + 1;
   occ->nz = last[2] - occ->first[2] + 1;
-  PAW4D_CHECK_VALUE(static_cast<int64_t>(occ->ny) * occ->nz <= kMaxBoxVoxels,
-                    "IoU3D: a mesh's bounding box spans {}×{} voxel rows of {} m, more than 2^30 (hint: a larger "
+  PAW4D_CHECK_VALUE(static_cast<int64_t>(occ->ny) * occ->nz <= kMaxBoxRows,
+                    "IoU3D: a mesh's bounding box spans {}×{} voxel rows of {} m, more than 2^26 (hint: a larger "
                     "--voxel-size or --voxel-rel)",
                     occ->ny, occ->nz, lattice.h);
 }

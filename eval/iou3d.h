@@ -60,8 +60,8 @@ struct IoU3dResult {
 };
 
 // `pred_*` and `gt_*` in the same frame (metres). voxel_size > 0. Face indices must be valid.
-// Throws ValueError when a mesh's bounding box has more than 2^30 voxel rows, or, for a mesh
-// that needs the winding path, more than 2^30 voxels.
+// Throws ValueError when a mesh's bounding box has more than 2^26 voxel rows (y × z), or, for a
+// mesh that needs the winding path, more than 2^30 voxels.
 IoU3dResult VoxelIoU3d(const MatX3d& pred_vertices, const MatX3i& pred_faces, const MatX3d& gt_vertices,
                        const MatX3i& gt_faces, double voxel_size, IoU3dPath path = IoU3dPath::kAuto);
 

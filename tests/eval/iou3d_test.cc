@@ -10,6 +10,7 @@
 
 #include <tbb/global_control.h>
 
+#include "core/errors.h"
 #include "core/mesh.h"
 #include "eval/evaluate.h"
 #include "eval/iou3d.h"
@@ -305,6 +306,19 @@ TEST(IoU3dClosed, SameResultForAnyThreadCount) {
   EXPECT_EQ(one.pred.evaluated, many.pred.evaluated);
   EXPECT_EQ(one.pred.ambiguous, many.pred.ambiguous);
   EXPECT_EQ(one.gt.crossings, many.gt.crossings);
+}
+
+TEST(IoU3dClosed, TooFineGridsAreRefused) {
+  const auto box = Box(Vec3d(0, 0, 0), Vec3d(1, 1, 1));
+  // Ray path: 10⁸ rows (> 2^26) is refused; 2.6·10⁵ rows of 512 voxels are fine (runs, not
+  // voxels, are stored).
+  EXPECT_THROW(VoxelIoU3d(box.v, box.f, box.v, box.f, 1e-4), ValueError);
+  const auto fine = VoxelIoU3d(box.v, box.f, box.v, box.f, 1.0 / 512);
+  EXPECT_EQ(fine.pred.occupied, int64_t{512} * 512 * 512);
+  EXPECT_EQ(fine.iou, 1.0);
+  // Winding path (open mesh): h = 1/1100 would need 1.3·10⁹ dense voxels (> 2^30).
+  EXPECT_THROW(VoxelIoU3d(box.v, MatX3i(box.f.bottomRows(10)), box.v, box.f, 1.0 / 1100), ValueError);
+  EXPECT_THROW(VoxelIoU3d(box.v, box.f, box.v, box.f, 0.0), ValueError);
 }
 
 TEST(IoU3dClosed, ResultsReportWhichInsideTestRan) {
