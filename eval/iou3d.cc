@@ -163,15 +163,16 @@ bool RayVoxelise(const MatX3d& vertices, const MatX3i& faces, const Lattice& lat
       const Int128 rz = static_cast<Int128>(k) * kSnapInt;
       // E_e(j) = ey (rz − pz) − ez (j·S − py) = a j + b
       Int128 a[3], b[3];
-      int64_t jmin = j0, jmax = j1;
+      Int128 jmin = j0, jmax = j1;  // bounds compared in 128 bits: a quotient may exceed int64
       for (int e = 0; e < 3 && jmin <= jmax; ++e) {
         a[e] = -ez[e] * kSnapInt;
         b[e] = ey[e] * (rz - pz[e]) + ez[e] * py[e];
-        if (a[e] > 0) jmin = std::max<int64_t>(jmin, static_cast<int64_t>(CeilDiv(bias[e] - b[e], a[e])));
-        else if (a[e] < 0) jmax = std::min<int64_t>(jmax, static_cast<int64_t>(FloorDiv(b[e] - bias[e], -a[e])));
+        if (a[e] > 0) jmin = std::max(jmin, CeilDiv(bias[e] - b[e], a[e]));
+        else if (a[e] < 0) jmax = std::min(jmax, FloorDiv(b[e] - bias[e], -a[e]));
         else if (b[e] < bias[e]) jmax = jmin - 1;
       }
-      for (int64_t j = jmin; j <= jmax; ++j) {
+      if (jmin > jmax) continue;  // else both lie in [j0, j1]
+      for (int64_t j = static_cast<int64_t>(jmin); j <= static_cast<int64_t>(jmax); ++j) {
         double x = 0;
         for (int e = 0; e < 3; ++e) x += static_cast<double>(a[e] * j + b[e]) * x_of[e];
         x /= static_cast<double>(positive_area);
