@@ -194,6 +194,7 @@ bool RayVoxelise(const MatX3d& vertices, const MatX3i& faces, const Lattice& lat
     std::vector<int64_t> fill(start.begin(), start.end() - 1);
     for (const Crossing& x : crossings) sorted[fill[x.row]++] = x;
   }
+  std::vector<Crossing>().swap(crossings);  // peak memory: fine grids have many crossings
   // Sweep each row (in parallel; rows are independent): runs where w ≠ 0. A row has at most
   // one run per crossing, so row r writes its runs into slots start[r].. of `slots`.
   std::vector<Occupancy::Run> slots(sorted.size());
