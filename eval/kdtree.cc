@@ -264,21 +264,51 @@ void PointGrid3::SearchImpl(const double* q, int* best, double* best_d2) const {
     b2 = dx * dx + dy * dy + dz * dz;
   }
   const double m = margin_, c = cell_;
+#if defined(__SSE2__)
+  // Distance-only searches keep the running minimum in two SIMD lanes across all the runs of
+  // the query (one horizontal minimum per run for pruning, the index resolved once at the end).
+  const __m128d vx = _mm_set1_pd(qx), vy = _mm_set1_pd(qy), vz = _mm_set1_pd(qz);
+  const __m128d kTwo = _mm_set1_pd(2.0);
+  __m128d vb = _mm_set1_pd(b2), vi = _mm_set1_pd(bj);
+#endif
+  auto scan = [&](int a, int e) {
+#if defined(__SSE2__)
+    if constexpr (!kTies) {
+      __m128d vj = _mm_set_pd(a + 1, a);
+      auto step = [&](__m128d px, __m128d py, __m128d pz) {
+        const __m128d dx = _mm_sub_pd(px, vx), dy = _mm_sub_pd(py, vy), dz = _mm_sub_pd(pz, vz);
+        const __m128d d2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
+        const __m128d lt = _mm_cmplt_pd(d2, vb);
+        vb = _mm_min_pd(d2, vb);
+        vi = _mm_or_pd(_mm_and_pd(lt, vj), _mm_andnot_pd(lt, vi));
+        vj = _mm_add_pd(vj, kTwo);
+      };
+      int k = a;
+      for (; k + 2 <= e; k += 2) step(_mm_loadu_pd(&x_[k]), _mm_loadu_pd(&y_[k]), _mm_loadu_pd(&z_[k]));
+      if (k < e)  // odd tail: the upper lane at +inf never wins
+        step(_mm_setr_pd(x_[k], std::numeric_limits<double>::infinity()), _mm_setr_pd(y_[k], 0.0),
+             _mm_setr_pd(z_[k], 0.0));
+      b2 = _mm_cvtsd_f64(_mm_min_sd(vb, _mm_unpackhi_pd(vb, vb)));
+      return;
+    }
+#endif
+    Scan<kTies>(a, e, q, &bj, &b2);
+  };
   // Cell runs of one grid row (ky, kz) within the current ball. The query's own row goes first,
   // its own cell before the rest, so that the bound is tight before the other rows are pruned.
   auto row = [&](int ky, int kz, double dyz2) {
     const int64_t base = static_cast<int64_t>(dims_[0]) * (ky + static_cast<int64_t>(dims_[1]) * kz);
     if (ky == cy && kz == cz) {
-      Scan<kTies>(start_[base + cx], start_[base + cx + 1], q, &bj, &b2);
+      scan(start_[base + cx], start_[base + cx + 1]);
       if (b2 < dyz2) return;  // (query outside the grid) nothing in this row can be closer
       const int kx1 = CellCoord(qx + std::sqrt(b2 - dyz2) + m, 0);
-      if (kx1 > cx) Scan<kTies>(start_[base + cx + 1], start_[base + kx1 + 1], q, &bj, &b2);
+      if (kx1 > cx) scan(start_[base + cx + 1], start_[base + kx1 + 1]);
       if (b2 < dyz2) return;
       const int kx0 = CellCoord(qx - std::sqrt(b2 - dyz2) - m, 0);
-      if (kx0 < cx) Scan<kTies>(start_[base + kx0], start_[base + cx], q, &bj, &b2);
+      if (kx0 < cx) scan(start_[base + kx0], start_[base + cx]);
     } else {
       const double rx = std::sqrt(b2 - dyz2) + m;
-      Scan<kTies>(start_[base + CellCoord(qx - rx, 0)], start_[base + CellCoord(qx + rx, 0) + 1], q, &bj, &b2);
+      scan(start_[base + CellCoord(qx - rx, 0)], start_[base + CellCoord(qx + rx, 0) + 1]);
     }
   };
   // Rows of one z slab, outward from the query's row; a row whose slab distance exceeds the
@@ -305,6 +335,16 @@ void PointGrid3::SearchImpl(const double* q, int* best, double* best_d2) const {
     if (dz * dz > b2) break;
     plane(kz, dz * dz);
   }
+#if defined(__SSE2__)
+  if constexpr (!kTies) {
+    alignas(16) double v[2], idx[2];
+    _mm_store_pd(v, vb);
+    _mm_store_pd(idx, vi);
+    const int lane = v[1] < v[0] ? 1 : 0;
+    b2 = v[lane];
+    bj = static_cast<int>(idx[lane]);
+  }
+#endif
   *best = bj;
   *best_d2 = b2;
 }
