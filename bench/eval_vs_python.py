@@ -11,12 +11,19 @@ import time
 import numpy as np
 
 
-def median_ms(fn, reps=5):
-    times = []
+CPU = {}  # name -> median process CPU ms (all threads), for the single-thread comparisons
+
+
+def median_ms(fn, reps=5, name=None):
+    """Median wall ms; with `name`, also records the median process CPU ms in CPU[name]."""
+    times, cpu = [], []
     for _ in range(reps):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
         times.append((time.perf_counter() - t0) * 1000)
+        cpu.append((time.process_time() - c0) * 1000)
+    if name:
+        CPU[name] = float(np.median(cpu))
     return float(np.median(times))
 
 
@@ -47,7 +54,7 @@ def chamfer_scipy(workers):
     return scores(a, b)
 
 
-out["chamfer_scipy_ms"] = median_ms(lambda: chamfer_scipy(1), reps=9)
+out["chamfer_scipy_ms"] = median_ms(lambda: chamfer_scipy(1), reps=9, name="chamfer_scipy_cpu_ms")
 out["chamfer_scipy_all_cores_ms"] = median_ms(lambda: chamfer_scipy(-1), reps=9)
 out["chamfer_scipy_value"] = chamfer_scipy(1)[2]
 
@@ -110,7 +117,8 @@ def images():
                           use_sample_covariance=False, data_range=255)
 
 
-out["psnr_ssim_skimage_ms"] = median_ms(images)
+out["psnr_ssim_skimage_ms"] = median_ms(images, name="psnr_ssim_skimage_cpu_ms")
 out["python_threads_note"] = "scipy workers=1 and workers=-1 (all cores); Open3D and skimage as they run by default"
 out["iou3d_cpp_value"] = float(np.load(d + "/iou3d.npy")[0])
+out.update(CPU)
 print(json.dumps(out, indent=1))
