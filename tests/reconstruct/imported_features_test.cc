@@ -182,6 +182,8 @@ TEST(ImportedFeatures, CellCentresEqualPcaProjectionBySvd) {
       max_norm_err = std::max(max_norm_err, static_cast<double>((raw.normalized() - unit).cwiseAbs().maxCoeff()));
     }
   EXPECT_LT(max_norm_err, 1e-6);
+  std::printf("cell centres: max |error| %.2e (coefficients up to %.2f); all pixels vs bilinear: %.2e; normalised: %.2e\n",
+              max_err, max_abs, max_between, max_norm_err);
 }
 
 TEST(ImportedFeatures, FallsBackToAllCellsForASmallMask) {
@@ -198,6 +200,20 @@ TEST(ImportedFeatures, FallsBackToAllCellsForASmallMask) {
   EXPECT_EQ(report["pca_cells"].get<int>(), kGw * kGh);
   EXPECT_EQ(report["channels"].get<int>(), 4);
   EXPECT_EQ(report["channels_in"].get<int>(), kC);
+}
+
+TEST(ImportedFeatures, Float64AndFloat32MapsGiveTheSameDescriptor) {
+  const Field field(5);
+  Sequence s(field, {{0, 0}, {0, 0}});
+  // Frame 1: the float32 values of frame 0 stored as float64.
+  WriteNpy(s.features / "000001.npy", NpyArray::FromDoubles(ReadNpy(s.features / "000000.npy").ToDoubles(), {kGh, kGw, kC},
+                                                            DType::kFloat64));
+  std::vector<DescriptorImage> d = LoadImportedDescriptors(s.in, 0, kK);
+  ASSERT_EQ(d.size(), 2u);
+  EXPECT_EQ(d[0].data, d[1].data);
+  double norm = 0;
+  for (int c = 0; c < kK; ++c) norm += d[0].At(40, 30)[c] * d[0].At(40, 30)[c];
+  EXPECT_NEAR(norm, 1.0, 1e-6);
 }
 
 TEST(ImportedFeatures, WholeCellShiftIsRecoveredByFindMatches) {
