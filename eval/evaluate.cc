@@ -4,7 +4,9 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <atomic>
 #include <memory>
+#include <mutex>
 #include <set>
 
 #include <opencv2/imgproc.hpp>
@@ -84,6 +86,37 @@ Json Number(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
 // ---------------------------------------------------------------------------------------------
 // Per-sequence context.
 
+// Watertightness (MeshReport::watertight) is topological: it depends on the faces and the vertex
+// count only. Frames whose mesh has the faces of the first validated frame of the sequence
+// (the dataset's GT meshes share one topology; so do most predictions) reuse its answer instead
+// of re-validating the mesh each frame; others are validated. Same values, any thread order.
+class TopologyCache {
+ public:
+  bool Watertight(const Mesh& mesh) {
+    if (ready_.load(std::memory_order_acquire) && Same(mesh)) return watertight_;
+    const bool watertight = ValidateMesh(mesh).watertight();
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!ready_.load(std::memory_order_relaxed)) {
+      faces_ = mesh.faces;
+      num_vertices_ = mesh.vertices.rows();
+      watertight_ = watertight;
+      ready_.store(true, std::memory_order_release);
+    }
+    return watertight;
+  }
+
+ private:
+  bool Same(const Mesh& mesh) const {
+    return mesh.vertices.rows() == num_vertices_ && mesh.faces.rows() == faces_.rows() &&
+           std::equal(faces_.data(), faces_.data() + faces_.size(), mesh.faces.data());
+  }
+  std::mutex mutex_;
+  std::atomic<bool> ready_{false};
+  MatX3i faces_;  // written once, before ready_
+  Eigen::Index num_vertices_ = -1;
+  bool watertight_ = false;
+};
+
 struct SequenceContext {
   const EvalOptions* options = nullptr;
   const PredictionManifest* pred = nullptr;
@@ -95,6 +128,8 @@ struct SequenceContext {
   // Their values as float64, converted once per sequence (not once per frame).
   std::vector<double> gt_joints_values, pred_joints_values, pred_trajectory_values;
   std::vector<fs::path> pred_mesh_paths;         // per frame; empty where missing (resolved once)
+  std::unique_ptr<TopologyCache> gt_topology = std::make_unique<TopologyCache>();
+  std::unique_ptr<TopologyCache> pred_topology = std::make_unique<TopologyCache>();
   std::vector<std::pair<int, int>> joint_pairs;  // (pred, gt)
   int pred_root = -1;                            // pred joint index matched to GT joint 0
   std::string align;                             // resolved: none | icp | se3 | sim3
@@ -285,9 +320,8 @@ FrameResult EvaluateFrame(const SequenceContext& ctx, int t) {
   set("gmsd", im.gmsd);
 
   // --- 3D geometry: alignment, IoU3D, Chamfer.
-  const MeshReport pred_report = ValidateMesh(pred), gt_report = ValidateMesh(gt);
-  r.pred_watertight = pred_report.watertight();
-  r.gt_watertight = gt_report.watertight();
+  r.pred_watertight = ctx.pred_topology->Watertight(pred);
+  r.gt_watertight = ctx.gt_topology->Watertight(gt);
   MatX3d pred_samples = SampleSurface(pred_world, pred.faces, opt.samples, DeriveSeed(opt.seed, ctx.seq.name, t, 0));
   const MatX3d gt_samples = SampleSurface(gt.vertices, gt.faces, opt.samples, DeriveSeed(opt.seed, ctx.seq.name, t, 1));
   Similarity align;
