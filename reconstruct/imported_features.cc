@@ -266,6 +266,9 @@ std::vector<DescriptorImage> LoadImportedDescriptors(const SequenceInputs& in, i
   std::vector<uint8_t> fg;
   int fg_count = 0;
   if (!mask.empty()) {
+    if (mask.size() != static_cast<size_t>(ref_geo.fit_width) * ref_geo.fit_height)
+      throw ValueError(in.name, fmt::format("frame {}: mask has {} pixels, the fitting resolution is {}x{}", reference_frame,
+                                            mask.size(), ref_geo.fit_width, ref_geo.fit_height));
     fg = ForegroundCells(ref_geo, mask);
     fg_count = static_cast<int>(std::count(fg.begin(), fg.end(), 1));
   }
