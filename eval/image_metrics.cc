@@ -449,8 +449,42 @@ double Gmsd(const cv::Mat& pred, const cv::Mat& gt) {
 ImageMetrics ComputeImageMetrics(const cv::Mat& pred, const cv::Mat& gt, const cv::Mat& region) {
   CheckPair(pred, gt, "image metrics");
   ImageMetrics m;
-  m.psnr = Psnr(pred, gt);
-  m.psnr_masked = Psnr(pred, gt, region);
+  if (region.size() != pred.size() || region.type() != CV_8UC1) {
+    m.psnr = Psnr(pred, gt);
+    m.psnr_masked = Psnr(pred, gt, region);  // empty region = every pixel; otherwise throws
+  } else {
+    // Both PSNRs in one pass: exact integer sums, as Psnr.
+    const int nc = pred.channels();
+    int64_t sse = 0, sse_region = 0, count_region = 0;
+    for (int r = 0; r < pred.rows; ++r) {
+      const uint8_t* p = pred.ptr<uint8_t>(r);
+      const uint8_t* g = gt.ptr<uint8_t>(r);
+      const uint8_t* mask = region.ptr<uint8_t>(r);
+      int64_t row_all = 0, row_region = 0;
+      int row_count = 0;
+      for (int c = 0; c < pred.cols; ++c) {
+        int pixel = 0;
+        for (int k = 0; k < nc; ++k) {
+          const int d = static_cast<int>(p[c * nc + k]) - g[c * nc + k];
+          pixel += d * d;
+        }
+        row_all += pixel;
+        const int inside = mask[c] != 0;
+        row_region += inside * pixel;
+        row_count += inside;
+      }
+      sse += row_all;
+      sse_region += row_region;
+      count_region += static_cast<int64_t>(row_count) * nc;
+    }
+    auto psnr = [](int64_t e, int64_t n) {
+      if (n == 0) return kNaN;
+      const double mse = static_cast<double>(e) / static_cast<double>(n);
+      return mse == 0 ? kPsnrCap : std::min(kPsnrCap, 10.0 * std::log10(255.0 * 255.0 / mse));
+    };
+    m.psnr = psnr(sse, static_cast<int64_t>(pred.rows) * pred.cols * nc);
+    m.psnr_masked = psnr(sse_region, count_region);
+  }
   const SplitChannels& ch = Split(pred, gt);
   SsimImpl(pred, gt, ch, &m.ssim, &m.ms_ssim);
   m.gmsd = GmsdImpl(ch);
