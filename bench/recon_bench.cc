@@ -7,6 +7,8 @@
 #include "core/raster.h"
 #include "model/model.h"
 #include "reconstruct/fitter.h"
+#include "reconstruct/rsc.h"
+#include "reconstruct/shape_stage.h"
 
 namespace {
 
@@ -16,6 +18,28 @@ using namespace paw4d::recon;
 const model::ArticulatedModel& Model() {
   static const model::ArticulatedModel m = model::BuildQuadrupedModel();
   return m;
+}
+
+// L_RSC inputs for the frame: the descriptor of a shaded, vertex-coloured render of the truth
+// (colour varies along the body so that matches exist) and 400 baked vertices.
+std::shared_ptr<RscInput> MakeRsc(const FrameObservation& o, const MatX3d& truth_vertices) {
+  const auto& m = Model();
+  MatXd colours(m.num_vertices(), 3);
+  for (int i = 0; i < m.num_vertices(); ++i)
+    colours.row(i) << 0.5 + 0.4 * std::sin(8 * m.v_template(i, 0)), 0.5 + 0.4 * std::cos(6 * m.v_template(i, 2)), 0.4;
+  const cv::Mat rgb = ShadeMesh(o.camera, truth_vertices, m.faces, colours);
+  auto rsc = std::make_shared<RscInput>();
+  rsc->frames = {ComputeDenseDescriptor(rgb)};
+  const Intrinsics& k = o.camera.intrinsics;
+  cv::Mat mask(k.height, k.width, CV_8U);
+  for (int q = 0; q < k.width * k.height; ++q) mask.data[q] = o.mask_binary[q] ? 255 : 0;
+  rsc->masks = {mask};
+  FeatureBaker baker(m.num_vertices(), rsc->frames[0].channels);
+  baker.AddRenderedView(rsc->frames[0], o.camera, truth_vertices, m.faces);
+  FeatureBaker::Result baked = baker.Finish(400);
+  rsc->vertices = baked.vertices;
+  rsc->features = baked.features;
+  return rsc;
 }
 
 // One frame: the model posed, seen by a camera 2.2 m away, observed as a slightly different pose.
@@ -52,6 +76,7 @@ Frame MakeFrame(int size) {
   init.pose(0, 2) += 0.05;
   f.input.init = {init};
   f.params = {init};
+  f.input.rsc = MakeRsc(o, body.vertices);
   return f;
 }
 
@@ -59,6 +84,7 @@ void BM_FrameIteration(benchmark::State& state) {
   const int size = static_cast<int>(state.range(0));
   Frame f = MakeFrame(size);
   FitConfig config = FitConfig::Default();
+  if (state.range(1) == 0) config.weights["rsc"] = 0;  // second argument: L_RSC on (1) / off (0)
   SequenceObjective obj(f.input, config);
   obj.set_sigma_px2(config.sigma_end_px2);
   StageTimes t;
@@ -77,8 +103,45 @@ void BM_FrameIteration(benchmark::State& state) {
   state.counters["pairs"] = static_cast<double>(obj.last_render(0).num_pairs);
   state.counters["vertices"] = Model().num_vertices();
   state.counters["faces"] = Model().num_faces();
+  state.counters["rsc_vertices"] = state.range(1) ? static_cast<double>(f.input.rsc->vertices.size()) : 0.0;
 }
-BENCHMARK(BM_FrameIteration)->Arg(256)->Arg(128)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The built-in dense descriptor of one frame (once per frame and sequence, before the fit).
+void BM_DenseDescriptor(benchmark::State& state) {
+  const int size = static_cast<int>(state.range(0));
+  cv::Mat rgb(size, size, CV_8UC3);
+  cv::randu(rgb, 0, 255);
+  for (auto _ : state) benchmark::DoNotOptimize(ComputeDenseDescriptor(rgb).data.data());
+}
+BENCHMARK(BM_DenseDescriptor)->Arg(256)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The shape stage on one 256² depth frame (back-projection, 24-start ICP, model fit, ARAP);
+// per-step seconds as counters.
+void BM_ShapeStage(benchmark::State& state) {
+  Frame f = MakeFrame(256);
+  const FrameObservation& o = f.input.frames[0];
+  cv::Mat depth(256, 256, CV_32F), mask(256, 256, CV_8U);
+  for (int q = 0; q < 256 * 256; ++q) {
+    depth.ptr<float>()[q] = static_cast<float>(o.depth[q]);
+    mask.data[q] = o.mask_binary[q] ? 255 : 0;
+  }
+  double align = 0, fit = 0, arap = 0;
+  int64_t n = 0, points = 0;
+  for (auto _ : state) {
+    const ShapeResult r = RunShapeStageOnDepth(Model(), Eigen::VectorXd(), depth, mask, o.camera, 1, ShapeStageOptions(), "bench");
+    align += r.report["alignment"]["seconds"].get<double>();
+    fit += r.report["model_fit"]["seconds"].get<double>();
+    arap += r.report["arap"]["seconds"].get<double>();
+    points = r.report["used_points"].get<int64_t>();
+    ++n;
+  }
+  state.counters["align_ms"] = 1e3 * align / n;
+  state.counters["model_fit_ms"] = 1e3 * fit / n;
+  state.counters["arap_ms"] = 1e3 * arap / n;
+  state.counters["points"] = static_cast<double>(points);
+}
+BENCHMARK(BM_ShapeStage)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+BENCHMARK(BM_FrameIteration)->Args({256, 0})->Args({256, 1})->Args({128, 0})->Args({128, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_SoftRender(benchmark::State& state) {
   Frame f = MakeFrame(256);

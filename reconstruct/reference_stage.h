@@ -4,15 +4,17 @@
 // the features baked on the model for L_RSC (rsc.h).
 //
 // Reference geometry, in order of preference: the priors' reference mesh (e.g. Hunyuan3D,
-// scale-free, with vertex colours) or the back-projected depth of the reference frame (the
-// dataset's or the priors'). RSC features: per-frame descriptors are the built-in dense
-// descriptor of each RGB frame at the fitting resolution; the vertices' features are baked from
-// the reference frame with the model placed by the shape stage on that frame's depth (one real
-// view), or, for a reference mesh, from `bake_views` renders of the coloured mesh transferred to
-// the model by nearest neighbour.
+// scale-free, with vertex colours; its metric scale then comes from a sim3 alignment of the
+// fitted shape onto the reference frame's depth, or stays the model's own without depth) or the
+// back-projected depth of the reference frame (the dataset's or the priors'). RSC features:
+// per-frame descriptors are the built-in dense descriptor of each RGB frame at the fitting
+// resolution; the vertices' features are baked from the reference frame with the model placed
+// by the shape stage on that frame's depth (one real view), or, for a coloured reference mesh,
+// from `bake_views` renders of it transferred to the model by nearest neighbour.
 #include <memory>
 
 #include "core/json_io.h"
+#include "core/mesh.h"
 #include "model/model.h"
 #include "reconstruct/fitter.h"
 #include "reconstruct/recon_command.h"
@@ -28,7 +30,9 @@ struct ReferenceStageOptions {
   int stride = 1;            // depth back-projection stride at the fitting resolution
   int rsc_vertices = 400;    // sparse baked vertices kept for L_RSC
   int bake_views = 8;        // renders of a reference mesh (azimuths around it, 20° elevation)
+  bool use_reference_mesh = true;  // use the priors' reference_mesh when there is one
   RscOptions rsc;
+  double imported_tau = 0.005;  // τ with imported (smooth) feature maps: 0.02 biases their soft targets
   ShapeStageOptions shape;
 };
 
@@ -46,6 +50,16 @@ struct ReferenceStageResult {
 // the inputs lack what a step needs (no depth and no reference mesh).
 ReferenceStageResult RunReferenceStage(const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
                                        const SequenceInputs& in, const ReferenceStageOptions& options);
+
+// Feature baking from a coloured reference mesh (paper, "Feature baking"): `views` renders of
+// the mesh (unlit vertex colours, linear RGB → sRGB, over grey) from azimuths evenly around its
+// centroid at 20° elevation, each `intrinsics`-sized, framed to fit; the built-in descriptor of each
+// render is back-projected onto the visible mesh vertices and averaged (FeatureBaker); each model
+// vertex (`model_vertices`, aligned to the mesh: same frame and units) then takes the feature
+// of its nearest seen mesh vertex when that is within `max_distance` (mesh units). Returns at most
+// `max_vertices` model vertices.
+FeatureBaker::Result BakeFromReferenceMesh(const Mesh& mesh, const MatX3d& model_vertices, const Intrinsics& intrinsics,
+                                           int views, double max_distance, int max_vertices);
 
 // The built-in descriptor of every frame of `in` at its fitting resolution (RGB resized with
 // area averaging), frames in parallel.

@@ -11,10 +11,14 @@
 
 namespace paw4d::recon {
 
-DescriptorImage ComputeDenseDescriptor(const cv::Mat& bgr) {
+DescriptorImage ComputeDenseDescriptor(const cv::Mat& bgr, const cv::Mat& mask) {
   if (bgr.empty() || bgr.type() != CV_8UC3)
     throw ValueError("RSC descriptor", fmt::format("expected a non-empty 8-bit 3-channel image (got type {})", bgr.type()),
                      "read RGB frames with ReadImage");
+  if (!mask.empty() && (mask.type() != CV_8U || mask.size() != bgr.size()))
+    throw ValueError("RSC descriptor", "the mask must be 8-bit and the size of the image", "pass the frame's foreground mask");
+  cv::Mat stats_mask;
+  if (!mask.empty() && cv::countNonZero(mask > 127) > 0) stats_mask = mask > 127;
   cv::Mat lab, grey;
   cv::Mat f;
   bgr.convertTo(f, CV_32FC3, 1.0 / 255);
@@ -30,17 +34,20 @@ DescriptorImage ComputeDenseDescriptor(const cv::Mat& bgr) {
     cv::GaussianBlur(grey, gb, cv::Size(), sigma);
     cv::Sobel(gb, gx, CV_32F, 1, 0);
     cv::Sobel(gb, gy, CV_32F, 0, 1);
-    for (int b = 0; b < 4; ++b) {
-      cv::Mat h(grey.size(), CV_32F, cv::Scalar(0));
-      for (int y = 0; y < grey.rows; ++y)
-        for (int x = 0; x < grey.cols; ++x) {
-          const float dx = gx.at<float>(y, x), dy = gy.at<float>(y, x);
-          double a = std::atan2(dy, dx);  // unsigned orientation in [0, π)
-          if (a < 0) a += M_PI;
-          const double pos = a / M_PI * 4;
-          const int bin = static_cast<int>(pos) % 4;
-          if (bin == b) h.at<float>(y, x) = std::sqrt(dx * dx + dy * dy);
-        }
+    // Magnitude-weighted 4-bin histogram of the unsigned orientation in [0, π), one bin per pixel.
+    std::vector<cv::Mat> bins(4);
+    for (auto& h : bins) h = cv::Mat::zeros(grey.size(), CV_32F);
+    for (int y = 0; y < grey.rows; ++y) {
+      const float* px = gx.ptr<float>(y);
+      const float* py = gy.ptr<float>(y);
+      for (int x = 0; x < grey.cols; ++x) {
+        double a = std::atan2(py[x], px[x]);
+        if (a < 0) a += M_PI;
+        const int bin = static_cast<int>(a / M_PI * 4) % 4;
+        bins[bin].ptr<float>(y)[x] = std::sqrt(px[x] * px[x] + py[x] * py[x]);
+      }
+    }
+    for (auto& h : bins) {
       cv::GaussianBlur(h, h, cv::Size(), sigma);
       chans.push_back(h);
     }
@@ -50,7 +57,7 @@ DescriptorImage ComputeDenseDescriptor(const cv::Mat& bgr) {
   d.data.assign(static_cast<size_t>(d.width) * d.height * d.channels, 0.f);
   for (int c = 0; c < d.channels; ++c) {
     cv::Scalar mean, std;
-    cv::meanStdDev(chans[c], mean, std);
+    cv::meanStdDev(chans[c], mean, std, stats_mask);
     const double s = std[0] > 1e-8 ? std[0] : 1.0;
     for (int y = 0; y < d.height; ++y)
       for (int x = 0; x < d.width; ++x)

@@ -13,14 +13,17 @@ namespace paw4d::recon {
 
 // Per-pixel descriptor: for each scale σ in {1, 2, 4} px, Gaussian-blurred Lab colour (3) and a
 // 4-bin gradient-orientation histogram of the blurred grey image (magnitude-weighted, blurred
-// again by σ); each channel standardised over the image, then the vector L2-normalised.
+// again by σ); each channel standardised (mean, standard deviation) over the foreground pixels
+// (`mask` > 127; the whole image when `mask` is empty or has no foreground), so that framing and
+// background do not change the animal's descriptors; then each pixel's vector L2-normalised.
 struct DescriptorImage {
   int width = 0, height = 0, channels = 0;
   std::vector<float> data;  // row-major, (y·width + x)·channels + c
   const float* At(int x, int y) const { return data.data() + (static_cast<size_t>(y) * width + x) * channels; }
 };
-// `bgr` CV_8UC3. Throws ValueError on an empty or non-8-bit 3-channel image.
-DescriptorImage ComputeDenseDescriptor(const cv::Mat& bgr);
+// `bgr` CV_8UC3, `mask` CV_8U of the same size or empty. Throws ValueError on an empty or
+// non-8-bit 3-channel image or a mask of another size / type.
+DescriptorImage ComputeDenseDescriptor(const cv::Mat& bgr, const cv::Mat& mask = cv::Mat());
 
 // Features of the vertices at pixel positions `uv` (#N×2, integer = pixel centres), nearest
 // pixel; rows of vertices outside the image are zero. Result #N×C.

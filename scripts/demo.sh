@@ -18,27 +18,33 @@ step "1/4 generate the demo dataset (paw4d-gen demo)"
 dataset="$out/gen/dataset"
 
 step "2/4 reconstruct with ORMA and ablations (paw4d-recon)"
+# The paper's ablation rows (Table 3) that the built-in data can reproduce, plus the
+# initialisation as a reference baseline.
 declare -A variants=(
   [orma]=""
+  [orma-no-reference-shape]="--no-reference-shape"
+  [orma-no-rsc]="--no-rsc"
   [orma-no-depth]="--no-depth"
   [orma-no-temporal]="--no-temporal"
+  [orma-no-temporal-depth]="--no-temporal --no-depth"
   [init-only]="--iterations 0"
 )
-for name in orma orma-no-depth orma-no-temporal init-only; do
+names=(orma orma-no-reference-shape orma-no-rsc orma-no-depth orma-no-temporal orma-no-temporal-depth init-only)
+for name in "${names[@]}"; do
   # shellcheck disable=SC2086
   "$bin/paw4d-recon" run --all "$dataset" --out "$out/predictions/$name" --method-name "$name" ${variants[$name]}
 done
 
 step "3/4 evaluate (paw4d-eval)"
 mkdir -p "$out/results"
-for name in orma orma-no-depth orma-no-temporal init-only; do
+for name in "${names[@]}"; do
   "$bin/paw4d-eval" --pred "$out/predictions/$name" --gt "$dataset" --split all \
     --out "$out/results/$name.json"
 done
 
 step "4/4 leaderboard (paw4d-board)"
 results=()
-for name in orma orma-no-depth orma-no-temporal init-only; do results+=("$out/results/$name.json"); done
+for name in "${names[@]}"; do results+=("$out/results/$name.json"); done
 # --overlays 3: overlay frames in the page's drill-down from the dataset and prediction
 # directories the results record (explicit, so a missing directory fails the demo).
 "$bin/paw4d-board" "${results[@]}" --overlays 3 --out "$out/leaderboard"

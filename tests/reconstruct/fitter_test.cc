@@ -6,6 +6,7 @@
 
 #include "core/errors.h"
 #include "core/raster.h"
+#include "reconstruct/reference_stage.h"
 #include "reconstruct/rsc.h"
 #include "model/model.h"
 #include "tests/reconstruct/test_model.h"
@@ -94,20 +95,22 @@ std::vector<FrameObservation> RenderTruth(const std::vector<FrameParams>& truth,
 }
 
 // L_RSC inputs of rendered frames, features baked from `bake_frame` with the model at `pose`.
+// `baked` (optional) replaces the baking.
 std::shared_ptr<RscInput> ToyRscInput(const std::vector<FrameObservation>& obs, const std::vector<cv::Mat>& rgb,
-                                      int bake_frame, const FrameParams& pose, int radius) {
+                                      int bake_frame, const FrameParams& pose, int radius,
+                                      const FeatureBaker::Result* baked_features = nullptr) {
   auto rsc = std::make_shared<RscInput>();
   for (size_t t = 0; t < obs.size(); ++t) {
-    rsc->frames.push_back(ComputeDenseDescriptor(rgb[t]));
     const Intrinsics& k = obs[t].camera.intrinsics;
     cv::Mat m(k.height, k.width, CV_8U);
     for (int q = 0; q < k.width * k.height; ++q) m.data[q] = obs[t].mask_binary[q] ? 255 : 0;
+    rsc->frames.push_back(ComputeDenseDescriptor(rgb[t], m));
     rsc->masks.push_back(m);
   }
   FeatureBaker baker(Model().num_vertices(), rsc->frames[0].channels);
   baker.AddRenderedView(rsc->frames[bake_frame], obs[bake_frame].camera,
                         PoseModel(Model(), Eigen::VectorXd(), 1.0, pose).vertices, Model().faces);
-  FeatureBaker::Result baked = baker.Finish(300);
+  FeatureBaker::Result baked = baked_features ? *baked_features : baker.Finish(300);
   rsc->vertices = baked.vertices;
   rsc->features = baked.features;
   rsc->options.radius = radius;
@@ -230,9 +233,15 @@ TEST(FitterTest, SyntheticFitConvergesAndRecoversTranslation) {
 
 // Seen from the side, the left and right legs overlap: a fit whose legs are swapped has nearly
 // the silhouette of the truth, so without depth the silhouette terms keep the swap (a local
-// minimum, paper "Robust Semantic Correspondence"); the differently coloured legs let L_RSC
-// (features baked on frame 0 at the true pose) pull them back.
-TEST(FitterTest, RscUnswapsLegsThatTheSilhouetteCannotTellApart) {
+// minimum, paper "Robust Semantic Correspondence"); the differently coloured legs let L_RSC pull
+// them back. Features baked on frame 0 at the true pose (`from_mesh` false: the built-in path),
+// or from 8 renders of a coloured "reference mesh" (the true frame-0 shape under an unknown
+// similarity, colours linear RGB as the priors store them) transferred by nearest neighbour.
+struct LegSwapResult {
+  double initial, without, with, iou_without, iou_with;
+  size_t baked;
+};
+LegSwapResult FitSwappedLegs(bool from_mesh) {
   const int frames = 4;
   const int nj = Model().num_joints();
   std::vector<FrameParams> truth(frames);
@@ -264,15 +273,52 @@ TEST(FitterTest, RscUnswapsLegsThatTheSilhouetteCannotTellApart) {
   config.weights["surface_depth"] = config.weights["root_depth"] = 0.0;  // depth would tell near from far
   config.weights["rsc"] = 0.0;
   const SequenceFitResult without = FitSequence(in, config);
-  in.rsc = ToyRscInput(in.frames, rgb, 0, truth[0], 8);
+  if (from_mesh) {
+    const Mat3d rot = Eigen::AngleAxisd(0.7, Vec3d(0.2, -0.4, 1).normalized()).toRotationMatrix();
+    const double s = 2.5;
+    const Vec3d shift(0.3, -1.0, 0.2);
+    Mesh mesh;
+    mesh.vertices = ((s * PoseModel(Model(), Eigen::VectorXd(), 1.0, truth[0]).vertices * rot.transpose()).rowwise() +
+                     shift.transpose());
+    mesh.faces = Model().faces;
+    const MatXd bgr = ToyColours();
+    const MatXd srgb = bgr.rowwise().reverse();  // meshes store RGB
+    mesh.colors = srgb.unaryExpr([](double c) { return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4); });
+    const FeatureBaker::Result baked =
+        BakeFromReferenceMesh(mesh, mesh.vertices, in.frames[0].camera.intrinsics, 8, 0.05 * s, 300);
+    in.rsc = ToyRscInput(in.frames, rgb, 0, truth[0], 8, &baked);
+  } else {
+    in.rsc = ToyRscInput(in.frames, rgb, 0, truth[0], 8);
+  }
   config.weights["rsc"] = 3.0;
   const SequenceFitResult with = FitSequence(in, config);
-  std::printf("front-leg error: initial %.3f rad, silhouette only %.3f, with RSC %.3f (IoU %.3f / %.3f), %zu baked vertices\n",
-              leg_error(in.init), leg_error(without.params), leg_error(with.params), without.final.mean_iou,
-              with.final.mean_iou, in.rsc->vertices.size());
-  EXPECT_GT(leg_error(without.params), 0.25);  // the swap is a local minimum of the silhouette terms
-  EXPECT_LT(leg_error(with.params), 0.35 * leg_error(in.init));  // 0.58 -> 0.13 rad here
-  EXPECT_GT(with.final.mean_iou, without.final.mean_iou);
+  return {leg_error(in.init), leg_error(without.params), leg_error(with.params), without.final.mean_iou,
+          with.final.mean_iou, in.rsc->vertices.size()};
+}
+
+void ExpectUnswapped(const LegSwapResult& r, const char* what) {
+  std::printf("%s: front-leg error initial %.3f rad, silhouette only %.3f, with RSC %.3f (IoU %.3f / %.3f), %zu baked vertices\n",
+              what, r.initial, r.without, r.with, r.iou_without, r.iou_with, r.baked);
+  EXPECT_GT(r.without, 0.25);  // the swap is a local minimum of the silhouette terms
+  EXPECT_LT(r.with, 0.35 * r.initial);
+  EXPECT_GT(r.iou_with, r.iou_without);
+}
+
+TEST(FitterTest, RscUnswapsLegsThatTheSilhouetteCannotTellApart) {
+  ExpectUnswapped(FitSwappedLegs(false), "baked from frame 0");  // 0.58 -> 0.13 rad here
+}
+
+// Features from renders of the mesh (8 azimuths at 20° elevation) meet the frames' side view with
+// the built-in, view-dependent descriptor (its gradient-orientation bins change with the view):
+// they move the legs the right way but do not fully undo the swap (0.58 → 0.46 rad here, vs 0.69
+// without RSC), so this asserts only the direction. docs/reconstruction.md discusses it.
+TEST(FitterTest, RscWithFeaturesBakedFromAReferenceMeshMovesLegsBack) {
+  const LegSwapResult r = FitSwappedLegs(true);
+  std::printf("baked from 8 reference-mesh renders: front-leg error initial %.3f rad, silhouette only %.3f, with RSC %.3f "
+              "(IoU %.3f / %.3f), %zu baked vertices\n",
+              r.initial, r.without, r.with, r.iou_without, r.iou_with, r.baked);
+  EXPECT_LT(r.with, r.without - 0.1);
+  EXPECT_LT(r.with, r.initial);
 }
 
 TEST(FitterTest, DivergenceIsReported) {

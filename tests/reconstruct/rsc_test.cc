@@ -85,6 +85,29 @@ TEST(Rsc, BadInputIsValueError) {
   const DescriptorImage d = ComputeDenseDescriptor(Texture(20, 20, 1));
   EXPECT_THROW(FindMatches(d, cv::Mat(10, 10, CV_8U), MatXd::Zero(1, 2), MatXd::Zero(1, d.channels), {true}), ValueError);
   EXPECT_THROW(FindMatches(d, cv::Mat(20, 20, CV_8U), MatXd::Zero(2, 2), MatXd::Zero(1, d.channels), {true}), ValueError);
+  EXPECT_THROW(ComputeDenseDescriptor(Texture(20, 20, 1), cv::Mat(10, 20, CV_8U)), ValueError);
+  FeatureBaker baker(5, d.channels);
+  EXPECT_THROW(baker.AddView(d, MatX2d::Zero(4, 2), MatX3d::Zero(5, 3), std::vector<double>(400)), ValueError);
+  EXPECT_THROW(baker.AddView(d, MatX2d::Zero(5, 2), MatX3d::Zero(5, 3), std::vector<double>(10)), ValueError);
+}
+
+// Baking: only vertices in front of the rendered surface get features; views are averaged.
+TEST(Rsc, BakingKeepsVisibleVerticesAndAveragesViews) {
+  const DescriptorImage d = ComputeDenseDescriptor(Texture(20, 20, 2));
+  MatX2d uv(3, 2);
+  uv << 5, 5, 10, 10, 30, 3;                       // the third is outside the image
+  MatX3d cam(3, 3);
+  cam << 0, 0, 1.0, 0, 0, 2.0, 0, 0, 1.0;          // the second lies behind the surface at z = 1
+  std::vector<double> depth(400, 1.0);
+  FeatureBaker baker(3, d.channels);
+  baker.AddView(d, uv, cam, depth);
+  baker.AddView(d, uv, cam, depth);
+  const FeatureBaker::Result r = baker.Finish(0);
+  ASSERT_EQ(r.vertices, std::vector<int>({0}));
+  const float* f = d.At(5, 5);
+  double dot = 0;
+  for (int c = 0; c < d.channels; ++c) dot += r.features(0, c) * f[c];
+  EXPECT_NEAR(dot, 1.0, 1e-6);  // the average of two identical unit features, renormalised
 }
 
 }  // namespace
