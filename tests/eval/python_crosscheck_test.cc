@@ -133,6 +133,9 @@ TEST(PythonCrossCheck, DistancesImagesUmeyamaIcp) {
   ASSERT_EQ(scipy_p2g.size(), p2g.size());
   for (size_t i = 0; i < p2g.size(); ++i) ExpectRel(std::sqrt(p2g[i]), scipy_p2g[i], 1e-6, "scipy p2g");
   for (size_t i = 0; i < g2p.size(); ++i) ExpectRel(std::sqrt(g2p[i]), scipy_g2p[i], 1e-6, "scipy g2p");
+  // The grid that ChamferFromSamples uses gives the same distances as the kd-tree, exactly.
+  EXPECT_EQ(NearestSquaredDistances(pred, PointGrid3(gt)), p2g);
+  EXPECT_EQ(NearestSquaredDistances(gt, PointGrid3(pred)), g2p);
   if (out.contains("o3d_p2g")) {
     const auto o3d = out["o3d_p2g"].get<std::vector<double>>();
     for (size_t i = 0; i < p2g.size(); ++i) ExpectRel(std::sqrt(p2g[i]), o3d[i], 1e-6, "open3d p2g");
