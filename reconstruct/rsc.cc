@@ -127,7 +127,12 @@ std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const cv::Mat& ma
       wsum += a;
       target += a * Vec2d(c.x, c.y);
     }
-    out.push_back({i, target / wsum, best, static_cast<int>(valid.size())});
+    target /= wsum;
+    double spread2 = 0;
+    for (const Candidate& c : valid) spread2 += std::exp((c.s - best) / o.tau) / wsum * (Vec2d(c.x, c.y) - target).squaredNorm();
+    const double spread = std::sqrt(spread2);
+    if (o.max_spread > 0 && spread > o.max_spread) continue;
+    out.push_back({i, target, best, static_cast<int>(valid.size()), spread});
   }
   return out;
 }

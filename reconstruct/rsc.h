@@ -33,17 +33,23 @@ struct RscOptions {
   int radius = 6;          // search window half-size N(u) (pixels at the fitting resolution)
   double eta = 0.7;        // a vertex is reliable when its best cosine similarity exceeds η
   double tau = 0.02;       // soft weights α_{u,p} ∝ exp(s_{u,p} / τ) over the valid matches
+  double max_spread = 1.5; // ... and the match is kept only when it is localised: the α-weighted
+                           // RMS distance of the valid pixels from p̄_u is at most this (pixels);
+                           // 0 = no limit. Uniform fur matches everywhere in the window, and its
+                           // soft target (the window's centroid) would pull vertices inwards.
 };
 struct RscMatch {
   int vertex = 0;          // index into the rows given to FindMatches
   Vec2d target;            // soft target p̄_u = Σ_p α_{u,p}·p (pixel centres, (u, v))
   double similarity = 0;   // best cosine similarity max_p s_{u,p} (> η)
   int num_valid = 0;       // window pixels with s_{u,p} > η that form the soft target
+  double spread = 0;       // α-weighted RMS distance of those pixels from the target (pixels)
 };
 // For every row i with `visible[i]`: cosine similarities s_{i,p} between `features.row(i)` and
 // the descriptor at the foreground pixels p (mask > 127) of the window of half-size `radius`
 // around round(uv_i); the vertex is kept when max_p s_{i,p} > η, and its target is the α-weighted
-// mean of the pixels with s_{i,p} > η, α ∝ exp(s/τ) (paper, "Robust Semantic Correspondence").
+// mean of the pixels with s_{i,p} > η, α ∝ exp(s/τ) (paper, "Robust Semantic Correspondence"),
+// provided that the match is localised (spread ≤ max_spread).
 std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const cv::Mat& mask, const MatXd& uv,
                                   const MatXd& features, const std::vector<bool>& visible, const RscOptions& options = {});
 

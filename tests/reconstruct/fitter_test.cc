@@ -310,7 +310,7 @@ TEST(FitterTest, RscUnswapsLegsThatTheSilhouetteCannotTellApart) {
 
 // Features from renders of the mesh (8 azimuths at 20° elevation) meet the frames' side view with
 // the built-in, view-dependent descriptor (its gradient-orientation bins change with the view):
-// they move the legs the right way but do not fully undo the swap (0.58 → 0.46 rad here, vs 0.69
+// they move the legs the right way but do not fully undo the swap (0.58 → 0.25 rad here, vs 0.69
 // without RSC), so this asserts only the direction. docs/reconstruction.md discusses it.
 TEST(FitterTest, RscWithFeaturesBakedFromAReferenceMeshMovesLegsBack) {
   const LegSwapResult r = FitSwappedLegs(true);

@@ -27,7 +27,7 @@ TEST(Rsc, LossGradientMatchesFiniteDifferences) {
   MatXd uv(30, 2);
   for (int i = 0; i < uv.rows(); ++i) uv(i, 0) = u(rng), uv(i, 1) = u(rng);
   std::vector<RscMatch> matches;
-  for (int i = 0; i < uv.rows(); i += 2) matches.push_back({i, Vec2d(u(rng), u(rng)), 0.8 + 0.005 * i, 1});
+  for (int i = 0; i < uv.rows(); i += 2) matches.push_back({i, Vec2d(u(rng), u(rng)), 0.8 + 0.005 * i, 1, 0.0});
   MatXd grad;
   RscLoss(uv, matches, &grad);
   const double h = 1e-5;
@@ -64,6 +64,7 @@ TEST(Rsc, MatchingRecoversAShift) {
   RscOptions o;
   o.eta = 0.5;
   const auto matches = FindMatches(db, mask, uv, feats, std::vector<bool>(uv.rows(), true), o);
+  EXPECT_GE(matches.size(), 0.7 * pts.size());  // the others are not localised enough
   int correct = 0;
   double mean_error = 0;
   for (const auto& m : matches) {
@@ -73,8 +74,18 @@ TEST(Rsc, MatchingRecoversAShift) {
   }
   std::printf("RSC shift recovery: %d of %zu matched, %d within 1.5 px, mean error %.2f px\n", static_cast<int>(matches.size()),
               pts.size(), correct, mean_error);
-  EXPECT_GE(correct, 0.85 * pts.size());
+  EXPECT_GE(correct, 0.9 * matches.size());
   EXPECT_LT(mean_error, 1.0);  // vs 3.6 px without matching
+  // A horizontal ramp matches along a whole column of the window: not localised, so no match is
+  // kept (without the spread limit the targets would sit on the column's centre).
+  cv::Mat ramp(a.size(), CV_8UC3);
+  for (int y = 0; y < ramp.rows; ++y)
+    for (int x = 0; x < ramp.cols; ++x) ramp.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uint8_t>(2 * x), 100, 50);
+  const DescriptorImage flat = ComputeDenseDescriptor(ramp);
+  EXPECT_TRUE(FindMatches(flat, mask, uv, SampleDescriptor(flat, uv), std::vector<bool>(uv.rows(), true), o).empty());
+  RscOptions unlimited = o;
+  unlimited.max_spread = 0;
+  EXPECT_EQ(FindMatches(flat, mask, uv, SampleDescriptor(flat, uv), std::vector<bool>(uv.rows(), true), unlimited).size(), pts.size());
   // A mask without foreground gives no matches.
   EXPECT_TRUE(FindMatches(db, cv::Mat(a.size(), CV_8U, cv::Scalar(0)), uv, feats, std::vector<bool>(uv.rows(), true), o).empty());
 }
