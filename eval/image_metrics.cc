@@ -99,6 +99,8 @@ struct SsimScratch {
   std::vector<double> row;   // 4 × w: x, y, x² + y², xy of one input row
   std::vector<double> v;     // 4 × wv: vertically filtered moments of one output row
   std::vector<double> out;   // 2 × wv: SSIM and CS of one output row
+  std::vector<int> row_lo, row_hi, first, last;  // differing spans per input / output row
+  std::vector<char> need;                        // input rows that a computed output row uses
 };
 SsimScratch& Scratch() {
   thread_local SsimScratch s;
@@ -110,8 +112,9 @@ SsimScratch& Scratch() {
 // row i of both images (values in [0, 1]), written to the scratch rows x, y or elsewhere (w
 // values each). Four moment maps suffice:
 // SSIM needs σx² + σy² only as a sum, = E[x² + y²] − μx² − μy².
-template <class LoadRow>
-inline __attribute__((always_inline)) std::pair<double, double> SsimCsImpl(int h, int w, const LoadRow& load_row) {
+template <class LoadRow, class DiffRange>
+inline __attribute__((always_inline)) std::pair<double, double> SsimCsImpl(int h, int w, const LoadRow& load_row,
+                                                                           const DiffRange& diff_range) {
   const double* g = Gaussian11().data();
   constexpr double c1 = 0.01 * 0.01, c2 = 0.03 * 0.03;
   const int wv = w - 10, hv = h - 10;
@@ -120,6 +123,27 @@ inline __attribute__((always_inline)) std::pair<double, double> SsimCsImpl(int h
   s.row.resize(static_cast<size_t>(4) * w);
   s.v.resize(static_cast<size_t>(4) * wv);
   s.out.resize(static_cast<size_t>(2) * wv);
+  // Windows in which the two images are identical (the composite's background is the GT frame)
+  // have SSIM = CS = 1 exactly (μx = μy, σx² = σy² = σxy); the full formula would return 1 up to
+  // its cancellation error (~1e-13). Only output pixels whose window holds a differing input
+  // pixel are computed: per output row the column span [first[o], last[o]] (empty: first > last),
+  // and only the input rows that such rows need are filtered.
+  s.first.resize(hv);
+  s.last.resize(hv);
+  s.need.assign(h, 0);
+  {
+    s.row_lo.resize(h);
+    s.row_hi.resize(h);
+    for (int i = 0; i < h; ++i) std::tie(s.row_lo[i], s.row_hi[i]) = diff_range(i);  // lo > hi: identical
+    for (int o = 0; o < hv; ++o) {
+      int lo = w, hi = -1;
+      for (int k = 0; k < 11; ++k) lo = std::min(lo, s.row_lo[o + k]), hi = std::max(hi, s.row_hi[o + k]);
+      s.first[o] = std::max(0, lo - 10);  // window c .. c + 10 meets [lo, hi]
+      s.last[o] = std::min(wv - 1, hi);
+      if (s.first[o] <= s.last[o])
+        for (int k = 0; k < 11; ++k) s.need[o + k] = 1;
+    }
+  }
   auto ring = [&](int m, int slot) { return s.ring.data() + (static_cast<size_t>(m) * 11 + slot) * wv; };
   double* const x_row = s.row.data();
   double* const y_row = x_row + w;
@@ -128,36 +152,53 @@ inline __attribute__((always_inline)) std::pair<double, double> SsimCsImpl(int h
   double sum_ssim = 0, sum_cs = 0;
   for (int i = 0; i < h; ++i) {
     const int slot = i % 11;
-    const auto [px, py] = load_row(i, x_row, y_row);
-    for (int c = 0; c < w; ++c) {
-      sq[c] = px[c] * px[c] + py[c] * py[c];
-      xy[c] = px[c] * py[c];
+    if (s.need[i]) {
+      const auto [px, py] = load_row(i, x_row, y_row);
+      for (int c = 0; c < w; ++c) {
+        sq[c] = px[c] * px[c] + py[c] * py[c];
+        xy[c] = px[c] * py[c];
+      }
+      Horizontal11(px, ring(0, slot), wv, g);
+      Horizontal11(py, ring(1, slot), wv, g);
+      Horizontal11(sq, ring(2, slot), wv, g);
+      Horizontal11(xy, ring(3, slot), wv, g);
     }
-    Horizontal11(px, ring(0, slot), wv, g);
-    Horizontal11(py, ring(1, slot), wv, g);
-    Horizontal11(sq, ring(2, slot), wv, g);
-    Horizontal11(xy, ring(3, slot), wv, g);
     if (i < 10) continue;
     const int first = i - 10;  // output row `first` uses input rows first .. i
+    const int c0 = s.first[first], n = s.last[first] - c0 + 1;
+    const int ones = wv - std::max(0, n);  // identical windows: SSIM = CS = 1
+    sum_ssim += ones;
+    sum_cs += ones;
+    if (n <= 0) continue;
     for (int m = 0; m < 4; ++m) {
       const double* rows[11];
-      for (int k = 0; k < 11; ++k) rows[k] = ring(m, (first + k) % 11);
-      Vertical11(rows, s.v.data() + static_cast<size_t>(m) * wv, wv, g);
+      for (int k = 0; k < 11; ++k) rows[k] = ring(m, (first + k) % 11) + c0;
+      Vertical11(rows, s.v.data() + static_cast<size_t>(m) * wv, n, g);
     }
     const double *__restrict mx = s.v.data(), *__restrict my = mx + wv, *__restrict esq = my + wv;
     const double* __restrict exy = esq + wv;
     double *__restrict ssim = s.out.data(), *__restrict cs = ssim + wv;
-    for (int c = 0; c < wv; ++c) {
+    for (int c = 0; c < n; ++c) {
       const double mxx = mx[c] * mx[c], myy = my[c] * my[c], mxy = mx[c] * my[c];
       const double v = (2 * (exy[c] - mxy) + c2) / ((esq[c] - mxx - myy) + c2);
       cs[c] = v;
       ssim[c] = (2 * mxy + c1) / (mxx + myy + c1) * v;
     }
-    sum_ssim += Sum4(ssim, wv);
-    sum_cs += Sum4(cs, wv);
+    sum_ssim += Sum4(ssim, n);
+    sum_cs += Sum4(cs, n);
   }
   const double n = static_cast<double>(hv) * wv;
   return {sum_ssim / n, sum_cs / n};
+}
+
+// First and last index where a[0..n) and b[0..n) differ (first > last when identical).
+template <class T>
+inline __attribute__((always_inline)) std::pair<int, int> DiffSpan(const T* a, const T* b, int n) {
+  int lo = 0, hi = n - 1;
+  while (lo < n && a[lo] == b[lo]) ++lo;
+  if (lo == n) return {n, -1};
+  while (a[hi] == b[hi]) --hi;
+  return {lo, hi};
 }
 
 // Compiled twice where the compiler supports it (AVX2 and baseline, chosen at load time): both
@@ -187,14 +228,23 @@ PAW4D_SIMD_CLONES std::pair<double, double> SsimCs8(const cv::Mat& pred, const c
       }
     }
     return std::pair<const double*, const double*>(x, y);
+  }, [&](int i) {
+    const uint8_t* a = pred.ptr<uint8_t>(i);
+    const uint8_t* b = gt.ptr<uint8_t>(i);
+    if (nc == 1) return DiffSpan(a + k, b + k, pred.cols);
+    int lo = pred.cols, hi = -1;
+    for (int c = 0; c < pred.cols; ++c)
+      if (a[static_cast<size_t>(c) * nc + k] != b[static_cast<size_t>(c) * nc + k]) lo = std::min(lo, c), hi = c;
+    return std::pair<int, int>(lo, hi);
   });
 }
 
 // Two float64 planes (pooled MS-SSIM levels).
 PAW4D_SIMD_CLONES std::pair<double, double> SsimCsPlanes(const Plane& xp, const Plane& yp) {
-  return SsimCsImpl(xp.rows, xp.cols, [&](int i, double*, double*) {
-    return std::pair<const double*, const double*>(xp.row(i), yp.row(i));
-  });
+  return SsimCsImpl(
+      xp.rows, xp.cols,
+      [&](int i, double*, double*) { return std::pair<const double*, const double*>(xp.row(i), yp.row(i)); },
+      [&](int i) { return DiffSpan(xp.row(i), yp.row(i), xp.cols); });
 }
 
 // 2×2 average pooling with symmetric zero padding (pad_y, pad_x ∈ {0, 1}) per axis,
@@ -462,16 +512,18 @@ ImageMetrics ComputeImageMetrics(const cv::Mat& pred, const cv::Mat& gt, const c
       const uint8_t* mask = region.ptr<uint8_t>(r);
       int64_t row_all = 0, row_region = 0;
       int row_count = 0;
-      for (int c = 0; c < pred.cols; ++c) {
-        int pixel = 0;
+      const int n = pred.cols * nc;
+      for (int i = 0; i < n; ++i) {  // vectorises: every byte
+        const int d = static_cast<int>(p[i]) - g[i];
+        row_all += d * d;
+      }
+      for (int c = 0; c < pred.cols; ++c) {  // the region is usually a small part of the frame
+        if (!mask[c]) continue;
         for (int k = 0; k < nc; ++k) {
           const int d = static_cast<int>(p[c * nc + k]) - g[c * nc + k];
-          pixel += d * d;
+          row_region += d * d;
         }
-        row_all += pixel;
-        const int inside = mask[c] != 0;
-        row_region += inside * pixel;
-        row_count += inside;
+        ++row_count;
       }
       sse += row_all;
       sse_region += row_region;

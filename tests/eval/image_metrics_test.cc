@@ -121,6 +121,31 @@ TEST(ImageMetrics, FastKernelsMatchReference) {
     EXPECT_EQ(all.gmsd, Gmsd(pred, gt));
   }
   EXPECT_THROW(Ssim(cv::Mat::zeros(20, 20, CV_8UC3), cv::Mat::zeros(20, 21, CV_8UC3)), ValueError);
+}
+
+// A composite equals the GT frame outside the predicted silhouette: windows with identical
+// content are not recomputed (SSIM = CS = 1 exactly there). Same values as the full reference
+// computation up to its own cancellation error in those windows.
+TEST(ImageMetrics, IdenticalRegionsMatchReference) {
+  auto rel = [](double a, double b) { return std::abs(a - b) / std::max(1e-300, std::abs(b)); };
+  for (const auto& [h, w, channels] : {std::tuple{512, 512, 3}, std::tuple{203, 181, 1}}) {
+    cv::Mat gt(h, w, CV_8UC(channels)), noise(h, w, CV_8UC(channels));
+    for (int r = 0; r < h; ++r)
+      for (int c = 0; c < w * channels; ++c) gt.ptr<uint8_t>(r)[c] = static_cast<uint8_t>((r * 7 + c * 3 + (r * c) % 23) % 256);
+    cv::RNG rng(9);
+    rng.fill(noise, cv::RNG::UNIFORM, 0, 60);
+    cv::Mat pred = gt.clone(), blob = cv::Mat::zeros(h, w, CV_8UC1);
+    cv::ellipse(blob, cv::Point(w / 3, h / 2), cv::Size(w / 6, h / 5), 20, 0, 360, cv::Scalar(255), -1);
+    cv::Mat changed = gt + noise;
+    changed.copyTo(pred, blob);
+    pred.at<uint8_t>(h - 1, w * channels - 1) ^= 1;  // one differing pixel in a far corner
+    SCOPED_TRACE(::testing::Message() << h << "x" << w << "x" << channels);
+    EXPECT_LT(rel(Ssim(pred, gt), reference::Ssim(pred, gt)), 1e-11);
+    EXPECT_LT(rel(MsSsim(pred, gt), reference::MsSsim(pred, gt)), 1e-11);
+    EXPECT_LT(rel(Gmsd(pred, gt), reference::Gmsd(pred, gt)), 1e-10);
+    EXPECT_LT(Ssim(pred, gt), 1.0);
+    EXPECT_EQ(Ssim(gt, gt), 1.0);  // every window identical: exactly 1
+  }
   EXPECT_THROW(Psnr(cv::Mat::zeros(20, 20, CV_32FC1), cv::Mat::zeros(20, 20, CV_32FC1)), ValueError);
 }
 
