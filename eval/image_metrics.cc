@@ -391,11 +391,21 @@ PAW4D_SIMD_CLONES double GmsdImpl(const SplitChannels& ch) {
     const double gy = k3 * ((down[c - 1] - up[c - 1]) + (down[c] - up[c]) + (down[c + 1] - up[c + 1]));
     return std::sqrt(gx * gx + gy * gy);
   };
+  // Where the two pooled luminances agree over a pixel's 3×3 neighbourhood the magnitudes are
+  // bit-identical and GMS is exactly 1 ((2a·a + t) and (a·a + a·a + t) round alike), so only the
+  // columns near differing pixels are evaluated: same bits as evaluating everything.
+  thread_local std::vector<int> lo_of, hi_of;
+  lo_of.resize(h + 2);
+  hi_of.resize(h + 2);
+  for (int r = 0; r < h + 2; ++r) std::tie(lo_of[r], hi_of[r]) = DiffSpan(pooled_p.row(r), pooled_g.row(r), w + 2);
   for (int r = 0; r < h; ++r) {
     const double *pu = pooled_p.row(r) + 1, *pm = pooled_p.row(r + 1) + 1, *pd = pooled_p.row(r + 2) + 1;
     const double *gu = pooled_g.row(r) + 1, *gm = pooled_g.row(r + 1) + 1, *gd = pooled_g.row(r + 2) + 1;
     double* d = gms.row(r);
-    for (int c = 0; c < w; ++c) {
+    const int lo = std::min({lo_of[r], lo_of[r + 1], lo_of[r + 2]}), hi = std::max({hi_of[r], hi_of[r + 1], hi_of[r + 2]});
+    const int c0 = std::max(0, lo - 2), c1 = std::min(w - 1, hi);  // output c reads padded c .. c + 2
+    std::fill(d, d + w, 1.0);
+    for (int c = c0; c <= c1; ++c) {
       const double a = magnitude(pu, pm, pd, c), b = magnitude(gu, gm, gd, c);
       d[c] = (2 * a * b + t) / (a * a + b * b + t);
     }
