@@ -196,50 +196,30 @@ inline double SlabDistance(double v, double origin, double cell, double margin, 
 }  // namespace
 
 // Scans reordered points [a, b) for one closer than (b2, bj). kTies: exact tie rule (equal
-// distance → lower original index) for Nearest(); otherwise a branch-free running minimum whose
-// index only matters as the next query's starting bound.
+// distance → lower original index) for Nearest(). Distance-only searches (kTies false) use the
+// SIMD running minimum in SearchImpl instead where SSE2 exists; this scalar loop otherwise.
 template <bool kTies>
 inline __attribute__((always_inline)) void PointGrid3::Scan(int a, int b, const double* q, int* bj, double* b2) const {
   const double qx = q[0], qy = q[1], qz = q[2];
   int j = a;
 #if defined(__SSE2__)
-  if (j + 2 <= b) {
+  if constexpr (kTies) {
     const __m128d vx = _mm_set1_pd(qx), vy = _mm_set1_pd(qy), vz = _mm_set1_pd(qz);
     __m128d vb = _mm_set1_pd(*b2);
-    if constexpr (kTies) {
-      for (; j + 2 <= b; j += 2) {
-        const __m128d dx = _mm_sub_pd(_mm_loadu_pd(&x_[j]), vx);
-        const __m128d dy = _mm_sub_pd(_mm_loadu_pd(&y_[j]), vy);
-        const __m128d dz = _mm_sub_pd(_mm_loadu_pd(&z_[j]), vz);
-        // Same operation order as the scalar loop below: (dx² + dy²) + dz².
-        const __m128d d2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
-        const int mask = _mm_movemask_pd(_mm_cmple_pd(d2, vb));
-        if (mask) {
-          alignas(16) double v[2];
-          _mm_store_pd(v, d2);
-          for (int l = 0; l < 2; ++l)
-            if ((mask >> l & 1) && (v[l] < *b2 || (v[l] == *b2 && index_[j + l] < index_[*bj]))) *b2 = v[l], *bj = j + l;
-          vb = _mm_set1_pd(*b2);
-        }
+    for (; j + 2 <= b; j += 2) {
+      const __m128d dx = _mm_sub_pd(_mm_loadu_pd(&x_[j]), vx);
+      const __m128d dy = _mm_sub_pd(_mm_loadu_pd(&y_[j]), vy);
+      const __m128d dz = _mm_sub_pd(_mm_loadu_pd(&z_[j]), vz);
+      // Same operation order as the scalar loop below: (dx² + dy²) + dz².
+      const __m128d d2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
+      const int mask = _mm_movemask_pd(_mm_cmple_pd(d2, vb));
+      if (mask) {
+        alignas(16) double v[2];
+        _mm_store_pd(v, d2);
+        for (int l = 0; l < 2; ++l)
+          if ((mask >> l & 1) && (v[l] < *b2 || (v[l] == *b2 && index_[j + l] < index_[*bj]))) *b2 = v[l], *bj = j + l;
+        vb = _mm_set1_pd(*b2);
       }
-    } else {
-      __m128d vi = _mm_set1_pd(*bj), vj = _mm_set_pd(j + 1, j);
-      const __m128d two = _mm_set1_pd(2.0);
-      for (; j + 2 <= b; j += 2) {
-        const __m128d dx = _mm_sub_pd(_mm_loadu_pd(&x_[j]), vx);
-        const __m128d dy = _mm_sub_pd(_mm_loadu_pd(&y_[j]), vy);
-        const __m128d dz = _mm_sub_pd(_mm_loadu_pd(&z_[j]), vz);
-        const __m128d d2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
-        const __m128d lt = _mm_cmplt_pd(d2, vb);
-        vb = _mm_min_pd(d2, vb);
-        vi = _mm_or_pd(_mm_and_pd(lt, vj), _mm_andnot_pd(lt, vi));
-        vj = _mm_add_pd(vj, two);
-      }
-      alignas(16) double v[2], idx[2];
-      _mm_store_pd(v, vb);
-      _mm_store_pd(idx, vi);
-      for (int l = 0; l < 2; ++l)
-        if (v[l] < *b2) *b2 = v[l], *bj = static_cast<int>(idx[l]);
     }
   }
 #endif

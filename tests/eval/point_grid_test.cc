@@ -36,6 +36,12 @@ int BruteNearest(const MatX3d& targets, const Vec3d& q, double* d2_out) {
   return best;
 }
 
+std::vector<double> BruteDistances(const MatX3d& queries, const MatX3d& targets) {
+  std::vector<double> out(queries.rows());
+  for (Eigen::Index i = 0; i < queries.rows(); ++i) BruteNearest(targets, queries.row(i).transpose(), &out[i]);
+  return out;
+}
+
 void ExpectMatchesBrute(const MatX3d& targets, const MatX3d& queries, const char* what) {
   const PointGrid3 grid(targets);
   ASSERT_EQ(grid.size(), targets.rows());
@@ -43,13 +49,15 @@ void ExpectMatchesBrute(const MatX3d& targets, const MatX3d& queries, const char
   const std::vector<double> brute = NearestSquaredDistancesBrute(queries, targets);
   ASSERT_EQ(batch.size(), brute.size());
   for (size_t i = 0; i < batch.size(); ++i) {
-    // Same formula on the same doubles: identical, not merely close.
-    ASSERT_EQ(batch[i], brute[i]) << what << " query " << i;
     double d2_brute, d2_grid;
     const int j_brute = BruteNearest(targets, queries.row(i).transpose(), &d2_brute);
     const int j_grid = grid.Nearest(queries.row(i).data(), &d2_grid);
+    // Same formula ((dx² + dy²) + dz²) on the same doubles: identical, not merely close.
+    ASSERT_EQ(batch[i], d2_brute) << what << " query " << i;
     ASSERT_EQ(d2_grid, d2_brute) << what << " query " << i;
     ASSERT_EQ(j_grid, j_brute) << what << " query " << i;
+    // Eigen's brute force may sum the three squares in another order (without SIMD).
+    ASSERT_NEAR(batch[i], brute[i], 1e-15 * std::max(1.0, brute[i])) << what << " query " << i;
   }
 }
 
@@ -69,7 +77,7 @@ TEST(PointGrid, SurfaceSamplesMatchBruteForce) {
   const std::vector<double> t = {0.01, 0.02, 0.05};
   const ChamferResult fast = ChamferFromSamples(pb, pa, t);
   const ChamferResult brute =
-      ChamferFromDistances(NearestSquaredDistancesBrute(pb, pa), NearestSquaredDistancesBrute(pa, pb), t);
+      ChamferFromDistances(BruteDistances(pb, pa), BruteDistances(pa, pb), t);
   EXPECT_EQ(fast.accuracy, brute.accuracy);
   EXPECT_EQ(fast.completeness, brute.completeness);
   EXPECT_EQ(fast.chamfer_sq, brute.chamfer_sq);
