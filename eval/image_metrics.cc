@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
+#include <type_traits>
 #include <limits>
 #include <tuple>
 #include <vector>
@@ -131,6 +133,7 @@ inline __attribute__((always_inline)) std::pair<double, double> SsimCsImpl(int h
   s.first.resize(hv);
   s.last.resize(hv);
   s.need.assign(h, 0);
+  int col_first = wv, col_last = -1;
   {
     s.row_lo.resize(h);
     s.row_hi.resize(h);
@@ -140,10 +143,15 @@ inline __attribute__((always_inline)) std::pair<double, double> SsimCsImpl(int h
       for (int k = 0; k < 11; ++k) lo = std::min(lo, s.row_lo[o + k]), hi = std::max(hi, s.row_hi[o + k]);
       s.first[o] = std::max(0, lo - 10);  // window c .. c + 10 meets [lo, hi]
       s.last[o] = std::min(wv - 1, hi);
-      if (s.first[o] <= s.last[o])
+      if (s.first[o] <= s.last[o]) {
         for (int k = 0; k < 11; ++k) s.need[o + k] = 1;
+        col_first = std::min(col_first, s.first[o]);
+        col_last = std::max(col_last, s.last[o]);
+      }
     }
   }
+  // Horizontal results are needed in columns [col_first, col_last] only (inputs up to +10).
+  const int hn = col_last - col_first + 1;
   auto ring = [&](int m, int slot) { return s.ring.data() + (static_cast<size_t>(m) * 11 + slot) * wv; };
   double* const x_row = s.row.data();
   double* const y_row = x_row + w;
@@ -154,14 +162,14 @@ inline __attribute__((always_inline)) std::pair<double, double> SsimCsImpl(int h
     const int slot = i % 11;
     if (s.need[i]) {
       const auto [px, py] = load_row(i, x_row, y_row);
-      for (int c = 0; c < w; ++c) {
+      for (int c = col_first; c < col_last + 11; ++c) {
         sq[c] = px[c] * px[c] + py[c] * py[c];
         xy[c] = px[c] * py[c];
       }
-      Horizontal11(px, ring(0, slot), wv, g);
-      Horizontal11(py, ring(1, slot), wv, g);
-      Horizontal11(sq, ring(2, slot), wv, g);
-      Horizontal11(xy, ring(3, slot), wv, g);
+      Horizontal11(px + col_first, ring(0, slot) + col_first, hn, g);
+      Horizontal11(py + col_first, ring(1, slot) + col_first, hn, g);
+      Horizontal11(sq + col_first, ring(2, slot) + col_first, hn, g);
+      Horizontal11(xy + col_first, ring(3, slot) + col_first, hn, g);
     }
     if (i < 10) continue;
     const int first = i - 10;  // output row `first` uses input rows first .. i
@@ -194,6 +202,9 @@ inline __attribute__((always_inline)) std::pair<double, double> SsimCsImpl(int h
 // First and last index where a[0..n) and b[0..n) differ (first > last when identical).
 template <class T>
 inline __attribute__((always_inline)) std::pair<int, int> DiffSpan(const T* a, const T* b, int n) {
+  if constexpr (std::is_integral_v<T>) {
+    if (std::memcmp(a, b, sizeof(T) * n) == 0) return {n, -1};
+  }
   int lo = 0, hi = n - 1;
   while (lo < n && a[lo] == b[lo]) ++lo;
   if (lo == n) return {n, -1};
