@@ -76,6 +76,52 @@ Vec3d ModelCentre(const model::ArticulatedModel& model, const Eigen::VectorXd& b
   return 0.5 * (lo + hi);
 }
 
+// The motion stage. With RSC features baked from the reference frame (the depth path), two
+// passes: the first without L_RSC, whose pose of the reference frame then re-bakes the features
+// (the shape stage's placement is only as good as one partial depth view; mis-assigned features
+// pull the wrong vertices), the second from the first's result with L_RSC on: `refine_iterations`
+// epochs, no rigid stage, σ at its final value, learning rates × 0.3, temporal terms on from the
+// start; its pose prior target is the first pass's result. Otherwise one pass.
+SequenceFitResult FitWithRsc(SequenceFitInput fit, const FitConfig& config, const ReferenceStageResult& ref,
+                             int rsc_vertices, int refine_iterations, const std::string& name) {
+  auto log_row = [](const std::string& row) { LogInfo("{}", row); };
+  auto header = [](const FitConfig& c) {
+    std::vector<std::string> names = MakeTerms(c).Names();
+    if (c.fit_shape && c.Weight("shape_prior") > 0) names.push_back("shape_prior");
+    LogInfo("{}", FormatLogHeader(names));
+  };
+  if (!fit.rsc || !ref.rsc_baked_on_frame || refine_iterations <= 0) {
+    header(config);
+    return FitSequence(fit, config, log_row);
+  }
+  FitConfig first = config;
+  first.weights["rsc"] = 0;
+  LogInfo("{}: pass 1 of 2, without RSC (its pose of reference frame {} re-bakes the RSC features)", name, ref.frame);
+  header(first);
+  const SequenceFitResult r1 = FitSequence(fit, first, log_row);
+  if (r1.diverged) return r1;
+  fit.rsc = RebakeRscOnFrame(*fit.rsc, fit, ref.frame, r1.params[ref.frame], rsc_vertices);
+  fit.init = r1.params;
+  fit.betas = r1.betas;
+  FitConfig second = config;
+  second.iterations = refine_iterations;
+  second.rigid_iterations = 0;
+  second.sigma_start_px2 = second.sigma_end_px2;
+  second.sigma_iterations = 0;
+  second.temporal_ramp_iterations = 0;
+  second.lr_translation *= 0.3, second.lr_rotation *= 0.3, second.lr_pose *= 0.3, second.lr_betas *= 0.3;
+  LogInfo("{}: pass 2 of 2, with RSC ({} baked vertices), {} epochs", name, fit.rsc->vertices.size(), refine_iterations);
+  header(second);
+  SequenceFitResult r = FitSequence(fit, second, log_row);
+  r.initial = r1.initial;
+  r.iterations += r1.iterations;
+  r.seconds += r1.seconds;
+  r.times.lbs_forward += r1.times.lbs_forward, r.times.render_forward += r1.times.render_forward;
+  r.times.losses += r1.times.losses, r.times.render_backward += r1.times.render_backward;
+  r.times.lbs_backward += r1.times.lbs_backward;
+  return r;
+}
+
 std::string WeightsSummary(const FitConfig& c) {
   std::string s;
   for (const auto& t : BuiltinTerms())
@@ -471,7 +517,8 @@ int RunRecon(const RunOptions& o) {
     const Json config_json = config.ToJson();
     const std::string config_hash =
         Sha256Bytes(config_json.dump() + o.priors.string() + o.preset + o.model.string() + std::to_string(o.fit_size) +
-                    fmt::format("|shape={}|noref={}|reff={}", o.shape.string(), o.no_reference_shape, o.reference_frame));
+                    fmt::format("|shape={}|noref={}|reff={}|rscref={}", o.shape.string(), o.no_reference_shape, o.reference_frame,
+                                o.rsc_refine_iterations));
     if (!o.force && fs::exists(final_dir / "fit_log.json")) {
       const Json old = ReadJson(final_dir / "fit_log.json");
       if (old.value("config_sha256", std::string()) == config_hash) {
@@ -526,11 +573,7 @@ int RunRecon(const RunOptions& o) {
     LogInfo("{}: {} frames at {}x{} (fit {}x{}), shape: {}, terms: {}", name, in.frames.size(), in.width, in.height,
             in.frames[0].camera.intrinsics.width, in.frames[0].camera.intrinsics.height, shape_source,
             WeightsSummary(seq_config));
-    const auto names = MakeTerms(seq_config).Names();
-    std::vector<std::string> header_names = names;
-    if (seq_config.fit_shape && seq_config.Weight("shape_prior") > 0) header_names.push_back("shape_prior");
-    LogInfo("{}", FormatLogHeader(header_names));
-    const SequenceFitResult r = FitSequence(fit, seq_config, [](const std::string& row) { LogInfo("{}", row); });
+    const SequenceFitResult r = FitWithRsc(fit, seq_config, ref, ref_options.rsc_vertices, o.rsc_refine_iterations, name);
     LogInfo("{}: {} iterations, IoU {:.4f} -> {:.4f}, loss {:.5g} -> {:.5g}, {}, {:.1f} s", name, r.iterations,
             r.initial.mean_iou, r.final.mean_iou, r.initial.total, r.final.total, r.stop_reason, r.seconds);
     if (r.diverged) {
@@ -590,6 +633,7 @@ int RunRecon(const RunOptions& o) {
                {"lbs_backward", r.times.lbs_backward}}},
              {"inputs", in.sources},
              {"reference_stage", ref.report},
+             {"passes", fit.rsc && ref.rsc_baked_on_frame && o.rsc_refine_iterations > 0 ? 2 : 1},
              {"log", LogToJson(r)}};
     WriteJson(partial / "fit_log.json", log);
     if (fs::exists(final_dir)) fs::remove_all(final_dir);
@@ -648,6 +692,7 @@ void AddRunCommand(CLI::App& app) {
   run->add_option("--shape", opts->shape, "shape.npz (or its folder) from `paw4d-recon shape`: its betas, per-vertex offsets and scale replace the reference stage's shape");
   run->add_flag("--no-reference-shape", opts->no_reference_shape, "ablation: keep the preset shape (--preset) instead of the reference stage's instance shape (betas + offsets + scale); RSC still bakes on the model the shape stage placed");
   run->add_flag("--no-rsc", opts->no_rsc, "ablation: switch off the robust semantic correspondence term (same as --disable rsc)");
+  run->add_option("--rsc-refine-iterations", opts->rsc_refine_iterations, "with RSC features baked from the reference frame: epochs of the second pass after re-baking at the first pass's pose (0 = one pass with the shape stage's placement)")->default_val(100)->check(CLI::NonNegativeNumber);
   run->add_option("--reference-frame", opts->reference_frame, "reference frame of the shape stage and of RSC feature baking (0-based); -1 = the first frame with the mask away from the border and a large area")->default_val(-1);
   run->add_option("--init-yaws", opts->init_yaws, "heading candidates of the mask/depth initialisation (>= 1)")->default_val(8);
   run->callback([opts]() {

@@ -34,6 +34,7 @@ struct RunOptions {
   bool no_reference_shape = false;  // ablation: keep the preset shape (no shape stage result)
   bool no_rsc = false;     // ablation: no L_RSC
   int reference_frame = -1;  // -1 = automatic (shape_stage.h ChooseReferenceFrame)
+  int rsc_refine_iterations = 100;  // RSC baked on the reference frame: epochs of the second pass (0 = one pass)
 };
 
 // Registers the `run` subcommand on `app`.

@@ -289,7 +289,21 @@ ReferenceStageResult RunReferenceStage(const model::ArticulatedModel& model, con
     return res;
   }
   res.rsc = std::move(rsc);
+  res.rsc_baked_on_frame = true;
   return res;
+}
+
+std::shared_ptr<const RscInput> RebakeRscOnFrame(const RscInput& rsc, const SequenceFitInput& fit, int frame,
+                                                 const FrameParams& params, int max_vertices) {
+  PAW4D_CHECK(frame >= 0 && frame < static_cast<int>(rsc.frames.size()), "frame {} outside the RSC input", frame);
+  const model::ModelOutput body = PoseModel(*fit.model, fit.betas, fit.scale, params, fit.offsets);
+  FeatureBaker baker(fit.model->num_vertices(), rsc.frames[frame].channels);
+  baker.AddRenderedView(rsc.frames[frame], fit.frames[frame].camera, body.vertices, fit.model->faces);
+  FeatureBaker::Result baked = baker.Finish(max_vertices);
+  auto out = std::make_shared<RscInput>(rsc);
+  out->vertices = std::move(baked.vertices);
+  out->features = std::move(baked.features);
+  return out;
 }
 
 }  // namespace paw4d::recon

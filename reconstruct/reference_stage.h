@@ -43,6 +43,7 @@ struct ReferenceStageResult {
   MatX3d offsets;                    // V×3 rest-frame offsets or empty
   double scale = 1.0;                // model scale for the motion stage
   std::shared_ptr<const RscInput> rsc;  // null when RSC is off or impossible
+  bool rsc_baked_on_frame = false;   // features baked from the reference frame (depth path)
   Json report = Json::object();      // what was done, with timings and Chamfer figures
 };
 
@@ -60,6 +61,12 @@ ReferenceStageResult RunReferenceStage(const model::ArticulatedModel& model, con
 // `max_vertices` model vertices.
 FeatureBaker::Result BakeFromReferenceMesh(const Mesh& mesh, const MatX3d& model_vertices, const Intrinsics& intrinsics,
                                            int views, double max_distance, int max_vertices);
+
+// Features of `rsc` baked again from reference frame `frame` with the model posed by `params`
+// (world frame; `fit` gives the model, betas, scale, offsets and the frame's camera): after a
+// first fit the frame's pose is better than the shape stage's placement. Same sparse budget.
+std::shared_ptr<const RscInput> RebakeRscOnFrame(const RscInput& rsc, const SequenceFitInput& fit, int frame,
+                                                 const FrameParams& params, int max_vertices);
 
 // The built-in descriptor of every frame of `in` at its fitting resolution (RGB resized with
 // area averaging), frames in parallel.
