@@ -90,7 +90,7 @@ SequenceFitResult FitWithRsc(SequenceFitInput fit, const FitConfig& config, cons
     if (c.fit_shape && c.Weight("shape_prior") > 0) names.push_back("shape_prior");
     LogInfo("{}", FormatLogHeader(names));
   };
-  if (!fit.rsc || !ref.rsc_baked_on_frame || refine_iterations <= 0) {
+  if (!fit.rsc || !ref.rsc_baked_on_frame || refine_iterations <= 0 || config.iterations <= 0) {  // 0: write the init
     header(config);
     return FitSequence(fit, config, log_row);
   }

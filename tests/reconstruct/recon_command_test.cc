@@ -90,10 +90,43 @@ TEST(ReconCommandTest, WritesAPredictionDirectory) {
   // The trajectory follows the truth's x motion (0.05 m per frame) to a few centimetres.
   const auto tv = traj.ToDoubles();
   EXPECT_NEAR(tv[9] - tv[0], 0.15, 0.06);
+  // The reference stage ran: instance shape (offsets, scale) and RSC in two passes.
+  EXPECT_EQ(params.at("offsets").shape, (std::vector<int64_t>{testing::ToyQuadruped().num_vertices(), 3}));
+  EXPECT_GE(log["reference_stage"]["frame"].get<int>(), 0);
+  EXPECT_GT(log["reference_stage"]["shape"]["model_fit"]["iterations"].get<int>(), 0);
+  EXPECT_GT(log["reference_stage"]["rsc"]["vertices"].get<int>(), 0);
+  EXPECT_EQ(log["passes"], 2);
+  EXPECT_EQ(log["inputs"]["shape"]["offsets"], true);
   // A rerun with the same configuration skips the sequence.
   const auto mtime = fs::last_write_time(seq / "fit_log.json");
   ASSERT_EQ(RunRecon(o), 0);
   EXPECT_EQ(fs::last_write_time(seq / "fit_log.json"), mtime);
+}
+
+// The ablation flags: the preset shape (no offsets) and one pass without RSC.
+TEST(ReconCommandTest, AblationFlagsSwitchOffTheReferenceShapeAndRsc) {
+  paw4d::testing::TempDir dir;
+  WriteToyDataset(dir / "data", dir / "toy.npz");
+  RunOptions o = Options(dir);
+  o.iterations = 20;
+  o.no_reference_shape = true;
+  o.no_rsc = true;
+  ASSERT_EQ(RunRecon(o), 0);
+  const fs::path seq = dir / "pred" / "toyA1_walk_follow";
+  const NpzArchive params = ReadNpz(seq / "params.npz");
+  EXPECT_EQ(params.count("offsets"), 0u);
+  const Json log = ReadJson(seq / "fit_log.json");
+  EXPECT_EQ(log["passes"], 1);
+  EXPECT_EQ(log["inputs"]["shape"]["offsets"], false);
+  EXPECT_EQ(log["inputs"]["rsc"]["source"], "off");
+  const Json manifest = ReadManifest(dir / "pred" / "manifest.json", "paw4d.prediction", "1.0.0");
+  EXPECT_EQ(manifest["options"]["config"]["weights"]["rsc"], 0.0);
+  // --iterations 0 writes the initialisation (no second pass sneaks in).
+  o.no_reference_shape = o.no_rsc = false;
+  o.iterations = 0;
+  o.out = dir / "pred0";
+  ASSERT_EQ(RunRecon(o), 0);
+  EXPECT_EQ(ReadJson(dir / "pred0" / "toyA1_walk_follow" / "fit_log.json")["iterations"], 0);
 }
 
 TEST(ReconCommandTest, BadInputsGiveClearErrors) {
