@@ -423,6 +423,9 @@ ShapeResult RunShapeStageOnDepth(const model::ArticulatedModel& model, const Eig
   const MatX3d reference = BackProjectDepth(depth, mask, camera, stride);
   CheckReferenceGeometry(reference, context);
   options.align_scale = false;
+  // A metric model on metric depth needs no free scale (its betas carry the size): with one
+  // partial view a free scale drifts (the demo fox shrank to 0.77). Other units keep it free.
+  if (model.units == "metres") options.fit.fit_scale = false;
   options.fit.use_view = options.arap.use_view = true;
   options.fit.view_center = options.arap.view_center = camera.center_in_world();
   model::ModelParams init = model::ModelParams::Zero(model);

@@ -136,7 +136,8 @@ ShapeResult RunShapeStage(const model::ArticulatedModel& model, const model::Mod
 // The built-in path: the reference geometry is the back-projected `depth` (CV_32F planar metres)
 // of one frame under `mask` (CV_8U) and `camera` (world frame, metric): rigid alignment without
 // scale, the model→data Chamfer direction only for vertices facing the camera (one side is
-// seen). `betas` is the initial shape (mean pose, centroid placed on the reference centroid;
+// seen), and the model scale fixed when the model is metric (`units` "metres": its betas carry
+// the size; a free scale drifts with one partial view). `betas` is the initial shape (mean pose, centroid placed on the reference centroid;
 // the multi-start alignment chooses the heading). Throws ValueError for bad reference geometry.
 ShapeResult RunShapeStageOnDepth(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, const cv::Mat& depth,
                                  const cv::Mat& mask, const Camera& camera, int stride, ShapeStageOptions options,
