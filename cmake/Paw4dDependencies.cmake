@@ -13,9 +13,6 @@ find_package(OpenSSL REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 
-# OpenVDB (private to the modules that voxelise or polygonise: eval, model, gen).
-include(${CMAKE_CURRENT_LIST_DIR}/Paw4dOpenVDB.cmake)
-
 if(PAW4D_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)

@@ -12,8 +12,6 @@ packages=(
   # core
   libeigen3-dev libopencv-dev libopenexr-dev libassimp-dev libfmt-dev nlohmann-json3-dev
   libcli11-dev libtbb-dev zlib1g-dev libzip-dev libssl-dev
-  # eval (private to paw4d::eval)
-  libopenvdb-dev libcgal-dev libboost-dev libboost-iostreams-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # dataset generation
