@@ -146,7 +146,7 @@ TEST(MegasamPrior, StoredResolutionIsMegasamsResizeThenCrop) {
   const Intrinsics k = ReadCameras(o.out / o.seq / "cameras.json").frames[0].intrinsics;
   // A camera-frame point seen at stored pixel index (u, v) is at original pixel centre
   // (u + 0.5)·W/w1 − 0.5 (cv2.resize maps pixel centres so; the crop keeps indices).
-  for (const Vec3d x : {Vec3d(0.3, -0.2, 2.0), Vec3d(-0.5, 0.4, 3.0)}) {
+  for (const Vec3d& x : {Vec3d(0.3, -0.2, 2.0), Vec3d(-0.5, 0.4, 3.0)}) {
     const double u = fx * x.x() / x.z() + cx, v = fy * x.y() / x.z() + cy;
     EXPECT_NEAR(k.fx * x.x() / x.z() + k.cx, (u + 0.5) * W / w1 - 0.5, 1e-9);
     EXPECT_NEAR(k.fy * x.y() / x.z() + k.cy, (v + 0.5) * H / h1 - 0.5, 1e-9);
