@@ -196,8 +196,14 @@ ReferenceStageResult RunWithReferenceMesh(const model::ArticulatedModel& model, 
   t0 = Clock::now();
   auto rsc = std::make_shared<RscInput>();
   rsc->options = o.rsc;
-  Json features_report;
-  rsc->frames = FrameDescriptors(in, frame, o, &rsc->options, &features_report);
+  // Renders of the mesh can only be described by the built-in descriptor (the network that made
+  // imported feature maps is not here), so the frames must use it too.
+  if (in.priors.contains("features"))
+    LogWarning("{}: RSC features are baked from reference-mesh renders, which the imported feature maps cannot "
+               "describe: the built-in descriptor is used for the frames",
+               in.name);
+  Json features_report{{"features", {{"source", "built-in descriptor"}}}};
+  rsc->frames = ComputeFrameDescriptors(in);
   rsc->masks = masks;
   const double max_distance = 0.05 * BoundingBoxDiagonalOf(mesh.vertices);
   FeatureBaker::Result baked = BakeFromReferenceMesh(mesh, shape.refined_vertices, ref.camera.intrinsics, o.bake_views,
