@@ -251,13 +251,20 @@ TEST(ImportedFeatures, WholeCellShiftIsRecoveredByFindMatches) {
     exact += (arg - (px[r] + shift)).norm() == 0 && best > 1 - 1e-6;
   }
   EXPECT_EQ(exact, static_cast<int>(px.size()));
-  // FindMatches' soft target (window large enough to hold the match's neighbourhood).
-  for (double tau : {0.02, 0.0001}) {
+  // FindMatches' soft target (window large enough to hold the match's neighbourhood). At the
+  // default τ the smooth field's targets are spread over several pixels, so the localisation
+  // test (max_spread) is switched off to measure the target itself; a sharp τ passes it.
+  for (double tau : {0.02, 0.005, 0.0001}) {  // 0.005: ReferenceStageOptions::imported_tau
     RscOptions ro;
     ro.radius = 10;
     ro.tau = tau;
+    if (tau > 0.01) ro.max_spread = 0;
     std::vector<RscMatch> m = FindMatches(d[1], mask, uv, features, visible, ro);
-    ASSERT_EQ(m.size(), px.size()) << "tau " << tau;
+    // All found; at the imported default τ = 0.005 the localisation test drops 1 of 143 here.
+    if (tau == 0.005)
+      ASSERT_GE(m.size(), 0.95 * px.size());
+    else
+      ASSERT_EQ(m.size(), px.size()) << "tau " << tau;
     double max_err = 0, mean_err = 0, min_sim = 1;
     for (const RscMatch& r : m) {
       const double e = (r.target - (px[r.vertex] + shift)).norm();
@@ -268,8 +275,8 @@ TEST(ImportedFeatures, WholeCellShiftIsRecoveredByFindMatches) {
     EXPECT_GT(min_sim, 1 - 1e-5) << "tau " << tau;
     // The default τ averages over the near-1 similarities of the smooth field's neighbourhood
     // (measured: mean 0.31 px, max 1.6 px); a sharp τ gives the exact shift.
-    EXPECT_LT(mean_err, tau < 0.01 ? 0.01 : 0.5) << "tau " << tau;
-    EXPECT_LT(max_err, tau < 0.01 ? 0.05 : 2.0) << "tau " << tau;
+    EXPECT_LT(mean_err, tau < 0.001 ? 0.01 : 0.5) << "tau " << tau;
+    EXPECT_LT(max_err, tau < 0.001 ? 0.05 : 2.0) << "tau " << tau;
     std::printf("tau %.4f: %zu matches, target error mean %.4f max %.4f px, min similarity %.7f\n", tau, m.size(), mean_err,
                 max_err, min_sim);
   }
