@@ -14,7 +14,7 @@ inline constexpr const char* kCamerasFormatVersion = "1.0.0";
 inline constexpr const char* kModelFormatVersion = "1.0.0";
 inline constexpr const char* kDatasetFormatVersion = "1.0.0";
 inline constexpr const char* kPredictionFormatVersion = "1.0.0";
-inline constexpr const char* kPriorsFormatVersion = "1.0.0";
+inline constexpr const char* kPriorsFormatVersion = "1.1.0";  // 1.1: simulated priors (docs/formats/priors.md)
 inline constexpr const char* kResultsFormatVersion = "1.0.0";
 inline constexpr const char* kProtocolVersion = "1.0.0";
 

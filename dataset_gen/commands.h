@@ -11,5 +11,6 @@ void AddRenderCommand(CLI::App& app);    // paw4d-gen render   (cmd_render.cc)
 void AddValidateCommand(CLI::App& app);  // paw4d-gen validate (cmd_validate.cc)
 void AddStatsCommand(CLI::App& app);     // paw4d-gen stats    (cmd_stats.cc)
 void AddDemoCommand(CLI::App& app);      // paw4d-gen demo     (cmd_demo.cc)
+void AddPriorsCommand(CLI::App& app);    // paw4d-gen priors   (cmd_priors.cc)
 
 }  // namespace paw4d::gen

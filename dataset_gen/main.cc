@@ -1,5 +1,5 @@
 // paw4d-gen: builds the PAW4D benchmark (model, procedural animals, plan, render, validate,
-// stats, demo). This file only dispatches; each command lives in cmd_<name>.cc.
+// stats, demo, simulated priors). This file only dispatches; each command lives in cmd_<name>.cc.
 #include "core/cli.h"
 #include "dataset_gen/commands.h"
 
@@ -13,5 +13,6 @@ int main(int argc, char** argv) {
                           paw4d::gen::AddValidateCommand(app);
                           paw4d::gen::AddStatsCommand(app);
                           paw4d::gen::AddDemoCommand(app);
+                          paw4d::gen::AddPriorsCommand(app);
                         });
 }

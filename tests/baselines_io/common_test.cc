@@ -6,6 +6,7 @@
 #include <random>
 
 #include "core/errors.h"
+#include "core/version.h"
 #include "fixtures.h"
 #include "tests/test_util.h"
 
@@ -176,7 +177,7 @@ TEST(MergePriorsManifest, KeepsKindsAndChecksSizes) {
   MergePriorsManifest(tmp.path(), "s", 10, 64, 48, "depth", Json{{"source", "megasam"}}, Json::object());
   Json m = ReadJson(tmp / "manifest.json");
   EXPECT_EQ(m["format"], "paw4d.priors");
-  EXPECT_EQ(m["format_version"], "1.0.0");
+  EXPECT_EQ(m["format_version"], kPriorsFormatVersion);
   EXPECT_TRUE(m["sequences"]["s"]["priors"].contains("masks"));
   EXPECT_TRUE(m["sequences"]["s"]["priors"].contains("depth"));
   EXPECT_EQ(m["sequences"]["s"]["num_frames"], 10);
