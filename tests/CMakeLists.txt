@@ -23,6 +23,11 @@ foreach(folder ${paw4d_folders})
   endforeach()
 endforeach()
 
+# The Python package's tests (tests/python), when the package is built.
+if(TARGET paw4d_python)
+  add_subdirectory(python)
+endif()
+
 # The installed toolkit is usable from another CMake project (find_package(paw4d)).
 add_test(NAME install/find_package_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/find_package_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})

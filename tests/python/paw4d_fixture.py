@@ -1,0 +1,147 @@
+"""A tiny synthetic PAW4D dataset and predictions written with paw4d's own writers (the Python
+twin of tests/eval/fixture.h): two sequences of 6 frames, 96 x 72 pixels, an elongated
+icosphere moving along x, cameras looking at it, RGB/mask/depth rendered with the toolkit's
+rasteriser, SMAL-sized joints."""
+import json
+import os
+
+import numpy as np
+
+import paw4d
+
+WIDTH, HEIGHT, FRAMES, FPS = 96, 72, 6, 24.0
+SEQUENCES = [("foxA_walk_follow", "fox", "follow", "eval"), ("dogB_run_orbit", "dog", "orbit", "ablation")]
+
+
+def icosphere(radius: float, subdivisions: int):
+    """Closed, outward-oriented icosphere: (vertices (V, 3) float64, faces (F, 3) int32)."""
+    p = (1 + 5 ** 0.5) / 2
+    v = [[-1, p, 0], [1, p, 0], [-1, -p, 0], [1, -p, 0], [0, -1, p], [0, 1, p], [0, -1, -p], [0, 1, -p],
+         [p, 0, -1], [p, 0, 1], [-p, 0, -1], [-p, 0, 1]]
+    f = [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
+         [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11],
+         [6, 2, 10], [8, 6, 7], [9, 8, 1]]
+    vertices = [np.array(x, float) / np.linalg.norm(x) for x in v]
+    for _ in range(subdivisions):
+        midpoint = {}
+
+        def middle(a, b):
+            key = (min(a, b), max(a, b))
+            if key not in midpoint:
+                m = vertices[a] + vertices[b]
+                vertices.append(m / np.linalg.norm(m))
+                midpoint[key] = len(vertices) - 1
+            return midpoint[key]
+
+        f = [g for a, b, c in f for g in ([a, middle(a, b), middle(c, a)], [b, middle(b, c), middle(a, b)],
+                                            [c, middle(c, a), middle(b, c)],
+                                            [middle(a, b), middle(b, c), middle(c, a)])]
+    return np.array(vertices) * radius, np.array(f, np.int32)
+
+
+def gt_mesh(t: int):
+    v, f = icosphere(0.25, 2)
+    v = v.copy()
+    v[:, 0] = v[:, 0] * 1.8 + 0.05 * t + 0.002 * t * t
+    v[:, 2] += 0.3
+    return v, f
+
+
+def look_at(eye, target):
+    """world_from_camera (4, 4) of an OpenCV camera at `eye` looking at `target`, image up ~ +Z."""
+    eye, target = np.asarray(eye, float), np.asarray(target, float)
+    z = target - eye
+    z /= np.linalg.norm(z)
+    x = np.cross(z, [0, 0, 1.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = x, y, z, eye
+    return m
+
+
+def gt_camera(t: int):
+    K = np.array([[90.0, 0, (WIDTH - 1) / 2], [0, 90.0, (HEIGHT - 1) / 2], [0, 0, 1]])
+    return K, look_at([0.3 + 0.02 * t, -2.5, 1.2], [0.1, 0, 0.3])
+
+
+def vertex_colours(v):
+    """Per-vertex RGB in [0, 1] (depends on position, so renders have structure)."""
+    return np.stack([(60 + 150 * (v[:, 2] > 0.3)) / 255, np.full(len(v), 90 / 255),
+                     (200 - 100 * (v[:, 1] > 0)) / 255], axis=1)
+
+
+def render(t: int, v, f):
+    """(rgb (H, W, 3) uint8, mask (H, W) uint8 0/255, depth (H, W) float32) of a mesh over a noise background."""
+    K, w = gt_camera(t)
+    depth, face_id = paw4d.rasterize(K, w, WIDTH, HEIGHT, v, f)
+    rng = np.random.default_rng(100 + t)
+    rgb = rng.integers(0, 256, (HEIGHT, WIDTH, 3), dtype=np.uint8)
+    hit = face_id >= 0
+    colours = (vertex_colours(v)[f[face_id[hit]]].mean(axis=1) * 255).round().astype(np.uint8)
+    rgb[hit] = colours
+    return rgb, (hit * 255).astype(np.uint8), depth
+
+
+def gt_joints(v):
+    j = v[(np.arange(35) * 7) % len(v)] * 0.8
+    j[0] = v.mean(axis=0)
+    return j
+
+
+def write_dataset(root: str) -> str:
+    os.makedirs(root, exist_ok=True)
+    entries = []
+    for name, species, mode, split in SEQUENCES:
+        directory = os.path.join(root, name)
+        for sub in ("rgb", "mask", "depth", "mesh"):
+            os.makedirs(os.path.join(directory, sub), exist_ok=True)
+        Ks, ws, joints = [], [], []
+        for t in range(FRAMES):
+            v, f = gt_mesh(t)
+            K, w = gt_camera(t)
+            Ks.append(K)
+            ws.append(w)
+            rgb, mask, depth = render(t, v, f)
+            paw4d.write_mesh(os.path.join(directory, "mesh", f"{t:06d}.ply"), v, f)
+            paw4d.write_png(os.path.join(directory, "rgb", f"{t:06d}.png"), rgb)
+            paw4d.write_png(os.path.join(directory, "mask", f"{t:06d}.png"), mask)
+            paw4d.write_depth(os.path.join(directory, "depth", f"{t:06d}.exr"), depth)
+            joints.append(gt_joints(v))
+        paw4d.write_cameras(os.path.join(directory, "cameras.json"), np.array(Ks), np.array(ws), WIDTH, HEIGHT)
+        np.save(os.path.join(directory, "joints.npy"), np.array(joints, np.float32))
+        meta = {"format": "paw4d.sequence", "format_version": "1.0.0", "name": name, "species": species,
+                "camera_mode": mode, "split": split, "fps": FPS, "num_frames": FRAMES, "width": WIDTH,
+                "height": HEIGHT}
+        with open(os.path.join(directory, "meta.json"), "w") as fh:
+            json.dump(meta, fh)
+        entries.append({"name": name, "species": species, "camera_mode": mode, "split": split,
+                        "num_frames": FRAMES, "fps": FPS})
+    manifest = json.loads(paw4d._paw4d._make_manifest("paw4d.dataset", paw4d.format_versions["dataset"],
+                                                       "paw4d-gen", "{}"))
+    manifest.update({"num_sequences": len(entries), "num_frames": FRAMES * len(entries), "sequences": entries})
+    with open(os.path.join(root, "manifest.json"), "w") as fh:
+        json.dump(manifest, fh, indent=2)
+    return root
+
+
+def write_prediction(path: str, gt: str, scale: float = 1.05, offset=(0.01, -0.02, 0.005)) -> str:
+    """A world-frame prediction with renders, joints and a trajectory, written by PredictionWriter:
+    the GT mesh scaled about its centroid and shifted, so every metric is non-trivial."""
+    with paw4d.PredictionWriter(path, method="PyTest", mesh_frame="world", appearance="renders",
+                                uses_gt_cameras=True, vertex_correspondence="gt", joint_layout="smal35",
+                                gt=gt) as writer:
+        for name, *_ in SEQUENCES:
+            joints, trajectory = [], []
+            for t in range(FRAMES):
+                v, f = gt_mesh(t)
+                c = v.mean(axis=0)
+                v = (v - c) * scale + c + np.asarray(offset) * (1 + 0.3 * t)
+                rgb, mask, _ = render(t, v, f)
+                writer.add_mesh(name, t, v, f)
+                writer.add_render(name, t, np.dstack([rgb, mask]))
+                joints.append(gt_joints(v))
+                trajectory.append(v.mean(axis=0))
+            writer.set_joints(name, np.array(joints))
+            writer.set_trajectory(name, np.array(trajectory))
+    return path
