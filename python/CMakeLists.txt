@@ -1,7 +1,7 @@
 # The paw4d Python package (pybind11 over the toolkit's libraries), for the interpreter given by
 # Python_EXECUTABLE (default: Debian's /usr/bin/python3, the one with numpy/scipy).
 #   build tree:   PYTHONPATH=<build>/python python3 -c "import paw4d"
-#   installed:    cmake --install <build> puts paw4d/ into <prefix>/${PAW4D_PYTHON_INSTALL_DIR}
+#   installed:    cmake --install <build> [--component python] puts paw4d/ into <prefix>/${PAW4D_PYTHON_INSTALL_DIR}
 #                 (/usr/local/lib/python3.X/dist-packages on Debian: on sys.path as is).
 if(NOT Python_EXECUTABLE AND PAW4D_SYSTEM_PYTHON)
   set(Python_EXECUTABLE ${PAW4D_SYSTEM_PYTHON} CACHE FILEPATH "Interpreter the paw4d Python package is built for")
@@ -39,5 +39,5 @@ execute_process(
     OUTPUT_VARIABLE default_python_dir OUTPUT_STRIP_TRAILING_WHITESPACE)
 set(PAW4D_PYTHON_INSTALL_DIR ${default_python_dir} CACHE STRING
     "Where `cmake --install` puts the paw4d package, relative to CMAKE_INSTALL_PREFIX")
-install(TARGETS paw4d_python LIBRARY DESTINATION ${PAW4D_PYTHON_INSTALL_DIR}/paw4d)
-install(FILES ${package_files} DESTINATION ${PAW4D_PYTHON_INSTALL_DIR}/paw4d)
+install(TARGETS paw4d_python LIBRARY DESTINATION ${PAW4D_PYTHON_INSTALL_DIR}/paw4d COMPONENT python)
+install(FILES ${package_files} DESTINATION ${PAW4D_PYTHON_INSTALL_DIR}/paw4d COMPONENT python)
