@@ -6,10 +6,10 @@ Z up; cameras OpenCV (x right, y down, z forward), ``world_from_camera`` = camer
 Reading
     Dataset(path)                   the dataset directory: sequences with rgb/mask/depth/mesh/
                                     cameras/joints/meta, read lazily (paw4d.torch: PyTorch datasets)
-    read_mesh, read_image, read_mask, read_depth, read_cameras    the toolkit's own file readers
+    read_mesh, read_image, read_mask, read_depth, read_exr, read_cameras   the toolkit's own readers
 Writing
     PredictionWriter(path, ...)     a prediction directory, validated on close like ``paw4d-eval check``
-    write_mesh, write_png, write_depth, write_cameras
+    write_mesh, write_png, write_depth, write_exr, write_cameras
 Scoring
     evaluate(pred, gt, **options)   paw4d-eval: results.json as a dict (identical numbers)
     check_prediction(pred, gt)      paw4d-eval check: the list of problems
@@ -23,8 +23,9 @@ Errors
 from ._paw4d import (  # noqa: F401  (re-exported API)
     Error, FormatError, InternalError, InvalidValueError, IoError, UsageError,
     __version__, chamfer, fscore, fscore_thresholds, format_versions, get_num_threads, git_hash, gmsd, iou,
-    iou3d, ms_ssim, pa_mpjpe, psnr, rasterize, read_cameras, read_depth, read_image, read_mask, read_mesh,
-    sample_surface, set_num_threads, ssim, trajectory_errors, umeyama, write_cameras, write_depth, write_mesh,
+    iou3d, ms_ssim, pa_mpjpe, psnr, rasterize, read_cameras, read_depth, read_exr, read_image, read_mask, read_mesh,
+    sample_surface, set_num_threads, ssim, trajectory_errors, umeyama, write_cameras, write_depth, write_exr,
+    write_mesh,
     write_png,
 )
 from .dataset import Cameras, Dataset, Sequence  # noqa: F401
@@ -35,7 +36,7 @@ __all__ = [
     "Cameras", "Dataset", "Error", "FormatError", "InternalError", "InvalidValueError", "IoError",
     "PredictionWriter", "Sequence", "UsageError", "chamfer", "check_prediction", "evaluate", "fscore",
     "fscore_thresholds", "format_versions", "get_num_threads", "git_hash", "gmsd", "iou", "iou3d", "ms_ssim",
-    "pa_mpjpe", "psnr", "rasterize", "read_cameras", "read_depth", "read_image", "read_mask", "read_mesh",
-    "sample_surface", "set_num_threads", "ssim", "trajectory_errors", "umeyama", "write_cameras", "write_depth",
+    "pa_mpjpe", "psnr", "rasterize", "read_cameras", "read_depth", "read_exr", "read_image", "read_mask", "read_mesh",
+    "sample_surface", "set_num_threads", "ssim", "trajectory_errors", "umeyama", "write_cameras", "write_depth", "write_exr",
     "write_mesh", "write_png",
 ]

@@ -4,6 +4,8 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <map>
+
 #include <opencv2/imgproc.hpp>
 
 #include "core/camera.h"
@@ -91,15 +93,51 @@ void WritePngArray(const fs::path& path, const py::handle& image) {
   WritePng(path, bgr);
 }
 
-void WriteDepthArray(const fs::path& path, const py::handle& depth) {
-  const py::array a = py::array::ensure(depth);
-  if (!a || a.ndim() != 2) throw ValueError("", "depth: expected an (H, W) array of metres", "");
+cv::Mat ToFloatPlane(const py::handle& object, const std::string& name) {
+  const py::array a = py::array::ensure(object);
+  if (!a || a.ndim() != 2) throw ValueError("", fmt::format("{}: expected an (H, W) array", name), "");
   const auto f = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);
   cv::Mat mat(static_cast<int>(a.shape(0)), static_cast<int>(a.shape(1)), CV_32FC1);
   std::copy(f.data(), f.data() + f.size(), mat.ptr<float>());
+  return mat;
+}
+
+void WriteDepthArray(const fs::path& path, const py::handle& depth) {
+  const cv::Mat mat = ToFloatPlane(depth, "depth");
   if (!cv::checkRange(mat)) throw ValueError("", "depth: contains NaN or infinity", "use 0 for pixels with no depth");
   Release release;
   WriteExrDepth(path, mat);
+}
+
+void WriteExrChannels(const fs::path& path, const py::dict& channels) {
+  std::map<std::string, cv::Mat> planes;
+  for (const auto& [name, array] : channels) {
+    const std::string channel = py::str(name);
+    planes[channel] = ToFloatPlane(array, "channel " + channel);
+    if (planes[channel].size() != planes.begin()->second.size())
+      throw ValueError("", "write_exr: channels differ in size", "pass (H, W) arrays of one size");
+  }
+  if (planes.empty()) throw ValueError("", "write_exr: no channels", "pass {name: (H, W) array}");
+  py::gil_scoped_release release;
+  WriteExr(path, planes);
+}
+
+py::dict ReadExrChannels(const fs::path& path) {
+  std::vector<std::string> names;
+  {
+    py::gil_scoped_release release;
+    names = ExrChannelNames(path);
+  }
+  py::dict out;
+  for (const auto& name : names) {
+    cv::Mat plane;
+    {
+      py::gil_scoped_release release;
+      plane = ReadExrChannel(path, name);
+    }
+    out[py::str(name)] = FromMat(plane);
+  }
+  return out;
 }
 
 Camera CameraFromArrays(const py::handle& K, const py::handle& world_from_camera, int width, int height,
@@ -235,6 +273,10 @@ void RegisterIo(py::module_& m) {
         "Writes a uint8 (H, W, 3) RGB, (H, W, 4) RGBA or (H, W) grey image as PNG, atomically.");
   m.def("write_depth", &WriteDepthArray, arg("path"), arg("depth"),
         "Writes (H, W) planar depth in metres (float32, 0 = no surface) as a one-channel EXR, atomically.");
+  m.def("read_exr", &ReadExrChannels, arg("path"),
+        "Reads every channel of an EXR file: dict channel name -> (H, W) float32 (half and uint channels converted).");
+  m.def("write_exr", &WriteExrChannels, arg("path"), arg("channels"),
+        "Writes float32 channels {name: (H, W) array} (one size) as a ZIP-compressed EXR, atomically.");
   m.def("read_cameras", &ReadCamerasArrays, arg("path"),
         "Reads cameras.json (docs/formats/cameras.md): dict with K (T, 3, 3) float64 [px], world_from_camera\n"
         "(T, 4, 4) float64 (camera-to-world, OpenCV axes x right y down z forward, metres), image_size (T, 2)\n"

@@ -145,3 +145,20 @@ def write_prediction(path: str, gt: str, scale: float = 1.05, offset=(0.01, -0.0
             writer.set_joints(name, np.array(joints))
             writer.set_trajectory(name, np.array(trajectory))
     return path
+
+
+def write_camera_prediction(path: str, gt: str) -> str:
+    """A camera-frame, scale-free prediction with its own cameras (the GT ones): the GT mesh in each
+    frame's OpenCV camera coordinates at half size, as a monocular method outputs it."""
+    with paw4d.PredictionWriter(path, method="PyTestCamera", mesh_frame="camera", appearance="none", gt=gt) as w:
+        for name, *_ in SEQUENCES:
+            Ks, ws = [], []
+            for t in range(FRAMES):
+                v, f = gt_mesh(t)
+                K, world_from_camera = gt_camera(t)
+                camera_from_world = np.linalg.inv(world_from_camera)
+                w.add_mesh(name, t, 0.5 * (v @ camera_from_world[:3, :3].T + camera_from_world[:3, 3]), f)
+                Ks.append(K)
+                ws.append(world_from_camera)
+            w.set_cameras(name, np.array(Ks), np.array(ws), WIDTH, HEIGHT)
+    return path

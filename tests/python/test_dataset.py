@@ -98,3 +98,14 @@ def test_bad_dataset_directories_raise_one_line_errors(tmp_path, dataset_dir):
     (copy / "manifest.json").write_text("{ not json")
     with pytest.raises(paw4d.Error):
         paw4d.Dataset(copy)
+
+
+@pytest.mark.parametrize("channel", ["Z", "Y"])
+def test_depth_reads_both_the_legacy_and_the_opencv_readable_channel(tmp_path, dataset_dir, channel):
+    # Dataset format 1.0 depth files name their one channel "Z"; newer ones "Y" (readable by OpenCV).
+    copy = tmp_path / "ds"
+    shutil.copytree(dataset_dir, copy)
+    depth = paw4d.Dataset(dataset_dir)[0].depth(1)
+    paw4d.write_exr(copy / "foxA_walk_follow" / "depth" / "000001.exr", {channel: depth})
+    assert list(paw4d.read_exr(copy / "foxA_walk_follow" / "depth" / "000001.exr")) == [channel]
+    assert np.array_equal(paw4d.Dataset(copy)[0].depth(1), depth)

@@ -30,6 +30,15 @@ def test_evaluate_equals_the_cli_to_the_last_digit(tmp_path, prediction_dir, dat
     assert 0 < mean["iou3d"] <= 1 and mean["chamfer"] > 0 and mean["pa_mpjpe"] is not None
 
 
+def test_camera_frame_prediction_scored_with_icp_equals_the_cli(tmp_path, dataset_dir):
+    import paw4d_fixture as fx
+    pred = fx.write_camera_prediction(str(tmp_path / "camera_pred"), dataset_dir)
+    expected = cli_results(tmp_path, pred, dataset_dir, "--samples", "1000")
+    got = paw4d.evaluate(pred, dataset_dir, samples=1000)
+    assert got == expected
+    assert got["summary"]["sequence_mean"]["iou3d"] > 0.8  # ICP undoes the unknown scale
+
+
 def test_per_frame_csv_equals_the_cli(tmp_path, prediction_dir, dataset_dir):
     cli_csv = tmp_path / "cli.csv"
     result = run_cli("paw4d-eval", "--pred", prediction_dir, "--gt", dataset_dir, "--per-frame", str(cli_csv),
