@@ -25,7 +25,13 @@ py::array AsArray(const py::handle& object, const std::string& name) {
 
 bool IsReal(const py::array& a) {
   const char kind = a.dtype().kind();
-  return kind == 'f' || kind == 'i' || kind == 'u' || kind == 'b';
+  return kind == 'f' || kind == 'i' || kind == 'u';
+}
+
+// An image or mask needs at least one pixel (OpenCV asserts otherwise).
+void RequirePixels(const py::array& a, const std::string& name) {
+  if (a.ndim() >= 2 && (a.shape(0) == 0 || a.shape(1) == 0))
+    throw ValueError("", fmt::format("{}: shape {} has no pixels", name, ShapeText(a)), "");
 }
 
 bool IsInteger(const py::array& a) {
@@ -108,6 +114,7 @@ cv::Mat ToImage8(const py::handle& object, const std::string& name) {
   const bool colour = a.ndim() == 3 && a.shape(2) == 3;
   if (!(a.ndim() == 2 || colour))
     throw ValueError("", fmt::format("{}: shape {}, expected (H, W, 3) RGB or (H, W) grey", name, ShapeText(a)), "");
+  RequirePixels(a, name);
   const auto c = py::array_t<uint8_t, py::array::c_style>::ensure(a);
   const cv::Mat view(static_cast<int>(a.shape(0)), static_cast<int>(a.shape(1)), colour ? CV_8UC3 : CV_8UC1,
                      const_cast<uint8_t*>(c.data()));
@@ -125,6 +132,7 @@ cv::Mat ToMask(const py::handle& object, const std::string& name) {
   if (!bool_or_u8)
     throw ValueError("", fmt::format("{}: dtype {}, expected bool or uint8", name, std::string(py::str(a.dtype()))), "");
   if (a.ndim() != 2) throw ValueError("", fmt::format("{}: shape {}, expected (H, W)", name, ShapeText(a)), "");
+  RequirePixels(a, name);
   const auto c = py::array_t<uint8_t, py::array::c_style>::ensure(a.attr("view")("uint8"));
   const cv::Mat view(static_cast<int>(a.shape(0)), static_cast<int>(a.shape(1)), CV_8UC1,
                      const_cast<uint8_t*>(c.data()));
