@@ -138,8 +138,11 @@ void AddImportCommands(CLI::App& app) {
     auto o = std::make_shared<HunyuanOptions>();
     auto* cmd = prior->add_subcommand("hunyuan3d", "Hunyuan3D reference mesh (GLB/glTF/OBJ/PLY) with texture, axes converted");
     AddPriorCommon(cmd, *o, "Mesh file");
-    cmd->add_option("--axes", o->axes, "Source axes: gltf (+Y up, front +Z) or toolkit (no conversion)")
-        ->check(CLI::IsMember({"gltf", "toolkit"}));
+    cmd->add_option("--axes", o->axes,
+                    "Source axes: view (Hunyuan3D's own: glTF axes of the input view, +Y up, +Z towards the camera; "
+                    "the heading is estimated from the shape), gltf (fixed map, right only for an animal facing the "
+                    "camera) or toolkit (no conversion)")
+        ->check(CLI::IsMember({"view", "gltf", "toolkit"}));
     cmd->add_option("--texture", o->texture, "Texture image overriding the one in the mesh file");
     cmd->callback([o]() { ImportHunyuanPrior(*o); });
   }

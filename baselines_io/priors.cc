@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "baselines_io/hunyuan.h"
 #include "baselines_io/methods.h"
 #include "core/camera.h"
 #include "core/errors.h"
@@ -392,11 +393,7 @@ void ImportSamPrior(const SamOptions& o) {
 
 // ---- Hunyuan3D -----------------------------------------------------------------------------
 
-Mat3d ToolkitFromGltfAxes() {
-  Mat3d R;
-  R << 0, 0, 1, 1, 0, 0, 0, 1, 0;
-  return R;
-}
+Mat3d ToolkitFromGltfAxes() { return ZUpFromViewAxes(); }
 
 namespace {
 uint32_t ReadU32(const std::string& b, size_t at) {
@@ -503,13 +500,39 @@ Vec3d SampleTexture(const cv::Mat& tex, double u, double v) {
 }
 }  // namespace
 
+// Hunyuan3D's axes are the input view's (hunyuan.h): with --axes view the z-up frame of the view
+// is turned about z so that the animal's estimated head direction is toolkit +x.
+Json HeadingJson(const HeadingEstimate& h) {
+  const double deg = 180.0 / M_PI;
+  return {{"method", "principal axes of the surface in the horizontal plane; head = the end reaching higher"},
+          {"yaw_in_view_deg", h.yaw * deg},
+          {"alternative_yaw_in_view_deg", std::remainder(h.yaw + M_PI, 2 * M_PI) * deg},
+          {"elongation", h.elongation},
+          {"axis_ambiguous", h.axis_ambiguous},
+          {"head_end_margin", h.head_end_margin},
+          {"head_end_uncertain", h.head_end_uncertain}};
+}
+
 void ImportHunyuanPrior(const HunyuanOptions& o) {
   PriorContext c = MakePriorContext(o);
-  Mat3d R;
-  if (o.axes == "gltf") R = ToolkitFromGltfAxes();
-  else if (o.axes == "toolkit") R = Mat3d::Identity();
-  else throw UsageError("", fmt::format("unknown --axes '{}'", o.axes), "gltf | toolkit");
+  if (o.axes != "view" && o.axes != "gltf" && o.axes != "toolkit")
+    throw UsageError("", fmt::format("unknown --axes '{}'", o.axes), "view | gltf | toolkit");
   Mesh mesh = ReadMesh(o.input);
+  Mat3d R = Mat3d::Identity();
+  Json heading;
+  if (o.axes == "gltf") R = ToolkitFromGltfAxes();
+  if (o.axes == "view") {
+    Mesh zup = mesh;
+    for (int i = 0; i < zup.num_vertices(); ++i)
+      zup.vertices.row(i) = (ZUpFromViewAxes() * Vec3d(mesh.vertices.row(i).transpose())).transpose();
+    const HeadingEstimate h = EstimateHeading(zup);
+    R = h.rotation * ZUpFromViewAxes();
+    heading = HeadingJson(h);
+    if (h.axis_ambiguous || h.head_end_uncertain)
+      LogWarning("{}: the animal's heading is uncertain (elongation {:.2f}, head-end margin {:.2f}); the shape stage's "
+              "multi-start alignment chooses it",
+              o.input.string(), h.elongation, h.head_end_margin);
+  }
   std::string ext = o.input.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
   cv::Mat tex;
@@ -542,6 +565,10 @@ void ImportHunyuanPrior(const HunyuanOptions& o) {
   for (const char* stale : {"reference_texture.png", "reference_mesh_uv.obj", "reference_mesh_uv.mtl"})
     if (fs::exists(dir / stale)) fs::remove(dir / stale);
   Json entry = {{"source", "hunyuan3d"}, {"file", "reference_mesh.ply"}, {"axes", "toolkit"}, {"source_axes", o.axes}};
+  if (o.axes == "view") {
+    entry["source_axes_meaning"] = "input view: glTF +Y up, +Z towards the input camera, +X image right";
+    entry["heading"] = heading;
+  }
   Json rj = Json::array();
   for (int r = 0; r < 3; ++r) rj.push_back({R(r, 0), R(r, 1), R(r, 2)});
   entry["toolkit_from_source"] = rj;

@@ -46,11 +46,14 @@ cv::Mat DecodeCocoRle(const Json& rle, const std::string& context);
 // Hunyuan3D reference mesh (GLB/glTF/OBJ/PLY): axes converted to the toolkit's (x forward,
 // y left, z up) with `axes` "gltf" (R below) or "toolkit" (none); base-colour texture sampled
 // into vertex colours and kept with a UV OBJ. `texture` overrides the texture file.
+// --axes: "view" (Hunyuan3D's real output: glTF axes of the input view, heading estimated from the
+// shape, baselines_io/hunyuan.h), "gltf" (the fixed glTF map below: right only when the animal
+// faced the input camera), "toolkit" (no change).
 struct HunyuanOptions : PriorOptions {
-  std::string axes = "gltf";
+  std::string axes = "view";
   fs::path texture;
 };
-Mat3d ToolkitFromGltfAxes();  // [[0,0,1],[1,0,0],[0,1,0]]
+Mat3d ToolkitFromGltfAxes();  // [[0,0,1],[1,0,0],[0,1,0]]: glTF +Z → x, +X → y, +Y → z
 void ImportHunyuanPrior(const HunyuanOptions& options);
 
 // AniMer+ per-frame parameter dumps (the AniMer importer's npz) → pose_init.npz. With

@@ -351,6 +351,7 @@ TEST(HunyuanPrior, GlbAxesAndTextureColours) {
   o.input = tmp / "quad.glb";
   o.out = tmp / "priors";
   o.seq = "s";
+  o.axes = "gltf";  // the fixed map; the default "view" estimates the heading (hunyuan_test.cc)
   ImportHunyuanPrior(o);
   ExpectQuadImported(o.out, "s", true);
   Mat3d R = ToolkitFromGltfAxes();
