@@ -431,7 +431,9 @@ def write_npz_atomically(path, arrays):
     fd, tmp = tempfile.mkstemp(prefix=".convert_", suffix=".npz", dir=os.path.dirname(target))
     os.close(fd)
     try:
-        np.savez_compressed(tmp, **arrays)
+        # C order: Python 2 pickles may hold Fortran-ordered arrays (numpy keeps the order through
+        # savez), and the C++ npy reader reads C order only.
+        np.savez_compressed(tmp, **{k: np.ascontiguousarray(v) for k, v in arrays.items()})
         os.replace(tmp, target)
     finally:
         if os.path.exists(tmp):

@@ -49,7 +49,7 @@ const fs::path& Fixtures(const std::string& python, int protocol) {
   return dir.path;
 }
 
-struct Run {
+struct ScriptRun {
   int rc;
   std::string out;  // stdout + stderr
 };
@@ -61,7 +61,7 @@ class ConvertPy2Test : public ::testing::TestWithParam<int> {
     if (python_.empty()) GTEST_SKIP() << "/usr/bin/python3 with numpy not available";
     in_ = Fixtures(python_, GetParam());
   }
-  Run Convert(const std::string& args) {
+  ScriptRun Convert(const std::string& args) {
     const fs::path log = dir_ / "log.txt";
     const int rc = paw4d::testing::RunCommand(python_ + " " + Script() + " " + args + " > " + log.string() + " 2>&1");
     return {rc, ReadText(log)};
@@ -75,7 +75,7 @@ class ConvertPy2Test : public ::testing::TestWithParam<int> {
 };
 
 TEST_P(ConvertPy2Test, ModelWithDataFileAndPosePriorLoadsWithTheRealValues) {
-  const Run run = Convert("--pkl " + In("model35.pkl") + " --data-pkl " + In("data_cvpr.pkl") + " --pose-prior-pkl " +
+  const ScriptRun run = Convert("--pkl " + In("model35.pkl") + " --data-pkl " + In("data_cvpr.pkl") + " --pose-prior-pkl " +
                           In("prior102.pkl") + " --out " + Out("m.npz"));
   ASSERT_EQ(run.rc, 0) << run.out;
   EXPECT_NE(run.out.find("found 35-joint SMAL (my_smpl_00781_4_all"), std::string::npos) << run.out;
@@ -131,7 +131,7 @@ TEST_P(ConvertPy2Test, ModelWithDataFileAndPosePriorLoadsWithTheRealValues) {
 }
 
 TEST_P(ConvertPy2Test, OlderChumpyStateAnd00781DataFileAnd105DimPrior) {
-  const Run run = Convert("--pkl " + In("model35.pkl") + " --data-pkl " + In("data_00781.pkl") + " --pose-prior-pkl " +
+  const ScriptRun run = Convert("--pkl " + In("model35.pkl") + " --data-pkl " + In("data_00781.pkl") + " --pose-prior-pkl " +
                           In("prior105.pkl") + " --out " + Out("m.npz"));
   ASSERT_EQ(run.rc, 0) << run.out;
   EXPECT_NE(run.out.find("from the 00781 data (cluster_means, cluster_cov, eigenvalues, shape_space_std)"),
@@ -152,7 +152,7 @@ TEST_P(ConvertPy2Test, NamesEachSmalFamilyByContent) {
       {"plus.pkl", {"found SMAL+ (35 joints, 145 shape coefficients)", 35}},
       {"hsmal.pkl", {"found hSMAL (36-joint horse model)", 36}}};
   for (const auto& [file, expected] : kinds) {
-    const Run run = Convert("--pkl " + In(file) + " --out " + Out(file + ".npz"));
+    const ScriptRun run = Convert("--pkl " + In(file) + " --out " + Out(file + ".npz"));
     ASSERT_EQ(run.rc, 0) << file << ": " << run.out;
     EXPECT_NE(run.out.find(expected.first), std::string::npos) << run.out;
     EXPECT_EQ(LoadModel(dir_ / (file + ".npz")).num_joints(), expected.second);
@@ -167,7 +167,7 @@ TEST_P(ConvertPy2Test, RefusesEveryNonModelKindWithWhatToDo) {
       {"prior102.pkl", {"a SMAL pose prior (mean_pose (102,))", "--pose-prior-pkl"}},
       {"uv.pkl", {"a UV layout of the SMAL template", "my_smpl_00781_4_all.pkl"}}};
   for (const auto& [file, needles] : kinds) {
-    const Run run = Convert("--pkl " + In(file) + " --out " + Out("x.npz"));
+    const ScriptRun run = Convert("--pkl " + In(file) + " --out " + Out("x.npz"));
     EXPECT_EQ(run.rc, 1) << file;
     EXPECT_FALSE(fs::exists(dir_ / "x.npz")) << file;
     for (const std::string& needle : needles) EXPECT_NE(run.out.find(needle), std::string::npos) << run.out;
@@ -176,7 +176,7 @@ TEST_P(ConvertPy2Test, RefusesEveryNonModelKindWithWhatToDo) {
   // A model given where a fit belongs, and a fit where a model's data file belongs.
   EXPECT_NE(Convert("--fit " + In("model35.pkl") + " --out " + Out("x.npz")).out.find("a SMAL-family model, not a fit"),
             std::string::npos);
-  const Run wrong_data = Convert("--pkl " + In("model35.pkl") + " --data-pkl " + In("fit.pkl") + " --out " + Out("x.npz"));
+  const ScriptRun wrong_data = Convert("--pkl " + In("model35.pkl") + " --data-pkl " + In("fit.pkl") + " --out " + Out("x.npz"));
   EXPECT_EQ(wrong_data.rc, 1);
   EXPECT_NE(wrong_data.out.find("--data-pkl"), std::string::npos) << wrong_data.out;
   EXPECT_NE(wrong_data.out.find("SMAL fit"), std::string::npos) << wrong_data.out;
@@ -184,18 +184,18 @@ TEST_P(ConvertPy2Test, RefusesEveryNonModelKindWithWhatToDo) {
 }
 
 TEST_P(ConvertPy2Test, HostilePicklesRunNothing) {
-  const Run evil = Convert("--pkl " + In("evil.pkl") + " --out " + Out("x.npz"));
+  const ScriptRun evil = Convert("--pkl " + In("evil.pkl") + " --out " + Out("x.npz"));
   EXPECT_EQ(evil.rc, 1);
   EXPECT_NE(evil.out.find("refusing to load 'posix.system'"), std::string::npos) << evil.out;
   EXPECT_FALSE(fs::exists(in_ / "pwned"));
-  const Run set = Convert("--pkl " + In("evil_set.pkl") + " --out " + Out("x.npz"));
+  const ScriptRun set = Convert("--pkl " + In("evil_set.pkl") + " --out " + Out("x.npz"));
   EXPECT_EQ(set.rc, 1);
   EXPECT_NE(set.out.find("refusing a set holding"), std::string::npos) << set.out;
   EXPECT_FALSE(fs::exists(dir_ / "x.npz"));
 }
 
 TEST_P(ConvertPy2Test, FitBecomesPoseParameters) {
-  const Run run = Convert("--fit " + In("fit.pkl") + " --out " + Out("fit.npz"));
+  const ScriptRun run = Convert("--fit " + In("fit.pkl") + " --out " + Out("fit.npz"));
   ASSERT_EQ(run.rc, 0) << run.out;
   EXPECT_NE(run.out.find("found a SMAL fit: 5 shape coefficients, 35 joints"), std::string::npos) << run.out;
   const NpzArchive out = ReadNpz(dir_ / "fit.npz");
