@@ -166,6 +166,7 @@ void AddImportCommands(CLI::App& app) {
     cmd->add_option("--name", o->name, "Feature name recorded as the source (e.g. dinov2-vitb14)");
     cmd->callback([o]() { ImportFeaturePrior(*o); });
   }
+  AddDatasetCommands(app);
 }
 
 }  // namespace paw4d::io

@@ -7,5 +7,7 @@ namespace paw4d::io {
 // Adds animer, animer-plus, genzoo, 3dfauna, 4dfauna, orma and prior {megasam, sam, hunyuan3d,
 // animer-plus, features} to `app`.
 void AddImportCommands(CLI::App& app);
+// Adds dataset {pferd} (cmd_dataset.cc).
+void AddDatasetCommands(CLI::App& app);
 
 }  // namespace paw4d::io

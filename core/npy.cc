@@ -1,4 +1,5 @@
 #include "core/npy.h"
+#include "core/npz_members.h"
 
 #include <zip.h>
 
@@ -547,7 +548,9 @@ void WriteNpy(const fs::path& path, const NpyArray& array) { WriteFileAtomic(pat
 // ---------------------------------------------------------------------------------------------
 // .npz
 
-NpzArchive ReadNpz(const fs::path& path) {
+NpzArchive ReadNpz(const fs::path& path) { return ReadNpzMembers(path, {}); }
+
+NpzArchive ReadNpzMembers(const fs::path& path, const std::set<std::string>& keys) {
   const std::string file = path.string();
   RequireFile(path, ".npz file");
   int error_code = 0;
@@ -572,6 +575,7 @@ NpzArchive ReadNpz(const fs::path& path) {
       throw FormatError(file, fmt::format("member '{}' is not a .npy array", name),
                         "an .npz holds only '<name>.npy' members");
     std::string key = name.substr(0, name.size() - 4);
+    if (!keys.empty() && !keys.count(key)) continue;  // not wanted: neither read nor parsed
     const std::string context = file + ":" + name;
     if (!(st.valid & ZIP_STAT_SIZE)) throw FormatError(context, "zip entry without a size");
     // Refuse a declared size that no deflate stream of this file can produce (zip bomb or

@@ -20,6 +20,10 @@ void AddValidateCommand(CLI::App& app) {
                   "(median relative error), file counts, manifests, SHA-256s; exit 1 listing bad frames");
   cmd->add_option("dataset", *dataset, "Dataset folder (with manifest.json)")->required();
   cmd->add_option("--min-iou", o->min_iou, "Smallest accepted mask IoU per frame, in [0, 1]")->capture_default_str();
+  cmd->add_option("--min-iou-real", o->min_iou_real,
+                  "Smallest accepted mask IoU per frame of a captured sequence (real segmentation vs a fitted GT "
+                  "mesh, e.g. PFERD), in [0, 1]")
+      ->capture_default_str();
   cmd->add_option("--max-depth-error", o->max_depth_rel_error,
                   "Largest accepted median relative depth error per frame, inside both masks")->capture_default_str();
   cmd->add_flag("--no-hashes", *no_hashes, "Skip the SHA-256 checks (faster)");

@@ -22,6 +22,7 @@ namespace paw4d::gen {
 void ValidateOptions::Check() const {
   if (dataset.empty()) throw UsageError("", "the DATASET folder is required", "paw4d-gen validate DATASET");
   if (!(min_iou >= 0 && min_iou <= 1)) throw UsageError("", "--min-iou must be in [0, 1]", "");
+  if (!(min_iou_real >= 0 && min_iou_real <= 1)) throw UsageError("", "--min-iou-real must be in [0, 1]", "");
   if (!(max_depth_rel_error >= 0)) throw UsageError("", "--max-depth-error must be >= 0", "");
   if (frame_step < 1) throw UsageError("", "--frame-step must be >= 1", "");
 }
@@ -185,8 +186,15 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
       progress.Advance(n);
       continue;
     }
-    for (const auto& [sub, ext] : std::vector<std::pair<std::string, std::string>>{
-             {"rgb", ".png"}, {"mask", ".png"}, {"depth", ".exr"}, {"mesh", ".ply"}}) {
+    // Captured (real) sequences, e.g. PFERD: no depth, and the GT mesh is a fit that a real
+    // silhouette matches only roughly; frames without a fit are listed and not compared.
+    const Json capture = meta.value("capture", Json::object());
+    const bool real = capture.value("kind", std::string()) == "real";
+    std::set<int> unfitted;
+    for (const auto& f : capture.value("missing_frames", Json::array())) unfitted.insert(f.get<int>());
+    std::vector<std::pair<std::string, std::string>> per_frame = {{"rgb", ".png"}, {"mask", ".png"}, {"mesh", ".ply"}};
+    if (!real) per_frame.emplace_back("depth", ".exr");
+    for (const auto& [sub, ext] : per_frame) {
       int count = CountFiles(dir / sub, ext);
       if (count != n) problem(fmt::format("{}: {}/ holds {} {} files, expected {}", name, sub, count, ext, n));
     }
@@ -208,16 +216,27 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
       FrameCheck& c = checks[f];
       c.sequence = name;
       c.frame = f;
-      if (f % options.frame_step != 0) return;
+      if (f % options.frame_step != 0 || unfitted.count(f)) return;
       try {
         const Camera& cam = cameras.frames[f];
         Mesh mesh = ReadMesh(dir / "mesh" / FrameFileName(f, ".ply"));
         cv::Mat mask = ReadMask(dir / "mask" / FrameFileName(f, ".png"));
-        cv::Mat depth = ReadExr(dir / "depth" / FrameFileName(f, ".exr"));
-        cv::Mat rgb = ReadImage(dir / "rgb" / FrameFileName(f, ".png"));
         RasterOptions ro;
         ro.num_threads = 1;
         RasterResult r = Rasterize(cam, mesh.vertices, mesh.faces, ro);
+        if (real) {
+          // No depth to compare: the rasterised depth stands in, so only the mask IoU counts.
+          FrameCheck cmp = CompareFrame(mask, r.depth, r.Mask(), r.depth);
+          c.iou = cmp.iou;
+          c.mask_pixels = cmp.mask_pixels;
+          c.problem = cmp.problem;
+          if (c.problem.empty() && c.iou < options.min_iou_real)
+            c.problem = fmt::format("mask IoU {:.5f} < {} (captured sequence)", c.iou, options.min_iou_real);
+          progress.Advance();
+          return;
+        }
+        cv::Mat depth = ReadExr(dir / "depth" / FrameFileName(f, ".exr"));
+        cv::Mat rgb = ReadImage(dir / "rgb" / FrameFileName(f, ".png"));
         FrameCheck cmp = CompareFrame(mask, depth, r.Mask(), r.depth);
         c.iou = cmp.iou;
         c.depth_median_rel = cmp.depth_median_rel;
@@ -237,7 +256,7 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
       progress.Advance();
     });
     for (const auto& c : checks) {
-      if (c.frame % options.frame_step != 0) continue;
+      if (c.frame % options.frame_step != 0 || unfitted.count(c.frame)) continue;
       ++report.frames_checked;
       report.min_iou = std::min(report.min_iou, c.iou);
       report.max_depth_median_rel = std::max(report.max_depth_median_rel, c.depth_median_rel);

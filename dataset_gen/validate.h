@@ -18,6 +18,10 @@ struct ValidateOptions {
   fs::path dataset;
   double min_iou = 0.99;
   double max_depth_rel_error = 1e-3;
+  // Captured sequences (meta.json capture.kind "real", e.g. PFERD): no depth; the mask is a real
+  // segmentation and the GT mesh a fit, so their IoU is only required to reach this (a wrong
+  // camera or frame offset gives ≈ 0).
+  double min_iou_real = 0.5;
   bool check_hashes = true;
   std::vector<std::string> sequences;  // empty: all in the manifest
   int frame_step = 1;                  // check every n-th frame (1: all)
