@@ -13,6 +13,7 @@
 
 #include "core/npy.h"
 #include "model/model.h"
+#include "tests/model/pickle_fixtures.h"
 #include "tests/test_util.h"
 
 namespace paw4d::model {
@@ -26,27 +27,9 @@ std::string ReadText(const fs::path& path) {
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
-// The fixtures of one protocol, written once per test binary into a folder removed at exit.
-struct FixtureDir {
-  fs::path path;
-  ~FixtureDir() {
-    std::error_code ec;
-    if (!path.empty()) fs::remove_all(path, ec);
-  }
-};
 const fs::path& Fixtures(const std::string& python, int protocol) {
-  static std::map<int, FixtureDir> dirs;
-  FixtureDir& dir = dirs[protocol];
-  if (dir.path.empty()) {
-    dir.path = fs::temp_directory_path() /
-               ("paw4d_py2_pickles_" + std::to_string(::getpid()) + "_" + std::to_string(protocol));
-    fs::remove_all(dir.path);
-    fs::create_directories(dir.path);
-    const int rc = paw4d::testing::RunCommand(python + " " + SourceDir() + "/tests/model/make_smal_py2_fixtures.py " +
-                                              dir.path.string() + " " + std::to_string(protocol));
-    EXPECT_EQ(rc, 0) << "writing the Python-2 fixtures failed";
-  }
-  return dir.path;
+  return testing::PickleFixtures(python, SourceDir() + "/tests/model/make_smal_py2_fixtures.py", "py2_pickles",
+                                 protocol);
 }
 
 struct ScriptRun {

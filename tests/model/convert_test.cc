@@ -9,6 +9,7 @@
 
 #include "core/npy.h"
 #include "model/model.h"
+#include "tests/model/pickle_fixtures.h"
 #include "tests/test_util.h"
 
 namespace paw4d::model {
@@ -90,29 +91,18 @@ with open(os.path.join(out, 'evil.pkl'), 'wb') as fh:
 
 std::string Script() { return paw4d::testing::EnvOr("PAW4D_SOURCE_DIR", ".") + "/scripts/convert_smal_pkl.py"; }
 
-// The pickles of one protocol, written once per test binary (each python start costs ~1 s),
-// in a folder of their own that is removed at exit.
-struct PickleDir {
-  fs::path path;
-  ~PickleDir() {
-    std::error_code ec;
-    if (!path.empty()) fs::remove_all(path, ec);
-  }
-};
+// The modern-Python pickles of one protocol (kMakePickle saved next to them first).
 const fs::path& Pickles(const std::string& python, int protocol) {
-  static std::map<int, PickleDir> dirs;
-  PickleDir& dir = dirs[protocol];
-  if (dir.path.empty()) {
-    dir.path = fs::temp_directory_path() /
-               ("paw4d_convert_pickles_" + std::to_string(::getpid()) + "_" + std::to_string(protocol));
-    fs::remove_all(dir.path);
-    fs::create_directories(dir.path);
-    std::ofstream(dir.path / "make.py") << kMakePickle;
-    const int rc = paw4d::testing::RunCommand(python + " " + (dir.path / "make.py").string() + " " +
-                                              dir.path.string() + " " + std::to_string(protocol));
-    EXPECT_EQ(rc, 0) << "writing the test pickles failed";
-  }
-  return dir.path;
+  struct Script {  // removed at exit like the pickles
+    fs::path path = fs::temp_directory_path() / ("paw4d_convert_make_" + std::to_string(::getpid()) + ".py");
+    Script() { std::ofstream(path) << kMakePickle; }
+    ~Script() {
+      std::error_code ec;
+      fs::remove(path, ec);
+    }
+  };
+  static const Script script;
+  return testing::PickleFixtures(python, script.path, "convert_pickles", protocol);
 }
 
 class ConvertTest : public ::testing::TestWithParam<int> {};
