@@ -20,6 +20,8 @@ packages=(
   chromium texlive-latex-base texlive-latex-recommended
   # independent cross-checks (run with /usr/bin/python3)
   python3-numpy python3-scipy python3-open3d python3-skimage
+  # test fixtures in other tools' own formats (PFERD videos written with OpenCV)
+  python3-opencv
   # the paw4d Python package (python/) and its tests; torch only for the optional paw4d.torch
   pybind11-dev python3-pybind11 python3-dev python3-pytest python3-torch
 )
