@@ -30,7 +30,7 @@ endif()
 
 # Modules, bottom to top (see docs/architecture.md). A module only links modules above it.
 add_subdirectory(core)
-foreach(module model eval dataset_gen baselines_io reconstruct leaderboard)
+foreach(module geometry formats model eval dataset_gen baselines_io reconstruct leaderboard)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()

@@ -22,13 +22,15 @@
 #include "eval/evaluate.h"
 #include "eval/image_metrics.h"
 #include "eval/iou3d.h"
-#include "eval/kdtree.h"
+#include "geometry/kdtree.h"
+#include "geometry/sampling.h"
 #include "tests/eval/test_meshes.h"
 
 namespace {
 
 using namespace paw4d;
 using namespace paw4d::eval;
+using namespace paw4d::geometry;
 
 // An animal-sized body: elongated icosphere (5,120 faces) with a bump; the "prediction" is a
 // slightly scaled, shifted copy.

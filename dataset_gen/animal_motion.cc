@@ -3,15 +3,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include <tbb/parallel_for.h>
 
 #include "core/errors.h"
+#include "core/random.h"
 
 namespace paw4d::gen {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kGravity = 9.81;
 
 Mat3d Rx(double a) { return Eigen::AngleAxisd(a, Vec3d::UnitX()).toRotationMatrix(); }
@@ -24,15 +25,10 @@ double SmoothStep(double x) {
   return x * x * (3 - 2 * x);
 }
 // Ease for the swing: zero velocity at both ends, s ∈ [0, 1].
-double SwingEase(double s) { return s - std::sin(2 * kPi * s) / (2 * kPi); }
+double SwingEase(double s) { return s - std::sin(2 * std::numbers::pi * s) / (2 * std::numbers::pi); }
 
-uint64_t Mix(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-double Unit(uint64_t x) { return static_cast<double>(Mix(x) >> 11) * (1.0 / 9007199254740992.0); }
+uint64_t Mix(uint64_t x) { return SplitMix64Hash(x); }
+double Unit(uint64_t x) { return UnitIntervalFromBits(SplitMix64Hash(x)); }
 
 // Everything about the clip that does not depend on the frame.
 struct ClipSetup {
@@ -56,7 +52,7 @@ void Heading(const ClipSetup& s, double t, Vec3d* centre, double* yaw) {
     case Action::kWalk:
     case Action::kTrot:
     case Action::kGallop: (*centre).x() = s.gait.speed * (t - 0.5 * s.duration); break;
-    case Action::kIdle: (*centre).y() = 0.012 * s.H * std::sin(2 * kPi * t / s.duration); break;
+    case Action::kIdle: (*centre).y() = 0.012 * s.H * std::sin(2 * std::numbers::pi * t / s.duration); break;
     case Action::kTurn: *yaw = s.turn_angle * SmoothStep(t / s.duration); break;
   }
 }
@@ -110,7 +106,7 @@ FootState FootAt(const ClipSetup& s, int leg, double t) {
   const double sw = (u - duty) / (1 - duty);
   const double e = SwingEase(sw);
   out.position = p0 + e * (p1 - p0);
-  out.position.z() = rest.z() + s.gait.lift * std::pow(std::sin(kPi * sw), 0.8);
+  out.position.z() = rest.z() + s.gait.lift * std::pow(std::sin(std::numbers::pi * sw), 0.8);
   out.yaw = y0 + e * (y1 - y0);
   out.swing = sw;
   return out;
@@ -129,7 +125,7 @@ Posed PoseAt(const ClipSetup& s, double t, double lower, double* required_lower)
   const auto& parents = AnimalJointParents();
   const MatX3d& J = a.rest_joints;
   const double H = s.H;
-  const double theta = 2 * kPi * (t * s.gait.frequency + s.phase0);  // stride phase (radians)
+  const double theta = 2 * std::numbers::pi * (t * s.gait.frequency + s.phase0);  // stride phase (radians)
   std::vector<Mat3d> L(kAnimalNumJoints, Mat3d::Identity());
 
   Vec3d centre;
@@ -157,10 +153,10 @@ Posed PoseAt(const ClipSetup& s, double t, double lower, double* required_lower)
     case Action::kGallop: {
       // Spine most flexed in the gathered suspension (just before the hind touchdown, phase ≈
       // 0.96) and most extended in the extended suspension (≈ 0.46).
-      const double g = std::cos(theta - 2 * kPi * 0.96);
+      const double g = std::cos(theta - 2 * std::numbers::pi * 0.96);
       flex = (horse ? 0.06 : 0.16) * g;
-      pitch = (horse ? 0.05 : 0.07) * std::sin(theta - 2 * kPi * 0.2);
-      bob = 0.03 * H * std::cos(theta - 2 * kPi * 0.45);
+      pitch = (horse ? 0.05 : 0.07) * std::sin(theta - 2 * std::numbers::pi * 0.2);
+      bob = 0.03 * H * std::cos(theta - 2 * std::numbers::pi * 0.45);
       neck_pitch = (horse ? 0.14 : 0.10) * std::sin(theta + 0.5);
       tail_lift = horse ? 0.25 : 0.35;
       tail_wag = 0.06;
@@ -169,15 +165,15 @@ Posed PoseAt(const ClipSetup& s, double t, double lower, double* required_lower)
     case Action::kIdle: {
       const double tt = t / s.duration;
       // Look to one side, back through the front, to the other side.
-      const double look = s.head_sign * std::sin(2 * kPi * tt * s.idle_rate);
+      const double look = s.head_sign * std::sin(2 * std::numbers::pi * tt * s.idle_rate);
       neck_yaw = 0.45 * look;
       head_yaw = 0.50 * look;
-      head_pitch = 0.12 * std::sin(2 * kPi * tt * 1.5);
-      neck_pitch = -0.05 + 0.05 * std::cos(2 * kPi * tt);
-      bob = 0.004 * H * std::sin(2 * kPi * 0.6 * t);  // breathing
+      head_pitch = 0.12 * std::sin(2 * std::numbers::pi * tt * 1.5);
+      neck_pitch = -0.05 + 0.05 * std::cos(2 * std::numbers::pi * tt);
+      bob = 0.004 * H * std::sin(2 * std::numbers::pi * 0.6 * t);  // breathing
       tail_wag = 0.25;
-      ear = 0.25 * std::pow(std::max(0.0, std::sin(2 * kPi * 1.3 * t)), 8);
-      roll = 0.02 * std::sin(2 * kPi * t / s.duration);
+      ear = 0.25 * std::pow(std::max(0.0, std::sin(2 * std::numbers::pi * 1.3 * t)), 8);
+      roll = 0.02 * std::sin(2 * std::numbers::pi * t / s.duration);
       break;
     }
     case Action::kTurn: {
@@ -202,14 +198,14 @@ Posed PoseAt(const ClipSetup& s, double t, double lower, double* required_lower)
   for (int j = 1; j <= 6; ++j) L[j] = Ry(spine_flex_each) * Rz(bend / 6.0);
   L[15] = Rz(neck_yaw) * Ry(neck_pitch);
   L[16] = Rz(head_yaw) * Ry(head_pitch - 0.5 * neck_pitch);
-  L[32] = Ry(s.action == Action::kIdle ? -0.04 * std::pow(std::sin(2 * kPi * 0.5 * t), 2) : 0.0);
+  L[32] = Ry(s.action == Action::kIdle ? -0.04 * std::pow(std::sin(2 * std::numbers::pi * 0.5 * t), 2) : 0.0);
   L[33] = Rx(-ear);
   L[34] = Rx(ear * 0.3);
   for (int i = 0; i < 7; ++i) {
     const double lag = 0.45 * i;
     double wave = 0;
     switch (s.action) {
-      case Action::kIdle: wave = std::sin(2 * kPi * 0.8 * t - lag); break;
+      case Action::kIdle: wave = std::sin(2 * std::numbers::pi * 0.8 * t - lag); break;
       case Action::kTrot: wave = std::sin(2 * theta - lag); break;
       default: wave = std::sin(theta - lag); break;
     }
@@ -242,7 +238,7 @@ Posed PoseAt(const ClipSetup& s, double t, double lower, double* required_lower)
     const int* c = kAnimalLegChains[leg];
     const FootState& foot = out.feet[leg];
     const bool front = leg < 2;
-    const double fold = foot.stance ? 0.0 : (front ? 0.9 : 0.5) * std::sin(kPi * foot.swing);
+    const double fold = foot.stance ? 0.0 : (front ? 0.9 : 0.5) * std::sin(std::numbers::pi * foot.swing);
     lower_rot[leg] = Rz(foot.yaw) * Ry(fold);
     const Vec3d c_rest = (J.row(c[3]) - J.row(c[2])).transpose();
     wrist_target[leg] = foot.position - lower_rot[leg] * c_rest;
@@ -414,7 +410,7 @@ AnimalClip AnimateAnimal(const Animal& animal, Action action, const AnimationOpt
   const uint64_t key = Mix(options.seed ^ Mix(static_cast<uint64_t>(action) + 31 * static_cast<uint64_t>(animal.species)));
   s.phase0 = Unit(key + 1);
   s.centre_rest = Vec3d(0.5 * (animal.rest_joints(0, 0) + animal.rest_joints(6, 0)), 0, 0);
-  s.turn_angle = (Unit(key + 2) < 0.5 ? -1 : 1) * (100.0 + 40.0 * Unit(key + 3)) * kPi / 180.0;
+  s.turn_angle = (Unit(key + 2) < 0.5 ? -1 : 1) * (100.0 + 40.0 * Unit(key + 3)) * std::numbers::pi / 180.0;
   s.head_sign = Unit(key + 4) < 0.5 ? -1 : 1;
   s.idle_rate = 0.8 + 0.4 * Unit(key + 5);
 
@@ -426,7 +422,7 @@ AnimalClip AnimateAnimal(const Animal& animal, Action action, const AnimationOpt
   const int half = 5;
   for (int f = 0; f < T; ++f)
     for (int g = std::max(0, f - half); g <= std::min(T - 1, f + half); ++g) {
-      const double w = std::pow(std::cos(0.5 * kPi * (f - g) / (half + 1)), 2);
+      const double w = std::pow(std::cos(0.5 * std::numbers::pi * (f - g) / (half + 1)), 2);
       lower[f] = std::max(lower[f], need[g] * w);
     }
   for (int f = 0; f < T; ++f) lower[f] = std::max(lower[f], need[f]) + 1e-4 * s.H * (need[f] > 0);

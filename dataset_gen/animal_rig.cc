@@ -5,31 +5,20 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <numeric>
 
 #include <tbb/parallel_for.h>
 
 #include "core/errors.h"
+#include "core/random.h"
 
 namespace paw4d::gen {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-double Deg(double degrees) { return degrees * kPi / 180.0; }
+double Deg(double degrees) { return degrees * std::numbers::pi / 180.0; }
 
-// SplitMix64: a portable deterministic generator (std distributions differ between libraries).
-struct Rng {
-  uint64_t state;
-  explicit Rng(uint64_t seed) : state(seed) {}
-  uint64_t Next() {
-    uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double Uniform() { return static_cast<double>(Next() >> 11) * (1.0 / 9007199254740992.0); }  // [0, 1)
-  double Symmetric() { return 2.0 * Uniform() - 1.0; }                                          // [-1, 1)
-};
+using Rng = SplitMix64;  // portable (std distributions differ between libraries)
 
 uint64_t IdentitySeed(Species species, uint64_t seed, int identity_index) {
   Rng rng(seed * 0x100000001B3ull + static_cast<uint64_t>(species) * 7919u + static_cast<uint64_t>(identity_index) * 104729u);
@@ -510,7 +499,7 @@ Built Assemble(const SpeciesParams& p, double H, double torso, double tail_len_m
         case TailKind::kBushy: {
           const double grow = std::min(1.0, s / 0.45);
           const double shrink = s > 0.8 ? (s - 0.8) / 0.2 : 0.0;
-          return p.tail_r0 + (p.tail_rmax - p.tail_r0) * std::sin(0.5 * kPi * grow) * (1 - 0.55 * shrink * shrink);
+          return p.tail_r0 + (p.tail_rmax - p.tail_r0) * std::sin(0.5 * std::numbers::pi * grow) * (1 - 0.55 * shrink * shrink);
         }
         case TailKind::kHair: return p.tail_r0 + (p.tail_rmax - p.tail_r0) * std::sqrt(s) - 0.03 * std::pow(s, 4);
         default: return p.tail_r0 + (p.tail_r1 - p.tail_r0) * s;

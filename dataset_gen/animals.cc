@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <mutex>
+#include <numbers>
 #include <set>
 
 #include <tbb/parallel_for.h>
@@ -23,7 +24,6 @@
 namespace paw4d::gen {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 Json SizesJson(const Animal& animal) {
   const AnimalMeasurements m = MeasureAnimal(animal);
@@ -84,8 +84,8 @@ cv::Mat RenderAnimalPreview(const MatX3d& vertices, const MatX3i& faces, const M
   const double tile = std::max(0.1, std::round(extent * 4.0) / 16.0);
   AppendGround(std::round(look_at.x() / (2 * tile)) * 2 * tile, std::round(look_at.y() / (2 * tile)) * 2 * tile, tile, 16, &v,
                &f, &c);
-  const Intrinsics K = Intrinsics::FromHorizontalFov(40.0 * kPi / 180.0, width, height);
-  const double distance = extent / (2 * std::tan(20.0 * kPi / 180.0)) * 1.15;
+  const Intrinsics K = Intrinsics::FromHorizontalFov(40.0 * std::numbers::pi / 180.0, width, height);
+  const double distance = extent / (2 * std::tan(20.0 * std::numbers::pi / 180.0)) * 1.15;
   const Vec3d dir(std::cos(azimuth) * std::cos(elevation), std::sin(azimuth) * std::cos(elevation), std::sin(elevation));
   const Camera camera = LookAt(look_at + distance * dir, look_at, K);
   return ShadeMesh(camera, v, f, c, cv::Scalar(235, 225, 215));
@@ -241,7 +241,7 @@ Json GenerateAnimals(const AnimalsOptions& options) {
         tiles.push_back(RenderAnimalPreview(clip.vertices[g], animal.faces, animal.colors,
                                             Vec3d(travel > 0.5 * extent ? c.x() + 0.3 * animal.sizes.head_body_length : mean.x() + 0.3 * animal.sizes.head_body_length,
                                                   mean.y(), 0.6 * animal.sizes.shoulder_height),
-                                            0.85 * extent, -kPi / 2, 0.08, 160, 120));
+                                            0.85 * extent, -std::numbers::pi / 2, 0.08, 160, 120));
       }
       cv::Mat strip;
       cv::hconcat(tiles, strip);
@@ -256,7 +256,7 @@ Json GenerateAnimals(const AnimalsOptions& options) {
       const double extent = 1.5 * a.sizes.head_body_length + 0.4 * a.sizes.tail_length;
       const Vec3d centre(0.5 * (a.rest_joints(0, 0) + a.rest_joints(6, 0)), 0, 0.5 * a.sizes.shoulder_height);
       WritePng(preview_dir / (a.object_id + "_rest_side.png"),
-               RenderAnimalPreview(a.rest_vertices, a.faces, a.colors, centre, extent, -kPi / 2, 0.12));
+               RenderAnimalPreview(a.rest_vertices, a.faces, a.colors, centre, extent, -std::numbers::pi / 2, 0.12));
       WritePng(preview_dir / (a.object_id + "_rest_front.png"),
                RenderAnimalPreview(a.rest_vertices, a.faces, a.colors, centre, extent, -0.6, 0.35));
     });

@@ -15,8 +15,7 @@
 namespace paw4d::gen {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
-double Deg(double d) { return d * kPi / 180.0; }
+double Deg(double d) { return d * std::numbers::pi / 180.0; }
 
 std::vector<double> Vec2Json(const Vec2d& v) { return {v.x(), v.y()}; }
 std::vector<double> Vec3Json(const Vec3d& v) { return {v.x(), v.y(), v.z()}; }
@@ -54,7 +53,7 @@ double HashNormal(std::string_view key) {
   std::string k(key);
   double u1 = HashUniform(k + "#u1"), u2 = HashUniform(k + "#u2");
   u1 = std::max(u1, 1e-300);
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
 }
 
 std::string CameraModeName(CameraMode mode) {
@@ -204,7 +203,7 @@ JobParams JobParams::FromJson(const Json& j, const std::string& f) {
   p.height = JsonGet<int>(j, "height", f);
   p.samples = JsonGet<int>(j, "samples", f);
   p.render_seed = JsonGet<std::uint32_t>(j, "render_seed", f);
-  if (p.width <= 0 || p.height <= 0 || p.samples <= 0 || !(p.fov_x_rad > 0 && p.fov_x_rad < kPi) ||
+  if (p.width <= 0 || p.height <= 0 || p.samples <= 0 || !(p.fov_x_rad > 0 && p.fov_x_rad < std::numbers::pi) ||
       !(p.fill > 0 && p.fill <= 1))
     throw FormatError(f, "job parameters out of range (width/height/samples > 0, 0 < fov_x < pi, 0 < fill <= 1)",
                       "regenerate the plan with paw4d-gen plan");
@@ -440,12 +439,12 @@ JobParams SampleParams(const PlanOptions& o, const SourceInfo& source, const Spe
   p.texture_name = species.textures[p.texture_variant].name;
   int n_hdri = static_cast<int>(o.hdris.size());
   p.hdri = o.hdris[std::min(n_hdri - 1, static_cast<int>(HashUniform(k + "hdri") * n_hdri))];
-  p.hdri_rotation_rad = HashUniform(k + "hdri_rotation", 0, 2 * kPi);
+  p.hdri_rotation_rad = HashUniform(k + "hdri_rotation", 0, 2 * std::numbers::pi);
   p.hdri_strength = HashUniform(k + "hdri_strength", 0.8, 1.2);
   p.sun_strength = HashUniform(k + "sun_strength", 2.0, 4.0);
   p.terrain_seed = static_cast<std::uint32_t>(SeedFromKey(k + "terrain") & 0xffffffffu);
   p.terrain_relief_m = HashUniform(k + "terrain_relief", 0.3, 1.5);
-  p.azimuth_rad = HashUniform(k + "azimuth", 0, 2 * kPi);
+  p.azimuth_rad = HashUniform(k + "azimuth", 0, 2 * std::numbers::pi);
   p.elevation_rad = Deg(HashUniform(k + "elevation", o.elevation_min_deg, o.elevation_max_deg));
   p.fov_x_rad = Deg(HashUniform(k + "fov_x", o.fov_min_deg, o.fov_max_deg));
   if (mode == CameraMode::kFixed)
@@ -453,7 +452,7 @@ JobParams SampleParams(const PlanOptions& o, const SourceInfo& source, const Spe
   else
     p.fill = HashUniform(k + "fill", o.fill_min, o.fill_max);
   double r = o.target_offset_max * std::sqrt(HashUniform(k + "target_offset_r"));
-  double a = HashUniform(k + "target_offset_angle", 0, 2 * kPi);
+  double a = HashUniform(k + "target_offset_angle", 0, 2 * std::numbers::pi);
   p.target_offset = Vec2d(r * std::cos(a), r * std::sin(a));
   if (mode != CameraMode::kOrbit) {
     p.jitter_rotation_sigma_rad = Deg(HashUniform(k + "jitter_rotation", o.jitter_rotation_min_deg, o.jitter_rotation_max_deg));

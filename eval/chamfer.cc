@@ -4,71 +4,22 @@
 #include <cmath>
 #include <memory>
 #include <mutex>
-#include <random>
 #include <string_view>
 
 #include "core/errors.h"
-#include "eval/kdtree.h"
+#include "core/random.h"
+#include "geometry/kdtree.h"
 
 namespace paw4d::eval {
 
-namespace {
-uint64_t SplitMix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-}  // namespace
+using geometry::NearestSquaredDistances;
+using geometry::PointGrid3;
 
 uint64_t DeriveSeed(uint64_t seed, const std::string_view& sequence, int frame, int side) {
-  uint64_t h = SplitMix64(seed);
-  for (unsigned char c : sequence) h = SplitMix64(h ^ c);
-  h = SplitMix64(h ^ static_cast<uint64_t>(static_cast<uint32_t>(frame)));
-  return SplitMix64(h ^ static_cast<uint64_t>(side));
-}
-
-MatX3d SampleSurface(const MatX3d& vertices, const MatX3i& faces, int count, uint64_t seed) {
-  PAW4D_CHECK_VALUE(count > 0, "sample count must be positive, got {}", count);
-  const Eigen::Index nf = faces.rows();
-  std::vector<double> cdf(nf);
-  double total = 0;
-  for (Eigen::Index f = 0; f < nf; ++f) {
-    const Vec3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)), c = vertices.row(faces(f, 2));
-    total += 0.5 * (b - a).cross(c - a).norm();
-    cdf[f] = total;
-  }
-  if (!(total > 0) || !std::isfinite(total))
-    throw ValueError("", fmt::format("cannot sample a surface of area {} ({} faces)", total, nf),
-                     "the mesh is empty, degenerate or has non-finite vertices");
-  // Face lookup = std::upper_bound(cdf, r) (the first face with cdf > r), found by a guide
-  // table: guide[b] = upper_bound of bucket b's lower edge b·total/B. Starting one bucket early
-  // keeps the start at or before the answer whatever the rounding, then a short forward scan.
-  const Eigen::Index buckets = std::max<Eigen::Index>(1, nf);
-  std::vector<int32_t> guide(buckets);
-  {
-    Eigen::Index f = 0;
-    for (Eigen::Index b = 0; b < buckets; ++b) {
-      const double edge = static_cast<double>(b) * total / static_cast<double>(buckets);
-      while (f < nf && cdf[f] <= edge) ++f;
-      guide[b] = static_cast<int32_t>(f);
-    }
-  }
-  const double bucket_scale = static_cast<double>(buckets) / total;
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> uniform(0.0, 1.0);
-  MatX3d out(count, 3);
-  for (int i = 0; i < count; ++i) {
-    const double r = uniform(rng) * total;
-    const Eigen::Index bucket = std::clamp<Eigen::Index>(static_cast<Eigen::Index>(r * bucket_scale) - 1, 0, buckets - 1);
-    Eigen::Index f = guide[bucket];
-    while (f < nf && cdf[f] <= r) ++f;
-    if (f >= nf) f = nf - 1;
-    double r1 = std::sqrt(uniform(rng)), r2 = uniform(rng);
-    const Vec3d a = vertices.row(faces(f, 0)), b = vertices.row(faces(f, 1)), c = vertices.row(faces(f, 2));
-    out.row(i) = (1 - r1) * a + r1 * (1 - r2) * b + r1 * r2 * c;
-  }
-  return out;
+  uint64_t h = SplitMix64Hash(seed);
+  for (unsigned char c : sequence) h = SplitMix64Hash(h ^ c);
+  h = SplitMix64Hash(h ^ static_cast<uint64_t>(static_cast<uint32_t>(frame)));
+  return SplitMix64Hash(h ^ static_cast<uint64_t>(side));
 }
 
 ChamferResult ChamferFromDistances(const std::vector<double>& pred_to_gt_d2, const std::vector<double>& gt_to_pred_d2,

@@ -1,8 +1,9 @@
 #pragma once
-// Surface sampling and point-set distances (docs/metrics.md, "Chamfer" and "F-score").
+// Point-set distances of surface samples (docs/metrics.md, "Chamfer" and "F-score").
 //
 // Protocol 1.0.0: `samples` points per mesh (default 10,000), drawn area-weighted and uniformly
-// inside each triangle from a seeded std::mt19937_64; distances are Euclidean, metres.
+// inside each triangle by geometry::SampleSurface with the seed DeriveSeed gives the frame;
+// distances are Euclidean, metres.
 //   accuracy     = mean over prediction samples of the distance to the nearest GT sample
 //   completeness = mean over GT samples of the distance to the nearest prediction sample
 //   chamfer      = ½ (accuracy + completeness)                      [m]
@@ -15,10 +16,6 @@
 #include "core/types.h"
 
 namespace paw4d::eval {
-
-// Area-weighted uniform samples on the triangles of (vertices, faces). Deterministic for a
-// given seed. Throws ValueError if the total area is zero or not finite.
-MatX3d SampleSurface(const MatX3d& vertices, const MatX3i& faces, int count, uint64_t seed);
 
 // Seed for one (sequence, frame, side) so that every frame gets independent samples that do not
 // depend on the evaluation order: SplitMix64 of the inputs.

@@ -24,12 +24,31 @@
 #include "core/version.h"
 #include "eval/alignment.h"
 #include "eval/chamfer.h"
-#include "eval/icp.h"
 #include "eval/image_metrics.h"
 #include "eval/iou3d.h"
-#include "eval/prediction.h"
+#include "formats/prediction.h"
+#include "geometry/icp.h"
+#include "geometry/sampling.h"
+#include "geometry/similarity.h"
 
 namespace paw4d::eval {
+
+using formats::CheckPrediction;
+using formats::DatasetManifest;
+using formats::DatasetSequence;
+using formats::FindPredictionFile;
+using formats::FindPredictionMesh;
+using formats::PredictionManifest;
+using formats::ReadDatasetManifest;
+using formats::ReadPredictionManifest;
+using geometry::AlignMode;
+using geometry::AlignSimilarityIcp;
+using geometry::IcpOptions;
+using geometry::IcpResult;
+using geometry::ParseAlignMode;
+using geometry::SampleSurface;
+using geometry::Similarity;
+using geometry::Umeyama;
 
 namespace {
 

@@ -11,9 +11,12 @@
 #include <tbb/parallel_for.h>
 
 #include "core/errors.h"
-#include "eval/winding.h"
+#include "geometry/winding.h"
 
 namespace paw4d::eval {
+
+using geometry::FastWindingNumber;
+using geometry::WindingNumberBrute;
 
 namespace {
 

@@ -12,7 +12,7 @@
 #include "core/image.h"
 #include "core/log.h"
 #include "core/raster.h"
-#include "eval/prediction.h"
+#include "formats/prediction.h"
 
 namespace paw4d::board {
 namespace {
@@ -151,7 +151,7 @@ OverlayIndex WriteOverlays(const std::vector<MethodResult>& results, const Overl
     slugs.insert(slug);
     try {
       const Inputs in = FindInputs(r, options);
-      const eval::PredictionManifest pm = eval::ReadPredictionManifest(in.prediction);
+      const formats::PredictionManifest pm = formats::ReadPredictionManifest(in.prediction);
       if (!r.prediction_id.empty() && pm.sha256 != r.prediction_id)
         LogWarning("overlays of '{}': {} is not the prediction that was evaluated (manifest SHA-256 differs from {})",
                    r.method, in.prediction.string(), r.file);
@@ -165,7 +165,7 @@ OverlayIndex WriteOverlays(const std::vector<MethodResult>& results, const Overl
         const fs::path gt_dir = in.dataset / s.name;
         const CameraSequence gt_cameras = ReadCameras(gt_dir / "cameras.json");
         std::optional<CameraSequence> own;
-        if (auto p = eval::FindPredictionFile(in.prediction, s.name + "/cameras.json")) own = ReadCameras(*p);
+        if (auto p = formats::FindPredictionFile(in.prediction, s.name + "/cameras.json")) own = ReadCameras(*p);
         const int num_frames = static_cast<int>(gt_cameras.frames.size());
         std::vector<OverlayImage>& images = per_sequence[s.name];
         for (int t : OverlayFrames(num_frames, options.frames)) {
@@ -175,7 +175,7 @@ OverlayIndex WriteOverlays(const std::vector<MethodResult>& results, const Overl
             throw FormatError((gt_dir / "mask" / FrameFileName(t, ".png")).string(), "mask and RGB sizes differ",
                               "validate the dataset with paw4d-gen validate");
           cv::Mat pred_mask;
-          const auto mesh_path = eval::FindPredictionMesh(in.prediction, s.name, t);
+          const auto mesh_path = formats::FindPredictionMesh(in.prediction, s.name, t);
           if (mesh_path) {
             const Camera* own_camera =
                 own && t < static_cast<int>(own->frames.size()) ? &own->frames[t] : nullptr;

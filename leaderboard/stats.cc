@@ -5,21 +5,10 @@
 #include <numeric>
 
 #include "core/errors.h"
+#include "core/random.h"
 
 namespace paw4d::board {
 namespace {
-
-// SplitMix64: a tiny, fully specified generator, so results are the same on every platform.
-struct SplitMix64 {
-  std::uint64_t state;
-  std::uint64_t Next() {
-    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  std::size_t Below(std::size_t n) { return static_cast<std::size_t>(Next() % n); }
-};
 
 // Linear interpolation between order statistics (numpy's default "linear" percentile).
 double Percentile(std::vector<double> sorted, double q) {

@@ -9,7 +9,7 @@
 #include "core/errors.h"
 #include "core/raster.h"
 #include "reconstruct/imported_features.h"
-#include "eval/kdtree.h"
+#include "geometry/kdtree.h"
 #include "core/image.h"
 #include "core/log.h"
 
@@ -91,7 +91,7 @@ FeatureBaker::Result BakeFromReferenceMesh(const Mesh& mesh, const MatX3d& model
   if (on_mesh.vertices.empty()) return out;
   MatX3d seen(on_mesh.vertices.size(), 3);
   for (size_t i = 0; i < on_mesh.vertices.size(); ++i) seen.row(i) = mesh.vertices.row(on_mesh.vertices[i]);
-  const eval::KdTree3 tree(seen);
+  const geometry::KdTree3 tree(seen);
   std::vector<int> ids, nearest;
   for (int i = 0; i < model_vertices.rows(); ++i) {
     const Vec3d q = model_vertices.row(i).transpose();

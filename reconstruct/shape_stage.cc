@@ -13,8 +13,8 @@
 #include "core/errors.h"
 #include "core/log.h"
 #include "core/npy.h"
-#include "eval/icp.h"
-#include "eval/kdtree.h"
+#include "geometry/icp.h"
+#include "geometry/kdtree.h"
 
 namespace paw4d::recon {
 namespace {
@@ -147,8 +147,8 @@ MatX3d SubsamplePoints(const MatX3d& points, int max_points) {
 
 double TrimmedChamfer(const MatX3d& a, const MatX3d& b, double keep) {
   if (a.rows() == 0 || b.rows() == 0) return std::numeric_limits<double>::quiet_NaN();
-  const eval::KdTree3 ta(a), tb(b);
-  std::vector<double> ab = eval::NearestSquaredDistances(a, tb), ba = eval::NearestSquaredDistances(b, ta);
+  const geometry::KdTree3 ta(a), tb(b);
+  std::vector<double> ab = geometry::NearestSquaredDistances(a, tb), ba = geometry::NearestSquaredDistances(b, ta);
   for (double& d : ab) d = std::sqrt(d);
   for (double& d : ba) d = std::sqrt(d);
   return 0.5 * (TrimmedMean(ab, keep) + TrimmedMean(ba, keep));
@@ -172,10 +172,10 @@ RigidAlignment AlignMultiStart(const MatX3d& source, const MatX3d& target, bool 
                                double keep) {
   CheckReferenceGeometry(source, "alignment source", 3, 0);
   CheckReferenceGeometry(target, "alignment target", 3, 0);
-  eval::IcpOptions opt;
+  geometry::IcpOptions opt;
   opt.coarse_points = coarse_points;
   opt.with_scale = with_scale;
-  const eval::IcpResult icp = eval::AlignSimilarityIcp(source, target, opt);
+  const geometry::IcpResult icp = geometry::AlignSimilarityIcp(source, target, opt);
   RigidAlignment r;
   r.scale = icp.transform.scale;
   r.rotation = icp.transform.rotation;
@@ -189,7 +189,7 @@ RigidAlignment AlignMultiStart(const MatX3d& source, const MatX3d& target, bool 
 ShapeFitResult FitModelToPoints(const model::ArticulatedModel& model, const model::ModelParams& init,
                                 const MatX3d& target, const ShapeFitOptions& o) {
   CheckReferenceGeometry(target, "shape fit target", 3, 0);
-  const eval::KdTree3 target_tree(target);
+  const geometry::KdTree3 target_tree(target);
   const int B = model.num_betas(), J = model.num_joints(), P = model::NumParams(model);
   Eigen::VectorXd x = model::PackParams(model, init);
   const Eigen::VectorXd x0 = x;
@@ -225,7 +225,7 @@ ShapeFitResult FitModelToPoints(const model::ArticulatedModel& model, const mode
         dV.row(active[a]) += (V.row(active[a]) - target.row(nn[a])) / kept;
       }
     // target → model.
-    const eval::KdTree3 vtree(V);
+    const geometry::KdTree3 vtree(V);
     std::vector<double> e2(target.rows());
     std::vector<int> mm(target.rows());
     for (int i = 0; i < target.rows(); ++i) {
@@ -303,7 +303,7 @@ MatX3d ArapRefine(const MatX3d& p, const MatX3i& faces, const MatX3d& target, co
   A.setFromTriplets(trip.begin(), trip.end());
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(A);
   if (ldlt.info() != Eigen::Success) throw InternalError("", "ARAP: factorisation of (L + λI) failed");
-  const eval::KdTree3 tree(target);
+  const geometry::KdTree3 tree(target);
   const double max_d2 = o.max_distance * o.max_distance;
   MatX3d x = p;
   std::vector<Mat3d> R(n);
@@ -379,7 +379,7 @@ ShapeResult RunShapeStage(const model::ArticulatedModel& model, const model::Mod
   auto t = std::chrono::steady_clock::now();
   const RigidAlignment icp = AlignMultiStart(v_init, target, o.align_scale, o.icp_points, keep);
   const model::ModelParams aligned = ApplySimilarityToParams(model, init, icp.scale, icp.rotation, icp.translation);
-  const std::vector<Mat3d> starts = eval::CubeRotations();
+  const std::vector<Mat3d> starts = geometry::CubeRotations();
   rep["alignment"] = {{"chosen_start", icp.best_start},
                       {"num_starts", starts.size()},
                       {"scale", icp.scale},

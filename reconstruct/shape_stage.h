@@ -4,7 +4,7 @@
 // 1. Reference geometry: the back-projected depth of one reference frame (a partial point
 //    cloud in the world frame, metres) or an imported reference mesh (scale-free).
 // 2. Multi-start similarity ICP of the posed initial model onto the reference geometry
-//    (eval::AlignSimilarityIcp: 24 cube rotations incl. head↔tail flips, ranked by the
+//    (geometry::AlignSimilarityIcp: 24 cube rotations incl. head↔tail flips, ranked by the
 //    symmetric mean distance), folded exactly into the model's global orientation,
 //    translation and scale.
 // 3. Model fit: betas, pose, translation and scale by Adam on a bidirectional trimmed Chamfer
@@ -56,7 +56,7 @@ double TrimmedChamfer(const MatX3d& a, const MatX3d& b, double keep = 0.9);
 model::ModelParams ApplySimilarityToParams(const model::ArticulatedModel& model, const model::ModelParams& params,
                                            double s, const Mat3d& R, const Vec3d& t);
 
-// Multi-start similarity ICP of `source` onto `target` (eval::AlignSimilarityIcp: 24 cube
+// Multi-start similarity ICP of `source` onto `target` (geometry::AlignSimilarityIcp: 24 cube
 // rotations, identity first; the 180° head↔tail flip is among them), target ≈ s·R·source + t.
 struct RigidAlignment {
   double scale = 1;

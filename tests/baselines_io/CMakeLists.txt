@@ -1,7 +1,6 @@
-# interop_test checks the importers' prediction directories with the evaluator's own validator
-# (paw4d::eval CheckPrediction), so the two sides of docs/formats/prediction.md cannot drift.
-if(TARGET paw4d::eval)
-  paw4d_add_test(baselines_io interop SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/interop_test.cc
-                 DEPS paw4d::io paw4d::eval)
-endif()
+# interop_test checks the importers' prediction directories with the prediction format's own
+# validator (paw4d::formats CheckPrediction), so the two sides of docs/formats/prediction.md
+# cannot drift.
+paw4d_add_test(baselines_io interop SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/interop_test.cc
+               DEPS paw4d::io paw4d::formats)
 set(PAW4D_CUSTOM_TESTS ${PAW4D_CUSTOM_TESTS} interop PARENT_SCOPE)

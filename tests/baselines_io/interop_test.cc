@@ -1,11 +1,11 @@
-// Prediction directories written by the importers pass the evaluator's validator
-// (paw4d-eval check), with and without the dataset.
+// Prediction directories written by the importers pass the prediction format's validator
+// (formats::CheckPrediction, what paw4d-eval check runs), with and without the dataset.
 #include <gtest/gtest.h>
 
 #include <random>
 
 #include "baselines_io/methods.h"
-#include "eval/prediction.h"
+#include "formats/prediction.h"
 #include "fixtures.h"
 #include "tests/test_util.h"
 
@@ -42,15 +42,15 @@ TEST(Interop, ImportedPredictionsPassTheEvaluatorCheck) {
   o.seq = "fox_walk_fixed";
   o.dataset = tmp / "ds";
   ImportAnimer(o);
-  EXPECT_EQ(Joined(eval::CheckPrediction(o.out, std::nullopt)), "");
-  EXPECT_EQ(Joined(eval::CheckPrediction(o.out, tmp / "ds")), "");
-  eval::PredictionManifest pm = eval::ReadPredictionManifest(o.out);
+  EXPECT_EQ(Joined(formats::CheckPrediction(o.out, std::nullopt)), "");
+  EXPECT_EQ(Joined(formats::CheckPrediction(o.out, tmp / "ds")), "");
+  formats::PredictionManifest pm = formats::ReadPredictionManifest(o.out);
   EXPECT_EQ(pm.method, "AniMer");
   EXPECT_EQ(pm.mesh_frame, "camera");
   EXPECT_TRUE(pm.scale_free);
   // The checker does see problems in our output (a removed frame).
   fs::remove(o.out / o.seq / "mesh" / "000001.ply");
-  EXPECT_NE(Joined(eval::CheckPrediction(o.out, tmp / "ds")), "");
+  EXPECT_NE(Joined(formats::CheckPrediction(o.out, tmp / "ds")), "");
 }
 
 }  // namespace

@@ -6,13 +6,14 @@
 #include "core/cli.h"
 #include "core/errors.h"
 #include "eval/evaluate.h"
-#include "eval/prediction.h"
+#include "formats/prediction.h"
 #include "tests/eval/fixture.h"
 #include "tests/test_util.h"
 
 namespace paw4d::eval {
 namespace {
 
+using formats::CheckPrediction;
 using paw4d::testing::TempDir;
 using testing::PredSpec;
 

@@ -14,7 +14,7 @@
 #include "core/mesh.h"
 #include "eval/evaluate.h"
 #include "eval/iou3d.h"
-#include "eval/winding.h"
+#include "geometry/winding.h"
 #include "tests/eval/fixture.h"
 #include "tests/eval/test_meshes.h"
 #include "tests/test_util.h"
@@ -22,6 +22,7 @@
 namespace paw4d::eval {
 namespace {
 
+using geometry::WindingNumberBrute;
 using testing::Box;
 using testing::Icosphere;
 using testing::TriMesh;

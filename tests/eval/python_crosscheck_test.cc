@@ -11,17 +11,26 @@
 
 #include "core/json_io.h"
 #include "core/npy.h"
-#include "eval/alignment.h"
-#include "eval/chamfer.h"
-#include "eval/icp.h"
 #include "eval/image_metrics.h"
-#include "eval/kdtree.h"
+#include "geometry/icp.h"
+#include "geometry/kdtree.h"
+#include "geometry/sampling.h"
+#include "geometry/similarity.h"
 #include "tests/eval/test_meshes.h"
 #include "tests/test_util.h"
 
 namespace paw4d::eval {
 namespace {
 
+using geometry::AlignMode;
+using geometry::AlignSimilarityIcp;
+using geometry::IcpResult;
+using geometry::KdTree3;
+using geometry::NearestSquaredDistances;
+using geometry::PointGrid3;
+using geometry::SampleSurface;
+using geometry::Similarity;
+using geometry::Umeyama;
 using paw4d::testing::TempDir;
 
 constexpr const char* kScript = R"PY(

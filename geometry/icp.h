@@ -11,9 +11,9 @@
 // 3. The start with the lowest symmetric mean distance (ties: lower start index) is refined on
 //    all samples for `fine_iterations` iterations.
 #include "core/types.h"
-#include "eval/alignment.h"
+#include "geometry/similarity.h"
 
-namespace paw4d::eval {
+namespace paw4d::geometry {
 
 struct IcpOptions {
   int coarse_points = 1000;
@@ -34,4 +34,4 @@ IcpResult AlignSimilarityIcp(const MatX3d& pred, const MatX3d& gt, const IcpOpti
 // The 24 proper rotations mapping coordinate axes onto coordinate axes (identity first).
 std::vector<Mat3d> CubeRotations();
 
-}  // namespace paw4d::eval
+}  // namespace paw4d::geometry

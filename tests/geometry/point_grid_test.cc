@@ -1,5 +1,6 @@
 // PointGrid3 (exact nearest neighbours on a uniform grid) against brute force: random volumes,
-// surface samples, flat and degenerate sets, far-away queries, ties, and the Chamfer path.
+// surface samples, flat and degenerate sets, far-away queries, ties; the surface sampler's
+// face lookup and its portable uniform doubles.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -8,12 +9,14 @@
 #include <random>
 
 #include "core/errors.h"
-#include "eval/chamfer.h"
-#include "eval/kdtree.h"
+#include "geometry/kdtree.h"
+#include "geometry/sampling.h"
 #include "tests/eval/test_meshes.h"
 
-namespace paw4d::eval {
+namespace paw4d::geometry {
 namespace {
+
+namespace testing = eval::testing;
 
 MatX3d RandomPoints(int n, uint64_t seed, double scale, const Vec3d& offset = Vec3d::Zero()) {
   std::mt19937_64 rng(seed);
@@ -34,12 +37,6 @@ int BruteNearest(const MatX3d& targets, const Vec3d& q, double* d2_out) {
   }
   *d2_out = best_d2;
   return best;
-}
-
-std::vector<double> BruteDistances(const MatX3d& queries, const MatX3d& targets) {
-  std::vector<double> out(queries.rows());
-  for (Eigen::Index i = 0; i < queries.rows(); ++i) BruteNearest(targets, queries.row(i).transpose(), &out[i]);
-  return out;
 }
 
 void ExpectMatchesBrute(const MatX3d& targets, const MatX3d& queries, const char* what) {
@@ -73,17 +70,6 @@ TEST(PointGrid, SurfaceSamplesMatchBruteForce) {
   const MatX3d pa = SampleSurface(a.v, a.f, 4000, 1), pb = SampleSurface(b.v, b.f, 3000, 2);
   ExpectMatchesBrute(pa, pb, "sphere a<-b");
   ExpectMatchesBrute(pb, pa, "sphere b<-a");
-  // Chamfer through the grid path equals Chamfer from brute-force distances.
-  const std::vector<double> t = {0.01, 0.02, 0.05};
-  const ChamferResult fast = ChamferFromSamples(pb, pa, t);
-  const ChamferResult brute =
-      ChamferFromDistances(BruteDistances(pb, pa), BruteDistances(pa, pb), t);
-  EXPECT_EQ(fast.accuracy, brute.accuracy);
-  EXPECT_EQ(fast.completeness, brute.completeness);
-  EXPECT_EQ(fast.chamfer_sq, brute.chamfer_sq);
-  EXPECT_EQ(fast.fscore, brute.fscore);
-  EXPECT_GT(fast.fscore[2], 0.2);  // the spheres are 5 cm apart: F-scores neither 0 nor 1
-  EXPECT_LT(fast.fscore[2], 1.0);
 }
 
 TEST(PointGrid, FlatDegenerateAndTiedSets) {
@@ -106,8 +92,9 @@ TEST(PointGrid, FlatDegenerateAndTiedSets) {
   ExpectMatchesBrute(lattice, lattice, "self");
 }
 
-// The sampler before its guide-table lookup (std::upper_bound per sample): the fast one must
-// give bit-identical samples for the same seed (protocol 1.0.0 outputs unchanged).
+// The sampler of protocol 1.0.0 as first written: std::upper_bound per sample and
+// std::uniform_real_distribution. With libstdc++ (the reference build), the guide-table lookup
+// and the written-out uniform doubles must give bit-identical samples for the same seed.
 MatX3d SampleSurfaceBinarySearch(const MatX3d& vertices, const MatX3i& faces, int count, uint64_t seed) {
   const Eigen::Index nf = faces.rows();
   std::vector<double> cdf(nf);
@@ -131,7 +118,8 @@ MatX3d SampleSurfaceBinarySearch(const MatX3d& vertices, const MatX3i& faces, in
   return out;
 }
 
-TEST(SampleSurface, GuideTableGivesTheBinarySearchSamples) {
+#if defined(__GLIBCXX__)
+TEST(SampleSurface, GuideTableAndPortableUniformsGiveTheFirstSamples) {
   // A sphere, and a mesh of wildly different face areas (tiny slivers next to a huge face, and
   // zero-area faces that must never be drawn).
   const auto sphere = testing::Icosphere(0.3, Vec3d(0.2, 0.1, 0), 3);
@@ -143,6 +131,20 @@ TEST(SampleSurface, GuideTableGivesTheBinarySearchSamples) {
     EXPECT_EQ(SampleSurface(sphere.v, sphere.f, 20000, seed), SampleSurfaceBinarySearch(sphere.v, sphere.f, 20000, seed));
     EXPECT_EQ(SampleSurface(v, f, 20000, seed), SampleSurfaceBinarySearch(v, f, 20000, seed));
   }
+}
+#endif
+
+TEST(SampleSurface, SameSamplesOnEveryPlatform) {
+  // Pinned from the reference build (libstdc++, x86-64): the engine is std::mt19937_64 and the
+  // uniforms are written out, so every standard library must reproduce these doubles exactly.
+  MatX3d v(3, 3);
+  v << 0, 0, 0, 1, 0, 0, 0, 1, 0;
+  const MatX3i f = (MatX3i(1, 3) << 0, 1, 2).finished();
+  const MatX3d s = SampleSurface(v, f, 2, 7);
+  const MatX3d expected = (MatX3d(2, 3) << 0x1.b847a868e4485p-1, 0x1.d4943df9582abp-4, 0.0,  //
+                           0x1.6bad6abdf7108p-2, 0x1.5345068367535p-6, 0.0)
+                              .finished();
+  EXPECT_EQ(s, expected);
 }
 
 TEST(PointGrid, RejectsNonFiniteAndEmptyQueries) {
@@ -156,4 +158,4 @@ TEST(PointGrid, RejectsNonFiniteAndEmptyQueries) {
 }
 
 }  // namespace
-}  // namespace paw4d::eval
+}  // namespace paw4d::geometry

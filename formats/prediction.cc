@@ -1,4 +1,4 @@
-#include "eval/prediction.h"
+#include "formats/prediction.h"
 
 #include <set>
 
@@ -8,7 +8,7 @@
 #include "core/npy.h"
 #include "core/version.h"
 
-namespace paw4d::eval {
+namespace paw4d::formats {
 
 namespace {
 
@@ -218,4 +218,4 @@ std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::op
   return problems;
 }
 
-}  // namespace paw4d::eval
+}  // namespace paw4d::formats

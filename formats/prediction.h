@@ -10,7 +10,7 @@
 #include "core/fs.h"
 #include "core/json_io.h"
 
-namespace paw4d::eval {
+namespace paw4d::formats {
 
 struct PredictionManifest {
   fs::path root;            // PRED directory
@@ -56,4 +56,4 @@ std::optional<fs::path> FindPredictionFile(const fs::path& pred_dir, const std::
 // frame counts and image sizes.
 std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::optional<fs::path>& dataset_dir);
 
-}  // namespace paw4d::eval
+}  // namespace paw4d::formats

@@ -18,7 +18,7 @@
 
 #include "core/types.h"
 
-namespace paw4d::eval {
+namespace paw4d::geometry {
 
 // Exact signed solid angle of triangle (a, b, c) seen from q, in steradians (−2π, 2π).
 double TriangleSolidAngle(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& q);
@@ -64,4 +64,4 @@ class FastWindingNumber {
   Vec3d bbox_lo_, bbox_hi_;
 };
 
-}  // namespace paw4d::eval
+}  // namespace paw4d::geometry

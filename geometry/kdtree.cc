@@ -1,4 +1,4 @@
-#include "eval/kdtree.h"
+#include "geometry/kdtree.h"
 
 #include <algorithm>
 #include <limits>
@@ -13,7 +13,7 @@
 
 #include "core/errors.h"
 
-namespace paw4d::eval {
+namespace paw4d::geometry {
 
 KdTree3::KdTree3(const MatX3d& points) {
   const int n = static_cast<int>(points.rows());
@@ -381,4 +381,4 @@ std::vector<double> NearestSquaredDistancesBrute(const MatX3d& queries, const Ma
   return out;
 }
 
-}  // namespace paw4d::eval
+}  // namespace paw4d::geometry

@@ -1,14 +1,15 @@
-#include "eval/winding.h"
+#include "geometry/winding.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <numeric>
 
-namespace paw4d::eval {
+namespace paw4d::geometry {
 
 namespace {
-constexpr double kFourPi = 4.0 * 3.14159265358979323846;
+constexpr double kFourPi = 4.0 * std::numbers::pi;
 constexpr int kLeafSize = 2;
 }  // namespace
 
@@ -140,4 +141,4 @@ bool FastWindingNumber::AnyTriangleBoxOverlaps(const Vec3d& lo, const Vec3d& hi)
   return !nodes_.empty() && Overlaps(0, lo, hi);
 }
 
-}  // namespace paw4d::eval
+}  // namespace paw4d::geometry

@@ -7,7 +7,7 @@
 
 #include "core/types.h"
 
-namespace paw4d::eval {
+namespace paw4d::geometry {
 
 class KdTree3 {
  public:
@@ -105,4 +105,4 @@ void NearestSquaredDistances(const PointGrid3& queries, const PointGrid3& target
 // Same by brute force (for tests and benchmarks).
 std::vector<double> NearestSquaredDistancesBrute(const MatX3d& queries, const MatX3d& targets);
 
-}  // namespace paw4d::eval
+}  // namespace paw4d::geometry

@@ -1,11 +1,11 @@
-#include "eval/icp.h"
+#include "geometry/icp.h"
 
 #include <cmath>
 #include <limits>
 
-#include "eval/kdtree.h"
+#include "geometry/kdtree.h"
 
-namespace paw4d::eval {
+namespace paw4d::geometry {
 
 std::vector<Mat3d> CubeRotations() {
   std::vector<Mat3d> out;
@@ -112,4 +112,4 @@ IcpResult AlignSimilarityIcp(const MatX3d& pred, const MatX3d& gt, const IcpOpti
   return best;
 }
 
-}  // namespace paw4d::eval
+}  // namespace paw4d::geometry
