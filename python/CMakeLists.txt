@@ -17,7 +17,7 @@ endif()
 
 pybind11_add_module(paw4d_python MODULE NO_EXTRAS
     src/module.cc src/convert.cc src/errors.cc src/kernels.cc src/io.cc src/evaluate.cc)
-target_link_libraries(paw4d_python PRIVATE paw4d::eval paw4d::core TBB::tbb opencv_imgproc)
+target_link_libraries(paw4d_python PRIVATE paw4d::eval paw4d::formats paw4d::geometry paw4d::core TBB::tbb opencv_imgproc)
 target_include_directories(paw4d_python PRIVATE ${PROJECT_SOURCE_DIR})
 paw4d_target_defaults(paw4d_python)
 set(package_dir ${PROJECT_BINARY_DIR}/python/paw4d)

@@ -9,7 +9,7 @@
 #include "core/errors.h"
 #include "core/fs.h"
 #include "eval/evaluate.h"
-#include "eval/prediction.h"
+#include "formats/prediction.h"
 #include "python/src/bindings.h"
 
 namespace paw4d::python {
@@ -32,7 +32,7 @@ py::tuple EvaluateText(const eval::EvalOptions& options, bool want_csv) {
 
 std::vector<std::string> CheckPredictionDir(const fs::path& pred, const std::optional<fs::path>& gt) {
   py::gil_scoped_release release;
-  return eval::CheckPrediction(pred, gt);
+  return formats::CheckPrediction(pred, gt);
 }
 
 }  // namespace

@@ -15,7 +15,7 @@
 #include "core/mesh.h"
 #include "core/raster.h"
 #include "core/version.h"
-#include "eval/prediction.h"
+#include "formats/prediction.h"
 #include "python/src/bindings.h"
 #include "python/src/convert.h"
 
@@ -208,10 +208,10 @@ py::tuple RasterizeArrays(const py::handle& K, const py::handle& world_from_came
 }
 
 py::dict DatasetManifestDict(const fs::path& dataset_dir) {
-  eval::DatasetManifest d;
+  formats::DatasetManifest d;
   {
     Release release;
-    d = eval::ReadDatasetManifest(dataset_dir);
+    d = formats::ReadDatasetManifest(dataset_dir);
   }
   py::list sequences;
   for (const auto& s : d.sequences) {

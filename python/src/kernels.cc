@@ -11,6 +11,8 @@
 #include "eval/evaluate.h"
 #include "eval/image_metrics.h"
 #include "eval/iou3d.h"
+#include "geometry/sampling.h"
+#include "geometry/similarity.h"
 #include "python/src/bindings.h"
 #include "python/src/convert.h"
 
@@ -88,7 +90,7 @@ py::array SampleSurface(const py::handle& vertices, const py::handle& faces, int
   MatX3d samples;
   {
     Release release;
-    samples = eval::SampleSurface(v, f, count, seed);
+    samples = geometry::SampleSurface(v, f, count, seed);
   }
   return FromPoints(samples);
 }
@@ -163,7 +165,7 @@ double Gmsd(const py::handle& pred, const py::handle& gt) {
   return eval::Gmsd(p, g);
 }
 
-eval::AlignMode ModeFromText(const std::string& mode) { return eval::ParseAlignMode(mode); }
+geometry::AlignMode ModeFromText(const std::string& mode) { return geometry::ParseAlignMode(mode); }
 
 void RequireSameRows(const MatX3d& a, const MatX3d& b) {
   if (a.rows() != b.rows())
@@ -174,11 +176,11 @@ void RequireSameRows(const MatX3d& a, const MatX3d& b) {
 py::tuple Umeyama(const py::handle& src, const py::handle& dst, const std::string& mode) {
   const MatX3d s = ToPoints(src, "src"), d = ToPoints(dst, "dst");
   RequireSameRows(s, d);
-  const eval::AlignMode m = ModeFromText(mode);
-  eval::Similarity t;
+  const geometry::AlignMode m = ModeFromText(mode);
+  geometry::Similarity t;
   {
     Release release;
-    t = eval::Umeyama(s, d, m);
+    t = geometry::Umeyama(s, d, m);
   }
   return py::make_tuple(t.scale, FromMatrix(t.rotation), py::array_t<double>(3, t.translation.data()));
 }
@@ -206,7 +208,7 @@ py::object PaMpjpe(const py::handle& pred, const py::handle& gt) {
 py::dict TrajectoryErrors(const py::handle& pred, const py::handle& gt, const std::string& align, double fps) {
   const MatX3d p = ToPoints(pred, "pred"), g = ToPoints(gt, "gt");
   RequireSameRows(p, g);
-  const eval::AlignMode m = ModeFromText(align);
+  const geometry::AlignMode m = ModeFromText(align);
   eval::TrajectoryResult r;
   double jitter = 0;
   {
