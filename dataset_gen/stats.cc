@@ -5,6 +5,7 @@
 #include "core/errors.h"
 #include "core/fs.h"
 #include "core/version.h"
+#include "formats/dataset_layout.h"
 
 namespace paw4d::gen {
 namespace {
@@ -61,7 +62,7 @@ DatasetStats ComputeStats(const fs::path& dataset) {
   std::set<std::string> species_textures;
   for (const auto& s : JsonGet<Json>(manifest, "sequences", (dataset / "manifest.json").string())) {
     std::string name = JsonGet<std::string>(s, "name", "manifest.json");
-    fs::path meta_path = ResolveInside(dataset, name) / "meta.json";
+    fs::path meta_path = formats::SequenceLayout{ResolveInside(dataset, name)}.Meta();
     Json meta = ReadJson(meta_path);
     const std::string f = meta_path.string();
     std::string species = JsonGet<std::string>(meta, "species", f);

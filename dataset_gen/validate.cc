@@ -16,6 +16,7 @@
 #include "core/progress.h"
 #include "core/raster.h"
 #include "core/version.h"
+#include "formats/dataset_layout.h"
 
 namespace paw4d::gen {
 
@@ -162,7 +163,8 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
       problem("sequence name " + name + ": " + e.problem());
       continue;
     }
-    fs::path meta_path = dir / "meta.json";
+    const formats::SequenceLayout seq{dir};
+    const fs::path meta_path = seq.Meta();
     if (!fs::exists(meta_path)) {
       problem(name + ": meta.json missing (unfinished job)");
       progress.Advance(n);
@@ -192,15 +194,18 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
     const bool real = capture.value("kind", std::string()) == "real";
     std::set<int> unfitted;
     for (const auto& f : capture.value("missing_frames", Json::array())) unfitted.insert(f.get<int>());
-    std::vector<std::pair<std::string, std::string>> per_frame = {{"rgb", ".png"}, {"mask", ".png"}, {"mesh", ".ply"}};
-    if (!real) per_frame.emplace_back("depth", ".exr");
+    namespace layout = formats::layout;
+    std::vector<std::pair<std::string, std::string>> per_frame = {{layout::kRgbDir, layout::kRgbExtension},
+                                                                  {layout::kMaskDir, layout::kMaskExtension},
+                                                                  {layout::kMeshDir, layout::kMeshExtension}};
+    if (!real) per_frame.emplace_back(layout::kDepthDir, layout::kDepthExtension);
     for (const auto& [sub, ext] : per_frame) {
       int count = CountFiles(dir / sub, ext);
       if (count != n) problem(fmt::format("{}: {}/ holds {} {} files, expected {}", name, sub, count, ext, n));
     }
     CameraSequence cameras;
     try {
-      cameras = ReadCameras(dir / "cameras.json");
+      cameras = ReadCameras(seq.Cameras());
     } catch (const Error& e) {
       problem(name + ": " + e.OneLine());
       progress.Advance(n);
@@ -219,8 +224,8 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
       if (f % options.frame_step != 0 || unfitted.count(f)) return;
       try {
         const Camera& cam = cameras.frames[f];
-        Mesh mesh = ReadMesh(dir / "mesh" / FrameFileName(f, ".ply"));
-        cv::Mat mask = ReadMask(dir / "mask" / FrameFileName(f, ".png"));
+        Mesh mesh = ReadMesh(seq.Mesh(f));
+        cv::Mat mask = ReadMask(seq.Mask(f));
         RasterOptions ro;
         ro.num_threads = 1;
         RasterResult r = Rasterize(cam, mesh.vertices, mesh.faces, ro);
@@ -235,8 +240,8 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
           progress.Advance();
           return;
         }
-        cv::Mat depth = ReadExr(dir / "depth" / FrameFileName(f, ".exr"));
-        cv::Mat rgb = ReadImage(dir / "rgb" / FrameFileName(f, ".png"));
+        cv::Mat depth = ReadExr(seq.Depth(f));
+        cv::Mat rgb = ReadImage(seq.Rgb(f));
         FrameCheck cmp = CompareFrame(mask, depth, r.Mask(), r.depth);
         c.iou = cmp.iou;
         c.depth_median_rel = cmp.depth_median_rel;

@@ -7,6 +7,7 @@
 #include "core/mesh.h"
 #include "core/npy.h"
 #include "core/version.h"
+#include "formats/dataset_layout.h"
 
 namespace paw4d::formats {
 
@@ -32,7 +33,7 @@ std::string OneOf(const Json& json, const char* key, const std::vector<std::stri
 
 PredictionManifest ReadPredictionManifest(const fs::path& pred_dir) {
   RequireDirectory(pred_dir, "prediction directory");
-  const fs::path path = ResolveInside(pred_dir, "manifest.json");
+  const fs::path path = ResolveInside(pred_dir, layout::kManifestFile);
   RequireFile(path, "prediction manifest");
   const std::string file = path.string();
   PredictionManifest m;
@@ -67,7 +68,7 @@ PredictionManifest ReadPredictionManifest(const fs::path& pred_dir) {
 
 DatasetManifest ReadDatasetManifest(const fs::path& dataset_dir) {
   RequireDirectory(dataset_dir, "dataset directory");
-  const fs::path path = dataset_dir / "manifest.json";
+  const fs::path path = dataset_dir / layout::kManifestFile;
   RequireFile(path, "dataset manifest");
   const std::string file = path.string();
   const Json json = ReadManifest(path, "paw4d.dataset", kDatasetFormatVersion);
@@ -108,7 +109,7 @@ std::optional<fs::path> FindPredictionFile(const fs::path& pred_dir, const std::
 std::optional<fs::path> FindPredictionMesh(const fs::path& pred_dir, const std::string& sequence, int frame) {
   std::optional<fs::path> found;
   for (const auto& ext : kMeshExtensions) {
-    auto p = FindPredictionFile(pred_dir, sequence + "/mesh/" + FrameFileName(frame, ext));
+    auto p = FindPredictionFile(pred_dir, sequence + "/" + layout::kMeshDir + "/" + FrameFileName(frame, ext));
     if (!p) continue;
     if (found)
       throw FormatError(p->string(), fmt::format("frame {} has meshes {} and {}", frame, found->filename().string(),
@@ -158,11 +159,11 @@ std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::op
     for (const auto& s : manifest.json["sequences"])
       if (s.is_string()) listed.insert(s.get<std::string>());
     for (const auto& [name, n] : sequences)
-      if (!listed.count(name)) problems.push_back(fmt::format("{}: folder '{}' is not in \"sequences\"", (pred_dir / "manifest.json").string(), name));
+      if (!listed.count(name)) problems.push_back(fmt::format("{}: folder '{}' is not in \"sequences\"", (pred_dir / layout::kManifestFile).string(), name));
   }
   for (const auto& [name, expected] : sequences) {
     guard([&, name = name, expected = expected] {
-      const fs::path mesh_dir = ResolveInside(pred_dir, name + "/mesh");
+      const fs::path mesh_dir = ResolveInside(pred_dir, name + "/" + layout::kMeshDir);
       RequireDirectory(mesh_dir, "mesh folder");
       const auto files = ListFiles(mesh_dir, kMeshExtensions);
       const int count = static_cast<int>(files.size());
@@ -181,15 +182,15 @@ std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::op
             problems.push_back(p->string() + ": appearance is vertex_colors but the mesh has no vertex colours");
         });
       }
-      if (auto cams = FindPredictionFile(pred_dir, name + "/cameras.json")) {
+      if (auto cams = FindPredictionFile(pred_dir, name + "/" + layout::kCamerasFile)) {
         const CameraSequence c = ReadCameras(*cams);
         if (static_cast<int>(c.frames.size()) != frames)
           problems.push_back(fmt::format("{}: {} cameras for {} frames", cams->string(), c.frames.size(), frames));
       }
-      for (const char* what : {"joints.npy", "trajectory.npy"}) {
+      for (const char* what : {layout::kJointsFile, layout::kTrajectoryFile}) {
         if (auto p = FindPredictionFile(pred_dir, name + "/" + what)) {
           const NpyArray a = ReadNpy(*p);
-          const bool joints = std::string(what) == "joints.npy";
+          const bool joints = std::string(what) == layout::kJointsFile;
           if ((joints && (a.ndim() != 3 || a.shape[2] != 3)) || (!joints && (a.ndim() != 2 || a.shape[1] != 3)) ||
               a.shape[0] != frames)
             problems.push_back(fmt::format("{}: shape ({}) does not match {} for {} frames", p->string(),
@@ -198,7 +199,8 @@ std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::op
       }
       if (manifest.appearance == "renders") {
         for (int t = 0; t < frames; ++t) {
-          auto p = FindPredictionFile(pred_dir, name + "/render/" + FrameFileName(t, ".png"));
+          auto p = FindPredictionFile(pred_dir,
+                                      name + "/" + layout::kRenderDir + "/" + FrameFileName(t, layout::kRenderExtension));
           if (!p) {
             problems.push_back(fmt::format("{}/render: frame {} has no render (appearance is \"renders\")",
                                            (pred_dir / name).string(), t));
@@ -206,7 +208,7 @@ std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::op
           }
           if (dataset_dir) {
             const cv::Mat r = ReadImage(*p);
-            const cv::Mat g = ReadImage(*dataset_dir / name / "rgb" / FrameFileName(t, ".png"));
+            const cv::Mat g = ReadImage(SequenceAt(*dataset_dir, name).Rgb(t));
             if (r.size() != g.size())
               problems.push_back(fmt::format("{}: {}x{} render for a {}x{} dataset frame", p->string(), r.cols, r.rows,
                                              g.cols, g.rows));

@@ -12,6 +12,7 @@
 #include "core/image.h"
 #include "core/log.h"
 #include "core/raster.h"
+#include "formats/dataset_layout.h"
 #include "formats/prediction.h"
 
 namespace paw4d::board {
@@ -155,24 +156,25 @@ OverlayIndex WriteOverlays(const std::vector<MethodResult>& results, const Overl
       if (!r.prediction_id.empty() && pm.sha256 != r.prediction_id)
         LogWarning("overlays of '{}': {} is not the prediction that was evaluated (manifest SHA-256 differs from {})",
                    r.method, in.prediction.string(), r.file);
-      const fs::path dataset_manifest = in.dataset / "manifest.json";
+      const fs::path dataset_manifest = in.dataset / formats::layout::kManifestFile;
       RequireFile(dataset_manifest, "dataset manifest");
       if (!r.dataset_id.empty() && Sha256File(dataset_manifest) != r.dataset_id)
         LogWarning("overlays of '{}': {} is not the dataset that was evaluated (manifest SHA-256 differs from {})",
                    r.method, in.dataset.string(), r.file);
       auto& per_sequence = index[r.method];
       for (const SequenceResult& s : r.sequences) {
-        const fs::path gt_dir = in.dataset / s.name;
-        const CameraSequence gt_cameras = ReadCameras(gt_dir / "cameras.json");
+        const formats::SequenceLayout gt = formats::SequenceAt(in.dataset, s.name);
+        const CameraSequence gt_cameras = ReadCameras(gt.Cameras());
         std::optional<CameraSequence> own;
-        if (auto p = formats::FindPredictionFile(in.prediction, s.name + "/cameras.json")) own = ReadCameras(*p);
+        if (auto p = formats::FindPredictionFile(in.prediction, s.name + "/" + formats::layout::kCamerasFile))
+          own = ReadCameras(*p);
         const int num_frames = static_cast<int>(gt_cameras.frames.size());
         std::vector<OverlayImage>& images = per_sequence[s.name];
         for (int t : OverlayFrames(num_frames, options.frames)) {
-          const cv::Mat rgb = To8UC3(ReadImage(gt_dir / "rgb" / FrameFileName(t, ".png")), gt_dir / "rgb");
-          const cv::Mat gt_mask = ReadMask(gt_dir / "mask" / FrameFileName(t, ".png"));
+          const cv::Mat rgb = To8UC3(ReadImage(gt.Rgb(t)), gt.RgbDir());
+          const cv::Mat gt_mask = ReadMask(gt.Mask(t));
           if (gt_mask.size() != rgb.size())
-            throw FormatError((gt_dir / "mask" / FrameFileName(t, ".png")).string(), "mask and RGB sizes differ",
+            throw FormatError(gt.Mask(t).string(), "mask and RGB sizes differ",
                               "validate the dataset with paw4d-gen validate");
           cv::Mat pred_mask;
           const auto mesh_path = formats::FindPredictionMesh(in.prediction, s.name, t);
@@ -181,7 +183,7 @@ OverlayIndex WriteOverlays(const std::vector<MethodResult>& results, const Overl
                 own && t < static_cast<int>(own->frames.size()) ? &own->frames[t] : nullptr;
             const Camera camera = EvaluationCamera(gt_cameras.frames[t], pm.mesh_frame, own_camera);
             if (camera.intrinsics.width != rgb.cols || camera.intrinsics.height != rgb.rows)
-              throw FormatError((in.prediction / s.name / "cameras.json").string(),
+              throw FormatError(formats::SequenceAt(in.prediction, s.name).Cameras().string(),
                                 fmt::format("camera image size {}x{} differs from the dataset's {}x{}",
                                             camera.intrinsics.width, camera.intrinsics.height, rgb.cols, rgb.rows),
                                 "give intrinsics for the dataset's image size");
