@@ -21,7 +21,7 @@
 
 #include "core/fs.h"
 #include "core/json_io.h"
-#include "reconstruct/recon_command.h"
+#include "reconstruct/sequence_inputs.h"
 #include "reconstruct/rsc.h"
 
 namespace paw4d::recon {

@@ -21,20 +21,6 @@ double BoundingBoxDiagonalOf(const MatX3d& v) { return (v.colwise().maxCoeff() -
 using Clock = std::chrono::steady_clock;
 double SecondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-cv::Mat MaskMat(const FrameObservation& obs) {  // CV_8U 0/255
-  const Intrinsics& k = obs.camera.intrinsics;
-  cv::Mat m(k.height, k.width, CV_8U);
-  for (int q = 0; q < k.width * k.height; ++q) m.data[q] = obs.mask_binary[q] ? 255 : 0;
-  return m;
-}
-
-cv::Mat DepthMat(const FrameObservation& obs) {  // CV_32F metres, 0 = unknown
-  const Intrinsics& k = obs.camera.intrinsics;
-  cv::Mat d(k.height, k.width, CV_32F);
-  for (int q = 0; q < k.width * k.height; ++q) d.ptr<float>()[q] = static_cast<float>(obs.depth[q]);
-  return d;
-}
-
 // Unlit render of the mesh's vertex colours (linear RGB → sRGB 8-bit BGR) over grey; `mask`
 // receives its coverage.
 cv::Mat RenderVertexColours(const Camera& camera, const Mesh& mesh, cv::Mat* mask) {
@@ -122,7 +108,7 @@ std::vector<DescriptorImage> ComputeFrameDescriptors(const SequenceInputs& in) {
     if (rgb.depth() != CV_8U)
       throw FormatError(in.rgb_files[t].string(), "expected an 8-bit RGB frame", "export 8-bit PNG frames");
     if (rgb.cols != k.width || rgb.rows != k.height) cv::resize(rgb, rgb, cv::Size(k.width, k.height), 0, 0, cv::INTER_AREA);
-    out[t] = ComputeDenseDescriptor(rgb, MaskMat(in.frames[t]));
+    out[t] = ComputeDenseDescriptor(rgb, ObservedMask(in.frames[t]));
   });
   return out;
 }
@@ -168,7 +154,7 @@ ReferenceStageResult RunWithReferenceMesh(const model::ArticulatedModel& model, 
   double metric_scale = 1.0;
   const FrameObservation& ref = in.frames[frame];
   if (!ref.depth.empty()) {
-    const MatX3d points = BackProjectDepth(DepthMat(ref), masks[frame], ref.camera, o.stride);
+    const MatX3d points = BackProjectDepth(ObservedDepth(ref), masks[frame], ref.camera, o.stride);
     CheckReferenceGeometry(points, fmt::format("{} reference frame {} depth", in.name, frame));
     model::ModelParams unit = shape.params;
     unit.scale = 1.0;
@@ -234,7 +220,7 @@ ReferenceStageResult RunReferenceStage(const model::ArticulatedModel& model, con
   if (!o.use_shape && !o.use_rsc) return res;
   const int t_count = static_cast<int>(in.frames.size());
   std::vector<cv::Mat> masks(t_count);
-  for (int t = 0; t < t_count; ++t) masks[t] = MaskMat(in.frames[t]);
+  for (int t = 0; t < t_count; ++t) masks[t] = ObservedMask(in.frames[t]);
   int frame = o.frame;
   if (frame >= t_count)
     throw UsageError("--reference-frame", fmt::format("frame {} is outside [0, {})", frame, t_count), "pick an existing frame");
@@ -255,7 +241,7 @@ ReferenceStageResult RunReferenceStage(const model::ArticulatedModel& model, con
 
   // Shape stage on the reference frame's depth (metric, world frame).
   auto t0 = Clock::now();
-  const ShapeResult shape = RunShapeStageOnDepth(model, betas, DepthMat(ref), masks[frame], ref.camera, o.stride, o.shape,
+  const ShapeResult shape = RunShapeStageOnDepth(model, betas, ObservedDepth(ref), masks[frame], ref.camera, o.stride, o.shape,
                                                  fmt::format("{} reference frame {} depth", in.name, frame));
   rep["shape"] = shape.report;
   rep["shape"]["reference"] = {{"kind", "depth"}, {"frame", frame}};

@@ -17,7 +17,7 @@
 #include "core/mesh.h"
 #include "model/model.h"
 #include "reconstruct/fitter.h"
-#include "reconstruct/recon_command.h"
+#include "reconstruct/sequence_inputs.h"
 #include "reconstruct/rsc.h"
 #include "reconstruct/shape_stage.h"
 

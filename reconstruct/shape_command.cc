@@ -1,8 +1,6 @@
 // `paw4d-recon shape` (see shape_command.h).
 #include "reconstruct/shape_command.h"
 
-#include <memory>
-
 #include <fmt/format.h>
 
 #include "core/camera.h"
@@ -15,20 +13,23 @@
 
 namespace paw4d::recon {
 
+void ShapeCommandOptions::Check() const {
+  if (seq.empty() || !fs::is_directory(seq))
+    throw UsageError(seq.string(), "--seq must be an existing sequence folder DATASET/SEQ", "see docs/formats/dataset.md");
+  if (out.empty()) throw UsageError("", "--out is required", "give the output directory");
+  if (stride < 1) throw UsageError("--stride", "must be >= 1", "");
+  if (iterations < 0 || arap_iterations < 0) throw UsageError("--iterations", "iteration counts must be >= 0", "");
+  if (max_points < 50) throw UsageError("--max-points", "must be >= 50", "");
+}
+
 ShapeResult RunShapeCommand(const ShapeCommandOptions& o) {
-  if (o.seq.empty() || !fs::is_directory(o.seq))
-    throw UsageError(o.seq.string(), "--seq must be an existing sequence folder DATASET/SEQ", "see docs/formats/dataset.md");
-  if (o.out.empty()) throw UsageError("", "--out is required", "give the output directory");
+  o.Check();
   const model::ArticulatedModel model = o.model.empty() ? model::BuildQuadrupedModel() : model::LoadModel(o.model);
   std::string species;
   if (fs::exists(o.seq / "meta.json")) species = ReadJson(o.seq / "meta.json").value("species", std::string());
   model::ModelParams init = model::ModelParams::Zero(model);
-  std::string shape_source = "model mean";
-  if (o.preset == "auto") {
-    if (model.presets.count(species)) init.betas = model.presets.at(species), shape_source = "preset " + species;
-  } else if (o.preset != "mean") {
-    init.betas = model.Preset(o.preset), shape_source = "preset " + o.preset;
-  }
+  std::string shape_source;
+  init.betas = InitialBetas(model, o.preset, species, Eigen::VectorXd(), &shape_source);
 
   ShapeStageOptions so;
   so.max_points = o.max_points;
@@ -74,22 +75,6 @@ ShapeResult RunShapeCommand(const ShapeCommandOptions& o) {
   WritePly(o.out / "refined.ply", refined);
   LogInfo("wrote {} and {}", (o.out / "shape.npz").string(), (o.out / "shape_report.json").string());
   return r;
-}
-
-void AddShapeCommand(CLI::App& app) {
-  auto opts = std::make_shared<ShapeCommandOptions>();
-  CLI::App* cmd = app.add_subcommand("shape", "Instance-specific shape stage: fit betas and per-vertex offsets to a reference frame's depth or a reference mesh (docs/reconstruction.md, 'Shape stage').");
-  cmd->add_option("--seq", opts->seq, "sequence folder DATASET/SEQ (cameras.json, mask/, depth/, meta.json)")->required();
-  cmd->add_option("--out", opts->out, "output directory for shape.npz and shape_report.json")->required();
-  cmd->add_option("--reference-mesh", opts->reference_mesh, "imported reference mesh (.ply/.obj/.glb, scale-free; docs/formats/priors.md); default: back-projected depth of the reference frame");
-  cmd->add_option("--model", opts->model, "articulated model .npz (docs/formats/model.md); default: the built-in quadruped");
-  cmd->add_option("--preset", opts->preset, "initial shape: a preset name of the model, 'auto' (species of meta.json) or 'mean'")->default_val("auto");
-  cmd->add_option("--frame", opts->frame, "reference frame (0-based); -1 = first frame with the mask away from the border and a large area")->default_val(-1);
-  cmd->add_option("--stride", opts->stride, "pixel stride of the depth back-projection (>= 1)")->default_val(2)->check(CLI::PositiveNumber);
-  cmd->add_option("--iterations", opts->iterations, "model-fit Adam iterations (>= 0)")->default_val(200)->check(CLI::NonNegativeNumber);
-  cmd->add_option("--arap-iterations", opts->arap_iterations, "ARAP local-global iterations (0 = no vertex refinement)")->default_val(15)->check(CLI::NonNegativeNumber);
-  cmd->add_option("--max-points", opts->max_points, "reference points used (evenly subsampled, >= 50)")->default_val(4000)->check(CLI::Range(50, 1000000));
-  cmd->callback([opts]() { RunShapeCommand(*opts); });
 }
 
 }  // namespace paw4d::recon

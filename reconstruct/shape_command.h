@@ -1,12 +1,11 @@
 #pragma once
-// `paw4d-recon shape`: the instance-specific shape stage of one sequence (docs/reconstruction.md,
+// `paw4d-recon shape` (command line: cmd_shape.cc): the instance-specific shape stage of one sequence (docs/reconstruction.md,
 // "Shape stage"): writes OUT/shape.npz, OUT/shape_report.json and OUT/refined.ply (the refined
 // mesh in the reference geometry's frame: world for depth).
 #include <string>
 
-#include <CLI/CLI.hpp>
-
 #include "core/fs.h"
+#include "reconstruct/initialisation.h"
 #include "reconstruct/shape_stage.h"
 
 namespace paw4d::recon {
@@ -16,15 +15,16 @@ struct ShapeCommandOptions {
   fs::path out;             // output directory
   fs::path reference_mesh;  // optional imported mesh (scale-free); empty = back-projected depth
   fs::path model;           // model npz; empty = built-in quadruped
-  std::string preset = "auto";  // initial shape: preset name | auto (species) | mean
+  ShapePreset preset;       // initial shape: preset name | auto (species) | mean
   int frame = -1;           // reference frame; -1 = automatic (ChooseReferenceFrame)
   int stride = 2;           // pixel stride of the back-projection
   int iterations = 200;     // model-fit Adam iterations
   int arap_iterations = 15; // ARAP local–global iterations (0 = no vertex refinement)
   int max_points = 4000;    // reference points used
+
+  void Check() const;       // UsageError naming the option
 };
 
-void AddShapeCommand(CLI::App& app);
 // Runs the stage and writes the outputs; returns the result.
 ShapeResult RunShapeCommand(const ShapeCommandOptions& options);
 

@@ -1,4 +1,4 @@
-#include "reconstruct/recon_command.h"
+#include "reconstruct/pipeline.h"
 
 #include <gtest/gtest.h>
 
@@ -10,44 +10,13 @@
 #include "core/npy.h"
 #include "core/raster.h"
 #include "tests/reconstruct/test_model.h"
+#include "tests/reconstruct/toy_dataset.h"
 #include "tests/test_util.h"
 
 namespace paw4d::recon {
 namespace {
 
-// A tiny dataset in the PAW4D layout rendered from the toy model with the core rasteriser.
-void WriteToyDataset(const fs::path& root, const fs::path& model_path, int frames = 4, int size = 64) {
-  const model::ArticulatedModel m = testing::ToyQuadruped();
-  model::SaveModel(model_path, m);
-  const std::string name = "toyA1_walk_follow";
-  const fs::path seq = root / name;
-  fs::create_directories(seq / "rgb");
-  fs::create_directories(seq / "mask");
-  fs::create_directories(seq / "depth");
-  CameraSequence cams;
-  const Intrinsics k = Intrinsics::FromFocal(1.2 * size, size, size);
-  for (int t = 0; t < frames; ++t) {
-    FrameParams p;
-    p.pose = MatX3d::Zero(m.num_joints(), 3);
-    p.pose(0, 2) = 0.2;
-    p.translation = Vec3d(0.05 * t, 0, 0);
-    const model::ModelOutput body = PoseModel(m, Eigen::VectorXd(), 1.0, p);
-    const Camera cam = LookAt(Vec3d(0.05 * t + 0.3, -2.6, 1.1), Vec3d(0.05 * t, 0, 0.35), k);
-    cams.frames.push_back(cam);
-    const RasterResult r = Rasterize(cam, body.vertices, m.faces);
-    cv::Mat rgb(size, size, CV_8UC3, cv::Scalar(40, 120, 60));
-    rgb.setTo(cv::Scalar(20, 90, 200), r.Mask());
-    WritePng(seq / "rgb" / FrameFileName(t, ".png"), rgb);
-    WritePng(seq / "mask" / FrameFileName(t, ".png"), r.Mask());
-    WriteExrDepth(seq / "depth" / FrameFileName(t, ".exr"), r.depth);
-  }
-  WriteCameras(seq / "cameras.json", cams);
-  WriteJson(seq / "meta.json", Json{{"format", "paw4d.sequence"}, {"name", name}, {"species", "toy"},
-                                    {"num_frames", frames}, {"width", size}, {"height", size}, {"split", "eval"}});
-  Json manifest = MakeManifest("paw4d.dataset", "1.0.0", "test");
-  manifest["sequences"] = Json::array({Json{{"name", name}, {"species", "toy"}, {"split", "eval"}, {"num_frames", frames}}});
-  WriteJson(root / "manifest.json", manifest);
-}
+using testing::WriteToyDataset;
 
 RunOptions Options(const paw4d::testing::TempDir& dir) {
   RunOptions o;

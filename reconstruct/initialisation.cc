@@ -1,0 +1,134 @@
+// Initialisation of the motion stage from masks and depth (see initialisation.h).
+#include "reconstruct/initialisation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/errors.h"
+#include "reconstruct/soft_raster.h"
+
+namespace paw4d::recon {
+
+ShapePreset ShapePreset::Parse(const std::string& text) {
+  if (text.empty()) throw UsageError("--preset", "the preset must not be empty", "use auto, mean or a preset name");
+  ShapePreset p;
+  if (text == "auto") p.kind = Kind::kAuto;
+  else if (text == "mean") p.kind = Kind::kMean;
+  else p.kind = Kind::kNamed, p.name = text;
+  return p;
+}
+std::string ShapePreset::ToString() const {
+  return kind == Kind::kAuto ? "auto" : kind == Kind::kMean ? "mean" : name;
+}
+
+Eigen::VectorXd InitialBetas(const model::ArticulatedModel& model, const ShapePreset& preset, const std::string& species,
+                             const Eigen::VectorXd& pose_prior_betas, std::string* source) {
+  Eigen::VectorXd betas = Eigen::VectorXd::Zero(model.num_betas());
+  *source = "model mean";
+  if (preset.kind == ShapePreset::Kind::kAuto) {
+    if (model.presets.count(species)) {
+      betas = model.presets.at(species), *source = "preset " + species;
+    } else if (pose_prior_betas.size() == betas.size()) {
+      betas = pose_prior_betas, *source = "pose prior betas";
+    }
+  } else if (preset.kind == ShapePreset::Kind::kNamed) {
+    betas = model.Preset(preset.name);
+    *source = "preset " + preset.name;
+  }
+  return betas;
+}
+
+Vec3d ModelCentre(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, double scale, Vec3d* half_extent,
+                  Vec3d* root) {
+  FrameParams p;
+  p.pose = MatX3d::Zero(model.num_joints(), 3);
+  p.translation.setZero();
+  const model::ModelOutput o = PoseModel(model, betas, scale, p);
+  const Vec3d lo = o.vertices.colwise().minCoeff().transpose(), hi = o.vertices.colwise().maxCoeff().transpose();
+  if (half_extent) *half_extent = 0.5 * (hi - lo);
+  if (root) *root = o.joints.row(0).transpose();
+  return 0.5 * (lo + hi);
+}
+
+std::vector<FrameParams> InitialiseFromMasks(const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
+                                             const std::vector<FrameObservation>& frames, int num_yaws, double scale) {
+  const int t_count = static_cast<int>(frames.size());
+  num_yaws = std::max(1, num_yaws);
+  Vec3d half, root;
+  const Vec3d centre = ModelCentre(model, betas, scale, &half, &root);
+  std::vector<std::vector<double>> score(t_count, std::vector<double>(num_yaws, 0.0));
+  std::vector<std::vector<FrameParams>> cand(t_count, std::vector<FrameParams>(num_yaws));
+  SoftRasterOptions ro;
+  for (int t = 0; t < t_count; ++t) {
+    const FrameObservation& o = frames[t];
+    const Intrinsics& k = o.camera.intrinsics;
+    double su = 0, sv = 0, sw = 0;
+    std::vector<double> zs;
+    for (int v = 0; v < k.height; ++v)
+      for (int u = 0; u < k.width; ++u) {
+        const size_t q = static_cast<size_t>(v) * k.width + u;
+        if (!o.mask_binary[q]) continue;
+        su += u, sv += v, sw += 1;
+        if (!o.depth.empty() && o.depth[q] > 0) zs.push_back(o.depth[q]);
+      }
+    const Vec2d uv(su / sw, sv / sw);
+    double z;
+    if (!zs.empty()) {
+      std::nth_element(zs.begin(), zs.begin() + zs.size() / 2, zs.end());
+      z = zs[zs.size() / 2] + 0.5 * half.y();  // surface → body centre
+    } else {
+      // No depth: distance at which the model's length matches the mask's extent.
+      const double extent_px = std::sqrt(sw);
+      z = k.fx * 2.0 * std::sqrt(half.x() * half.z()) / std::max(1.0, extent_px);
+    }
+    const Vec3d target = o.camera.Unproject(uv, z);
+    SoftRenderer renderer(k, model.faces, ro);
+    RenderBuffers buf;
+    const Isometry3d cw = o.camera.camera_from_world();
+    for (int y = 0; y < num_yaws; ++y) {
+      FrameParams p;
+      p.pose = MatX3d::Zero(model.num_joints(), 3);
+      const double yaw = 2 * M_PI * y / num_yaws;
+      p.pose(0, 2) = yaw;
+      const Mat3d r = model::AxisAngleToMatrix(Vec3d(0, 0, yaw));
+      p.translation = target - root - r * (centre - root);
+      const model::ModelOutput body = PoseModel(model, betas, scale, p);
+      const MatX3d vc = (body.vertices * cw.linear().transpose()).rowwise() + cw.translation().transpose();
+      renderer.Render(vc, &buf);
+      score[t][y] = MaskIoU(buf.coverage, o.mask_binary);
+      cand[t][y] = p;
+    }
+  }
+  // Viterbi: maximise Σ IoU − λ·|Δheading|/π.
+  const double lambda = 0.3;
+  std::vector<std::vector<double>> best(t_count, std::vector<double>(num_yaws));
+  std::vector<std::vector<int>> from(t_count, std::vector<int>(num_yaws, 0));
+  best[0] = score[0];
+  for (int t = 1; t < t_count; ++t)
+    for (int y = 0; y < num_yaws; ++y) {
+      double b = -std::numeric_limits<double>::infinity();
+      for (int x = 0; x < num_yaws; ++x) {
+        const int d = std::min(std::abs(x - y), num_yaws - std::abs(x - y));
+        const double v = best[t - 1][x] - lambda * 2.0 * d / num_yaws;
+        if (v > b) b = v, from[t][y] = x;
+      }
+      best[t][y] = b + score[t][y];
+    }
+  std::vector<FrameParams> out(t_count);
+  int y = static_cast<int>(std::max_element(best.back().begin(), best.back().end()) - best.back().begin());
+  for (int t = t_count - 1; t >= 0; --t) {
+    out[t] = cand[t][y];
+    y = from[t][y];
+  }
+  // Unwrap the headings so that consecutive yaws differ by less than π.
+  for (int t = 1; t < t_count; ++t) {
+    double& a = out[t].pose(0, 2);
+    const double prev = out[t - 1].pose(0, 2);
+    while (a - prev > M_PI) a -= 2 * M_PI;
+    while (a - prev < -M_PI) a += 2 * M_PI;
+  }
+  return out;
+}
+
+}  // namespace paw4d::recon

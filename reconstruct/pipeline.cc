@@ -1,0 +1,482 @@
+// The `paw4d-recon run` pipeline (see pipeline.h).
+#include "reconstruct/pipeline.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/cli.h"
+#include "core/errors.h"
+#include "core/image.h"
+#include "core/log.h"
+#include "core/mesh.h"
+#include "core/npy.h"
+#include "core/progress.h"
+#include "core/version.h"
+#include "reconstruct/initialisation.h"
+#include "reconstruct/prior_world.h"
+#include "reconstruct/shape_stage.h"
+#include "reconstruct/soft_raster.h"
+
+namespace paw4d::recon {
+namespace {
+
+constexpr const char* kPredictionVersion = "1.1.0";  // 1.1: places_in_world, uses_gt_masks/depth, dataset
+
+// The motion stage. With RSC features baked from the reference frame (the depth path), two
+// passes: the first without L_RSC, whose pose of the reference frame then re-bakes the features
+// (the shape stage's placement is only as good as one partial depth view; mis-assigned features
+// pull the wrong vertices), the second from the first's result with L_RSC on: `refine_iterations`
+// epochs, no rigid stage, σ at its final value, learning rates × 0.3, temporal terms on from the
+// start; its pose prior target is the first pass's result. Otherwise one pass.
+SequenceFitResult FitWithRsc(SequenceFitInput fit, const FitConfig& config, const ReferenceStageResult& ref,
+                             int rsc_vertices, int refine_iterations, const std::string& name) {
+  auto log_row = [](const std::string& row) { LogInfo("{}", row); };
+  auto header = [](const FitConfig& c) {
+    std::vector<std::string> names = MakeTerms(c).Names();
+    if (c.fit_shape && c.Weight("shape_prior") > 0) names.push_back("shape_prior");
+    LogInfo("{}", FormatLogHeader(names));
+  };
+  if (!fit.rsc || !ref.rsc_baked_on_frame || refine_iterations <= 0 || config.iterations <= 0) {  // 0: write the init
+    header(config);
+    return FitSequence(fit, config, log_row);
+  }
+  FitConfig first = config;
+  first.weights["rsc"] = 0;
+  LogInfo("{}: pass 1 of 2, without RSC (its pose of reference frame {} re-bakes the RSC features)", name, ref.frame);
+  header(first);
+  const SequenceFitResult r1 = FitSequence(fit, first, log_row);
+  if (r1.diverged) return r1;
+  fit.rsc = RebakeRscOnFrame(*fit.rsc, fit, ref.frame, r1.params[ref.frame], rsc_vertices);
+  fit.init = r1.params;
+  fit.betas = r1.betas;
+  FitConfig second = config;
+  second.iterations = refine_iterations;
+  second.rigid_iterations = 0;
+  second.sigma_start_px2 = second.sigma_end_px2;
+  second.sigma_iterations = 0;
+  second.temporal_ramp_iterations = 0;
+  second.lr_translation *= 0.3, second.lr_rotation *= 0.3, second.lr_pose *= 0.3, second.lr_betas *= 0.3;
+  LogInfo("{}: pass 2 of 2, with RSC ({} baked vertices), {} epochs", name, fit.rsc->vertices.size(), refine_iterations);
+  header(second);
+  SequenceFitResult r = FitSequence(fit, second, log_row);
+  r.initial = r1.initial;
+  r.iterations += r1.iterations;
+  r.seconds += r1.seconds;
+  r.times.lbs_forward += r1.times.lbs_forward, r.times.render_forward += r1.times.render_forward;
+  r.times.losses += r1.times.losses, r.times.render_backward += r1.times.render_backward;
+  r.times.lbs_backward += r1.times.lbs_backward;
+  return r;
+}
+
+std::string WeightsSummary(const FitConfig& c) {
+  std::string s;
+  for (const auto& t : BuiltinTerms())
+    if (c.Weight(t.name) > 0) s += fmt::format("{}{}={:g}", s.empty() ? "" : " ", t.name, c.Weight(t.name));
+  return s;
+}
+
+// Where the reference stage's shape came from (the depth of a frame or an imported mesh).
+std::string ReferenceShapeSource(const ReferenceStageResult& ref) {
+  const Json& reference = ref.report.contains("shape") ? ref.report["shape"].value("reference", Json::object()) : Json();
+  if (reference.is_object() && reference.value("kind", std::string()) == "reference_mesh")
+    return fmt::format("shape stage on the reference mesh {}", reference.value("file", std::string()));
+  return fmt::format("shape stage on reference frame {}", ref.frame);
+}
+
+// What described the frames for L_RSC ("off" when RSC is not used).
+Json RscSource(const ReferenceStageResult& ref) {
+  if (!ref.rsc) return Json{{"source", "off"}};
+  const Json& features = ref.report.contains("rsc") ? ref.report["rsc"].value("features", Json::object()) : Json();
+  const std::string name = features.is_object() ? features.value("source", std::string("built-in descriptor"))
+                                                : std::string("built-in descriptor");
+  const bool imported = name != "built-in descriptor";
+  return Json{{"source", imported ? "imported features" : "built-in descriptor"},
+              {"features", name},
+              {"vertices", ref.rsc->vertices.size()}};
+}
+
+int ReferenceFrameOf(const SequenceInputs& in, int requested) {
+  const int t_count = static_cast<int>(in.frames.size());
+  if (requested >= t_count)
+    throw UsageError("--reference-frame", fmt::format("frame {} is outside [0, {})", requested, t_count),
+                     "pick an existing frame");
+  if (requested >= 0) return requested;
+  std::vector<cv::Mat> masks(t_count);
+  for (int t = 0; t < t_count; ++t) masks[t] = ObservedMask(in.frames[t]);
+  return ChooseReferenceFrame(masks);
+}
+
+// ---- Output ----------------------------------------------------------------------------------
+
+// Vertex colours: each vertex visible in a frame (its projection lands on a pixel whose rendered
+// depth matches) takes that pixel's colour; averaged over frames; unseen vertices the mean.
+// `bodies` and the frames' cameras are in the fit world.
+MatX3d BakeColours(const model::ArticulatedModel& model, const SequenceInputs& in,
+                   const std::vector<model::ModelOutput>& bodies) {
+  const int nv = model.num_vertices();
+  MatX3d sum = MatX3d::Zero(nv, 3);
+  std::vector<int> count(nv, 0);
+  const int step = std::max<int>(1, static_cast<int>(bodies.size()) / 16);  // at most ~16 frames
+  for (size_t t = 0; t < bodies.size(); t += step) {
+    const cv::Mat rgb = ReadImage(in.rgb_files[t]);
+    if (rgb.cols != in.width || rgb.rows != in.height)
+      throw FormatError(in.rgb_files[t].string(),
+                        fmt::format("frame is {}x{}, expected {}x{}", rgb.cols, rgb.rows, in.width, in.height),
+                        "frames and cameras must agree in size");
+    const FrameObservation& o = in.frames[t];
+    SoftRenderer r(o.camera.intrinsics, model.faces);
+    RenderBuffers b;
+    const Isometry3d cw = o.camera.camera_from_world();
+    const MatX3d vc = (bodies[t].vertices * cw.linear().transpose()).rowwise() + cw.translation().transpose();
+    r.Render(vc, &b);
+    const Intrinsics& kf = o.camera.intrinsics;
+    const Intrinsics& k = in.cameras[t].intrinsics;
+    for (int i = 0; i < nv; ++i) {
+      const double z = vc(i, 2);
+      if (z <= 0) continue;
+      const int uf = static_cast<int>(std::lround(kf.fx * vc(i, 0) / z + kf.cx));
+      const int vf = static_cast<int>(std::lround(kf.fy * vc(i, 1) / z + kf.cy));
+      if (uf < 0 || vf < 0 || uf >= kf.width || vf >= kf.height) continue;
+      const double zr = b.depth[static_cast<size_t>(vf) * kf.width + uf];
+      if (zr <= 0 || z > zr + 0.02 * zr) continue;  // hidden
+      const int u = static_cast<int>(std::lround(k.fx * vc(i, 0) / z + k.cx));
+      const int v = static_cast<int>(std::lround(k.fy * vc(i, 1) / z + k.cy));
+      if (u < 0 || v < 0 || u >= k.width || v >= k.height) continue;
+      Vec3d c;
+      if (rgb.channels() == 1) {
+        const double g = rgb.depth() == CV_16U ? rgb.at<uint16_t>(v, u) / 65535.0 : rgb.at<uint8_t>(v, u) / 255.0;
+        c = Vec3d(g, g, g);
+      } else if (rgb.depth() == CV_16U) {
+        const uint16_t* p = rgb.ptr<uint16_t>(v) + u * rgb.channels();
+        c = Vec3d(p[2], p[1], p[0]) / 65535.0;
+      } else {
+        const uint8_t* p = rgb.ptr<uint8_t>(v) + u * rgb.channels();
+        c = Vec3d(p[2], p[1], p[0]) / 255.0;  // BGR on disk → RGB
+      }
+      sum.row(i) += c.transpose();
+      ++count[i];
+    }
+  }
+  Vec3d mean = Vec3d::Zero();
+  int seen = 0;
+  for (int i = 0; i < nv; ++i)
+    if (count[i]) mean += sum.row(i).transpose() / count[i], ++seen;
+  mean = seen ? Vec3d(mean / seen) : Vec3d(0.5, 0.5, 0.5);
+  MatX3d colours(nv, 3);
+  for (int i = 0; i < nv; ++i) colours.row(i) = count[i] ? Vec3d(sum.row(i).transpose() / count[i]).transpose() : mean.transpose();
+  return colours;
+}
+
+Json LogToJson(const SequenceFitResult& r) {
+  Json rows = Json::array();
+  for (const auto& row : r.log) {
+    Json terms = Json::object();
+    for (size_t k = 0; k < row.terms.size() && k < r.term_names.size(); ++k) terms[r.term_names[k]] = row.terms[k];
+    rows.push_back({{"iteration", row.iteration}, {"total", row.total}, {"terms", terms}, {"mean_iou", row.mean_iou},
+                    {"sigma_px2", row.sigma_px2}, {"seconds", row.seconds}});
+  }
+  return rows;
+}
+
+std::vector<double> Flatten(const MatX3d& m) { return std::vector<double>(m.data(), m.data() + m.size()); }
+
+// Writes one sequence's prediction into OUT/<name>.partial and renames it to OUT/<name>. Bodies
+// and parameters are mapped from the fit world into the input world (x_input = s·R·x_fit), the
+// world of the cameras.json written next to them.
+void WriteSequencePrediction(const fs::path& out, const model::ArticulatedModel& model, const SequenceReconstruction& rec,
+                             const Json& log) {
+  const SequenceInputs& in = rec.in;
+  const SequenceFitResult& r = rec.fit;
+  const std::string& name = in.name;
+  const fs::path partial = out / (name + ".partial"), final_dir = out / name;
+  fs::remove_all(partial);
+  fs::create_directories(partial / "mesh");
+  const int t_count = static_cast<int>(r.params.size()), nj = model.num_joints();
+  std::vector<model::ModelOutput> bodies(t_count);
+  for (int t = 0; t < t_count; ++t) bodies[t] = PoseModel(model, r.betas, rec.scale, r.params[t], rec.offsets);
+  const MatX3d colours = BakeColours(model, in, bodies);
+  const double s = in.world.scale;
+  const Mat3d& R = in.world.rotation;
+  std::vector<double> pose, transl, traj, joints, gorient;
+  for (int t = 0; t < t_count; ++t) {
+    model::ModelParams placed;
+    placed.betas = r.betas, placed.pose = r.params[t].pose, placed.translation = r.params[t].translation;
+    placed.scale = rec.scale, placed.offsets = rec.offsets;
+    if (!in.world.IsIdentity()) placed = ApplySimilarityToParams(model, placed, s, R, Vec3d::Zero());
+    Mesh mesh;
+    mesh.vertices = (s * (bodies[t].vertices * R.transpose())).eval();
+    mesh.faces = model.faces;
+    mesh.colors = colours;
+    WritePly(partial / "mesh" / FrameFileName(t, ".ply"), mesh);
+    const MatX3d j = (s * (bodies[t].joints * R.transpose())).eval();
+    for (int k = 0; k < nj; ++k)
+      for (int c = 0; c < 3; ++c) pose.push_back(placed.pose(k, c)), joints.push_back(j(k, c));
+    for (int c = 0; c < 3; ++c) {
+      transl.push_back(placed.translation[c]);
+      traj.push_back(j(0, c));
+      gorient.push_back(placed.pose(0, c));
+    }
+  }
+  NpzArchive params;
+  params["betas"] = NpyArray::FromDoubles(std::vector<double>(r.betas.data(), r.betas.data() + r.betas.size()),
+                                          {r.betas.size()});
+  params["pose"] = NpyArray::FromDoubles(pose, {t_count, nj, 3});
+  params["global_orient"] = NpyArray::FromDoubles(gorient, {t_count, 3});
+  params["transl"] = NpyArray::FromDoubles(transl, {t_count, 3});
+  params["scale"] = NpyArray::FromDoubles({s * rec.scale}, {1});
+  if (rec.offsets.rows() > 0) params["offsets"] = NpyArray::FromDoubles(Flatten(rec.offsets), {rec.offsets.rows(), 3});
+  WriteNpz(partial / "params.npz", params);
+  WriteNpy(partial / "trajectory.npy", NpyArray::FromDoubles(traj, {t_count, 3}));
+  WriteNpy(partial / "joints.npy", NpyArray::FromDoubles(joints, {t_count, nj, 3}));
+  WriteCameras(partial / "cameras.json", CameraSequence{in.cameras});
+  WriteJson(partial / "fit_log.json", log);
+  if (fs::exists(final_dir)) fs::remove_all(final_dir);
+  fs::rename(partial, final_dir);
+}
+
+Json FitLog(const SequenceReconstruction& rec, const std::string& config_hash) {
+  const SequenceFitResult& r = rec.fit;
+  return {{"sequence", rec.in.name},
+          {"config_sha256", config_hash},
+          {"iterations", r.iterations},
+          {"stop_reason", r.stop_reason},
+          {"seconds", r.seconds},
+          {"initial", {{"total", r.initial.total}, {"mean_iou", r.initial.mean_iou}}},
+          {"final", {{"total", r.final.total}, {"mean_iou", r.final.mean_iou}}},
+          {"stage_seconds",
+           {{"lbs_forward", r.times.lbs_forward}, {"render_forward", r.times.render_forward},
+            {"losses", r.times.losses}, {"render_backward", r.times.render_backward},
+            {"lbs_backward", r.times.lbs_backward}}},
+          {"inputs", rec.in.sources},
+          {"prior_world", rec.prior_world},
+          {"reference_stage", rec.ref.report},
+          {"passes", rec.passes},
+          {"log", LogToJson(r)}};
+}
+
+std::vector<fs::path> SequenceDirectories(const RunOptions& o) {
+  std::vector<fs::path> dirs;
+  if (!o.seq.empty()) {
+    dirs.push_back(o.seq.lexically_normal().has_filename() ? o.seq : o.seq.parent_path());
+    return dirs;
+  }
+  const Json dm = ReadManifest(o.all / "manifest.json", "paw4d.dataset", "1.0.0");
+  for (const auto& s : dm.value("sequences", Json::array())) {
+    const std::string split = s.value("split", std::string("eval"));
+    if (o.split == SplitFilter::kAll || split == SplitFilterName(o.split))
+      dirs.push_back(ResolveInside(o.all, s.at("name").get<std::string>()));
+  }
+  if (dirs.empty())
+    throw ValueError((o.all / "manifest.json").string(), fmt::format("no sequence in split '{}'", SplitFilterName(o.split)), "");
+  return dirs;
+}
+
+// The dataset the prediction was made for: its folder and the SHA-256 of its manifest.
+Json DatasetRecord(const RunOptions& o) {
+  const fs::path root = !o.all.empty() ? o.all : o.seq.lexically_normal().parent_path();
+  Json d{{"path", fs::absolute(root).lexically_normal().string()}};
+  if (fs::is_regular_file(root / "manifest.json")) d["manifest_sha256"] = Sha256File(root / "manifest.json");
+  return d;
+}
+
+std::string ConfigHash(const RunOptions& o, const FitConfig& config) {
+  return Sha256Bytes(config.ToJson().dump() + o.priors.string() + o.preset.ToString() + o.model.string() +
+                     std::to_string(o.fit_size) +
+                     fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=1", o.shape.string(), o.no_reference_shape,
+                                 o.reference_frame, o.rsc_refine_iterations));
+}
+
+// uses_gt_* of the manifest: true when any sequence used that ground truth.
+bool AnySequenceUsesGt(const Json& records, const char* input) {
+  if (records.empty()) return true;  // nothing recorded: do not claim independence
+  for (const auto& [name, r] : records.items())
+    if (!r.contains("uses_gt") || r["uses_gt"].value(input, true)) return true;
+  return false;
+}
+
+}  // namespace
+
+// ---- Options ---------------------------------------------------------------------------------
+SplitFilter ParseSplitFilter(const std::string& text) {
+  if (text == "all") return SplitFilter::kAll;
+  if (text == "eval") return SplitFilter::kEval;
+  if (text == "ablation") return SplitFilter::kAblation;
+  throw UsageError("--split", fmt::format("must be eval, ablation or all, not '{}'", text), "");
+}
+std::string SplitFilterName(SplitFilter split) {
+  switch (split) {
+    case SplitFilter::kEval: return "eval";
+    case SplitFilter::kAblation: return "ablation";
+    case SplitFilter::kAll: break;
+  }
+  return "all";
+}
+
+void RunOptions::Check() const {
+  if (seq.empty() == all.empty()) throw UsageError("", "give exactly one of --seq DATASET/SEQ or --all DATASET", "");
+  if (out.empty()) throw UsageError("", "--out PRED is required", "");
+  if (fit_size < 16) throw UsageError("", "--fit-size must be >= 16 pixels", "");
+  if (init_yaws < 1) throw UsageError("--init-yaws", "needs at least one heading candidate", "");
+  if (rsc_refine_iterations < 0) throw UsageError("--rsc-refine-iterations", "must be >= 0", "");
+  if (iterations < -1) throw UsageError("--iterations", "must be >= 0 (or -1 = the configuration's)", "");
+}
+
+FitConfig EffectiveConfig(const RunOptions& o) {
+  FitConfig c = FitConfig::Default();
+  if (!o.config.empty()) c.MergeJson(ReadJson(o.config), o.config.string());
+  auto known = [](const std::string& name) {
+    return std::any_of(BuiltinTerms().begin(), BuiltinTerms().end(), [&](const TermInfo& t) { return t.name == name; });
+  };
+  for (const auto& w : o.weights) {
+    const auto eq = w.find('=');
+    if (eq == std::string::npos) throw UsageError("", fmt::format("--weight '{}' is not TERM=VALUE", w), "e.g. --weight dice=2");
+    const std::string name = w.substr(0, eq);
+    if (!known(name)) throw UsageError("", fmt::format("--weight: unknown term '{}'", name), "see paw4d-recon run --help");
+    double value;
+    try {
+      value = std::stod(w.substr(eq + 1));
+    } catch (...) {
+      throw UsageError("", fmt::format("--weight '{}': the value is not a number", w), "");
+    }
+    if (!(value >= 0) || !std::isfinite(value)) throw UsageError("", fmt::format("--weight '{}' must be >= 0", w), "");
+    c.weights[name] = value;
+  }
+  for (const auto& d : o.disable) {
+    if (!known(d)) throw UsageError("", fmt::format("--disable: unknown term '{}'", d), "see paw4d-recon run --help");
+    c.weights[d] = 0;
+  }
+  if (o.no_depth) c.weights["surface_depth"] = c.weights["root_depth"] = 0;
+  if (o.no_rsc) c.weights["rsc"] = 0;
+  if (o.no_temporal) c.weights["temporal_translation"] = c.weights["temporal_rotation"] = c.weights["temporal_joints"] = 0;
+  if (o.iterations >= 0) c.iterations = o.iterations;
+  if (o.fit_shape) c.fit_shape = true;
+  return c;
+}
+
+// ---- One sequence ----------------------------------------------------------------------------
+SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOptions& o, const FitConfig& config,
+                                           const model::ArticulatedModel& model) {
+  SequenceReconstruction rec;
+  SequenceInputs& in = rec.in;
+  in = LoadSequenceInputs(seq_dir, SequenceInputOptions{o.priors, o.fit_size, config.edge_eps}, model);
+  Eigen::VectorXd betas = InitialBetas(model, o.preset, in.species, in.has_pose_init ? in.pose_init_betas : Eigen::VectorXd(), &rec.shape_source);
+  const int reference_frame = ReferenceFrameOf(in, o.reference_frame);
+  rec.prior_world = PrepareFitWorld(&in, model, betas, reference_frame);
+  in.sources["uses_gt"] = {{"cameras", in.uses_gt_cameras}, {"masks", in.uses_gt_masks}, {"depth", in.uses_gt_depth}};
+  in.sources["world"] = rec.prior_world["input_world"];
+
+  // Reference stage: instance shape (betas + offsets + scale) and the L_RSC inputs.
+  ReferenceStageOptions ref_options;
+  ref_options.use_shape = !o.no_reference_shape && o.shape.empty();
+  ref_options.use_rsc = config.Weight("rsc") > 0;
+  ref_options.frame = reference_frame;
+  rec.ref = RunReferenceStage(model, betas, in, ref_options);
+  if (rec.ref.has_shape) {
+    betas = rec.ref.betas, rec.offsets = rec.ref.offsets, rec.scale = rec.ref.scale;
+    rec.shape_source = ReferenceShapeSource(rec.ref);
+  }
+  if (!o.shape.empty()) {  // a shape fitted beforehand by `paw4d-recon shape`
+    const ShapeFile file = ReadShapeFile(o.shape, model);
+    betas = file.betas, rec.offsets = file.offsets, rec.scale = file.scale;
+    rec.shape_source = "shape stage " + o.shape.string();
+  }
+  FitConfig seq_config = config;
+  if (!rec.ref.rsc) seq_config.weights["rsc"] = 0;
+  in.sources["shape"] = {{"source", rec.shape_source}, {"fit_shape", config.fit_shape},
+                         {"offsets", rec.offsets.rows() > 0}, {"scale", rec.scale * in.world.scale}};
+  in.sources["rsc"] = RscSource(rec.ref);
+
+  SequenceFitInput fit;
+  fit.model = &model;
+  fit.betas = betas;
+  fit.scale = rec.scale;
+  fit.offsets = rec.offsets;
+  fit.rsc = rec.ref.rsc;
+  fit.frames = in.frames;
+  fit.init = in.has_pose_init ? in.pose_init : InitialiseFromMasks(model, betas, in.frames, o.init_yaws, rec.scale);
+  LogInfo("{}: {} frames at {}x{} (fit {}x{}), shape: {}, terms: {}", in.name, in.frames.size(), in.width, in.height,
+          in.frames[0].camera.intrinsics.width, in.frames[0].camera.intrinsics.height, rec.shape_source,
+          WeightsSummary(seq_config));
+  rec.passes = fit.rsc && rec.ref.rsc_baked_on_frame && o.rsc_refine_iterations > 0 && seq_config.iterations > 0 ? 2 : 1;
+  rec.fit = FitWithRsc(fit, seq_config, rec.ref, ref_options.rsc_vertices, o.rsc_refine_iterations, in.name);
+  LogInfo("{}: {} iterations, IoU {:.4f} -> {:.4f}, loss {:.5g} -> {:.5g}, {}, {:.1f} s", in.name, rec.fit.iterations,
+          rec.fit.initial.mean_iou, rec.fit.final.mean_iou, rec.fit.initial.total, rec.fit.final.total,
+          rec.fit.stop_reason, rec.fit.seconds);
+  return rec;
+}
+
+// ---- The command -----------------------------------------------------------------------------
+int RunRecon(const RunOptions& o) {
+  o.Check();
+  const FitConfig config = EffectiveConfig(o);
+  const model::ArticulatedModel model = o.model.empty() ? model::BuildQuadrupedModel() : model::LoadModel(o.model);
+  const std::vector<fs::path> seq_dirs = SequenceDirectories(o);
+
+  fs::create_directories(o.out);
+  Json seq_records = Json::object();
+  const fs::path manifest_path = o.out / "manifest.json";
+  Json written = Json::array();
+  if (fs::exists(manifest_path)) {
+    const Json old = ReadManifest(manifest_path, "paw4d.prediction", kPredictionVersion);
+    written = old.value("sequences", Json::array());
+    if (old.contains("options") && old["options"].contains("inputs")) seq_records = old["options"]["inputs"];
+  }
+  const std::string config_hash = ConfigHash(o, config);
+  int failed = 0;
+  Json failures = Json::object();
+  Progress progress("recon", seq_dirs.size(), "seq");
+  for (const fs::path& seq_dir : seq_dirs) {
+    const std::string name = seq_dir.filename().string();
+    const fs::path final_dir = o.out / name;
+    if (!o.force && fs::exists(final_dir / "fit_log.json") &&
+        ReadJson(final_dir / "fit_log.json").value("config_sha256", std::string()) == config_hash) {
+      LogInfo("{}: already reconstructed with the same configuration, skipped (--force redoes it)", name);
+      progress.Advance();
+      continue;
+    }
+    const SequenceReconstruction rec = ReconstructSequence(seq_dir, o, config, model);
+    if (rec.fit.diverged) {
+      LogError("{}: the optimisation diverged ({}); the sequence is NOT written", name, rec.fit.stop_reason);
+      failures[name] = rec.fit.stop_reason;
+      ++failed;
+      if (fs::exists(final_dir)) fs::remove_all(final_dir);
+      progress.Advance();
+      continue;
+    }
+    WriteSequencePrediction(o.out, model, rec, FitLog(rec, config_hash));
+    seq_records[name] = rec.in.sources;
+    if (std::find(written.begin(), written.end(), name) == written.end()) written.push_back(name);
+    progress.Advance();
+  }
+  progress.Finish();
+
+  Json options{{"config", config.ToJson()},
+               {"fit_size", o.fit_size},
+               {"model", o.model.empty() ? std::string("built-in quadruped") : o.model.string()},
+               {"model_source", model.source},
+               {"preset", o.preset.ToString()},
+               {"priors", o.priors.string()},
+               {"inputs", seq_records}};
+  Json manifest = MakeManifest("paw4d.prediction", kPredictionVersion, "paw4d-recon", options);
+  const std::string version = VersionText("paw4d-recon");
+  manifest["method"] = o.method_name;
+  manifest["method_version"] = version.substr(0, version.find('\n'));
+  manifest["mesh_frame"] = "world";
+  manifest["places_in_world"] = true;
+  manifest["uses_gt_cameras"] = AnySequenceUsesGt(seq_records, "cameras");
+  manifest["uses_gt_masks"] = AnySequenceUsesGt(seq_records, "masks");
+  manifest["uses_gt_depth"] = AnySequenceUsesGt(seq_records, "depth");
+  manifest["dataset"] = DatasetRecord(o);
+  manifest["appearance"] = "vertex_colors";
+  manifest["scale_free"] = false;
+  if (model.num_joints() == 35) manifest["joint_layout"] = "smal35";
+  manifest["joint_names"] = model.joint_names;
+  manifest["trajectory_point"] = "root_joint";
+  manifest["sequences"] = written;
+  if (!failures.empty()) manifest["failed_sequences"] = failures;
+  WriteJson(manifest_path, manifest);
+  if (failed) LogError("{} of {} sequences diverged and were not written", failed, seq_dirs.size());
+  return failed;
+}
+
+}  // namespace paw4d::recon

@@ -1,0 +1,72 @@
+#pragma once
+// The ORMA pipeline behind `paw4d-recon run` (docs/reconstruction.md): per sequence, inputs
+// (sequence_inputs.h) → fit world (prior_world.h) → reference stage (reference_stage.h) →
+// initialisation (initialisation.h) → motion stage (fitter.h) → prediction directory
+// (docs/formats/prediction.md). Callable from code; the command line lives in cmd_run.cc.
+#include <string>
+#include <vector>
+
+#include "core/fs.h"
+#include "core/json_io.h"
+#include "model/model.h"
+#include "reconstruct/fitter.h"
+#include "reconstruct/initialisation.h"
+#include "reconstruct/reference_stage.h"
+#include "reconstruct/sequence_inputs.h"
+
+namespace paw4d::recon {
+
+// Which sequences of a dataset `--all` reconstructs.
+enum class SplitFilter { kAll, kEval, kAblation };
+SplitFilter ParseSplitFilter(const std::string& text);  // "all" | "eval" | "ablation" (UsageError otherwise)
+std::string SplitFilterName(SplitFilter split);
+
+struct RunOptions {
+  fs::path seq;            // DATASET/SEQ (one sequence), or empty
+  fs::path all;            // DATASET (every sequence of `split`), or empty
+  SplitFilter split = SplitFilter::kAll;
+  fs::path priors;         // PRIORS dir, optional
+  fs::path out;            // PRED dir
+  fs::path config;         // JSON fit configuration, optional
+  fs::path model;          // model npz; empty = built-in quadruped
+  ShapePreset preset;
+  std::string method_name = "ORMA";
+  int fit_size = 256;      // longest image side used for fitting (pixels)
+  int iterations = -1;     // override of the config (-1 = keep)
+  bool no_depth = false, no_temporal = false, fit_shape = false, force = false;
+  std::vector<std::string> weights;   // "term=value"
+  std::vector<std::string> disable;   // term names
+  int init_yaws = 8;       // yaw candidates of the mask/depth placement
+  fs::path shape;          // shape.npz of `paw4d-recon shape` (betas + offsets + scale), optional
+  bool no_reference_shape = false;  // ablation: keep the preset shape (no shape stage result)
+  bool no_rsc = false;     // ablation: no L_RSC
+  int reference_frame = -1;  // -1 = automatic (shape_stage.h ChooseReferenceFrame)
+  int rsc_refine_iterations = 100;  // RSC baked on the reference frame: epochs of the second pass (0 = one pass)
+
+  void Check() const;      // UsageError naming the option
+};
+
+// Builds the effective fit configuration: defaults, then --config, then flags.
+FitConfig EffectiveConfig(const RunOptions& options);
+
+// Everything one sequence's reconstruction produced, in the fit world, plus the map to the input
+// world (in.world) in which the prediction is written.
+struct SequenceReconstruction {
+  SequenceInputs in;
+  ReferenceStageResult ref;
+  SequenceFitResult fit;
+  double scale = 1.0;          // model scale in the fit world
+  MatX3d offsets;
+  std::string shape_source;
+  Json prior_world = Json::object();  // PrepareFitWorld's report
+  int passes = 1;
+};
+
+// Reconstructs one sequence folder (no files written).
+SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOptions& options, const FitConfig& config,
+                                           const model::ArticulatedModel& model);
+
+// Runs the command; returns the number of sequences that failed (diverged).
+int RunRecon(const RunOptions& options);
+
+}  // namespace paw4d::recon

@@ -1,0 +1,313 @@
+// Fit world of non-metric priors (see prior_world.h).
+#include "reconstruct/prior_world.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Eigenvalues>
+#include <opencv2/imgproc.hpp>
+
+#include "core/log.h"
+#include "reconstruct/shape_stage.h"
+
+namespace paw4d::recon {
+namespace {
+
+// Background pixels of one frame usable as static scene: off the animal by 2 px, with a depth
+// below 98 % of the frame's largest one (the far value of a prior, sky filled in).
+std::vector<int> BackgroundPixels(const FrameObservation& obs, int max_count) {
+  const Intrinsics& k = obs.camera.intrinsics;
+  const int w = k.width, h = k.height;
+  double far = 0;
+  for (double z : obs.depth) far = std::max(far, z);
+  std::vector<int> out;
+  if (far <= 0) return out;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const int q = v * w + u;
+      const double z = obs.depth[q];
+      if (!(z > 0) || z >= 0.98 * far) continue;
+      bool near_animal = false;
+      for (int dv = -2; dv <= 2 && !near_animal; ++dv)
+        for (int du = -2; du <= 2 && !near_animal; ++du) {
+          const int uu = std::clamp(u + du, 0, w - 1), vv = std::clamp(v + dv, 0, h - 1);
+          near_animal = obs.mask_binary[vv * w + uu] != 0;
+        }
+      if (!near_animal) out.push_back(q);
+    }
+  if (static_cast<int>(out.size()) > max_count) {  // evenly strided subsample
+    std::vector<int> sub(max_count);
+    for (int i = 0; i < max_count; ++i) sub[i] = out[static_cast<size_t>(i) * out.size() / max_count];
+    out.swap(sub);
+  }
+  return out;
+}
+
+Vec3d PixelPoint(const FrameObservation& obs, int q, double depth_factor) {
+  const int w = obs.camera.intrinsics.width;
+  return obs.camera.Unproject(Vec2d(q % w, q / w), depth_factor * obs.depth[q]);
+}
+
+// Median relative disagreement of frame pairs' background under depth factor c (1 when fewer
+// than a third of the samples land on usable pixels of the partner frame).
+double ReprojectionCost(const SequenceInputs& in, const std::vector<std::pair<int, int>>& pairs,
+                        const std::vector<std::vector<int>>& samples, double c) {
+  std::vector<double> r;
+  size_t tried = 0;
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    const FrameObservation& a = in.frames[pairs[i].first];
+    const FrameObservation& b = in.frames[pairs[i].second];
+    const Intrinsics& kb = b.camera.intrinsics;
+    double far_b = 0;
+    for (double z : b.depth) far_b = std::max(far_b, z);
+    for (int q : samples[i]) {
+      ++tried;
+      const Vec3d xb = b.camera.CameraFromWorld(PixelPoint(a, q, c));
+      if (xb.z() <= 0) continue;
+      const Vec2d p = b.camera.ProjectFromCamera(xb);
+      const int u = static_cast<int>(std::lround(p.x())), v = static_cast<int>(std::lround(p.y()));
+      if (u < 0 || v < 0 || u >= kb.width || v >= kb.height) continue;
+      const int qb = v * kb.width + u;
+      const double zb = b.depth[qb];
+      if (!(zb > 0) || zb >= 0.98 * far_b || b.mask_binary[qb]) continue;
+      r.push_back(std::abs(xb.z() - c * zb) / (c * zb));
+    }
+  }
+  if (tried == 0 || r.size() * 3 < tried) return 1.0;
+  std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+  return std::min(1.0, r[r.size() / 2]);
+}
+
+// The animal's back-projected depth for the size alignment, robust to estimated depth: only
+// depths within [0.75, 1.33] × the median under the mask (a dilated mask or blurred edges put
+// background or far depth on the animal).
+MatX3d AnimalPoints(const FrameObservation& obs) {
+  const cv::Mat mask = ObservedMask(obs);
+  cv::Mat depth = ObservedDepth(obs);
+  std::vector<float> zs;
+  for (int q = 0; q < depth.rows * depth.cols; ++q)
+    if (mask.data[q] && depth.ptr<float>()[q] > 0) zs.push_back(depth.ptr<float>()[q]);
+  if (zs.empty()) return MatX3d();
+  std::nth_element(zs.begin(), zs.begin() + zs.size() / 2, zs.end());
+  const float median = zs[zs.size() / 2];
+  for (int q = 0; q < depth.rows * depth.cols; ++q) {
+    float& z = depth.ptr<float>()[q];
+    if (z < 0.75f * median || z > 1.33f * median) z = 0;
+  }
+  return BackProjectDepth(depth, mask, obs.camera, 1);
+}
+
+// Rotation taking +Z onto `up` by the shortest arc.
+Mat3d RotationFromZTo(const Vec3d& up) {
+  return Eigen::Quaterniond::FromTwoVectors(Vec3d::UnitZ(), up.normalized()).toRotationMatrix();
+}
+
+// Cameras and depth of in->frames from the input world into the fit world
+// x_fit = Rᵀ·x_input / s, depth × depth_factor / s.
+void ApplyFitWorld(SequenceInputs* in, double depth_factor) {
+  const InputWorld& w = in->world;
+  for (FrameObservation& obs : in->frames) {
+    Isometry3d& wc = obs.camera.world_from_camera;
+    const Vec3d t = w.rotation.transpose() * wc.translation() / w.scale;
+    wc.linear() = w.rotation.transpose() * wc.linear();
+    wc.translation() = t;
+    const double f = depth_factor / w.scale;
+    if (f != 1.0)
+      for (double& z : obs.depth) z *= f;
+  }
+}
+
+}  // namespace
+
+std::optional<Vec3d> EstimateGroundUp(const SequenceInputs& in, Json* report) {
+  const int t_count = static_cast<int>(in.frames.size());
+  const int per_frame = std::max(50, 20000 / std::max(1, t_count));
+  std::vector<Vec3d> pts;
+  Vec3d cam_mean = Vec3d::Zero();
+  for (const FrameObservation& obs : in.frames) {
+    cam_mean += obs.camera.center_in_world() / t_count;
+    if (obs.depth.empty()) continue;
+    for (int q : BackgroundPixels(obs, per_frame)) pts.push_back(PixelPoint(obs, q, 1.0));
+  }
+  (*report)["ground_points"] = pts.size();
+  if (pts.size() < 300) {
+    (*report)["ground"] = "too few background points";
+    return std::nullopt;
+  }
+  // Trimmed plane fit: least squares (smallest eigenvector of the covariance), then refits on the
+  // 70 % of points closest to the plane (terrain relief, bushes, the far value).
+  std::vector<int> keep(pts.size());
+  for (size_t i = 0; i < pts.size(); ++i) keep[i] = static_cast<int>(i);
+  Vec3d centre = Vec3d::Zero(), normal = Vec3d::UnitZ();
+  double eig_ratio = 0;
+  for (int round = 0; round < 4; ++round) {
+    centre.setZero();
+    for (int i : keep) centre += pts[i];
+    centre /= static_cast<double>(keep.size());
+    Mat3d cov = Mat3d::Zero();
+    for (int i : keep) cov += (pts[i] - centre) * (pts[i] - centre).transpose();
+    Eigen::SelfAdjointEigenSolver<Mat3d> es(cov);
+    normal = es.eigenvectors().col(0);
+    eig_ratio = es.eigenvalues()[0] / std::max(1e-300, es.eigenvalues()[1]);
+    std::vector<std::pair<double, int>> d;
+    for (size_t i = 0; i < pts.size(); ++i) d.push_back({std::abs(normal.dot(pts[i] - centre)), static_cast<int>(i)});
+    std::sort(d.begin(), d.end());
+    keep.clear();
+    for (size_t i = 0; i < d.size() * 7 / 10; ++i) keep.push_back(d[i].second);
+  }
+  if (normal.dot(cam_mean - centre) < 0) normal = -normal;
+  (*report)["ground_normal"] = {normal.x(), normal.y(), normal.z()};
+  (*report)["ground_flatness"] = eig_ratio;  // smallest / middle eigenvalue of the inliers' covariance
+  if (eig_ratio > 0.2) {
+    (*report)["ground"] = "no dominant plane";
+    return std::nullopt;
+  }
+  return normal;
+}
+
+std::optional<double> CalibrateDepthScale(const SequenceInputs& in, Json* report) {
+  const int t_count = static_cast<int>(in.frames.size());
+  if (t_count < 2 || !in.has_depth()) {
+    (*report)["multi_view"] = "needs two frames with depth";
+    return std::nullopt;
+  }
+  // Up to 8 pairs (t, t + T/3): the widest baselines a short clip offers.
+  const int gap = std::max(1, t_count / 3);
+  std::vector<std::pair<int, int>> pairs;
+  std::vector<std::vector<int>> samples;
+  const int step = std::max(1, (t_count - gap) / 8);
+  for (int t = 0; t + gap < t_count && pairs.size() < 8; t += step) {
+    pairs.push_back({t, t + gap});
+    samples.push_back(BackgroundPixels(in.frames[t], 1500));
+  }
+  // Log grid over six decades around 1, then a golden-section refinement of the best cell.
+  const int steps = 121;
+  std::vector<double> costs(steps);
+  int best = 0;
+  for (int i = 0; i < steps; ++i) {
+    costs[i] = ReprojectionCost(in, pairs, samples, std::pow(10.0, -3.0 + 6.0 * i / (steps - 1)));
+    if (costs[i] < costs[best]) best = i;
+  }
+  std::vector<double> sorted = costs;
+  std::sort(sorted.begin(), sorted.end());
+  const double median_cost = sorted[steps / 2];
+  double lo = std::log10(std::pow(10.0, -3.0 + 6.0 * std::max(0, best - 1) / (steps - 1)));
+  double hi = std::log10(std::pow(10.0, -3.0 + 6.0 * std::min(steps - 1, best + 1) / (steps - 1)));
+  const double g = (std::sqrt(5.0) - 1) / 2;
+  for (int it = 0; it < 40; ++it) {
+    const double a = hi - g * (hi - lo), b = lo + g * (hi - lo);
+    if (ReprojectionCost(in, pairs, samples, std::pow(10.0, a)) < ReprojectionCost(in, pairs, samples, std::pow(10.0, b)))
+      hi = b;
+    else
+      lo = a;
+  }
+  const double c = std::pow(10.0, 0.5 * (lo + hi));
+  const double cost = ReprojectionCost(in, pairs, samples, c);
+  (*report)["multi_view"] = {{"pairs", pairs.size()}, {"factor", c}, {"median_relative_disagreement", cost},
+                             {"median_over_grid", median_cost}};
+  if (best == 0 || best == steps - 1 || !(cost < 0.5 * median_cost) || cost > 0.2) {
+    (*report)["multi_view"]["accepted"] = false;
+    return std::nullopt;
+  }
+  (*report)["multi_view"]["accepted"] = true;
+  return c;
+}
+
+double ModelSizeScale(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, const SequenceInputs& in,
+                      int frame, const Mat3d& rotation, Json* report) {
+  const FrameObservation& ref = in.frames[frame];
+  const MatX3d points = AnimalPoints(ref);
+  CheckReferenceGeometry(points, fmt::format("{} reference frame {} depth", in.name, frame), 50, 0);
+  model::ModelParams rest = model::ModelParams::Zero(model);
+  rest.betas = betas;
+  const MatX3d v = model::Forward(model, rest).vertices * rotation.transpose();
+  // 1. Multi-start similarity ICP (both directions, all vertices): a rough scale s0.
+  const RigidAlignment a = AlignMultiStart(v, points, true);
+  // 2. In units of s0 (the data then has about the model's metric size, so the fit's step sizes
+  //    hold), global pose and scale refined on the camera-facing vertices only, as the shape stage
+  //    does for one partial view: both-direction Chamfer on all vertices shrinks the model into the
+  //    seen side.
+  const MatX3d points_n = points / a.scale;
+  const model::ModelParams init =
+      ApplySimilarityToParams(model, rest, 1.0, a.rotation * rotation, a.translation / a.scale);
+  ShapeFitOptions fo;
+  fo.iterations = 150;
+  fo.fit_betas = fo.fit_pose = false;
+  fo.use_view = true;
+  fo.view_center = ref.camera.center_in_world() / a.scale;
+  const ShapeFitResult fit = FitModelToPoints(model, init, points_n, fo);
+  const double scale = a.scale * fit.params.scale;
+  (*report)["model_size"] = {{"frame", frame}, {"points", points.rows()}, {"icp_scale", a.scale},
+                             {"icp_trimmed_chamfer", a.trimmed_chamfer}, {"scale", scale},
+                             {"refined_chamfer_in_icp_units", fit.chamfer_after}};
+  return scale;
+}
+
+Json PrepareFitWorld(SequenceInputs* in, const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
+                     int reference_frame) {
+  Json rep = Json::object();
+  double depth_factor = 1.0;
+  // 1. Depth that does not share the cameras' scale: one factor per sequence.
+  if (in->has_depth() && !in->depth_consistent) {
+    Json cal = Json::object();
+    if (const auto c = CalibrateDepthScale(*in, &cal)) {
+      depth_factor = *c;
+      cal["method"] = "multi-view background consistency under the cameras";
+    } else if (in->cameras_metric) {
+      depth_factor = 1.0 / ModelSizeScale(model, betas, *in, reference_frame, Mat3d::Identity(), &cal);
+      cal["method"] = "size of the model on the reference frame (the cameras cannot tell the scale)";
+    } else {
+      cal["method"] = "none: neither the cameras nor a metric model can tell it; the depth terms are off";
+      for (FrameObservation& obs : in->frames) obs.depth.clear();
+      in->uses_gt_depth = false;
+      LogWarning("{}: depth and cameras of unknown relative scale: the depth is not used", in->name);
+    }
+    cal["factor"] = depth_factor;
+    rep["depth_calibration"] = cal;
+    in->sources["depth"]["calibration"] = cal;
+    LogInfo("{}: depth calibrated to the cameras: x {:.5g} ({})", in->name, depth_factor, cal["method"].get<std::string>());
+  }
+  // 2. Prior cameras not in the toolkit's world: up from the ground plane, scale from the model.
+  if (!in->cameras_z_up) {
+    for (FrameObservation& obs : in->frames)  // the ground fit needs the calibrated depth
+      for (double& z : obs.depth) z *= depth_factor;
+    Json up_rep = Json::object();
+    std::optional<Vec3d> up = in->has_depth() ? EstimateGroundUp(*in, &up_rep) : std::nullopt;
+    if (!up) {  // the cameras' mean image-up direction (−y of the OpenCV camera)
+      Vec3d m = Vec3d::Zero();
+      for (const FrameObservation& obs : in->frames) m -= obs.camera.world_from_camera.linear().col(1);
+      up = m.normalized();
+      up_rep["method"] = "mean image-up direction of the cameras (no ground plane)";
+    } else {
+      up_rep["method"] = "normal of the background depth's ground plane";
+    }
+    in->world.rotation = RotationFromZTo(*up);
+    rep["up"] = up_rep;
+    for (FrameObservation& obs : in->frames)
+      for (double& z : obs.depth) z /= depth_factor;
+  }
+  if (!in->cameras_metric) {
+    Json sc = Json::object();
+    if (in->has_depth()) {
+      // ModelSizeScale aligns in the input world: depth as calibrated.
+      SequenceInputs scaled = *in;
+      for (FrameObservation& obs : scaled.frames)
+        for (double& z : obs.depth) z *= depth_factor;
+      in->world.scale = ModelSizeScale(model, betas, scaled, reference_frame, in->world.rotation, &sc);
+      sc["method"] = "similarity of the metric model onto the reference frame's depth";
+    } else {
+      sc["method"] = "none (no depth): the prior's unit is taken as metres";
+      LogWarning("{}: prior cameras of unknown scale and no depth: the world scale cannot be estimated", in->name);
+    }
+    rep["world_scale"] = sc;
+  }
+  ApplyFitWorld(in, depth_factor);
+  rep["input_world"] = in->world.ToJson();
+  rep["depth_factor"] = depth_factor;
+  if (!in->world.IsIdentity())
+    LogInfo("{}: fit world = prior world / {:.5g}, rotated to the estimated ground normal", in->name, in->world.scale);
+  PlacePoseInit(in, model);
+  return rep;
+}
+
+}  // namespace paw4d::recon

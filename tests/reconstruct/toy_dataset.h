@@ -1,0 +1,71 @@
+#pragma once
+// The toy dataset of the reconstruction tests (one sequence of the toy quadruped walking along +x
+// under a moving camera).
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "core/camera.h"
+#include "core/image.h"
+#include "core/json_io.h"
+#include "core/raster.h"
+#include "reconstruct/fitter.h"
+#include "tests/reconstruct/test_model.h"
+
+namespace paw4d::recon::testing {
+
+// Planar depth of the ground z = 0 at the pixels of `depth` that are 0 (background).
+inline void AddGroundDepth(const Camera& cam, cv::Mat* depth) {
+  const Intrinsics& k = cam.intrinsics;
+  const Mat3d r = cam.world_from_camera.linear();
+  const Vec3d c = cam.center_in_world();
+  for (int v = 0; v < depth->rows; ++v)
+    for (int u = 0; u < depth->cols; ++u) {
+      float& z = depth->at<float>(v, u);
+      if (z > 0) continue;
+      const Vec3d ray_cam((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);  // planar depth 1
+      const Vec3d ray = r * ray_cam;
+      if (ray.z() < -1e-9) z = static_cast<float>(-c.z() / ray.z());
+    }
+}
+
+// A tiny dataset in the PAW4D layout rendered from the toy model with the core rasteriser;
+// with `ground`, the depth of the background is that of the plane z = 0 (terrain) where the
+// pixel's ray meets it, 0 (sky) elsewhere.
+inline void WriteToyDataset(const fs::path& root, const fs::path& model_path, int frames = 4, int size = 64,
+                            bool ground = false) {
+  const model::ArticulatedModel m = testing::ToyQuadruped();
+  model::SaveModel(model_path, m);
+  const std::string name = "toyA1_walk_follow";
+  const fs::path seq = root / name;
+  fs::create_directories(seq / "rgb");
+  fs::create_directories(seq / "mask");
+  fs::create_directories(seq / "depth");
+  CameraSequence cams;
+  const Intrinsics k = Intrinsics::FromFocal(1.2 * size, size, size);
+  for (int t = 0; t < frames; ++t) {
+    FrameParams p;
+    p.pose = MatX3d::Zero(m.num_joints(), 3);
+    p.pose(0, 2) = 0.2;
+    p.translation = Vec3d(0.05 * t, 0, 0);
+    const model::ModelOutput body = PoseModel(m, Eigen::VectorXd(), 1.0, p);
+    const Camera cam = LookAt(Vec3d(0.05 * t + 0.3, -2.6, 1.1), Vec3d(0.05 * t, 0, 0.35), k);
+    cams.frames.push_back(cam);
+    const RasterResult r = Rasterize(cam, body.vertices, m.faces);
+    cv::Mat rgb(size, size, CV_8UC3, cv::Scalar(40, 120, 60));
+    rgb.setTo(cv::Scalar(20, 90, 200), r.Mask());
+    WritePng(seq / "rgb" / FrameFileName(t, ".png"), rgb);
+    WritePng(seq / "mask" / FrameFileName(t, ".png"), r.Mask());
+    cv::Mat depth = r.depth.clone();
+    if (ground) AddGroundDepth(cam, &depth);
+    WriteExrDepth(seq / "depth" / FrameFileName(t, ".exr"), depth);
+  }
+  WriteCameras(seq / "cameras.json", cams);
+  WriteJson(seq / "meta.json", Json{{"format", "paw4d.sequence"}, {"format_version", "1.0.0"}, {"name", name}, {"species", "toy"},
+                                    {"num_frames", frames}, {"width", size}, {"height", size}, {"split", "eval"}});
+  Json manifest = MakeManifest("paw4d.dataset", "1.0.0", "test");
+  manifest["sequences"] = Json::array({Json{{"name", name}, {"species", "toy"}, {"split", "eval"}, {"num_frames", frames}}});
+  WriteJson(root / "manifest.json", manifest);
+}
+
+}  // namespace paw4d::recon::testing
