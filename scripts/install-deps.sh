@@ -24,6 +24,8 @@ packages=(
   python3-opencv
   # the paw4d Python package (python/) and its tests; torch only for the optional paw4d.torch
   pybind11-dev python3-pybind11 python3-dev python3-pytest python3-torch
+  # plots of docs/results.md (scripts/plot_prior_levels.py)
+  python3-matplotlib
 )
 
 missing=()
