@@ -417,6 +417,10 @@ void PredictionWriter::WriteSequence(const std::string& seq, const std::vector<M
   m["uses_gt_cameras"] = info_.uses_gt_cameras;
   m["appearance"] = info_.appearance;
   if (info_.scale_free) m["scale_free"] = *info_.scale_free;
+  if (info_.places_in_world) m["places_in_world"] = *info_.places_in_world;
+  if (!info_.dataset.empty())
+    m["dataset"] = {{"path", fs::absolute(info_.dataset).lexically_normal().string()},
+                    {"manifest_sha256", Sha256File(info_.dataset / "manifest.json")}};
   m["vertex_correspondence"] = "none";
   if (!info_.joint_layout.empty()) m["joint_layout"] = info_.joint_layout;
   std::set<std::string> seqs;

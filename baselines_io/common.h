@@ -113,6 +113,11 @@ struct PredictionInfo {
   std::string appearance = "none";  // "renders" | "vertex_colors" | "none"
   std::optional<bool> scale_free;   // written when set
   std::string joint_layout;         // "smal35" when joints are written, else ""
+  // Format 1.1.0: false for methods that recover no world placement (single-image methods:
+  // their cameras.json poses are identities or the GT's); unset = not written.
+  std::optional<bool> places_in_world;
+  fs::path dataset;                 // the dataset the prediction was made for ("" = unknown):
+                                    //   written as "dataset": {"path", "manifest_sha256"}
   Json options = Json::object();
 };
 

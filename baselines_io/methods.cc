@@ -93,6 +93,8 @@ void WriteCameraFrame(const ImportOptions& o, const Context& c, const std::strin
   info.uses_gt_cameras = o.gt_placement;
   info.appearance = "none";
   info.scale_free = true;
+  info.places_in_world = false;  // single-image methods recover no world placement
+  info.dataset = o.dataset;
   if (!joints.empty() && joints[0].rows() == model::kSmalNumJoints) info.joint_layout = "smal35";
   options["num_source_files"] = sources.size();
   info.options = options;
@@ -559,6 +561,9 @@ void ImportOrma(const ImportOptions& o) {
   info.uses_gt_cameras = manifest["uses_gt_cameras"].get<bool>();
   info.appearance = manifest["appearance"].get<std::string>();
   if (manifest.contains("scale_free")) info.scale_free = manifest["scale_free"].get<bool>();
+  if (manifest.contains("places_in_world") && manifest["places_in_world"].is_boolean())
+    info.places_in_world = manifest["places_in_world"].get<bool>();
+  info.dataset = o.dataset;
   info.joint_layout = manifest.value("joint_layout", std::string());
   Json options = BaseOptionsJson(o, "orma");
   options["source_manifest_sha256"] = Sha256File(manifest_path);

@@ -1,8 +1,16 @@
-// paw4d-eval: scores predictions against a PAW4D dataset (docs/evaluation.md).
+// paw4d-eval: scores predictions against a PAW4D dataset (docs/evaluation.md). This file only
+// dispatches; each command lives in cmd_<name>.cc.
+#include <fmt/core.h>
+
 #include "core/cli.h"
-#include "eval/evaluate.h"
+#include "core/version.h"
+#include "eval/commands.h"
 
 int main(int argc, char** argv) {
-  return paw4d::RunTool({"paw4d-eval", "Scores a method's predictions against a PAW4D dataset (protocol 1.0.0).", false},
-                        argc, argv, [](CLI::App& app) { paw4d::eval::AddEvalCommands(app); });
+  const std::string description =
+      fmt::format("Scores a method's predictions against a PAW4D dataset (protocol {}).", paw4d::kProtocolVersion);
+  return paw4d::RunTool({"paw4d-eval", description, false}, argc, argv, [](CLI::App& app) {
+    paw4d::eval::AddEvalCommand(app);
+    paw4d::eval::AddCheckCommand(app);
+  });
 }

@@ -63,7 +63,46 @@ PredictionManifest ReadPredictionManifest(const fs::path& pred_dir) {
   if (m.joint_layout == "custom" && m.joint_map.empty())
     ThrowJsonKeyError(file, "joint_map", "required (non-empty) when joint_layout is \"custom\"");
   m.trajectory_point = OneOf(m.json, "trajectory_point", {"root_joint", "centroid"}, file, "root_joint");
+  // Format 1.1.0 fields; each is optional so that 1.0.0 manifests keep their meaning.
+  auto optional_bool = [&](const char* key) -> std::optional<bool> {
+    if (!m.json.contains(key) || m.json[key].is_null()) return std::nullopt;
+    return JsonGet<bool>(m.json, key, file);
+  };
+  m.places_in_world = optional_bool("places_in_world");
+  m.uses_gt_masks = optional_bool("uses_gt_masks");
+  m.uses_gt_depth = optional_bool("uses_gt_depth");
+  if (m.json.contains("dataset") && !m.json["dataset"].is_null()) {
+    const Json& d = m.json["dataset"];
+    if (!d.is_object()) ThrowJsonKeyError(file, "dataset", "must be {\"path\": ..., \"manifest_sha256\": ...}");
+    m.dataset_path = JsonGet<std::string>(d, "path", file);
+    m.dataset_sha256 = d.contains("manifest_sha256") ? JsonGet<std::string>(d, "manifest_sha256", file) : "";
+    if (m.dataset_path.empty()) ThrowJsonKeyError(file, "dataset.path", "is empty");
+  }
   return m;
+}
+
+Split ParseSplit(const std::string& text) {
+  if (text == "eval") return Split::kEval;
+  if (text == "ablation") return Split::kAblation;
+  if (text == "all") return Split::kAll;
+  throw UsageError("", fmt::format("--split '{}' is unknown", text), "use eval, ablation or all");
+}
+
+const char* SplitName(Split split) {
+  switch (split) {
+    case Split::kEval: return "eval";
+    case Split::kAblation: return "ablation";
+    case Split::kAll: return "all";
+  }
+  return "?";
+}
+
+std::vector<DatasetSequence> DatasetManifest::InSplit(Split split) const {
+  std::vector<DatasetSequence> out;
+  for (const auto& s : sequences)
+    if (split == Split::kAll || s.split == SplitName(split)) out.push_back(s);
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
+  return out;
 }
 
 DatasetManifest ReadDatasetManifest(const fs::path& dataset_dir) {
@@ -120,7 +159,7 @@ std::optional<fs::path> FindPredictionMesh(const fs::path& pred_dir, const std::
   return found;
 }
 
-std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::optional<fs::path>& dataset_dir) {
+std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::optional<fs::path>& dataset_dir, Split split) {
   std::vector<std::string> problems;
   auto guard = [&](const std::function<void()>& body) {
     try {
@@ -149,6 +188,13 @@ std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::op
       if (fs::is_directory(pred_dir / s.name, ec)) sequences.emplace_back(s.name, s.num_frames);
     }
     if (sequences.empty()) problems.push_back(pred_dir.string() + ": no folder matches a dataset sequence name");
+    // Coverage of the split: a missing sequence is a problem (paw4d-eval would refuse it too).
+    for (const auto& s : dataset->InSplit(split)) {
+      std::error_code ec;
+      if (!fs::is_directory(pred_dir / s.name, ec))
+        problems.push_back(fmt::format("{}: sequence '{}' of the dataset's '{}' split has no folder", pred_dir.string(),
+                                       s.name, SplitName(split)));
+    }
   } else {
     for (const auto& entry : fs::directory_iterator(pred_dir))
       if (entry.is_directory()) sequences.emplace_back(entry.path().filename().string(), -1);

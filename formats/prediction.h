@@ -19,6 +19,11 @@ struct PredictionManifest {
   std::string method, method_version;
   std::string mesh_frame;   // "world" | "camera"
   bool uses_gt_cameras = false;
+  // Format 1.1.0 fields (all optional; absent = the 1.0.0 meaning, docs/formats/prediction.md).
+  std::optional<bool> places_in_world;  // the method places the animal in a world
+  std::optional<bool> uses_gt_masks, uses_gt_depth;  // null = not stated
+  fs::path dataset_path;                // "dataset": {"path", "manifest_sha256"}; empty = absent
+  std::string dataset_sha256;
   std::string appearance;   // "renders" | "vertex_colors" | "none"
   bool scale_free = false;
   std::string vertex_correspondence = "none";  // "none" | "gt"
@@ -32,6 +37,11 @@ struct PredictionManifest {
 // IoError / FormatError / ValueError naming the file, the key and what to do.
 PredictionManifest ReadPredictionManifest(const fs::path& pred_dir);
 
+// Which of the dataset's sequences a command takes (the sequences' "split" field).
+enum class Split { kEval, kAblation, kAll };
+Split ParseSplit(const std::string& text);  // "eval" | "ablation" | "all"; UsageError otherwise
+const char* SplitName(Split split);
+
 struct DatasetSequence {
   std::string name, species, camera_mode, split;
   int num_frames = 0;
@@ -41,6 +51,8 @@ struct DatasetManifest {
   fs::path root;
   std::string sha256, format_version;
   std::vector<DatasetSequence> sequences;
+  // The sequences of `split`, sorted by name.
+  std::vector<DatasetSequence> InSplit(Split split) const;
 };
 DatasetManifest ReadDatasetManifest(const fs::path& dataset_dir);
 
@@ -53,7 +65,8 @@ std::optional<fs::path> FindPredictionMesh(const fs::path& pred_dir, const std::
 std::optional<fs::path> FindPredictionFile(const fs::path& pred_dir, const std::string& relative);
 
 // `paw4d-eval check`: every problem found, one line each (empty = valid). With a dataset, also
-// frame counts and image sizes.
-std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::optional<fs::path>& dataset_dir);
+// frame counts, image sizes and every sequence of `split` ("eval" | "ablation" | "all") present.
+std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::optional<fs::path>& dataset_dir,
+                                         Split split = Split::kEval);
 
 }  // namespace paw4d::formats

@@ -93,13 +93,15 @@ std::string MethodLabel(const Row& row) {
 }
 
 std::string ToMarkdown(const Table& table) {
-  std::string out = fmt::format("### {}\n\n| Method |", table.title);
+  const bool alignment = table.HasAlignment();
+  std::string out = fmt::format("### {}\n\n| Method |{}", table.title, alignment ? " Alignment |" : "");
   for (const MetricInfo& m : table.metrics) out += fmt::format(" {}<br>{} |", m.group, MetricHeader(m, false));
-  out += "\n|:---|";
+  out += alignment ? "\n|:---|:---|" : "\n|:---|";
   for (std::size_t c = 0; c < table.metrics.size(); ++c) out += "---:|";
   out += "\n";
   for (const Row& row : table.rows) {
     out += "| " + MarkdownEscape(MethodLabel(row)) + " |";
+    if (alignment) out += " " + MarkdownEscape(row.alignment.empty() ? "–" : row.alignment) + " |";
     for (std::size_t c = 0; c < row.cells.size(); ++c) {
       const Cell& cell = row.cells[c];
       std::string v = FormatValue(table, c, cell, false);
@@ -137,19 +139,22 @@ std::string ToLatex(const Table& table, bool standalone) {
     out += "\\documentclass{article}\n\\usepackage[T1]{fontenc}\n\\usepackage[utf8]{inputenc}\n"
            "\\usepackage{booktabs}\n\\usepackage{graphicx}\n\\begin{document}\n\\begin{table}[t]\n\\centering\n"
            "\\resizebox{\\linewidth}{!}{%\n";
-  out += "\\begin{tabular}{l";
+  const bool alignment = table.HasAlignment();
+  out += alignment ? "\\begin{tabular}{ll" : "\\begin{tabular}{l";
   for (const GroupSpan& g : GroupSpans(table)) out += std::string(g.count, 'c');
   out += "}\n\\toprule\n";
+  if (alignment) out += " &";  // the Alignment column has no group
   std::string cmidrules;
   for (const GroupSpan& g : GroupSpans(table)) {
     out += fmt::format(" & \\multicolumn{{{}}}{{c}}{{{}}}", g.count, LatexEscape(g.group));
-    cmidrules += fmt::format("\\cmidrule(lr){{{}-{}}}", g.first + 2, g.first + g.count + 1);
+    cmidrules += fmt::format("\\cmidrule(lr){{{}-{}}}", g.first + 2 + alignment, g.first + g.count + 1 + alignment);
   }
-  out += " \\\\\n" + cmidrules + "\nMethod";
+  out += " \\\\\n" + cmidrules + "\nMethod" + (alignment ? " & Alignment" : "");
   for (const MetricInfo& m : table.metrics) out += " & " + MetricHeader(m, true);
   out += " \\\\\n\\midrule\n";
   for (const Row& row : table.rows) {
     out += LatexEscape(MethodLabel(row));
+    if (alignment) out += " & " + LatexEscape(row.alignment.empty() ? "--" : row.alignment);
     for (std::size_t c = 0; c < row.cells.size(); ++c) {
       const Cell& cell = row.cells[c];
       std::string v = FormatValue(table, c, cell, true);
@@ -168,12 +173,14 @@ std::string ToLatex(const Table& table, bool standalone) {
 }
 
 std::string ToCsv(const Table& table) {
-  std::string out = "method,coverage";
+  const bool alignment = table.HasAlignment();
+  std::string out = alignment ? "method,alignment,coverage" : "method,coverage";
   for (const MetricInfo& m : table.metrics)
     out += fmt::format(",{0},{0}_ci_low,{0}_ci_high,{0}_p_vs_best", CsvField(m.name));
   out += "\n";
   for (const Row& row : table.rows) {
-    out += fmt::format("{},{:.6g}", CsvField(row.method), row.coverage);
+    out += alignment ? fmt::format("{},{},{:.6g}", CsvField(row.method), CsvField(row.alignment), row.coverage)
+                     : fmt::format("{},{:.6g}", CsvField(row.method), row.coverage);
     for (const Cell& cell : row.cells) {
       if (!cell.value) {
         out += ",,,,";
@@ -210,9 +217,10 @@ Json ToJson(const Table& table) {
       Json jc = {{"mean", *cell.value}, {"ci", {cell.ci.low, cell.ci.high}}, {"sequences", cell.num_sequences},
                  {"rank", cell.rank}};
       jc["p_vs_best"] = std::isfinite(cell.p_vs_best) ? Json(cell.p_vs_best) : Json(nullptr);
+      jc["not_different_from_best"] = NotDifferentFromBest(table, cell);
       cells[table.metrics[c].name] = jc;
     }
-    rows.push_back({{"method", row.method}, {"coverage", row.coverage}, {"metrics", cells}});
+    rows.push_back({{"method", row.method}, {"alignment", row.alignment}, {"coverage", row.coverage}, {"metrics", cells}});
   }
   j["rows"] = rows;
   return j;

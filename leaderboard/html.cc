@@ -1,5 +1,7 @@
 #include "leaderboard/html.h"
 
+#include <fmt/format.h>
+
 #include "leaderboard/export.h"
 
 namespace paw4d::board {
@@ -70,26 +72,30 @@ function renderTable(table, el, sortKey) {
       return sign * (x.mean - y.mean);
     });
   }
-  let html = '<table class="leaderboard" data-sorted="' + (sortKey || '') + '"><thead><tr><th></th>';
+  let html = '<table class="leaderboard" data-sorted="' + (sortKey || '') + '"><thead><tr><th></th>' +
+             (table.rows.some(r => r.alignment) ? '<th></th>' : '');
   let groups = [];
   for (const m of table.metrics) {
     if (groups.length && groups[groups.length - 1].name === m.group) groups[groups.length - 1].n++;
     else groups.push({name: m.group, n: 1});
   }
   for (const g of groups) html += '<th class="group" colspan="' + g.n + '">' + g.name + '</th>';
-  html += '</tr><tr><th>Method</th>';
+  const alignment = table.rows.some(r => r.alignment);
+  html += '</tr><tr><th>Method</th>' + (alignment ? '<th>Alignment</th>' : '');
   for (const m of table.metrics)
     html += '<th class="sortable' + (m.name === sortKey ? ' sorted' : '') + '" data-metric="' + m.name + '">' +
             m.label + (m.unit ? ' (' + m.unit + ')' : '') + (m.direction === 'higher' ? ' \u2191' : ' \u2193') + '</th>';
   html += '</tr></thead><tbody>';
   for (const r of rows) {
     const cov = r.coverage < 1 ? ' <span class="small">(cov ' + Math.round(100 * r.coverage) + '%)</span>' : '';
-    html += '<tr data-method="' + r.method + '"><td>' + r.method + cov + '</td>';
+    html += '<tr data-method="' + r.method + '"><td>' + r.method + cov + '</td>' +
+            (alignment ? '<td class="alignment">' + (r.alignment || '\u2013') + '</td>' : '');
     for (const m of table.metrics) {
       const c = r.metrics[m.name];
       const cls = c && c.rank === 1 ? 'best' : c && c.rank === 2 ? 'second' : '';
       const title = c ? 'CI [' + fmt(c.ci[0], 4) + ', ' + fmt(c.ci[1], 4) + '], ' + c.sequences + ' sequences' : '';
-      html += '<td class="' + cls + '" title="' + title + '">' + (c ? fmt(c.mean, decimals(table, m.name)) : '\u2013') + '</td>';
+      const dagger = c && c.not_different_from_best ? '\u2020' : '';
+      html += '<td class="' + cls + '" title="' + title + '">' + (c ? fmt(c.mean, decimals(table, m.name)) + dagger : '\u2013') + '</td>';
     }
     html += '</tr>';
   }
@@ -103,11 +109,19 @@ function barChart(metric, tables) {
   let max = 0;
   for (const t of tables) for (const r of t.rows) { const c = r.metrics[metric.name]; if (c) max = Math.max(max, c.mean); }
   if (max <= 0) return '';
-  const bw = 14, gap = 18, h = 120, w = tables.length * (methods.length * bw + gap) + 40;
+  const bw = 14, gap = 18, h = 120, left = 56, w = tables.length * (methods.length * bw + gap) + left + 10;
   let svg = '<svg class="chart" width="' + w + '" height="' + (h + 40) + '"><text x="4" y="12" font-size="12">' +
-            metric.label + (metric.direction === 'higher' ? ' \u2191' : ' \u2193') + '</text>';
+            metric.label + (metric.unit ? ' (' + metric.unit + ')' : '') + (metric.direction === 'higher' ? ' \u2191' : ' \u2193') + '</text>';
+  // Value axis: 0, max/2 and max, with ticks and grid lines.
+  svg += '<line class="axis" x1="' + (left - 4) + '" y1="16" x2="' + (left - 4) + '" y2="' + (h + 16) + '" stroke="#444"/>';
+  for (const f of [0, 0.5, 1]) {
+    const y = h + 16 - h * f;
+    svg += '<line x1="' + (left - 8) + '" y1="' + y + '" x2="' + (w - 4) + '" y2="' + y + '" stroke="' + (f ? '#ddd' : '#444') + '"/>' +
+           '<text class="tick" x="' + (left - 10) + '" y="' + (y + 4) + '" font-size="10" text-anchor="end">' +
+           Number((max * f).toPrecision(3)) + '</text>';
+  }
   tables.forEach((t, i) => {
-    const x0 = 30 + i * (methods.length * bw + gap);
+    const x0 = left + i * (methods.length * bw + gap);
     t.rows.forEach((r, j) => {
       const c = r.metrics[metric.name]; if (!c) return;
       const bh = h * c.mean / max;
@@ -199,8 +213,10 @@ std::string ToHtml(const std::vector<MethodResult>& results, const Table& overal
   return std::string("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>") + overall.title +
          "</title><style>" + kStyle + "</style></head><body>\n<h1>" + overall.title + "</h1>" + note +
          "<p class=\"small\">Sequence-weighted means over " + std::to_string(overall.num_sequences) +
-         " sequences. Click a column header to sort. Best in bold, second underlined. Hover a value for its "
-         "bootstrap interval.</p>\n<div id=\"overall\"></div>\n<h2>Per species</h2><div id=\"charts\"></div>\n"
+         " sequences. Click a column header to sort. Best in bold, second underlined; \u2020 = not significantly "
+         "different from the " + (overall.options.reference_row >= 0 ? "first row" : "best") +
+         " (paired sign-flip permutation test over shared sequences, p >= " + fmt::format("{}", overall.options.alpha) +
+         "). Hover a value for its bootstrap interval.</p>\n<div id=\"overall\"></div>\n<h2>Per species</h2><div id=\"charts\"></div>\n"
          "<h2>Per camera mode</h2><div id=\"modes\"></div>\n<h2>Sequences</h2><div id=\"sequences\"></div>\n"
          "<script type=\"application/json\" id=\"paw4d-data\">" +
          ScriptSafe(data.dump()) + "</script>\n<script>" + kScript + "</script>\n</body></html>\n";

@@ -61,6 +61,36 @@ SequenceResult ParseSequence(const Json& j, const std::string& file) {
 
 }  // namespace
 
+std::string AlignmentLabel(const Json& j) {
+  auto frame_label = [](const std::string& a) -> std::string {
+    if (a == "icp") return "ICP/frame";
+    if (a == "se3") return "SE(3)/frame";
+    if (a == "sim3") return "Sim(3)/frame";
+    return "";
+  };
+  std::vector<std::string> parts;
+  const Json* summary = j.contains("summary") && j["summary"].is_object() ? &j["summary"] : nullptr;
+  if (summary && summary->contains("alignment") && (*summary)["alignment"].is_object()) {
+    const Json& a = (*summary)["alignment"];
+    if (a.contains("world") && a["world"].is_object()) {
+      std::vector<std::string> modes;
+      for (const auto& [mode, n] : a["world"].items())
+        if (mode != "none" && n.is_number_integer()) modes.push_back(a["world"].size() > 1 ? fmt::format("{} {}", mode, n.get<int>()) : mode);
+      if (!modes.empty()) parts.push_back("Sim(3)/seq: " + fmt::format("{}", fmt::join(modes, ", ")));
+    }
+    if (a.contains("frame") && a["frame"].is_object())
+      for (const auto& [mode, n] : a["frame"].items())
+        if (const std::string l = frame_label(mode); !l.empty()) parts.push_back(l);
+  } else if (j.contains("options") && j["options"].is_object() && j["options"].contains("align") &&
+             j["options"]["align"].is_string()) {
+    const std::string l = frame_label(j["options"]["align"].get<std::string>());
+    parts.push_back(l.empty() ? "none" : l);
+  } else {
+    return "";
+  }
+  return parts.empty() ? "none" : fmt::format("{}", fmt::join(parts, " + "));
+}
+
 MethodResult LoadResult(const fs::path& path) {
   const std::string file = path.string();
   Json j = ReadManifest(path, "paw4d.results", kResultsFormatVersion);
@@ -85,6 +115,7 @@ MethodResult LoadResult(const fs::path& path) {
   const Json& sequences = j.contains("sequences") ? j["sequences"] : Json();
   if (!sequences.is_array()) throw FormatError(file, "'sequences' must be an array");
   for (const Json& s : sequences) r.sequences.push_back(ParseSequence(s, file));
+  r.alignment = AlignmentLabel(j);
   return r;
 }
 

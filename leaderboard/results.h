@@ -36,7 +36,16 @@ struct MethodResult {
   std::string dataset_path, prediction_path;  // directories evaluated (dataset.path, prediction.path; "" if absent)
   std::vector<MetricInfo> metrics;
   std::vector<SequenceResult> sequences;
+  // Which 3-D alignment the method's numbers got, e.g. "Sim(3)/seq: cameras" (one similarity
+  // per sequence into the GT world) or "ICP/frame"; "" when the file does not say (AlignmentLabel).
+  std::string alignment;
 };
+
+// The alignment label of a results file: from summary.alignment (protocol 1.1) — world
+// alignments other than none as "Sim(3)/seq: <mode>" (with counts "cameras 9, camera_pose 3" when they differ), per-frame ones as "ICP/frame",
+// "SE(3)/frame", "Sim(3)/frame", joined by " + ", "none" when neither — else from
+// options.align (1.0); "" when absent.
+std::string AlignmentLabel(const Json& results);
 
 // Reads and validates one results file; throws FormatError naming the file.
 MethodResult LoadResult(const fs::path& path);

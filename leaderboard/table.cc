@@ -100,6 +100,7 @@ Table BuildTable(const std::vector<MethodResult>& results, const std::vector<Met
   for (const MethodResult& r : results) {
     Row row;
     row.method = r.method;
+    row.alignment = r.alignment;
     double covered = 0;
     for (const SequenceResult& s : r.sequences)
       if (filter.Accepts(s)) covered += s.coverage * frames_of[s.name];
@@ -123,6 +124,10 @@ Table BuildTable(const std::vector<MethodResult>& results, const std::vector<Met
     AssignPValues(table.rows, per_method, c, options);
   }
   return table;
+}
+
+bool Table::HasAlignment() const {
+  return std::any_of(rows.begin(), rows.end(), [](const Row& r) { return !r.alignment.empty(); });
 }
 
 int DecimalsFor(const Table& table, std::size_t column) {

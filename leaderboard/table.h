@@ -25,6 +25,7 @@ struct Cell {
 
 struct Row {
   std::string method;
+  std::string alignment;  // MethodResult::alignment ("" = not stated)
   double coverage = 1.0;  // frames with a prediction / frames of every sequence in the table
   std::vector<Cell> cells;
 };
@@ -54,6 +55,8 @@ struct Table {
   std::vector<MetricInfo> metrics;
   std::vector<Row> rows;
   TableOptions options;  // the options it was built with (significance level, reference row)
+  // True when some row states its alignment: the exporters then print an "Alignment" column.
+  bool HasAlignment() const;
 };
 
 Table BuildTable(const std::vector<MethodResult>& results, const std::vector<MetricInfo>& metrics,

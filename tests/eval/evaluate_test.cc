@@ -1,10 +1,13 @@
 // End to end: a synthetic dataset and predictions in a TempDir, scored by the eval command.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <fstream>
+#include <random>
 
 #include "core/cli.h"
 #include "core/errors.h"
+#include "eval/commands.h"
 #include "eval/evaluate.h"
 #include "formats/prediction.h"
 #include "tests/eval/fixture.h"
@@ -44,7 +47,7 @@ TEST(Evaluate, PerfectWorldPrediction) {
   std::string csv;
   const Json r = Evaluate(s.Options(), &csv);
   EXPECT_EQ(r["format"], "paw4d.results");
-  EXPECT_EQ(r["protocol_version"], "1.0.0");
+  EXPECT_EQ(r["protocol_version"], "1.1.0");
   EXPECT_EQ(r["method"], "TestMethod");
   EXPECT_EQ(r["options"]["align"], "none");
   EXPECT_EQ(r["options"]["align_requested"], "auto");
@@ -76,7 +79,7 @@ TEST(Evaluate, PerfectWorldPrediction) {
 TEST(Evaluate, ScaledPredictionMatchesClosedFormIoU3d) {
   Fixture s(PredSpec{.scale = 1.1});
   EvalOptions o = s.Options();
-  o.split = "all";
+  o.split = Split::kAll;
   const Json r = Evaluate(o);
   ASSERT_EQ(r["sequences"].size(), 2u);
   // Same shape scaled by 1.1 about its centroid: IoU3D = 1 / 1.1³ (voxel error: see docs).
@@ -100,14 +103,14 @@ TEST(Evaluate, CameraFramePredictionIsAlignedByIcp) {
   EXPECT_TRUE(std::isfinite(M(r, "psnr")));
   // Without ICP the half-size mesh scores badly.
   EvalOptions o = s.Options();
-  o.align = "none";
+  o.align = FrameAlign::kNone;
   EXPECT_LT(M(Evaluate(o), "iou3d"), 0.3);
 }
 
 TEST(Evaluate, DeterministicAcrossRunsAndThreads) {
   Fixture s(PredSpec{.scale = 1.05});
   EvalOptions o = s.Options();
-  o.split = "all";
+  o.split = Split::kAll;
   o.threads = 1;
   std::string csv1, csv2;
   const std::string a = Evaluate(o, &csv1).dump(2);
@@ -181,8 +184,9 @@ TEST(Evaluate, BadInputsGiveOneClearError) {
   }
   {  // se3 alignment without correspondence / bad option
     Fixture s;
+    EXPECT_THROW(ParseSplit("nope"), UsageError);
     EvalOptions o = s.Options();
-    o.split = "nope";
+    o.samples = 5;
     EXPECT_THROW(Evaluate(o), UsageError);
   }
   {  // render of the wrong size
@@ -201,7 +205,10 @@ TEST(Evaluate, CommandLineWritesResultsAndCsv) {
   Fixture s;
   const fs::path out = s.tmp / "results.json", csv = s.tmp / "frames.csv";
   auto run = [](const std::vector<std::string>& args) {
-    return RunTool({"paw4d-eval", "test", false}, args, [](CLI::App& app) { AddEvalCommands(app); });
+    return RunTool({"paw4d-eval", "test", false}, args, [](CLI::App& app) {
+      AddEvalCommand(app);
+      AddCheckCommand(app);
+    });
   };
   EXPECT_EQ(run({"--pred", s.pred.string(), "--gt", s.gt.string(), "--out", out.string(), "--per-frame", csv.string(),
                  "--samples", "1000", "--voxel-rel", "1/64", "-q"}),
@@ -211,11 +218,146 @@ TEST(Evaluate, CommandLineWritesResultsAndCsv) {
   EXPECT_DOUBLE_EQ(r["options"]["voxel_rel"].get<double>(), 1.0 / 64);
   EXPECT_TRUE(fs::exists(csv));
   EXPECT_EQ(run({"check", "--pred", s.pred.string(), "--gt", s.gt.string()}), 0);
-  EXPECT_EQ(run({"--pred", s.pred.string()}), 2);  // --gt missing: usage error
+  unsetenv("PAW4D_DATASET");
+  EXPECT_EQ(run({"--pred", s.pred.string()}), 2);  // no --gt, no recorded dataset: usage error
   EXPECT_EQ(run({"--pred", s.pred.string(), "--gt", s.gt.string(), "--align", "bogus"}), 2);
   fs::remove(s.pred / "foxA_walk_follow" / "render" / "000004.png");
   EXPECT_EQ(run({"check", "--pred", s.pred.string(), "--gt", s.gt.string()}), 1);
   EXPECT_EQ(run({"--pred", (s.tmp / "nope").string(), "--gt", s.gt.string()}), 1);
+}
+
+// ---- Protocol 1.1.0 -------------------------------------------------------------------------
+
+// A random similarity of the whole prediction's world (scale in [0.2, 5]).
+testing::WorldMove RandomMove(uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n(0, 1);
+  testing::WorldMove m;
+  m.rotation = Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized().toRotationMatrix();
+  m.scale = std::exp(std::uniform_real_distribution<double>(std::log(0.2), std::log(5.0))(rng));
+  m.translation = Vec3d(n(rng), n(rng), n(rng)) * 4;
+  return m;
+}
+
+// The same prediction with its own cameras, in the GT world and in a Sim(3)-moved world, scores
+// the same: 2-D metrics up to float rounding of the rendering (≤ 1e-9), 3-D metrics after the
+// world alignment to 1e-6 relative.
+TEST(Protocol11, SimilarityMovedWorldScoresTheSame) {
+  PredSpec spec{.scale = 1.05, .offset = Vec3d(0.02, -0.01, 0.0), .uses_gt_cameras = false, .cameras = true};
+  Fixture unmoved(spec);
+  spec.move = RandomMove(11);
+  Fixture moved(spec);
+  EvalOptions a = unmoved.Options(), b = moved.Options();
+  a.split = b.split = Split::kAll;
+  const Json ra = Evaluate(a), rb = Evaluate(b);
+  const Json& world = rb["sequences"][0]["alignment"]["world"];
+  // The fixture's cameras and animal move on nearly one line: the documented fallback.
+  EXPECT_EQ(world["used"], "camera_pose") << world.dump();
+  EXPECT_NEAR(world["scale"].get<double>(), 1.0 / spec.move.scale, 1e-9);
+  EXPECT_EQ(rb["sequences"][0]["render_cameras"], "prediction");
+  for (const Json& m : ra["metrics"]) {
+    const std::string name = m["name"];
+    const Json &va = ra["summary"]["sequence_mean"][name], &vb = rb["summary"]["sequence_mean"][name];
+    ASSERT_EQ(va.is_null(), vb.is_null()) << name;
+    if (va.is_null()) continue;
+    const double x = va.get<double>(), y = vb.get<double>();
+    if (m["group"] == "2D Appearance") EXPECT_NEAR(x, y, 1e-9) << name;
+    else EXPECT_NEAR(x, y, 1e-6 * std::max(1.0, std::abs(x))) << name;
+  }
+  EXPECT_GT(M(ra, "iou3d"), 0.5);
+  EXPECT_TRUE(std::isfinite(M(rb, "w_mpjpe")));
+  EXPECT_TRUE(std::isfinite(M(rb, "accel_error")));
+}
+
+TEST(Protocol11, OwnWorldWithoutCamerasIsRefused) {
+  Fixture s(PredSpec{.uses_gt_cameras = false});
+  try {
+    Evaluate(s.Options());
+    FAIL() << "expected an error";
+  } catch (const FormatError& e) {
+    EXPECT_NE(e.file().find("cameras.json"), std::string::npos) << e.OneLine();
+    EXPECT_NE(e.problem().find("uses_gt_cameras false"), std::string::npos) << e.OneLine();
+  }
+}
+
+TEST(Protocol11, NonFiniteCamerasAreRefusedNamingFileAndFrame) {
+  Fixture s(PredSpec{.uses_gt_cameras = false, .cameras = true});
+  const fs::path path = s.pred / "foxA_walk_follow" / "cameras.json";
+  Json cams = ReadJson(path);
+  cams["frames"][2]["world_from_camera"][0][3] = nullptr;  // how a NaN is written to JSON
+  WriteJson(path, cams);
+  try {
+    Evaluate(s.Options());
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(e.OneLine().find("cameras.json"), std::string::npos) << e.OneLine();
+    EXPECT_NE(e.OneLine().find("frame 2"), std::string::npos) << e.OneLine();
+  }
+}
+
+TEST(Protocol11, NoWorldPlacementGivesNoTrajectory) {
+  Fixture s(PredSpec{.places_in_world = false});
+  const Json r = Evaluate(s.Options());
+  for (const char* m : {"traj_rmse", "jitter", "w_mpjpe", "wa_mpjpe", "rte", "accel_error", "paw_sliding"})
+    EXPECT_TRUE(r["summary"]["sequence_mean"][m].is_null()) << m;
+  EXPECT_FALSE(r["sequences"][0].contains("trajectory"));
+  EXPECT_EQ(r["prediction"]["places_in_world"], false);
+  const std::string notes = r["sequences"][0]["notes"].dump();
+  EXPECT_NE(notes.find("places_in_world: false"), std::string::npos) << notes;
+  EXPECT_DOUBLE_EQ(M(r, "iou3d"), 1.0);  // geometry is still scored
+}
+
+TEST(Protocol11, EmptyPredictionIsNotRewardedByPsnr) {
+  // Moved 50 m up: the silhouette misses the animal entirely.
+  Fixture empty(PredSpec{.offset = Vec3d(0, 0, 50)});
+  const Json r = Evaluate(empty.Options());
+  EXPECT_DOUBLE_EQ(M(r, "iou"), 0.0);
+  EXPECT_DOUBLE_EQ(M(r, "psnr_composite"), 100.0);  // the 1.0.0 composite is the GT frame back
+  Fixture good(PredSpec{.scale = 1.05});
+  const Json g = Evaluate(good.Options());
+  EXPECT_LT(M(r, "psnr"), M(g, "psnr"));
+  EXPECT_LT(M(r, "psnr"), 30.0);
+  EXPECT_GT(M(r, "gmsd"), M(g, "gmsd"));
+}
+
+TEST(Protocol11, DatasetFromThePredictionManifest) {
+  TempDir tmp;
+  const fs::path gt = tmp / "gt", pred = tmp / "pred";
+  testing::WriteDataset(gt);
+  testing::WritePrediction(pred, PredSpec{.dataset = gt});
+  EvalOptions o;
+  o.pred_dir = pred;
+  o.samples = 500;
+  const Json r = Evaluate(o);  // no --gt
+  EXPECT_EQ(r["dataset"]["source"], "prediction manifest");
+  EXPECT_EQ(r["dataset"]["matches_prediction"], true);
+  EXPECT_EQ(r["dataset"]["path"], fs::absolute(gt).lexically_normal().string());
+  // A dataset whose manifest changed since: refused without --gt, noted with it.
+  Json manifest = ReadJson(gt / "manifest.json");
+  manifest["options"] = {{"edited", true}};
+  WriteJson(gt / "manifest.json", manifest);
+  EXPECT_THROW(Evaluate(o), ValueError);
+  o.gt_dir = gt;
+  const Json forced = Evaluate(o);
+  EXPECT_EQ(forced["dataset"]["matches_prediction"], false);
+  EXPECT_FALSE(forced["dataset"]["note"].is_null());
+  // Nothing recorded, no --gt: $PAW4D_DATASET, else a usage error.
+  testing::WritePrediction(pred, PredSpec{});
+  o.gt_dir.clear();
+  unsetenv("PAW4D_DATASET");
+  EXPECT_THROW(Evaluate(o), UsageError);
+  setenv("PAW4D_DATASET", gt.c_str(), 1);
+  EXPECT_EQ(Evaluate(o)["dataset"]["source"], "PAW4D_DATASET");
+  unsetenv("PAW4D_DATASET");
+}
+
+TEST(Check, MissingSequencesOfTheSplit) {
+  Fixture s;
+  fs::remove_all(s.pred / "dogB_run_orbit");
+  EXPECT_TRUE(CheckPrediction(s.pred, s.gt, Split::kEval).empty());  // dogB is in "ablation"
+  const auto problems = CheckPrediction(s.pred, s.gt, Split::kAll);
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_NE(problems[0].find("dogB_run_orbit"), std::string::npos) << problems[0];
 }
 
 TEST(Check, ReportsEveryProblem) {

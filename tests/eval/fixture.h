@@ -1,6 +1,7 @@
 #pragma once
 // A tiny synthetic PAW4D dataset and prediction directories written with the core APIs, for
 // the evaluator's end-to-end and bad-input tests.
+#include <optional>
 #include <random>
 #include <string>
 
@@ -102,6 +103,21 @@ inline void WriteDataset(const fs::path& root) {
   WriteJson(root / "manifest.json", manifest);
 }
 
+// A similarity x ↦ scale·R·x + t that moves a whole prediction into another world.
+struct WorldMove {
+  double scale = 1;
+  Mat3d rotation = Mat3d::Identity();
+  Vec3d translation = Vec3d::Zero();
+  Vec3d Apply(const Vec3d& x) const { return scale * (rotation * x) + translation; }
+  // A camera of the moved world: same view of the moved scene (rigid pose, centre moved).
+  Isometry3d Apply(const Isometry3d& world_from_camera) const {
+    Isometry3d m = Isometry3d::Identity();
+    m.linear() = rotation * world_from_camera.linear();
+    m.translation() = Apply(Vec3d(world_from_camera.translation()));
+    return m;
+  }
+};
+
 struct PredSpec {
   std::string mesh_frame = "world";
   std::string appearance = "renders";
@@ -109,6 +125,11 @@ struct PredSpec {
   Vec3d offset = Vec3d::Zero();  // world metres
   bool joints = true;
   std::string format_version = "1.0.0";
+  bool uses_gt_cameras = true;
+  bool cameras = false;          // write cameras.json (world frame: the GT cameras, moved)
+  WorldMove move;                // world-frame meshes, joints and cameras in this world
+  std::optional<bool> places_in_world;
+  fs::path dataset;              // recorded as "dataset" when set
 };
 
 inline Json PredManifest(const PredSpec& spec) {
@@ -117,7 +138,10 @@ inline Json PredManifest(const PredSpec& spec) {
   m["method"] = "TestMethod";
   m["method_version"] = "1";
   m["mesh_frame"] = spec.mesh_frame;
-  m["uses_gt_cameras"] = true;
+  m["uses_gt_cameras"] = spec.uses_gt_cameras;
+  if (spec.places_in_world) m["places_in_world"] = *spec.places_in_world;
+  if (!spec.dataset.empty())
+    m["dataset"] = {{"path", spec.dataset.string()}, {"manifest_sha256", Sha256File(spec.dataset / "manifest.json")}};
   m["appearance"] = spec.appearance;
   m["vertex_correspondence"] = "gt";
   if (spec.joints) m["joint_layout"] = "smal35";
@@ -128,13 +152,17 @@ inline void WritePrediction(const fs::path& root, const PredSpec& spec) {
   WriteJson(root / "manifest.json", PredManifest(spec));
   for (const std::string name : {"foxA_walk_follow", "dogB_run_orbit"}) {
     std::vector<double> joints;
+    CameraSequence cams;
     for (int t = 0; t < kFrames; ++t) {
       Mesh m = GtMesh(t);
       const Vec3d c = m.vertices.colwise().mean();
       for (Eigen::Index i = 0; i < m.vertices.rows(); ++i)
         m.vertices.row(i) = ((m.vertices.row(i).transpose() - c) * spec.scale + c + spec.offset).transpose();
-      const MatX3d j = GtJoints(m);
+      MatX3d j = GtJoints(m);
       const Camera cam = GtCamera(t);
+      Camera moved_cam = cam;
+      moved_cam.world_from_camera = spec.move.Apply(cam.world_from_camera);
+      cams.frames.push_back(moved_cam);
       if (spec.appearance == "renders") {
         cv::Mat mask;
         const cv::Mat rgb = RenderRgb(cam, m, t, &mask);
@@ -150,12 +178,17 @@ inline void WritePrediction(const fs::path& root, const PredSpec& spec) {
         // Camera coordinates, and a scale-free size (×0.5 about the camera origin).
         for (Eigen::Index i = 0; i < m.vertices.rows(); ++i)
           m.vertices.row(i) = (0.5 * cam.CameraFromWorld(m.vertices.row(i).transpose())).transpose();
+      } else {
+        for (Eigen::Index i = 0; i < m.vertices.rows(); ++i)
+          m.vertices.row(i) = spec.move.Apply(Vec3d(m.vertices.row(i).transpose())).transpose();
+        for (Eigen::Index i = 0; i < j.rows(); ++i) j.row(i) = spec.move.Apply(Vec3d(j.row(i).transpose())).transpose();
       }
       WritePly(root / name / "mesh" / FrameFileName(t, ".ply"), m, true);
       for (int k = 0; k < 35; ++k)
         for (int c2 = 0; c2 < 3; ++c2) joints.push_back(j(k, c2));
     }
     if (spec.joints) WriteNpy(root / name / "joints.npy", NpyArray::FromDoubles(joints, {kFrames, 35, 3}));
+    if (spec.cameras) WriteCameras(root / name / "cameras.json", cams);
   }
 }
 

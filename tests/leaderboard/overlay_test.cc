@@ -40,7 +40,7 @@ struct Scene {
     eval::EvalOptions o;
     o.pred_dir = pred;
     o.gt_dir = gt;
-    o.split = "all";
+    o.split = eval::Split::kAll;
     o.samples = 500;
     o.voxel_rel = 1.0 / 32;
     WriteJson(results, eval::Evaluate(o, &csv));

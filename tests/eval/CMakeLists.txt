@@ -1,0 +1,6 @@
+# Tests of paw4d::eval that also need the command sources (cmd_*.cc are not part of the library).
+paw4d_add_test(eval evaluate
+  SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/evaluate_test.cc
+          ${PROJECT_SOURCE_DIR}/eval/cmd_eval.cc ${PROJECT_SOURCE_DIR}/eval/cmd_check.cc
+  DEPS paw4d::eval)
+set(PAW4D_CUSTOM_TESTS ${PAW4D_CUSTOM_TESTS} evaluate PARENT_SCOPE)
