@@ -95,17 +95,17 @@ void AddEvalCommand(CLI::App& app) {
 
   app.callback([&app, c] {
     if (!app.get_subcommands().empty()) return;
-    EvalOptions& o = c->eval;
-    o.pred_dir = c->pred;
-    o.gt_dir = c->gt;
-    o.split = ParseSplit(c->split);
-    o.align = ParseFrameAlign(c->align);
-    o.world_align = ParseWorldAlign(c->world_align);
-    o.traj_align = ParseAlignMode(c->traj_align);
-    o.voxel_rel = ParseVoxelRel(c->voxel_rel);
-    o.Check();
+    EvalOptions& eval = c->eval;
+    eval.pred_dir = c->pred;
+    eval.gt_dir = c->gt;
+    eval.split = ParseSplit(c->split);
+    eval.align = ParseFrameAlign(c->align);
+    eval.world_align = ParseWorldAlign(c->world_align);
+    eval.traj_align = ParseAlignMode(c->traj_align);
+    eval.voxel_rel = ParseVoxelRel(c->voxel_rel);
+    eval.Check();
     std::string csv;
-    const Json results = Evaluate(o, c->per_frame.empty() ? nullptr : &csv);
+    const Json results = Evaluate(eval, c->per_frame.empty() ? nullptr : &csv);
     if (!c->out.empty()) WriteJson(c->out, results);
     if (!c->per_frame.empty()) WriteFileAtomic(c->per_frame, csv);
     PrintSummary(results);

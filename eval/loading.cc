@@ -69,8 +69,6 @@ Mesh ReadPredictionMesh(const fs::path& path) {
   return pred;
 }
 
-fs::path Normal(const fs::path& p) { return fs::absolute(p).lexically_normal(); }
-
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------

@@ -64,7 +64,8 @@ Fit FitFirstFrames(const WorldAlignInputs& in, int k) {
   const size_t frames = std::min<size_t>(static_cast<size_t>(std::max(k, 1)),
                                          in.pred_joints.empty() ? static_cast<size_t>(in.pred_track.rows())
                                                                 : in.pred_joints.size());
-  if (in.pred_joints.empty()) return FitSim3(in.pred_track.topRows(frames), in.gt_track.topRows(frames), "first_frames");
+  const auto rows = static_cast<Eigen::Index>(frames);
+  if (in.pred_joints.empty()) return FitSim3(in.pred_track.topRows(rows), in.gt_track.topRows(rows), "first_frames");
   const Eigen::Index n = in.pred_joints[0].rows();
   MatX3d pred(static_cast<Eigen::Index>(frames) * n, 3), gt(pred.rows(), 3);
   for (size_t i = 0; i < frames; ++i) {

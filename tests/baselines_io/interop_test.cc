@@ -48,6 +48,10 @@ TEST(Interop, ImportedPredictionsPassTheEvaluatorCheck) {
   EXPECT_EQ(pm.method, "AniMer");
   EXPECT_EQ(pm.mesh_frame, "camera");
   EXPECT_TRUE(pm.scale_free);
+  // Format 1.1.0: a single-image method places nothing in a world; the dataset is recorded.
+  EXPECT_EQ(pm.places_in_world, std::optional<bool>(false));
+  EXPECT_EQ(pm.dataset_sha256, Sha256File(tmp / "ds" / "manifest.json"));
+  EXPECT_EQ(fs::absolute(pm.dataset_path), fs::absolute(tmp / "ds").lexically_normal());
   // The checker does see problems in our output (a removed frame).
   fs::remove(o.out / o.seq / "mesh" / "000001.ply");
   EXPECT_NE(Joined(formats::CheckPrediction(o.out, tmp / "ds")), "");

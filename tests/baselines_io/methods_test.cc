@@ -121,6 +121,7 @@ TEST(AnimerObj, DatasetGivesSizeAndGtPlacement) {
   ImportAnimer(o);
   Imported r = ReadPrediction(o.out, "s");
   EXPECT_EQ(r.manifest["uses_gt_cameras"], true);
+  EXPECT_EQ(r.manifest["places_in_world"], false);  // GT poses are no recovered placement
   for (int t = 0; t < 3; ++t) {
     EXPECT_LT((r.cameras.frames[t].world_from_camera.matrix() - gt.frames[t].world_from_camera.matrix()).norm(), 1e-9);
     EXPECT_EQ(r.cameras.frames[t].intrinsics.width, 320);

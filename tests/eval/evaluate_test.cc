@@ -253,7 +253,8 @@ TEST(Protocol11, SimilarityMovedWorldScoresTheSame) {
   const Json& world = rb["sequences"][0]["alignment"]["world"];
   // The fixture's cameras and animal move on nearly one line: the documented fallback.
   EXPECT_EQ(world["used"], "camera_pose") << world.dump();
-  EXPECT_NEAR(world["scale"].get<double>(), 1.0 / spec.move.scale, 1e-9);
+  // Its scale comes from camera-to-root distances; the prediction's root is off by the offset.
+  EXPECT_NEAR(world["scale"].get<double>(), 1.0 / spec.move.scale, 0.02 / spec.move.scale);
   EXPECT_EQ(rb["sequences"][0]["render_cameras"], "prediction");
   for (const Json& m : ra["metrics"]) {
     const std::string name = m["name"];

@@ -127,9 +127,9 @@ struct PredSpec {
   std::string format_version = "1.0.0";
   bool uses_gt_cameras = true;
   bool cameras = false;          // write cameras.json (world frame: the GT cameras, moved)
-  WorldMove move;                // world-frame meshes, joints and cameras in this world
-  std::optional<bool> places_in_world;
-  fs::path dataset;              // recorded as "dataset" when set
+  WorldMove move{};              // world-frame meshes, joints and cameras in this world
+  std::optional<bool> places_in_world{};
+  fs::path dataset{};            // recorded as "dataset" when set
 };
 
 inline Json PredManifest(const PredSpec& spec) {

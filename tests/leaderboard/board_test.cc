@@ -181,6 +181,31 @@ TEST_F(BoardFiles, HtmlRendersSortedTableInChromium) {
   EXPECT_NE(text.find("<td class=\"best\" title=\"CI"), std::string::npos);
   EXPECT_NE(text.find("class=\"sequence\" data-sequence=\"seq3\""), std::string::npos);
   EXPECT_NE(text.find("<svg class=\"chart\""), std::string::npos);
+  // The same † markers as the other outputs (animer's IoU), and value axes on the charts.
+  EXPECT_NE(text.find("0.775\u2020"), std::string::npos);
+  EXPECT_NE(text.find("class=\"axis\""), std::string::npos);
+  EXPECT_NE(text.find("class=\"tick\""), std::string::npos);
+}
+
+TEST_F(BoardFiles, AlignmentColumnSaysWhichAlignmentEachRowGot) {
+  Json world = ResultsFile("orma-own-cameras", {0.9, 0.8, 0.85, 0.95}, {0.02, 0.03, 0.025, 0.02});
+  world["summary"]["alignment"] = {{"frame", {{"none", 3}}}, {"world", {{"cameras", 2}, {"camera_pose", 1}}}};
+  Json icp = ResultsFile("animer", {0.8, 0.7, 0.75, 0.85}, {0.01, 0.015, 0.012, 0.013});
+  icp["options"] = {{"align", "icp"}};  // a 1.0 file: the per-frame alignment of its options
+  WriteJson(dir_ / "world.json", world);
+  WriteJson(dir_ / "icp.json", icp);
+  EXPECT_EQ(AlignmentLabel(world), "Sim(3)/seq: camera_pose 1, cameras 2");
+  EXPECT_EQ(AlignmentLabel(icp), "ICP/frame");
+  EXPECT_EQ(AlignmentLabel(ResultsFile("x", {0.5}, {0.1})), "");
+  std::vector<MethodResult> results = {LoadResult(dir_ / "world.json"), LoadResult(dir_ / "icp.json"),
+                                       LoadResult(dir_ / "orma.json")};
+  const Table t = BuildTable(results, MergeMetrics(results), {}, TableOptions{}, "T");
+  const std::string md = ToMarkdown(t);
+  EXPECT_NE(md.find("| Method | Alignment |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| animer | ICP/frame |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| orma | – |"), std::string::npos) << md;
+  EXPECT_EQ(ToCsv(t).rfind("method,alignment,coverage", 0), 0u);
+  EXPECT_NE(ToLatex(t, false).find("Method & Alignment"), std::string::npos);
 }
 
 TEST_F(BoardFiles, RefusesMixedProtocolsUnlessAllowed) {
