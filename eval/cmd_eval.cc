@@ -51,6 +51,11 @@ void PrintSummary(const Json& results) {
     fmt::print("  {:<20} {:>12} {}\n", m["column"].get<std::string>(), v.is_null() ? "n/a" : fmt::format("{:.4f}", v.get<double>()),
                m["unit"].get<std::string>());
   }
+  // Which world alignment the sequences got (auto says which; details per sequence in results.json).
+  std::string world;
+  for (const auto& [mode, n] : results["summary"]["alignment"]["world"].items())
+    if (mode != "none") world += fmt::format("{}{} {}", world.empty() ? "" : ", ", mode, n.get<int>());
+  if (!world.empty()) fmt::print("  world alignment (sequences): {}\n", world);
 }
 
 }  // namespace

@@ -9,9 +9,24 @@
 #include <tuple>
 #include <vector>
 
+#include <opencv2/imgproc.hpp>
+
 #include "core/errors.h"
 
 namespace paw4d::eval {
+
+cv::Mat ToBgr8(const cv::Mat& image, const std::string& file) {
+  cv::Mat img = image;
+  if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 257.0);
+  if (img.depth() != CV_8U) throw FormatError(file, "expected an 8- or 16-bit PNG", "re-export as 8-bit RGB(A)");
+  if (img.channels() == 3) return img;
+  cv::Mat out;
+  if (img.channels() == 4) cv::cvtColor(img, out, cv::COLOR_BGRA2BGR);
+  else if (img.channels() == 1) cv::cvtColor(img, out, cv::COLOR_GRAY2BGR);
+  else throw FormatError(file, fmt::format("{} channels", img.channels()), "expected RGB or RGBA");
+  return out;
+}
+
 
 // Implementation notes (docs/performance.md, "## Evaluator"). Everything is float64: SSIM's
 // variances are differences of second moments (E[x²] − E[x]²) that cancel to ~1e-4 of the

@@ -3,12 +3,17 @@
 // in OpenCV's BGR order (channel order matters only for GMSD's luminance), masks CV_8UC1 0/255.
 // `pred` is the composited prediction, `gt` the dataset frame; both the same size.
 #include <limits>
+#include <string>
 
 #include <opencv2/core.hpp>
 
 namespace paw4d::eval {
 
 inline constexpr double kPsnrCap = 100.0;  // dB, reported when the images are identical
+
+// An 8- or 16-bit gray, BGR or BGRA image as CV_8UC3 BGR (16-bit scaled by 1/257, alpha
+// dropped). Throws FormatError naming `file` for other depths or channel counts.
+cv::Mat ToBgr8(const cv::Mat& image, const std::string& file);
 
 // 2-D silhouette IoU |P ∩ G| / |P ∪ G| over pixels (> 0 counts as foreground); 1 when both
 // masks are empty.

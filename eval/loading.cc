@@ -13,6 +13,7 @@
 #include "core/raster.h"
 #include "core/version.h"
 #include "eval/chamfer.h"
+#include "eval/image_metrics.h"
 
 namespace paw4d::eval {
 
@@ -46,18 +47,6 @@ MatX3d JointsAt(const NpyArray& joints, const std::vector<double>& all, int t) {
 MatX3d Transform(const Isometry3d& t, const MatX3d& v) {
   MatX3d out(v.rows(), 3);
   for (Eigen::Index i = 0; i < v.rows(); ++i) out.row(i) = (t * Vec3d(v.row(i).transpose())).transpose();
-  return out;
-}
-
-cv::Mat To8UC3(const cv::Mat& image, const fs::path& file) {
-  cv::Mat img = image;
-  if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 257.0);
-  if (img.depth() != CV_8U) throw FormatError(file.string(), "expected an 8- or 16-bit PNG", "re-export as 8-bit RGB(A)");
-  if (img.channels() == 3) return img;
-  cv::Mat out;
-  if (img.channels() == 4) cv::cvtColor(img, out, cv::COLOR_BGRA2BGR);
-  else if (img.channels() == 1) cv::cvtColor(img, out, cv::COLOR_GRAY2BGR);
-  else throw FormatError(file.string(), fmt::format("{} channels", img.channels()), "expected RGB or RGBA");
   return out;
 }
 
@@ -370,12 +359,15 @@ void LoadMotionAndAlignWorld(SequenceContext* ctx) {
     if (m.pred_joints.rows() > 0) in.pred_joints.push_back(m.pred_joints), in.gt_joints.push_back(m.gt_joints);
   }
   ctx->world = AlignWorld(in, ctx->options->world_align, ctx->in_gt_world, ctx->options->align_frames);
+  if (ctx->world.used != "none" || !ctx->in_gt_world)
+    LogInfo("{}: world alignment {} (scale {:.6g}, residual {:.3g} m): {}", ctx->seq.name, ctx->world.used,
+            ctx->world.transform.scale, ctx->world.residual_m, ctx->world.reason);
 }
 
 void BakeColors(SequenceContext* ctx) {
   const int t = ctx->frames.front();
   const Mesh pred = ReadPredictionMesh(ctx->pred_mesh_paths[t]);
-  const cv::Mat rgb = To8UC3(ReadImage(ctx->gt_dir / "rgb" / FrameFileName(t, ".png")), ctx->gt_dir / "rgb");
+  const cv::Mat rgb = ToBgr8(ReadImage(ctx->gt_dir / "rgb" / FrameFileName(t, ".png")), (ctx->gt_dir / "rgb").string());
   const Camera cam = ctx->EvalCamera(t);
   RasterOptions ro;
   const RasterResult raster = Rasterize(cam, pred.vertices, pred.faces, ro);
@@ -421,7 +413,7 @@ cv::Mat ReadRender(const SequenceContext& ctx, int t, const cv::Size& size) {
                       fmt::format("render is {}x{}, the dataset frame {}x{}", render.cols, render.rows, size.width, size.height),
                       "render at the dataset's image size");
   if (render.depth() == CV_16U) render.convertTo(render, CV_8U, 1.0 / 257.0);
-  To8UC3(render, *path);  // refuses unsupported depths and channel counts
+  ToBgr8(render, path->string());  // refuses unsupported depths and channel counts
   return render;
 }
 
@@ -452,7 +444,7 @@ FrameInputs LoadFrame(const SequenceContext& ctx, int t, const MotionFrame* moti
   // Ground truth.
   in.gt_mesh = ReadMesh(ctx.gt_dir / "mesh" / FrameFileName(t, ".ply"));
   const Camera& gt_cam = ctx.gt_cameras.frames[t];
-  in.gt_rgb = To8UC3(ReadImage(ctx.gt_dir / "rgb" / FrameFileName(t, ".png")), ctx.gt_dir / "rgb");
+  in.gt_rgb = ToBgr8(ReadImage(ctx.gt_dir / "rgb" / FrameFileName(t, ".png")), (ctx.gt_dir / "rgb").string());
   in.gt_mask = ReadMask(ctx.gt_dir / "mask" / FrameFileName(t, ".png"));
   if (in.gt_rgb.size() != in.gt_mask.size() || in.gt_rgb.cols != gt_cam.intrinsics.width ||
       in.gt_rgb.rows != gt_cam.intrinsics.height)

@@ -71,16 +71,6 @@ cv::Mat RenderColors(const RasterResult& raster, const MatX3i& faces, const MatX
   return out;
 }
 
-cv::Mat To8UC3(const cv::Mat& image) {
-  cv::Mat img = image;
-  if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 257.0);
-  if (img.channels() == 3) return img;
-  cv::Mat out;
-  if (img.channels() == 4) cv::cvtColor(img, out, cv::COLOR_BGRA2BGR);
-  else cv::cvtColor(img, out, cv::COLOR_GRAY2BGR);
-  return out;
-}
-
 // The 1.0.0 composite: the prediction's appearance over the GT frame inside its own pixels.
 // `pred_pixels` receives the prediction's pixels (alpha ≥ 128 for RGBA renders, else the mesh
 // silhouette).
@@ -88,9 +78,8 @@ cv::Mat Composite(const FrameInputs& in, const RasterResult& raster, const cv::M
   cv::Mat composite = in.gt_rgb.clone();
   *pred_pixels = pred_mask.clone();
   if (!in.render.empty()) {
-    cv::Mat render = in.render;
-    if (render.depth() == CV_16U) render.convertTo(render, CV_8U, 1.0 / 257.0);
-    const cv::Mat rgb = To8UC3(render);
+    const cv::Mat& render = in.render;  // 8-bit (the loader converts 16-bit renders)
+    const cv::Mat rgb = ToBgr8(render, "render");
     cv::Mat alpha;
     if (render.channels() == 4) {
       cv::extractChannel(render, alpha, 3);

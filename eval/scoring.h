@@ -52,7 +52,7 @@ struct FrameInputs {
   Mesh pred_mesh;            // vertices as stored; rendered with eval_camera (faces, colours)
   Camera eval_camera;        // renders pred_mesh.vertices for the 2-D metrics
   MatX3d pred_in_gt_world;   // pred_mesh vertices in the GT world (mesh frame + world alignment)
-  cv::Mat render;            // appearance "renders": 8-bit BGR or BGRA at the GT size; else empty
+  cv::Mat render;            // appearance "renders": 8-bit BGR or BGRA (alpha) at the GT size; else empty
   MatXd colors_bgr;          // otherwise: per-vertex BGR 0..255 (#V×3) rendered with eval_camera
   bool vertex_correspondence = false;  // pred vertex i ↔ GT vertex i (PA-MPVPE, --align se3/sim3)
   MatX3d pred_joints, gt_joints;       // corresponding joints (rows pair up; < 3 rows: no PA-MPJPE)

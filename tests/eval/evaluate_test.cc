@@ -361,6 +361,23 @@ TEST(Check, MissingSequencesOfTheSplit) {
   EXPECT_NE(problems[0].find("dogB_run_orbit"), std::string::npos) << problems[0];
 }
 
+// docs/evaluation.md shows the command's real stdout on this fixture (path shortened).
+TEST(Docs, EvaluationSampleOutputIsTheRealOne) {
+  Fixture s(PredSpec{.scale = 1.1});
+  ::testing::internal::CaptureStdout();
+  const int rc = RunTool({"paw4d-eval", "test", false},
+                         std::vector<std::string>{"--pred", s.pred.string(), "--gt", s.gt.string(), "--split", "all", "-q"},
+                         [](CLI::App& app) { AddEvalCommand(app); });
+  std::string out = ::testing::internal::GetCapturedStdout();
+  ASSERT_EQ(rc, 0);
+  out.replace(out.find(s.gt.string()), s.gt.string().size(), "/tmp/fixture/gt");
+  const std::string doc = ReadFileBytes(fs::path(paw4d::testing::EnvOr("PAW4D_SOURCE_DIR", ".")) / "docs/evaluation.md");
+  const size_t section = doc.find("## Output");
+  ASSERT_NE(section, std::string::npos);
+  const size_t begin = doc.find("```\n", section) + 4, end = doc.find("```", begin);
+  EXPECT_EQ(doc.substr(begin, end - begin), out);
+}
+
 TEST(Check, ReportsEveryProblem) {
   Fixture s;
   EXPECT_TRUE(CheckPrediction(s.pred, s.gt).empty());
