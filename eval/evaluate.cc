@@ -389,9 +389,9 @@ Json PredictionJson(const EvalOptions& o, const PredictionManifest& pm) {
 
 Json Evaluate(const EvalOptions& o, std::string* csv) {
   o.Check();
-  const PredictionManifest pm = ReadPredictionManifest(o.pred_dir);
+  const PredictionManifest pm = formats::ReadPredictionManifest(o.pred_dir);
   const DatasetChoice dataset = ResolveDataset(o.gt_dir, pm);
-  const DatasetManifest dm = ReadDatasetManifest(dataset.path);
+  const DatasetManifest dm = formats::ReadDatasetManifest(dataset.path);
   const FrameAlign align = ResolveAlign(o, pm);
 
   std::vector<std::unique_ptr<SequenceContext>> contexts;
