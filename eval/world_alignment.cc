@@ -117,7 +117,8 @@ WorldAlign ParseWorldAlign(const std::string& text) {
   if (text == "cameras") return WorldAlign::kCameras;
   if (text == "trajectory") return WorldAlign::kTrajectory;
   if (text == "first-frames" || text == "first_frames") return WorldAlign::kFirstFrames;
-  throw UsageError("", fmt::format("--world-align '{}' is unknown", text), "use auto, none, cameras, trajectory or first-frames");
+  throw UsageError("", fmt::format("--world-align {} is not one of auto, none, cameras, trajectory, first-frames", text),
+                   "see --help");
 }
 
 const char* WorldAlignName(WorldAlign mode) {

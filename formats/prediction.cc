@@ -85,7 +85,7 @@ Split ParseSplit(const std::string& text) {
   if (text == "eval") return Split::kEval;
   if (text == "ablation") return Split::kAblation;
   if (text == "all") return Split::kAll;
-  throw UsageError("", fmt::format("--split '{}' is unknown", text), "use eval, ablation or all");
+  throw UsageError("", fmt::format("--split {} is not one of eval, ablation, all", text), "see --help");
 }
 
 const char* SplitName(Split split) {

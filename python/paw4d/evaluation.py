@@ -14,8 +14,9 @@ def _path_of(pred: Any) -> str:
     return os.fspath(path)
 
 
-def evaluate(pred: Any, gt: PathLike, *, split: str = "eval", sequences: Optional[Iterable[str]] = None,
-             align: str = "auto", traj_align: str = "sim3", samples: int = 10000, seed: int = 0,
+def evaluate(pred: Any, gt: Optional[PathLike] = None, *, split: str = "eval", sequences: Optional[Iterable[str]] = None,
+             align: str = "auto", world_align: str = "auto", align_frames: int = 10, traj_align: str = "sim3",
+             samples: int = 10000, seed: int = 0,
              voxel_rel: float = 1.0 / 128.0, voxel_size: float = 0.0, allow_missing: bool = False,
              threads: int = 0, per_frame_csv: Optional[PathLike] = None) -> Dict[str, Any]:
     """Scores a prediction directory against a dataset exactly as ``paw4d-eval`` does.
@@ -24,16 +25,21 @@ def evaluate(pred: Any, gt: PathLike, *, split: str = "eval", sequences: Optiona
     writes, parsed by Python's json module, so every number equals the CLI's to the last digit
     (metrics that are undefined are None, JSON null). Per-metric units are listed in
     ``result["metrics"]``: chamfer / chamfer_acc / chamfer_comp / traj_* in metres, chamfer_sq in
-    m^2, pa_mpjpe / pa_mpvpe in millimetres, psnr in dB, jitter in m/s^3, IoU / SSIM / F-score
+    m^2, pa_mpjpe / pa_mpvpe / w_mpjpe / wa_mpjpe in millimetres, psnr in dB, jitter in m/s^3, rte in %,
+    accel_error in m/s^2, paw_sliding in m/s, IoU / SSIM / F-score
     unitless; ``result["summary"]["sequence_mean"]`` holds the headline numbers.
 
     Args:
       pred: prediction directory (docs/formats/prediction.md) or a closed PredictionWriter.
-      gt: dataset directory (docs/formats/dataset.md).
+      gt: dataset directory (docs/formats/dataset.md); None = the dataset the prediction manifest
+        records (its SHA-256 checked), else $PAW4D_DATASET (CLI without --gt).
       split: sequences to score, "eval" | "ablation" | "all" (CLI --split).
       sequences: only these sequence names (CLI --sequence); default the whole split.
       align: 3D alignment before IoU3D / Chamfer: "auto" (none for world-frame metric predictions,
         icp otherwise) | "none" | "icp" | "se3" | "sim3" (CLI --align).
+      world_align: one Sim(3) per sequence from the prediction's world to GT's: "auto" | "none" |
+        "cameras" | "trajectory" | "first-frames" (CLI --world-align; docs/metrics.md).
+      align_frames: frames k of world_align "first-frames" (--align-frames).
       traj_align: trajectory alignment (evo-style Umeyama) "none" | "se3" | "sim3" (--traj-align).
       samples: surface samples per mesh for Chamfer / F-score / ICP, 100..10,000,000 (--samples).
       seed: seed of the surface sampling (--seed).
@@ -50,10 +56,12 @@ def evaluate(pred: Any, gt: PathLike, *, split: str = "eval", sequences: Optiona
     """
     options = _paw4d._EvalOptions()
     options.pred_dir = _path_of(pred)
-    options.gt_dir = os.fspath(gt)
+    options.gt_dir = "" if gt is None else os.fspath(gt)
     options.split = split
     options.sequences = [str(s) for s in (sequences or [])]
     options.align = align
+    options.world_align = world_align
+    options.align_frames = int(align_frames)
     options.traj_align = traj_align
     options.samples = int(samples)
     options.seed = int(seed)

@@ -42,10 +42,21 @@ void RegisterEval(py::module_& m) {
       .def(py::init<>())
       .def_readwrite("pred_dir", &eval::EvalOptions::pred_dir)
       .def_readwrite("gt_dir", &eval::EvalOptions::gt_dir)
-      .def_readwrite("split", &eval::EvalOptions::split)
+      // Enum-like options are set as their CLI strings and parsed once (UsageError otherwise).
+      .def_property(
+          "split", [](const eval::EvalOptions& o) { return std::string(eval::SplitName(o.split)); },
+          [](eval::EvalOptions& o, const std::string& v) { o.split = eval::ParseSplit(v); })
       .def_readwrite("sequences", &eval::EvalOptions::sequences)
-      .def_readwrite("align", &eval::EvalOptions::align)
-      .def_readwrite("traj_align", &eval::EvalOptions::traj_align)
+      .def_property(
+          "align", [](const eval::EvalOptions& o) { return std::string(eval::FrameAlignName(o.align)); },
+          [](eval::EvalOptions& o, const std::string& v) { o.align = eval::ParseFrameAlign(v); })
+      .def_property(
+          "world_align", [](const eval::EvalOptions& o) { return std::string(eval::WorldAlignName(o.world_align)); },
+          [](eval::EvalOptions& o, const std::string& v) { o.world_align = eval::ParseWorldAlign(v); })
+      .def_readwrite("align_frames", &eval::EvalOptions::align_frames)
+      .def_property(
+          "traj_align", [](const eval::EvalOptions& o) { return std::string(eval::AlignModeName(o.traj_align)); },
+          [](eval::EvalOptions& o, const std::string& v) { o.traj_align = eval::ParseAlignMode(v); })
       .def_readwrite("samples", &eval::EvalOptions::samples)
       .def_readwrite("seed", &eval::EvalOptions::seed)
       .def_readwrite("voxel_rel", &eval::EvalOptions::voxel_rel)
