@@ -194,7 +194,7 @@ TEST_F(BoardFiles, AlignmentColumnSaysWhichAlignmentEachRowGot) {
   icp["options"] = {{"align", "icp"}};  // a 1.0 file: the per-frame alignment of its options
   WriteJson(dir_ / "world.json", world);
   WriteJson(dir_ / "icp.json", icp);
-  EXPECT_EQ(AlignmentLabel(world), "Sim(3)/seq: camera_pose 1, cameras 2");
+  EXPECT_EQ(AlignmentLabel(world), "Sim(3)/seq: cameras 2, camera_pose 1");  // the file's order
   EXPECT_EQ(AlignmentLabel(icp), "ICP/frame");
   EXPECT_EQ(AlignmentLabel(ResultsFile("x", {0.5}, {0.1})), "");
   std::vector<MethodResult> results = {LoadResult(dir_ / "world.json"), LoadResult(dir_ / "icp.json"),
