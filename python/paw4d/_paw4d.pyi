@@ -57,6 +57,8 @@ class _EvalOptions:
     split: str
     sequences: List[str]
     align: str
+    world_align: str
+    align_frames: int
     traj_align: str
     samples: int
     seed: int
