@@ -14,6 +14,7 @@
 #include "core/camera.h"
 #include "core/errors.h"
 #include "core/image.h"
+#include "core/limits.h"
 #include "core/log.h"
 #include "core/mesh.h"
 #include "core/npy.h"
@@ -98,6 +99,10 @@ void ImportMegasamPrior(const PriorOptions& o) {
   const NpyArray& K_arr = NpzMember(npz, "intrinsic", o.input);
   const NpyArray& c2w_arr = NpzMember(npz, "cam_c2w", o.input);
   if (depths.ndim() != 3) throw FormatError(o.input.string(), "depths must be (T, H, W)");
+  CheckCeiling(Ceiling::kFrames, static_cast<uint64_t>(depths.shape[0]), o.input.string(), "depths frame count",
+               "frames");
+  CheckCeiling(Ceiling::kImagePixels, static_cast<uint64_t>(depths.shape[1]) * static_cast<uint64_t>(depths.shape[2]),
+               o.input.string(), fmt::format("depth map of {}x{}", depths.shape[2], depths.shape[1]), "pixels");
   const int T = static_cast<int>(depths.shape[0]), h = static_cast<int>(depths.shape[1]), w = static_cast<int>(depths.shape[2]);
   if (K_arr.size() != 9) throw FormatError(o.input.string(), "intrinsic must be (3, 3)");
   if (c2w_arr.ndim() != 3 || c2w_arr.shape[0] != T || c2w_arr.shape[1] != 4 || c2w_arr.shape[2] != 4)
@@ -215,33 +220,46 @@ void ImportMegasamPrior(const PriorOptions& o) {
 cv::Mat DecodeCocoRle(const Json& rle, const std::string& context) {
   if (!rle.is_object() || !rle.contains("size") || !rle.contains("counts"))
     throw FormatError(context, "an RLE needs 'size' [h, w] and 'counts'", "expected COCO RLE (pycocotools mask.encode)");
-  auto size = JsonGet<std::vector<int>>(rle, "size", context);
-  if (size.size() != 2 || size[0] <= 0 || size[1] <= 0) throw FormatError(context, "RLE 'size' must be [h, w] > 0");
-  const int h = size[0], w = size[1];
+  const Json& size = rle["size"];
+  if (!size.is_array() || size.size() != 2 || !size[0].is_number() || !size[1].is_number() ||
+      !JsonIntegerFits<int>(size[0]) || !JsonIntegerFits<int>(size[1]) || size[0].get<int>() <= 0 ||
+      size[1].get<int>() <= 0)
+    throw FormatError(context, fmt::format("RLE 'size' must be [h, w] with integers > 0, found {}", size.dump()));
+  const int h = size[0].get<int>(), w = size[1].get<int>();
+  CheckCeiling(Ceiling::kImagePixels, static_cast<uint64_t>(h) * static_cast<uint64_t>(w), context,
+               fmt::format("RLE mask of {}x{}", w, h), "pixels");
   std::vector<int64_t> counts;
   const Json& cj = rle["counts"];
   if (cj.is_array()) {
-    for (const auto& v : cj) counts.push_back(v.get<int64_t>());
+    for (const auto& v : cj) {
+      if (!v.is_number() || !JsonIntegerFits<int64_t>(v))
+        throw FormatError(context, fmt::format("RLE 'counts' holds {}, not an integer run length", v.dump()));
+      counts.push_back(v.get<int64_t>());
+    }
   } else if (cj.is_string()) {
     // pycocotools' compressed form: 5 bits per char (offset 48), bit 0x20 = continuation,
     // bit 0x10 of the last char = sign; from the third count on, deltas to the count two back.
+    // Bits are assembled unsigned (a count has at most 12 groups of 5 bits: 60 bits).
     const std::string s = cj.get<std::string>();
     size_t p = 0;
     while (p < s.size()) {
-      int64_t x = 0;
+      uint64_t bits = 0;
       int k = 0;
       bool more = true;
       while (more) {
         if (p >= s.size()) throw FormatError(context, "truncated compressed RLE counts");
-        int64_t ch = static_cast<int64_t>(s[p]) - 48;
+        if (k == 12) throw FormatError(context, "a compressed RLE count is longer than 60 bits", "the RLE is corrupt");
+        const int ch = static_cast<unsigned char>(s[p]) - 48;
         if (ch < 0 || ch > 63) throw FormatError(context, fmt::format("invalid character '{}' in RLE counts", s[p]));
-        x |= (ch & 0x1f) << (5 * k);
+        bits |= static_cast<uint64_t>(ch & 0x1f) << (5 * k);
         more = ch & 0x20;
         ++p;
         ++k;
-        if (!more && (ch & 0x10)) x |= -(int64_t{1} << (5 * k));
+        if (!more && (ch & 0x10)) bits |= ~uint64_t{0} << (5 * k);  // sign-extend
       }
-      if (counts.size() > 2) x += counts[counts.size() - 2];
+      int64_t x = static_cast<int64_t>(bits);
+      if (counts.size() > 2 && __builtin_add_overflow(x, counts[counts.size() - 2], &x))
+        throw FormatError(context, "a compressed RLE count overflows", "the RLE is corrupt");
       counts.push_back(x);
     }
   } else {
@@ -251,7 +269,7 @@ cv::Mat DecodeCocoRle(const Json& rle, const std::string& context) {
   int64_t pos = 0, total = static_cast<int64_t>(h) * w;
   for (size_t i = 0; i < counts.size(); ++i) {
     if (counts[i] < 0) throw FormatError(context, "negative RLE run");
-    if (pos + counts[i] > total) throw FormatError(context, fmt::format("RLE runs cover more than {}x{} pixels", h, w));
+    if (counts[i] > total - pos) throw FormatError(context, fmt::format("RLE runs cover more than {}x{} pixels", h, w));
     if (i % 2 == 1)
       for (int64_t q = pos; q < pos + counts[i]; ++q) mask.at<uint8_t>(static_cast<int>(q % h), static_cast<int>(q / h)) = 255;
     pos += counts[i];

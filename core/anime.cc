@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "core/errors.h"
+#include "core/limits.h"
 
 namespace paw4d {
 namespace {
@@ -99,6 +100,9 @@ AnimeReader::AnimeReader(const fs::path& path) : path_(path) {
                                   "triangles)",
                                   nf, nv, nt),
                       kNotAnime);
+  CheckCeiling(Ceiling::kFrames, static_cast<std::uint64_t>(nf), file, "frame count", "frames");
+  CheckCeiling(Ceiling::kMeshTriangles, static_cast<std::uint64_t>(nt), file, "triangle count", "faces");
+  CheckCeiling(Ceiling::kMeshTriangles, static_cast<std::uint64_t>(nv), file, "vertex count", "vertices");
   std::uint64_t expected = 0;
   const bool fits = ExpectedSize(nf, nv, nt, &expected);
   if (!fits || expected != file_size)

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "core/errors.h"
+#include "core/limits.h"
 #include "core/version.h"
 
 namespace paw4d {
@@ -137,6 +138,8 @@ Camera CameraFromJson(const Json& j, const std::string& file) {
   k.cx = JsonGet<double>(j, "cx", file);
   k.cy = JsonGet<double>(j, "cy", file);
   k.Check(file);
+  CheckCeiling(Ceiling::kImagePixels, static_cast<uint64_t>(k.width) * static_cast<uint64_t>(k.height), file,
+               fmt::format("image size {}x{}", k.width, k.height), "pixels");
   auto rows = JsonGet<std::vector<std::vector<double>>>(j, "world_from_camera", file);
   if (rows.size() != 4) throw FormatError(file, "world_from_camera must be a 4x4 matrix");
   Mat4d m;
@@ -176,6 +179,7 @@ CameraSequence CamerasFromJson(const Json& j, const std::string& file) {
   CheckManifest(j, "paw4d.cameras", kCamerasFormatVersion, file);
   const Json& frames = j.contains("frames") ? j["frames"] : Json();
   if (!frames.is_array() || frames.empty()) throw FormatError(file, "'frames' must be a non-empty array");
+  CheckCeiling(Ceiling::kFrames, frames.size(), file, "camera count", "frames");
   CameraSequence cameras;
   for (size_t i = 0; i < frames.size(); ++i)
     cameras.frames.push_back(CameraFromJson(frames[i], fmt::format("{} (frame {})", file, i)));

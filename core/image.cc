@@ -8,12 +8,14 @@
 
 #include <algorithm>
 #include <exception>
+#include <fstream>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/errors.h"
+#include "core/limits.h"
 #include "core/log.h"
 
 namespace paw4d {
@@ -88,16 +90,19 @@ cv::Mat ReadChannelFromFile(Imf::InputFile& file, const std::string& name, const
                                   name, info->xSampling, info->ySampling));
   const Imath::Box2i data = header.dataWindow();
   const Imath::Box2i display = header.displayWindow();
-  const int dw = data.max.x - data.min.x + 1, dh = data.max.y - data.min.y + 1;
-  const int width = display.max.x - display.min.x + 1, height = display.max.y - display.min.y + 1;
-  if (dw <= 0 || dh <= 0 || width <= 0 || height <= 0)
+  // Window sizes in 64 bits: a corrupt header's corners may be any int32.
+  const int64_t dw64 = int64_t{data.max.x} - data.min.x + 1, dh64 = int64_t{data.max.y} - data.min.y + 1;
+  const int64_t width64 = int64_t{display.max.x} - display.min.x + 1;
+  const int64_t height64 = int64_t{display.max.y} - display.min.y + 1;
+  if (dw64 <= 0 || dh64 <= 0 || width64 <= 0 || height64 <= 0)
     throw FormatError(path.string(), "EXR has an empty data or display window");
-  // Refuse absurd windows (corrupt headers) before allocating: 2^26 pixels = 8192², 256 MB.
-  constexpr int64_t kMaxPixels = int64_t{1} << 26;
-  if (int64_t{dw} * dh > kMaxPixels || int64_t{width} * height > kMaxPixels)
-    throw FormatError(path.string(), fmt::format("EXR window {}×{} (display {}×{}) is implausibly large", dw, dh,
-                                                 width, height),
-                      "the file is corrupt");
+  // Refuse absurd windows (corrupt headers) before allocating (the image pixel ceiling).
+  CheckCeiling(Ceiling::kImagePixels, static_cast<uint64_t>(dw64) * static_cast<uint64_t>(dh64), path.string(),
+               fmt::format("EXR data window {}x{}", dw64, dh64), "pixels");
+  CheckCeiling(Ceiling::kImagePixels, static_cast<uint64_t>(width64) * static_cast<uint64_t>(height64), path.string(),
+               fmt::format("EXR display window {}x{}", width64, height64), "pixels");
+  const int dw = static_cast<int>(dw64), dh = static_cast<int>(dh64);
+  const int width = static_cast<int>(width64), height = static_cast<int>(height64);
   cv::Mat buffer(dh, dw, CV_32FC1, cv::Scalar(0));
   Imf::FrameBuffer frame_buffer;
   // The slice base points at pixel (0, 0) of the file's coordinate system.
@@ -122,10 +127,30 @@ cv::Mat ReadChannelFromFile(Imf::InputFile& file, const std::string& name, const
   return image;
 }
 
+// A PNG's size is in its IHDR chunk (bytes 16..23, big-endian width and height): refuse one
+// above the image pixel ceiling before OpenCV allocates it. Other files pass (OpenCV's own
+// CV_IO_MAX_IMAGE_PIXELS applies to them).
+void CheckPngPixels(const fs::path& path) {
+  std::string head(24, '\0');
+  std::ifstream in(path, std::ios::binary);
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(std::max<std::streamsize>(in.gcount(), 0)));
+  if (head.size() < 24 || head.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0 || head.compare(12, 4, "IHDR") != 0) return;
+  auto be32 = [&](std::size_t at) {
+    uint32_t v = 0;
+    for (std::size_t i = 0; i < 4; ++i) v = (v << 8) | static_cast<unsigned char>(head[at + i]);
+    return v;
+  };
+  const uint64_t width = be32(16), height = be32(20);
+  CheckCeiling(Ceiling::kImagePixels, width * height, path.string(), fmt::format("PNG image of {}x{}", width, height),
+               "pixels");
+}
+
 }  // namespace
 
 cv::Mat ReadImage(const fs::path& path) {
   RequireFile(path, "image");
+  CheckPngPixels(path);
   cv::Mat image;
   try {
     image = cv::imread(path.string(), cv::IMREAD_UNCHANGED);

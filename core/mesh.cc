@@ -14,6 +14,7 @@
 #include <fmt/format.h>
 
 #include "core/errors.h"
+#include "core/limits.h"
 
 // OBJ, PLY and OFF have small dedicated parsers here: they keep the file's vertex order and
 // count exactly (assimp's OBJ and PLY loaders duplicate vertices per face corner). glTF/GLB and
@@ -27,6 +28,12 @@ static_assert(std::endian::native == std::endian::little, "the PLY writer assume
 std::string Lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
+}
+
+// The mesh ceiling (core/limits.h) on declared or parsed counts, before they are allocated.
+void CheckMeshCounts(uint64_t vertices, uint64_t faces, const std::string& file) {
+  CheckCeiling(Ceiling::kMeshTriangles, faces, file, "face count", "faces");
+  CheckCeiling(Ceiling::kMeshTriangles, vertices, file, "vertex count", "vertices");
 }
 
 bool IsSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f'; }
@@ -475,6 +482,7 @@ Mesh ParsePly(std::string_view data, const std::string& file) {
     const bool colors = is_vertex && ir >= 0 && ig >= 0 && ib >= 0;
     const bool uvs = is_vertex && iu >= 0 && iv >= 0;
     const Eigen::Index n = static_cast<Eigen::Index>(element.count);
+    if (is_vertex || is_face) CheckMeshCounts(is_vertex ? element.count : 0, is_face ? element.count : 0, file);
     if (is_vertex) {
       mesh.vertices.resize(n, 3);
       if (normals) mesh.normals.resize(n, 3);
@@ -587,6 +595,7 @@ Mesh ParseOff(std::string_view text, const std::string& file) {
     throw fail("expected 'num_vertices num_faces num_edges'");
   if (static_cast<uint64_t>(nv) > text.size() || static_cast<uint64_t>(nf) > text.size())
     throw fail("counts exceed the file size (truncated file?)");
+  CheckMeshCounts(static_cast<uint64_t>(nv), static_cast<uint64_t>(nf), file);
   Mesh mesh;
   mesh.vertices.resize(nv, 3);
   if (has_n) mesh.normals.resize(nv, 3);
@@ -663,6 +672,12 @@ Mesh ReadWithAssimp(const fs::path& path, const std::string& file) {
   std::vector<double> uvs;
   std::vector<int32_t> faces, corners;
   bool all_normals = true, all_colors = true, all_uvs = true;
+  uint64_t declared_vertices = 0, declared_faces = 0;
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    declared_vertices += scene->mMeshes[m]->mNumVertices;
+    declared_faces += scene->mMeshes[m]->mNumFaces;
+  }
+  CheckMeshCounts(declared_vertices, declared_faces, file);
   int64_t total = 0;
   for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
     const aiMesh* am = scene->mMeshes[m];
@@ -782,6 +797,8 @@ Mesh ReadMesh(const fs::path& path) {
     throw FormatError(file, fmt::format("unknown mesh extension '{}'", path.extension().string()),
                       "supported: .obj .ply .off .gltf .glb .fbx");
   }
+  // Fans of large polygons (OBJ, PLY, OFF) may hold more triangles than the header's faces.
+  CheckMeshCounts(static_cast<uint64_t>(mesh.vertices.rows()), static_cast<uint64_t>(mesh.faces.rows()), file);
   CheckMeshImpl(mesh, file, /*from_file=*/true);
   return mesh;
 }

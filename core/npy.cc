@@ -17,6 +17,7 @@
 #include <fmt/format.h>
 
 #include "core/errors.h"
+#include "core/limits.h"
 
 namespace paw4d {
 namespace {
@@ -480,6 +481,8 @@ NpyArray ParseNpyHeader(std::string_view prefix, uint64_t total_size, const std:
                       fmt::format("shape {} of {} needs {} data bytes, file has {}", ShapeString(array.shape), descr,
                                   expected, available),
                       available < expected ? "the file is truncated" : "the file has trailing bytes");
+  CheckCeiling(Ceiling::kNpyBytes, expected, context, fmt::format("array data of shape {}", ShapeString(array.shape)),
+               "bytes");
   *data_start_out = data_start;
   return array;
 }
@@ -585,6 +588,7 @@ NpzArchive ReadNpzMembers(const fs::path& path, const std::set<std::string>& key
       throw FormatError(context, fmt::format("declared size {} bytes is impossible for {} compressed bytes", st.size,
                                              compressed),
                         "the archive is corrupt");
+    CheckCeiling(Ceiling::kNpyBytes, st.size, context, "declared member size", "bytes");
     std::unique_ptr<zip_file_t, decltype(&zip_fclose)> member(zip_fopen_index(archive.get(), i, 0), &zip_fclose);
     if (!member)
       throw FormatError(context, fmt::format("cannot open zip member: {}", zip_strerror(archive.get())),

@@ -4,6 +4,7 @@
 
 #include "core/errors.h"
 #include "core/image.h"
+#include "core/limits.h"
 #include "core/mesh.h"
 #include "core/npy.h"
 #include "core/version.h"
@@ -55,7 +56,8 @@ PredictionManifest ReadPredictionManifest(const fs::path& pred_dir) {
     if (!map.is_array()) ThrowJsonKeyError(file, "joint_map", "must be a list of [pred_index, gt_index] pairs");
     for (const Json& pair : map) {
       if (!pair.is_array() || pair.size() != 2 || !pair[0].is_number_integer() || !pair[1].is_number_integer() ||
-          pair[0].get<int>() < 0 || pair[1].get<int>() < 0)
+          !JsonIntegerFits<int>(pair[0]) || !JsonIntegerFits<int>(pair[1]) || pair[0].get<int>() < 0 ||
+          pair[1].get<int>() < 0)
         ThrowJsonKeyError(file, "joint_map", "every entry must be [pred_index, gt_index] with indices >= 0");
       m.joint_map.emplace_back(pair[0].get<int>(), pair[1].get<int>());
     }
@@ -129,6 +131,8 @@ DatasetManifest ReadDatasetManifest(const fs::path& dataset_dir) {
     if (seq.num_frames <= 0 || !(seq.fps > 0))
       throw FormatError(file, fmt::format("sequence '{}' has num_frames {} and fps {}", seq.name, seq.num_frames, seq.fps),
                         "num_frames and fps must be positive");
+    CheckCeiling(Ceiling::kFrames, static_cast<uint64_t>(seq.num_frames), file,
+                 fmt::format("sequence '{}' frame count", seq.name), "frames");
     if (!seen.insert(seq.name).second)
       throw FormatError(file, fmt::format("sequence '{}' is listed twice", seq.name), "sequence names must be unique");
     d.sequences.push_back(seq);
