@@ -187,6 +187,9 @@ AnimerFrame ReadAnimerFrame(const fs::path& npz_path) {
     throw ValueError(npz_path.string(), fmt::format("pred_cam scale s = {} must be positive", frame.pred_cam[0]));
   if (npz.count("img_size")) {
     auto sz = Values(npz, "img_size", npz_path, 2);
+    for (double v : sz)  // rounded to int below: a size outside int would convert out of range
+      if (!(v >= 1 && v <= 1e6))
+        throw ValueError(npz_path.string(), fmt::format("img_size {}x{} is not an image size in pixels", sz[0], sz[1]));
     frame.img_width = static_cast<int>(std::lround(sz[0]));
     frame.img_height = static_cast<int>(std::lround(sz[1]));
   }

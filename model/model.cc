@@ -155,7 +155,9 @@ class NpzReader {
       std::vector<double> d = Doubles(key);
       std::vector<int64_t> out(d.size());
       for (size_t i = 0; i < d.size(); ++i) {
-        if (d[i] != std::floor(d[i])) Fail(fmt::format("array '{}' must hold integers, found {}", key, d[i]));
+        // |d| <= 2^53: exact integers only (a larger float would convert out of range).
+        if (d[i] != std::floor(d[i]) || std::abs(d[i]) > 9007199254740992.0)
+          Fail(fmt::format("array '{}' must hold integers, found {}", key, d[i]));
         out[i] = static_cast<int64_t>(d[i]);
       }
       return out;
