@@ -16,6 +16,9 @@ option(PAW4D_BUILD_BENCH "Build the Google Benchmark kernels in bench/" ON)
 option(PAW4D_WERROR "Treat compiler warnings as errors" OFF)
 set(PAW4D_SANITIZE "" CACHE STRING "Build with a sanitizer: address | undefined | (empty)")
 set_property(CACHE PAW4D_SANITIZE PROPERTY STRINGS "" address undefined)
+# libFuzzer targets of every reader (fuzz/, docs/reliability.md): needs clang and
+# libfuzzer-14-dev; instruments every library with ASan + UBSan. `make fuzz` configures it.
+option(PAW4D_FUZZ "Build the libFuzzer targets in fuzz/ (clang, ASan + UBSan)" OFF)
 
 # A dependency cycle between module libraries is a configure-time error.
 set_property(GLOBAL PROPERTY GLOBAL_DEPENDS_NO_CYCLES ON)
@@ -42,6 +45,9 @@ if(PAW4D_BUILD_PYTHON)
 endif()
 if(PAW4D_BUILD_TESTS)
   add_subdirectory(tests)
+endif()
+if(PAW4D_BUILD_TESTS OR PAW4D_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 if(PAW4D_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)

@@ -7,7 +7,14 @@ if(PAW4D_WERROR)
   list(APPEND PAW4D_WARNINGS -Werror)
 endif()
 
-if(PAW4D_SANITIZE STREQUAL "address")
+if(PAW4D_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "PAW4D_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++-14")
+  endif()
+  # Coverage for libFuzzer in every library; the fuzz_<name> binaries add -fsanitize=fuzzer.
+  set(PAW4D_SANITIZER_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+      -fno-omit-frame-pointer -gline-tables-only)
+elseif(PAW4D_SANITIZE STREQUAL "address")
   set(PAW4D_SANITIZER_FLAGS -fsanitize=address -fno-omit-frame-pointer)
 elseif(PAW4D_SANITIZE STREQUAL "undefined")
   set(PAW4D_SANITIZER_FLAGS -fsanitize=undefined -fno-sanitize-recover=undefined)

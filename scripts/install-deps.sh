@@ -14,6 +14,8 @@ packages=(
   libcli11-dev libtbb-dev zlib1g-dev libzip-dev libssl-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
+  # fuzzing (make fuzz): clang with libFuzzer and the sanitizer runtimes
+  clang-14 libfuzzer-14-dev libclang-rt-14-dev
   # dataset generation
   blender
   # leaderboard checks: the HTML page in headless Chromium, the LaTeX table compiled
