@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The README's main command: the whole PAW4D pipeline on the built-in default data.
 #   generate (procedural animals -> plan -> Blender render -> validate -> stats)
-#   -> reconstruct (ORMA and its ablations, plus the initialisation as a reference baseline)
+#   -> reconstruct (ORMA and its ablations, plus the initialisation as a reference baseline;
+#      ORMA again on simulated priors: `paw4d-gen priors`, a simulation of MegaSaM/SAM-like inputs)
 #   -> evaluate -> leaderboard
 # Usage: scripts/demo.sh [BUILD_DIR] [OUT_DIR]
 set -euo pipefail
@@ -30,10 +31,18 @@ declare -A variants=(
   [init-only]="--iterations 0"
 )
 names=(orma orma-no-reference-shape orma-no-rsc orma-no-depth orma-no-temporal orma-no-temporal-depth init-only)
+label() { if [ "$1" = orma ]; then echo "ORMA (GT cameras)"; else echo "$1"; fi; }
 for name in "${names[@]}"; do
   # shellcheck disable=SC2086
-  "$bin/paw4d-recon" run --all "$dataset" --out "$out/predictions/$name" --method-name "$name" ${variants[$name]}
+  "$bin/paw4d-recon" run --all "$dataset" --out "$out/predictions/$name" --method-name "$(label "$name")" ${variants[$name]}
 done
+# The paper's two ORMA rows: with the dataset's cameras (the run "orma" above) and with estimated
+# priors. Here the priors are SIMULATED from the dataset's ground truth (docs/generator.md,
+# "priors"): cameras and depth in a randomly moved and scaled world with level-1 noise, noisy
+# masks. They are not MegaSaM or SAM output.
+"$bin/paw4d-gen" priors "$dataset" --out "$out/priors" --level 1 --seed 0 --force
+"$bin/paw4d-recon" run --all "$dataset" --priors "$out/priors" --out "$out/predictions/orma-simulated-priors" \
+  --method-name "ORMA (simulated priors)"
 
 step "3/4 evaluate (paw4d-eval)"
 mkdir -p "$out/results"
@@ -41,13 +50,16 @@ for name in "${names[@]}"; do
   "$bin/paw4d-eval" --pred "$out/predictions/$name" --gt "$dataset" --split all \
     --out "$out/results/$name.json"
 done
+# A prediction in its own world: one similarity per sequence to the dataset's world (docs/metrics.md).
+"$bin/paw4d-eval" --pred "$out/predictions/orma-simulated-priors" --gt "$dataset" --split all \
+  --world-align auto --out "$out/results/orma-simulated-priors.json"
 
 step "4/4 leaderboard (paw4d-board)"
 results=()
 for name in "${names[@]}"; do results+=("$out/results/$name.json"); done
 # --overlays 3: overlay frames in the page's drill-down from the dataset and prediction
 # directories the results record (explicit, so a missing directory fails the demo).
-"$bin/paw4d-board" "${results[@]}" --overlays 3 --out "$out/leaderboard"
+"$bin/paw4d-board" "${results[@]}" "$out/results/orma-simulated-priors.json" --overlays 3 --out "$out/leaderboard"
 # The same files as an ablation table: every row tested against the full method (first row).
 "$bin/paw4d-board" "${results[@]}" --overlays 3 --ablation --title "ORMA ablation (demo data)" --out "$out/leaderboard"
 
