@@ -51,7 +51,10 @@ def test_per_frame_csv_equals_the_cli(tmp_path, prediction_dir, dataset_dir):
 
 def test_a_closed_writer_stands_for_its_directory(tmp_path, dataset_dir):
     import paw4d_fixture as fx
-    writer = paw4d.PredictionWriter(tmp_path / "p", method="W", mesh_frame="world", gt=dataset_dir)
+    # GT-world meshes: the writer says it used the GT cameras (protocol 1.1 refuses a world-frame
+    # prediction without cameras.json that did not).
+    writer = paw4d.PredictionWriter(tmp_path / "p", method="W", mesh_frame="world", uses_gt_cameras=True,
+                                    gt=dataset_dir)
     for t in range(fx.FRAMES):
         writer.add_mesh("foxA_walk_follow", t, *fx.gt_mesh(t))
     writer.close()
