@@ -145,6 +145,24 @@ TEST_F(BoardFiles, DeterministicOutput) {
   EXPECT_EQ(first, Read(fs::path(options_.out) / "leaderboard.json"));
 }
 
+// Every file the board writes (tables, JSON, HTML, overlays) is byte-identical across runs, also
+// into a different output folder.
+TEST_F(BoardFiles, EveryOutputFileIsByteIdenticalAcrossRuns) {
+  const auto first = RunBoard(options_);
+  BoardOptions again = options_;
+  again.out = (dir_ / "board_again").string();
+  RunBoard(again);
+  int compared = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(options_.out)) {
+    if (!entry.is_regular_file()) continue;
+    const fs::path rel = fs::relative(entry.path(), options_.out);
+    ASSERT_TRUE(fs::exists(fs::path(again.out) / rel)) << rel;
+    EXPECT_EQ(Read(entry.path()), Read(fs::path(again.out) / rel)) << rel << " differs between two runs";
+    ++compared;
+  }
+  EXPECT_GE(compared, static_cast<int>(first.size()));
+}
+
 TEST_F(BoardFiles, LatexCompiles) {
   if (paw4d::testing::RunCommand("command -v pdflatex >/dev/null") != 0) GTEST_SKIP() << "pdflatex not installed";
   RunBoard(options_);
