@@ -14,11 +14,14 @@ through compositor File Output nodes (byte-identical across reruns):
                          1e10) and IndexOB.V (animal pass_index = 1, terrain 0)
 The job file format is documented in docs/generator.md ("Blender job file").
 """
+import time
+
+SCRIPT_START = time.time()  # wall clock when Blender (started, its Python up) runs this script
+
 import json
 import math
 import os
 import sys
-import time
 
 import bpy
 import numpy as np
@@ -86,8 +89,51 @@ def build_animal(job, base):
     obj = bpy.data.objects.new("animal", me)
     obj.pass_index = 1  # object-index pass: the mask
     bpy.context.scene.collection.objects.link(obj)
-    obj.data.materials.append(fur_material(job["material"]))
+    appearance = job.get("appearance", {})
+    if appearance:
+        obj.data.materials.append(appearance_material(appearance, base, me, nv))
+    else:
+        obj.data.materials.append(fur_material(job["material"]))
     return obj, me, verts
+
+
+def appearance_material(appearance, base, me, nv):
+    """External appearance: the variant's texture image through per-vertex UVs transferred by C++
+    (nearest surface point on the textured rest mesh), or per-vertex linear RGB colours."""
+    mat = bpy.data.materials.new("appearance")
+    mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    nodes.clear()
+    out = nodes.new("ShaderNodeOutputMaterial")
+    bsdf = nodes.new("ShaderNodeBsdfPrincipled")
+    links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    if appearance["kind"] == "textured_mesh":
+        uv = read_f32(base, appearance["uv_file"], nv * 2, "per-vertex UVs").reshape(nv, 2)
+        loops = np.empty(len(me.loops), dtype=np.int32)
+        me.loops.foreach_get("vertex_index", loops)
+        layer = me.uv_layers.new(name="paw4d_uv")
+        layer.data.foreach_set("uv", uv[loops].ravel())
+        image = bpy.data.images.load(appearance["image"], check_existing=True)
+        tex = nodes.new("ShaderNodeTexImage")
+        tex.image = image
+        tex.interpolation = "Linear"
+        uv_node = nodes.new("ShaderNodeUVMap")
+        uv_node.uv_map = "paw4d_uv"
+        links.new(uv_node.outputs["UV"], tex.inputs["Vector"])
+        links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
+    elif appearance["kind"] == "vertex_colors":
+        rgb = read_f32(base, appearance["colors_file"], nv * 3, "per-vertex colours").reshape(nv, 3)
+        rgba = np.concatenate([rgb, np.ones((nv, 1), dtype=np.float32)], axis=1)
+        attr = me.attributes.new("paw4d_color", "FLOAT_COLOR", "POINT")
+        attr.data.foreach_set("color", rgba.ravel())
+        node = nodes.new("ShaderNodeAttribute")
+        node.attribute_name = "paw4d_color"
+        links.new(node.outputs["Color"], bsdf.inputs["Base Color"])
+    else:
+        fail(f"unknown appearance kind {appearance['kind']!r}")
+    set_input(bsdf, ["Roughness"], 0.8)
+    set_input(bsdf, ["Specular", "Specular IOR Level"], 0.25)
+    return mat
 
 
 def fur_material(params):
@@ -223,7 +269,11 @@ def hdri_sun_direction(image, rotation_z):
 def build_world(job):
     wj = job["world"]
     path = os.path.join(bpy.utils.system_resource("DATAFILES"), "studiolights", "world", wj["hdri"])
-    if not os.path.isfile(path):
+    if "hdri_path" in wj:  # a user HDRI (plan --hdri-dir), checked by paw4d-gen plan
+        path = wj["hdri_path"]
+        if not os.path.isfile(path):
+            fail(f"HDRI {path} not found (the plan's --hdri-dir)")
+    elif not os.path.isfile(path):
         fail(f"HDRI {path} not found (Blender's shipped studiolights/world); pick one of "
              + ", ".join(sorted(os.listdir(os.path.dirname(path)))) if os.path.isdir(os.path.dirname(path)) else path)
     world = bpy.data.worlds.new("paw4d_world")
@@ -283,8 +333,34 @@ def value_noise(x, y, seed, octaves=4):
     return total / norm
 
 
-def build_terrain(job):
+def build_user_terrain(job, base):
+    """A user terrain mesh (plan --terrain), written by C++ as raw arrays; world frame."""
     tj = job["terrain"]
+    nv, nf = tj["mesh_num_vertices"], tj["mesh_num_faces"]
+    verts = read_f32(base, tj["mesh_vertices_file"], nv * 3, "terrain vertices")
+    faces = np.fromfile(os.path.join(base, tj["mesh_faces_file"]), dtype="<i4")
+    if faces.size != nf * 3:
+        fail(f"{tj['mesh_faces_file']}: expected {nf * 3} int32 indices, found {faces.size}")
+    me = bpy.data.meshes.new("terrain")
+    me.vertices.add(nv)
+    me.vertices.foreach_set("co", verts)
+    me.loops.add(nf * 3)
+    me.loops.foreach_set("vertex_index", faces)
+    me.polygons.add(nf)
+    me.polygons.foreach_set("loop_start", np.arange(0, nf * 3, 3, dtype=np.int32))
+    me.polygons.foreach_set("loop_total", np.full(nf, 3, dtype=np.int32))
+    me.update(calc_edges=True)
+    obj = bpy.data.objects.new("terrain", me)
+    obj.pass_index = 0
+    bpy.context.scene.collection.objects.link(obj)
+    obj.data.materials.append(grass_material(tj))
+
+
+def build_terrain(job, base):
+    tj = job["terrain"]
+    if "mesh_vertices_file" in tj:
+        build_user_terrain(job, base)
+        return
     n = tj["grid"]
     s = np.linspace(-1.0, 1.0, n)
     # Quadratic spacing: dense near the animal, sparse towards the far edge (lower hemisphere).
@@ -371,11 +447,33 @@ def grass_material(tj):
     return mat
 
 
+def setup_device(scene, device):
+    """Cycles on the CPU, or on every GPU of `device` (CUDA, OPTIX, HIP) that this Blender sees."""
+    if device == "CPU":
+        scene.cycles.device = "CPU"
+        return
+    prefs = bpy.context.preferences.addons["cycles"].preferences
+    try:
+        prefs.compute_device_type = device
+    except TypeError:
+        fail(f"this Blender build has no {device} support (Debian's renders on CPU only); use --device CPU")
+    if hasattr(prefs, "refresh_devices"):
+        prefs.refresh_devices()
+    else:
+        prefs.get_devices()
+    gpus = [d for d in prefs.devices if d.type == device]
+    if not gpus:
+        fail(f"no {device} device found by Blender ({[d.name + ':' + d.type for d in prefs.devices]}); use --device CPU")
+    for d in prefs.devices:
+        d.use = d.type == device
+    scene.cycles.device = "GPU"
+
+
 def setup_render(job, out_dir):
     scene = bpy.context.scene
     r = job["render"]
     scene.render.engine = "CYCLES"
-    scene.cycles.device = "CPU"
+    setup_device(scene, r.get("device", "CPU"))
     scene.cycles.samples = r["samples"]
     scene.cycles.use_adaptive_sampling = True
     scene.cycles.adaptive_threshold = r["adaptive_threshold"]
@@ -456,7 +554,7 @@ def main():
     scene = bpy.context.scene
     animal, me, verts = build_animal(job, base)
     sun_info = build_world(job)
-    build_terrain(job)
+    build_terrain(job, base)
     cam_data = bpy.data.cameras.new("camera")
     cam_data.sensor_fit = "HORIZONTAL"
     cam_data.shift_x = 0.0
@@ -471,6 +569,7 @@ def main():
 
     nv = job["num_vertices"]
     render_s = 0.0
+    frame_render_s = []
     for f in range(job["num_frames"]):
         scene.frame_set(f)
         me.vertices.foreach_set("co", verts[f * nv * 3 : (f + 1) * nv * 3])
@@ -480,9 +579,11 @@ def main():
         cam_data.sensor_width = c["sensor_width_mm"]
         cam_data.lens = c["lens_mm"]
         t = time.time()
-        bpy.ops.render.render(write_still=False)
-        render_s += time.time() - t
-    info = {"blender_version": bpy.app.version_string, "setup_s": t_setup, "render_s": render_s}
+        bpy.ops.render.render(write_still=False)  # Cycles, then the compositor's File Output writes
+        frame_render_s.append(time.time() - t)
+        render_s += frame_render_s[-1]
+    info = {"blender_version": bpy.app.version_string, "script_start_epoch_s": SCRIPT_START, "setup_s": t_setup,
+            "render_s": render_s, "frame_render_s": frame_render_s, "device": bpy.context.scene.cycles.device}
     info.update(sun_info)
     with open(os.path.join(base, "blender_info.json"), "w") as f:
         json.dump(info, f, indent=2)

@@ -228,9 +228,14 @@ cv::Mat ReadExr(const fs::path& path) {
     Imf::InputFile file(path.c_str());
     std::vector<std::string> names = NamesOf(file.header());
     if (names.empty()) throw FormatError(path.string(), "EXR has no channels");
-    // The only channel; with several, the depth convention's "Z" if present, else the first.
+    // The only channel; with several, the depth channel ("Y", or the legacy "Z"), else the first.
     std::string name = names.front();
-    if (names.size() > 1 && file.header().channels().findChannel("Z")) name = "Z";
+    if (names.size() > 1) {
+      if (file.header().channels().findChannel(kDepthExrChannel))
+        name = kDepthExrChannel;
+      else if (file.header().channels().findChannel(kLegacyDepthExrChannel))
+        name = kLegacyDepthExrChannel;
+    }
     if (names.size() > 1)
       LogDebug("{}: EXR has channels {}; reading '{}'", path.string(), ChannelList(names), name);
     return ReadChannelFromFile(file, name, path);
@@ -275,6 +280,6 @@ void WriteExr(const fs::path& path, const std::map<std::string, cv::Mat>& channe
   });
 }
 
-void WriteExrDepth(const fs::path& path, const cv::Mat& depth) { WriteExr(path, {{"Z", depth}}); }
+void WriteExrDepth(const fs::path& path, const cv::Mat& depth) { WriteExr(path, {{kDepthExrChannel, depth}}); }
 
 }  // namespace paw4d

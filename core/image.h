@@ -29,12 +29,19 @@ std::vector<std::string> ExrChannelNames(const fs::path& path);
 // is used (Blender's render-layer prefix: "ViewLayer.Depth.Z" for "Depth.Z"). The result has the
 // display window's size; pixels outside the data window are 0.
 cv::Mat ReadExrChannel(const fs::path& path, const std::string& channel);
-// A single-channel EXR (the first channel, or the only one; "Z" when there are several and one
-// is named so) as CV_32FC1.
+// Depth EXR channel names (docs/conventions.md "Depth"). Depth files hold one float32 channel
+// named "Y", the name OpenCV, imageio (FreeImage) and OpenImageIO read as a grey image; files
+// written before dataset format 1.1 / priors format 1.1 name it "Z", which OpenCV's EXR decoder
+// silently reads as all zeros. Readers accept both.
+inline constexpr const char* kDepthExrChannel = "Y";
+inline constexpr const char* kLegacyDepthExrChannel = "Z";
+
+// A single-channel EXR as CV_32FC1: the only channel whatever its name; with several, "Y", else
+// "Z", else the first.
 cv::Mat ReadExr(const fs::path& path);
 // Writes float32 channels (all the same size, CV_32FC1), ZIP-compressed, atomically.
 void WriteExr(const fs::path& path, const std::map<std::string, cv::Mat>& channels);
-// Single-channel convenience: channel name "Z" (depth convention of docs/conventions.md).
+// Single-channel depth file: one float32 channel named kDepthExrChannel ("Y").
 void WriteExrDepth(const fs::path& path, const cv::Mat& depth);
 
 }  // namespace paw4d

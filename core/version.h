@@ -12,9 +12,9 @@ const char* GitHash();
 inline constexpr const char* kAnimeFormat = "DeformingThings4D .anime (no version field)";
 inline constexpr const char* kCamerasFormatVersion = "1.0.0";
 inline constexpr const char* kModelFormatVersion = "1.0.0";
-inline constexpr const char* kDatasetFormatVersion = "1.0.0";
+inline constexpr const char* kDatasetFormatVersion = "1.1.0";  // 1.1: depth EXR channel "Y" (docs/formats/dataset.md)
 inline constexpr const char* kPredictionFormatVersion = "1.1.0";  // 1.1: world placement, GT-use flags, dataset
-inline constexpr const char* kPriorsFormatVersion = "1.1.0";  // 1.1: simulated priors (docs/formats/priors.md)
+inline constexpr const char* kPriorsFormatVersion = "1.2.0";  // 1.1: simulated priors; 1.2: depth channel "Y"
 inline constexpr const char* kResultsFormatVersion = "1.1.0";  // 1.1: world alignment and world metrics
 inline constexpr const char* kProtocolVersion = "1.1.0";       // docs/metrics.md, "Changes from 1.0.0"
 

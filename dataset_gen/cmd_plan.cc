@@ -18,6 +18,15 @@ void AddPlanCommand(CLI::App& app) {
   auto table = std::make_shared<std::string>();
   auto deny = std::make_shared<std::string>();
   auto print_table = std::make_shared<bool>(false);
+  auto preset = std::make_shared<std::string>();
+  auto targets = std::make_shared<std::string>();
+  auto allow = std::make_shared<std::string>();
+  auto ablation = std::make_shared<std::string>();
+  auto all_modes = std::make_shared<bool>(false);
+  auto one_mode = std::make_shared<bool>(false);
+  auto hdri_dir = std::make_shared<std::string>();
+  auto appearance_dir = std::make_shared<std::string>();
+  auto terrain = std::make_shared<std::string>();
   CLI::App* cmd = app.add_subcommand(
       "plan", "Scan a DeformingThings4D-layout folder, filter sequences (with reasons) and sample every job's render "
               "parameters into plan.json");
@@ -27,6 +36,23 @@ void AddPlanCommand(CLI::App& app) {
       ->default_str("built-in");
   cmd->add_flag("--print-species-table", *print_table, "Print the built-in species table as JSON and exit");
   cmd->add_option("--deny-list", *deny, "Text file of sequence names or globs to exclude, one per line, '#' comments")
+      ->default_str("none");
+  cmd->add_option("--preset", *preset,
+                  "paw4d: the paper's composition: --targets dog=51,fox=47,puma=13,bear=4, one camera mode per "
+                  "animation (115 videos; --all-modes for 345), 6 ablation animations (docs/generator.md)")
+      ->check(CLI::IsMember({"paw4d"}))->default_str("none");
+  cmd->add_option("--targets", *targets,
+                  "Animations per species, SPECIES=COUNT,... (selects the species): the COUNT usable animations with "
+                  "the smallest hash of <seed>/select/<name>; an error lists the shortfall per species")
+      ->default_str("none (all usable)");
+  cmd->add_option("--allow-list", *allow, "Text file of sequence names or globs: only these are candidates ('#' comments)")
+      ->default_str("none");
+  cmd->add_flag("--all-modes", *all_modes, "With --preset paw4d: every camera mode per animation (345 videos)");
+  cmd->add_flag("--one-mode-per-animation", *one_mode,
+                "One camera mode per animation, dealt round-robin over animations ordered by species and selection "
+                "hash (balanced across modes and species); the default of --preset paw4d");
+  cmd->add_option("--ablation-list", *ablation,
+                  "Text file of animation names (<objectID>_<action>) for the ablation split; replaces --num-ablation")
       ->default_str("none");
   cmd->add_option("--species", o->species, "Species to keep, comma separated (names of the species table)")
       ->delimiter(',')->default_str("dog,fox,puma,bear");
@@ -56,11 +82,26 @@ void AddPlanCommand(CLI::App& app) {
   cmd->add_option("--width", o->width, "Image width (pixels, 16..8192)")->capture_default_str();
   cmd->add_option("--height", o->height, "Image height (pixels, 16..8192)")->capture_default_str();
   cmd->add_option("--samples", o->samples, "Cycles samples per pixel (adaptive sampling on)")->capture_default_str();
-  cmd->add_option("--num-ablation", o->num_ablation, "Jobs put in the ablation split (chosen by hash order)")
+  cmd->add_option("--num-ablation", o->num_ablation,
+                  "Animations whose videos all go to the ablation split, stratified by species (hash order within a "
+                  "species)")
       ->capture_default_str();
+  cmd->add_option("--hdri-dir", *hdri_dir,
+                  "Folder of user HDRIs (every *.exr / *.hdr, equirectangular, any resolution; each is checked) "
+                  "replacing Blender's shipped ones")
+      ->default_str("none");
+  cmd->add_option("--appearance-dir", *appearance_dir,
+                  "External appearance: DIR/<objectID>/<variant>/ with mesh.glb|mesh.gltf|mesh.obj + texture.png|jpg "
+                  "(textured rest-pose mesh with UVs) or colors.npy ((V,3) linear RGB); one variant per source by hash")
+      ->default_str("none");
+  cmd->add_option("--terrain", *terrain,
+                  "User terrain mesh (OBJ/PLY/glTF/GLB; Z up, metres, flat at z = 0 under the animals) replacing the "
+                  "procedural terrain")
+      ->default_str("procedural");
   cmd->add_option("--hdris", o->hdris, "HDRIs to sample from (Blender's shipped studiolights/world files), comma separated")
       ->delimiter(',')->default_str("forest.exr,courtyard.exr,sunrise.exr,sunset.exr,city.exr");
-  cmd->callback([o, source, out, table, deny, print_table]() {
+  cmd->callback([o, source, out, table, deny, print_table, preset, targets, allow, ablation, all_modes, one_mode,
+                 hdri_dir, appearance_dir, terrain]() {
     if (*print_table) {
       std::fputs(DefaultSpeciesTable().ToJson().dump(2).append("\n").c_str(), stdout);
       return;
@@ -70,6 +111,20 @@ void AddPlanCommand(CLI::App& app) {
     o->source_dir = *source;
     o->species_table = *table;
     o->deny_list = *deny;
+    o->allow_list = *allow;
+    o->hdri_dir = *hdri_dir;
+    o->appearance_dir = *appearance_dir;
+    o->terrain = *terrain;
+    o->ablation_list = *ablation;
+    if (*all_modes && *one_mode) throw UsageError("", "--all-modes and --one-mode-per-animation exclude each other", "");
+    if (*all_modes && preset->empty()) throw UsageError("", "--all-modes only applies to --preset paw4d", "drop it");
+    o->preset = *preset;
+    if (*preset == "paw4d") {
+      o->targets = PaperSpeciesTargets();
+      o->mode_policy = *all_modes ? "all" : "one";
+    }
+    if (*one_mode) o->mode_policy = "one";
+    if (!targets->empty()) o->targets = ParseSpeciesTargets(*targets);
     Plan plan = MakePlan(*o);
     WritePlan(*out, plan);
     std::map<std::string, int> reasons;

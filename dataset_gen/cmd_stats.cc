@@ -19,17 +19,19 @@ void AddStatsCommand(CLI::App& app) {
                "camera mode and split (Markdown on stdout, optional LaTeX/JSON files)");
   cmd->add_option("dataset", *dataset, "Dataset folder (with manifest.json)")->required();
   cmd->add_option("--markdown", *md, "Also write the Markdown tables to this file")->default_str("none");
-  cmd->add_option("--latex", *tex, "Write the LaTeX (booktabs) table to this file; '-' prints it to stdout")
+  cmd->add_option("--latex", *tex, "Write the LaTeX (booktabs) table to this file; '-' prints only it to stdout (no Markdown)")
       ->default_str("none");
   cmd->add_option("--json", *json, "Write the statistics as JSON to this file")->default_str("none");
   cmd->callback([dataset, md, tex, json]() {
     DatasetStats s = ComputeStats(*dataset);
     std::string text = StatsMarkdown(s);
-    fmt::print("{}", text);
-    if (!md->empty()) WriteFileAtomic(*md, text);
+    // stdout carries exactly one format: the LaTeX table with --latex -, else the Markdown.
     if (*tex == "-")
-      fmt::print("\n{}", StatsLatex(s));
-    else if (!tex->empty())
+      fmt::print("{}", StatsLatex(s));
+    else
+      fmt::print("{}", text);
+    if (!md->empty()) WriteFileAtomic(*md, text);
+    if (!tex->empty() && *tex != "-")
       WriteFileAtomic(*tex, StatsLatex(s));
     if (!json->empty()) WriteJson(*json, s.ToJson());
   });

@@ -7,10 +7,13 @@
 #include <numbers>
 #include <set>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "core/anime.h"
 #include "core/errors.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "core/mesh.h"
 
 namespace paw4d::gen {
 namespace {
@@ -155,7 +158,7 @@ SourceInfo SourceInfo::FromJson(const Json& json, const std::string& f) {
 }
 
 Json JobParams::ToJson() const {
-  return Json{{"texture_variant", texture_variant},
+  Json j{{"texture_variant", texture_variant},
               {"texture_name", texture_name},
               {"hdri", hdri},
               {"hdri_rotation_rad", hdri_rotation_rad},
@@ -176,6 +179,8 @@ Json JobParams::ToJson() const {
               {"height", height},
               {"samples", samples},
               {"render_seed", render_seed}};
+  if (!appearance.empty()) j["appearance"] = appearance;  // absent: procedural coat (1.0 plans)
+  return j;
 }
 
 JobParams JobParams::FromJson(const Json& j, const std::string& f) {
@@ -203,6 +208,7 @@ JobParams JobParams::FromJson(const Json& j, const std::string& f) {
   p.height = JsonGet<int>(j, "height", f);
   p.samples = JsonGet<int>(j, "samples", f);
   p.render_seed = JsonGet<std::uint32_t>(j, "render_seed", f);
+  if (j.contains("appearance")) p.appearance = JsonGet<std::string>(j, "appearance", f);
   if (p.width <= 0 || p.height <= 0 || p.samples <= 0 || !(p.fov_x_rad > 0 && p.fov_x_rad < std::numbers::pi) ||
       !(p.fill > 0 && p.fill <= 1))
     throw FormatError(f, "job parameters out of range (width/height/samples > 0, 0 < fov_x < pi, 0 < fill <= 1)",
@@ -251,12 +257,55 @@ void PlanOptions::Check() const {
   if (hdris.empty()) bad("--hdris is empty", "e.g. --hdris forest.exr,courtyard.exr");
   if (max_frames < 0) bad("--max-frames must be >= 0", "0 keeps all frames");
   if (modes_per_source < 0) bad("--modes-per-source must be >= 0", "0: every camera mode for every source");
+  if (mode_policy != "all" && mode_policy != "one") bad("camera-mode policy must be 'all' or 'one'", "");
+  if (mode_policy == "one" && modes_per_source > 0)
+    bad("--modes-per-source and one mode per animation (--preset paw4d) exclude each other", "drop one of them");
+  std::set<std::string> seen;
+  for (const auto& t : targets) {
+    if (t.animations < 1) bad("--targets: species '" + t.species + "' needs at least 1 animation", "e.g. dog=51");
+    if (!seen.insert(t.species).second) bad("--targets names '" + t.species + "' twice", "");
+  }
+}
+
+std::vector<SpeciesTarget> PaperSpeciesTargets() { return {{"dog", 51}, {"fox", 47}, {"puma", 13}, {"bear", 4}}; }
+
+std::vector<SpeciesTarget> ParseSpeciesTargets(const std::string& text) {
+  std::vector<SpeciesTarget> targets;
+  size_t start = 0;
+  while (start <= text.size()) {
+    size_t comma = text.find(',', start);
+    std::string item = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    size_t eq = item.find('=');
+    SpeciesTarget t;
+    bool ok = eq != std::string::npos && eq > 0 && eq + 1 < item.size();
+    if (ok) {
+      t.species = item.substr(0, eq);
+      try {
+        size_t used = 0;
+        t.animations = std::stoi(item.substr(eq + 1), &used);
+        ok = used == item.size() - eq - 1 && t.animations >= 1;
+      } catch (const std::exception&) {
+        ok = false;
+      }
+    }
+    if (!ok)
+      throw UsageError("", "--targets item '" + item + "' is not SPECIES=COUNT with COUNT >= 1",
+                       "e.g. --targets dog=51,fox=47,puma=13,bear=4");
+    targets.push_back(t);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return targets;
 }
 
 Json PlanOptions::ToJson() const {
-  return Json{{"source_dir", source_dir.string()},
-              {"species_table", species_table.string()},
-              {"deny_list", deny_list.string()},
+  // No machine paths here (they would enter the dataset's identity through the manifest): the
+  // species table is stored in the plan, list contents are added by MakePlan.
+  Json target_json = Json::object();
+  for (const auto& t : targets) target_json[t.species] = t.animations;
+  return Json{{"preset", preset},
+              {"targets", target_json},
+              {"mode_policy", mode_policy},
               {"species", species},
               {"camera_modes", camera_modes},
               {"modes_per_source", modes_per_source},
@@ -430,13 +479,17 @@ SourceInfo AnalyseSource(const fs::path& source_dir, const fs::path& anime_path,
 namespace {
 
 JobParams SampleParams(const PlanOptions& o, const SourceInfo& source, const SpeciesEntry& species, CameraMode mode,
-                       const std::string& job_name) {
+                       const std::string& job_name, const std::vector<AppearanceVariant>* appearance) {
   const std::string k = o.seed + "/" + job_name + "/";
   JobParams p;
   // The texture belongs to the animal (source), so all camera modes of a sequence share it.
   int n_tex = static_cast<int>(species.textures.size());
   p.texture_variant = std::min(n_tex - 1, static_cast<int>(HashUniform(o.seed + "/" + source.name + "/texture") * n_tex));
   p.texture_name = species.textures[p.texture_variant].name;
+  if (appearance && !appearance->empty()) {
+    const int n = static_cast<int>(appearance->size());
+    p.appearance = (*appearance)[std::min(n - 1, static_cast<int>(HashUniform(o.seed + "/" + source.name + "/appearance") * n))].name;
+  }
   int n_hdri = static_cast<int>(o.hdris.size());
   p.hdri = o.hdris[std::min(n_hdri - 1, static_cast<int>(HashUniform(k + "hdri") * n_hdri))];
   p.hdri_rotation_rad = HashUniform(k + "hdri_rotation", 0, 2 * std::numbers::pi);
@@ -469,9 +522,188 @@ JobParams SampleParams(const PlanOptions& o, const SourceInfo& source, const Spe
   return p;
 }
 
+
+
+// HDRIs, appearance variants and the terrain named by the options: checked, recorded by content
+// (names, SHA-256) and, separately, by machine path.
+void ScanExternalAssets(const PlanOptions& o, Plan& plan) {
+  auto absolute = [](const fs::path& p) { return fs::absolute(p).lexically_normal().string(); };
+  if (!o.hdri_dir.empty()) {
+    RequireDirectory(o.hdri_dir, "HDRI folder (--hdri-dir)");
+    plan.hdri_dir = absolute(o.hdri_dir);
+    for (const auto& file : ListFiles(o.hdri_dir, {".exr", ".hdr"})) {
+      const cv::Size size = CheckEquirectangular(file);
+      plan.hdri_files.push_back(Json{{"name", file.filename().string()},
+                                     {"sha256", Sha256File(file)},
+                                     {"width", size.width},
+                                     {"height", size.height}});
+    }
+    if (plan.hdri_files.empty())
+      throw UsageError(o.hdri_dir.string(), "holds no .exr or .hdr file", "put equirectangular HDRIs there");
+  }
+  if (!o.appearance_dir.empty()) {
+    plan.appearance_dir = absolute(o.appearance_dir);
+    plan.appearance = ScanAppearance(o.appearance_dir);
+  }
+  if (!o.terrain.empty()) {
+    RequireFile(o.terrain, "terrain mesh (--terrain)");
+    const Mesh terrain = ReadMesh(o.terrain);
+    plan.terrain_file = absolute(o.terrain);
+    plan.terrain = Json{{"name", o.terrain.filename().string()},
+                        {"sha256", Sha256File(o.terrain)},
+                        {"num_vertices", terrain.num_vertices()},
+                        {"num_faces", terrain.num_faces()}};
+  }
+}
+
+// With species targets, the targets name the species (in their order).
+PlanOptions WithTargetSpecies(const PlanOptions& requested) {
+  if (requested.targets.empty()) return requested;
+  PlanOptions o = requested;
+  o.species.clear();
+  for (const auto& t : requested.targets) o.species.push_back(t.species);
+  if (requested.species != PlanOptions().species && requested.species != o.species)
+    throw UsageError("", "--species and --targets name different species",
+                     "give only --targets SPECIES=COUNT,... (it selects the species)");
+  return o;
+}
+
+// Selection key of an animation: a hash of the seed and the animation's own name, so adding
+// or removing other sources never changes which of two animations ranks first.
+double SelectionKey(const PlanOptions& o, const std::string& source) { return HashUniform(o.seed + "/select/" + source); }
+
+bool BySelectionKey(const PlanOptions& o, const SourceInfo* a, const SourceInfo* b) {
+  const double ka = SelectionKey(o, a->name), kb = SelectionKey(o, b->name);
+  return ka != kb ? ka < kb : a->name < b->name;
+}
+
+// Keeps, per species target, the `animations` included sources with the smallest selection key;
+// the others get the exclusion "over_target". Throws ValueError naming every species that has
+// fewer usable animations than its target, with the reasons its other sources were excluded.
+void SelectSpeciesTargets(const PlanOptions& o, std::vector<SourceInfo>& sources) {
+  std::vector<std::string> shortfalls;
+  for (const auto& t : o.targets) {
+    std::vector<SourceInfo*> usable;
+    std::map<std::string, int> reasons;
+    for (auto& s : sources) {
+      if (s.species != t.species) continue;
+      if (s.included)
+        usable.push_back(&s);
+      else
+        for (const auto& e : s.exclusions) ++reasons[e.code];
+    }
+    if (static_cast<int>(usable.size()) < t.animations) {
+      std::string why;
+      for (const auto& [code, n] : reasons) why += fmt::format("{}{} {}", why.empty() ? "" : ", ", n, code);
+      shortfalls.push_back(fmt::format("{}: {} usable of {} wanted ({} short{})", t.species, usable.size(),
+                                       t.animations, t.animations - static_cast<int>(usable.size()),
+                                       why.empty() ? "" : "; other " + t.species + " sources excluded: " + why));
+      continue;
+    }
+    std::sort(usable.begin(), usable.end(), [&](const SourceInfo* a, const SourceInfo* b) { return BySelectionKey(o, a, b); });
+    for (size_t i = static_cast<size_t>(t.animations); i < usable.size(); ++i) {
+      usable[i]->included = false;
+      usable[i]->exclusions.push_back(
+          {"over_target", fmt::format("rank {} of {} usable {} animations by selection hash; the target is {}", i + 1,
+                                      usable.size(), t.species, t.animations)});
+    }
+  }
+  if (!shortfalls.empty()) {
+    std::string list;
+    for (const auto& line : shortfalls) list += "\n  " + line;
+    throw ValueError(o.source_dir.string(), "too few animations for the species targets:" + list,
+                     "add sources, lower --targets, or check the filters (paw4d-gen plan without --targets lists every "
+                     "exclusion in plan.json)");
+  }
+}
+
+// Included sources ordered by (species in options order, selection key): the order in which
+// camera modes are dealt out and ablation animations counted.
+std::vector<const SourceInfo*> SelectedAnimationsInOrder(const PlanOptions& o, const std::vector<SourceInfo>& sources) {
+  std::vector<const SourceInfo*> order;
+  for (const auto& s : sources)
+    if (s.included) order.push_back(&s);
+  auto species_rank = [&](const std::string& sp) { return std::find(o.species.begin(), o.species.end(), sp) - o.species.begin(); };
+  std::sort(order.begin(), order.end(), [&](const SourceInfo* a, const SourceInfo* b) {
+    const auto ra = species_rank(a->species), rb = species_rank(b->species);
+    return ra != rb ? ra < rb : BySelectionKey(o, a, b);
+  });
+  return order;
+}
+
+// The animations of the ablation split. With an explicit list: exactly those (each must be an
+// included animation). Else `num_ablation` animations stratified by species (largest-remainder
+// quotas of num_ablation × species share, ties to the earlier species), within a species the
+// smallest HashUniform("<seed>/split/<source>").
+std::set<std::string> AblationAnimations(const PlanOptions& o, const std::vector<const SourceInfo*>& animations,
+                                         const std::vector<std::string>& explicit_names) {
+  std::set<std::string> chosen;
+  if (!explicit_names.empty() || !o.ablation_list.empty()) {
+    for (const auto& name : explicit_names) {
+      const bool known = std::any_of(animations.begin(), animations.end(), [&](const SourceInfo* s) { return s->name == name; });
+      if (!known)
+        throw UsageError(o.ablation_list.string(), "ablation animation '" + name + "' is not an included animation of the plan",
+                         "list source names (<objectID>_<action>) that pass the filters");
+      chosen.insert(name);
+    }
+    return chosen;
+  }
+  const int total = static_cast<int>(animations.size());
+  const int wanted = std::min(o.num_ablation, total);
+  if (wanted < o.num_ablation)
+    LogWarning("plan: --num-ablation {} exceeds the {} animations: all of them go to the ablation split", o.num_ablation,
+               total);
+  if (wanted == 0) return chosen;
+  std::vector<std::string> species;
+  std::map<std::string, std::vector<const SourceInfo*>> by_species;
+  for (const SourceInfo* s : animations) {
+    if (by_species[s->species].empty()) species.push_back(s->species);
+    by_species[s->species].push_back(s);
+  }
+  std::map<std::string, int> quota;
+  std::vector<std::pair<double, size_t>> remainders;  // (-remainder, species index): ties to the earlier species
+  int assigned = 0;
+  for (size_t i = 0; i < species.size(); ++i) {
+    const double exact = static_cast<double>(wanted) * by_species[species[i]].size() / total;
+    quota[species[i]] = static_cast<int>(std::floor(exact));
+    assigned += quota[species[i]];
+    remainders.push_back({-(exact - std::floor(exact)), i});
+  }
+  std::sort(remainders.begin(), remainders.end());
+  for (size_t k = 0; assigned < wanted; ++k, ++assigned) ++quota[species[remainders[k].second]];
+  for (const auto& sp : species) {
+    std::vector<const SourceInfo*> pool = by_species[sp];
+    std::sort(pool.begin(), pool.end(), [&](const SourceInfo* a, const SourceInfo* b) {
+      const double ka = HashUniform(o.seed + "/split/" + a->name), kb = HashUniform(o.seed + "/split/" + b->name);
+      return ka != kb ? ka < kb : a->name < b->name;
+    });
+    for (int i = 0; i < quota[sp]; ++i) chosen.insert(pool[i]->name);
+  }
+  return chosen;
+}
+
 }  // namespace
 
-Plan MakePlan(const PlanOptions& options) {
+cv::Size CheckEquirectangular(const fs::path& path) {
+  cv::Mat image;
+  try {
+    image = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    throw FormatError(path.string(), std::string("cannot decode the HDRI: ") + e.what(), "use an .exr or .hdr file");
+  }
+  if (image.empty()) throw FormatError(path.string(), "cannot decode the HDRI", "use a complete .exr or .hdr file");
+  if (image.channels() < 3)
+    throw FormatError(path.string(), fmt::format("HDRI has {} channel(s), expected RGB", image.channels()), "");
+  if (std::abs(image.cols - 2 * image.rows) > 1)
+    throw FormatError(path.string(),
+                      fmt::format("HDRI is {}×{}, not equirectangular (width must be twice the height)", image.cols,
+                                  image.rows),
+                      "use a latitude-longitude (equirectangular) panorama");
+  return image.size();
+}
+
+Plan MakePlan(const PlanOptions& requested) {
+  const PlanOptions options = WithTargetSpecies(requested);
   options.Check();
   RequireDirectory(options.source_dir, "source folder (--source)");
   SpeciesTable table = options.species_table.empty() ? DefaultSpeciesTable() : ReadSpeciesTable(options.species_table);
@@ -485,6 +717,11 @@ Plan MakePlan(const PlanOptions& options) {
                        "only terrestrial_quadruped species can be rendered");
   }
   std::vector<std::string> deny = options.deny_list.empty() ? std::vector<std::string>{} : ReadDenyList(options.deny_list);
+  std::vector<std::string> allow = options.allow_list.empty() ? std::vector<std::string>{} : ReadDenyList(options.allow_list);
+  if (!options.allow_list.empty() && allow.empty())
+    throw UsageError(options.allow_list.string(), "the allow list names no sequence", "one name or glob per line");
+  std::vector<std::string> ablation_names =
+      options.ablation_list.empty() ? std::vector<std::string>{} : ReadDenyList(options.ablation_list);
 
   // DeformingThings4D layout: SOURCE/<name>/<name>.anime; also flat SOURCE/<name>.anime.
   std::vector<fs::path> candidates;
@@ -512,22 +749,35 @@ Plan MakePlan(const PlanOptions& options) {
   Plan plan;
   plan.source_dir = fs::absolute(options.source_dir).lexically_normal().string();
   plan.species_table = table;
+  ScanExternalAssets(options, plan);
+  PlanOptions sampled = options;
+  if (!options.hdri_dir.empty()) {
+    sampled.hdris.clear();
+    for (const auto& h : plan.hdri_files) sampled.hdris.push_back(h.at("name").get<std::string>());
+  }
   std::set<std::string> seen;
   for (const auto& c : candidates) {
     SourceInfo s = AnalyseSource(options.source_dir, c, options, table, deny);
     if (!seen.insert(s.name).second) s.exclusions.push_back({"duplicate", "another source has the same name"});
+    if (!allow.empty() && std::none_of(allow.begin(), allow.end(), [&](const auto& p) { return GlobMatch(p, s.name); }))
+      s.exclusions.push_back({"not_on_allow_list", "matches no entry of --allow-list"});
     s.included = s.exclusions.empty();
     plan.sources.push_back(std::move(s));
   }
   std::sort(plan.sources.begin(), plan.sources.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
+  if (!options.targets.empty()) SelectSpeciesTargets(options, plan.sources);
 
+  const std::vector<const SourceInfo*> animations = SelectedAnimationsInOrder(options, plan.sources);
   int included_index = 0;
   for (const auto& s : plan.sources) {
     if (!s.included) continue;
     const SpeciesEntry& species = *table.Find(s.species);
     std::vector<std::string> modes = options.camera_modes;
-    if (options.modes_per_source > 0) {
-      const int n = static_cast<int>(options.camera_modes.size());
+    const int n = static_cast<int>(options.camera_modes.size());
+    if (options.mode_policy == "one") {
+      const auto pos = std::find(animations.begin(), animations.end(), &s) - animations.begin();
+      modes = {options.camera_modes[pos % n]};
+    } else if (options.modes_per_source > 0) {
       modes.clear();
       for (int k = 0; k < std::min(options.modes_per_source, n); ++k)
         modes.push_back(options.camera_modes[(included_index + k) % n]);
@@ -542,25 +792,31 @@ Plan MakePlan(const PlanOptions& options) {
       job.seed = Hex16(SeedFromKey(options.seed + "/" + job.name));
       job.num_frames = s.num_frames;
       job.fps = s.fps;
-      job.params = SampleParams(options, s, species, job.camera_mode, job.name);
+      auto variants = plan.appearance.find(s.object_id);
+      job.params = SampleParams(sampled, s, species, job.camera_mode, job.name,
+                                variants == plan.appearance.end() ? nullptr : &variants->second);
       plan.jobs.push_back(std::move(job));
     }
   }
-  // Ablation split: the num_ablation jobs with the smallest split hash.
-  std::vector<std::pair<double, size_t>> order;
-  for (size_t i = 0; i < plan.jobs.size(); ++i)
-    order.push_back({HashUniform(options.seed + "/split/" + plan.jobs[i].name), i});
-  std::sort(order.begin(), order.end());
-  for (size_t i = 0; i < order.size() && static_cast<int>(i) < options.num_ablation; ++i)
-    plan.jobs[order[i].second].split = "ablation";
+  // Ablation split by animation: every video of an ablation animation is in "ablation".
+  const std::set<std::string> ablation = AblationAnimations(options, animations, ablation_names);
+  for (auto& job : plan.jobs)
+    if (ablation.count(job.source)) job.split = "ablation";
 
-  plan.manifest = MakeManifest(kPlanFormat, kPlanFormatVersion, "paw4d-gen", options.ToJson());
+  Json recorded = options.ToJson();
+  recorded["deny_list"] = deny;
+  recorded["allow_list"] = allow;
+  recorded["ablation_list"] = ablation_names;
+  plan.manifest = MakeManifest(kPlanFormat, kPlanFormatVersion, "paw4d-gen", recorded);
   return plan;
 }
 
 Json PlanToJson(const Plan& plan) {
   Json j = plan.manifest;
-  j["source_dir"] = plan.source_dir;
+  if (!plan.source_dir.empty()) j["source_dir"] = plan.source_dir;
+  if (!plan.hdri_dir.empty()) j["hdri_dir"] = plan.hdri_dir;
+  if (!plan.appearance_dir.empty()) j["appearance_dir"] = plan.appearance_dir;
+  if (!plan.terrain_file.empty()) j["terrain_file"] = plan.terrain_file;
   std::map<std::string, int> by_reason;
   for (const auto& s : plan.sources)
     for (const auto& e : s.exclusions) ++by_reason[e.code];
@@ -574,6 +830,17 @@ Json PlanToJson(const Plan& plan) {
                       {"jobs_per_species", by_species},
                       {"exclusion_reasons", by_reason}};
   j["species_table"] = plan.species_table.ToJson();
+  if (!plan.hdri_files.empty()) j["hdri_files"] = plan.hdri_files;
+  if (!plan.appearance.empty()) {
+    Json a = Json::object();
+    for (const auto& [id, variants] : plan.appearance) {
+      Json list = Json::array();
+      for (const auto& v : variants) list.push_back(v.ToJson());
+      a[id] = list;
+    }
+    j["appearance"] = a;
+  }
+  if (!plan.terrain.empty()) j["terrain"] = plan.terrain;
   Json sources = Json::array();
   for (const auto& s : plan.sources) sources.push_back(s.ToJson());
   j["sources"] = sources;
@@ -589,8 +856,20 @@ Plan PlanFromJson(const Json& json, const std::string& file) {
   plan.manifest = Json::object();
   for (const char* key : {"format", "format_version", "tool", "options"})
     if (json.contains(key)) plan.manifest[key] = json.at(key);
-  plan.source_dir = JsonGet<std::string>(json, "source_dir", file);
+  // Absent in a dataset's copy of its plan (a machine path; render then needs --source).
+  plan.source_dir = json.contains("source_dir") ? JsonGet<std::string>(json, "source_dir", file) : std::string();
   plan.species_table = SpeciesTable::FromJson(JsonGet<Json>(json, "species_table", file), file);
+  auto optional_string = [&](const char* key) { return json.contains(key) ? JsonGet<std::string>(json, key, file) : std::string(); };
+  plan.hdri_dir = optional_string("hdri_dir");
+  plan.appearance_dir = optional_string("appearance_dir");
+  plan.terrain_file = optional_string("terrain_file");
+  if (json.contains("hdri_files")) plan.hdri_files = JsonGet<Json>(json, "hdri_files", file);
+  if (json.contains("terrain")) plan.terrain = JsonGet<Json>(json, "terrain", file);
+  if (json.contains("appearance")) {
+    const Json appearance = JsonGet<Json>(json, "appearance", file);
+    for (const auto& [id, list] : appearance.items())
+      for (const auto& v : list) plan.appearance[id].push_back(AppearanceVariant::FromJson(v, file));
+  }
   for (const auto& s : JsonGet<Json>(json, "sources", file)) plan.sources.push_back(SourceInfo::FromJson(s, file));
   std::set<std::string> names;
   for (const auto& j : JsonGet<Json>(json, "jobs", file)) {
@@ -603,6 +882,16 @@ Plan PlanFromJson(const Json& json, const std::string& file) {
     if (!e || job.params.texture_variant < 0 || job.params.texture_variant >= static_cast<int>(e->textures.size()))
       throw FormatError(file, "job '" + job.name + "' has an unknown species or texture variant",
                         "regenerate the plan with paw4d-gen plan");
+    if (!job.params.appearance.empty()) {
+      auto it = plan.appearance.find(s->object_id);
+      const bool known = it != plan.appearance.end() &&
+                         std::any_of(it->second.begin(), it->second.end(),
+                                     [&](const AppearanceVariant& v) { return v.name == job.params.appearance; });
+      if (!known)
+        throw FormatError(file, "job '" + job.name + "' names appearance variant '" + job.params.appearance +
+                                    "', which the plan's appearance list lacks",
+                          "regenerate the plan with paw4d-gen plan");
+    }
     if (!names.insert(job.name).second) throw FormatError(file, "job '" + job.name + "' is listed twice", "");
     plan.jobs.push_back(std::move(job));
   }

@@ -7,19 +7,25 @@
 // dataset seed and a stable key (the job name, or the source name for the texture), so adding a
 // source never changes another job, and the same inputs give identical plan.json bytes.
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "core/json_io.h"
 #include "core/types.h"
+#include "dataset_gen/appearance.h"
 #include "dataset_gen/species.h"
 
 namespace paw4d::gen {
 
 inline constexpr const char* kPlanFormat = "paw4d.plan";
-inline constexpr const char* kPlanFormatVersion = "1.0.0";
+// 1.1.0: options record list contents (deny/allow/ablation) instead of machine paths, plus the
+// preset, species targets and camera-mode policy; "source_dir" may be absent (dataset copy).
+inline constexpr const char* kPlanFormatVersion = "1.1.0";
 
 // ---- Keyed deterministic random numbers (platform- and library-independent) ----
 // First 8 bytes of SHA-256(key), big-endian.
@@ -91,6 +97,9 @@ struct JobParams {
   double smoothing_s = 0.5;
   int width = 512, height = 512, samples = 64;
   std::uint32_t render_seed = 0;
+  // External appearance variant of the animal's identity (Plan::appearance), keyed by the source
+  // like the texture; "" = the species table's procedural coat `texture_name`.
+  std::string appearance;
 
   Json ToJson() const;
   static JobParams FromJson(const Json& json, const std::string& file);
@@ -111,8 +120,29 @@ struct PlanJob {
   static PlanJob FromJson(const Json& json, const std::string& file);
 };
 
+// How many animations (source sequences) of a species a plan takes.
+struct SpeciesTarget {
+  std::string species;
+  int animations = 0;
+};
+// The paper's PAW4D composition: 51 dog, 47 fox, 13 puma, 4 bear animations (115).
+std::vector<SpeciesTarget> PaperSpeciesTargets();
+// "dog=51,fox=47" -> targets in that order. Throws UsageError on bad syntax or counts < 1.
+std::vector<SpeciesTarget> ParseSpeciesTargets(const std::string& text);
+
 struct PlanOptions {
   fs::path source_dir;
+  // "" or "paw4d" (recorded only; the command applies the preset to the fields below).
+  std::string preset;
+  // Empty: every animation that passes the filters. Else exactly `animations` per species
+  // (the ones with the smallest HashUniform("<seed>/select/<source>")), and an error naming the
+  // shortfall when a species has fewer usable animations; the species list becomes the targets'.
+  std::vector<SpeciesTarget> targets;
+  fs::path allow_list;     // empty: none. Same syntax as the deny list: only matching sources
+  // "all": every camera mode per animation. "one": one mode per animation, assigned round-robin
+  // over the animations ordered by (species, selection hash): balanced across modes and species.
+  std::string mode_policy = "all";
+  fs::path ablation_list;  // empty: hash choice. Names of animations (sources) for the ablation split
   fs::path species_table;  // empty: built-in
   fs::path deny_list;      // empty: none. Lines: sequence names or globs; '#' comments
   std::vector<std::string> species = {"dog", "fox", "puma", "bear"};
@@ -131,8 +161,11 @@ struct PlanOptions {
   double max_root_step = 0.5;     // fraction of body length per frame
   double max_lift = 1.0;          // fraction of body height
   int width = 512, height = 512, samples = 64;
-  int num_ablation = 6;
+  int num_ablation = 6;  // animations (all their videos) in the ablation split, stratified by species
   std::vector<std::string> hdris = {"forest.exr", "courtyard.exr", "sunrise.exr", "sunset.exr", "city.exr"};
+  fs::path hdri_dir;        // empty: Blender's shipped HDRIs (`hdris`). Else every *.exr / *.hdr in it
+  fs::path appearance_dir;  // empty: procedural coats. Else APPEARANCE/<objectID>/<variant>/ (appearance.h)
+  fs::path terrain;         // empty: the procedural terrain. Else a mesh file (Z up, metres, ground z = 0)
   // Sampling ranges (degrees where named so; see docs/generator.md).
   double elevation_min_deg = 5, elevation_max_deg = 30;
   double fov_min_deg = 40, fov_max_deg = 65;
@@ -150,7 +183,14 @@ struct PlanOptions {
 
 struct Plan {
   Json manifest;  // format, format_version, tool, options
+  // Machine paths (absolute; "" when unused). Not part of a dataset's identity: the dataset's
+  // plan copy drops them (kPlanMachineKeys) and render takes them as options.
   std::string source_dir;
+  std::string hdri_dir, appearance_dir, terrain_file;
+  // Content of the external assets, by name and SHA-256 (part of the identity).
+  Json hdri_files = Json::array();  // [{name, sha256, width, height}], when hdri_dir is used
+  std::map<std::string, std::vector<AppearanceVariant>> appearance;  // by object ID
+  Json terrain = Json::object();    // {name, sha256, num_vertices, num_faces}, when a terrain file is used
   SpeciesTable species_table;
   std::vector<SourceInfo> sources;
   std::vector<PlanJob> jobs;
@@ -158,6 +198,13 @@ struct Plan {
   const SourceInfo* FindSource(const std::string& name) const;
   int num_included() const;
 };
+
+// Top-level plan.json keys that hold machine paths.
+inline const std::vector<std::string> kPlanMachineKeys = {"source_dir", "hdri_dir", "appearance_dir", "terrain_file"};
+
+// Checks that `path` is a readable equirectangular image (.exr or .hdr, width = 2 × height, ±1
+// pixel) and returns its size. Throws FormatError naming the file and the problem.
+cv::Size CheckEquirectangular(const fs::path& path);
 
 // Scans, filters and samples. Throws IoError when the source folder is missing or holds no
 // sequence at all; corrupt or unusable sources become exclusions with their reason.
@@ -173,7 +220,7 @@ Plan ReadPlan(const fs::path& path);
 SourceInfo AnalyseSource(const fs::path& source_dir, const fs::path& anime_path, const PlanOptions& options,
                          const SpeciesTable& table, const std::vector<std::string>& deny_patterns);
 
-// Reads a deny list: one sequence name or glob per line, '#' starts a comment.
+// Reads a deny/allow/ablation list: one sequence name or glob per line, '#' starts a comment.
 std::vector<std::string> ReadDenyList(const fs::path& path);
 
 }  // namespace paw4d::gen

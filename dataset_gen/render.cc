@@ -27,6 +27,7 @@
 #include "core/mesh.h"
 #include "core/npy.h"
 #include "core/progress.h"
+#include "dataset_gen/appearance.h"
 #include "core/version.h"
 
 #ifndef PAW4D_BLENDER_EXECUTABLE
@@ -79,12 +80,23 @@ void RenderOptions::Check() const {
   if (workers < 1 || workers > 256) throw UsageError("", "--workers must be in [1, 256]", "");
   if (threads < 0) throw UsageError("", "--threads must be >= 0", "0 uses cores / workers");
   if (max_jobs < 0) throw UsageError("", "--max-jobs must be >= 0", "0: no limit");
+  if (device != "CPU" && device != "CUDA" && device != "OPTIX" && device != "HIP")
+    throw UsageError("", "--device '" + device + "' is not CPU, CUDA, OPTIX or HIP", "Debian's Blender renders on CPU only");
 }
 
 Json JobTiming::ToJson() const {
-  return Json{{"name", name},           {"frames", frames},       {"total_s", total_s},
-              {"prepare_s", prepare_s}, {"blender_s", blender_s}, {"blender_render_s", blender_render_s},
-              {"convert_s", convert_s}};
+  return Json{{"name", name},
+              {"frames", frames},
+              {"total_s", total_s},
+              {"prepare_s", prepare_s},
+              {"blender_s", blender_s},
+              {"blender_startup_s", blender_startup_s},
+              {"scene_build_s", scene_build_s},
+              {"blender_render_s", blender_render_s},
+              {"frame_render_s", frame_render_s},
+              {"blender_other_s", blender_other_s},
+              {"convert_s", convert_s},
+              {"outside_render_fraction", OutsideRenderFraction()}};
 }
 
 std::pair<int, int> ParseShard(const std::string& text) {
@@ -225,14 +237,81 @@ JobGeometry ComputeJobGeometry(const Plan& plan, const PlanJob& job) {
   g.part.col(0) = dist / max_dist;
   g.part.col(1) = normals.col(2);
   g.part.col(2) = (x0.col(2).array() - lo.z()) / g.body_height;
+  if (!job.params.appearance.empty()) g.appearance = ComputeJobAppearance(plan, job, *source, x0, g.body_height);
   return g;
+}
+
+JobAppearance ComputeJobAppearance(const Plan& plan, const PlanJob& job, const SourceInfo& source,
+                                   const MatX3d& world_frame0, double body_height) {
+  JobAppearance a;
+  const auto list = plan.appearance.find(source.object_id);
+  const AppearanceVariant* variant = nullptr;
+  if (list != plan.appearance.end())
+    for (const auto& v : list->second)
+      if (v.name == job.params.appearance) variant = &v;
+  if (!variant)
+    throw FormatError("", "job '" + job.name + "' names unknown appearance variant '" + job.params.appearance + "'",
+                      "regenerate the plan");
+  const fs::path dir(plan.appearance_dir);
+  std::string digest;
+  for (const std::string& f : {variant->mesh_file, variant->texture_file, variant->colors_file})
+    if (!f.empty()) digest += f + ":" + Sha256File(dir / f) + ";";
+  if (Sha256Bytes(digest) != variant->sha256)
+    throw FormatError((dir / source.object_id / variant->name).string(), "appearance files changed since planning",
+                      "rerun paw4d-gen plan");
+  a.kind = variant->kind;
+  a.variant = variant->name;
+  const Eigen::Index nv = world_frame0.rows();
+  if (a.kind == "vertex_colors") {
+    const fs::path file = dir / variant->colors_file;
+    const NpyArray colors = ReadNpy(file);
+    if (colors.ndim() != 2 || colors.shape[0] != nv || colors.shape[1] != 3)
+      throw FormatError(file.string(), fmt::format("colors must have shape ({}, 3) for the .anime's {} vertices", nv, nv),
+                        "write one linear RGB row per .anime vertex");
+    const std::vector<double> v = colors.ToDoubles();
+    a.colors.resize(nv, 3);
+    for (Eigen::Index i = 0; i < nv; ++i)
+      for (int c = 0; c < 3; ++c) {
+        const double x = v[3 * i + c];
+        if (!(x >= 0 && x <= 1))
+          throw FormatError(file.string(), fmt::format("colour {} of vertex {} is {}, outside [0, 1]", c, i, x),
+                            "store linear RGB in [0, 1]");
+        a.colors(i, c) = x;
+      }
+    return a;
+  }
+  Mesh textured = ReadMesh(dir / variant->mesh_file);
+  if (textured.uvs.rows() != textured.num_vertices())
+    throw FormatError((dir / variant->mesh_file).string(), "the textured mesh has no UVs", "export it with its UV map");
+  textured.vertices = source.placement.Apply(textured.vertices);  // same placement as the .anime: world metres
+  const UvTransfer transfer = TransferUvs(textured, world_frame0);
+  a.uv = transfer.uv;
+  std::vector<double> d(transfer.distance.data(), transfer.distance.data() + transfer.distance.size());
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  a.median_distance_m = d[d.size() / 2];
+  a.max_distance_m = transfer.distance.maxCoeff();
+  if (a.median_distance_m > 0.05 * body_height)
+    throw FormatError((dir / variant->mesh_file).string(),
+                      fmt::format("the textured mesh does not lie on the animal: median distance {:.4f} m from the "
+                                  ".anime's frame 0 (body height {:.3f} m)",
+                                  a.median_distance_m, body_height),
+                      "it must be the identity's rest pose in the .anime's units and axes");
+  a.image = fs::absolute(dir / variant->texture_file);
+  return a;
 }
 
 bool IsJobFinished(const fs::path& out, const std::string& job_name) { return fs::exists(out / job_name / "meta.json"); }
 
 namespace {
 
-Json BlenderJobJson(const Plan& plan, const PlanJob& job, const JobGeometry& g, int threads) {
+// The job file's "appearance": {} for the procedural coat.
+Json AppearanceJson(const JobAppearance& a) {
+  if (a.kind == "textured_mesh") return Json{{"kind", a.kind}, {"uv_file", "uv.f32"}, {"image", a.image.string()}};
+  if (a.kind == "vertex_colors") return Json{{"kind", a.kind}, {"colors_file", "colors.f32"}};
+  return Json::object();
+}
+
+Json BlenderJobJson(const Plan& plan, const PlanJob& job, const JobGeometry& g, int threads, const std::string& device) {
   const SourceInfo& source = *plan.FindSource(job.source);
   const SpeciesEntry& species = *plan.species_table.Find(job.species);
   const TextureVariant& tex = species.textures.at(job.params.texture_variant);
@@ -259,7 +338,9 @@ Json BlenderJobJson(const Plan& plan, const PlanJob& job, const JobGeometry& g, 
   radius += 2.0 + 0.5 * g.body_height;
   Json material = tex.ToJson();
   material["patch_offset"] = HashUniform(source.sha256 + "/" + tex.name + "/patch_offset", 0, 100);
-  return Json{{"format", kBlenderJobFormat},
+  Json world{{"hdri", job.params.hdri}, {"rotation_rad", job.params.hdri_rotation_rad}, {"strength", job.params.hdri_strength}};
+  if (!plan.hdri_dir.empty()) world["hdri_path"] = (fs::path(plan.hdri_dir) / job.params.hdri).string();
+  Json job_json{{"format", kBlenderJobFormat},
               {"format_version", kBlenderJobFormatVersion},
               {"name", job.name},
               {"width", job.params.width},
@@ -274,10 +355,7 @@ Json BlenderJobJson(const Plan& plan, const PlanJob& job, const JobGeometry& g, 
               {"cameras", cams},
               {"clip_start", kClipStart},
               {"clip_end", kClipEnd},
-              {"world",
-               {{"hdri", job.params.hdri},
-                {"rotation_rad", job.params.hdri_rotation_rad},
-                {"strength", job.params.hdri_strength}}},
+              {"world", world},
               {"sun", {{"strength", job.params.sun_strength}, {"angle_deg", 1.5}}},
               {"terrain",
                {{"seed", job.params.terrain_seed},
@@ -292,14 +370,59 @@ Json BlenderJobJson(const Plan& plan, const PlanJob& job, const JobGeometry& g, 
                 {"grass_light", {0.12, 0.22, 0.045}},
                 {"soil", {0.20, 0.15, 0.08}}}},
               {"material", material},
+              {"appearance", AppearanceJson(g.appearance)},
               {"render",
                {{"samples", job.params.samples},
                 {"adaptive_threshold", kAdaptiveThreshold},
                 {"seed", job.params.render_seed},
                 {"max_bounces", kMaxBounces},
                 {"threads", threads},
+                {"device", device},
                 {"view_transform", kViewTransform}}},
               {"output_dir", "out"}};
+  if (!plan.terrain_file.empty()) {
+    // A user terrain replaces the procedural grid (same material); raw arrays like the animal's.
+    job_json["terrain"]["mesh_vertices_file"] = "terrain_vertices.f32";
+    job_json["terrain"]["mesh_faces_file"] = "terrain_faces.i32";
+  }
+  return job_json;
+}
+
+// Reads the plan's terrain mesh (world frame: Z up, metres), checks that the ground under the
+// animal's whole path is flat at z = 0 (every terrain vertex whose xy lies in the path's
+// bounding box, enlarged by 10 %, within 1 cm of 0), and writes it for Blender.
+void WriteUserTerrain(const Plan& plan, const JobGeometry& g, const fs::path& work, Json& job_json) {
+  const fs::path file(plan.terrain_file);
+  if (Sha256File(file) != plan.terrain.value("sha256", std::string()))
+    throw FormatError(file.string(), "the terrain file changed since planning", "rerun paw4d-gen plan");
+  const Mesh terrain = ReadMesh(file);
+  Vec3d lo = g.boxes[0].lo, hi = g.boxes[0].hi;
+  for (const auto& b : g.boxes) {
+    lo = lo.cwiseMin(b.lo);
+    hi = hi.cwiseMax(b.hi);
+  }
+  const Vec2d margin = 0.1 * Vec2d(hi.x() - lo.x(), hi.y() - lo.y());
+  int under = 0;
+  double worst = 0;
+  for (int i = 0; i < terrain.num_vertices(); ++i) {
+    const Vec3d p = terrain.vertices.row(i);
+    if (p.x() < lo.x() - margin.x() || p.x() > hi.x() + margin.x() || p.y() < lo.y() - margin.y() || p.y() > hi.y() + margin.y())
+      continue;
+    ++under;
+    worst = std::max(worst, std::abs(p.z()));
+  }
+  if (worst > 0.01)
+    throw FormatError(file.string(),
+                      fmt::format("the terrain is not flat at z = 0 under the animal's path: a vertex there is at "
+                                  "|z| = {:.3f} m (limit 0.01 m)",
+                                  worst),
+                      "flatten the terrain around the origin (the animals walk on z = 0 around x = y = 0)");
+  LogDebug("{}: {} terrain vertices under the animal's path, all within 1 cm of z = 0", file.string(), under);
+  const MatX3f v = terrain.vertices.cast<float>();
+  WriteRaw(work / "terrain_vertices.f32", v.data(), static_cast<size_t>(v.size()) * sizeof(float));
+  WriteRaw(work / "terrain_faces.i32", terrain.faces.data(), static_cast<size_t>(terrain.faces.size()) * sizeof(int32_t));
+  job_json["terrain"]["mesh_num_vertices"] = terrain.num_vertices();
+  job_json["terrain"]["mesh_num_faces"] = terrain.num_faces();
 }
 
 void WriteBlenderInputs(const fs::path& work, const JobGeometry& g) {
@@ -315,6 +438,13 @@ void WriteBlenderInputs(const fs::path& work, const JobGeometry& g) {
   MatX3f rest = g.rest.cast<float>(), part = g.part.cast<float>();
   WriteRaw(work / "rest.f32", rest.data(), static_cast<size_t>(rest.size()) * sizeof(float));
   WriteRaw(work / "part.f32", part.data(), static_cast<size_t>(part.size()) * sizeof(float));
+  if (g.appearance.kind == "textured_mesh") {
+    const Eigen::Matrix<float, Eigen::Dynamic, 2, Eigen::RowMajor> uv = g.appearance.uv.cast<float>();
+    WriteRaw(work / "uv.f32", uv.data(), static_cast<size_t>(uv.size()) * sizeof(float));
+  } else if (g.appearance.kind == "vertex_colors") {
+    const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor> c = g.appearance.colors.cast<float>();
+    WriteRaw(work / "colors.f32", c.data(), static_cast<size_t>(c.size()) * sizeof(float));
+  }
 }
 
 // Converts Blender's multilayer EXR of frame f into mask/ and depth/, and moves the RGB PNG.
@@ -352,6 +482,15 @@ Json TransformsJson(const CameraSequence& cameras) {
               {"cx", K.cx + 0.5},         {"cy", K.cy + 0.5},      {"w", K.width},
               {"h", K.height},            {"k1", 0.0},             {"k2", 0.0},
               {"p1", 0.0},                {"p2", 0.0},             {"frames", frames}};
+}
+
+// meta.json "texture": the procedural coat, or the external appearance variant.
+Json TextureMetaJson(const PlanJob& job, const TextureVariant& tex, const JobAppearance& a) {
+  if (a.kind.empty()) return Json{{"variant", job.params.texture_variant}, {"name", tex.name}, {"params", tex.ToJson()}};
+  Json j{{"source", "appearance"}, {"kind", a.kind}, {"name", a.variant}};
+  if (a.kind == "textured_mesh")
+    j["transfer"] = Json{{"median_distance_m", a.median_distance_m}, {"max_distance_m", a.max_distance_m}};
+  return j;
 }
 
 // Relative paths of every file under `dir` (sorted), except `skip`.
@@ -415,7 +554,9 @@ JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, c
   int threads = options.threads;
   if (threads == 0 && options.workers > 1)
     threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()) / options.workers);
-  WriteJson(work / "job.json", BlenderJobJson(plan, job, g, threads));
+  Json job_json = BlenderJobJson(plan, job, g, threads, options.device);
+  if (!plan.terrain_file.empty()) WriteUserTerrain(plan, g, work, job_json);
+  WriteJson(work / "job.json", job_json);
   WriteBlenderInputs(work, g);
   auto t1 = Clock::now();
   timing.prepare_s = Seconds(t0, t1);
@@ -423,6 +564,8 @@ JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, c
   const fs::path script = ResolveBlenderScripts(options.scripts_dir) / "render_job.py";
   RequireFile(script, "Blender script (set PAW4D_BLENDER_SCRIPTS or --blender-scripts)");
   const fs::path log = work / "blender.log";
+  const double launch_epoch_s =
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   int rc = RunProcess({blender, "-b", "--factory-startup", "-noaudio", "--python-exit-code", "2", "-P",
                        fs::absolute(script).string(), "--", fs::absolute(work / "job.json").string()},
                       log);
@@ -434,7 +577,14 @@ JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, c
                   rc == 127 ? "Blender not found: install it or set PAW4D_BLENDER / --blender"
                             : "see the log; rerun with --keep-work to keep the Blender inputs");
   Json info = ReadJson(work / "blender_info.json");
-  timing.blender_render_s = JsonGet<double>(info, "render_s", (work / "blender_info.json").string());
+  const std::string info_file = (work / "blender_info.json").string();
+  timing.blender_render_s = JsonGet<double>(info, "render_s", info_file);
+  timing.scene_build_s = info.value("setup_s", 0.0);
+  timing.frame_render_s = info.value("frame_render_s", std::vector<double>{});
+  if (info.contains("script_start_epoch_s"))
+    timing.blender_startup_s = std::max(0.0, JsonGet<double>(info, "script_start_epoch_s", info_file) - launch_epoch_s);
+  timing.blender_other_s =
+      std::max(0.0, timing.blender_s - timing.blender_startup_s - timing.scene_build_s - timing.blender_render_s);
 
   // Pixels -> dataset files.
   fs::create_directories(partial / "mask");
@@ -469,7 +619,7 @@ JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, c
         {"num_faces", source.num_faces},
         {"placement", source.placement.ToJson()},
         {"joints", !source.joints_file.empty()}}},
-      {"texture", {{"variant", job.params.texture_variant}, {"name", tex.name}, {"params", tex.ToJson()}}},
+      {"texture", TextureMetaJson(job, tex, g.appearance)},
       {"scene",
        {{"hdri", job.params.hdri},
         {"hdri_rotation_rad", job.params.hdri_rotation_rad},
@@ -478,6 +628,7 @@ JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, c
                  {"energy", info.value("sun_energy", 0.0)},
                  {"color", info.value("sun_color", Json::array())}}},
         {"terrain_seed", job.params.terrain_seed},
+        {"terrain_file", plan.terrain.value("name", std::string())},
         {"terrain_relief_m", job.params.terrain_relief_m}}},
       {"camera",
        {{"mode", CameraModeName(job.camera_mode)},
@@ -495,7 +646,7 @@ JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, c
       {"seeds", {{"job", job.seed}, {"render", job.params.render_seed}, {"terrain", job.params.terrain_seed}}},
       {"render",
        {{"engine", "CYCLES"},
-        {"device", "CPU"},
+        {"device", options.device},
         {"samples", job.params.samples},
         {"adaptive_sampling", true},
         {"adaptive_threshold", kAdaptiveThreshold},
@@ -514,11 +665,34 @@ JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, c
   return timing;
 }
 
-bool WriteDatasetManifest(const Plan& plan, const fs::path& plan_path, const fs::path& out) {
+std::vector<std::string> UnfinishedJobs(const Plan& plan, const fs::path& out) {
+  std::vector<std::string> names;
   for (const auto& job : plan.jobs)
-    if (!IsJobFinished(out, job.name)) return false;
-  std::string plan_bytes = ReadFileBytes(plan_path);
+    if (!IsJobFinished(out, job.name)) names.push_back(job.name);
+  return names;
+}
+
+std::string CanonicalPlanBytes(const fs::path& plan_path) {
+  Json plan = ReadJson(plan_path);
+  for (const auto& key : kPlanMachineKeys) plan.erase(key);  // machine paths: provenance.json
+  return plan.dump(2) + "\n";
+}
+
+bool WriteDatasetManifest(const Plan& plan, const fs::path& plan_path, const fs::path& out) {
+  if (!UnfinishedJobs(plan, out).empty()) return false;
+  // The dataset's identity (manifest.json and every file it hashes) holds no machine path: the
+  // plan copy drops "source_dir", meta.json names sources relative to it. Where the dataset was
+  // built is recorded in provenance.json, which nothing hashes.
+  const std::string plan_bytes = CanonicalPlanBytes(plan_path);
   WriteFileAtomic(out / "plan.json", plan_bytes);
+  WriteJson(out / kProvenanceFile,
+            Json{{"note", "machine-specific record of where this dataset was built; not part of its identity"},
+                 {"source_dir", plan.source_dir},
+                 {"hdri_dir", plan.hdri_dir},
+                 {"appearance_dir", plan.appearance_dir},
+                 {"terrain_file", plan.terrain_file},
+                 {"plan", fs::absolute(plan_path).lexically_normal().string()},
+                 {"dataset", fs::absolute(out).lexically_normal().string()}});
   Json sequences = Json::array();
   Json files = Json::object();
   files["plan.json"] = Sha256Bytes(plan_bytes);
@@ -553,7 +727,19 @@ RenderSummary RenderDataset(const RenderOptions& options) {
   options.Check();
   auto t0 = Clock::now();
   Plan plan = ReadPlan(options.plan);
-  RequireDirectory(plan.source_dir, "source folder named by the plan");
+  if (!options.source_dir.empty()) plan.source_dir = fs::absolute(options.source_dir).lexically_normal().string();
+  if (plan.source_dir.empty())
+    throw UsageError(options.plan.string(), "the plan names no source folder (e.g. a dataset's copy of its plan)",
+                     "pass --source DIR (the folder paw4d-gen plan scanned)");
+  RequireDirectory(plan.source_dir, "source folder named by the plan (--source overrides it)");
+  auto require_machine_path = [&](bool used, const std::string& path, const char* what) {
+    if (used && path.empty())
+      throw UsageError(options.plan.string(), std::string("the plan uses ") + what + " but names no path for it",
+                       "render from the plan paw4d-gen plan wrote (a dataset's plan copy holds no machine paths)");
+  };
+  require_machine_path(!plan.appearance.empty(), plan.appearance_dir, "external appearance (--appearance-dir)");
+  require_machine_path(!plan.hdri_files.empty(), plan.hdri_dir, "user HDRIs (--hdri-dir)");
+  require_machine_path(!plan.terrain.empty(), plan.terrain_file, "a terrain file (--terrain)");
   fs::create_directories(options.out);
   RenderSummary summary;
   summary.jobs_total = static_cast<int>(plan.jobs.size());
@@ -620,8 +806,25 @@ RenderSummary RenderDataset(const RenderOptions& options) {
   if (!options.timing_json.empty()) {
     Json t = Json::array();
     std::sort(summary.timings.begin(), summary.timings.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
-    for (const auto& x : summary.timings) t.push_back(x.ToJson());
-    WriteJson(options.timing_json, Json{{"workers", options.workers}, {"seconds", summary.seconds}, {"jobs", t}});
+    JobTiming sum;
+    for (const auto& x : summary.timings) {
+      t.push_back(x.ToJson());
+      sum.frames += x.frames;
+      sum.total_s += x.total_s;
+      sum.prepare_s += x.prepare_s;
+      sum.blender_s += x.blender_s;
+      sum.blender_startup_s += x.blender_startup_s;
+      sum.scene_build_s += x.scene_build_s;
+      sum.blender_render_s += x.blender_render_s;
+      sum.blender_other_s += x.blender_other_s;
+      sum.convert_s += x.convert_s;
+    }
+    sum.name = "all rendered jobs";
+    WriteJson(options.timing_json, Json{{"workers", options.workers},
+                                        {"device", options.device},
+                                        {"seconds", summary.seconds},
+                                        {"totals", sum.ToJson()},
+                                        {"jobs", t}});
   }
   if (summary.manifest_written)
     LogInfo("render: dataset complete: {} sequences, manifest {}", summary.jobs_total, (options.out / "manifest.json").string());
@@ -630,6 +833,16 @@ RenderSummary RenderDataset(const RenderOptions& options) {
             static_cast<int>(std::count_if(plan.jobs.begin(), plan.jobs.end(),
                                            [&](const PlanJob& j) { return IsJobFinished(options.out, j.name); })),
             summary.jobs_total);
+  if (options.finalize_only && !summary.manifest_written) {
+    const std::vector<std::string> unfinished = UnfinishedJobs(plan, options.out);
+    std::string list;
+    for (size_t i = 0; i < unfinished.size() && i < 50; ++i) list += "\n  " + unfinished[i];
+    if (unfinished.size() > 50) list += fmt::format("\n  ... {} more", unfinished.size() - 50);
+    throw ValueError(options.out.string(),
+                     fmt::format("cannot finalize: {} of {} jobs are unfinished:{}", unfinished.size(),
+                                 summary.jobs_total, list),
+                     "render them (rerun paw4d-gen render without --finalize, or the missing shards), then finalize");
+  }
   if (!summary.failures.empty()) {
     std::string list;
     for (const auto& f : summary.failures) list += "\n  " + f;

@@ -23,17 +23,22 @@ namespace paw4d::gen {
 inline constexpr const char* kSequenceMetaFormat = "paw4d.sequence";
 inline constexpr const char* kBlenderJobFormat = "paw4d.blender_job";
 inline constexpr const char* kBlenderJobFormatVersion = "1.0.0";
+// DATASET/provenance.json: where the dataset was built (absolute source, plan and dataset paths).
+// Machine-specific, so neither manifest.json nor any meta.json hashes it.
+inline constexpr const char* kProvenanceFile = "provenance.json";
 
 struct RenderOptions {
   fs::path plan;                 // plan.json
   fs::path out;                  // DATASET
+  fs::path source_dir;           // replaces the plan's source_dir (moved sources, a dataset's plan copy)
   int shard_index = 0, shard_count = 1;  // --jobs I/N: jobs i with i % N == I (plan order)
   int workers = 1;               // parallel Blender processes
   int threads = 0;               // Cycles threads per Blender process (0: cores / workers)
+  std::string device = "CPU";    // Cycles device: CPU, or GPU through CUDA | OPTIX | HIP (own Blender builds)
   std::string blender;           // executable; empty: $PAW4D_BLENDER, the build's PAW4D_BLENDER, "blender"
   fs::path scripts_dir;          // empty: $PAW4D_BLENDER_SCRIPTS, the source tree's blender_scripts/
   int max_jobs = 0;              // stop after this many rendered jobs (0: no limit)
-  bool finalize_only = false;    // render nothing; write the manifest if every job is finished
+  bool finalize_only = false;    // render nothing; write the manifest, or throw listing unfinished jobs
   bool keep_work = false;        // keep DATASET/.work/<seq>/ (Blender inputs, log) for debugging
   bool transforms_json = false;  // also write a nerfstudio-style transforms.json per sequence
   fs::path timing_json;          // optional: per-job timings (not part of the dataset)
@@ -44,10 +49,16 @@ struct JobTiming {
   std::string name;
   int frames = 0;
   double total_s = 0;           // whole job, wall clock
-  double prepare_s = 0;         // C++ before Blender: meshes, cameras, Blender inputs
-  double blender_s = 0;         // the Blender process, wall clock
-  double blender_render_s = 0;  // inside Blender's render calls only (reported by the script)
-  double convert_s = 0;         // C++ after Blender: EXR -> mask/depth, hashes, meta
+  double prepare_s = 0;         // C++ before Blender: meshes, cameras, Blender inputs ("our geometry")
+  double blender_s = 0;         // the Blender process, wall clock (= the four parts below)
+  double blender_startup_s = 0; // process start until render_job.py runs (Blender's own start-up)
+  double scene_build_s = 0;     // render_job.py: animal mesh, world, terrain, camera, compositor
+  double blender_render_s = 0;  // inside Blender's render calls (Cycles + File Output writes)
+  std::vector<double> frame_render_s;  // per frame, the same
+  double blender_other_s = 0;   // rest of the process: per-frame mesh/camera updates, exit
+  double convert_s = 0;         // C++ after Blender: EXR -> mask/depth, hashes, meta ("writing")
+  // Fraction of the job outside Cycles' render calls.
+  double OutsideRenderFraction() const { return total_s > 0 ? 1.0 - blender_render_s / total_s : 0.0; }
   Json ToJson() const;
 };
 
@@ -67,6 +78,16 @@ fs::path ResolveBlenderScripts(const fs::path& override_dir);
 // True when `blender` can be run (`blender --version` exits 0).
 bool BlenderAvailable(const std::string& blender);
 
+// External appearance of a job's animal on the .anime vertices (kind "" = procedural coat).
+struct JobAppearance {
+  std::string kind;        // "" | "textured_mesh" | "vertex_colors"
+  std::string variant;     // the variant's name
+  MatX2d uv;               // per .anime vertex (textured_mesh): transferred texture coordinates
+  MatX3d colors;           // per .anime vertex (vertex_colors): linear RGB in [0, 1]
+  fs::path image;          // absolute path of the texture image (textured_mesh)
+  double median_distance_m = 0, max_distance_m = 0;  // .anime vertex -> textured surface, frame 0
+};
+
 // Everything C++ computes for a job before Blender runs.
 struct JobGeometry {
   std::vector<MatX3d> frames;  // world vertices per frame (metres), rounded to float32
@@ -76,16 +97,29 @@ struct JobGeometry {
   MatX3d rest;  // per vertex: frame-0 position minus its bounding-box minimum, / body height
   MatX3d part;  // per vertex: (extremity in [0,1], frame-0 normal z, height fraction in [0,1])
   double body_height = 0;
+  JobAppearance appearance;
 };
 JobGeometry ComputeJobGeometry(const Plan& plan, const PlanJob& job);
+// The job's external appearance on frame 0 of its world meshes: UVs by nearest-surface-point
+// transfer from the variant's textured mesh (placed like the .anime), or the variant's colours.
+// Throws FormatError when the variant's files changed since planning, when colors.npy is not
+// (V, 3) in [0, 1], or when the textured mesh does not lie on the animal (median distance above
+// 5 % of the body height: wrong units, axes or identity).
+JobAppearance ComputeJobAppearance(const Plan& plan, const PlanJob& job, const SourceInfo& source,
+                                   const MatX3d& world_frame0, double body_height);
 CameraPathParams CameraParamsForJob(const PlanJob& job);
 
 bool IsJobFinished(const fs::path& out, const std::string& job_name);
 // Renders one job into out/<job.name>/ (see the file comment). Throws on failure, leaving only
 // out/<job.name>.partial/ behind (removed by the next attempt).
 JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, const RenderOptions& options);
-// Writes out/manifest.json and out/plan.json when every job of `plan` is finished; returns false
-// (and writes nothing) otherwise.
+// Jobs of `plan` without out/<job>/meta.json, in plan order.
+std::vector<std::string> UnfinishedJobs(const Plan& plan, const fs::path& out);
+// The plan file as the dataset stores it: its JSON without "source_dir" (a machine path), so
+// the same plan made on another machine or folder gives the same bytes.
+std::string CanonicalPlanBytes(const fs::path& plan_path);
+// Writes out/manifest.json, out/plan.json (CanonicalPlanBytes) and out/provenance.json when
+// every job of `plan` is finished; returns false (and writes nothing) otherwise.
 bool WriteDatasetManifest(const Plan& plan, const fs::path& plan_path, const fs::path& out);
 // Renders the selected, unfinished jobs with `workers` parallel Blender processes, with progress
 // and ETA, then writes the manifest if the dataset is complete. Throws an Error naming the failed

@@ -6,6 +6,7 @@
 #include "core/fs.h"
 #include "core/version.h"
 #include "formats/dataset_layout.h"
+#include "dataset_gen/plan.h"
 
 namespace paw4d::gen {
 namespace {
@@ -53,6 +54,9 @@ Json DatasetStats::ToJson() const {
   j["per_species"] = s;
   j["per_camera_mode"] = m;
   j["per_split"] = p;
+  Json available = Json::object();
+  for (const auto& [name, set] : textures_available) available[name] = set.size();
+  j["texture_variants_available"] = available;
   return j;
 }
 
@@ -69,7 +73,10 @@ DatasetStats ComputeStats(const fs::path& dataset) {
     std::string mode = JsonGet<std::string>(meta, "camera_mode", f);
     std::string split = JsonGet<std::string>(meta, "split", f);
     std::string animation = JsonGet<std::string>(JsonGet<Json>(meta, "source", f), "name", f);
-    std::string texture = JsonGet<std::string>(JsonGet<Json>(meta, "texture", f), "name", f);
+    const Json texture_meta = JsonGet<Json>(meta, "texture", f);
+    std::string texture = JsonGet<std::string>(texture_meta, "name", f);
+    if (texture_meta.value("source", std::string()) == "appearance")  // variants belong to an identity
+      texture = JsonGet<std::string>(JsonGet<Json>(meta, "source", f), "object_id", f) + "/" + texture;
     int frames = JsonGet<int>(meta, "num_frames", f);
     double fps = JsonGet<double>(meta, "fps", f);
     if (!(fps > 0)) throw FormatError(f, "fps must be positive", "re-render the sequence");
@@ -80,6 +87,19 @@ DatasetStats ComputeStats(const fs::path& dataset) {
     species_textures.insert(species + "/" + texture);
   }
   stats.texture_variants_total = static_cast<int>(species_textures.size());
+  if (fs::exists(dataset / "plan.json")) {
+    const Plan plan = ReadPlan(dataset / "plan.json");
+    for (const auto& source : plan.sources) {
+      if (!source.included) continue;
+      auto& available = stats.textures_available[source.species];
+      auto variants = plan.appearance.find(source.object_id);
+      if (variants != plan.appearance.end()) {
+        for (const auto& v : variants->second) available.insert(source.object_id + "/" + v.name);
+      } else if (const SpeciesEntry* e = plan.species_table.Find(source.species)) {
+        for (const auto& t : e->textures) available.insert(t.name);
+      }
+    }
+  }
   for (const char* s : {"dog", "fox", "puma", "bear"})
     if (stats.per_species.count(s)) stats.species.push_back(s);
   for (const auto& [name, g] : stats.per_species)
@@ -104,6 +124,14 @@ std::string StatsMarkdown(const DatasetStats& st) {
       std::to_string(st.total.animations.size()));
   row("Textures", [](const GroupStats& g) { return std::to_string(g.textures.size()); },
       std::to_string(st.texture_variants_total));
+  if (!st.textures_available.empty()) {
+    int total = 0;
+    for (const auto& [name, set] : st.textures_available) total += static_cast<int>(set.size());
+    s += "| Textures available |";
+    for (const auto& name : st.species)
+      s += " " + std::to_string(st.textures_available.count(name) ? st.textures_available.at(name).size() : 0) + " |";
+    s += " **" + std::to_string(total) + "** |\n";
+  }
   row("Videos", [](const GroupStats& g) { return std::to_string(g.videos); }, std::to_string(st.total.videos));
   row("Frames", [](const GroupStats& g) { return std::to_string(g.frames); }, std::to_string(st.total.frames));
   row("Duration (s)", [](const GroupStats& g) { return fmt::format("{:.1f}", g.duration_s); },
@@ -133,6 +161,14 @@ std::string StatsLatex(const DatasetStats& st) {
       std::to_string(st.total.animations.size()));
   row("Textures", [](const GroupStats& g) { return std::to_string(g.textures.size()); },
       std::to_string(st.texture_variants_total));
+  if (!st.textures_available.empty()) {
+    int total = 0;
+    for (const auto& [name, set] : st.textures_available) total += static_cast<int>(set.size());
+    s += "Textures available";
+    for (const auto& name : st.species)
+      s += " & " + std::to_string(st.textures_available.count(name) ? st.textures_available.at(name).size() : 0);
+    s += " & \\textbf{" + std::to_string(total) + "} \\\\\n";
+  }
   row("Videos", [](const GroupStats& g) { return std::to_string(g.videos); }, std::to_string(st.total.videos));
   row("Frames", [](const GroupStats& g) { return std::to_string(g.frames); }, std::to_string(st.total.frames));
   s += "\\bottomrule\n\\end{tabular}\n";

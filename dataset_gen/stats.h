@@ -24,7 +24,10 @@ struct DatasetStats {
   std::map<std::string, GroupStats> per_camera_mode;
   std::map<std::string, GroupStats> per_split;
   GroupStats total;
-  int texture_variants_total = 0;    // distinct (species, texture) pairs
+  int texture_variants_total = 0;    // distinct (species, texture) pairs used
+  // Texture variants the plan offered (DATASET/plan.json): per species, the species table's coats
+  // for identities without external appearance plus every appearance variant of the others.
+  std::map<std::string, std::set<std::string>> textures_available;
   Json ToJson() const;
 };
 

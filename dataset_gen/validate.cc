@@ -1,6 +1,8 @@
 #include "dataset_gen/validate.h"
 
 #include <algorithm>
+
+#include <fmt/ranges.h>
 #include <mutex>
 #include <set>
 
@@ -96,6 +98,16 @@ FrameCheck CompareFrame(const cv::Mat& blender_mask, const cv::Mat& blender_dept
   return c;
 }
 
+std::string DepthChannelProblem(const std::vector<std::string>& channels, const std::string& dataset_version) {
+  const SemVer v = ParseSemVer(dataset_version);
+  const bool legacy = v.major == 1 && v.minor == 0;  // 1.0 datasets name the channel "Z"
+  const std::string expected = legacy ? kLegacyDepthExrChannel : kDepthExrChannel;
+  if (channels.size() == 1 && channels[0] == expected) return {};
+  return fmt::format("depth EXR has channels [{}], expected exactly one channel \"{}\" (dataset format {}{})",
+                     fmt::join(channels, ", "), expected, dataset_version,
+                     legacy ? "" : "; OpenCV reads only Y/RGB(A) channels of an EXR");
+}
+
 namespace {
 
 int CountFiles(const fs::path& dir, const std::string& ext) {
@@ -114,6 +126,7 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
     throw IoError(manifest_path.string(), "missing",
                   "the dataset is not complete: finish paw4d-gen render (finished jobs are skipped on rerun)");
   Json manifest = ReadManifest(manifest_path, "paw4d.dataset", kDatasetFormatVersion);
+  const std::string dataset_version = manifest.at("format_version").get<std::string>();
   ValidateReport report;
   std::mutex mutex;
   auto problem = [&](std::string p) {
@@ -240,6 +253,7 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
           progress.Advance();
           return;
         }
+        const std::string channel_problem = DepthChannelProblem(ExrChannelNames(seq.Depth(f)), dataset_version);
         cv::Mat depth = ReadExr(seq.Depth(f));
         cv::Mat rgb = ReadImage(seq.Rgb(f));
         FrameCheck cmp = CompareFrame(mask, depth, r.Mask(), r.depth);
@@ -247,6 +261,7 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
         c.depth_median_rel = cmp.depth_median_rel;
         c.mask_pixels = cmp.mask_pixels;
         c.problem = cmp.problem;
+        if (c.problem.empty()) c.problem = channel_problem;
         if (rgb.cols != cam.intrinsics.width || rgb.rows != cam.intrinsics.height)
           c.problem = fmt::format("rgb is {}x{}, camera {}x{}", rgb.cols, rgb.rows, cam.intrinsics.width,
                                   cam.intrinsics.height);

@@ -51,6 +51,11 @@ struct ValidateReport {
 // FormatError only when the dataset folder or its manifest cannot be read at all.
 ValidateReport ValidateDataset(const ValidateOptions& options);
 
+// Checks the channel layout of a depth EXR of a dataset of format version `dataset_version`:
+// exactly one channel, named "Y" (format >= 1.1) or "Z" (1.0, still readable). Returns "" when
+// the file is right, else the problem (for the report).
+std::string DepthChannelProblem(const std::vector<std::string>& channels, const std::string& dataset_version);
+
 // The per-frame comparison (exposed for tests). `blender_mask` CV_8UC1 0/255, `blender_depth`
 // CV_32FC1 planar metres (0 = background), raster outputs from core Rasterize.
 FrameCheck CompareFrame(const cv::Mat& blender_mask, const cv::Mat& blender_depth, const cv::Mat& raster_mask,

@@ -60,7 +60,7 @@ ShapeResult RunShapeCommand(const ShapeCommandOptions& o) {
     if (frame >= n)
       throw UsageError("--frame", fmt::format("frame {} is outside [0, {})", frame, n), "pick an existing frame");
     const fs::path depth_file = o.seq / "depth" / FrameFileName(frame, ".exr");
-    const cv::Mat depth = ReadExrChannel(depth_file, "Z");
+    const cv::Mat depth = ReadExr(depth_file);  // channel "Y" (dataset 1.1) or "Z" (1.0)
     const cv::Mat mask = ReadMask(o.seq / "mask" / FrameFileName(frame, ".png"));
     source = {{"kind", "depth"}, {"frame", frame}, {"file", depth_file.string()}, {"stride", o.stride}};
     r = RunShapeStageOnDepth(model, init.betas, depth, mask, cams.frames[frame], o.stride, so, depth_file.string());

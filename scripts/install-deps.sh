@@ -28,6 +28,8 @@ packages=(
   pybind11-dev python3-pybind11 python3-dev python3-pytest python3-torch
   # plots of docs/results.md (scripts/plot_prior_levels.py)
   python3-matplotlib
+  # the readers a Python user tries on dataset depth EXRs (tests read real depth files with them)
+  python3-opencv python3-imageio libfreeimage3
 )
 
 missing=()

@@ -120,11 +120,19 @@ TEST(ExrTest, SingleChannelDepthRoundTrip) {
   depth.at<float>(0, 0) = 0.0f;  // background
   depth.at<float>(1, 1) = std::numeric_limits<float>::infinity();
   WriteExrDepth(dir / "d.exr", depth);
-  EXPECT_EQ(ExrChannelNames(dir / "d.exr"), std::vector<std::string>{"Z"});
+  EXPECT_EQ(ExrChannelNames(dir / "d.exr"), std::vector<std::string>{"Y"});
   cv::Mat back = ReadExr(dir / "d.exr");
   EXPECT_TRUE(SameMat(depth, back));  // float32 stored losslessly (ZIP)
-  EXPECT_TRUE(SameMat(depth, ReadExrChannel(dir / "d.exr", "Z")));
+  EXPECT_TRUE(SameMat(depth, ReadExrChannel(dir / "d.exr", "Y")));
   EXPECT_EQ(RegularFiles(dir.path()), 1);
+  // Files written before dataset format 1.1 name the channel "Z": still read, alone or beside
+  // other channels.
+  WriteExr(dir / "legacy.exr", {{"Z", depth}});
+  EXPECT_TRUE(SameMat(depth, ReadExr(dir / "legacy.exr")));
+  WriteExr(dir / "legacy_rgb.exr", {{"B", depth * 2}, {"Z", depth}});
+  EXPECT_TRUE(SameMat(depth, ReadExr(dir / "legacy_rgb.exr")));
+  WriteExr(dir / "both.exr", {{"Y", depth}, {"Z", depth * 3}});
+  EXPECT_TRUE(SameMat(depth, ReadExr(dir / "both.exr")));
   // Double input is converted to float32.
   cv::Mat d64;
   depth.convertTo(d64, CV_64F);

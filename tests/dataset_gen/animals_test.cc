@@ -8,6 +8,8 @@
 #include <regex>
 #include <set>
 
+#include <fmt/format.h>
+
 #include "core/anime.h"
 #include "core/cli.h"
 #include "core/errors.h"
@@ -349,6 +351,40 @@ TEST(AnimalMotion, DeterministicAndSeedDependent) {
   EXPECT_THROW(ParseAction("swim"), ValueError);
   EXPECT_THROW(ParseSpecies("cat"), ValueError);
   EXPECT_EQ(ParseAction("RUN"), Action::kGallop);
+}
+
+// kAnimalsGeneratorVersion must change whenever the generated geometry does: the test pins a
+// fingerprint of every species' rest mesh and walk clip (vertex positions rounded to 0.1 mm, so
+// compiler-level float differences do not count as a change) to the version. When it fails after
+// a change of the rig or the motion: bump kAnimalsGeneratorVersion (dataset_gen/animals.h,
+// docs/formats/animals.md) and record the new fingerprint under the new version here.
+std::string GeometryFingerprint() {
+  std::string bytes;
+  auto add = [&](const MatX3d& x) {
+    for (int i = 0; i < x.rows(); ++i)
+      for (int c = 0; c < 3; ++c) bytes += std::to_string(std::llround(x(i, c) * 1e4)) + ",";
+  };
+  for (Species species : AllSpecies()) {
+    const Animal& a = Built(species);
+    add(a.rest_vertices);
+    for (int i = 0; i < a.faces.rows(); ++i)
+      bytes += fmt::format("{} {} {};", a.faces(i, 0), a.faces(i, 1), a.faces(i, 2));
+    const AnimalClip clip = AnimateAnimal(a, Action::kWalk);
+    for (int f = 0; f < clip.num_frames(); f += 15) add(clip.vertices[f]);
+  }
+  return Sha256Bytes(bytes);
+}
+
+TEST(AnimalsGeneratorVersion, ChangesWithTheGeometry) {
+  const std::map<std::string, std::string> fingerprint_of_version = {
+      {"1.1.0", "4a0e055ea68f5d4f38566274d99025c5cc95fa9305c2aeae7ef7d35d52bf6650"},
+  };
+  const std::string now = GeometryFingerprint();
+  ASSERT_TRUE(fingerprint_of_version.count(kAnimalsGeneratorVersion))
+      << "no fingerprint recorded for generator version " << kAnimalsGeneratorVersion << "; current: " << now;
+  EXPECT_EQ(now, fingerprint_of_version.at(kAnimalsGeneratorVersion))
+      << "the procedural animals' geometry changed but kAnimalsGeneratorVersion is still " << kAnimalsGeneratorVersion
+      << ": bump it and record fingerprint " << now << " for the new version";
 }
 
 // The whole default set, written once for the tests below.

@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+
 #include <map>
+#include <set>
 
 #include "core/errors.h"
 #include "core/fs.h"
@@ -179,14 +182,21 @@ TEST(Placement, YUpBecomesZUp) {
 }
 
 TEST_F(PlanFixture, DeterministicBytesAndSplit) {
-  options_.num_ablation = 2;
+  options_.num_ablation = 1;
   WritePlan(dir_ / "a.json", MakePlan(options_));
   WritePlan(dir_ / "b.json", MakePlan(options_));
   EXPECT_EQ(ReadFileBytes(dir_ / "a.json"), ReadFileBytes(dir_ / "b.json"));
   Plan p = ReadPlan(dir_ / "a.json");
+  // One ablation animation: all three of its videos are "ablation".
+  std::set<std::string> ablation_sources;
   int ablation = 0;
-  for (const auto& j : p.jobs) ablation += j.split == "ablation";
-  EXPECT_EQ(ablation, 2);
+  for (const auto& j : p.jobs)
+    if (j.split == "ablation") {
+      ++ablation;
+      ablation_sources.insert(j.source);
+    }
+  EXPECT_EQ(ablation, 3);
+  EXPECT_EQ(ablation_sources.size(), 1u);
   // Round trip through the file.
   EXPECT_EQ(PlanToJson(p).dump(), ReadJson(dir_ / "a.json").dump());
   // A different seed changes the parameters.
@@ -295,6 +305,159 @@ TEST(Plan, ModesPerSourceRotates) {
   EXPECT_EQ(all.jobs.size(), 12u);
   EXPECT_EQ(all.jobs[4].name, "doggieB_walk_fixed");
   EXPECT_EQ(all.jobs[4].params.ToJson().dump(), plan.jobs[1].params.ToJson().dump());
+}
+
+}  // namespace
+}  // namespace paw4d::gen
+
+namespace paw4d::gen {
+namespace {
+
+// A DeformingThings4D-layout tree with more candidates than the paper's targets: per species
+// `counts` animations "<prefix><id>_<action>" (several actions per object ID, as in DT4D), plus
+// sources that the filters remove (swimming dogs, a deer, a dragon).
+class PresetFixture : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    src_ = dir_ / "src";
+    const std::vector<std::pair<std::string, int>> counts = {{"doggie", 60}, {"fox", 55}, {"puma", 16}, {"bear", 6}};
+    for (const auto& [prefix, n] : counts)
+      for (int i = 0; i < n; ++i) Add(fmt::format("{}{}{}_{}", prefix, char('A' + i / 3 % 26), i / 3, kActions[i % 3]));
+    Add("doggieS1_swim");
+    Add("deerD1_walk");
+    Add("dragonF1_walk");
+    options_.source_dir = src_;
+    options_.targets = PaperSpeciesTargets();
+    options_.mode_policy = "one";
+  }
+  void Add(const std::string& name) { testing::WriteSource(src_, name, anime_); }
+  static std::map<std::string, std::set<std::string>> SplitsBySource(const Plan& plan) {
+    std::map<std::string, std::set<std::string>> out;
+    for (const auto& j : plan.jobs) out[j.source].insert(j.split);
+    return out;
+  }
+  static constexpr const char* kActions[3] = {"walk", "run", "trot"};
+  const Anime anime_ = testing::BoxAnimal(30, 30);  // 1 s at the default 30 fps
+  paw4d::testing::TempDir dir_;
+  fs::path src_;
+  PlanOptions options_;
+};
+
+TEST_F(PresetFixture, PaperCompositionModesAndSplits) {
+  Plan plan = MakePlan(options_);
+  std::map<std::string, int> animations, videos_per_mode, over_target;
+  for (const auto& s : plan.sources) {
+    if (s.included) ++animations[s.species];
+    for (const auto& e : s.exclusions)
+      if (e.code == "over_target") ++over_target[s.species];
+  }
+  EXPECT_EQ(animations, (std::map<std::string, int>{{"bear", 4}, {"dog", 51}, {"fox", 47}, {"puma", 13}}));
+  EXPECT_EQ(over_target, (std::map<std::string, int>{{"bear", 2}, {"dog", 9}, {"fox", 8}, {"puma", 3}}));
+  ASSERT_EQ(plan.jobs.size(), 115u);
+  // One mode per animation, balanced overall (39/38/38) and within each species (counts differ by <= 1).
+  std::map<std::string, std::map<std::string, int>> modes_per_species;
+  for (const auto& j : plan.jobs) {
+    ++videos_per_mode[CameraModeName(j.camera_mode)];
+    ++modes_per_species[j.species][CameraModeName(j.camera_mode)];
+  }
+  EXPECT_EQ(videos_per_mode, (std::map<std::string, int>{{"fixed", 38}, {"follow", 39}, {"orbit", 38}}));
+  for (const auto& [species, m] : modes_per_species) {
+    int lo = 1000, hi = 0;
+    for (const char* mode : {"follow", "fixed", "orbit"}) {
+      lo = std::min(lo, m.count(mode) ? m.at(mode) : 0);
+      hi = std::max(hi, m.count(mode) ? m.at(mode) : 0);
+    }
+    EXPECT_LE(hi - lo, 1) << species;
+  }
+  // 109 eval + 6 ablation animations, stratified: dog 3, fox 2, puma 1, bear 0.
+  std::map<std::string, int> ablation_per_species;
+  int eval = 0;
+  for (const auto& j : plan.jobs) {
+    if (j.split == "ablation") ++ablation_per_species[j.species];
+    eval += j.split == "eval";
+  }
+  EXPECT_EQ(eval, 109);
+  EXPECT_EQ(ablation_per_species, (std::map<std::string, int>{{"dog", 3}, {"fox", 2}, {"puma", 1}}));
+  for (const auto& [source, splits] : SplitsBySource(plan)) EXPECT_EQ(splits.size(), 1u) << source;
+}
+
+TEST_F(PresetFixture, AllModesKeepsAnimationsTogether) {
+  options_.mode_policy = "all";
+  Plan plan = MakePlan(options_);
+  ASSERT_EQ(plan.jobs.size(), 345u);
+  int ablation = 0;
+  for (const auto& j : plan.jobs) ablation += j.split == "ablation";
+  EXPECT_EQ(ablation, 18);  // 6 animations × 3 modes
+  for (const auto& [source, splits] : SplitsBySource(plan)) EXPECT_EQ(splits.size(), 1u) << source;
+  // The one-mode plan's jobs are a subset with identical parameters and splits.
+  options_.mode_policy = "one";
+  Plan one = MakePlan(options_);
+  for (const auto& job : one.jobs) {
+    auto it = std::find_if(plan.jobs.begin(), plan.jobs.end(), [&](const PlanJob& j) { return j.name == job.name; });
+    ASSERT_NE(it, plan.jobs.end()) << job.name;
+    EXPECT_EQ(it->ToJson().dump(), job.ToJson().dump());
+  }
+}
+
+TEST_F(PresetFixture, UnrelatedSourcesDoNotChangeTheSelection) {
+  const Plan before = MakePlan(options_);
+  // Other species, excluded actions, a corrupt file, a horse: none may change the selection.
+  Add("horseH1_walk");
+  Add("deerD2_run");
+  Add("aaaUnknown_walk");
+  Add("foxZ9_swimming");
+  Add("doggieZ9_fly");
+  fs::path bad = testing::WriteSource(src_, "bearZ9_corrupt", anime_);
+  fs::resize_file(bad, fs::file_size(bad) - 100);
+  const Plan after = MakePlan(options_);
+  ASSERT_EQ(after.jobs.size(), before.jobs.size());
+  for (size_t i = 0; i < before.jobs.size(); ++i) EXPECT_EQ(after.jobs[i].ToJson().dump(), before.jobs[i].ToJson().dump());
+}
+
+TEST_F(PresetFixture, ShortfallNamesEverySpecies) {
+  for (const char* name : {"bearA0_walk", "bearA0_run", "bearA0_trot"}) fs::remove_all(src_ / name);
+  options_.targets = {{"dog", 61}, {"fox", 47}, {"puma", 13}, {"bear", 4}};
+  paw4d::testing::ExpectError<ValueError>([&] { MakePlan(options_); }, "too few animations for the species targets");
+  try {
+    MakePlan(options_);
+  } catch (const ValueError& e) {
+    const std::string m = e.OneLine();
+    EXPECT_NE(m.find("dog: 60 usable of 61 wanted (1 short; other dog sources excluded: 1 implausible_action)"),
+              std::string::npos) << m;
+    EXPECT_NE(m.find("bear: 3 usable of 4 wanted (1 short)"), std::string::npos) << m;
+    EXPECT_EQ(m.find("fox:"), std::string::npos) << m;
+  }
+}
+
+TEST_F(PresetFixture, AllowListAndExplicitAblationList) {
+  WriteFileAtomic(dir_ / "allow.txt", "# only these\nfoxA*\npumaB*\n");
+  WriteFileAtomic(dir_ / "ablation.txt", "foxA0_run\n");
+  options_.allow_list = dir_ / "allow.txt";
+  options_.ablation_list = dir_ / "ablation.txt";
+  options_.targets = {{"fox", 3}, {"puma", 2}};
+  Plan plan = MakePlan(options_);
+  std::set<std::string> included;
+  for (const auto& s : plan.sources)
+    if (s.included) included.insert(s.name);
+  ASSERT_EQ(included.size(), 5u);
+  for (const auto& name : included) EXPECT_TRUE(name.rfind("foxA", 0) == 0 || name.rfind("pumaB", 0) == 0) << name;
+  for (const auto& j : plan.jobs) EXPECT_EQ(j.split, j.source == "foxA0_run" ? "ablation" : "eval") << j.name;
+  EXPECT_EQ(PlanToJson(plan)["options"]["allow_list"], Json::array({"foxA*", "pumaB*"}));
+  // An ablation name that is not an included animation is a usage error.
+  WriteFileAtomic(dir_ / "ablation.txt", "doggieA0_walk\n");
+  paw4d::testing::ExpectError<UsageError>([&] { MakePlan(options_); }, "doggieA0_walk");
+}
+
+TEST(SpeciesTargets, ParseAndReject) {
+  auto t = ParseSpeciesTargets("dog=51,fox=47,puma=13,bear=4");
+  ASSERT_EQ(t.size(), 4u);
+  EXPECT_EQ(t[2].species, "puma");
+  EXPECT_EQ(t[2].animations, 13);
+  int total = 0;
+  for (const auto& x : PaperSpeciesTargets()) total += x.animations;
+  EXPECT_EQ(total, 115);
+  for (const char* bad : {"dog", "dog=", "=3", "dog=0", "dog=3x", "dog=3,,fox=2"})
+    EXPECT_THROW(ParseSpeciesTargets(bad), UsageError) << bad;
 }
 
 }  // namespace

@@ -20,12 +20,14 @@
 #include "core/raster.h"
 #include "dataset_gen/render.h"
 #include "dataset_gen/stats.h"
+#include "tests/dataset_gen/depth_readers.h"
 #include "tests/dataset_gen/gen_test_util.h"
 #include "tests/test_util.h"
 
 namespace paw4d::gen {
 namespace {
 
+using paw4d::testing::ExpectError;
 using paw4d::testing::TempDir;
 
 std::vector<std::string> SelfArgs() {
@@ -96,11 +98,13 @@ const bool kFakeBlender = [] {
 
 std::string SelfPath() { return fs::read_symlink("/proc/self/exe").string(); }
 
-// Every file under `dir` with its bytes.
+// Every file under `dir` with its bytes, except provenance.json (it records the dataset's own
+// absolute path, so two folders never share it; it is not part of the dataset's identity).
 std::map<std::string, std::string> Snapshot(const fs::path& dir) {
   std::map<std::string, std::string> files;
   for (const auto& e : fs::recursive_directory_iterator(dir))
     if (e.is_regular_file()) files[fs::relative(e.path(), dir).generic_string()] = ReadFileBytes(e.path());
+  files.erase(kProvenanceFile);
   return files;
 }
 
@@ -154,7 +158,12 @@ TEST_F(FakeRender, CleanRenderValidates) {
   double min_bg = 0, max_bg = 0;
   cv::minMaxLoc(depth, &min_bg, &max_bg, nullptr, nullptr, mask == 0);
   EXPECT_EQ(max_bg, 0.0);  // background depth is 0 (Blender's 1e10 converted)
-  EXPECT_EQ(ExrChannelNames(seq / "depth/000000.exr"), std::vector<std::string>{"Z"});
+  EXPECT_EQ(ExrChannelNames(seq / "depth/000000.exr"), std::vector<std::string>{"Y"});
+  // OpenCV and imageio (the system's /usr/bin/python3) read the same depth values as we do.
+  const std::string readers = testing::CompareDepthWithPythonReaders(seq / "depth/000000.exr", dir_.path());
+  if (readers != "skip") {
+    EXPECT_EQ(readers, "");
+  }
   // Manifest content.
   Json m = ReadJson(dir_ / "ds" / "manifest.json");
   EXPECT_EQ(m["format"], "paw4d.dataset");
@@ -172,7 +181,8 @@ TEST_F(FakeRender, CleanRenderValidates) {
   EXPECT_EQ(st.total.frames, 48);
   EXPECT_EQ(st.per_species.at("dog").animations.size(), 1u);
   EXPECT_EQ(st.per_camera_mode.at("orbit").videos, 2);
-  EXPECT_EQ(st.per_split.at("ablation").videos, 1);
+  EXPECT_EQ(st.per_split.at("ablation").videos, 2);  // one ablation animation: both its camera modes
+  EXPECT_EQ(st.textures_available.at("dog").size(), 4u);  // the species table's dog coats (plan.json)
   EXPECT_NEAR(st.total.duration_s, 4.8, 1e-12);
   std::string md = StatsMarkdown(st), tex = StatsLatex(st);
   EXPECT_NE(md.find("| Animations | 1 | 1 | **2** |"), std::string::npos) << md;
@@ -252,6 +262,75 @@ TEST_F(FakeRender, ValidatorCatchesBadFrames) {
   ValidateReport q = ValidateDataset(vo);
   EXPECT_TRUE(q.problems.empty()) << q.Text();
   EXPECT_EQ(q.bad_frames.size(), 2u);
+}
+
+TEST_F(FakeRender, DatasetIdentityDoesNotDependOnTheFolder) {
+  // The same sources and plan options in two folders (different depths, different names).
+  const fs::path a = dir_ / "a", b = dir_ / "b" / "elsewhere";
+  std::string manifest_sha[2];
+  for (int i = 0; i < 2; ++i) {
+    const fs::path root = i == 0 ? a : b;
+    fs::create_directories(root);
+    fs::copy(dir_ / "src", root / "src", fs::copy_options::recursive);
+    PlanOptions po;
+    po.source_dir = root / "src";
+    po.fps = 10;
+    po.width = 64;
+    po.height = 48;
+    po.camera_modes = {"follow", "orbit"};
+    po.num_ablation = 1;
+    WritePlan(root / "plan.json", MakePlan(po));
+    RenderOptions o = options_;
+    o.plan = root / "plan.json";
+    o.out = root / "ds";
+    RenderDataset(o);
+    manifest_sha[i] = Sha256File(root / "ds" / "manifest.json");
+    // The dataset's plan copy holds no machine path; provenance.json (unhashed) records them.
+    EXPECT_FALSE(ReadJson(root / "ds" / "plan.json").contains("source_dir"));
+    EXPECT_EQ(ReadJson(root / "ds" / kProvenanceFile)["source_dir"], fs::absolute(root / "src").lexically_normal().string());
+    EXPECT_EQ(ReadFileBytes(root / "ds" / "manifest.json").find(root.string()), std::string::npos);
+  }
+  EXPECT_NE(ReadFileBytes(a / "plan.json"), ReadFileBytes(b / "plan.json"));  // the plans name their folders
+  EXPECT_EQ(manifest_sha[0], manifest_sha[1]);
+  EXPECT_EQ(Snapshot(a / "ds"), Snapshot(b / "ds"));
+  // The dataset's own plan copy renders again with --source (no machine path in it).
+  RenderOptions o = options_;
+  o.plan = a / "ds" / "plan.json";
+  o.out = dir_ / "from_copy";
+  ExpectError<UsageError>([&] { RenderDataset(o); }, "pass --source DIR");
+  o.source_dir = b / "src";
+  RenderDataset(o);
+  EXPECT_EQ(Sha256File(dir_ / "from_copy" / "manifest.json"), manifest_sha[0]);
+  ValidateOptions vo;
+  vo.dataset = b / "ds";
+  EXPECT_TRUE(ValidateDataset(vo).ok());
+}
+
+TEST_F(FakeRender, FinalizeFailsListingUnfinishedJobs) {
+  Render(dir_ / "ds", 1);
+  RenderOptions o = options_;
+  o.out = dir_ / "ds";
+  o.finalize_only = true;
+  ExpectError<ValueError>([&] { RenderDataset(o); }, "cannot finalize: 3 of 4 jobs are unfinished:");
+  ExpectError<ValueError>([&] { RenderDataset(o); }, "foxT2_trot_orbit");
+  EXPECT_FALSE(fs::exists(dir_ / "ds" / "manifest.json"));
+  const std::string gen = paw4d::testing::ToolPath("paw4d-gen");
+  const std::string finalize = gen + " render --plan " + (dir_ / "plan.json").string() + " --out " +
+                               (dir_ / "ds").string() + " --finalize 2>" + (dir_ / "finalize.log").string();
+  EXPECT_EQ(paw4d::testing::RunCommand(finalize), 1);
+  EXPECT_NE(ReadFileBytes(dir_ / "finalize.log").find("doggieT1_walk_orbit"), std::string::npos);
+  Render(dir_ / "ds");
+  EXPECT_EQ(paw4d::testing::RunCommand(finalize), 0);
+  EXPECT_TRUE(fs::exists(dir_ / "ds" / "manifest.json"));
+  // stats --latex - prints only the LaTeX table on stdout.
+  ASSERT_EQ(paw4d::testing::RunCommand(gen + " stats " + (dir_ / "ds").string() + " --latex - >" +
+                                       (dir_ / "stats.tex").string() + " 2>/dev/null"),
+            0);
+  const std::string tex = ReadFileBytes(dir_ / "stats.tex");
+  EXPECT_EQ(tex.rfind("\\begin{table}", 0), 0u) << tex;
+  EXPECT_EQ(tex.find('|'), std::string::npos) << tex;  // no Markdown table rows
+  EXPECT_EQ(tex.find('#'), std::string::npos) << tex;
+  EXPECT_NE(tex.find("\\end{table}"), std::string::npos) << tex;
 }
 
 TEST_F(FakeRender, TransformsJsonMatchesCameras) {
