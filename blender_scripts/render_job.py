@@ -97,16 +97,22 @@ def build_animal(job, base):
     return obj, me, verts
 
 
-def appearance_material(appearance, base, me, nv):
-    """External appearance: the variant's texture image through per-vertex UVs transferred by C++
-    (nearest surface point on the textured rest mesh), or per-vertex linear RGB colours."""
-    mat = bpy.data.materials.new("appearance")
+def principled_material(name):
+    """A node material holding only a Principled BSDF wired to the output."""
+    mat = bpy.data.materials.new(name)
     mat.use_nodes = True
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
     nodes.clear()
     out = nodes.new("ShaderNodeOutputMaterial")
     bsdf = nodes.new("ShaderNodeBsdfPrincipled")
     links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    return mat, nodes, links, bsdf
+
+
+def appearance_material(appearance, base, me, nv):
+    """External appearance: the variant's texture image through per-vertex UVs transferred by C++
+    (nearest surface point on the textured rest mesh), or per-vertex linear RGB colours."""
+    mat, nodes, links, bsdf = principled_material("appearance")
     if appearance["kind"] == "textured_mesh":
         uv = read_f32(base, appearance["uv_file"], nv * 2, "per-vertex UVs").reshape(nv, 2)
         loops = np.empty(len(me.loops), dtype=np.int32)
@@ -394,13 +400,7 @@ def build_terrain(job, base):
 
 
 def grass_material(tj):
-    mat = bpy.data.materials.new("grass")
-    mat.use_nodes = True
-    nodes, links = mat.node_tree.nodes, mat.node_tree.links
-    nodes.clear()
-    out = nodes.new("ShaderNodeOutputMaterial")
-    bsdf = nodes.new("ShaderNodeBsdfPrincipled")
-    links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    mat, nodes, links, bsdf = principled_material("grass")
     coord = nodes.new("ShaderNodeTexCoord")
     # Large-scale colour variation between two greens, then dry/soil patches.
     big = nodes.new("ShaderNodeTexNoise")
