@@ -148,6 +148,7 @@ TEST_F(PferdTest, ValidateAcceptsItAndEvalScoresPaMpjpe) {
   info.method = "gt-similarity";
   info.mesh_frame = "world";
   info.joint_layout = "smal35";  // same joint count: identity pairs
+  info.uses_gt_cameras = true;    // GT moved by a similarity, rendered with the dataset's cameras
   PredictionWriter(dir_ / "pred", info).WriteSequence(kGood, meshes, nullptr, joints);
   const fs::path results = dir_ / "results.json";
   ASSERT_EQ(paw4d::testing::RunCommand(eval + " --pred " + (dir_ / "pred").string() + " --gt " + data.string() +

@@ -204,16 +204,17 @@ TEST(AnimeTest, HugeCountsAreRefusedWithoutAllocating) {
   TempDir dir;
   fs::path path = dir / "bad.anime";
   std::string b = HandMadeAnime();
-  // 2^31-1 frames × 2^31-1 vertices overflows 64-bit byte counts; must not allocate.
+  // 2^31-1 frames × 2^31-1 vertices: refused by the frame ceiling (core/limits.h) before any
+  // byte count is formed or anything is allocated.
   Patch<int32_t>(b, 0, std::numeric_limits<int32_t>::max());
   Patch<int32_t>(b, 4, std::numeric_limits<int32_t>::max());
   WriteRaw(path, b);
-  ExpectError<FormatError>([&] { AnimeReader r(path); }, path, "more than 2^64");
-  // Large but representable: still a size mismatch, not an allocation.
+  ExpectError<ValueError>([&] { AnimeReader r(path); }, path, "frame count = 2147483647 frames exceeds the ceiling");
+  // 10^8 vertices: above the mesh ceiling, refused before allocation.
   b = HandMadeAnime();
   Patch<int32_t>(b, 4, 100000000);
   WriteRaw(path, b);
-  ExpectError<FormatError>([&] { AnimeReader r(path); }, path, "nv=100000000");
+  ExpectError<ValueError>([&] { AnimeReader r(path); }, path, "vertex count = 100000000 vertices exceeds the ceiling");
 }
 
 TEST(AnimeTest, IndexOutOfRange) {
