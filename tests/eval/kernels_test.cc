@@ -20,24 +20,8 @@ using geometry::AlignMode;
 using geometry::Similarity;
 using testing::Box;
 using testing::Icosphere;
-
-MatX3d RandomPoints(int n, uint64_t seed, double scale = 1.0) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-scale, scale);
-  MatX3d p(n, 3);
-  for (int i = 0; i < n; ++i) p.row(i) << u(rng), u(rng), u(rng);
-  return p;
-}
-
-Similarity RandomSimilarity(uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> g;
-  Similarity t;
-  t.rotation = Eigen::Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized().toRotationMatrix();
-  t.scale = std::exp(0.5 * g(rng));
-  t.translation = Vec3d(g(rng), g(rng), g(rng));
-  return t;
-}
+using testing::RandomPoints;
+using testing::RandomSimilarity;
 
 TEST(Chamfer, KnownPointSets) {
   MatX3d gt(2, 3), pred(3, 3);

@@ -2,9 +2,11 @@
 // Analytic test meshes for the evaluator tests (closed, outward-oriented unless stated).
 #include <cmath>
 #include <map>
+#include <random>
 #include <utility>
 
 #include "core/types.h"
+#include "geometry/similarity.h"
 
 namespace paw4d::eval::testing {
 
@@ -73,6 +75,26 @@ inline double MeshVolume(const TriMesh& m) {
     vol += a.dot(b.cross(c)) / 6.0;
   }
   return vol;
+}
+
+// n points uniform in the cube [-scale, scale]^3 (test data only).
+inline MatX3d RandomPoints(int n, uint64_t seed, double scale = 1.0) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-scale, scale);
+  MatX3d p(n, 3);
+  for (int i = 0; i < n; ++i) p.row(i) << u(rng), u(rng), u(rng);
+  return p;
+}
+
+// A random similarity: uniform rotation, scale e^(0.5 g), Gaussian translation (test data only).
+inline geometry::Similarity RandomSimilarity(uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g;
+  geometry::Similarity t;
+  t.rotation = Eigen::Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized().toRotationMatrix();
+  t.scale = std::exp(0.5 * g(rng));
+  t.translation = Vec3d(g(rng), g(rng), g(rng));
+  return t;
 }
 
 }  // namespace paw4d::eval::testing

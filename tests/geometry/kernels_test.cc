@@ -18,24 +18,8 @@ namespace {
 
 using eval::testing::Box;
 using eval::testing::Icosphere;
-
-MatX3d RandomPoints(int n, uint64_t seed, double scale = 1.0) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-scale, scale);
-  MatX3d p(n, 3);
-  for (int i = 0; i < n; ++i) p.row(i) << u(rng), u(rng), u(rng);
-  return p;
-}
-
-Similarity RandomSimilarity(uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> g;
-  Similarity t;
-  t.rotation = Eigen::Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized().toRotationMatrix();
-  t.scale = std::exp(0.5 * g(rng));
-  t.translation = Vec3d(g(rng), g(rng), g(rng));
-  return t;
-}
+using eval::testing::RandomPoints;
+using eval::testing::RandomSimilarity;
 
 TEST(KdTree, MatchesBruteForceExactly) {
   const MatX3d targets = RandomPoints(5000, 1), queries = RandomPoints(700, 2, 1.5);
