@@ -23,7 +23,7 @@ void AddRunCommand(CLI::App& app) {
   run->add_option("--preset", *preset, "shape: a preset name of the model, 'auto' (species of meta.json) or 'mean'")->default_val("auto");
   run->add_option("--method-name", opts->method_name, "method name written to the prediction manifest")->default_val("ORMA");
   run->add_option("--fit-size", opts->fit_size, "longest image side used for fitting, pixels (>= 16)")->default_val(256);
-  run->add_option("--iterations", opts->iterations, "maximum epochs (0 = write the initialisation; -1 = config value, default 300)")->default_val(-1);
+  run->add_option("--iterations", opts->iterations, "maximum epochs of the whole motion stage, both passes when RSC runs a second pass (which takes min(--rsc-refine-iterations, N/2) of them); 0 = write the initialisation; -1 = the configuration's value (default 300)")->default_val(-1);
   run->add_option("--weight", opts->weights, "TERM=VALUE: set a loss weight (repeatable); terms: dice boundary_ratio boundary surface_depth root_depth rsc pose_prior temporal_translation temporal_rotation temporal_joints shape_prior");
   run->add_option("--disable", opts->disable, "TERM: switch a loss term off (repeatable)");
   run->add_flag("--no-depth", opts->no_depth, "switch off surface_depth and root_depth (ablation)");
@@ -33,15 +33,17 @@ void AddRunCommand(CLI::App& app) {
   run->add_option("--shape", opts->shape, "shape.npz (or its folder) from `paw4d-recon shape`: its betas, per-vertex offsets and scale replace the reference stage's shape");
   run->add_flag("--no-reference-shape", opts->no_reference_shape, "ablation: keep the preset shape (--preset) instead of the reference stage's instance shape (betas + offsets + scale); RSC still bakes on the model the shape stage placed");
   run->add_flag("--no-rsc", opts->no_rsc, "ablation: switch off the robust semantic correspondence term (same as --disable rsc)");
-  run->add_option("--rsc-refine-iterations", opts->rsc_refine_iterations, "with RSC features baked from the reference frame: epochs of the second pass after re-baking at the first pass's pose (0 = one pass with the shape stage's placement)")->default_val(100)->check(CLI::NonNegativeNumber);
+  run->add_option("--rsc-refine-iterations", opts->rsc_refine_iterations, "with RSC features baked from the reference frame: epochs of the second pass after re-baking at the first pass's pose, taken out of --iterations (at most half of them; 0 = one pass with the shape stage's placement)")->default_val(100)->check(CLI::NonNegativeNumber);
   run->add_option("--reference-frame", opts->reference_frame, "reference frame of the shape stage and of RSC feature baking (0-based); -1 = the first frame with the mask away from the border and a large area")->default_val(-1);
   run->add_option("--init-yaws", opts->init_yaws, "heading candidates of the mask/depth initialisation (>= 1)")->default_val(8);
   run->callback([opts, split, preset]() {
     opts->split = ParseSplitFilter(*split);
     opts->preset = ShapePreset::Parse(*preset);
     const int failed = RunRecon(*opts);
-    if (failed) throw ValueError("", fmt::format("{} sequence(s) diverged and were not written", failed),
-                                 "see the log above; try a smaller learning rate or check the inputs");
+    if (failed)
+      throw ValueError((opts->out / "manifest.json").string(),
+                       fmt::format("{} sequence(s) failed and were not written (failed_sequences)", failed),
+                       "each entry's hint says what helps, e.g. --no-reference-shape --no-rsc when the reference frame has too few depth points (tiny images)");
   });
 }
 

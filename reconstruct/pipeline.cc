@@ -28,6 +28,7 @@ constexpr const char* kPredictionVersion = "1.1.0";  // 1.1: places_in_world, us
 // pull the wrong vertices), the second from the first's result with L_RSC on: `refine_iterations`
 // epochs, no rigid stage, σ at its final value, learning rates × 0.3, temporal terms on from the
 // start; its pose prior target is the first pass's result. Otherwise one pass.
+// config.iterations is the TOTAL number of epochs of both passes (SplitEpochs).
 SequenceFitResult FitWithRsc(SequenceFitInput fit, const FitConfig& config, const ReferenceStageResult& ref,
                              int rsc_vertices, int refine_iterations, const std::string& name) {
   auto log_row = [](const std::string& row) { LogInfo("{}", row); };
@@ -36,11 +37,13 @@ SequenceFitResult FitWithRsc(SequenceFitInput fit, const FitConfig& config, cons
     if (c.fit_shape && c.Weight("shape_prior") > 0) names.push_back("shape_prior");
     LogInfo("{}", FormatLogHeader(names));
   };
-  if (!fit.rsc || !ref.rsc_baked_on_frame || refine_iterations <= 0 || config.iterations <= 0) {  // 0: write the init
+  const EpochSplit epochs = SplitEpochs(config.iterations, refine_iterations);
+  if (!fit.rsc || !ref.rsc_baked_on_frame || epochs.second <= 0) {  // iterations 0: write the init
     header(config);
     return FitSequence(fit, config, log_row);
   }
   FitConfig first = config;
+  first.iterations = epochs.first;
   first.weights["rsc"] = 0;
   LogInfo("{}: pass 1 of 2, without RSC (its pose of reference frame {} re-bakes the RSC features)", name, ref.frame);
   header(first);
@@ -50,13 +53,13 @@ SequenceFitResult FitWithRsc(SequenceFitInput fit, const FitConfig& config, cons
   fit.init = r1.params;
   fit.betas = r1.betas;
   FitConfig second = config;
-  second.iterations = refine_iterations;
+  second.iterations = epochs.second;
   second.rigid_iterations = 0;
   second.sigma_start_px2 = second.sigma_end_px2;
   second.sigma_iterations = 0;
   second.temporal_ramp_iterations = 0;
   second.lr_translation *= 0.3, second.lr_rotation *= 0.3, second.lr_pose *= 0.3, second.lr_betas *= 0.3;
-  LogInfo("{}: pass 2 of 2, with RSC ({} baked vertices), {} epochs", name, fit.rsc->vertices.size(), refine_iterations);
+  LogInfo("{}: pass 2 of 2, with RSC ({} baked vertices), {} epochs", name, fit.rsc->vertices.size(), epochs.second);
   header(second);
   SequenceFitResult r = FitSequence(fit, second, log_row);
   r.initial = r1.initial;
@@ -286,6 +289,29 @@ std::string ConfigHash(const RunOptions& o, const FitConfig& config) {
                                  o.reference_frame, o.rsc_refine_iterations));
 }
 
+// The stages of one sequence's reconstruction, named in failed_sequences.
+constexpr const char* kStageInputs = "inputs";
+constexpr const char* kStagePriorWorld = "prior world";
+constexpr const char* kStageReference = "reference stage";
+constexpr const char* kStageInitialisation = "initialisation";
+constexpr const char* kStageMotion = "motion stage";
+
+// failed_sequences entry: the stage, the error on one line, and what helps. The reference stage
+// needs enough depth points on the reference frame (tiny images, small or border-cut masks give
+// too few): the preset shape (--no-reference-shape) or another frame avoids it.
+Json FailureRecord(const std::string& stage, const std::string& error, const std::string& hint) {
+  std::string help = hint;
+  auto add = [&help](const std::string& more) { help += (help.empty() ? "" : "; ") + more; };
+  if (stage == kStageReference)
+    add("or run without the depth-based reference stage: --no-reference-shape --no-rsc (the species preset shape; "
+        "RSC also bakes on the shape stage's placement), or choose another --reference-frame N");
+  else if (stage == kStageMotion)
+    add("the fit diverged: try smaller learning rates (--config, lr_*) or check the inputs");
+  else if (stage == kStageInputs)
+    add("check the sequence's files (docs/formats/dataset.md, docs/formats/priors.md)");
+  return Json{{"stage", stage}, {"error", error}, {"hint", help}};
+}
+
 // uses_gt_* of the manifest: true when any sequence used that ground truth.
 bool AnySequenceUsesGt(const Json& records, const char* input) {
   if (records.empty()) return true;  // nothing recorded: do not claim independence
@@ -297,6 +323,13 @@ bool AnySequenceUsesGt(const Json& records, const char* input) {
 }  // namespace
 
 // ---- Options ---------------------------------------------------------------------------------
+EpochSplit SplitEpochs(int total, int refine_iterations) {
+  EpochSplit split;
+  split.second = std::clamp(std::min(refine_iterations, total / 2), 0, std::max(0, total));
+  split.first = std::max(0, total) - split.second;
+  return split;
+}
+
 SplitFilter ParseSplitFilter(const std::string& text) {
   if (text == "all") return SplitFilter::kAll;
   if (text == "eval") return SplitFilter::kEval;
@@ -355,12 +388,17 @@ FitConfig EffectiveConfig(const RunOptions& o) {
 
 // ---- One sequence ----------------------------------------------------------------------------
 SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOptions& o, const FitConfig& config,
-                                           const model::ArticulatedModel& model) {
+                                           const model::ArticulatedModel& model, std::string* stage) {
+  auto enter = [stage](const char* name) {
+    if (stage) *stage = name;
+  };
   SequenceReconstruction rec;
   SequenceInputs& in = rec.in;
+  enter(kStageInputs);
   in = LoadSequenceInputs(seq_dir, SequenceInputOptions{o.priors, o.fit_size, config.edge_eps}, model);
   Eigen::VectorXd betas = InitialBetas(model, o.preset, in.species, in.has_pose_init ? in.pose_init_betas : Eigen::VectorXd(), &rec.shape_source);
   const int reference_frame = ReferenceFrameOf(in, o.reference_frame);
+  enter(kStagePriorWorld);
   rec.prior_world = PrepareFitWorld(&in, model, betas, reference_frame);
   in.sources["uses_gt"] = {{"cameras", in.uses_gt_cameras}, {"masks", in.uses_gt_masks}, {"depth", in.uses_gt_depth}};
   in.sources["world"] = rec.prior_world["input_world"];
@@ -370,6 +408,7 @@ SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOpt
   ref_options.use_shape = !o.no_reference_shape && o.shape.empty();
   ref_options.use_rsc = config.Weight("rsc") > 0;
   ref_options.frame = reference_frame;
+  enter(kStageReference);
   rec.ref = RunReferenceStage(model, betas, in, ref_options);
   if (rec.ref.has_shape) {
     betas = rec.ref.betas, rec.offsets = rec.ref.offsets, rec.scale = rec.ref.scale;
@@ -393,11 +432,13 @@ SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOpt
   fit.offsets = rec.offsets;
   fit.rsc = rec.ref.rsc;
   fit.frames = in.frames;
+  enter(kStageInitialisation);
   fit.init = in.has_pose_init ? in.pose_init : InitialiseFromMasks(model, betas, in.frames, o.init_yaws, rec.scale);
   LogInfo("{}: {} frames at {}x{} (fit {}x{}), shape: {}, terms: {}", in.name, in.frames.size(), in.width, in.height,
           in.frames[0].camera.intrinsics.width, in.frames[0].camera.intrinsics.height, rec.shape_source,
           WeightsSummary(seq_config));
-  rec.passes = fit.rsc && rec.ref.rsc_baked_on_frame && o.rsc_refine_iterations > 0 && seq_config.iterations > 0 ? 2 : 1;
+  rec.passes = fit.rsc && rec.ref.rsc_baked_on_frame && SplitEpochs(seq_config.iterations, o.rsc_refine_iterations).second > 0 ? 2 : 1;
+  enter(kStageMotion);
   rec.fit = FitWithRsc(fit, seq_config, rec.ref, ref_options.rsc_vertices, o.rsc_refine_iterations, in.name);
   LogInfo("{}: {} iterations, IoU {:.4f} -> {:.4f}, loss {:.5g} -> {:.5g}, {}, {:.1f} s", in.name, rec.fit.iterations,
           rec.fit.initial.mean_iou, rec.fit.final.mean_iou, rec.fit.initial.total, rec.fit.final.total,
@@ -434,13 +475,33 @@ int RunRecon(const RunOptions& o) {
       progress.Advance();
       continue;
     }
-    const SequenceReconstruction rec = ReconstructSequence(seq_dir, o, config, model);
-    if (rec.fit.diverged) {
-      LogError("{}: the optimisation diverged ({}); the sequence is NOT written", name, rec.fit.stop_reason);
-      failures[name] = rec.fit.stop_reason;
+    auto fail = [&](const Json& record) {
+      LogError("{}: {} failed: {}; the sequence is NOT written ({})", name, record["stage"].get<std::string>(),
+               record["error"].get<std::string>(), record["hint"].get<std::string>());
+      failures[name] = record;
       ++failed;
-      if (fs::exists(final_dir)) fs::remove_all(final_dir);
+      if (fs::exists(final_dir)) fs::remove_all(final_dir);  // an earlier run's result is stale now
+      written.erase(std::remove(written.begin(), written.end(), Json(name)), written.end());
+      seq_records.erase(name);
       progress.Advance();
+    };
+    std::string stage;
+    SequenceReconstruction rec;
+    try {
+      rec = ReconstructSequence(seq_dir, o, config, model, &stage);
+    } catch (const UsageError&) {
+      throw;  // the command line is wrong for every sequence
+    } catch (const Error& e) {
+      if (!o.seq.empty()) throw;  // one sequence: its error is the command's error
+      fail(FailureRecord(stage, e.file().empty() ? e.problem() : e.file() + ": " + e.problem(), e.hint()));
+      continue;
+    } catch (const std::exception& e) {
+      if (!o.seq.empty()) throw;
+      fail(FailureRecord(stage, e.what(), ""));
+      continue;
+    }
+    if (rec.fit.diverged) {
+      fail(FailureRecord(kStageMotion, rec.fit.stop_reason, ""));
       continue;
     }
     WriteSequencePrediction(o.out, model, rec, FitLog(rec, config_hash));
@@ -475,7 +536,9 @@ int RunRecon(const RunOptions& o) {
   manifest["sequences"] = written;
   if (!failures.empty()) manifest["failed_sequences"] = failures;
   WriteJson(manifest_path, manifest);
-  if (failed) LogError("{} of {} sequences diverged and were not written", failed, seq_dirs.size());
+  if (failed)
+    LogError("{} of {} sequences failed and were not written (failed_sequences in {})", failed, seq_dirs.size(),
+             manifest_path.string());
   return failed;
 }
 

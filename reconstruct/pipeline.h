@@ -46,6 +46,14 @@ struct RunOptions {
   void Check() const;      // UsageError naming the option
 };
 
+// `--iterations` counts the epochs of the whole motion stage. With the RSC second pass (features
+// baked on the reference frame) the second pass gets min(refine_iterations, total / 2) of them and
+// the first pass the rest; one pass gets them all.
+struct EpochSplit {
+  int first = 0, second = 0;
+};
+EpochSplit SplitEpochs(int total, int refine_iterations);
+
 // Builds the effective fit configuration: defaults, then --config, then flags.
 FitConfig EffectiveConfig(const RunOptions& options);
 
@@ -62,11 +70,16 @@ struct SequenceReconstruction {
   int passes = 1;
 };
 
-// Reconstructs one sequence folder (no files written).
+// Reconstructs one sequence folder (no files written). `stage` (optional) names the stage being
+// run ("inputs", "prior world", "reference stage", "initialisation", "motion stage"), so that a
+// caller that catches an error knows where it came from.
 SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOptions& options, const FitConfig& config,
-                                           const model::ArticulatedModel& model);
+                                           const model::ArticulatedModel& model, std::string* stage = nullptr);
 
-// Runs the command; returns the number of sequences that failed (diverged).
+// Runs the command; returns the number of sequences that failed. With --all a sequence whose
+// reconstruction throws (bad files, too little reference geometry, ...) or diverges is listed in
+// the manifest's failed_sequences ({stage, error, hint}) and the others go on; with --seq its
+// error is thrown (a usage error always is).
 int RunRecon(const RunOptions& options);
 
 }  // namespace paw4d::recon

@@ -98,12 +98,98 @@ TEST(ReconCommandTest, AblationFlagsSwitchOffTheReferenceShapeAndRsc) {
   EXPECT_EQ(ReadJson(dir / "pred0" / "toyA1_walk_follow" / "fit_log.json")["iterations"], 0);
 }
 
+// A second sequence "toyB1_walk_follow" (a copy of the toy one) in the dataset's manifest.
+fs::path AddSecondSequence(const fs::path& data) {
+  const fs::path b = data / "toyB1_walk_follow";
+  fs::copy(data / "toyA1_walk_follow", b, fs::copy_options::recursive);
+  Json meta = ReadJson(b / "meta.json");
+  meta["name"] = "toyB1_walk_follow";
+  WriteJson(b / "meta.json", meta);
+  Json manifest = ReadJson(data / "manifest.json");
+  Json entry = manifest["sequences"][0];
+  entry["name"] = "toyB1_walk_follow";
+  manifest["sequences"].push_back(entry);
+  WriteJson(data / "manifest.json", manifest);
+  return b;
+}
+
+// Depth only on a 2×2 patch of every frame: too few points for the reference stage's geometry.
+void KeepTinyDepthPatch(const fs::path& seq, int frames) {
+  for (int t = 0; t < frames; ++t) {
+    const fs::path file = seq / "depth" / FrameFileName(t, ".exr");
+    const cv::Mat depth = ReadExrChannel(file, kDepthExrChannel);
+    cv::Mat tiny = cv::Mat::zeros(depth.size(), CV_32F);
+    for (int v = 0; v < depth.rows; ++v)
+      for (int u = 0; u < depth.cols; ++u)
+        if (depth.at<float>(v, u) > 0 && tiny.at<float>(v, u) == 0 && cv::countNonZero(tiny) < 4)
+          tiny.at<float>(v, u) = depth.at<float>(v, u);
+    WriteExrDepth(file, tiny);
+  }
+}
+
+// --all goes on after a failing sequence, lists it in failed_sequences with the stage and a hint
+// that names what helps, and returns the number of failures (the command then exits 1).
+TEST(ReconCommandTest, BatchGoesOnAfterAFailingSequence) {
+  paw4d::testing::TempDir dir;
+  WriteToyDataset(dir / "data", dir / "toy.npz");
+  const fs::path bad = AddSecondSequence(dir / "data");
+  KeepTinyDepthPatch(bad, 4);
+  RunOptions o = Options(dir);
+  o.iterations = 10;
+  EXPECT_EQ(RunRecon(o), 1);
+  const Json manifest = ReadManifest(dir / "pred" / "manifest.json", "paw4d.prediction", "1.0.0");
+  EXPECT_EQ(manifest["sequences"], Json::array({"toyA1_walk_follow"}));
+  ASSERT_TRUE(manifest.contains("failed_sequences")) << manifest.dump(2);
+  const Json& failure = manifest["failed_sequences"]["toyB1_walk_follow"];
+  EXPECT_EQ(failure["stage"], "reference stage");
+  EXPECT_NE(failure["error"].get<std::string>().find("fewer than"), std::string::npos) << failure.dump();
+  EXPECT_NE(failure["hint"].get<std::string>().find("--no-reference-shape --no-rsc"), std::string::npos) << failure.dump();
+  EXPECT_TRUE(fs::exists(dir / "pred" / "toyA1_walk_follow" / "fit_log.json"));
+  EXPECT_FALSE(fs::exists(dir / "pred" / "toyB1_walk_follow"));
+  EXPECT_FALSE(fs::exists(dir / "pred" / "toyB1_walk_follow.partial"));
+  // One sequence: its error is the command's error.
+  RunOptions one = o;
+  one.all.clear();
+  one.seq = bad;
+  one.out = dir / "pred_one";
+  EXPECT_THROW(RunRecon(one), ValueError);
+  // What the hint says helps: both sequences are written and the failure is gone.
+  o.no_reference_shape = o.no_rsc = true;
+  EXPECT_EQ(RunRecon(o), 0);
+  const Json again = ReadManifest(dir / "pred" / "manifest.json", "paw4d.prediction", "1.0.0");
+  EXPECT_EQ(again["sequences"].size(), 2u);
+  EXPECT_FALSE(again.contains("failed_sequences"));
+}
+
+// --iterations counts every epoch of the motion stage, the RSC second pass included.
+TEST(ReconCommandTest, IterationsCountBothPasses) {
+  EXPECT_EQ(SplitEpochs(300, 100).first, 200);
+  EXPECT_EQ(SplitEpochs(300, 100).second, 100);
+  EXPECT_EQ(SplitEpochs(20, 100).first, 10);
+  EXPECT_EQ(SplitEpochs(20, 100).second, 10);
+  EXPECT_EQ(SplitEpochs(1, 100).second, 0);
+  EXPECT_EQ(SplitEpochs(0, 100).first, 0);
+  EXPECT_EQ(SplitEpochs(50, 0).first, 50);
+  paw4d::testing::TempDir dir;
+  WriteToyDataset(dir / "data", dir / "toy.npz");
+  RunOptions o = Options(dir);
+  o.iterations = 20;
+  o.rsc_refine_iterations = 100;
+  ASSERT_EQ(RunRecon(o), 0);
+  const Json log = ReadJson(dir / "pred" / "toyA1_walk_follow" / "fit_log.json");
+  EXPECT_EQ(log["passes"], 2);
+  EXPECT_LE(log["iterations"].get<int>(), 20);
+  EXPECT_GT(log["iterations"].get<int>(), 10);  // the second pass ran too
+}
+
 TEST(ReconCommandTest, BadInputsGiveClearErrors) {
   paw4d::testing::TempDir dir;
   WriteToyDataset(dir / "data", dir / "toy.npz", 3, 32);
   RunOptions o = Options(dir);
   o.iterations = 0;
   const fs::path seq = dir / "data" / "toyA1_walk_follow";
+  o.all.clear();
+  o.seq = seq;  // one sequence: its error is thrown (with --all it is recorded, see above)
   // Missing frame.
   fs::rename(seq / "mask" / "000001.png", dir / "m1.png");
   try {
@@ -133,7 +219,7 @@ TEST(ReconCommandTest, BadInputsGiveClearErrors) {
   bad.weights = {"dcie=1"};
   EXPECT_THROW(RunRecon(bad), UsageError);
   bad = o;
-  bad.seq = seq;  // both --seq and --all
+  bad.all = dir / "data";  // both --seq and --all
   EXPECT_THROW(RunRecon(bad), UsageError);
 }
 
