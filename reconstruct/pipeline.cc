@@ -13,6 +13,7 @@
 #include "core/progress.h"
 #include "core/version.h"
 #include "reconstruct/initialisation.h"
+#include "reconstruct/joint_map.h"
 #include "reconstruct/prior_world.h"
 #include "reconstruct/shape_stage.h"
 #include "reconstruct/soft_raster.h"
@@ -530,7 +531,17 @@ int RunRecon(const RunOptions& o) {
   manifest["dataset"] = DatasetRecord(o);
   manifest["appearance"] = "vertex_colors";
   manifest["scale_free"] = false;
-  if (model.num_joints() == 35) manifest["joint_layout"] = "smal35";
+  // PA-MPJPE pairs: the map of the SMAL-35 joints onto the built-in animals' rigs (joint_map.h;
+  // docs/metrics.md "PA-MPJPE"), which leaves out the joints the animals define elsewhere.
+  const auto joint_pairs = AnimalJointMap(model.joint_names);
+  if (joint_pairs.size() >= 3) {
+    manifest["joint_layout"] = "custom";
+    Json pairs = Json::array();
+    for (auto [p, g] : joint_pairs) pairs.push_back({p, g});
+    manifest["joint_map"] = pairs;
+    manifest["joint_map_source"] = "SMAL-35 joints onto the PAW4D built-in animals' rigs (all by name except " +
+                                   fmt::format("{}", fmt::join(JointsNotInTheAnimalMap(), ", ")) + ")";
+  }
   manifest["joint_names"] = model.joint_names;
   manifest["trajectory_point"] = "root_joint";
   manifest["sequences"] = written;

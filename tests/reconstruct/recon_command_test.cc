@@ -38,6 +38,8 @@ TEST(ReconCommandTest, WritesAPredictionDirectory) {
   EXPECT_EQ(manifest["mesh_frame"], "world");
   EXPECT_EQ(manifest["uses_gt_cameras"], true);
   EXPECT_EQ(manifest["appearance"], "vertex_colors");
+  // The toy model shares only "root" and "head" with the SMAL-35 names: too few for a joint map.
+  EXPECT_FALSE(manifest.contains("joint_layout"));
   EXPECT_EQ(manifest["options"]["config"]["iterations"], 80);
   EXPECT_EQ(manifest["options"]["inputs"]["toyA1_walk_follow"]["masks"]["source"], "dataset (ground truth)");
   EXPECT_EQ(manifest["options"]["inputs"]["toyA1_walk_follow"]["pose_init"]["source"],

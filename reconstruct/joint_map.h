@@ -1,0 +1,23 @@
+#pragma once
+// The joint map between a SMAL-35 layout model (the built-in quadruped, SMAL itself) and the
+// built-in procedural animals' rigs (docs/animals.md), for PA-MPJPE on the built-in data
+// (docs/metrics.md, "PA-MPJPE"). Both use the 35 SMAL joint names and parents, and every joint
+// means the same anatomical point except `mouth`: the model's (and SMAL's) is the jaw hinge, a few
+// centimetres in front of the head joint, the animals' sits on the jaw three quarters of the way
+// to the snout tip. The map pairs every joint by name except that one; it is verified against
+// the rest skeletons of every species in tests/reconstruct/joint_map_test.cc.
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace paw4d::recon {
+
+// Joint names of the SMAL-35 layout that the built-in animals do not define like SMAL.
+const std::vector<std::string>& JointsNotInTheAnimalMap();
+
+// (prediction joint index, dataset joint index) pairs for a model with `model_joint_names`
+// against the built-in animals (SMAL-35 names): every joint whose name is in both, minus
+// JointsNotInTheAnimalMap(). Empty when the model has none of the SMAL-35 names.
+std::vector<std::pair<int, int>> AnimalJointMap(const std::vector<std::string>& model_joint_names);
+
+}  // namespace paw4d::recon
