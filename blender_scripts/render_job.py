@@ -119,7 +119,8 @@ def appearance_material(appearance, base, me, nv):
         me.loops.foreach_get("vertex_index", loops)
         layer = me.uv_layers.new(name="paw4d_uv")
         layer.data.foreach_set("uv", uv[loops].ravel())
-        image = bpy.data.images.load(appearance["image"], check_existing=True)
+        # Absolute, or relative to the job file (a texture C++ took out of a GLB).
+        image = bpy.data.images.load(os.path.join(base, appearance["image"]), check_existing=True)
         tex = nodes.new("ShaderNodeTexImage")
         tex.image = image
         tex.interpolation = "Linear"
@@ -497,7 +498,10 @@ def setup_render(job, out_dir):
     scene.render.resolution_percentage = 100
     scene.render.pixel_aspect_x = 1.0
     scene.render.pixel_aspect_y = 1.0
-    scene.render.use_persistent_data = True
+    # Keep Cycles' scene (BVH of the terrain, shaders, HDRI) across the frames of the job; only
+    # the animal's vertices and the camera change. PAW4D_BENCH_NO_PERSISTENT_DATA=1 switches it off
+    # for bench/gen_throughput.sh's before/after comparison only.
+    scene.render.use_persistent_data = os.environ.get("PAW4D_BENCH_NO_PERSISTENT_DATA", "0") != "1"
     if r.get("threads", 0) > 0:
         scene.render.threads_mode = "FIXED"
         scene.render.threads = r["threads"]
@@ -569,8 +573,10 @@ def main():
 
     nv = job["num_vertices"]
     render_s = 0.0
+    update_s = 0.0  # per-frame scene changes (frame, animal vertices, camera) outside render()
     frame_render_s = []
     for f in range(job["num_frames"]):
+        t = time.time()
         scene.frame_set(f)
         me.vertices.foreach_set("co", verts[f * nv * 3 : (f + 1) * nv * 3])
         me.update()
@@ -578,12 +584,15 @@ def main():
         cam.matrix_world = Matrix([c["matrix_world"][4 * i : 4 * i + 4] for i in range(4)])
         cam_data.sensor_width = c["sensor_width_mm"]
         cam_data.lens = c["lens_mm"]
+        update_s += time.time() - t
         t = time.time()
         bpy.ops.render.render(write_still=False)  # Cycles, then the compositor's File Output writes
         frame_render_s.append(time.time() - t)
         render_s += frame_render_s[-1]
     info = {"blender_version": bpy.app.version_string, "script_start_epoch_s": SCRIPT_START, "setup_s": t_setup,
-            "render_s": render_s, "frame_render_s": frame_render_s, "device": bpy.context.scene.cycles.device}
+            "render_s": render_s, "frame_render_s": frame_render_s, "frame_update_s": update_s,
+            "device": bpy.context.scene.cycles.device,
+            "persistent_data": scene.render.use_persistent_data}
     info.update(sun_info)
     with open(os.path.join(base, "blender_info.json"), "w") as f:
         json.dump(info, f, indent=2)

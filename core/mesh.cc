@@ -779,6 +779,44 @@ void CheckMeshImpl(const Mesh& mesh, const std::string& file, bool from_file) {
 
 }  // namespace
 
+BaseColorTexture ReadBaseColorTexture(const fs::path& path) {
+  const std::string file = path.string();
+  RequireFile(path, "mesh file");
+  Assimp::Importer importer;
+  const aiScene* scene = importer.ReadFile(file, 0u);
+  if (!scene) throw FormatError(file, fmt::format("assimp cannot read the file: {}", importer.GetErrorString()));
+  // The texture path of every material that polygon meshes use ("*N" names embedded image N).
+  std::string path_used;
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    const aiMesh* am = scene->mMeshes[m];
+    if (am->mMaterialIndex >= scene->mNumMaterials) continue;
+    const aiMaterial* material = scene->mMaterials[am->mMaterialIndex];
+    aiString texture;
+    if (material->GetTexture(aiTextureType_BASE_COLOR, 0, &texture) != AI_SUCCESS &&
+        material->GetTexture(aiTextureType_DIFFUSE, 0, &texture) != AI_SUCCESS)
+      continue;
+    if (!path_used.empty() && path_used != texture.C_Str())
+      throw FormatError(file, fmt::format("its meshes use different base-colour textures ('{}' and '{}')", path_used,
+                                          texture.C_Str()),
+                        "bake the textures into one image (one texture atlas per mesh file)");
+    path_used = texture.C_Str();
+  }
+  BaseColorTexture out;
+  if (path_used.empty()) return out;
+  const aiTexture* embedded = scene->GetEmbeddedTexture(path_used.c_str());
+  if (!embedded) {
+    out.uri = path_used;
+    return out;
+  }
+  if (embedded->mHeight != 0)
+    throw FormatError(file, "its embedded base-colour texture is stored as raw texels, not as an encoded image",
+                      "embed the texture as PNG or JPEG, or put it next to the mesh as texture.png");
+  out.embedded_bytes.assign(reinterpret_cast<const char*>(embedded->pcData), embedded->mWidth);
+  const std::string hint = Lower(embedded->achFormatHint);
+  out.extension = hint == "jpeg" ? ".jpg" : "." + hint;
+  return out;
+}
+
 Mesh ReadMesh(const fs::path& path) {
   const std::string file = path.string();
   const std::string ext = Lower(path.extension().string());

@@ -26,6 +26,20 @@ struct Mesh {
 // Throws IoError / FormatError naming the file; validates with CheckMesh.
 Mesh ReadMesh(const fs::path& path);
 
+// The base-colour (diffuse) texture that the materials of a glTF 2.0 / GLB / FBX file name,
+// read through assimp: either the encoded image held in the file itself (a GLB's binary chunk, as
+// Blender's glTF exporter writes it, or a data URI), or the image file it refers to.
+struct BaseColorTexture {
+  std::string embedded_bytes;  // the encoded image (PNG, JPEG) when embedded, else ""
+  std::string extension;       // of the embedded image: ".png" | ".jpg" (from assimp's format hint)
+  std::string uri;             // when not embedded: the image path as the file states it (relative to it)
+  bool found() const { return !embedded_bytes.empty() || !uri.empty(); }
+};
+// Returns an empty BaseColorTexture when no material names a base-colour texture. Throws
+// FormatError when the meshes' materials name different textures (one image per mesh file:
+// bake them into one atlas) or when an embedded texture is stored uncompressed.
+BaseColorTexture ReadBaseColorTexture(const fs::path& path);
+
 // Binary little-endian PLY with float32 vertices (float64 with `double_precision`), optional
 // normals, uchar colours, int32 faces. Written atomically.
 void WritePly(const fs::path& path, const Mesh& mesh, bool double_precision = false);

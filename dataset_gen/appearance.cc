@@ -25,6 +25,31 @@ std::string FirstExisting(const fs::path& dir, const char* const* names, size_t 
   return {};
 }
 
+// The texture of a variant without texture.png|jpg: the base-colour image its glTF/GLB names.
+// Returns the image file relative to the appearance folder, or "" when the image is embedded in
+// the mesh file (checked to decode); throws when the mesh names none or a missing file.
+std::string TextureNamedByMesh(const fs::path& vdir, const std::string& mesh, const std::string& rel) {
+  const fs::path mesh_path = vdir / mesh;
+  const BaseColorTexture texture = mesh == "mesh.obj" ? BaseColorTexture{} : ReadBaseColorTexture(mesh_path);
+  if (!texture.found())
+    throw FormatError(vdir.string(), mesh + " without texture.png or texture.jpg, and its material embeds no base-colour texture",
+                      "put the mesh's texture image next to it as texture.png");
+  if (!texture.embedded_bytes.empty()) {
+    const std::vector<uchar> bytes(texture.embedded_bytes.begin(), texture.embedded_bytes.end());
+    if (cv::imdecode(bytes, cv::IMREAD_UNCHANGED).empty())
+      throw FormatError(mesh_path.string(), "cannot decode its embedded base-colour texture", "embed a PNG or JPEG");
+    return {};
+  }
+  const fs::path image = (vdir / texture.uri).lexically_normal();
+  if (!fs::is_regular_file(image))
+    throw FormatError(mesh_path.string(), "its material names the texture '" + texture.uri + "', which does not exist",
+                      "put the image there, or next to the mesh as texture.png");
+  if (image.parent_path() != vdir.lexically_normal())
+    throw FormatError(mesh_path.string(), "its texture '" + texture.uri + "' lies outside the variant folder",
+                      "copy the image next to the mesh as texture.png");
+  return rel + image.filename().string();
+}
+
 // A uniform grid over triangles: each triangle is listed in every cell its bounding box touches.
 class TriangleGrid {
  public:
@@ -140,14 +165,14 @@ std::map<std::string, std::vector<AppearanceVariant>> ScanAppearance(const fs::p
       if (!mesh.empty() && colors)
         throw FormatError(vdir.string(), "holds both a textured mesh and colors.npy", "keep one per variant folder");
       if (!mesh.empty()) {
-        if (texture.empty())
-          throw FormatError(vdir.string(), mesh + " without texture.png or texture.jpg",
-                            "put the mesh's texture image next to it (export an embedded GLB texture as texture.png)");
-        cv::Mat probe = cv::imread((vdir / texture).string(), cv::IMREAD_UNCHANGED);
-        if (probe.empty()) throw FormatError((vdir / texture).string(), "cannot decode the texture image", "use PNG or JPEG");
         v.kind = "textured_mesh";
         v.mesh_file = rel + mesh;
-        v.texture_file = rel + texture;
+        v.texture_file = texture.empty() ? TextureNamedByMesh(vdir, mesh, rel) : rel + texture;
+        if (!v.texture_file.empty()) {
+          const fs::path image = dir / v.texture_file;
+          if (cv::imread(image.string(), cv::IMREAD_UNCHANGED).empty())
+            throw FormatError(image.string(), "cannot decode the texture image", "use PNG or JPEG");
+        }
       } else if (colors) {
         v.kind = "vertex_colors";
         v.colors_file = rel + "colors.npy";

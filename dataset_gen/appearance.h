@@ -2,7 +2,8 @@
 // External appearance of the animals (docs/generator.md "External appearance"): per identity
 // (DeformingThings4D object ID) one or more variants, each either
 //   - a textured rest-pose mesh with UVs (mesh.glb | mesh.gltf | mesh.obj, read with
-//     core ReadMesh / assimp) plus its image (texture.png | texture.jpg), transferred onto the
+//     core ReadMesh / assimp) plus its image (texture.png | texture.jpg next to it, else the
+//     base-colour image a glTF/GLB embeds or names, e.g. Blender's GLB export), transferred onto the
 //     .anime vertices: every .anime vertex of frame 0 takes the UV of its nearest point on the
 //     textured surface (barycentric interpolation of the triangle's vertex UVs); or
 //   - per-vertex colours colors.npy, (V, 3) float linear RGB in [0, 1], V = the .anime's vertices.
@@ -22,7 +23,9 @@ struct AppearanceVariant {
   std::string object_id;  // "foxXAT"
   std::string name;       // the variant folder name
   std::string kind;       // "textured_mesh" | "vertex_colors"
-  std::string mesh_file, texture_file, colors_file;  // relative to the appearance folder ("" if unused)
+  // Relative to the appearance folder ("" if unused). A textured_mesh with texture_file "" uses
+  // the base-colour image embedded in mesh_file (a GLB's binary chunk).
+  std::string mesh_file, texture_file, colors_file;
   std::string sha256;     // SHA-256 over the variant's files (names and bytes), identifies its content
 
   Json ToJson() const;

@@ -92,11 +92,12 @@ void AddPlanCommand(CLI::App& app) {
       ->default_str("none");
   cmd->add_option("--appearance-dir", *appearance_dir,
                   "External appearance: DIR/<objectID>/<variant>/ with mesh.glb|mesh.gltf|mesh.obj + texture.png|jpg "
-                  "(textured rest-pose mesh with UVs) or colors.npy ((V,3) linear RGB); one variant per source by hash")
+                  "(textured rest-pose mesh with UVs in the .anime's axes; a glTF/GLB may embed its texture instead) or "
+                  "colors.npy ((V,3) linear RGB); one variant per source by hash")
       ->default_str("none");
   cmd->add_option("--terrain", *terrain,
-                  "User terrain mesh (OBJ/PLY/glTF/GLB; Z up, metres, flat at z = 0 under the animals) replacing the "
-                  "procedural terrain")
+                  "User terrain mesh (metres; OBJ/PLY Z up, glTF/GLB +Y up; flat at z = 0 and covering the ground under "
+                  "the animals) replacing the procedural terrain")
       ->default_str("procedural");
   cmd->add_option("--hdris", o->hdris, "HDRIs to sample from (Blender's shipped studiolights/world files), comma separated")
       ->delimiter(',')->default_str("forest.exr,courtyard.exr,sunrise.exr,sunset.exr,city.exr");

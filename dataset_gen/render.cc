@@ -94,7 +94,9 @@ Json JobTiming::ToJson() const {
               {"scene_build_s", scene_build_s},
               {"blender_render_s", blender_render_s},
               {"frame_render_s", frame_render_s},
+              {"frame_update_s", frame_update_s},
               {"blender_other_s", blender_other_s},
+              {"persistent_data", persistent_data},
               {"convert_s", convert_s},
               {"outside_render_fraction", OutsideRenderFraction()}};
 }
@@ -296,17 +298,104 @@ JobAppearance ComputeJobAppearance(const Plan& plan, const PlanJob& job, const S
                                   ".anime's frame 0 (body height {:.3f} m)",
                                   a.median_distance_m, body_height),
                       "it must be the identity's rest pose in the .anime's units and axes");
-  a.image = fs::absolute(dir / variant->texture_file);
+  if (variant->texture_file.empty()) {  // embedded in the glTF/GLB; Blender gets it as a file
+    const BaseColorTexture texture = ReadBaseColorTexture(dir / variant->mesh_file);
+    if (texture.embedded_bytes.empty())
+      throw FormatError((dir / variant->mesh_file).string(), "no embedded base-colour texture any more", "rerun paw4d-gen plan");
+    a.embedded_image = texture.embedded_bytes;
+    a.embedded_extension = texture.extension;
+  } else {
+    a.image = fs::absolute(dir / variant->texture_file);
+  }
   return a;
+}
+
+Mesh ReadTerrainMesh(const fs::path& file) {
+  Mesh terrain = ReadMesh(file);
+  const std::string ext = file.extension().string();
+  if (ext == ".glb" || ext == ".gltf" || ext == ".GLB" || ext == ".GLTF") {
+    // glTF is +Y up (Blender's exporter writes (x, y, z) as (x, z, -y)): back to Z up.
+    const MatX3d gltf = terrain.vertices;
+    terrain.vertices.col(1) = -gltf.col(2);
+    terrain.vertices.col(2) = gltf.col(1);
+    if (terrain.normals.rows() > 0) {
+      const MatX3d n = terrain.normals;
+      terrain.normals.col(1) = -n.col(2);
+      terrain.normals.col(2) = n.col(1);
+    }
+  }
+  return terrain;
+}
+
+void CheckTerrainUnderPath(const Mesh& terrain, const Vec2d& path_lo, const Vec2d& path_hi, const std::string& file) {
+  const Vec2d margin = 0.1 * (path_hi - path_lo) + Vec2d::Constant(0.05);
+  const Vec2d lo = path_lo - margin, hi = path_hi + margin;
+  constexpr double kFlatTolerance = 0.01;  // metres
+  const auto not_flat = [&](double z, const std::string& where) {
+    return FormatError(file,
+                       fmt::format("the terrain is not flat at z = 0 under the animal's path: {} is at z = {:.3f} m "
+                                   "(limit ±{} m)",
+                                   where, z, kFlatTolerance),
+                       "flatten the terrain around the animals' path (they walk on z = 0 around x = y = 0; glTF/GLB "
+                       "files are read as +Y up, OBJ/PLY as Z up)");
+  };
+  // Vertices inside the region.
+  for (int i = 0; i < terrain.num_vertices(); ++i) {
+    const Vec3d p = terrain.vertices.row(i);
+    if (p.x() >= lo.x() && p.x() <= hi.x() && p.y() >= lo.y() && p.y() <= hi.y() && std::abs(p.z()) > kFlatTolerance)
+      throw not_flat(p.z(), fmt::format("vertex {} ({:.3f}, {:.3f})", i, p.x(), p.y()));
+  }
+  // The surface itself on a grid of points over the region (a coarse terrain may have no vertex
+  // there): every point must lie under some triangle, and every triangle over it at z ≈ 0.
+  constexpr int kGrid = 33;
+  std::vector<char> covered(kGrid * kGrid, 0);
+  const Vec2d step = (hi - lo) / (kGrid - 1);
+  for (int t = 0; t < terrain.num_faces(); ++t) {
+    const Vec3d a = terrain.vertices.row(terrain.faces(t, 0)), b = terrain.vertices.row(terrain.faces(t, 1)),
+                c = terrain.vertices.row(terrain.faces(t, 2));
+    const double det = (b.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (b.y() - a.y());
+    if (std::abs(det) < 1e-12) continue;  // vertical or degenerate: covers no ground point
+    const int i0 = std::max(0, static_cast<int>(std::ceil((std::min({a.x(), b.x(), c.x()}) - lo.x()) / step.x())));
+    const int i1 = std::min(kGrid - 1, static_cast<int>(std::floor((std::max({a.x(), b.x(), c.x()}) - lo.x()) / step.x())));
+    const int j0 = std::max(0, static_cast<int>(std::ceil((std::min({a.y(), b.y(), c.y()}) - lo.y()) / step.y())));
+    const int j1 = std::min(kGrid - 1, static_cast<int>(std::floor((std::max({a.y(), b.y(), c.y()}) - lo.y()) / step.y())));
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i) {
+        const Vec2d p = lo + Vec2d(i * step.x(), j * step.y());
+        const double wb = ((p.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (p.y() - a.y())) / det;
+        const double wc = ((b.x() - a.x()) * (p.y() - a.y()) - (p.x() - a.x()) * (b.y() - a.y())) / det;
+        if (wb < -1e-9 || wc < -1e-9 || wb + wc > 1 + 1e-9) continue;
+        const double z = (1 - wb - wc) * a.z() + wb * b.z() + wc * c.z();
+        if (std::abs(z) > kFlatTolerance)
+          throw not_flat(z, fmt::format("the surface at ({:.3f}, {:.3f}) (triangle {})", p.x(), p.y(), t));
+        covered[j * kGrid + i] = 1;
+      }
+  }
+  for (int j = 0; j < kGrid; ++j)
+    for (int i = 0; i < kGrid; ++i)
+      if (!covered[j * kGrid + i]) {
+        const Vec2d p = lo + Vec2d(i * step.x(), j * step.y());
+        throw FormatError(file,
+                          fmt::format("the terrain does not cover the ground under the animal's path: nothing at "
+                                      "(x, y) = ({:.3f}, {:.3f}) (the path spans x {:.2f}..{:.2f}, y {:.2f}..{:.2f})",
+                                      p.x(), p.y(), path_lo.x(), path_hi.x(), path_lo.y(), path_hi.y()),
+                          "extend the terrain under the path (Z up, metres; glTF/GLB +Y up)");
+      }
+  LogDebug("{}: terrain flat within {} m at z = 0 on a {}x{} grid under the animal's path", file, kFlatTolerance, kGrid, kGrid);
 }
 
 bool IsJobFinished(const fs::path& out, const std::string& job_name) { return fs::exists(out / job_name / "meta.json"); }
 
 namespace {
 
+std::string EmbeddedTextureFile(const JobAppearance& a) { return "texture" + a.embedded_extension; }
+
 // The job file's "appearance": {} for the procedural coat.
 Json AppearanceJson(const JobAppearance& a) {
-  if (a.kind == "textured_mesh") return Json{{"kind", a.kind}, {"uv_file", "uv.f32"}, {"image", a.image.string()}};
+  if (a.kind == "textured_mesh")  // image: absolute, or relative to the job file (embedded texture written there)
+    return Json{{"kind", a.kind},
+                {"uv_file", "uv.f32"},
+                {"image", a.embedded_image.empty() ? a.image.string() : EmbeddedTextureFile(a)}};
   if (a.kind == "vertex_colors") return Json{{"kind", a.kind}, {"colors_file", "colors.f32"}};
   return Json::object();
 }
@@ -388,36 +477,19 @@ Json BlenderJobJson(const Plan& plan, const PlanJob& job, const JobGeometry& g, 
   return job_json;
 }
 
-// Reads the plan's terrain mesh (world frame: Z up, metres), checks that the ground under the
-// animal's whole path is flat at z = 0 (every terrain vertex whose xy lies in the path's
-// bounding box, enlarged by 10 %, within 1 cm of 0), and writes it for Blender.
+// Reads the plan's terrain mesh (world frame: Z up, metres; checked by CheckTerrainUnderPath
+// under the animal's whole path) and writes it for Blender.
 void WriteUserTerrain(const Plan& plan, const JobGeometry& g, const fs::path& work, Json& job_json) {
   const fs::path file(plan.terrain_file);
   if (Sha256File(file) != plan.terrain.value("sha256", std::string()))
     throw FormatError(file.string(), "the terrain file changed since planning", "rerun paw4d-gen plan");
-  const Mesh terrain = ReadMesh(file);
+  const Mesh terrain = ReadTerrainMesh(file);
   Vec3d lo = g.boxes[0].lo, hi = g.boxes[0].hi;
   for (const auto& b : g.boxes) {
     lo = lo.cwiseMin(b.lo);
     hi = hi.cwiseMax(b.hi);
   }
-  const Vec2d margin = 0.1 * Vec2d(hi.x() - lo.x(), hi.y() - lo.y());
-  int under = 0;
-  double worst = 0;
-  for (int i = 0; i < terrain.num_vertices(); ++i) {
-    const Vec3d p = terrain.vertices.row(i);
-    if (p.x() < lo.x() - margin.x() || p.x() > hi.x() + margin.x() || p.y() < lo.y() - margin.y() || p.y() > hi.y() + margin.y())
-      continue;
-    ++under;
-    worst = std::max(worst, std::abs(p.z()));
-  }
-  if (worst > 0.01)
-    throw FormatError(file.string(),
-                      fmt::format("the terrain is not flat at z = 0 under the animal's path: a vertex there is at "
-                                  "|z| = {:.3f} m (limit 0.01 m)",
-                                  worst),
-                      "flatten the terrain around the origin (the animals walk on z = 0 around x = y = 0)");
-  LogDebug("{}: {} terrain vertices under the animal's path, all within 1 cm of z = 0", file.string(), under);
+  CheckTerrainUnderPath(terrain, lo.head<2>(), hi.head<2>(), file.string());
   const MatX3f v = terrain.vertices.cast<float>();
   WriteRaw(work / "terrain_vertices.f32", v.data(), static_cast<size_t>(v.size()) * sizeof(float));
   WriteRaw(work / "terrain_faces.i32", terrain.faces.data(), static_cast<size_t>(terrain.faces.size()) * sizeof(int32_t));
@@ -441,6 +513,8 @@ void WriteBlenderInputs(const fs::path& work, const JobGeometry& g) {
   if (g.appearance.kind == "textured_mesh") {
     const Eigen::Matrix<float, Eigen::Dynamic, 2, Eigen::RowMajor> uv = g.appearance.uv.cast<float>();
     WriteRaw(work / "uv.f32", uv.data(), static_cast<size_t>(uv.size()) * sizeof(float));
+    if (!g.appearance.embedded_image.empty())
+      WriteFileAtomic(work / EmbeddedTextureFile(g.appearance), g.appearance.embedded_image);
   } else if (g.appearance.kind == "vertex_colors") {
     const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor> c = g.appearance.colors.cast<float>();
     WriteRaw(work / "colors.f32", c.data(), static_cast<size_t>(c.size()) * sizeof(float));
@@ -581,6 +655,8 @@ JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, c
   timing.blender_render_s = JsonGet<double>(info, "render_s", info_file);
   timing.scene_build_s = info.value("setup_s", 0.0);
   timing.frame_render_s = info.value("frame_render_s", std::vector<double>{});
+  timing.frame_update_s = info.value("frame_update_s", 0.0);
+  timing.persistent_data = info.value("persistent_data", true);
   if (info.contains("script_start_epoch_s"))
     timing.blender_startup_s = std::max(0.0, JsonGet<double>(info, "script_start_epoch_s", info_file) - launch_epoch_s);
   timing.blender_other_s =
@@ -816,7 +892,9 @@ RenderSummary RenderDataset(const RenderOptions& options) {
       sum.blender_startup_s += x.blender_startup_s;
       sum.scene_build_s += x.scene_build_s;
       sum.blender_render_s += x.blender_render_s;
+      sum.frame_update_s += x.frame_update_s;
       sum.blender_other_s += x.blender_other_s;
+      sum.persistent_data = sum.persistent_data && x.persistent_data;
       sum.convert_s += x.convert_s;
     }
     sum.name = "all rendered jobs";

@@ -15,6 +15,7 @@
 
 #include "core/camera.h"
 #include "core/json_io.h"
+#include "core/mesh.h"
 #include "dataset_gen/camera_path.h"
 #include "dataset_gen/plan.h"
 
@@ -55,7 +56,9 @@ struct JobTiming {
   double scene_build_s = 0;     // render_job.py: animal mesh, world, terrain, camera, compositor
   double blender_render_s = 0;  // inside Blender's render calls (Cycles + File Output writes)
   std::vector<double> frame_render_s;  // per frame, the same
-  double blender_other_s = 0;   // rest of the process: per-frame mesh/camera updates, exit
+  double frame_update_s = 0;    // render_job.py: per-frame frame_set, vertex and camera updates (all frames)
+  double blender_other_s = 0;   // rest of the process: the above updates, writing blender_info, exit
+  bool persistent_data = true;  // Blender kept Cycles' scene across frames (render.use_persistent_data)
   double convert_s = 0;         // C++ after Blender: EXR -> mask/depth, hashes, meta ("writing")
   // Fraction of the job outside Cycles' render calls.
   double OutsideRenderFraction() const { return total_s > 0 ? 1.0 - blender_render_s / total_s : 0.0; }
@@ -84,7 +87,8 @@ struct JobAppearance {
   std::string variant;     // the variant's name
   MatX2d uv;               // per .anime vertex (textured_mesh): transferred texture coordinates
   MatX3d colors;           // per .anime vertex (vertex_colors): linear RGB in [0, 1]
-  fs::path image;          // absolute path of the texture image (textured_mesh)
+  fs::path image;          // absolute path of the texture image (textured_mesh), "" when embedded
+  std::string embedded_image, embedded_extension;  // the mesh file's embedded image (bytes, ".png")
   double median_distance_m = 0, max_distance_m = 0;  // .anime vertex -> textured surface, frame 0
 };
 
@@ -108,6 +112,15 @@ JobGeometry ComputeJobGeometry(const Plan& plan, const PlanJob& job);
 JobAppearance ComputeJobAppearance(const Plan& plan, const PlanJob& job, const SourceInfo& source,
                                    const MatX3d& world_frame0, double body_height);
 CameraPathParams CameraParamsForJob(const PlanJob& job);
+
+// A user terrain (plan --terrain) in the world frame (Z up, metres): ReadMesh, and glTF/GLB files
+// (+Y up by the glTF specification) rotated to Z up.
+Mesh ReadTerrainMesh(const fs::path& file);
+// Throws FormatError naming `file` unless the terrain is flat at z = 0 (±1 cm) and covers the
+// ground under the animal's path, [path_lo, path_hi] in world x, y enlarged by 10 % + 5 cm: every
+// terrain vertex in that region, and the surface on a 33 × 33 grid of points over it (every
+// point under some triangle, every triangle over it at z ≈ 0).
+void CheckTerrainUnderPath(const Mesh& terrain, const Vec2d& path_lo, const Vec2d& path_hi, const std::string& file);
 
 bool IsJobFinished(const fs::path& out, const std::string& job_name);
 // Renders one job into out/<job.name>/ (see the file comment). Throws on failure, leaving only

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -318,8 +320,39 @@ TEST(Mesh, GltfThroughAssimpKeepsVertexOrderAndAppliesNodeTransforms) {
     EXPECT_EQ(g.faces, expected);
     EXPECT_EQ(g.vertices, m.vertices);
   }
+  EXPECT_FALSE(ReadBaseColorTexture(dir / "quad.gltf").found());  // no material at all
   WriteText(dir / "junk.glb", "glTF but not really");
   ExpectThrowNaming<FormatError>([&] { ReadMesh(dir / "junk.glb"); }, dir / "junk.glb");
+  ExpectThrowNaming<FormatError>([&] { ReadBaseColorTexture(dir / "junk.glb"); }, dir / "junk.glb");
+}
+
+// A GLB written by Blender 3.4's own glTF exporter (tests/data/gltf/README.md): a quad modelled
+// in Blender's Z-up world, UVs (x / 2, y) with Blender's bottom-left origin, an embedded 2×2 PNG
+// (top row red, green; bottom row blue, white). ReadMesh returns the positions as glTF stores
+// them (+Y up: Blender's (x, y, z) as (x, z, -y)) and the UVs back in the bottom-left convention
+// (assimp undoes glTF's top-left origin); ReadBaseColorTexture returns the embedded image.
+TEST(Mesh, GlbFromBlendersExporterUvOriginAxesAndEmbeddedTexture) {
+  const fs::path glb = fs::path(testing::EnvOr("PAW4D_SOURCE_DIR", ".")) / "tests/data/gltf/blender_textured_quad.glb";
+  const Mesh m = ReadMesh(glb);
+  ASSERT_EQ(m.num_faces(), 2);
+  ASSERT_EQ(m.uvs.rows(), m.num_vertices());
+  for (int i = 0; i < m.num_vertices(); ++i) {
+    const double x = m.vertices(i, 0), y = -m.vertices(i, 2), z = m.vertices(i, 1);  // Blender's axes
+    EXPECT_NEAR(z, 0.5 * y, 1e-6) << i;
+    EXPECT_NEAR(m.uvs(i, 0), x / 2, 1e-6) << i;
+    EXPECT_NEAR(m.uvs(i, 1), y, 1e-6) << i;
+  }
+  const BaseColorTexture t = ReadBaseColorTexture(glb);
+  ASSERT_TRUE(t.found());
+  EXPECT_TRUE(t.uri.empty());
+  EXPECT_EQ(t.extension, ".png");
+  const std::vector<uchar> bytes(t.embedded_bytes.begin(), t.embedded_bytes.end());
+  const cv::Mat image = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  ASSERT_EQ(image.size(), cv::Size(2, 2));
+  EXPECT_EQ(image.at<cv::Vec3b>(0, 0), cv::Vec3b(0, 0, 255));      // top-left red (BGR)
+  EXPECT_EQ(image.at<cv::Vec3b>(0, 1), cv::Vec3b(0, 255, 0));      // top-right green
+  EXPECT_EQ(image.at<cv::Vec3b>(1, 0), cv::Vec3b(255, 0, 0));      // bottom-left blue
+  EXPECT_EQ(image.at<cv::Vec3b>(1, 1), cv::Vec3b(255, 255, 255));  // bottom-right white
 }
 
 TEST(Mesh, ValidationCountsOnCubeOpenCubeAndNonManifold) {

@@ -169,6 +169,68 @@ TEST_F(AppearanceFixture, BadAppearanceIsAClearError) {
   }
 }
 
+// A GLB with its texture embedded (Blender's exporter, tests/data/gltf/README.md) and no
+// texture.png next to it: the variant's texture is the embedded image (texture_file "").
+TEST_F(AppearanceFixture, GlbWithEmbeddedTextureNeedsNoImageFile) {
+  const fs::path fixture = fs::path(paw4d::testing::EnvOr("PAW4D_SOURCE_DIR", ".")) / "tests/data/gltf/blender_textured_quad.glb";
+  fs::create_directories(app() / "foxB2" / "embedded");
+  fs::copy_file(fixture, app() / "foxB2" / "embedded" / "mesh.glb");
+  const auto scanned = ScanAppearance(app());
+  ASSERT_EQ(scanned.at("foxB2").size(), 1u);
+  const AppearanceVariant& v = scanned.at("foxB2")[0];
+  EXPECT_EQ(v.kind, "textured_mesh");
+  EXPECT_EQ(v.mesh_file, "foxB2/embedded/mesh.glb");
+  EXPECT_EQ(v.texture_file, "");
+  EXPECT_EQ(AppearanceVariant::FromJson(v.ToJson(), "plan.json").texture_file, "");
+  // A texture.png next to it wins over the embedded image.
+  WritePng(app() / "foxB2" / "embedded" / "texture.png", cv::Mat(4, 4, CV_8UC3, cv::Scalar(1, 2, 3)));
+  EXPECT_EQ(ScanAppearance(app()).at("foxB2")[0].texture_file, "foxB2/embedded/texture.png");
+  // A glTF whose material names no texture, and no texture.png: a clear error.
+  fs::remove(app() / "foxB2" / "embedded" / "texture.png");
+  fs::remove(app() / "foxB2" / "embedded" / "mesh.glb");
+  WriteObj(app() / "foxB2" / "embedded" / "mesh.obj", TexturedFromAnime(anime_));
+  ExpectError<FormatError>([&] { ScanAppearance(app()); }, "mesh.obj without texture.png or texture.jpg");
+}
+
+// User terrain (--terrain): glTF/GLB read as +Y up and rotated to Z up; flat at z = 0 and
+// covering the ground under the path, checked on the surface, not only at vertices.
+TEST(UserTerrain, GltfIsRotatedToZUpAndTheGroundUnderThePathIsChecked) {
+  const fs::path fixture = fs::path(paw4d::testing::EnvOr("PAW4D_SOURCE_DIR", ".")) / "tests/data/gltf/blender_textured_quad.glb";
+  const Mesh quad = ReadTerrainMesh(fixture);  // modelled in Blender (Z up): z = y / 2, x in [0, 2], y in [0, 1]
+  ASSERT_EQ(quad.num_vertices(), 4);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(quad.vertices(i, 2), 0.5 * quad.vertices(i, 1), 1e-6);
+    EXPECT_GE(quad.vertices(i, 1), -1e-6);
+  }
+  const Vec2d lo(-1, -0.5), hi(1, 0.5);  // the animal's path (x, y)
+  auto plane = [](double half, const Vec3d& slope) {  // two triangles over [-half, half]², z = slope · (x, y, 1)
+    Mesh m;
+    m.vertices.resize(4, 3);
+    const double c[4][2] = {{-half, -half}, {half, -half}, {half, half}, {-half, half}};
+    for (int i = 0; i < 4; ++i) m.vertices.row(i) << c[i][0], c[i][1], slope.dot(Vec3d(c[i][0], c[i][1], 1));
+    m.faces.resize(2, 3);
+    m.faces << 0, 1, 2, 0, 2, 3;
+    return m;
+  };
+  EXPECT_NO_THROW(CheckTerrainUnderPath(plane(50, Vec3d::Zero()), lo, hi, "flat.glb"));
+  // Tilted by 2 cm per metre, all four vertices far outside the path: only the surface check sees it.
+  ExpectError<FormatError>([&] { CheckTerrainUnderPath(plane(50, Vec3d(0.02, 0, 0)), lo, hi, "tilted.obj"); },
+                           "tilted.obj: the terrain is not flat at z = 0 under the animal's path: the surface at");
+  ExpectError<FormatError>([&] { CheckTerrainUnderPath(plane(0.5, Vec3d::Zero()), lo, hi, "small.obj"); },
+                           "small.obj: the terrain does not cover the ground under the animal's path");
+  Mesh bump = plane(50, Vec3d::Zero());
+  bump.vertices.conservativeResize(5, 3);
+  bump.vertices.row(4) << 0.2, 0.1, 0.05;  // a 5 cm bump inside the path
+  bump.faces.conservativeResize(4, 3);
+  bump.faces.row(1) << 0, 1, 4;
+  bump.faces.row(2) << 1, 2, 4;
+  bump.faces.row(3) << 2, 3, 4;
+  bump.faces.conservativeResize(5, 3);
+  bump.faces.row(4) << 3, 0, 4;
+  bump.faces.row(0) << 0, 0, 0;  // degenerate, ignored
+  ExpectError<FormatError>([&] { CheckTerrainUnderPath(bump, lo, hi, "bump.ply"); }, "bump.ply: the terrain is not flat at z = 0 under the animal's path: vertex 4");
+}
+
 TEST(HdriDir, AcceptsEquirectangularAndRejectsOthers) {
   TempDir dir;
   testing::WriteSource(dir / "src", "doggieA1_walk", testing::BoxAnimal(30, 30));
