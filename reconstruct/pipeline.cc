@@ -12,6 +12,7 @@
 #include "core/npy.h"
 #include "core/progress.h"
 #include "core/version.h"
+#include "reconstruct/fused_shape.h"
 #include "reconstruct/initialisation.h"
 #include "reconstruct/joint_map.h"
 #include "reconstruct/prior_world.h"
@@ -23,15 +24,24 @@ namespace {
 
 constexpr const char* kPredictionVersion = "1.1.0";  // 1.1: places_in_world, uses_gt_masks/depth, dataset
 
-// The motion stage. With RSC features baked from the reference frame (the depth path), two
-// passes: the first without L_RSC, whose pose of the reference frame then re-bakes the features
-// (the shape stage's placement is only as good as one partial depth view; mis-assigned features
-// pull the wrong vertices), the second from the first's result with L_RSC on: `refine_iterations`
-// epochs, no rigid stage, σ at its final value, learning rates × 0.3, temporal terms on from the
-// start; its pose prior target is the first pass's result. Otherwise one pass.
-// config.iterations is the TOTAL number of epochs of both passes (SplitEpochs).
-SequenceFitResult FitWithRsc(SequenceFitInput fit, const FitConfig& config, const ReferenceStageResult& ref,
-                             int rsc_vertices, int refine_iterations, const std::string& name) {
+// The motion stage, in one or two passes. Two when, between them, the first pass's motion is
+// needed: (a) RSC features baked from the reference frame (the depth path) are re-baked at the
+// first pass's pose of that frame (the shape stage's placement is only as good as one partial
+// depth view; mis-assigned features pull the wrong vertices), the first pass runs without L_RSC;
+// (b) the multi-frame reference shape (fused_shape.h) fuses the depth of several frames with the
+// first pass's motion and replaces the single-frame shape. The second pass starts from the
+// first's result: no rigid stage, σ at its final value, learning rates × 0.3, temporal terms on
+// from the start, its pose prior target the first pass's result. config.iterations is the TOTAL
+// number of epochs of both passes (SplitEpochs).
+struct BetweenPasses {
+  bool rebake_rsc = false;
+  bool fuse_shape = false;
+  ShapeFusionOptions fusion;
+};
+
+SequenceFitResult FitMotion(SequenceFitInput fit, const FitConfig& config, const ReferenceStageResult& ref,
+                            int rsc_vertices, int refine_iterations, const BetweenPasses& plan, const std::string& name,
+                            SequenceReconstruction* rec) {
   auto log_row = [](const std::string& row) { LogInfo("{}", row); };
   auto header = [](const FitConfig& c) {
     std::vector<std::string> names = MakeTerms(c).Names();
@@ -39,20 +49,30 @@ SequenceFitResult FitWithRsc(SequenceFitInput fit, const FitConfig& config, cons
     LogInfo("{}", FormatLogHeader(names));
   };
   const EpochSplit epochs = SplitEpochs(config.iterations, refine_iterations);
-  if (!fit.rsc || !ref.rsc_baked_on_frame || epochs.second <= 0) {  // iterations 0: write the init
+  if (!(plan.rebake_rsc || plan.fuse_shape) || epochs.second <= 0) {  // iterations 0: write the init
     header(config);
     return FitSequence(fit, config, log_row);
   }
   FitConfig first = config;
   first.iterations = epochs.first;
-  first.weights["rsc"] = 0;
-  LogInfo("{}: pass 1 of 2, without RSC (its pose of reference frame {} re-bakes the RSC features)", name, ref.frame);
+  if (plan.rebake_rsc) first.weights["rsc"] = 0;
+  LogInfo("{}: pass 1 of 2{}{}", name, plan.rebake_rsc ? ", without RSC (its pose of the reference frame re-bakes the RSC features)" : "",
+          plan.fuse_shape ? ", its motion fuses the depth of several frames into the reference shape" : "");
   header(first);
   const SequenceFitResult r1 = FitSequence(fit, first, log_row);
   if (r1.diverged) return r1;
-  fit.rsc = RebakeRscOnFrame(*fit.rsc, fit, ref.frame, r1.params[ref.frame], rsc_vertices);
   fit.init = r1.params;
   fit.betas = r1.betas;
+  if (plan.fuse_shape) {
+    const FusedShape fused = FuseReferenceShape(fit, r1.params, ref.frame, plan.fusion);
+    fit.betas = fused.shape.betas;
+    fit.offsets = fused.shape.offsets;
+    fit.init[ref.frame].pose = fused.shape.params.pose;
+    fit.init[ref.frame].translation = fused.shape.params.translation;
+    rec->offsets = fused.shape.offsets;
+    rec->fused_shape = fused.report;
+  }
+  if (plan.rebake_rsc) fit.rsc = RebakeRscOnFrame(*fit.rsc, fit, ref.frame, fit.init[ref.frame], rsc_vertices);
   FitConfig second = config;
   second.iterations = epochs.second;
   second.rigid_iterations = 0;
@@ -60,9 +80,16 @@ SequenceFitResult FitWithRsc(SequenceFitInput fit, const FitConfig& config, cons
   second.sigma_iterations = 0;
   second.temporal_ramp_iterations = 0;
   second.lr_translation *= 0.3, second.lr_rotation *= 0.3, second.lr_pose *= 0.3, second.lr_betas *= 0.3;
-  LogInfo("{}: pass 2 of 2, with RSC ({} baked vertices), {} epochs", name, fit.rsc->vertices.size(), epochs.second);
+  LogInfo("{}: pass 2 of 2{}{}, {} epochs", name,
+          fit.rsc && second.Weight("rsc") > 0 ? fmt::format(", with RSC ({} baked vertices)", fit.rsc->vertices.size()) : "",
+          plan.fuse_shape ? ", with the fused reference shape" : "", epochs.second);
   header(second);
   SequenceFitResult r = FitSequence(fit, second, log_row);
+  // One log for both passes: the second pass's rows continue the first's epoch numbers.
+  std::vector<IterationLog> rows = r1.log;
+  for (IterationLog row : r.log) row.iteration += r1.iterations, rows.push_back(row);
+  r.log = std::move(rows);
+  r.final.iteration += r1.iterations;
   r.initial = r1.initial;
   r.iterations += r1.iterations;
   r.seconds += r1.seconds;
@@ -85,6 +112,12 @@ std::string ReferenceShapeSource(const ReferenceStageResult& ref) {
   if (reference.is_object() && reference.value("kind", std::string()) == "reference_mesh")
     return fmt::format("shape stage on the reference mesh {}", reference.value("file", std::string()));
   return fmt::format("shape stage on reference frame {}", ref.frame);
+}
+
+// Whether the reference stage's shape came from a frame's depth (not from a reference mesh).
+bool RefinedFromDepth(const ReferenceStageResult& ref) {
+  const Json& reference = ref.report.contains("shape") ? ref.report["shape"].value("reference", Json::object()) : Json();
+  return reference.is_object() && reference.value("kind", std::string()) == "depth";
 }
 
 // What described the frames for L_RSC ("off" when RSC is not used).
@@ -254,6 +287,7 @@ Json FitLog(const SequenceReconstruction& rec, const std::string& config_hash) {
           {"inputs", rec.in.sources},
           {"prior_world", rec.prior_world},
           {"reference_stage", rec.ref.report},
+          {"fused_shape", rec.fused_shape},
           {"passes", rec.passes},
           {"log", LogToJson(r)}};
 }
@@ -286,8 +320,8 @@ Json DatasetRecord(const RunOptions& o) {
 std::string ConfigHash(const RunOptions& o, const FitConfig& config) {
   return Sha256Bytes(config.ToJson().dump() + o.priors.string() + o.preset.ToString() + o.model.string() +
                      std::to_string(o.fit_size) +
-                     fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=1", o.shape.string(), o.no_reference_shape,
-                                 o.reference_frame, o.rsc_refine_iterations));
+                     fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=1|fused={}", o.shape.string(), o.no_reference_shape,
+                                 o.reference_frame, o.rsc_refine_iterations, o.shape_frames));
 }
 
 // The stages of one sequence's reconstruction, named in failed_sequences.
@@ -352,6 +386,7 @@ void RunOptions::Check() const {
   if (fit_size < 16) throw UsageError("", "--fit-size must be >= 16 pixels", "");
   if (init_yaws < 1) throw UsageError("--init-yaws", "needs at least one heading candidate", "");
   if (rsc_refine_iterations < 0) throw UsageError("--rsc-refine-iterations", "must be >= 0", "");
+  if (shape_frames < 1) throw UsageError("--shape-frames", "must be >= 1 (1 = the reference frame only)", "");
   if (iterations < -1) throw UsageError("--iterations", "must be >= 0 (or -1 = the configuration's)", "");
 }
 
@@ -438,9 +473,19 @@ SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOpt
   LogInfo("{}: {} frames at {}x{} (fit {}x{}), shape: {}, terms: {}", in.name, in.frames.size(), in.width, in.height,
           in.frames[0].camera.intrinsics.width, in.frames[0].camera.intrinsics.height, rec.shape_source,
           WeightsSummary(seq_config));
-  rec.passes = fit.rsc && rec.ref.rsc_baked_on_frame && SplitEpochs(seq_config.iterations, o.rsc_refine_iterations).second > 0 ? 2 : 1;
+  BetweenPasses plan;
+  plan.rebake_rsc = fit.rsc && rec.ref.rsc_baked_on_frame && seq_config.Weight("rsc") > 0;
+  // The multi-frame shape replaces a shape the reference stage fitted to one frame's depth.
+  plan.fuse_shape = o.shape_frames > 1 && rec.ref.has_shape && RefinedFromDepth(rec.ref) && in.has_depth();
+  plan.fusion.frames = o.shape_frames;
+  rec.passes = (plan.rebake_rsc || plan.fuse_shape) && SplitEpochs(seq_config.iterations, o.rsc_refine_iterations).second > 0 ? 2 : 1;
   enter(kStageMotion);
-  rec.fit = FitWithRsc(fit, seq_config, rec.ref, ref_options.rsc_vertices, o.rsc_refine_iterations, in.name);
+  rec.fit = FitMotion(fit, seq_config, rec.ref, ref_options.rsc_vertices, o.rsc_refine_iterations, plan, in.name, &rec);
+  if (!rec.fused_shape.empty()) {
+    rec.shape_source = fmt::format("shape stage on the depth of {} frames fused with the first pass's motion",
+                                   rec.fused_shape["frames"].size());
+    in.sources["shape"]["source"] = rec.shape_source;
+  }
   LogInfo("{}: {} iterations, IoU {:.4f} -> {:.4f}, loss {:.5g} -> {:.5g}, {}, {:.1f} s", in.name, rec.fit.iterations,
           rec.fit.initial.mean_iou, rec.fit.final.mean_iou, rec.fit.initial.total, rec.fit.final.total,
           rec.fit.stop_reason, rec.fit.seconds);

@@ -41,7 +41,8 @@ struct RunOptions {
   bool no_reference_shape = false;  // ablation: keep the preset shape (no shape stage result)
   bool no_rsc = false;     // ablation: no L_RSC
   int reference_frame = -1;  // -1 = automatic (shape_stage.h ChooseReferenceFrame)
-  int rsc_refine_iterations = 100;  // RSC baked on the reference frame: epochs of the second pass (0 = one pass)
+  int rsc_refine_iterations = 100;  // epochs of the second motion pass (RSC re-baked, fused shape), taken out of iterations
+  int shape_frames = 1;    // frames whose depth the multi-frame reference shape fuses (1 = the reference frame only)
 
   void Check() const;      // UsageError naming the option
 };
@@ -67,6 +68,7 @@ struct SequenceReconstruction {
   MatX3d offsets;
   std::string shape_source;
   Json prior_world = Json::object();  // PrepareFitWorld's report
+  Json fused_shape = Json::object();  // the multi-frame reference shape's report (empty when not used)
   int passes = 1;
 };
 

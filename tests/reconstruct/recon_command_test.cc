@@ -184,6 +184,33 @@ TEST(ReconCommandTest, IterationsCountBothPasses) {
   EXPECT_GT(log["iterations"].get<int>(), 10);  // the second pass ran too
 }
 
+// --shape-frames N: the depth of N frames is fused with the first pass's motion into the
+// reference shape, which replaces the single-frame shape in the second pass.
+TEST(ReconCommandTest, MultiFrameReferenceShape) {
+  paw4d::testing::TempDir dir;
+  WriteToyDataset(dir / "data", dir / "toy.npz");
+  RunOptions o = Options(dir);
+  o.iterations = 40;
+  o.no_rsc = true;
+  o.shape_frames = 3;
+  ASSERT_EQ(RunRecon(o), 0);
+  const Json log = ReadJson(dir / "pred" / "toyA1_walk_follow" / "fit_log.json");
+  EXPECT_EQ(log["passes"], 2);
+  ASSERT_TRUE(log["fused_shape"].contains("frames")) << log["fused_shape"].dump();
+  EXPECT_EQ(log["fused_shape"]["frames"].size(), 3u);
+  EXPECT_GT(log["fused_shape"]["points"].get<int>(), 100);
+  // The fit to the fused points lowers their Chamfer distance to the model.
+  EXPECT_LT(log["fused_shape"]["chamfer_arap_m"].get<double>(), log["fused_shape"]["chamfer_initial_m"].get<double>());
+  EXPECT_NE(log["inputs"]["shape"]["source"].get<std::string>().find("3 frames"), std::string::npos);
+  // One frame: the single-frame shape in one pass (no RSC).
+  o.shape_frames = 1;
+  o.out = dir / "pred1";
+  ASSERT_EQ(RunRecon(o), 0);
+  const Json one = ReadJson(dir / "pred1" / "toyA1_walk_follow" / "fit_log.json");
+  EXPECT_EQ(one["passes"], 1);
+  EXPECT_TRUE(one["fused_shape"].empty());
+}
+
 TEST(ReconCommandTest, BadInputsGiveClearErrors) {
   paw4d::testing::TempDir dir;
   WriteToyDataset(dir / "data", dir / "toy.npz", 3, 32);
