@@ -1,8 +1,14 @@
 # Helpers that give every module the same warnings, sanitizers, naming and install rules.
 include(GNUInstallDirs)
 
-set(PAW4D_WARNINGS -Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor -Wcast-align
-    -Woverloaded-virtual -Wimplicit-fallthrough -Wno-restrict)
+# -Wshadow=local and -Wno-restrict are GCC spellings; clang (the fuzz build) does not know them.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set(PAW4D_WARNINGS -Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor -Wcast-align
+      -Woverloaded-virtual -Wimplicit-fallthrough -Wno-restrict)
+else()
+  set(PAW4D_WARNINGS -Wall -Wextra -Wpedantic -Wnon-virtual-dtor -Wcast-align -Woverloaded-virtual
+      -Wimplicit-fallthrough)
+endif()
 if(PAW4D_WERROR)
   list(APPEND PAW4D_WARNINGS -Werror)
 endif()

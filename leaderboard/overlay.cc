@@ -141,7 +141,7 @@ OverlayIndex WriteOverlays(const std::vector<MethodResult>& results, const Overl
   if (options.format != "jpg" && options.format != "png")
     throw UsageError("", fmt::format("overlay format '{}'", options.format), "use jpg or png");
   for (const auto& [method, dir] : options.predictions)
-    if (std::none_of(results.begin(), results.end(), [&](const MethodResult& r) { return r.method == method; }))
+    if (std::none_of(results.begin(), results.end(), [&name = method](const MethodResult& r) { return r.method == name; }))
       throw UsageError("", fmt::format("--pred {}={}: no results file has method '{}'", method, dir, method),
                        "use the method names of the results files");
   std::vector<std::string> problems;
