@@ -174,12 +174,8 @@ void ReadCamerasOf(SequenceContext* ctx) {
       throw FormatError(p->string(),
                         fmt::format("{} cameras for {} frames", ctx->pred_cameras->frames.size(), seq.num_frames),
                         "write one camera per dataset frame");
-  } else if (pm.mesh_frame == "world" && !pm.uses_gt_cameras) {
-    // Rendering such a prediction with the GT cameras would score it in a world it never saw.
-    throw FormatError((pm.root / seq.name / "cameras.json").string(),
-                      "missing: a world-frame prediction with uses_gt_cameras false must ship the cameras it used",
-                      "write the method's per-frame cameras there (docs/formats/prediction.md), or set "
-                      "uses_gt_cameras true if it used the dataset's cameras");
+  } else {
+    formats::RequireOwnCamerasWhereNeeded(pm, seq.name);  // own world without its cameras: refused
   }
 }
 

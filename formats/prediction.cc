@@ -149,6 +149,15 @@ std::optional<fs::path> FindPredictionFile(const fs::path& pred_dir, const std::
   return path;
 }
 
+void RequireOwnCamerasWhereNeeded(const PredictionManifest& manifest, const std::string& sequence) {
+  if (manifest.mesh_frame != "world" || manifest.uses_gt_cameras) return;
+  if (FindPredictionFile(manifest.root, sequence + "/" + layout::kCamerasFile)) return;
+  throw FormatError((manifest.root / sequence / layout::kCamerasFile).string(),
+                    "missing: a world-frame prediction with uses_gt_cameras false must ship the cameras it used",
+                    "write the method's per-frame cameras there (docs/formats/prediction.md), or set "
+                    "uses_gt_cameras true if it used the dataset's cameras");
+}
+
 std::optional<fs::path> FindPredictionMesh(const fs::path& pred_dir, const std::string& sequence, int frame) {
   std::optional<fs::path> found;
   for (const auto& ext : kMeshExtensions) {
@@ -232,6 +241,7 @@ std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::op
             problems.push_back(p->string() + ": appearance is vertex_colors but the mesh has no vertex colours");
         });
       }
+      guard([&] { RequireOwnCamerasWhereNeeded(manifest, name); });
       if (auto cams = FindPredictionFile(pred_dir, name + "/" + layout::kCamerasFile)) {
         const CameraSequence c = ReadCameras(*cams);
         if (static_cast<int>(c.frames.size()) != frames)

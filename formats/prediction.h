@@ -64,6 +64,13 @@ std::optional<fs::path> FindPredictionMesh(const fs::path& pred_dir, const std::
 // Optional per-sequence file inside PRED (ResolveInside); std::nullopt when absent.
 std::optional<fs::path> FindPredictionFile(const fs::path& pred_dir, const std::string& relative);
 
+// Protocol 1.1 cameras rule (docs/formats/prediction.md "Frames of the meshes"): a world-frame
+// prediction that did not use the GT cameras lives in its own world and must ship, per
+// sequence, the cameras.json it used; rendering it with the GT cameras would score it in a
+// world it never saw. Throws the one FormatError (naming PRED/<sequence>/cameras.json) that both
+// the evaluator and `paw4d-eval check` report; returns quietly when the rule is met.
+void RequireOwnCamerasWhereNeeded(const PredictionManifest& manifest, const std::string& sequence);
+
 // `paw4d-eval check`: every problem found, one line each (empty = valid). With a dataset, also
 // frame counts, image sizes and every sequence of `split` ("eval" | "ablation" | "all") present.
 std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::optional<fs::path>& dataset_dir,

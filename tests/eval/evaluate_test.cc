@@ -1,6 +1,7 @@
 // End to end: a synthetic dataset and predictions in a TempDir, scored by the eval command.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <random>
@@ -279,6 +280,26 @@ TEST(Protocol11, OwnWorldWithoutCamerasIsRefused) {
     EXPECT_NE(e.file().find("cameras.json"), std::string::npos) << e.OneLine();
     EXPECT_NE(e.problem().find("uses_gt_cameras false"), std::string::npos) << e.OneLine();
   }
+}
+
+TEST(Protocol11, CheckReportsTheEvaluatorsRefusalOfAnOwnWorldWithoutCameras) {
+  Fixture s(PredSpec{.uses_gt_cameras = false});
+  std::string refusal;
+  try {
+    Evaluate(s.Options());
+  } catch (const FormatError& e) {
+    refusal = e.OneLine();
+  }
+  ASSERT_FALSE(refusal.empty());
+  // paw4d-eval check lists the same line, once per sequence lacking cameras.json.
+  const auto problems = CheckPrediction(s.pred, s.gt, Split::kAll);
+  EXPECT_NE(std::find(problems.begin(), problems.end(), refusal), problems.end()) << refusal;
+  EXPECT_EQ(std::count_if(problems.begin(), problems.end(),
+                          [](const std::string& p) { return p.find("uses_gt_cameras false") != std::string::npos; }),
+            2);
+  // With its own cameras the prediction is valid again.
+  Fixture with_cameras(PredSpec{.uses_gt_cameras = false, .cameras = true});
+  EXPECT_TRUE(CheckPrediction(with_cameras.pred, with_cameras.gt, Split::kAll).empty());
 }
 
 TEST(Protocol11, NonFiniteCamerasAreRefusedNamingFileAndFrame) {
