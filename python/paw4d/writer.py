@@ -4,6 +4,7 @@ Files go into ``<path>.partial/`` and the folder is renamed to ``<path>`` only a
 has validated it with the checks of ``paw4d-eval check``: an interrupted or invalid run never
 leaves a directory that paw4d-eval would trust.
 """
+import hashlib
 import json
 import os
 import shutil
@@ -29,7 +30,14 @@ class PredictionWriter:
       method: name shown in results and leaderboards.
       mesh_frame: "world" (vertices in the dataset's world frame, metres) or "camera" (OpenCV
         camera coordinates of each frame's camera).
-      uses_gt_cameras: whether the method saw the GT cameras.
+      uses_gt_cameras: whether the method saw the GT cameras. A world-frame prediction with
+        uses_gt_cameras=False lives in its own world and needs set_cameras() for every sequence
+        (protocol 1.1: close() refuses it otherwise, as paw4d-eval does).
+      uses_gt_masks, uses_gt_depth: whether the method used the GT masks / depth (format 1.1;
+        None = not stated, written as null and reported as such in results).
+      places_in_world: whether the method places the animal in a world (format 1.1): False for
+        single-image methods (trajectory and world metrics are then null); None = not written
+        (paw4d-eval infers it: true for world-frame meshes, own cameras or a trajectory).
       appearance: "renders" (add_render), "vertex_colors" (add_mesh colors) or "none".
       method_version: free text ("" if unknown).
       scale_free: True when metric scale/placement is not recovered (default: mesh_frame == "camera").
@@ -38,12 +46,15 @@ class PredictionWriter:
       joint_map: for "custom": [(pred_index, gt_index), ...]; the pair with gt_index 0 is the root.
       trajectory_point: with set_trajectory: "root_joint" or "centroid" (the GT point compared with).
       options: JSON-serialisable dict stored as the manifest's "options" (how it was produced).
-      gt: dataset directory; when given, close() also checks frame counts and image sizes against it.
+      gt: dataset directory the prediction is made for; recorded in the manifest ("dataset": path
+        and SHA-256 of its manifest.json, so paw4d-eval finds it without --gt), and close() also
+        checks frame counts, image sizes and the eval split's sequences against it.
       overwrite: replace an existing directory at `path` (only once the new one is valid).
     """
 
     def __init__(self, path: PathLike, *, method: str, mesh_frame: str, uses_gt_cameras: bool = False,
-                 appearance: str = "none", method_version: str = "", scale_free: Optional[bool] = None,
+                 uses_gt_masks: Optional[bool] = None, uses_gt_depth: Optional[bool] = None,
+                 places_in_world: Optional[bool] = None, appearance: str = "none", method_version: str = "", scale_free: Optional[bool] = None,
                  vertex_correspondence: str = "none", joint_layout: Optional[str] = None,
                  joint_map: Optional[Seq[Tuple[int, int]]] = None, trajectory_point: str = "root_joint",
                  options: Optional[Dict[str, Any]] = None, gt: Optional[PathLike] = None, overwrite: bool = False):
@@ -60,9 +71,12 @@ class PredictionWriter:
             raise _paw4d.IoError(f"{self.path}: already exists (pass overwrite=True or choose another path)")
         self._fields: Dict[str, Any] = {
             "method": str(method), "method_version": str(method_version), "mesh_frame": mesh_frame,
-            "uses_gt_cameras": bool(uses_gt_cameras), "appearance": appearance,
+            "uses_gt_cameras": bool(uses_gt_cameras), "uses_gt_masks": _optional_bool(uses_gt_masks),
+            "uses_gt_depth": _optional_bool(uses_gt_depth), "appearance": appearance,
             "vertex_correspondence": vertex_correspondence,
         }
+        if places_in_world is not None:
+            self._fields["places_in_world"] = bool(places_in_world)
         if scale_free is not None:
             self._fields["scale_free"] = bool(scale_free)
         if joint_layout is not None:
@@ -72,6 +86,8 @@ class PredictionWriter:
         self._trajectory_point = trajectory_point
         self._options = json.dumps(options or {})
         self._gt = None if gt is None else os.fspath(gt)
+        if self._gt is not None:
+            self._fields["dataset"] = _dataset_record(self._gt)
         self._tmp = self.path + ".partial"
         self._sequences: List[str] = []
         self._has_trajectory = False
@@ -177,6 +193,22 @@ class PredictionWriter:
     def _require_open(self) -> None:
         if self.closed:
             raise _paw4d.UsageError(f"{self.path}: the writer is closed")
+
+
+def _optional_bool(value: Optional[bool]) -> Optional[bool]:
+    return None if value is None else bool(value)
+
+
+def _dataset_record(dataset: str) -> Dict[str, str]:
+    """The manifest's "dataset" entry: absolute path and SHA-256 of DATASET/manifest.json (what
+    paw4d-eval checks when it scores without --gt)."""
+    manifest = os.path.join(dataset, "manifest.json")
+    try:
+        with open(manifest, "rb") as f:
+            digest = hashlib.sha256(f.read()).hexdigest()
+    except OSError as e:
+        raise _paw4d.IoError(f"{manifest}: cannot be read ({e.strerror}; gt= must be a PAW4D dataset directory)")
+    return {"path": os.path.normpath(os.path.abspath(dataset)), "manifest_sha256": digest}
 
 
 def _require(condition: bool, message: str) -> None:

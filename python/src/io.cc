@@ -263,20 +263,24 @@ void RegisterIo(py::module_& m) {
         "Writes a mesh by extension (.ply: binary little-endian float32, .obj), atomically. vertices (V, 3) metres,\n"
         "faces (F, 3) 0-based ints, colors optional (V, 3) RGB in [0, 1].");
   m.def("read_image", &ReadImageRgb, arg("path"),
-        "Reads a PNG/JPEG as stored: (H, W, 3) RGB / (H, W, 4) RGBA / (H, W) grey, uint8 (or uint16 for 16-bit).");
+        "Reads a PNG/JPEG as stored: (H, W, 3) RGB / (H, W, 4) RGBA / (H, W) grey, H x W pixels, values uint8 "
+        "0..255 (or uint16 for 16-bit files).");
   m.def("read_mask", &ReadMaskArray, arg("path"),
-        "Reads a mask PNG: (H, W) uint8 with values {0, 255} (255 = animal; other values thresholded at 128).");
+        "Reads a mask PNG: (H, W) uint8, one value per pixel in {0, 255} (255 = animal; other values thresholded\n"
+        "at 128).");
   m.def("read_depth", &ReadDepthArray, arg("path"),
         "Reads a depth EXR with the toolkit's reader (every channel layout the generator writes): (H, W) float32,\n"
         "planar camera z in metres, 0 = no surface.");
   m.def("write_png", &WritePngArray, arg("path"), arg("image"),
-        "Writes a uint8 (H, W, 3) RGB, (H, W, 4) RGBA or (H, W) grey image as PNG, atomically.");
+        "Writes a uint8 (H, W, 3) RGB, (H, W, 4) RGBA or (H, W) grey image of H x W pixels (values 0..255) as PNG,\n"
+        "atomically.");
   m.def("write_depth", &WriteDepthArray, arg("path"), arg("depth"),
         "Writes (H, W) planar depth in metres (float32, 0 = no surface) as a one-channel EXR, atomically.");
   m.def("read_exr", &ReadExrChannels, arg("path"),
         "Reads every channel of an EXR file: dict channel name -> (H, W) float32 (half and uint channels converted).");
   m.def("write_exr", &WriteExrChannels, arg("path"), arg("channels"),
-        "Writes float32 channels {name: (H, W) array} (one size) as a ZIP-compressed EXR, atomically.");
+        "Writes float32 channels {name: (H, W) array} (one size, H x W pixels; values in the caller's units, e.g.\n"
+        "metres for depth) as a ZIP-compressed EXR, atomically.");
   m.def("read_cameras", &ReadCamerasArrays, arg("path"),
         "Reads cameras.json (docs/formats/cameras.md): dict with K (T, 3, 3) float64 [px], world_from_camera\n"
         "(T, 4, 4) float64 (camera-to-world, OpenCV axes x right y down z forward, metres), image_size (T, 2)\n"

@@ -1,5 +1,5 @@
 """A tiny synthetic PAW4D dataset and predictions written with paw4d's own writers (the Python
-twin of tests/eval/fixture.h): two sequences of 6 frames, 96 x 72 pixels, an elongated
+twin of tests/eval/fixture.h): two sequences of 6 frames, 224 x 168 pixels (MS-SSIM needs both sides above 160), an elongated
 icosphere moving along x, cameras looking at it, RGB/mask/depth rendered with the toolkit's
 rasteriser, SMAL-sized joints."""
 import json
@@ -9,7 +9,7 @@ import numpy as np
 
 import paw4d
 
-WIDTH, HEIGHT, FRAMES, FPS = 96, 72, 6, 24.0
+WIDTH, HEIGHT, FRAMES, FPS = 224, 168, 6, 24.0
 SEQUENCES = [("foxA_walk_follow", "fox", "follow", "eval"), ("dogB_run_orbit", "dog", "orbit", "ablation")]
 
 
@@ -43,7 +43,8 @@ def gt_mesh(t: int):
     v, f = icosphere(0.25, 2)
     v = v.copy()
     v[:, 0] = v[:, 0] * 1.8 + 0.05 * t + 0.002 * t * t
-    v[:, 2] += 0.3
+    v[:, 1] += 0.004 * t * t  # a curved, not collinear, track (well-conditioned world alignment)
+    v[:, 2] += 0.3 + 0.01 * t
     return v, f
 
 
@@ -61,8 +62,8 @@ def look_at(eye, target):
 
 
 def gt_camera(t: int):
-    K = np.array([[90.0, 0, (WIDTH - 1) / 2], [0, 90.0, (HEIGHT - 1) / 2], [0, 0, 1]])
-    return K, look_at([0.3 + 0.02 * t, -2.5, 1.2], [0.1, 0, 0.3])
+    K = np.array([[210.0, 0, (WIDTH - 1) / 2], [0, 210.0, (HEIGHT - 1) / 2], [0, 0, 1]])
+    return K, look_at([0.3 + 0.06 * t, -2.5 + 0.004 * t * t, 1.2 + 0.02 * t], [0.1, 0, 0.3])  # moves on a curve
 
 
 def vertex_colours(v):
@@ -83,9 +84,18 @@ def render(t: int, v, f):
     return rgb, (hit * 255).astype(np.uint8), depth
 
 
+PAWS = (10, 14, 20, 24)  # SMAL 35-joint paws (the evaluator's paw-sliding joints)
+
+
 def gt_joints(v):
+    """35 joints of a mesh: the root at the centroid, the paws on its lowest point and moving at a
+    tenth of the body's speed (planted by the paw-sliding definition in the first frames), the
+    others on vertices."""
     j = v[(np.arange(35) * 7) % len(v)] * 0.8
-    j[0] = v.mean(axis=0)
+    c = v.mean(axis=0)
+    j[0] = c
+    for k, paw in enumerate(PAWS):
+        j[paw] = [0.1 * c[0] + 0.2 * (k % 2) - 0.1, 0.1 * c[1] + 0.2 * (k // 2) - 0.1, v[:, 2].min()]
     return j
 
 
@@ -161,4 +171,63 @@ def write_camera_prediction(path: str, gt: str) -> str:
                 Ks.append(K)
                 ws.append(world_from_camera)
             w.set_cameras(name, np.array(Ks), np.array(ws), WIDTH, HEIGHT)
+    return path
+
+
+def rotation(axis, angle: float):
+    """(3, 3) rotation about `axis` by `angle` radians (Rodrigues)."""
+    k = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+# The Sim(3) from the GT world into the "own world" of write_own_world_prediction (as MegaSaM-like
+# cameras: arbitrary origin, rotation and scale 3).
+OWN_WORLD = (3.0, rotation([0.3, -0.5, 0.8], 1.1), np.array([4.0, -2.0, 0.7]))
+
+
+def write_own_world_prediction(path: str, gt: str, places_in_world=None, frames_moving: bool = True) -> str:
+    """A world-frame prediction in its own world, as ORMA on estimated priors writes it (the demo's
+    "ORMA (simulated priors)" row): the slightly wrong mesh of write_prediction with vertex colours,
+    joints, trajectory and its own cameras, everything moved by OWN_WORLD; it says it used no GT
+    cameras, masks or depth."""
+    s, R, t = OWN_WORLD
+    with paw4d.PredictionWriter(path, method="PyTestOwnWorld", mesh_frame="world", appearance="vertex_colors",
+                                uses_gt_cameras=False, uses_gt_masks=False, uses_gt_depth=False,
+                                places_in_world=places_in_world, joint_layout="smal35", gt=gt) as writer:
+        for name, *_ in SEQUENCES:
+            joints, trajectory, Ks, ws = [], [], [], []
+            for frame in range(FRAMES):
+                v, f = gt_mesh(frame)
+                c = v.mean(axis=0)
+                v = (v - c) * 1.04 + c + np.array([0.012, 0.004, -0.006]) * (1 + 0.5 * frame)
+                writer.add_mesh(name, frame, s * v @ R.T + t, f, vertex_colours(v))
+                joints.append(s * gt_joints(v) @ R.T + t)
+                trajectory.append(s * v.mean(axis=0) @ R.T + t)
+                K, world_from_camera = gt_camera(frame if frames_moving else 0)
+                moved = np.eye(4)
+                moved[:3, :3] = R @ world_from_camera[:3, :3]
+                moved[:3, 3] = s * R @ world_from_camera[:3, 3] + t
+                Ks.append(K)
+                ws.append(moved)
+            writer.set_joints(name, np.array(joints))
+            writer.set_trajectory(name, np.array(trajectory))
+            writer.set_cameras(name, np.array(Ks), np.array(ws), WIDTH, HEIGHT)
+    return path
+
+
+def write_single_image_prediction(path: str, gt: str) -> str:
+    """A camera-frame prediction of a single-image method (AniMer-like): own intrinsics, identity
+    poses, places_in_world false (no trajectory or world metrics), appearance baked from frame 0."""
+    with paw4d.PredictionWriter(path, method="PyTestSingleImage", mesh_frame="camera", appearance="none",
+                                places_in_world=False, gt=gt) as writer:
+        for name, *_ in SEQUENCES:
+            Ks = []
+            for frame in range(FRAMES):
+                v, f = gt_mesh(frame)
+                K, world_from_camera = gt_camera(frame)
+                camera_from_world = np.linalg.inv(world_from_camera)
+                writer.add_mesh(name, frame, 0.8 * (v @ camera_from_world[:3, :3].T + camera_from_world[:3, 3]), f)
+                Ks.append(K)
+            writer.set_cameras(name, np.array(Ks), np.tile(np.eye(4), (FRAMES, 1, 1)), WIDTH, HEIGHT)
     return path

@@ -1,4 +1,5 @@
 """The two examples of docs/python.md run as written with the interpreter under test."""
+import json
 import os
 import re
 import subprocess
@@ -29,9 +30,11 @@ def run(code: str, tmp_path, *args: str) -> str:
 def test_score_example(tmp_path, dataset_dir):
     out = run(example("score"), tmp_path, dataset_dir, str(tmp_path / "pred"))
     assert "'iou3d':" in out and os.path.isfile(tmp_path / "pred" / "manifest.json")
-    assert len(example("score").strip().splitlines()) <= 25
+    manifest = json.load(open(tmp_path / "pred" / "manifest.json"))
+    assert manifest["uses_gt_masks"] is True and manifest["dataset"]["path"] == os.path.abspath(dataset_dir)
+    assert len(example("score").strip().splitlines()) <= 15  # issue 15: a 15-line example
 
 
 def test_train_example(tmp_path, dataset_dir):
     out = run(example("train"), tmp_path, dataset_dir)
-    assert "torch.Size([4, 3, 72, 96])" in out and "foxA_walk_follow" in out
+    assert "torch.Size([4, 3, 168, 224])" in out and "foxA_walk_follow" in out
