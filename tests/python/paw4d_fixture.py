@@ -157,19 +157,21 @@ def write_prediction(path: str, gt: str, scale: float = 1.05, offset=(0.01, -0.0
     return path
 
 
-def write_camera_prediction(path: str, gt: str) -> str:
-    """A camera-frame, scale-free prediction with its own cameras (the GT ones): the GT mesh in each
-    frame's OpenCV camera coordinates at half size, as a monocular method outputs it."""
-    with paw4d.PredictionWriter(path, method="PyTestCamera", mesh_frame="camera", appearance="none", gt=gt) as w:
+def write_camera_prediction(path: str, gt: str, size: float = 0.5, gt_poses: bool = True, **writer_args) -> str:
+    """A camera-frame, scale-free prediction with its own cameras: the GT mesh in each frame's
+    OpenCV camera coordinates at `size` times its size, as a monocular method outputs it; its
+    cameras.json holds the GT intrinsics and the GT poses (`gt_poses`) or identities."""
+    writer_args = {"method": "PyTestCamera", **writer_args}
+    with paw4d.PredictionWriter(path, mesh_frame="camera", appearance="none", gt=gt, **writer_args) as w:
         for name, *_ in SEQUENCES:
             Ks, ws = [], []
             for t in range(FRAMES):
                 v, f = gt_mesh(t)
                 K, world_from_camera = gt_camera(t)
                 camera_from_world = np.linalg.inv(world_from_camera)
-                w.add_mesh(name, t, 0.5 * (v @ camera_from_world[:3, :3].T + camera_from_world[:3, 3]), f)
+                w.add_mesh(name, t, size * (v @ camera_from_world[:3, :3].T + camera_from_world[:3, 3]), f)
                 Ks.append(K)
-                ws.append(world_from_camera)
+                ws.append(world_from_camera if gt_poses else np.eye(4))
             w.set_cameras(name, np.array(Ks), np.array(ws), WIDTH, HEIGHT)
     return path
 
@@ -219,15 +221,5 @@ def write_own_world_prediction(path: str, gt: str, places_in_world=None, frames_
 def write_single_image_prediction(path: str, gt: str) -> str:
     """A camera-frame prediction of a single-image method (AniMer-like): own intrinsics, identity
     poses, places_in_world false (no trajectory or world metrics), appearance baked from frame 0."""
-    with paw4d.PredictionWriter(path, method="PyTestSingleImage", mesh_frame="camera", appearance="none",
-                                places_in_world=False, gt=gt) as writer:
-        for name, *_ in SEQUENCES:
-            Ks = []
-            for frame in range(FRAMES):
-                v, f = gt_mesh(frame)
-                K, world_from_camera = gt_camera(frame)
-                camera_from_world = np.linalg.inv(world_from_camera)
-                writer.add_mesh(name, frame, 0.8 * (v @ camera_from_world[:3, :3].T + camera_from_world[:3, 3]), f)
-                Ks.append(K)
-            writer.set_cameras(name, np.array(Ks), np.tile(np.eye(4), (FRAMES, 1, 1)), WIDTH, HEIGHT)
-    return path
+    return write_camera_prediction(path, gt, size=0.8, gt_poses=False, method="PyTestSingleImage",
+                                   places_in_world=False)
