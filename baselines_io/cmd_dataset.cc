@@ -7,6 +7,7 @@
 #include "baselines_io/pferd.h"
 #include "core/json_io.h"
 #include "core/log.h"
+#include "core/staged_dir.h"
 #include "model/model.h"
 
 namespace paw4d::io {
@@ -82,7 +83,13 @@ void AddDatasetCommands(CLI::App& app) {
   cmd->add_option("--mocap-rate", o->mocap_rate, "Rate of the hSMAL fits in Hz")->default_val(240.0);
   cmd->add_option("--max-frames", o->max_frames, "At most this many frames per video (-1 = all)")->default_val(-1);
   cmd->callback([o]() {
-    const PferdSummary s = ConvertPferd(*o);
+    // The dataset folder appears whole or not at all (a staging folder renamed on success).
+    PferdSummary s;
+    WriteDirectoryAtomic(o->out, /*start_from_target=*/true, [&](const fs::path& staging) {
+      PferdOptions staged = *o;
+      staged.out = staging;
+      s = ConvertPferd(staged);
+    });
     LogInfo("wrote {}: {} sequences, {} frames", o->out.string(), s.sequences.size(), s.frames);
   });
   AddJointMapCommand(*dataset);

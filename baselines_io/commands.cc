@@ -2,6 +2,7 @@
 
 #include <memory>
 
+#include "baselines_io/common.h"
 #include "baselines_io/methods.h"
 #include "baselines_io/priors.h"
 
@@ -63,7 +64,7 @@ void AddImportCommands(CLI::App& app) {
         ->check(CLI::NonNegativeNumber);
     cmd->add_option("--crop-focal", o->crop_focal, "Parameter mode: focal length (pixels) of the crop camera")->check(CLI::PositiveNumber);
     cmd->add_option("--crop-size", o->crop_size, "Parameter mode: network crop size in pixels")->check(CLI::PositiveNumber);
-    cmd->callback([o]() { ImportAnimer(*o); });
+    cmd->callback([o]() { ImportAtomically(*o, ImportAnimer); });
   }
   // ---- GenZoo ----
   {
@@ -79,7 +80,7 @@ void AddImportCommands(CLI::App& app) {
                     "Distance of the perspective camera replacing the orthographic one, in mesh sizes (projection error "
                     "< 1/ratio of the offset from the crop centre)")
         ->check(CLI::Range(10.0, 1e6));
-    cmd->callback([o]() { ImportGenzoo(*o); });
+    cmd->callback([o]() { ImportAtomically(*o, ImportGenzoo); });
   }
   // ---- 3D-Fauna ----
   {
@@ -90,7 +91,7 @@ void AddImportCommands(CLI::App& app) {
     cmd->add_option("--fov-deg", o->fov_deg, "Crop camera field of view in degrees")->check(CLI::Range(1.0, 170.0));
     cmd->add_option("--cam-z-offset", o->cam_z_offset, "3D-Fauna cam_pos_z_offset (units of its object frame)");
     cmd->add_option("--crop-size", o->crop_size, "Network crop size in pixels")->check(CLI::PositiveNumber);
-    cmd->callback([o]() { Import3dFauna(*o); });
+    cmd->callback([o]() { ImportAtomically(*o, Import3dFauna); });
   }
   // ---- 4D-Fauna ----
   {
@@ -100,7 +101,7 @@ void AddImportCommands(CLI::App& app) {
     cmd->add_option("--metadata-dir", o->metadata_dir, "Folder of {id}_metadata.json (crop_box_xyxy); empty = --input");
     cmd->add_option("--max-fit-error", o->max_fit_error_px, "Largest RMS reprojection error (pixels) of a fitted camera")
         ->check(CLI::PositiveNumber);
-    cmd->callback([o]() { Import4dFauna(*o); });
+    cmd->callback([o]() { ImportAtomically(*o, Import4dFauna); });
   }
   // ---- ORMA ----
   {
@@ -112,7 +113,7 @@ void AddImportCommands(CLI::App& app) {
     cmd->add_option("--dataset", o->dataset, "Optional dataset: checks each sequence's frame count");
     cmd->add_option("--method-name", o->method_name, "Override the method name (empty = keep)");
     cmd->add_option("--method-version", o->method_version, "Override the method version (empty = keep)");
-    cmd->callback([o]() { ImportOrma(*o); });
+    cmd->callback([o]() { ImportAtomically(*o, ImportOrma); });
   }
   // ---- Priors ----
   auto* prior = app.add_subcommand("prior", "Import an external prior into a priors directory (docs/formats/priors.md)");
@@ -121,7 +122,7 @@ void AddImportCommands(CLI::App& app) {
     auto o = std::make_shared<PriorOptions>();
     auto* cmd = prior->add_subcommand("megasam", "MegaSaM final npz: cameras (arbitrary scale) and depth");
     AddPriorCommon(cmd, *o, "MegaSaM *_sgd_cvd_hr.npz (or *_droid.npz)");
-    cmd->callback([o]() { ImportMegasamPrior(*o); });
+    cmd->callback([o]() { ImportAtomically(*o, ImportMegasamPrior); });
   }
   {
     auto o = std::make_shared<SamOptions>();
@@ -132,7 +133,7 @@ void AddImportCommands(CLI::App& app) {
     cmd->add_option("--png-threshold", o->png_threshold, "PNG values above this (0..255) are animal")->check(CLI::Range(0, 254));
     cmd->add_option("--object-id", o->object_id, "PNG: the value of the animal's object id (-1 = use --png-threshold)");
     cmd->add_option("--object-index", o->object_index, "Logits/RLE with several masks: which one")->check(CLI::NonNegativeNumber);
-    cmd->callback([o]() { ImportSamPrior(*o); });
+    cmd->callback([o]() { ImportAtomically(*o, ImportSamPrior); });
   }
   {
     auto o = std::make_shared<HunyuanOptions>();
@@ -144,7 +145,7 @@ void AddImportCommands(CLI::App& app) {
                     "camera) or toolkit (no conversion)")
         ->check(CLI::IsMember({"view", "gltf", "toolkit"}));
     cmd->add_option("--texture", o->texture, "Texture image overriding the one in the mesh file");
-    cmd->callback([o]() { ImportHunyuanPrior(*o); });
+    cmd->callback([o]() { ImportAtomically(*o, ImportHunyuanPrior); });
   }
   {
     auto o = std::make_shared<PosePriorOptions>();
@@ -155,7 +156,7 @@ void AddImportCommands(CLI::App& app) {
     cmd->add_option("--source-name", o->source, "Name recorded as the source");
     cmd->add_flag("--allow-missing", o->allow_missing,
                   "With --pattern: frames without a dump get valid = 0 (identity pose) instead of an error");
-    cmd->callback([o]() { ImportAnimerPosePrior(*o); });
+    cmd->callback([o]() { ImportAtomically(*o, ImportAnimerPosePrior); });
   }
   {
     auto o = std::make_shared<FeatureOptions>();
@@ -164,7 +165,7 @@ void AddImportCommands(CLI::App& app) {
     cmd->add_option("--layout", o->layout, "Array layout of the source files")->check(CLI::IsMember({"auto", "hwc", "chw"}));
     cmd->add_option("--stride", o->stride, "Image pixels per feature cell (0 = image width / grid width)")->check(CLI::NonNegativeNumber);
     cmd->add_option("--name", o->name, "Feature name recorded as the source (e.g. dinov2-vitb14)");
-    cmd->callback([o]() { ImportFeaturePrior(*o); });
+    cmd->callback([o]() { ImportAtomically(*o, ImportFeaturePrior); });
   }
   AddDatasetCommands(app);
 }

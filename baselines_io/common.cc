@@ -355,6 +355,13 @@ Json SourceFilesJson(const std::vector<fs::path>& files) {
 
 // ---- Prediction writer ------------------------------------------------------------------
 
+void RequireOutputDiffersFromInput(const fs::path& input, const fs::path& out) {
+  std::error_code ec;
+  if (fs::exists(out, ec) && fs::exists(input, ec) && fs::equivalent(fs::absolute(out), fs::absolute(input), ec))
+    throw UsageError("", fmt::format("--out {} is the --input folder", out.string()),
+                     "write the import into another folder");
+}
+
 void CheckSequenceName(const std::string& name) {
   if (name.empty() || name == "." || name == ".." || name.find('/') != std::string::npos ||
       name.find('\\') != std::string::npos)
@@ -415,6 +422,8 @@ void PredictionWriter::WriteSequence(const std::string& seq, const std::vector<M
   m["method_version"] = info_.method_version;
   m["mesh_frame"] = info_.mesh_frame;
   m["uses_gt_cameras"] = info_.uses_gt_cameras;
+  if (info_.uses_gt_masks) m["uses_gt_masks"] = *info_.uses_gt_masks;
+  if (info_.uses_gt_depth) m["uses_gt_depth"] = *info_.uses_gt_depth;
   m["appearance"] = info_.appearance;
   if (info_.scale_free) m["scale_free"] = *info_.scale_free;
   if (info_.places_in_world) m["places_in_world"] = *info_.places_in_world;
@@ -430,7 +439,7 @@ void PredictionWriter::WriteSequence(const std::string& seq, const std::vector<M
   m["sequences"] = Json(std::vector<std::string>(seqs.begin(), seqs.end()));
   if (manifest.contains("joint_layout") && info_.joint_layout.empty()) m["joint_layout"] = manifest["joint_layout"];
   WriteJson(manifest_path, m);
-  LogInfo("wrote {} frames of {} to {}", meshes.size(), seq, seq_dir.string());
+  LogInfo("wrote {} frames of {}", meshes.size(), seq);
 }
 
 // ---- Priors manifest ---------------------------------------------------------------------

@@ -16,6 +16,7 @@
 #include "core/fs.h"
 #include "core/json_io.h"
 #include "core/mesh.h"
+#include "core/staged_dir.h"
 #include "core/types.h"
 
 namespace paw4d::io {
@@ -110,6 +111,8 @@ struct PredictionInfo {
   std::string method_version;  // "" if unknown
   std::string mesh_frame = "camera";  // "camera" | "world"
   bool uses_gt_cameras = false;
+  // Format 1.1.0: whether the method used the GT masks / depth; unset = not stated (not written).
+  std::optional<bool> uses_gt_masks, uses_gt_depth;
   std::string appearance = "none";  // "renders" | "vertex_colors" | "none"
   std::optional<bool> scale_free;   // written when set
   std::string joint_layout;         // "smal35" when joints are written, else ""
@@ -138,6 +141,25 @@ class PredictionWriter {
   fs::path out_dir_;
   PredictionInfo info_;
 };
+
+// Throws UsageError when `out` exists and is the folder `input` (an import onto its own source).
+void RequireOutputDiffersFromInput(const fs::path& input, const fs::path& out);
+
+// Runs an importer so that its --out folder appears whole or not at all (docs/importers.md
+// "Atomic outputs"): `import` gets a copy of `options` whose `out` is a staging folder next to
+// `options.out` (starting as a hard-linked copy of an existing output, so sequences merge), and
+// the folder replaces `options.out` in one rename only when `import` returns. A failing import
+// leaves `options.out` as it was (absent, or the previous prediction / priors directory) and its
+// error names `options.out`, not the staging folder. UsageError when --out is --input.
+template <class Options>
+void ImportAtomically(const Options& options, void (*import)(const Options&)) {
+  RequireOutputDiffersFromInput(options.input, options.out);
+  WriteDirectoryAtomic(options.out, /*start_from_target=*/true, [&](const fs::path& staging) {
+    Options staged = options;
+    staged.out = staging;
+    import(staged);
+  });
+}
 
 // Throws ValueError unless `name` is a usable sequence folder name (no '/', not "." / "..").
 void CheckSequenceName(const std::string& name);

@@ -564,8 +564,17 @@ void ImportOrma(const ImportOptions& o) {
   info.uses_gt_cameras = manifest["uses_gt_cameras"].get<bool>();
   info.appearance = manifest["appearance"].get<std::string>();
   if (manifest.contains("scale_free")) info.scale_free = manifest["scale_free"].get<bool>();
-  if (manifest.contains("places_in_world") && manifest["places_in_world"].is_boolean())
-    info.places_in_world = manifest["places_in_world"].get<bool>();
+  // The source's format 1.1 flags travel unchanged (absent or null = not stated, kept so).
+  auto optional_flag = [&](const char* key) -> std::optional<bool> {
+    if (!manifest.contains(key) || manifest[key].is_null()) return std::nullopt;
+    if (!manifest[key].is_boolean())
+      throw FormatError(manifest_path.string(), fmt::format("'{}' is {}, expected true, false or null", key, manifest[key].dump()),
+                        "see docs/formats/prediction.md");
+    return manifest[key].get<bool>();
+  };
+  info.places_in_world = optional_flag("places_in_world");
+  info.uses_gt_masks = optional_flag("uses_gt_masks");
+  info.uses_gt_depth = optional_flag("uses_gt_depth");
   info.dataset = o.dataset;
   info.joint_layout = manifest.value("joint_layout", std::string());
   Json options = BaseOptionsJson(o, "orma");

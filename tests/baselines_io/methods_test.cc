@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <iterator>
+#include <map>
 #include <random>
 
 #include "baselines_io/commands.h"
@@ -482,6 +484,114 @@ TEST(Orma, IdentityImportCopiesAndValidates) {
   EXPECT_THROW(ImportOrma(o), ValueError);
   o.out = o.input;
   EXPECT_THROW(ImportOrma(o), UsageError);
+}
+
+// A paw4d-recon-like prediction directory: `count` sequences of 3 frames with the per-sequence
+// files the reconstruction also leaves there (params.npz, fit_log.json), which an identity
+// import must not copy, and the format 1.1 flags of a run on simulated priors.
+fs::path WriteReconOutput(const fs::path& dir, int count) {
+  PredictionInfo info;
+  info.method = "ORMA";
+  info.mesh_frame = "world";
+  info.uses_gt_cameras = false;
+  info.uses_gt_masks = false;
+  info.uses_gt_depth = true;
+  info.places_in_world = true;
+  PredictionWriter w(dir, info);
+  const Mesh m = TestMesh();
+  CameraSequence cams;
+  cams.frames.assign(3, Camera{});
+  for (auto& c : cams.frames) c.intrinsics = {50.0, 50.0, 31.5, 23.5, 64, 48};
+  for (int i = 0; i < count; ++i) {
+    const std::string seq = fmt::format("s{}", i);
+    w.WriteSequence(seq, {m, m, m}, &cams);
+    WriteText(dir / seq / "params.npz", "not copied");
+    WriteText(dir / seq / "fit_log.json", "{}");
+  }
+  return dir;
+}
+
+int RunImport(const std::vector<std::string>& args) {
+  return RunTool({"paw4d-import", "test"}, args, [](CLI::App& app) { AddImportCommands(app); });
+}
+
+// Everything under `dir` (relative path -> bytes), to compare folders exactly.
+std::map<std::string, std::string> Snapshot(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) files[fs::relative(e.path(), dir).string()] = ReadFileBytes(e.path());
+  return files;
+}
+
+TEST(Orma, ImportCarriesTheGtUseFlagsAndCopiesNoFitFiles) {
+  TempDir tmp;
+  const fs::path recon = WriteReconOutput(tmp / "recon", 2);
+  ASSERT_EQ(RunImport({"orma", "-i", recon.string(), "-o", (tmp / "pred").string()}), 0);
+  const Json m = ReadJson(tmp / "pred" / "manifest.json");
+  EXPECT_EQ(m["uses_gt_cameras"], false);
+  EXPECT_EQ(m["uses_gt_masks"], false);
+  EXPECT_EQ(m["uses_gt_depth"], true);
+  EXPECT_EQ(m["places_in_world"], true);
+  for (const char* seq : {"s0", "s1"}) {
+    EXPECT_TRUE(fs::exists(tmp / "pred" / seq / "cameras.json"));
+    EXPECT_FALSE(fs::exists(tmp / "pred" / seq / "params.npz"));
+    EXPECT_FALSE(fs::exists(tmp / "pred" / seq / "fit_log.json"));
+  }
+  // A source that does not state them: the import does not invent them.
+  Json source = ReadJson(recon / "manifest.json");
+  source.erase("uses_gt_masks");
+  source["uses_gt_depth"] = nullptr;
+  WriteJson(recon / "manifest.json", source);
+  ASSERT_EQ(RunImport({"orma", "-i", recon.string(), "-o", (tmp / "pred2").string()}), 0);
+  const Json m2 = ReadJson(tmp / "pred2" / "manifest.json");
+  EXPECT_FALSE(m2.contains("uses_gt_masks"));
+  EXPECT_FALSE(m2.contains("uses_gt_depth"));
+}
+
+TEST(Orma, FailingImportLeavesNoManifestAndNoPartialSequences) {
+  TempDir tmp;
+  const fs::path recon = WriteReconOutput(tmp / "recon", 4);
+  WriteText(recon / "s2" / "mesh" / "000001.ply", "ply\nformat ascii 1.0\nelement vertex 3\n");  // broken mid-way
+  const fs::path out = tmp / "out" / "pred";
+  EXPECT_EQ(RunImport({"orma", "-i", recon.string(), "-o", out.string()}), 1);
+  EXPECT_FALSE(fs::exists(out));  // no manifest, no s0/s1 written before s2 failed
+  ASSERT_TRUE(fs::is_directory(tmp / "out"));
+  EXPECT_TRUE(fs::is_empty(tmp / "out")) << "staging folder left behind";
+
+  // Over an existing prediction: a failing import leaves it byte for byte as it was.
+  const fs::path good = WriteReconOutput(tmp / "good", 1);
+  ASSERT_EQ(RunImport({"orma", "-i", good.string(), "-o", out.string()}), 0);
+  const auto before = Snapshot(out);
+  EXPECT_EQ(RunImport({"orma", "-i", recon.string(), "-o", out.string()}), 1);
+  EXPECT_EQ(Snapshot(out), before);
+  EXPECT_EQ(std::distance(fs::directory_iterator(tmp / "out"), fs::directory_iterator()), 1);
+  // Fixed, the same import succeeds and merges: s0 (old) plus s0..s3 (new).
+  WriteReconOutput(tmp / "fixed", 4);
+  ASSERT_EQ(RunImport({"orma", "-i", (tmp / "fixed").string(), "-o", out.string()}), 0);
+  EXPECT_EQ(ReadJson(out / "manifest.json")["sequences"], Json({"s0", "s1", "s2", "s3"}));
+  // Onto its own input: a usage error, the input untouched.
+  const auto input = Snapshot(tmp / "fixed");
+  EXPECT_EQ(RunImport({"orma", "-i", (tmp / "fixed").string(), "-o", (tmp / "fixed").string()}), 2);
+  EXPECT_EQ(Snapshot(tmp / "fixed"), input);
+}
+
+TEST(Importers, AFailingMethodImportKeepsTheEarlierSequencesOfThePrediction) {
+  // animer into an existing prediction: a bad OBJ for the second sequence changes nothing.
+  TempDir tmp;
+  Mesh m = TestMesh(0.4);
+  m.vertices.col(2).array() -= 10;  // OpenGL: in front is -z
+  WriteText(tmp / "in" / "a_0.obj", ObjText(m.vertices, m.faces));
+  const fs::path pred = tmp / "p";
+  ASSERT_EQ(RunImport({"animer", "-i", (tmp / "in").string(), "-o", pred.string(), "--seq", "s", "--width", "64",
+                       "--height", "48"}),
+            0);
+  const auto before = Snapshot(pred);
+  WriteText(tmp / "bad" / "a_0.obj", "v 0 0 -10\nv 1 0 -10\nv 0 1 -10\nf 1 2 9\n");  // face index 9 of 3
+  EXPECT_EQ(RunImport({"animer", "-i", (tmp / "bad").string(), "-o", pred.string(), "--seq", "t", "--width", "64",
+                       "--height", "48"}),
+            1);
+  EXPECT_EQ(Snapshot(pred), before);
+  EXPECT_EQ(std::distance(fs::directory_iterator(tmp.path()), fs::directory_iterator()), 3);  // in, bad, p
 }
 
 // ---- Command line --------------------------------------------------------------------------
