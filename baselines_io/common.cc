@@ -438,6 +438,7 @@ void PredictionWriter::WriteSequence(const std::string& seq, const std::vector<M
   seqs.insert(seq);
   m["sequences"] = Json(std::vector<std::string>(seqs.begin(), seqs.end()));
   if (manifest.contains("joint_layout") && info_.joint_layout.empty()) m["joint_layout"] = manifest["joint_layout"];
+  for (const auto& [key, value] : info_.carried.items()) m[key] = value;
   WriteJson(manifest_path, m);
   LogInfo("wrote {} frames of {}", meshes.size(), seq);
 }

@@ -122,6 +122,9 @@ struct PredictionInfo {
   fs::path dataset;                 // the dataset the prediction was made for ("" = unknown):
                                     //   written as "dataset": {"path", "manifest_sha256"}
   Json options = Json::object();
+  // Manifest fields written verbatim (the ORMA identity import carries the source's joint_map,
+  // joint_names, trajectory_point, ...); they override the fields above of the same name.
+  Json carried = Json::object();
 };
 
 // Writes PRED/<seq>/mesh/000000.ply ..., cameras.json, joints.npy and merges PRED/manifest.json.

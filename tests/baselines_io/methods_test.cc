@@ -504,10 +504,18 @@ fs::path WriteReconOutput(const fs::path& dir, int count) {
   for (auto& c : cams.frames) c.intrinsics = {50.0, 50.0, 31.5, 23.5, 64, 48};
   for (int i = 0; i < count; ++i) {
     const std::string seq = fmt::format("s{}", i);
-    w.WriteSequence(seq, {m, m, m}, &cams);
+    w.WriteSequence(seq, {m, m, m}, &cams, std::vector<MatX3d>(3, MatX3d::Zero(4, 3)));
     WriteText(dir / seq / "params.npz", "not copied");
     WriteText(dir / seq / "fit_log.json", "{}");
   }
+  // As paw4d-recon writes its joints for the built-in animals: a custom layout with its map.
+  Json manifest = ReadJson(dir / "manifest.json");
+  manifest["joint_layout"] = "custom";
+  manifest["joint_map"] = {{0, 0}, {3, 10}};
+  manifest["joint_names"] = {"root", "a", "b", "paw"};
+  manifest["trajectory_point"] = "root_joint";
+  manifest["dataset"] = {{"path", "/data/paw4d"}, {"manifest_sha256", "9f2c"}};
+  WriteJson(dir / "manifest.json", manifest);
   return dir;
 }
 
@@ -532,16 +540,19 @@ TEST(Orma, ImportCarriesTheGtUseFlagsAndCopiesNoFitFiles) {
   EXPECT_EQ(m["uses_gt_masks"], false);
   EXPECT_EQ(m["uses_gt_depth"], true);
   EXPECT_EQ(m["places_in_world"], true);
+  const Json source = ReadJson(recon / "manifest.json");
+  for (const char* key : {"joint_layout", "joint_map", "joint_names", "trajectory_point", "dataset"})
+    EXPECT_EQ(m[key], source[key]) << key;
   for (const char* seq : {"s0", "s1"}) {
     EXPECT_TRUE(fs::exists(tmp / "pred" / seq / "cameras.json"));
     EXPECT_FALSE(fs::exists(tmp / "pred" / seq / "params.npz"));
     EXPECT_FALSE(fs::exists(tmp / "pred" / seq / "fit_log.json"));
   }
   // A source that does not state them: the import does not invent them.
-  Json source = ReadJson(recon / "manifest.json");
-  source.erase("uses_gt_masks");
-  source["uses_gt_depth"] = nullptr;
-  WriteJson(recon / "manifest.json", source);
+  Json unstated = source;
+  unstated.erase("uses_gt_masks");
+  unstated["uses_gt_depth"] = nullptr;
+  WriteJson(recon / "manifest.json", unstated);
   ASSERT_EQ(RunImport({"orma", "-i", recon.string(), "-o", (tmp / "pred2").string()}), 0);
   const Json m2 = ReadJson(tmp / "pred2" / "manifest.json");
   EXPECT_FALSE(m2.contains("uses_gt_masks"));
