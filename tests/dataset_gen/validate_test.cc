@@ -4,15 +4,23 @@
 // multilayer exr/000000.exr with Depth.V and IndexOB.V). RenderDataset then runs exactly as with
 // Blender: cameras go through the Blender matrix_world/lens conversion and back, the EXR is
 // converted, hashes, meta.json, manifest. Tests: a clean render validates; resuming after an
-// interrupted run gives identical bytes; the validator catches wrong masks, depth, hashes and
-// missing files; stats count what was rendered.
+// interrupted run gives identical bytes, also after SIGKILLs of `paw4d-gen render --workers 2`
+// at random moments; the validator catches wrong masks, depth, hashes and missing files; stats
+// count what was rendered.
 #include "dataset_gen/validate.h"
 
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
+#include <cstdlib>
 #include <fstream>
 #include <map>
+#include <random>
+#include <thread>
 
 #include "core/camera.h"
 #include "core/errors.h"
@@ -58,7 +66,10 @@ int FakeBlender(const fs::path& job_path) {
   const float* v = reinterpret_cast<const float*>(vbytes.data());
   MatX3i faces = Eigen::Map<const MatX3i>(reinterpret_cast<const int32_t*>(fbytes.data()), nf, 3);
   fs::path out = base / job["output_dir"].get<std::string>();
+  // $PAW4D_FAKE_BLENDER_FRAME_MS: time per frame, so that a kill can land inside "Blender".
+  const char* frame_ms = std::getenv("PAW4D_FAKE_BLENDER_FRAME_MS");
   for (int f = 0; f < nt; ++f) {
+    if (frame_ms) std::this_thread::sleep_for(std::chrono::milliseconds(std::atoi(frame_ms)));
     MatX3d x = Eigen::Map<const MatX3f>(v + size_t(f) * nv * 3, nv, 3).cast<double>();
     const Json& c = job["cameras"][f];
     Mat4d m;
@@ -209,6 +220,66 @@ TEST_F(FakeRender, ResumeAfterInterruptionGivesIdenticalBytes) {
   EXPECT_EQ(second.rendered, 3);
   EXPECT_TRUE(second.manifest_written);
   EXPECT_EQ(Snapshot(dir_ / "resumed"), Snapshot(dir_ / "clean"));
+}
+
+// `paw4d-gen render --workers 2` (the real executable, with this binary as its Blender) into
+// `out`, in its own process group; returns its pid (= the group id).
+pid_t StartRenderCommand(const fs::path& plan, const fs::path& out, const fs::path& scripts) {
+  const std::vector<std::string> args = {paw4d::testing::ToolPath("paw4d-gen"), "--quiet", "render", "--plan",
+                                         plan.string(), "--out", out.string(), "--workers", "2", "--threads", "1",
+                                         "--blender", SelfPath(), "--blender-scripts", scripts.string()};
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
+  posix_spawnattr_setpgroup(&attr, 0);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, argv[0], nullptr, &attr, argv.data(), environ);
+  posix_spawnattr_destroy(&attr);
+  EXPECT_EQ(rc, 0) << "cannot start " << argv[0];
+  return pid;
+}
+
+int WaitExitCode(pid_t pid) {
+  int status = 0;
+  if (::waitpid(pid, &status, 0) != pid) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// Crash safety (issue 18): SIGKILL to the whole process group (paw4d-gen and its two "Blender"
+// processes, as a scheduler kills a job) at random moments, then a resume: every resumed dataset
+// is byte-identical to an uninterrupted run, with no partial sequence or scratch left.
+TEST_F(FakeRender, SigkillAtRandomMomentsWithTwoWorkersThenResumeGivesIdenticalBytes) {
+  ::setenv("PAW4D_FAKE_BLENDER_FRAME_MS", "15", 1);  // 12 frames: about 0.2 s of "Blender" per job
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(WaitExitCode(StartRenderCommand(options_.plan, dir_ / "clean", dir_.path())), 0);
+  const double clean_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto clean = Snapshot(dir_ / "clean");
+  ASSERT_TRUE(clean.count("manifest.json"));
+  std::mt19937 rng(18);  // fixed seed: the same kill moments on every run
+  std::uniform_real_distribution<double> moment(0.0, clean_s);
+  constexpr int kTrials = 16;
+  int interrupted = 0;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    const fs::path out = dir_ / fmt::format("killed{}", trial);
+    const double delay_s = moment(rng);
+    const pid_t group = StartRenderCommand(options_.plan, out, dir_.path());
+    std::this_thread::sleep_for(std::chrono::duration<double>(delay_s));
+    ::kill(-group, SIGKILL);
+    WaitExitCode(group);
+    for (int i = 0; i < 500 && ::kill(-group, 0) == 0; ++i)  // until the orphaned "Blenders" are gone
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::error_code ec;
+    if (!fs::exists(out / "manifest.json", ec)) ++interrupted;
+    ASSERT_EQ(WaitExitCode(StartRenderCommand(options_.plan, out, dir_.path())), 0)
+        << "resume of trial " << trial << " (killed after " << delay_s << " s)";
+    EXPECT_EQ(Snapshot(out), clean) << "trial " << trial << " killed after " << delay_s << " s";
+  }
+  ::unsetenv("PAW4D_FAKE_BLENDER_FRAME_MS");
+  EXPECT_GE(interrupted, kTrials / 2);  // the kills really interrupted runs (else the test proves nothing)
+  RecordProperty("interrupted_runs", interrupted);
 }
 
 TEST_F(FakeRender, ShardsPartitionTheJobs) {
