@@ -7,10 +7,10 @@
 #   bench/gen_throughput.sh BUILD_DIR OUT_DIR [quick]
 #
 # Sources: the built-in procedural animals (9k vertices, DeformingThings4D layout). Runs:
-#   small/    4 jobs (dog/fox x walk/trot, one camera mode each), 30 frames, 128x128, 8 spp
-#   medium/   1 job, 12 frames, 256x256, 16 spp, persistent data ON   } same job, same plan,
-#   medium_np 1 job, 12 frames, 256x256, 16 spp, persistent data OFF  } run back to back
-#   paper/    1 job, 6 frames, 512x512, 64 spp (the paper's setting)
+#   small/    4 jobs (dog/fox x walk/trot, one camera mode each), FRAMES (12) frames, 128x128, 8 spp
+#   medium/   1 job, MED_FRAMES (8) frames, 256x256, 16 spp, persistent data ON   } same job, same
+#   medium_np 1 job, MED_FRAMES (8) frames, 256x256, 16 spp, persistent data OFF  } plan, back to back
+#   paper/    1 job, PAPER_FRAMES (4) frames, 512x512, 64 spp (the paper's setting)
 # "quick" shrinks every run (2 jobs, 6 frames; paper 2 frames) for a smoke test. RUNS="small paper"
 # (environment) picks runs; the summary lists the runs that have a timing file.
 # Writes OUT_DIR/<run>.timing.json, OUT_DIR/load.txt (load average before/after each run) and
@@ -23,7 +23,7 @@ RUNS=${RUNS:-small medium medium_np paper}
 GEN="$BUILD/bin/paw4d-gen"
 [ -x "$GEN" ] || { echo "gen_throughput.sh: $GEN not built (cmake --build $BUILD --target paw4d-gen)" >&2; exit 2; }
 mkdir -p "$OUT"
-frames=30; med_frames=12; paper_frames=6
+frames=${FRAMES:-12}; med_frames=${MED_FRAMES:-8}; paper_frames=${PAPER_FRAMES:-4}
 [ "$QUICK" = quick ] && { frames=6; med_frames=4; paper_frames=2; }
 
 "$GEN" animals --out "$OUT/src" --species dog,fox --actions walk,trot --identities 1 --frames 60 --vertices 9000 >/dev/null
@@ -53,17 +53,24 @@ run paper --allow-list "$one_allow" --camera-modes follow --max-frames "$paper_f
 /usr/bin/python3 - "$OUT" <<'EOF'
 import json, os, sys
 out = sys.argv[1]
-print("| run | job | frames | total s | start-up | scene build | Cycles render (frame 0 / later mean) | per-frame updates | other Blender | our C++ geometry | writing | outside render |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+print("| run | job | frames | total s | start-up s (CPU) | scene build s | Cycles render s: frame 0 / later mean (CPU) | per-frame updates s | other Blender s | our C++ geometry s | writing s | outside render (wall) | outside render (CPU) |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+def mean(x):
+    return sum(x) / max(len(x), 1)
 for run in ("small", "medium", "medium_np", "paper"):
     if not os.path.exists(f"{out}/{run}.timing.json"):
         continue
     t = json.load(open(f"{out}/{run}.timing.json"))
     for j in t["jobs"] + [dict(t["totals"], name="(all)")]:
-        fr = j.get("frame_render_s") or []
-        per = f"{j['blender_render_s']:.2f}" + (f" ({fr[0]:.2f} / {sum(fr[1:]) / max(len(fr) - 1, 1):.2f})" if fr else "")
+        fr, fc = j.get("frame_render_s") or [], j.get("frame_render_cpu_s") or []
+        per = f"{fr[0]:.2f} / {mean(fr[1:]):.2f} ({fc[0]:.1f} / {mean(fc[1:]):.1f})" if fr and fc else f"{j['blender_render_s']:.1f} total"
+        # CPU share outside render(): Blender start-up + scene build CPU, plus our C++ and the
+        # other Blender wall times (single-threaded: wall ~ CPU) against the job's CPU total.
+        outside_cpu = j["blender_startup_cpu_s"] + j["scene_build_cpu_s"] + j["prepare_s"] + j["convert_s"] + j["blender_other_s"]
+        cpu_total = outside_cpu + j["blender_render_cpu_s"]
         print(f"| {run}{'' if j.get('persistent_data', True) else ' (no persistent data)'} | {j['name']} | {j['frames']} | {j['total_s']:.1f} | "
-              f"{j['blender_startup_s']:.2f} | {j['scene_build_s']:.2f} | {per} | {j['frame_update_s']:.3f} | "
-              f"{j['blender_other_s']:.2f} | {j['prepare_s']:.2f} | {j['convert_s']:.2f} | {100 * j['outside_render_fraction']:.1f} % |")
+              f"{j['blender_startup_s']:.2f} ({j['blender_startup_cpu_s']:.2f}) | {j['scene_build_s']:.2f} | {per} | {j['frame_update_s']:.3f} | "
+              f"{j['blender_other_s']:.2f} | {j['prepare_s']:.2f} | {j['convert_s']:.2f} | {100 * j['outside_render_fraction']:.1f} % | "
+              f"{100 * outside_cpu / max(cpu_total, 1e-9):.1f} % |")
 EOF
 cat "$OUT/load.txt"

@@ -14,9 +14,14 @@ through compositor File Output nodes (byte-identical across reruns):
                          1e10) and IndexOB.V (animal pass_index = 1, terrain 0)
 The job file format is documented in docs/generator.md ("Blender job file").
 """
+import resource
 import time
 
 SCRIPT_START = time.time()  # wall clock when Blender (started, its Python up) runs this script
+# CPU seconds (all threads, user + system) Blender spent starting up. CPU times are reported next
+# to wall times because they do not grow with other processes' load on a shared machine.
+_usage = resource.getrusage(resource.RUSAGE_SELF)
+SCRIPT_START_CPU = _usage.ru_utime + _usage.ru_stime
 
 import json
 import math
@@ -70,17 +75,7 @@ def build_animal(job, base):
     rest = read_f32(base, job["rest_file"], nv * 3, "rest coordinates")
     part = read_f32(base, job["part_file"], nv * 3, "part attributes")
 
-    me = bpy.data.meshes.new("animal")
-    me.vertices.add(nv)
-    me.vertices.foreach_set("co", verts[: nv * 3])
-    me.loops.add(nf * 3)
-    me.loops.foreach_set("vertex_index", faces)
-    me.polygons.add(nf)
-    me.polygons.foreach_set("loop_start", np.arange(0, nf * 3, 3, dtype=np.int32))
-    me.polygons.foreach_set("loop_total", np.full(nf, 3, dtype=np.int32))
-    me.polygons.foreach_set("use_smooth", np.ones(nf, dtype=bool))
-    # No me.validate(): it may drop degenerate faces, and the topology must match the GT meshes.
-    me.update(calc_edges=True)
+    me = triangle_mesh("animal", verts[: nv * 3], faces, smooth=True)
     a = me.attributes.new("paw4d_rest", "FLOAT_VECTOR", "POINT")
     a.data.foreach_set("vector", rest)
     a = me.attributes.new("paw4d_part", "FLOAT_VECTOR", "POINT")
@@ -95,6 +90,25 @@ def build_animal(job, base):
     else:
         obj.data.materials.append(fur_material(job["material"]))
     return obj, me, verts
+
+
+def triangle_mesh(name, verts, faces, smooth=False):
+    """A mesh from flat float32 vertices (x, y, z, ...) and int32 triangle indices, with
+    foreach_set (no per-element Python). No me.validate(): it may drop degenerate faces, and the
+    animal's topology must match the GT meshes."""
+    nv, nf = verts.size // 3, faces.size // 3
+    me = bpy.data.meshes.new(name)
+    me.vertices.add(nv)
+    me.vertices.foreach_set("co", verts)
+    me.loops.add(nf * 3)
+    me.loops.foreach_set("vertex_index", faces)
+    me.polygons.add(nf)
+    me.polygons.foreach_set("loop_start", np.arange(0, nf * 3, 3, dtype=np.int32))
+    me.polygons.foreach_set("loop_total", np.full(nf, 3, dtype=np.int32))
+    if smooth:
+        me.polygons.foreach_set("use_smooth", np.ones(nf, dtype=bool))
+    me.update(calc_edges=True)
+    return me
 
 
 def principled_material(name):
@@ -348,15 +362,7 @@ def build_user_terrain(job, base):
     faces = np.fromfile(os.path.join(base, tj["mesh_faces_file"]), dtype="<i4")
     if faces.size != nf * 3:
         fail(f"{tj['mesh_faces_file']}: expected {nf * 3} int32 indices, found {faces.size}")
-    me = bpy.data.meshes.new("terrain")
-    me.vertices.add(nv)
-    me.vertices.foreach_set("co", verts)
-    me.loops.add(nf * 3)
-    me.loops.foreach_set("vertex_index", faces)
-    me.polygons.add(nf)
-    me.polygons.foreach_set("loop_start", np.arange(0, nf * 3, 3, dtype=np.int32))
-    me.polygons.foreach_set("loop_total", np.full(nf, 3, dtype=np.int32))
-    me.update(calc_edges=True)
+    me = triangle_mesh("terrain", verts, faces)
     obj = bpy.data.objects.new("terrain", me)
     obj.pass_index = 0
     bpy.context.scene.collection.objects.link(obj)
@@ -553,7 +559,7 @@ def main():
     base = os.path.dirname(job_path)
     out_dir = os.path.join(base, job["output_dir"])
 
-    t0 = time.time()
+    t0, c0 = time.time(), time.process_time()
     clear_scene()
     scene = bpy.context.scene
     animal, me, verts = build_animal(job, base)
@@ -569,12 +575,12 @@ def main():
     scene.collection.objects.link(cam)
     scene.camera = cam
     setup_render(job, out_dir)
-    t_setup = time.time() - t0
+    t_setup, c_setup = time.time() - t0, time.process_time() - c0
 
     nv = job["num_vertices"]
     render_s = 0.0
     update_s = 0.0  # per-frame scene changes (frame, animal vertices, camera) outside render()
-    frame_render_s = []
+    frame_render_s, frame_render_cpu_s = [], []
     for f in range(job["num_frames"]):
         t = time.time()
         scene.frame_set(f)
@@ -585,12 +591,14 @@ def main():
         cam_data.sensor_width = c["sensor_width_mm"]
         cam_data.lens = c["lens_mm"]
         update_s += time.time() - t
-        t = time.time()
+        t, c = time.time(), time.process_time()
         bpy.ops.render.render(write_still=False)  # Cycles, then the compositor's File Output writes
         frame_render_s.append(time.time() - t)
+        frame_render_cpu_s.append(time.process_time() - c)
         render_s += frame_render_s[-1]
     info = {"blender_version": bpy.app.version_string, "script_start_epoch_s": SCRIPT_START, "setup_s": t_setup,
             "render_s": render_s, "frame_render_s": frame_render_s, "frame_update_s": update_s,
+            "startup_cpu_s": SCRIPT_START_CPU, "setup_cpu_s": c_setup, "frame_render_cpu_s": frame_render_cpu_s,
             "device": bpy.context.scene.cycles.device,
             "persistent_data": scene.render.use_persistent_data}
     info.update(sun_info)
@@ -598,4 +606,5 @@ def main():
         json.dump(info, f, indent=2)
 
 
-main()
+if __name__ == "__main__":  # Blender's -P runs it as __main__; tests import triangle_mesh
+    main()

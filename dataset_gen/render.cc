@@ -97,6 +97,10 @@ Json JobTiming::ToJson() const {
               {"frame_update_s", frame_update_s},
               {"blender_other_s", blender_other_s},
               {"persistent_data", persistent_data},
+              {"blender_startup_cpu_s", blender_startup_cpu_s},
+              {"scene_build_cpu_s", scene_build_cpu_s},
+              {"blender_render_cpu_s", blender_render_cpu_s},
+              {"frame_render_cpu_s", frame_render_cpu_s},
               {"convert_s", convert_s},
               {"outside_render_fraction", OutsideRenderFraction()}};
 }
@@ -657,6 +661,10 @@ JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, c
   timing.frame_render_s = info.value("frame_render_s", std::vector<double>{});
   timing.frame_update_s = info.value("frame_update_s", 0.0);
   timing.persistent_data = info.value("persistent_data", true);
+  timing.blender_startup_cpu_s = info.value("startup_cpu_s", 0.0);
+  timing.scene_build_cpu_s = info.value("setup_cpu_s", 0.0);
+  timing.frame_render_cpu_s = info.value("frame_render_cpu_s", std::vector<double>{});
+  for (double c : timing.frame_render_cpu_s) timing.blender_render_cpu_s += c;
   if (info.contains("script_start_epoch_s"))
     timing.blender_startup_s = std::max(0.0, JsonGet<double>(info, "script_start_epoch_s", info_file) - launch_epoch_s);
   timing.blender_other_s =
@@ -895,6 +903,9 @@ RenderSummary RenderDataset(const RenderOptions& options) {
       sum.frame_update_s += x.frame_update_s;
       sum.blender_other_s += x.blender_other_s;
       sum.persistent_data = sum.persistent_data && x.persistent_data;
+      sum.blender_startup_cpu_s += x.blender_startup_cpu_s;
+      sum.scene_build_cpu_s += x.scene_build_cpu_s;
+      sum.blender_render_cpu_s += x.blender_render_cpu_s;
       sum.convert_s += x.convert_s;
     }
     sum.name = "all rendered jobs";

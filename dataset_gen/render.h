@@ -59,6 +59,10 @@ struct JobTiming {
   double frame_update_s = 0;    // render_job.py: per-frame frame_set, vertex and camera updates (all frames)
   double blender_other_s = 0;   // rest of the process: the above updates, writing blender_info, exit
   bool persistent_data = true;  // Blender kept Cycles' scene across frames (render.use_persistent_data)
+  // CPU seconds (all threads) of the Blender process: robust to other processes' load, where
+  // the wall times above are not. Start-up, scene build, and each render() call.
+  double blender_startup_cpu_s = 0, scene_build_cpu_s = 0, blender_render_cpu_s = 0;
+  std::vector<double> frame_render_cpu_s;
   double convert_s = 0;         // C++ after Blender: EXR -> mask/depth, hashes, meta ("writing")
   // Fraction of the job outside Cycles' render calls.
   double OutsideRenderFraction() const { return total_s > 0 ? 1.0 - blender_render_s / total_s : 0.0; }

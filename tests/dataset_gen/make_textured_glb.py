@@ -16,25 +16,20 @@ import sys
 import bpy
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "blender_scripts"))
+from render_job import triangle_mesh  # noqa: E402  (the generator's own mesh builder)
+
 
 def main():
     verts_file, faces_file, uv_file, texture_file, out_file = sys.argv[sys.argv.index("--") + 1 :]
     verts = np.fromfile(verts_file, dtype="<f4")
     faces = np.fromfile(faces_file, dtype="<i4")
-    nv, nf = verts.size // 3, faces.size // 3
+    nv = verts.size // 3
     uv = np.fromfile(uv_file, dtype="<f4").reshape(nv, 2)
     for obj in list(bpy.data.objects):
         bpy.data.objects.remove(obj, do_unlink=True)
 
-    me = bpy.data.meshes.new("textured")
-    me.vertices.add(nv)
-    me.vertices.foreach_set("co", verts)
-    me.loops.add(nf * 3)
-    me.loops.foreach_set("vertex_index", faces)
-    me.polygons.add(nf)
-    me.polygons.foreach_set("loop_start", np.arange(0, nf * 3, 3, dtype=np.int32))
-    me.polygons.foreach_set("loop_total", np.full(nf, 3, dtype=np.int32))
-    me.update(calc_edges=True)
+    me = triangle_mesh("textured", verts, faces)
     layer = me.uv_layers.new(name="UVMap")
     layer.data.foreach_set("uv", uv[faces].ravel())
 

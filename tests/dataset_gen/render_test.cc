@@ -60,7 +60,15 @@ TEST_F(BlenderRender, EndToEndPassesValidate) {
   options_.max_jobs = 1;
   RenderSummary s = RenderDataset(options_);
   ASSERT_EQ(s.rendered, 1);
-  EXPECT_GT(s.timings[0].blender_render_s, 0.0);
+  const JobTiming& t = s.timings[0];
+  EXPECT_GT(t.blender_render_s, 0.0);
+  EXPECT_EQ(t.frame_render_s.size(), 2u);
+  ASSERT_EQ(t.frame_render_cpu_s.size(), 2u);
+  EXPECT_GT(t.blender_render_cpu_s, 0.0);
+  EXPECT_NEAR(t.blender_render_cpu_s, t.frame_render_cpu_s[0] + t.frame_render_cpu_s[1], 1e-9);
+  EXPECT_GT(t.blender_startup_cpu_s, 0.0);
+  EXPECT_TRUE(t.persistent_data);  // Cycles keeps the scene across the job's frames
+  EXPECT_LE(t.blender_startup_s + t.scene_build_s + t.blender_render_s, t.blender_s + 1e-6);
   options_.max_jobs = 0;
   RenderSummary rest = RenderDataset(options_);  // resume: the other job
   EXPECT_EQ(rest.skipped, 1);
@@ -192,10 +200,10 @@ TEST(BlenderAppearance, TexturedGlbAndVertexColoursReachThePixels) {
   std::vector<double> green;
   for (int i = 0; i < rest.rows(); ++i) green.insert(green.end(), {0.02, 0.5, 0.02});
   WriteNpy(dir / "app" / "foxC2" / "green" / "colors.npy", NpyArray::FromDoubles(green, {rest.rows(), 3}, DType::kFloat32));
-  PlanOptions po = TinyFixedPlan(dir, 80, 60);
+  PlanOptions po = TinyFixedPlan(dir.path(), 80, 60);
   po.source_up = "y";
   po.appearance_dir = dir / "app";
-  ASSERT_TRUE(RenderTinyPlan(dir, po, blender));
+  ASSERT_TRUE(RenderTinyPlan(dir.path(), po, blender));
   // Mean rendered colour (8-bit BGR) of the animal's pixels per texture quadrant
   // (0 back-low, 1 front-low, 2 back-high, 3 front-high), by their surface point's rest position.
   auto quadrants = [&](const std::string& seq) {
@@ -266,10 +274,10 @@ TEST(BlenderUserWorld, UserTerrainFileAndUserHdriAreRendered) {
   square.uvs = MatX2d::Zero(4, 2);
   WritePng(dir / "grey.png", cv::Mat(4, 4, CV_8UC3, cv::Scalar(128, 128, 128)));
   ASSERT_EQ(ExportGlbWithBlender(blender, square, dir / "grey.png", dir / "ground.glb", dir / "glb"), "");
-  PlanOptions po = TinyFixedPlan(dir, 64, 48);
+  PlanOptions po = TinyFixedPlan(dir.path(), 64, 48);
   po.hdri_dir = dir / "hdri";
   po.terrain = dir / "ground.glb";
-  ASSERT_TRUE(RenderTinyPlan(dir, po, blender));
+  ASSERT_TRUE(RenderTinyPlan(dir.path(), po, blender));
   const fs::path s = dir / "ds" / "doggieB1_walk_fixed";
   const Json meta = ReadJson(s / "meta.json");
   EXPECT_EQ(meta["scene"]["hdri"], "magenta.exr");
