@@ -834,6 +834,10 @@ RenderSummary RenderDataset(const RenderOptions& options) {
     ++summary.jobs_selected;
     if (IsJobFinished(options.out, plan.jobs[i].name)) {
       ++summary.skipped;
+      // A run killed after the job's rename but before its work folder was removed leaves it
+      // behind: the finished job does not need it (and a dataset must not depend on when a
+      // previous run was interrupted).
+      if (!options.keep_work) fs::remove_all(options.out / ".work" / plan.jobs[i].name);
       continue;
     }
     if (options.max_jobs > 0 && static_cast<int>(todo.size()) >= options.max_jobs) continue;
