@@ -13,6 +13,12 @@ find_package(OpenSSL REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 
+# Implicit modelling and voxel export (private to geometry and eval): OpenVDB level sets,
+# volumeToMesh, .vdb files; CGAL Surface_mesh_simplification and Polygon_mesh_processing.
+include(${CMAKE_CURRENT_LIST_DIR}/Paw4dOpenVDB.cmake)
+set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)
+find_package(CGAL 5.4 REQUIRED)
+
 if(PAW4D_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)

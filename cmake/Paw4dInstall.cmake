@@ -27,4 +27,5 @@ configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/paw4dConfig.cmake.in
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/paw4dConfigVersion.cmake
     COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/paw4dConfig.cmake ${PROJECT_BINARY_DIR}/paw4dConfigVersion.cmake
+              ${PROJECT_SOURCE_DIR}/cmake/Paw4dOpenVDB.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/paw4d)

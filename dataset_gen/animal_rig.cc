@@ -7,11 +7,15 @@
 #include <limits>
 #include <numbers>
 #include <numeric>
+#include <vector>
 
 #include <tbb/parallel_for.h>
 
 #include "core/errors.h"
+#include "core/mesh.h"
 #include "core/random.h"
+#include "geometry/meshing.h"
+#include "geometry/sdf.h"
 
 namespace paw4d::gen {
 namespace {
@@ -186,384 +190,455 @@ SpeciesParams ParamsFor(Species species) {
   return p;
 }
 
-// ---- signed distance primitives ---------------------------------------------------------------
+// ---- primitives and skeleton of one identity ----------------------------------------------------
 
-struct Primitive {
-  bool ellipsoid = false;
-  Vec3d a = Vec3d::Zero(), b = Vec3d::Zero();  // round cone end points (world)
-  double ra = 0, rb = 0;
-  Mat3d frame = Mat3d::Identity();  // columns: local axes in world
-  Vec3d scale = Vec3d::Ones();      // ellipsoid radii, or squash factors of a round cone (≤ 1)
-  Vec3d b_local = Vec3d::Zero();    // round cone: b in the squashed local frame around a
-  double min_scale = 1;
-  double blend = 0.02;  // smooth-union radius (metres)
-  int owner = 0;        // joint that moves it
-  Vec3d color = Vec3d::Constant(0.5);
-  Vec3d box_min, box_max;  // conservative bounds
-};
-
-double SdEllipsoid(const Vec3d& q, const Vec3d& r) {
-  const double k0 = (q.array() / r.array()).matrix().norm();
-  const double k1 = (q.array() / (r.array() * r.array())).matrix().norm();
-  if (k1 < 1e-12) return -r.minCoeff();
-  return k0 * (k0 - 1.0) / k1;
-}
-
-double EvalPrimitive(const Primitive& p, const Vec3d& x) {
-  if (p.ellipsoid) return SdEllipsoid(p.frame.transpose() * (x - p.a), p.scale);
-  const Vec3d q = (p.frame.transpose() * (x - p.a)).cwiseQuotient(p.scale);
-  return RoundConeDistance(q, Vec3d::Zero(), p.b_local, p.ra, p.rb) * p.min_scale;
-}
-
-// Orthonormal frame whose first column is `dir` and second is as close as possible to `hint`.
-Mat3d FrameAlong(const Vec3d& dir, const Vec3d& hint) {
-  Vec3d x = dir.normalized();
-  Vec3d y = hint - hint.dot(x) * x;
-  if (y.norm() < 1e-9) y = (std::abs(x.z()) < 0.9 ? Vec3d::UnitZ() : Vec3d::UnitY()).cross(x);
-  y.normalize();
-  Mat3d frame;
-  frame.col(0) = x;
-  frame.col(1) = y;
-  frame.col(2) = x.cross(y);
-  return frame;
-}
-
-Primitive Ellipsoid(const Vec3d& centre, const Vec3d& radii, int owner, const Vec3d& color, double blend,
-                    const Mat3d& frame = Mat3d::Identity()) {
-  Primitive p;
-  p.ellipsoid = true;
-  p.a = centre;
-  p.scale = radii;
-  p.frame = frame;
-  p.owner = owner;
-  p.color = color;
-  p.blend = blend;
-  const double r = radii.maxCoeff();
-  p.box_min = centre.array() - r;
-  p.box_max = centre.array() + r;
-  return p;
-}
-
-// Round cone from a (radius ra) to b (radius rb), optionally squashed along the local axes of
-// FrameAlong(b − a, squash_hint): squash = (along, hint axis, third axis).
-Primitive Cone(const Vec3d& a, const Vec3d& b, double ra, double rb, int owner, const Vec3d& color, double blend,
-               const Vec3d& squash = Vec3d::Ones(), const Vec3d& squash_hint = Vec3d::UnitY()) {
-  Primitive p;
-  p.a = a;
-  p.b = b;
-  // Keep the cone well-defined: |ra − rb| must stay below the length.
-  const double len = (b - a).norm();
-  p.ra = ra;
-  p.rb = std::clamp(rb, ra - 0.95 * len, ra + 0.95 * len);
-  p.frame = FrameAlong(b - a, squash_hint);
-  p.scale = squash;
-  p.min_scale = squash.minCoeff();
-  p.b_local = (p.frame.transpose() * (b - a)).cwiseQuotient(squash);
-  p.owner = owner;
-  p.color = color;
-  p.blend = blend;
-  const double r = std::max(ra, rb);
-  p.box_min = a.cwiseMin(b).array() - r;
-  p.box_max = a.cwiseMax(b).array() + r;
-  return p;
-}
-
-double SmoothMin(double a, double b, double k) {
-  if (k <= 0) return std::min(a, b);
-  const double h = std::max(k - std::abs(a - b), 0.0) / k;
-  return std::min(a, b) - h * h * k * 0.25;
-}
-
-struct Body {
-  std::vector<Primitive> prims;
-  bool ground_clip = true;
-
-  double Eval(const Vec3d& x) const {
-    double d = std::numeric_limits<double>::infinity();
-    for (const Primitive& p : prims) {
-      // Lower bound of the primitive's distance: the distance to its bounding box.
-      const Vec3d outside = (p.box_min - x).cwiseMax(x - p.box_max).cwiseMax(0.0);
-      if (outside.norm() > d + p.blend) continue;
-      d = SmoothMin(d, EvalPrimitive(p, x), p.blend);
-    }
-    if (ground_clip) d = std::max(d, -x.z());
-    return d;
-  }
-  Vec3d Gradient(const Vec3d& x, double h) const {
-    Vec3d g;
-    for (int c = 0; c < 3; ++c) {
-      Vec3d e = Vec3d::Zero();
-      e[c] = h;
-      g[c] = (Eval(x + e) - Eval(x - e)) / (2 * h);
-    }
-    return g;
-  }
-};
-
-// ---- skeleton and primitives of one identity --------------------------------------------------
-
+// The body of one identity: the SDF union (geometry/sdf.h; a primitive's tag is the joint that
+// moves it), a preview colour per primitive, and what the builder needs besides.
 struct Built {
-  MatX3d joints;  // 35×3 metres
-  Body body;
-  std::vector<Vec3d> eyes;  // eye centres (colouring only)
+  MatX3d joints = MatX3d::Zero(kAnimalNumJoints, 3);  // 35×3 (units of H until ScaleToMetres)
+  geometry::SdfUnion body;
+  std::vector<Vec3d> colors;  // per primitive, linear RGB
+  std::vector<Vec3d> eyes;    // eye centres (colouring only)
   double eye_r = 0;
   double nose_x = 0;
-  double H = 0;
-  SpeciesParams params;
+};
+
+// Colours of one identity.
+struct Palette {
+  Vec3d body, light, dark;
 };
 
 Vec3d Mirror(const Vec3d& v) { return {v.x(), -v.y(), v.z()}; }
 
-// Builds the skeleton and primitives for proportions `p` with shoulder height `H` (metres) and
-// hip-to-shoulder length `torso` (units of H). Everything is computed in units of H, then scaled.
-Built Assemble(const SpeciesParams& p, double H, double torso, double tail_len_m, Rng& color_rng) {
-  Built out;
-  out.params = p;
-  out.H = H;
-  MatX3d J = MatX3d::Zero(kAnimalNumJoints, 3);
+void AddEllipsoid(Built* out, const Vec3d& centre, const Vec3d& radii, int owner, const Vec3d& color, double blend,
+                  const Mat3d& frame = Mat3d::Identity()) {
+  out->body.Add(geometry::SdfPrimitive::Ellipsoid(centre, radii, blend, owner, frame));
+  out->colors.push_back(color);
+}
+
+// Round cone from a (radius ra) to b (radius rb), squashed by `squash` along the axes of
+// geometry::FrameAlong(b − a, squash_hint) about a; the end points stay at a and b.
+void AddCone(Built* out, const Vec3d& a, const Vec3d& b, double ra, double rb, int owner, const Vec3d& color,
+             double blend, const Vec3d& squash = Vec3d::Ones(), const Vec3d& squash_hint = Vec3d::UnitY()) {
+  // Keep the cone well-defined: |ra − rb| must stay below the length.
+  const double len = (b - a).norm();
+  const double rb_clamped = std::clamp(rb, ra - 0.95 * len, ra + 0.95 * len);
+  const Mat3d frame = geometry::FrameAlong(b - a, squash_hint);
+  // Unsquashed end such that the squash carries it onto b (squash.x() = 1: b itself).
+  const Vec3d end = a + frame * (frame.transpose() * (b - a)).cwiseQuotient(squash);
+  geometry::SdfPrimitive cone = geometry::SdfPrimitive::RoundCone(a, end, ra, rb_clamped, blend, owner);
+  for (int axis = 0; axis < 3; ++axis)
+    if (squash[axis] != 1.0) cone.Squash(frame.col(axis), squash[axis]);
+  out->body.Add(cone);
+  out->colors.push_back(color);
+}
+
+// Spine joints 0..6 from the hip (x = 0) to the shoulder (x = torso), the torso volumes along
+// them, rump, brisket and the bear's hump. Units of H.
+void AssembleTorso(const SpeciesParams& p, double torso, const Palette& c, Built* out) {
   const double kt = 0.06;  // torso blend radius (units of H)
-  std::vector<Primitive>& prims = out.body.prims;
-
-  Vec3d tint = Vec3d::Ones() + 0.06 * Vec3d(color_rng.Symmetric(), color_rng.Symmetric(), color_rng.Symmetric());
-  const Vec3d body_c = p.body.cwiseProduct(tint).cwiseMin(1.0);
-  const Vec3d light_c = p.light;
-  const Vec3d dark_c = p.dark;
-
-  // Spine: joints 0..6 from the hip (x = 0) to the shoulder (x = torso).
   const double spine_frac[7] = {0.0, 0.13, 0.30, 0.45, 0.60, 0.80, 1.0};
   for (int j = 0; j < 7; ++j) {
     const double f = spine_frac[j];
-    J.row(j) = Vec3d(torso * f, 0, p.hip_z + (p.shoulder_z - p.hip_z) * f).transpose();
+    out->joints.row(j) = Vec3d(torso * f, 0, p.hip_z + (p.shoulder_z - p.hip_z) * f).transpose();
   }
-  auto lerp3 = [](double a, double b, double c, double f) {  // pelvis (0) → belly (0.5) → chest (1)
-    return f < 0.5 ? a + (b - a) * f / 0.5 : b + (c - b) * (f - 0.5) / 0.5;
+  auto lerp3 = [](double a, double b, double cc, double f) {  // pelvis (0) → belly (0.5) → chest (1)
+    return f < 0.5 ? a + (b - a) * f / 0.5 : b + (cc - b) * (f - 0.5) / 0.5;
   };
   for (int j = 0; j < 7; ++j) {
     const double f = spine_frac[j];
     const double rz = lerp3(p.pelvis_rz, p.belly_rz, p.chest_rz, f);
     const double ry = lerp3(p.pelvis_ry, p.belly_ry, p.chest_ry, f);
     const double dz = lerp3(p.pelvis_dz, p.belly_dz, p.chest_dz, f);
-    const Vec3d centre = Vec3d(J.row(j)) + Vec3d(0, 0, dz);
-    prims.push_back(Ellipsoid(centre, Vec3d(p.torso_rx, ry, rz), j, body_c, kt));
+    const Vec3d centre = Vec3d(out->joints.row(j)) + Vec3d(0, 0, dz);
+    AddEllipsoid(out, centre, Vec3d(p.torso_rx, ry, rz), j, c.body, kt);
   }
   // Rump behind the hip, brisket in front of the chest.
-  prims.push_back(Ellipsoid(Vec3d(-0.06, 0, p.hip_z + p.pelvis_dz + 0.01), Vec3d(0.12, p.pelvis_ry * 0.9, p.pelvis_rz * 0.9), 0,
-                            body_c, kt));
+  AddEllipsoid(out, Vec3d(-0.06, 0, p.hip_z + p.pelvis_dz + 0.01), Vec3d(0.12, p.pelvis_ry * 0.9, p.pelvis_rz * 0.9), 0,
+               c.body, kt);
   const Vec3d brisket = Vec3d(torso + 0.07, 0, p.shoulder_z + p.chest_dz - 0.02);
-  prims.push_back(Ellipsoid(brisket, Vec3d(0.09, p.chest_ry * 0.7, p.chest_rz * 0.6), 6, p.light_chest ? light_c : body_c, kt));
+  AddEllipsoid(out, brisket, Vec3d(0.09, p.chest_ry * 0.7, p.chest_rz * 0.6), 6, p.light_chest ? c.light : c.body, kt);
   if (p.hump > 0) {
     const Vec3d top = Vec3d(torso - 0.06, 0, p.shoulder_z + p.chest_dz + p.chest_rz + p.hump - 0.14);
-    prims.push_back(Ellipsoid(top, Vec3d(0.24, p.chest_ry * 0.7, 0.14), 6, body_c, kt));
-    prims.push_back(Ellipsoid(top + Vec3d(-0.2, 0, -0.05), Vec3d(0.2, p.chest_ry * 0.75, 0.12), 5, body_c, kt));
+    AddEllipsoid(out, top, Vec3d(0.24, p.chest_ry * 0.7, 0.14), 6, c.body, kt);
+    AddEllipsoid(out, top + Vec3d(-0.2, 0, -0.05), Vec3d(0.2, p.chest_ry * 0.75, 0.12), 5, c.body, kt);
   }
+}
 
-  // Legs.
-  for (int side = 0; side < 2; ++side) {
-    auto S = [&](const Vec3d& v) { return side == 0 ? v : Mirror(v); };
-    // Front.
-    const int* fc = kAnimalLegChains[side];
-    const Vec3d f1 = S(Vec3d(torso + p.f1.x(), p.f1.y(), p.f1.z()));
-    const Vec3d f2 = S(Vec3d(torso + p.f2.x(), p.f2.y(), p.f2.z()));
-    const Vec3d f3 = S(Vec3d(torso + p.f3.x(), p.f3.y(), p.f3.z()));
-    const double foot_z = p.paw_rz;  // foot joint: paw centre / hoof top
-    const Vec3d f4 = S(Vec3d(torso + p.f3.x() + p.f4x, p.f3.y(), foot_z));
-    J.row(fc[0]) = f1.transpose();
-    J.row(fc[1]) = f2.transpose();
-    J.row(fc[2]) = f3.transpose();
-    J.row(fc[3]) = f4.transpose();
-    const Vec3d lower_c = p.dark_socks ? p.accent : body_c;
-    const double kl = 0.03;
-    // Upper arm starts a quarter down the bone: the scapula top lies inside the torso.
-    prims.push_back(Cone(f1 + 0.25 * (f2 - f1), f2, p.fr1, p.fr2, fc[0], body_c, 0.05));
-    prims.push_back(Ellipsoid(f1 + 0.55 * (f2 - f1) + Vec3d(0.02, 0, 0), Vec3d(0.11, p.fr1 * 0.9, 0.16), fc[0], body_c, 0.05,
-                              FrameAlong(f2 - f1, Vec3d::UnitX())));
-    prims.push_back(Cone(f2, f3, p.fr2, p.fr3, fc[1], body_c, kl));
-    prims.push_back(Cone(f3, f4, p.fr3, p.fr4, fc[2], lower_c, kl));
-    // Hind.
-    const int* hc = kAnimalLegChains[2 + side];
-    const Vec3d h1 = S(p.h1);
-    const Vec3d h2 = S(p.h2);
-    const Vec3d h3 = S(p.h3);
-    const Vec3d h4 = S(Vec3d(p.h3.x() + p.h4x, p.h3.y(), foot_z));
-    J.row(hc[0]) = h1.transpose();
-    J.row(hc[1]) = h2.transpose();
-    J.row(hc[2]) = h3.transpose();
-    J.row(hc[3]) = h4.transpose();
-    // Thigh: a thick cone from the hip to the knee, plus the haunch.
-    prims.push_back(Cone(h1 + Vec3d(-0.03, 0, 0.02), h2, p.hr1, p.hr2, hc[0], body_c, 0.05));
-    prims.push_back(Ellipsoid(h1 + 0.45 * (h2 - h1) + Vec3d(-0.04, 0, 0), Vec3d(p.hr1 * 1.1, p.hr1 * 0.75, p.hr1 * 1.6),
-                              hc[0], body_c, 0.05));
-    prims.push_back(Cone(h2, h3, p.hr2, p.hr3, hc[1], body_c, kl));
-    prims.push_back(Cone(h3, h4, p.hr3, p.hr4, hc[2], lower_c, kl));
-    // Feet.
-    for (int leg = 0; leg < 2; ++leg) {
-      const Vec3d foot = leg == 0 ? f4 : h4;
-      const int owner = leg == 0 ? fc[3] : hc[3];
-      if (p.hooves) {
-        // Hoof: a cone widening to the ground, flat sole (ground clip), dark horn.
-        prims.push_back(Cone(foot + Vec3d(0, 0, 0.01), Vec3d(foot.x() + 0.012, foot.y(), -0.01), p.paw_rx, p.paw_ry, owner,
-                             dark_c, 0.008));
-      } else {
-        const double rx = leg == 0 ? p.paw_rx : p.hind_paw_rx;
-        const Vec3d centre = foot + Vec3d(leg == 0 ? 0.02 : (rx - p.paw_rx) * 0.7 + 0.02, 0, -0.15 * p.paw_rz);
-        prims.push_back(Ellipsoid(centre, Vec3d(rx, p.paw_ry, p.paw_rz), owner, lower_c, 0.025));
-        // Toes: two small bumps at the front of the paw.
-        for (int toe = -1; toe <= 1; toe += 2) {
-          const Vec3d tc = centre + Vec3d(rx * 0.7, toe * p.paw_ry * 0.4, -0.2 * p.paw_rz);
-          prims.push_back(Ellipsoid(tc, Vec3d(rx * 0.35, p.paw_ry * 0.42, p.paw_rz * 0.7), owner, lower_c, 0.012));
-        }
-      }
-    }
+// A paw (ellipsoid and two toes) or a hoof (cone to the ground) at the foot joint.
+void AssembleFoot(const SpeciesParams& p, const Vec3d& foot, bool front, int owner, const Vec3d& color,
+                  const Palette& c, Built* out) {
+  if (p.hooves) {
+    // Hoof: a cone widening to the ground, flat sole (ground clip), dark horn.
+    AddCone(out, foot + Vec3d(0, 0, 0.01), Vec3d(foot.x() + 0.012, foot.y(), -0.01), p.paw_rx, p.paw_ry, owner, c.dark,
+            0.008);
+    return;
   }
+  const double rx = front ? p.paw_rx : p.hind_paw_rx;
+  const Vec3d centre = foot + Vec3d(front ? 0.02 : (rx - p.paw_rx) * 0.7 + 0.02, 0, -0.15 * p.paw_rz);
+  AddEllipsoid(out, centre, Vec3d(rx, p.paw_ry, p.paw_rz), owner, color, 0.025);
+  // Toes: two small bumps at the front of the paw.
+  for (int toe = -1; toe <= 1; toe += 2) {
+    const Vec3d tc = centre + Vec3d(rx * 0.7, toe * p.paw_ry * 0.4, -0.2 * p.paw_rz);
+    AddEllipsoid(out, tc, Vec3d(rx * 0.35, p.paw_ry * 0.42, p.paw_rz * 0.7), owner, color, 0.012);
+  }
+}
 
-  // Neck and head.
-  const Vec3d neck = Vec3d(torso + p.neck_dx, 0, p.neck_z);
-  const double na = Deg(p.neck_angle);
-  const Vec3d head = neck + p.neck_len * Vec3d(std::cos(na), 0, std::sin(na));
-  J.row(15) = neck.transpose();
-  J.row(16) = head.transpose();
-  prims.push_back(Cone(neck + Vec3d(-0.06, 0, -0.06), head + Vec3d(-0.02, 0, -0.01), p.neck_r0, p.neck_r1, 15, body_c, kt));
-  // Throat / underside of the neck.
-  prims.push_back(Ellipsoid(0.5 * (neck + head) + Vec3d(0.01, 0, -0.35 * p.neck_r0),
-                            Vec3d(p.neck_len * 0.4, p.neck_r1 * 0.8, p.neck_r0 * 0.45), 15,
-                            p.light_chest ? light_c : body_c, 0.05, FrameAlong(head - neck, Vec3d::UnitY())));
-  const double hp = Deg(p.head_pitch);
-  const Vec3d snout_dir(std::cos(hp), 0, -std::sin(hp));
-  const Vec3d up_dir(std::sin(hp), 0, std::cos(hp));  // head's up, perpendicular to the snout
-  prims.push_back(Ellipsoid(head, Vec3d(p.skull_rx, p.skull_ry, p.skull_rz), 16, body_c, 0.04,
-                            FrameAlong(snout_dir, Vec3d::UnitY())));
-  const Vec3d snout_base = head + 0.45 * p.skull_rx * snout_dir + 0.1 * p.skull_rz * up_dir;
-  const Vec3d snout_tip = head + (0.45 * p.skull_rx + p.snout_len) * snout_dir - 0.05 * p.skull_rz * up_dir;
-  const Vec3d face_c = p.light_face ? (0.5 * (body_c + light_c)) : body_c;
-  prims.push_back(Cone(snout_base, snout_tip, p.snout_r0, p.snout_r1, 16, face_c, 0.035, Vec3d(1, 0.95, 0.85),
-                       Vec3d::UnitY()));
-  const double nose_r = p.snout_r1 * 0.9;
-  prims.push_back(Ellipsoid(snout_tip + 0.35 * p.snout_r1 * snout_dir + 0.3 * p.snout_r1 * up_dir,
-                            Vec3d(nose_r * 0.7, nose_r * 1.0, nose_r * 0.8), 16, dark_c, 0.012,
-                            FrameAlong(snout_dir, Vec3d::UnitY())));
-  const Vec3d mouth = head + (0.45 * p.skull_rx + 0.75 * p.snout_len) * snout_dir - (p.snout_r0 * 0.75) * up_dir;
-  J.row(32) = mouth.transpose();
-  prims.push_back(Cone(head + 0.2 * p.skull_rx * snout_dir - 0.5 * p.skull_rz * up_dir, mouth, p.jaw_r * 1.4, p.jaw_r, 32,
-                       face_c, 0.03));
-  out.nose_x = std::max({snout_tip.x() + 0.35 * p.snout_r1 * snout_dir.x() + nose_r * 0.7, snout_tip.x() + p.snout_r1,
-                         head.x() + p.skull_rx});
-  // Eyes (colour only): on the skull's front-upper side.
-  for (int side = 0; side < 2; ++side) {
-    const double sy = side == 0 ? 1 : -1;
-    Vec3d e = head + 0.55 * p.skull_rx * snout_dir + 0.35 * p.skull_rz * up_dir + Vec3d(0, sy * 0.62 * p.skull_ry, 0);
-    out.eyes.push_back(e);
-  }
-  out.eye_r = 0.028 * (p.skull_rz / 0.09);
-  // Ears.
+// Front and hind leg of one side (0 = left, 1 = right): joints, limb cones, shoulder / haunch
+// volumes, feet.
+void AssembleLegs(const SpeciesParams& p, double torso, int side, const Palette& c, Built* out) {
+  auto S = [&](const Vec3d& v) { return side == 0 ? v : Mirror(v); };
+  const Vec3d lower_c = p.dark_socks ? p.accent : c.body;
+  const double kl = 0.03;
+  const double foot_z = p.paw_rz;  // foot joint: paw centre / hoof top
+  // Front.
+  const int* fc = kAnimalLegChains[side];
+  const Vec3d f1 = S(Vec3d(torso + p.f1.x(), p.f1.y(), p.f1.z()));
+  const Vec3d f2 = S(Vec3d(torso + p.f2.x(), p.f2.y(), p.f2.z()));
+  const Vec3d f3 = S(Vec3d(torso + p.f3.x(), p.f3.y(), p.f3.z()));
+  const Vec3d f4 = S(Vec3d(torso + p.f3.x() + p.f4x, p.f3.y(), foot_z));
+  out->joints.row(fc[0]) = f1.transpose();
+  out->joints.row(fc[1]) = f2.transpose();
+  out->joints.row(fc[2]) = f3.transpose();
+  out->joints.row(fc[3]) = f4.transpose();
+  // Upper arm starts a quarter down the bone: the scapula top lies inside the torso.
+  AddCone(out, f1 + 0.25 * (f2 - f1), f2, p.fr1, p.fr2, fc[0], c.body, 0.05);
+  AddEllipsoid(out, f1 + 0.55 * (f2 - f1) + Vec3d(0.02, 0, 0), Vec3d(0.11, p.fr1 * 0.9, 0.16), fc[0], c.body, 0.05,
+               geometry::FrameAlong(f2 - f1, Vec3d::UnitX()));
+  AddCone(out, f2, f3, p.fr2, p.fr3, fc[1], c.body, kl);
+  AddCone(out, f3, f4, p.fr3, p.fr4, fc[2], lower_c, kl);
+  // Hind.
+  const int* hc = kAnimalLegChains[2 + side];
+  const Vec3d h1 = S(p.h1);
+  const Vec3d h2 = S(p.h2);
+  const Vec3d h3 = S(p.h3);
+  const Vec3d h4 = S(Vec3d(p.h3.x() + p.h4x, p.h3.y(), foot_z));
+  out->joints.row(hc[0]) = h1.transpose();
+  out->joints.row(hc[1]) = h2.transpose();
+  out->joints.row(hc[2]) = h3.transpose();
+  out->joints.row(hc[3]) = h4.transpose();
+  // Thigh: a thick cone from the hip to the knee, plus the haunch.
+  AddCone(out, h1 + Vec3d(-0.03, 0, 0.02), h2, p.hr1, p.hr2, hc[0], c.body, 0.05);
+  AddEllipsoid(out, h1 + 0.45 * (h2 - h1) + Vec3d(-0.04, 0, 0), Vec3d(p.hr1 * 1.1, p.hr1 * 0.75, p.hr1 * 1.6), hc[0],
+               c.body, 0.05);
+  AddCone(out, h2, h3, p.hr2, p.hr3, hc[1], c.body, kl);
+  AddCone(out, h3, h4, p.hr3, p.hr4, hc[2], lower_c, kl);
+  AssembleFoot(p, f4, /*front=*/true, fc[3], lower_c, c, out);
+  AssembleFoot(p, h4, /*front=*/false, hc[3], lower_c, c, out);
+}
+
+// Ears on the skull: joint at the base, a flattened pointed cone or a flattened round ellipsoid.
+void AssembleEars(const SpeciesParams& p, const Vec3d& head, const Vec3d& snout_dir, const Vec3d& up_dir,
+                  const Palette& c, Built* out) {
   for (int side = 0; side < 2; ++side) {
     const double sy = side == 0 ? 1 : -1;
     const int ear = side == 0 ? 33 : 34;
     const Vec3d base = head - 0.30 * p.skull_rx * snout_dir + 0.70 * p.skull_rz * up_dir + Vec3d(0, sy * 0.50 * p.skull_ry, 0);
-    J.row(ear) = base.transpose();
+    out->joints.row(ear) = base.transpose();
     const double back = Deg(p.ear_back), out_a = Deg(p.ear_out);
-    Vec3d dir = Vec3d(-std::sin(back), sy * std::sin(out_a), std::cos(back) * std::cos(out_a)).normalized();
+    const Vec3d dir = Vec3d(-std::sin(back), sy * std::sin(out_a), std::cos(back) * std::cos(out_a)).normalized();
     const Vec3d tip = base + p.ear_len * dir;
     if (p.ear_pointed) {
       // Flattened cone: thin along the ear's front-back axis (x, roughly).
-      prims.push_back(Cone(base, tip, p.ear_w, 0.006, ear, body_c, 0.02, Vec3d(1, p.ear_t / p.ear_w, 1), Vec3d::UnitX()));
+      AddCone(out, base, tip, p.ear_w, 0.006, ear, c.body, 0.02, Vec3d(1, p.ear_t / p.ear_w, 1), Vec3d::UnitX());
     } else {
-      prims.push_back(Ellipsoid(base + 0.45 * p.ear_len * dir, Vec3d(p.ear_len * 0.55, p.ear_w, p.ear_t), ear, body_c, 0.02,
-                                FrameAlong(dir, Vec3d(0, sy, 0))));
+      AddEllipsoid(out, base + 0.45 * p.ear_len * dir, Vec3d(p.ear_len * 0.55, p.ear_w, p.ear_t), ear, c.body, 0.02,
+                   geometry::FrameAlong(dir, Vec3d(0, sy, 0)));
     }
   }
+}
+
+// Neck, head (skull, snout, nose, jaw), eyes, ears and the horse's mane.
+void AssembleHead(const SpeciesParams& p, double torso, const Palette& c, Built* out) {
+  const double kt = 0.06;
+  const Vec3d neck = Vec3d(torso + p.neck_dx, 0, p.neck_z);
+  const double na = Deg(p.neck_angle);
+  const Vec3d head = neck + p.neck_len * Vec3d(std::cos(na), 0, std::sin(na));
+  out->joints.row(15) = neck.transpose();
+  out->joints.row(16) = head.transpose();
+  AddCone(out, neck + Vec3d(-0.06, 0, -0.06), head + Vec3d(-0.02, 0, -0.01), p.neck_r0, p.neck_r1, 15, c.body, kt);
+  // Throat / underside of the neck.
+  AddEllipsoid(out, 0.5 * (neck + head) + Vec3d(0.01, 0, -0.35 * p.neck_r0),
+               Vec3d(p.neck_len * 0.4, p.neck_r1 * 0.8, p.neck_r0 * 0.45), 15, p.light_chest ? c.light : c.body, 0.05,
+               geometry::FrameAlong(head - neck, Vec3d::UnitY()));
+  const double hp = Deg(p.head_pitch);
+  const Vec3d snout_dir(std::cos(hp), 0, -std::sin(hp));
+  const Vec3d up_dir(std::sin(hp), 0, std::cos(hp));  // head's up, perpendicular to the snout
+  AddEllipsoid(out, head, Vec3d(p.skull_rx, p.skull_ry, p.skull_rz), 16, c.body, 0.04,
+               geometry::FrameAlong(snout_dir, Vec3d::UnitY()));
+  const Vec3d snout_base = head + 0.45 * p.skull_rx * snout_dir + 0.1 * p.skull_rz * up_dir;
+  const Vec3d snout_tip = head + (0.45 * p.skull_rx + p.snout_len) * snout_dir - 0.05 * p.skull_rz * up_dir;
+  const Vec3d face_c = p.light_face ? Vec3d(0.5 * (c.body + c.light)) : c.body;
+  AddCone(out, snout_base, snout_tip, p.snout_r0, p.snout_r1, 16, face_c, 0.035, Vec3d(1, 0.95, 0.85), Vec3d::UnitY());
+  const double nose_r = p.snout_r1 * 0.9;
+  AddEllipsoid(out, snout_tip + 0.35 * p.snout_r1 * snout_dir + 0.3 * p.snout_r1 * up_dir,
+               Vec3d(nose_r * 0.7, nose_r * 1.0, nose_r * 0.8), 16, c.dark, 0.012,
+               geometry::FrameAlong(snout_dir, Vec3d::UnitY()));
+  const Vec3d mouth = head + (0.45 * p.skull_rx + 0.75 * p.snout_len) * snout_dir - (p.snout_r0 * 0.75) * up_dir;
+  out->joints.row(32) = mouth.transpose();
+  AddCone(out, head + 0.2 * p.skull_rx * snout_dir - 0.5 * p.skull_rz * up_dir, mouth, p.jaw_r * 1.4, p.jaw_r, 32,
+          face_c, 0.03);
+  out->nose_x = std::max({snout_tip.x() + 0.35 * p.snout_r1 * snout_dir.x() + nose_r * 0.7, snout_tip.x() + p.snout_r1,
+                          head.x() + p.skull_rx});
+  // Eyes (colour only): on the skull's front-upper side.
+  for (int side = 0; side < 2; ++side) {
+    const double sy = side == 0 ? 1 : -1;
+    out->eyes.push_back(head + 0.55 * p.skull_rx * snout_dir + 0.35 * p.skull_rz * up_dir +
+                        Vec3d(0, sy * 0.62 * p.skull_ry, 0));
+  }
+  out->eye_r = 0.028 * (p.skull_rz / 0.09);
+  AssembleEars(p, head, snout_dir, up_dir, c, out);
   // Mane: a laterally thin ridge along the top of the neck, plus a forelock.
   if (p.mane) {
     const Vec3d neck_up = Vec3d(-std::sin(na), 0, std::cos(na));
     const Vec3d m0 = neck + Vec3d(0.03, 0, -0.04) + 0.9 * p.neck_r0 * neck_up;
     const Vec3d m1 = head + Vec3d(-0.03, 0, 0) + 1.05 * p.neck_r1 * neck_up;
-    prims.push_back(Cone(m0, m1, 0.06, 0.045, 15, dark_c, 0.015, Vec3d(1, 0.32, 1), Vec3d::UnitY()));
+    AddCone(out, m0, m1, 0.06, 0.045, 15, c.dark, 0.015, Vec3d(1, 0.32, 1), Vec3d::UnitY());
   }
+}
 
-  // Tail: 7 joints along a curve, then the tip.
-  {
-    const double tail = tail_len_m / H;
-    const int n = 7;
-    Vec3d pos(-p.rump, 0, p.tail_z);
-    double angle = Deg(p.tail_angle0);  // below horizontal, pointing backwards (−x)
-    std::vector<Vec3d> pts;
-    for (int i = 0; i <= n; ++i) {
-      pts.push_back(pos);
-      if (i < n) {
-        angle += Deg(p.tail_curve[i]);
-        pos += (tail / n) * Vec3d(-std::cos(angle), 0, -std::sin(angle));
-      }
+// Tail radius at s ∈ [0, 1] along the tail (units of H).
+double TailRadius(const SpeciesParams& p, double s) {
+  switch (p.tail_kind) {
+    case TailKind::kBushy: {
+      const double grow = std::min(1.0, s / 0.45);
+      const double shrink = s > 0.8 ? (s - 0.8) / 0.2 : 0.0;
+      return p.tail_r0 + (p.tail_rmax - p.tail_r0) * std::sin(0.5 * std::numbers::pi * grow) * (1 - 0.55 * shrink * shrink);
     }
-    for (int i = 0; i < n; ++i) J.row(25 + i) = pts[i].transpose();
-    auto radius = [&](double s) {
-      switch (p.tail_kind) {
-        case TailKind::kBushy: {
-          const double grow = std::min(1.0, s / 0.45);
-          const double shrink = s > 0.8 ? (s - 0.8) / 0.2 : 0.0;
-          return p.tail_r0 + (p.tail_rmax - p.tail_r0) * std::sin(0.5 * std::numbers::pi * grow) * (1 - 0.55 * shrink * shrink);
-        }
-        case TailKind::kHair: return p.tail_r0 + (p.tail_rmax - p.tail_r0) * std::sqrt(s) - 0.03 * std::pow(s, 4);
-        default: return p.tail_r0 + (p.tail_r1 - p.tail_r0) * s;
-      }
-    };
-    for (int i = 0; i < n; ++i) {
-      const double s0 = double(i) / n, s1 = double(i + 1) / n;
-      Vec3d c = body_c;
-      if (p.tail_kind == TailKind::kHair) c = dark_c;
-      if (p.tail_kind == TailKind::kBushy && i >= n - 1) c = light_c;
-      if (p.tail_kind == TailKind::kTaper && i >= n - 1 && p.accent != p.light && p.dark_socks == false) c = dark_c;
-      const double squash = p.tail_kind == TailKind::kHair ? 0.55 : 1.0;
-      const double blend = p.tail_kind == TailKind::kStub ? 0.05 : (p.tail_kind == TailKind::kBushy ? 0.08 : 0.03);
-      prims.push_back(Cone(pts[i], pts[i + 1], radius(s0), radius(s1), 25 + i, c, blend,
-                           Vec3d(1, squash, 1), Vec3d::UnitY()));
-    }
-    if (p.tail_kind == TailKind::kStub)
-      prims.push_back(Ellipsoid(pts[0] + Vec3d(-0.04, 0, -0.01), Vec3d(0.08, 0.07, 0.07), 25, body_c, 0.05));
+    case TailKind::kHair: return p.tail_r0 + (p.tail_rmax - p.tail_r0) * std::sqrt(s) - 0.03 * std::pow(s, 4);
+    default: return p.tail_r0 + (p.tail_r1 - p.tail_r0) * s;
   }
+}
 
-  // Scale everything from units of H to metres.
-  out.joints = J * H;
-  for (Primitive& q : out.body.prims) {
-    q.a *= H;
-    q.b *= H;
-    q.ra *= H;
-    q.rb *= H;
-    q.b_local *= H;
-    if (q.ellipsoid) q.scale *= H;
-    q.blend *= H;
-    q.box_min *= H;
-    q.box_max *= H;
+// Tail: 7 joints along a curve (tail length `tail` in units of H), a cone per segment.
+void AssembleTail(const SpeciesParams& p, double tail, const Palette& c, Built* out) {
+  const int n = 7;
+  Vec3d pos(-p.rump, 0, p.tail_z);
+  double angle = Deg(p.tail_angle0);  // below horizontal, pointing backwards (−x)
+  std::vector<Vec3d> pts;
+  for (int i = 0; i <= n; ++i) {
+    pts.push_back(pos);
+    if (i < n) {
+      angle += Deg(p.tail_curve[i]);
+      pos += (tail / n) * Vec3d(-std::cos(angle), 0, -std::sin(angle));
+    }
   }
-  for (Vec3d& e : out.eyes) e *= H;
-  out.eye_r *= H;
-  out.nose_x *= H;
+  for (int i = 0; i < n; ++i) out->joints.row(25 + i) = pts[i].transpose();
+  for (int i = 0; i < n; ++i) {
+    const double s0 = double(i) / n, s1 = double(i + 1) / n;
+    Vec3d color = c.body;
+    if (p.tail_kind == TailKind::kHair) color = c.dark;
+    if (p.tail_kind == TailKind::kBushy && i >= n - 1) color = c.light;
+    if (p.tail_kind == TailKind::kTaper && i >= n - 1 && p.accent != p.light && p.dark_socks == false) color = c.dark;
+    const double squash = p.tail_kind == TailKind::kHair ? 0.55 : 1.0;
+    const double blend = p.tail_kind == TailKind::kStub ? 0.05 : (p.tail_kind == TailKind::kBushy ? 0.08 : 0.03);
+    AddCone(out, pts[i], pts[i + 1], TailRadius(p, s0), TailRadius(p, s1), 25 + i, color, blend, Vec3d(1, squash, 1),
+            Vec3d::UnitY());
+  }
+  if (p.tail_kind == TailKind::kStub)
+    AddEllipsoid(out, pts[0] + Vec3d(-0.04, 0, -0.01), Vec3d(0.08, 0.07, 0.07), 25, c.body, 0.05);
+}
+
+// Units of H → metres.
+void ScaleToMetres(double H, Built* out) {
+  out->joints *= H;
+  out->body.Scale(H);
+  for (Vec3d& e : out->eyes) e *= H;
+  out->eye_r *= H;
+  out->nose_x *= H;
+}
+
+// Builds the skeleton and primitives for proportions `p` with shoulder height `H` (metres) and
+// hip-to-shoulder length `torso` (units of H). Everything is placed in units of H, then scaled;
+// the body is clipped by the ground plane (flat soles).
+Built Assemble(const SpeciesParams& p, double H, double torso, double tail_len_m, Rng& color_rng) {
+  Built out;
+  const Vec3d tint = Vec3d::Ones() + 0.06 * Vec3d(color_rng.Symmetric(), color_rng.Symmetric(), color_rng.Symmetric());
+  const Palette palette{p.body.cwiseProduct(tint).cwiseMin(1.0), p.light, p.dark};
+  AssembleTorso(p, torso, palette, &out);
+  for (int side = 0; side < 2; ++side) AssembleLegs(p, torso, side, palette, &out);
+  AssembleHead(p, torso, palette, &out);
+  AssembleTail(p, tail_len_m / H, palette, &out);
+  out.body.ClipBelow(0.0);
+  ScaleToMetres(H, &out);
   return out;
 }
 
-// Samples the field on the grid and polygonises it.
-void Polygonise(const Body& body, double spacing, MatX3d* vertices, MatX3i* faces) {
-  Vec3d lo = Vec3d::Constant(std::numeric_limits<double>::infinity());
-  Vec3d hi = -lo;
-  for (const Primitive& p : body.prims) {
-    lo = lo.cwiseMin(p.box_min);
-    hi = hi.cwiseMax(p.box_max);
-  }
-  const double margin = 3 * spacing;
-  lo.array() -= margin;
-  hi.array() += margin;
-  // Grid points never lie exactly on z = 0 (the flat soles): the origin is offset by half a cell.
-  lo.z() = -3.5 * spacing;
-  const int nx = static_cast<int>(std::ceil((hi.x() - lo.x()) / spacing)) + 1;
-  const int ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / spacing)) + 1;
-  const int nz = static_cast<int>(std::ceil((hi.z() - lo.z()) / spacing)) + 1;
-  std::vector<float> values(static_cast<size_t>(nx) * ny * nz);
-  tbb::parallel_for(0, nz, [&](int k) {
-    for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i) {
-        const Vec3d x = lo + spacing * Vec3d(i, j, k);
-        values[i + static_cast<size_t>(nx) * (j + static_cast<size_t>(ny) * k)] = static_cast<float>(body.Eval(x));
-      }
+// Meshing options of a body at level-set voxel size `voxel`: its bounds plus 3 voxels.
+geometry::ImplicitMeshOptions BodyMeshOptions(const geometry::SdfUnion& body, double voxel) {
+  geometry::ImplicitMeshOptions o;
+  o.voxel_size = voxel;
+  body.Bounds(&o.lo, &o.hi, 3 * voxel);
+  // Voxels never lie on z = 0 (the flat soles): the box starts half a voxel off the ground.
+  o.lo.z() = -3.5 * voxel;
+  return o;
+}
+
+// Level-set voxel size for about `target_vertices` raw OpenVDB vertices: the count of a coarse
+// pass scales with 1/voxel².
+double CalibratedVoxel(const geometry::SdfUnion& body, double H, int target_vertices) {
+  const geometry::ImplicitMeshOptions o = BodyMeshOptions(body, H / 40.0);
+  const Mesh coarse = geometry::PolygonizeLevelSet([&](const Vec3d& x) { return body.Eval(x); }, o);
+  return o.voxel_size * std::sqrt(static_cast<double>(coarse.num_vertices()) / target_vertices);
+}
+
+// The rest mesh: OpenVDB level set at a voxel giving ~25 % more vertices than asked, CGAL
+// simplification to exactly `target_vertices` (edges ≤ 4 voxels), Newton projection onto the
+// zero level set (moves ≤ 1 voxel).
+Mesh MeshBody(const geometry::SdfUnion& body, double H, int target_vertices, double* voxel) {
+  *voxel = CalibratedVoxel(body, H, target_vertices + target_vertices / 4);
+  geometry::ImplicitMeshOptions o = BodyMeshOptions(body, *voxel);
+  o.target_vertices = target_vertices;
+  o.max_edge_length = 4 * *voxel;
+  return geometry::MeshImplicit([&](const Vec3d& x) { return body.Eval(x); }, o);
+}
+
+// Sizes of one identity: the typical adult, ±6 % (tail ±8 %), kept inside the species range.
+AnimalSizes DrawSizes(const SpeciesParams& p, const SpeciesSizeRange& range, Rng& rng) {
+  AnimalSizes s;
+  // The blended surface sits up to ~4 % above the skeleton's nominal withers: keep a margin.
+  s.shoulder_height = std::clamp(p.H * (1 + 0.06 * rng.Symmetric()), range.shoulder_min * 1.02, range.shoulder_max / 1.05);
+  s.head_body_length = std::clamp(p.length * (1 + 0.06 * rng.Symmetric()), range.length_min * 1.02, range.length_max / 1.02);
+  s.tail_length = std::clamp(p.tail * (1 + 0.08 * rng.Symmetric()), range.tail_min * 1.02, range.tail_max / 1.02);
+  return s;
+}
+
+// Assembles the body with the torso length (units of H) for which nose tip − tail base equals
+// the drawn head–body length (the head and rump scale with H: one linear correction).
+Built AssembleWithLength(const SpeciesParams& p, const AnimalSizes& sizes, const Rng& color_rng, Species species) {
+  const double H = sizes.shoulder_height;
+  double torso = 0.8;
+  Rng rng1 = color_rng;
+  const Built first = Assemble(p, H, torso, sizes.tail_length, rng1);
+  torso += (sizes.head_body_length - (first.nose_x - first.joints(25, 0))) / H;
+  PAW4D_CHECK(torso > 0.3, "torso too short for {}", SpeciesName(species));
+  Rng rng2 = color_rng;
+  return Assemble(p, H, torso, sizes.tail_length, rng2);
+}
+
+// Raw skinning weights (V × 35) and colours (V × 3) from the primitives' values at each vertex:
+// soft ownership exp(−(d − d_min) / τ) summed per owning joint (τ_skin = 0.025 H) or blended
+// per primitive colour (τ_colour = 0.006 H).
+void SoftOwnership(const Built& built, const MatX3d& verts, double H, MatXd* weights, MatX3d* colors) {
+  const std::vector<geometry::SdfPrimitive>& prims = built.body.primitives();
+  const double tau_skin = 0.025 * H, tau_color = 0.006 * H;
+  const int nv = static_cast<int>(verts.rows());
+  *weights = MatXd::Zero(nv, kAnimalNumJoints);
+  colors->resize(nv, 3);
+  tbb::parallel_for(0, nv, [&](int v) {
+    const Vec3d x = verts.row(v).transpose();
+    std::vector<double> d(prims.size());
+    double dmin = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < prims.size(); ++i) {
+      d[i] = prims[i].Eval(x);
+      dmin = std::min(dmin, d[i]);
+    }
+    Vec3d c = Vec3d::Zero();
+    double cw = 0;
+    for (size_t i = 0; i < prims.size(); ++i) {
+      (*weights)(v, prims[i].tag) += std::exp(-(d[i] - dmin) / tau_skin);
+      const double wc = std::exp(-(d[i] - dmin) / tau_color);
+      c += wc * built.colors[i];
+      cw += wc;
+    }
+    colors->row(v) = (c / cw).transpose();
   });
-  SurfaceNets(values, nx, ny, nz, lo, spacing, vertices, faces);
+}
+
+// Rows normalised, then `passes` rounds of w ← ½ w + ½ mean over the mesh neighbours.
+void SmoothWeights(const MatX3i& faces, int passes, MatXd* weights) {
+  const int nv = static_cast<int>(weights->rows());
+  std::vector<std::vector<int>> nbr(nv);
+  for (int f = 0; f < faces.rows(); ++f)
+    for (int e = 0; e < 3; ++e) {
+      const int a = faces(f, e), b = faces(f, (e + 1) % 3);
+      nbr[a].push_back(b);
+      nbr[b].push_back(a);
+    }
+  for (auto& n : nbr) {
+    std::sort(n.begin(), n.end());
+    n.erase(std::unique(n.begin(), n.end()), n.end());
+  }
+  for (int v = 0; v < nv; ++v) weights->row(v) /= weights->row(v).sum();
+  for (int it = 0; it < passes; ++it) {
+    MatXd next = *weights;
+    tbb::parallel_for(0, nv, [&](int v) {
+      if (nbr[v].empty()) return;
+      Eigen::RowVectorXd mean = Eigen::RowVectorXd::Zero(kAnimalNumJoints);
+      for (int u : nbr[v]) mean += weights->row(u);
+      next.row(v) = 0.5 * weights->row(v) + 0.5 * mean / static_cast<double>(nbr[v].size());
+    });
+    weights->swap(next);
+  }
+}
+
+// Soles move rigidly with the lower leg segment: near the ground, a leg vertex's weight goes to
+// that leg's leg3 and foot joints only (which share one rotation while the foot is planted), so
+// planted paws do not slide; blended back to the smooth weights between 1 and 2 paw heights.
+void RigidSoles(const MatX3d& verts, const MatX3d& rest_joints, MatXd* weights) {
+  for (int v = 0; v < verts.rows(); ++v) {
+    const double z = verts(v, 2);
+    int leg = -1;
+    for (int l = 0; l < 4 && leg < 0; ++l) {
+      const double foot_z = rest_joints(kAnimalLegChains[l][3], 2);
+      if (z > 2.0 * foot_z) continue;
+      int dominant = 0;
+      weights->row(v).maxCoeff(&dominant);
+      for (int c = 0; c < 4; ++c)
+        if (kAnimalLegChains[l][c] == dominant) leg = l;
+    }
+    if (leg < 0) continue;
+    const int leg3 = kAnimalLegChains[leg][2], foot = kAnimalLegChains[leg][3];
+    const double foot_z = rest_joints(foot, 2);
+    const double t = std::clamp((z - foot_z) / foot_z, 0.0, 1.0);
+    const double s = t * t * (3 - 2 * t);  // 0 at the foot joint height and below, 1 at twice it
+    Eigen::RowVectorXd rigid = Eigen::RowVectorXd::Zero(kAnimalNumJoints);
+    const double lower = (*weights)(v, leg3) + (*weights)(v, foot);
+    if (lower > 1e-9) {
+      rigid(leg3) = (*weights)(v, leg3) / lower;
+      rigid(foot) = (*weights)(v, foot) / lower;
+    } else {
+      rigid(foot) = 1;
+    }
+    weights->row(v) = s * weights->row(v) / weights->row(v).sum() + (1 - s) * rigid;
+  }
+}
+
+// The 4 largest weights per vertex (ties: lower joint first), renormalised.
+void KeepTopFourInfluences(const MatXd& weights, Animal* animal) {
+  const int nv = static_cast<int>(weights.rows());
+  animal->skin_joints.setZero(nv, 4);
+  animal->skin_weights.setZero(nv, 4);
+  for (int v = 0; v < nv; ++v) {
+    std::array<int, kAnimalNumJoints> order;
+    std::iota(order.begin(), order.end(), 0);
+    std::partial_sort(order.begin(), order.begin() + 4, order.end(), [&](int a, int b) {
+      return weights(v, a) != weights(v, b) ? weights(v, a) > weights(v, b) : a < b;
+    });
+    double sum = 0;
+    for (int s = 0; s < 4; ++s) sum += weights(v, order[s]);
+    for (int s = 0; s < 4; ++s) {
+      animal->skin_joints(v, s) = order[s];
+      animal->skin_weights(v, s) = weights(v, order[s]) / sum;
+    }
+  }
+}
+
+// Colour details: dark eyes, lighter underside of the torso.
+void PaintDetails(const SpeciesParams& p, const Built& built, double voxel, const Animal& animal, MatX3d* colors) {
+  const MatX3d& verts = animal.rest_vertices;
+  for (int v = 0; v < verts.rows(); ++v) {
+    const Vec3d x = verts.row(v).transpose();
+    for (const Vec3d& e : built.eyes)
+      if ((x - e).norm() < built.eye_r) colors->row(v) = p.dark.transpose();
+  }
+  if (!p.light_belly) return;
+  for (int v = 0; v < verts.rows(); ++v) {
+    if (animal.skin_joints(v, 0) > 6) continue;
+    const Vec3d n = built.body.Gradient(verts.row(v).transpose(), voxel * 0.5).normalized();
+    const double t = std::clamp((-n.z() - 0.55) / 0.3, 0.0, 1.0);
+    colors->row(v) = ((1 - t) * colors->row(v).transpose() + t * p.light).transpose();
+  }
 }
 
 }  // namespace
@@ -628,294 +703,38 @@ std::string MakeObjectId(Species species, uint64_t seed, int identity_index) {
   return std::string(SpeciesObjectWord(species)) + letter + digit;
 }
 
-double RoundConeDistance(const Vec3d& p, const Vec3d& a, const Vec3d& b, double ra, double rb) {
-  // Inigo Quilez, "Round cone - exact" (MIT): sphere ra at a, rb at b, joined by a tangent cone.
-  const Vec3d ba = b - a;
-  const double l2 = ba.dot(ba);
-  const double rr = ra - rb;
-  const double a2 = l2 - rr * rr;
-  const double il2 = 1.0 / l2;
-  const Vec3d pa = p - a;
-  const double y = pa.dot(ba);
-  const double z = y - l2;
-  const double x2 = (pa * l2 - ba * y).squaredNorm();
-  const double y2 = y * y * l2;
-  const double z2 = z * z * l2;
-  const double k = (rr > 0 ? 1.0 : (rr < 0 ? -1.0 : 0.0)) * rr * rr * x2;
-  const double sz = z > 0 ? 1.0 : (z < 0 ? -1.0 : 0.0);
-  const double sy = y > 0 ? 1.0 : (y < 0 ? -1.0 : 0.0);
-  if (sz * a2 * z2 > k) return std::sqrt(x2 + z2) * il2 - rb;
-  if (sy * a2 * y2 < k) return std::sqrt(x2 + y2) * il2 - ra;
-  return (std::sqrt(x2 * a2 * il2) + y * rr) * il2 - ra;
-}
-
-void SurfaceNets(const std::vector<float>& input, int nx, int ny, int nz, const Vec3d& origin, double spacing,
-                 MatX3d* vertices, MatX3i* faces) {
-  PAW4D_CHECK(input.size() == static_cast<size_t>(nx) * ny * nz, "grid size mismatch");
-  // Naive surface nets is non-manifold exactly where a grid face is ambiguous (its corners
-  // alternate in sign): four quads then share one edge. Resolve each such face by flipping the
-  // sign of its corner closest to the level set (the surface moves by less than a cell there),
-  // repeating until no ambiguous face is left.
-  std::vector<float> values = input;
-  auto index = [&](int i, int j, int k) { return i + static_cast<size_t>(nx) * (j + static_cast<size_t>(ny) * k); };
-  for (int pass = 0; pass < 20; ++pass) {
-    int flips = 0;
-    for (int axis = 0; axis < 3; ++axis)
-      for (int k = 0; k + (axis == 2 ? 0 : 1) < nz; ++k)
-        for (int j = 0; j + (axis == 1 ? 0 : 1) < ny; ++j)
-          for (int i = 0; i + (axis == 0 ? 0 : 1) < nx; ++i) {
-            // The face normal to `axis` with minimum corner (i, j, k), corners in cyclic order.
-            size_t c[4];
-            if (axis == 0) c[0] = index(i, j, k), c[1] = index(i, j + 1, k), c[2] = index(i, j + 1, k + 1), c[3] = index(i, j, k + 1);
-            else if (axis == 1) c[0] = index(i, j, k), c[1] = index(i + 1, j, k), c[2] = index(i + 1, j, k + 1), c[3] = index(i, j, k + 1);
-            else c[0] = index(i, j, k), c[1] = index(i + 1, j, k), c[2] = index(i + 1, j + 1, k), c[3] = index(i, j + 1, k);
-            const bool s0 = values[c[0]] < 0, s1 = values[c[1]] < 0, s2 = values[c[2]] < 0, s3 = values[c[3]] < 0;
-            if (!(s0 == s2 && s1 == s3 && s0 != s1)) continue;
-            size_t best = c[0];
-            for (size_t q : c)
-              if (std::abs(values[q]) < std::abs(values[best])) best = q;
-            values[best] = values[best] < 0 ? 1e-7f : -1e-7f;
-            ++flips;
-          }
-    if (flips == 0) break;
-  }
-  auto at = [&](int i, int j, int k) { return values[index(i, j, k)]; };
-  const int cx = nx - 1, cy = ny - 1, cz = nz - 1;
-  std::vector<int> cell_vertex(static_cast<size_t>(std::max(cx, 0)) * std::max(cy, 0) * std::max(cz, 0), -1);
-  std::vector<Vec3d> verts;
-  static const int kCorner[8][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {0, 0, 1}, {1, 0, 1}, {0, 1, 1}, {1, 1, 1}};
-  static const int kEdges[12][2] = {{0, 1}, {2, 3}, {4, 5}, {6, 7}, {0, 2}, {1, 3}, {4, 6}, {5, 7}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
-  for (int k = 0; k < cz; ++k)
-    for (int j = 0; j < cy; ++j)
-      for (int i = 0; i < cx; ++i) {
-        float v[8];
-        int inside = 0;
-        for (int c = 0; c < 8; ++c) {
-          v[c] = at(i + kCorner[c][0], j + kCorner[c][1], k + kCorner[c][2]);
-          inside += v[c] < 0 ? 1 : 0;
-        }
-        if (inside == 0 || inside == 8) continue;
-        Vec3d sum = Vec3d::Zero();
-        int count = 0;
-        for (const auto& e : kEdges) {
-          const float a = v[e[0]], b = v[e[1]];
-          if ((a < 0) == (b < 0)) continue;
-          const double t = a / (a - b);
-          const Vec3d pa(kCorner[e[0]][0], kCorner[e[0]][1], kCorner[e[0]][2]);
-          const Vec3d pb(kCorner[e[1]][0], kCorner[e[1]][1], kCorner[e[1]][2]);
-          sum += pa + t * (pb - pa);
-          ++count;
-        }
-        cell_vertex[i + static_cast<size_t>(cx) * (j + static_cast<size_t>(cy) * k)] = static_cast<int>(verts.size());
-        verts.push_back(origin + spacing * (Vec3d(i, j, k) + sum / count));
-      }
-  auto cell = [&](int i, int j, int k) { return cell_vertex[i + static_cast<size_t>(cx) * (j + static_cast<size_t>(cy) * k)]; };
-  std::vector<Eigen::Vector3i> tris;
-  auto emit_quad = [&](int q0, int q1, int q2, int q3) {
-    if (q0 < 0 || q1 < 0 || q2 < 0 || q3 < 0) return;
-    if ((verts[q0] - verts[q2]).squaredNorm() <= (verts[q1] - verts[q3]).squaredNorm()) {
-      tris.emplace_back(q0, q1, q2);
-      tris.emplace_back(q0, q2, q3);
-    } else {
-      tris.emplace_back(q0, q1, q3);
-      tris.emplace_back(q1, q2, q3);
-    }
-  };
-  for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i) {
-        const bool in0 = at(i, j, k) < 0;
-        // Edge along x: the four cells around it differ in (j, k).
-        if (i + 1 < nx && j >= 1 && k >= 1 && j < cy && k < cz && in0 != (at(i + 1, j, k) < 0)) {
-          const int q[4] = {cell(i, j - 1, k - 1), cell(i, j, k - 1), cell(i, j, k), cell(i, j - 1, k)};
-          if (in0) emit_quad(q[0], q[1], q[2], q[3]); else emit_quad(q[3], q[2], q[1], q[0]);
-        }
-        // Edge along y: cyclic axes (z, x).
-        if (j + 1 < ny && k >= 1 && i >= 1 && k < cz && i < cx && in0 != (at(i, j + 1, k) < 0)) {
-          const int q[4] = {cell(i - 1, j, k - 1), cell(i - 1, j, k), cell(i, j, k), cell(i, j, k - 1)};
-          if (in0) emit_quad(q[0], q[1], q[2], q[3]); else emit_quad(q[3], q[2], q[1], q[0]);
-        }
-        // Edge along z: cyclic axes (x, y).
-        if (k + 1 < nz && i >= 1 && j >= 1 && i < cx && j < cy && in0 != (at(i, j, k + 1) < 0)) {
-          const int q[4] = {cell(i - 1, j - 1, k), cell(i, j - 1, k), cell(i, j, k), cell(i - 1, j, k)};
-          if (in0) emit_quad(q[0], q[1], q[2], q[3]); else emit_quad(q[3], q[2], q[1], q[0]);
-        }
-      }
-  vertices->resize(static_cast<int>(verts.size()), 3);
-  for (size_t v = 0; v < verts.size(); ++v) vertices->row(static_cast<int>(v)) = verts[v].transpose();
-  faces->resize(static_cast<int>(tris.size()), 3);
-  for (size_t f = 0; f < tris.size(); ++f) faces->row(static_cast<int>(f)) = tris[f].transpose();
-}
-
 Animal BuildAnimal(Species species, uint64_t seed, int identity_index, const AnimalBuildOptions& options) {
   PAW4D_CHECK_VALUE(options.target_vertices >= 1000 && options.target_vertices <= 200000,
                     "target_vertices must be in [1000, 200000], got {}", options.target_vertices);
   const SpeciesParams p = ParamsFor(species);
-  const SpeciesSizeRange range = SizeRange(species);
   Rng rng(IdentitySeed(species, seed, identity_index));
   Animal animal;
   animal.species = species;
   animal.seed = seed;
   animal.object_id = MakeObjectId(species, seed, identity_index);
-  // Sizes: the typical adult, ±6 % per identity, kept inside the species range.
-  // The blended surface sits up to ~4 % above the skeleton's nominal withers: keep a margin.
-  const double H = std::clamp(p.H * (1 + 0.06 * rng.Symmetric()), range.shoulder_min * 1.02, range.shoulder_max / 1.05);
-  const double length = std::clamp(p.length * (1 + 0.06 * rng.Symmetric()), range.length_min * 1.02, range.length_max / 1.02);
-  const double tail = std::clamp(p.tail * (1 + 0.08 * rng.Symmetric()), range.tail_min * 1.02, range.tail_max / 1.02);
-  // Torso length such that nose tip − tail base = length (the head and rump scale with H).
-  double torso = 0.8;
-  const Rng color_rng = rng;
-  Rng rng1 = color_rng;
-  Built built = Assemble(p, H, torso, tail, rng1);
-  const double tail_base_x = built.joints(25, 0);
-  const double measured = built.nose_x - tail_base_x;
-  torso += (length - measured) / H;
-  PAW4D_CHECK(torso > 0.3, "torso too short for {}", SpeciesName(species));
-  Rng rng2 = color_rng;
-  built = Assemble(p, H, torso, tail, rng2);
-  animal.sizes.shoulder_height = H;
+  const AnimalSizes drawn = DrawSizes(p, SizeRange(species), rng);
+  const Built built = AssembleWithLength(p, drawn, rng, species);
+  const double H = drawn.shoulder_height;
+  animal.sizes = drawn;
   animal.sizes.head_body_length = built.nose_x - built.joints(25, 0);
-  animal.sizes.tail_length = tail;
   animal.rest_joints = built.joints;
 
-  // Grid spacing for the target vertex count: a coarse pass measures the count (∝ 1/spacing²).
-  MatX3d verts;
-  MatX3i faces;
-  double spacing = H / 40.0;
-  Polygonise(built.body, spacing, &verts, &faces);
-  spacing *= std::sqrt(static_cast<double>(verts.rows()) / options.target_vertices);
-  Polygonise(built.body, spacing, &verts, &faces);
-  animal.grid_spacing = spacing;
+  const Mesh mesh = MeshBody(built.body, H, options.target_vertices, &animal.grid_spacing);
+  animal.rest_vertices = mesh.vertices;
+  animal.faces = mesh.faces;
 
-  // Project vertices onto the level set (Newton steps along the numeric gradient).
-  const Body& body = built.body;
-  const int nv = static_cast<int>(verts.rows());
-  tbb::parallel_for(0, nv, [&](int v) {
-    Vec3d x = verts.row(v).transpose();
-    const Vec3d x0 = x;
-    for (int it = 0; it < 3; ++it) {
-      const double f = body.Eval(x);
-      const Vec3d g = body.Gradient(x, spacing * 0.25);
-      const double g2 = g.squaredNorm();
-      if (g2 < 1e-12) break;
-      x -= f * g / g2;
-    }
-    if ((x - x0).norm() > spacing) x = x0 + spacing * (x - x0).normalized();
-    verts.row(v) = x.transpose();
-  });
-  animal.rest_vertices = verts;
-  animal.faces = faces;
-
-  // Skinning and colour from the primitives' distances (soft ownership), then smoothed.
-  const std::vector<Primitive>& prims = body.prims;
-  const double tau_skin = 0.025 * H, tau_color = 0.006 * H;
-  MatXd weights = MatXd::Zero(nv, kAnimalNumJoints);
-  MatX3d colors(nv, 3);
-  tbb::parallel_for(0, nv, [&](int v) {
-    const Vec3d x = verts.row(v).transpose();
-    std::vector<double> d(prims.size());
-    double dmin = std::numeric_limits<double>::infinity();
-    for (size_t i = 0; i < prims.size(); ++i) {
-      d[i] = EvalPrimitive(prims[i], x);
-      dmin = std::min(dmin, d[i]);
-    }
-    Vec3d c = Vec3d::Zero();
-    double cw = 0;
-    for (size_t i = 0; i < prims.size(); ++i) {
-      const double ws = std::exp(-(d[i] - dmin) / tau_skin);
-      weights(v, prims[i].owner) += ws;
-      const double wc = std::exp(-(d[i] - dmin) / tau_color);
-      c += wc * prims[i].color;
-      cw += wc;
-    }
-    colors.row(v) = (c / cw).transpose();
-  });
-  // Neighbours for smoothing.
-  std::vector<std::vector<int>> nbr(nv);
-  for (int f = 0; f < faces.rows(); ++f)
-    for (int e = 0; e < 3; ++e) {
-      const int a = faces(f, e), b = faces(f, (e + 1) % 3);
-      nbr[a].push_back(b);
-      nbr[b].push_back(a);
-    }
-  for (auto& n : nbr) {
-    std::sort(n.begin(), n.end());
-    n.erase(std::unique(n.begin(), n.end()), n.end());
-  }
-  for (int v = 0; v < nv; ++v) weights.row(v) /= weights.row(v).sum();
-  for (int it = 0; it < 4; ++it) {
-    MatXd next = weights;
-    tbb::parallel_for(0, nv, [&](int v) {
-      if (nbr[v].empty()) return;
-      Eigen::RowVectorXd mean = Eigen::RowVectorXd::Zero(kAnimalNumJoints);
-      for (int u : nbr[v]) mean += weights.row(u);
-      next.row(v) = 0.5 * weights.row(v) + 0.5 * mean / static_cast<double>(nbr[v].size());
-    });
-    weights.swap(next);
-  }
-  // Soles move rigidly with the lower leg segment: near the ground, a leg vertex's weight goes to
-  // that leg's leg3 and foot joints only (which share one rotation while the foot is planted), so
-  // planted paws do not slide; blended back to the smooth weights between 1 and 2 paw heights.
-  for (int v = 0; v < nv; ++v) {
-    const double z = verts(v, 2);
-    int leg = -1;
-    for (int l = 0; l < 4 && leg < 0; ++l) {
-      const double foot_z = animal.rest_joints(kAnimalLegChains[l][3], 2);
-      if (z > 2.0 * foot_z) continue;
-      int dominant = 0;
-      weights.row(v).maxCoeff(&dominant);
-      for (int c = 0; c < 4; ++c)
-        if (kAnimalLegChains[l][c] == dominant) leg = l;
-    }
-    if (leg < 0) continue;
-    const int leg3 = kAnimalLegChains[leg][2], foot = kAnimalLegChains[leg][3];
-    const double foot_z = animal.rest_joints(foot, 2);
-    const double t = std::clamp((z - foot_z) / foot_z, 0.0, 1.0);
-    const double s = t * t * (3 - 2 * t);  // 0 at the foot joint height and below, 1 at twice it
-    Eigen::RowVectorXd rigid = Eigen::RowVectorXd::Zero(kAnimalNumJoints);
-    const double lower = weights(v, leg3) + weights(v, foot);
-    if (lower > 1e-9) {
-      rigid(leg3) = weights(v, leg3) / lower;
-      rigid(foot) = weights(v, foot) / lower;
-    } else {
-      rigid(foot) = 1;
-    }
-    weights.row(v) = s * weights.row(v) / weights.row(v).sum() + (1 - s) * rigid;
-  }
-  animal.skin_joints.setZero(nv, 4);
-  animal.skin_weights.setZero(nv, 4);
-  for (int v = 0; v < nv; ++v) {
-    std::array<int, kAnimalNumJoints> order;
-    std::iota(order.begin(), order.end(), 0);
-    std::partial_sort(order.begin(), order.begin() + 4, order.end(), [&](int a, int b) {
-      return weights(v, a) != weights(v, b) ? weights(v, a) > weights(v, b) : a < b;
-    });
-    double sum = 0;
-    for (int s = 0; s < 4; ++s) sum += weights(v, order[s]);
-    for (int s = 0; s < 4; ++s) {
-      animal.skin_joints(v, s) = order[s];
-      animal.skin_weights(v, s) = weights(v, order[s]) / sum;
-    }
-  }
-  // Colour details: eyes, lighter underside.
-  for (int v = 0; v < nv; ++v) {
-    const Vec3d x = verts.row(v).transpose();
-    for (const Vec3d& e : built.eyes)
-      if ((x - e).norm() < built.eye_r) colors.row(v) = p.dark.transpose();
-  }
-  if (p.light_belly) {
-    for (int v = 0; v < nv; ++v) {
-      const int j = animal.skin_joints(v, 0);
-      if (j > 6) continue;
-      const Vec3d n = body.Gradient(verts.row(v).transpose(), spacing * 0.5).normalized();
-      const double t = std::clamp((-n.z() - 0.55) / 0.3, 0.0, 1.0);
-      colors.row(v) = ((1 - t) * colors.row(v).transpose() + t * p.light).transpose();
-    }
-  }
+  // Skinning and colour from the primitives' values (soft ownership), smoothed over the mesh.
+  MatXd weights;
+  MatX3d colors;
+  SoftOwnership(built, animal.rest_vertices, H, &weights, &colors);
+  SmoothWeights(animal.faces, 4, &weights);
+  RigidSoles(animal.rest_vertices, animal.rest_joints, &weights);
+  KeepTopFourInfluences(weights, &animal);
+  PaintDetails(p, built, animal.grid_spacing, animal, &colors);
   animal.colors = colors;
   for (int leg = 0; leg < 4; ++leg) {
     const int foot = kAnimalLegChains[leg][3];
-    for (int v = 0; v < nv; ++v)
+    for (int v = 0; v < animal.num_vertices(); ++v)
       if (animal.skin_joints(v, 0) == foot) animal.paw_vertices[leg].push_back(v);
   }
   return animal;

@@ -7,11 +7,12 @@
 // the identity orientation, so a joint's rest transform is a pure translation.
 //
 // The mesh is NOT a shape of the built-in model (model/model.h): it is the zero level set of a
-// signed distance field of smoothly blended primitives (ellipsoids, tapered and flattened cones)
-// placed along the animal's own skeleton, polygonised with naive surface nets on a regular grid
-// and projected onto the level set. It therefore has its own topology and vertex count, plus
-// species detail a linear shape space cannot express (mane, bushy tail, ear shape, snout taper,
-// paws vs hooves, shoulder hump).
+// signed distance field of smoothly blended primitives (geometry/sdf.h: ellipsoids, tapered and
+// flattened round cones) placed along the animal's own skeleton, sampled into an OpenVDB level
+// set, meshed with volumeToMesh, simplified with CGAL to the target vertex count and projected
+// onto the level set (geometry/meshing.h). It therefore has its own topology and vertex count,
+// plus species detail a linear shape space cannot express (mane, bushy tail, ear shape, snout
+// taper, paws vs hooves, shoulder hump).
 #include <array>
 #include <cstdint>
 #include <string>
@@ -56,7 +57,7 @@ struct AnimalSizes {
 };
 
 struct AnimalBuildOptions {
-  int target_vertices = 9000;  // approximate; the grid spacing is chosen to land near it
+  int target_vertices = 9000;  // exact: CGAL simplifies the level-set mesh down to it
 };
 
 // One procedural animal identity in its rest pose.
@@ -74,7 +75,7 @@ struct Animal {
   Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor> skin_weights;
   // Vertices of each paw / hoof (LF, RF, LH, RH): dominant influence is that leg's foot joint.
   std::array<std::vector<int>, 4> paw_vertices;
-  double grid_spacing = 0;  // metres, of the surface-nets grid
+  double grid_spacing = 0;  // metres, voxel size of the OpenVDB level set
 
   int num_vertices() const { return static_cast<int>(rest_vertices.rows()); }
 };
@@ -93,16 +94,5 @@ struct AnimalMeasurements {
   double min_z = 0;             // lowest vertex
 };
 AnimalMeasurements MeasureAnimal(const Animal& animal);
-
-// --- building blocks, exposed for tests --------------------------------------------------------
-
-// Polygonises the zero level set of a sampled field (nx·ny·nz values, x fastest; negative
-// inside) with naive surface nets. Grid point (i, j, k) sits at origin + spacing·(i, j, k).
-// Returns vertices (metres) and outward-facing triangles.
-void SurfaceNets(const std::vector<float>& values, int nx, int ny, int nz, const Vec3d& origin, double spacing,
-                 MatX3d* vertices, MatX3i* faces);
-
-// iq's exact signed distance of a round cone (sphere radius ra at a, rb at b, tangent cone).
-double RoundConeDistance(const Vec3d& p, const Vec3d& a, const Vec3d& b, double ra, double rb);
 
 }  // namespace paw4d::gen

@@ -15,6 +15,7 @@
 #include "core/image.h"
 #include "core/log.h"
 #include "core/mesh.h"
+#include "geometry/mesh_checks.h"
 #include "core/progress.h"
 #include "core/raster.h"
 #include "core/version.h"
@@ -43,6 +44,8 @@ Json ValidateReport::ToJson() const {
               {"frames_checked", frames_checked},
               {"min_iou", min_iou},
               {"max_depth_median_rel_error", max_depth_median_rel},
+              {"gt_meshes_self_intersecting", gt_meshes_self_intersecting},
+              {"gt_mesh_self_intersections", gt_mesh_self_intersections},
               {"problems", problems},
               {"bad_frames", bad}};
 }
@@ -51,6 +54,8 @@ std::string ValidateReport::Text(int max_listed) const {
   std::string s = fmt::format("validate: {} sequences, {} frames checked; worst mask IoU {:.5f}, worst median relative "
                               "depth error {:.2e}\n",
                               sequences, frames_checked, min_iou, max_depth_median_rel);
+  s += fmt::format("validate: GT meshes (CGAL): {} of {} checked frames self-intersect ({} face pairs)\n",
+                   gt_meshes_self_intersecting, frames_checked, gt_mesh_self_intersections);
   for (size_t i = 0; i < problems.size() && static_cast<int>(i) < max_listed; ++i) s += "  problem: " + problems[i] + "\n";
   if (static_cast<int>(problems.size()) > max_listed) s += fmt::format("  ... {} more problems\n", problems.size() - max_listed);
   for (size_t i = 0; i < bad_frames.size() && static_cast<int>(i) < max_listed; ++i) {
@@ -262,6 +267,12 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
         c.mask_pixels = cmp.mask_pixels;
         c.problem = cmp.problem;
         if (c.problem.empty()) c.problem = channel_problem;
+        const geometry::MeshCheckReport geo = geometry::CheckMeshGeometry(mesh.vertices, mesh.faces);
+        c.mesh_closed_manifold = geo.manifold && geo.closed;
+        c.mesh_outward = geo.outward;
+        c.mesh_self_intersections = geo.self_intersections;
+        if (c.problem.empty() && !(geo.closed && geo.outward))
+          c.problem = "GT mesh: " + geo.Summary() + " (expected a closed outward manifold)";
         if (rgb.cols != cam.intrinsics.width || rgb.rows != cam.intrinsics.height)
           c.problem = fmt::format("rgb is {}x{}, camera {}x{}", rgb.cols, rgb.rows, cam.intrinsics.width,
                                   cam.intrinsics.height);
@@ -280,6 +291,8 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
       ++report.frames_checked;
       report.min_iou = std::min(report.min_iou, c.iou);
       report.max_depth_median_rel = std::max(report.max_depth_median_rel, c.depth_median_rel);
+      report.gt_meshes_self_intersecting += c.mesh_self_intersections > 0;
+      report.gt_mesh_self_intersections += c.mesh_self_intersections;
       if (!c.problem.empty()) report.bad_frames.push_back(c);
     }
   }

@@ -4,7 +4,8 @@
 // rasteriser and compared with what Blender rendered: the mask (IoU >= min_iou) and the depth
 // (median relative error |z_blender - z_raster| / z_raster over pixels inside both masks <=
 // max_depth_rel_error). Also checks the manifest, sequence counts, per-frame file counts and
-// every SHA-256 recorded in manifest.json and meta.json.
+// every SHA-256 recorded in manifest.json and meta.json, and checks every GT mesh with CGAL
+// (closed, manifold, outward; self-intersections reported).
 #include <string>
 #include <vector>
 
@@ -35,11 +36,17 @@ struct FrameCheck {
   double depth_median_rel = 0;    // median relative depth error inside both masks
   int mask_pixels = 0;            // Blender mask pixel count
   std::string problem;            // empty when the frame passes
+  // CGAL checks of the GT mesh (geometry/mesh_checks.h): not closed / not a manifold / inward
+  // are problems; self-intersections (LBS at tight bends) are reported only.
+  bool mesh_closed_manifold = false, mesh_outward = false;
+  int64_t mesh_self_intersections = 0;
 };
 
 struct ValidateReport {
   int sequences = 0, frames_checked = 0;
   double min_iou = 1, max_depth_median_rel = 0;
+  int gt_meshes_self_intersecting = 0;  // checked frames whose GT mesh intersects itself
+  int64_t gt_mesh_self_intersections = 0;  // face pairs, summed over those frames
   std::vector<FrameCheck> bad_frames;
   std::vector<std::string> problems;  // structural: missing files, counts, hashes, manifest
   bool ok() const { return bad_frames.empty() && problems.empty(); }

@@ -11,7 +11,8 @@
 
 #include "core/errors.h"
 #include "core/log.h"
-#include "model/implicit.h"
+#include "geometry/meshing.h"
+#include "geometry/sdf.h"
 #include "model/model.h"
 
 namespace paw4d::model {
@@ -70,9 +71,9 @@ Landmarks RestLandmarks() {
   return l;
 }
 
-ImplicitShape BuildShape(const std::vector<Vec3d>& j, const Landmarks& l) {
-  ImplicitShape sh;
-  using P = SdfPrimitive;
+geometry::SdfUnion BuildShape(const std::vector<Vec3d>& j, const Landmarks& l) {
+  geometry::SdfUnion sh;
+  using P = geometry::SdfPrimitive;
   // Torso: a chain of round cones along the spine plus chest, belly and rump volumes.
   const double spine_r[7] = {0.085, 0.088, 0.090, 0.092, 0.094, 0.096, 0.096};
   for (int k = 0; k < 6; ++k) sh.Add(P::RoundCone(j[k], j[k + 1], spine_r[k], spine_r[k + 1], 0.05, k));
@@ -90,7 +91,7 @@ ImplicitShape BuildShape(const std::vector<Vec3d>& j, const Landmarks& l) {
   for (int side = 0; side < 2; ++side) {
     const int e = side == 0 ? s::kLeftEar : s::kRightEar;
     P ear = P::RoundCone(j[e], l.ear_tip[side], 0.036, 0.011, 0.015, e);
-    ear.Flatten(Vec3d(1, 0, 0.15), 0.45);
+    ear.Squash(Vec3d(1, 0, 0.15), 0.45);  // thin front to back
     sh.Add(ear);
   }
   // Legs: three tapered segments and a paw each, blended into the body at the top.
@@ -323,23 +324,24 @@ MatX3d QuadrupedRestJoints() {
 ArticulatedModel BuildQuadrupedModel() {
   const std::vector<Vec3d> joints = RestJoints();
   const Landmarks marks = RestLandmarks();
-  const ImplicitShape shape = BuildShape(joints, marks);
+  const geometry::SdfUnion shape = BuildShape(joints, marks);
 
-  // Surface: marching tetrahedra on a 7.5 mm grid, decimated, relaxed onto the surface.
-  auto t0 = std::chrono::steady_clock::now();
+  // Surface: the SDF sampled into a 7.5 mm OpenVDB level set, meshed with volumeToMesh,
+  // simplified by CGAL to 4000 vertices (edges ≤ 5 cm), relaxed onto the surface.
+  const auto t0 = std::chrono::steady_clock::now();
   auto lap = [&](const char* what, int count) {
-    const auto t = std::chrono::steady_clock::now();
-    LogDebug("BuildQuadrupedModel: {} ({}) {:.2f} s", what, count, std::chrono::duration<double>(t - t0).count());
-    t0 = t;
+    LogDebug("BuildQuadrupedModel: {} ({}) {:.2f} s", what, count,
+             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   };
-  Vec3d lo, hi;
-  shape.Bounds(&lo, &hi, 0.03);
-  Mesh mesh = PolygonizeImplicit([&](const Vec3d& p) { return shape.Eval(p); }, lo, hi, 0.0075);
-  lap("polygonise", mesh.num_vertices());
-  mesh = DecimateMesh(mesh, 4000, 0.05);
-  lap("decimate", mesh.num_vertices());
-  RelaxOntoImplicit(&mesh, shape, 4, 0.4);
-  lap("relax", mesh.num_vertices());
+  geometry::ImplicitMeshOptions meshing;
+  meshing.voxel_size = 0.0075;
+  shape.Bounds(&meshing.lo, &meshing.hi, 0.03);
+  meshing.target_vertices = 4000;
+  meshing.max_edge_length = 0.05;
+  meshing.relax_iterations = 4;
+  meshing.relax_lambda = 0.4;
+  const Mesh mesh = geometry::MeshImplicit([&](const Vec3d& p) { return shape.Eval(p); }, meshing);
+  lap("mesh", mesh.num_vertices());
   const int nv = mesh.num_vertices();
 
   ArticulatedModel m;

@@ -12,6 +12,8 @@ packages=(
   # core
   libeigen3-dev libopencv-dev libopenexr-dev libassimp-dev libfmt-dev nlohmann-json3-dev
   libcli11-dev libtbb-dev zlib1g-dev libzip-dev libssl-dev
+  # implicit modelling, mesh checks, voxel export: OpenVDB level sets and .vdb files, CGAL
+  libopenvdb-dev libcgal-dev libgmp-dev libmpfr-dev libboost-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # fuzzing (make fuzz): clang with libFuzzer and the sanitizer runtimes

@@ -61,41 +61,6 @@ TEST(AnimalRig, SkeletonIsTheSmal35Layout) {
   EXPECT_EQ(model::Smal35JointNames()[kAnimalLegChains[3][3]], "right_hind_foot");
 }
 
-TEST(AnimalRig, RoundConeDistance) {
-  const Vec3d a(0, 0, 0), b(1, 0, 0);
-  // Equal radii: a capsule, distance = |p − closest point on the segment| − r.
-  for (const Vec3d& p : {Vec3d(0.5, 0.7, 0), Vec3d(-0.5, 0, 0.1), Vec3d(1.3, 0.2, -0.4), Vec3d(0.2, 0.05, 0)}) {
-    const double t = std::clamp(p.x(), 0.0, 1.0);
-    const double expected = (p - Vec3d(t, 0, 0)).norm() - 0.25;
-    EXPECT_NEAR(RoundConeDistance(p, a, b, 0.25, 0.25), expected, 1e-12);
-  }
-  // Unequal radii: the poles lie on the surface, the axis inside.
-  EXPECT_NEAR(RoundConeDistance(Vec3d(-0.4, 0, 0), a, b, 0.4, 0.1), 0.0, 1e-12);
-  EXPECT_NEAR(RoundConeDistance(Vec3d(1.1, 0, 0), a, b, 0.4, 0.1), 0.0, 1e-12);
-  EXPECT_LT(RoundConeDistance(Vec3d(0.5, 0, 0), a, b, 0.4, 0.1), 0.0);
-  EXPECT_NEAR(RoundConeDistance(Vec3d(0, 2, 0), a, b, 0.4, 0.1), 1.6, 1e-12);
-}
-
-TEST(AnimalRig, SurfaceNetsOfASphereIsClosedAndAccurate) {
-  const int n = 24;
-  const double h = 0.1;
-  const Vec3d origin = Vec3d::Constant(-1.15);
-  std::vector<float> values(n * n * n);
-  for (int k = 0; k < n; ++k)
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < n; ++i) values[i + n * (j + n * k)] = static_cast<float>((origin + h * Vec3d(i, j, k)).norm() - 0.8);
-  Mesh mesh;
-  SurfaceNets(values, n, n, n, origin, h, &mesh.vertices, &mesh.faces);
-  const MeshReport report = ValidateMesh(mesh);
-  EXPECT_TRUE(report.watertight()) << report.Summary();
-  for (int v = 0; v < mesh.num_vertices(); ++v) EXPECT_NEAR(mesh.vertices.row(v).norm(), 0.8, 0.5 * h);
-  // Outward orientation: positive signed volume ≈ 4/3 π r³.
-  double volume = 0;
-  for (int f = 0; f < mesh.num_faces(); ++f)
-    volume += mesh.vertices.row(mesh.faces(f, 0)).dot(mesh.vertices.row(mesh.faces(f, 1)).cross(mesh.vertices.row(mesh.faces(f, 2)))) / 6;
-  EXPECT_NEAR(volume, 4.0 / 3.0 * M_PI * 0.512, 0.1);
-}
-
 class AnimalSpecies : public ::testing::TestWithParam<Species> {};
 
 TEST_P(AnimalSpecies, MeshIsClosedSkinnedAndOutsideTheModelSpace) {
