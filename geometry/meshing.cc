@@ -3,6 +3,7 @@
 #include "geometry/meshing.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <mutex>
 #include <vector>
@@ -283,11 +284,17 @@ void RelaxOntoLevelSet(Mesh* mesh, const ScalarField& field, const ImplicitMeshO
 }
 
 Mesh MeshImplicit(const ScalarField& field, const ImplicitMeshOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto seconds = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   Mesh mesh = PolygonizeLevelSet(field, options);
-  LogDebug("MeshImplicit: OpenVDB mesh {} vertices, {} faces", mesh.num_vertices(), mesh.num_faces());
-  if (options.target_vertices > 0 && mesh.num_vertices() > options.target_vertices)
+  LogDebug("MeshImplicit: OpenVDB mesh {} vertices, {} faces ({:.2f} s)", mesh.num_vertices(), mesh.num_faces(),
+           seconds());
+  if (options.target_vertices > 0 && mesh.num_vertices() > options.target_vertices) {
     mesh = SimplifyMesh(mesh, options.target_vertices, options.max_edge_length);
+    LogDebug("MeshImplicit: CGAL simplification to {} vertices ({:.2f} s)", mesh.num_vertices(), seconds());
+  }
   RelaxOntoLevelSet(&mesh, field, options);
+  LogDebug("MeshImplicit: relaxed onto the level set ({:.2f} s)", seconds());
   return mesh;
 }
 

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <limits>
 
-#include <Eigen/SVD>
+#include <Eigen/Eigenvalues>
 
 namespace paw4d::geometry {
 
@@ -93,7 +93,14 @@ SdfPrimitive& SdfPrimitive::Squash(const Vec3d& axis, double factor) {
 
 void SdfPrimitive::Update() {
   local_from_world_ = world_from_local.inverse();
-  distance_scale_ = Eigen::JacobiSVD<Mat3d>(world_from_local).singularValues().minCoeff();
+  // Singular values of L: square roots of the eigenvalues of LᵀL (ascending).
+  const Vec3d eig = Eigen::SelfAdjointEigenSolver<Mat3d>(world_from_local.transpose() * world_from_local,
+                                                          Eigen::EigenvaluesOnly).eigenvalues();
+  distance_scale_ = std::sqrt(std::max(eig[0], 0.0));
+  // value ≥ σ_min · (local distance) ≥ (σ_min / σ_max) · (world distance); the ellipsoid bound
+  // is at least r_min / r_max of the distance in its local frame.
+  cull_scale_ = distance_scale_ / std::sqrt(eig[2]);
+  if (kind == Kind::kEllipsoid) cull_scale_ *= radii.minCoeff() / radii.maxCoeff();
 }
 
 void SdfPrimitive::Scale(double s) {
@@ -155,8 +162,8 @@ void SdfUnion::Scale(double s) {
   ground_z_ *= s;
 }
 
-double SdfUnion::BoxDistance(size_t i, const Vec3d& p) const {
-  return (box_lo_[i] - p).cwiseMax(p - box_hi_[i]).cwiseMax(0.0).norm();
+double SdfUnion::ValueLowerBound(size_t i, const Vec3d& p) const {
+  return primitives_[i].cull_scale_ * (box_lo_[i] - p).cwiseMax(p - box_hi_[i]).cwiseMax(0.0).norm();
 }
 
 double SdfUnion::Eval(const Vec3d& p) const {
@@ -164,8 +171,9 @@ double SdfUnion::Eval(const Vec3d& p) const {
   for (size_t i = 0; i < primitives_.size(); ++i) {
     const SdfPrimitive& prim = primitives_[i];
     // The smooth minimum equals min(d, x) when x ≥ d + blend: a primitive farther than that
-    // cannot change the union.
-    if (BoxDistance(i, p) > d + prim.blend) continue;
+    // cannot change the union. (The bound holds outside the box only: 0 inside it.)
+    const double lower = ValueLowerBound(i, p);
+    if (lower > 0 && lower > d + prim.blend) continue;
     d = SmoothMin(d, prim.Eval(p), prim.blend);
   }
   if (clip_) d = std::max(d, ground_z_ - p.z());
@@ -176,7 +184,8 @@ int SdfUnion::NearestTag(const Vec3d& p) const {
   double best = std::numeric_limits<double>::infinity();
   int tag = -1;
   for (size_t i = 0; i < primitives_.size(); ++i) {
-    if (BoxDistance(i, p) >= best) continue;
+    const double lower = ValueLowerBound(i, p);
+    if (lower > 0 && lower >= best) continue;
     const double d = primitives_[i].Eval(p);
     if (d < best) {
       best = d;

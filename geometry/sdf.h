@@ -61,6 +61,7 @@ struct SdfPrimitive {
   void Update();              // caches local_from_world and the distance scale
   Mat3d local_from_world_ = Mat3d::Identity();
   double distance_scale_ = 1;  // smallest singular value of world_from_local
+  double cull_scale_ = 1;      // value ≥ cull_scale_ · (distance to the bounding box)
 };
 
 // The smooth union of primitives in insertion order, optionally intersected with the half-space
@@ -82,9 +83,10 @@ class SdfUnion {
   void Bounds(Vec3d* lo, Vec3d* hi, double margin) const;
 
  private:
-  // Lower bound of primitive i's value at p: the distance to its bounding box (primitives are
-  // at least as far as their box).
-  double BoxDistance(size_t i, const Vec3d& p) const;
+  // Lower bound of primitive i's value at p outside its box: the box distance times its cull
+  // scale (for squashed primitives and ellipsoid bounds the value is below the true distance);
+  // 0 inside the box, where it bounds nothing.
+  double ValueLowerBound(size_t i, const Vec3d& p) const;
   std::vector<SdfPrimitive> primitives_;
   std::vector<Vec3d> box_lo_, box_hi_;
   bool clip_ = false;

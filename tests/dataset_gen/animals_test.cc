@@ -19,6 +19,7 @@
 #include "core/npy.h"
 #include "dataset_gen/animals.h"
 #include "dataset_gen/commands.h"
+#include "geometry/mesh_checks.h"
 #include "model/model.h"
 #include "tests/test_util.h"
 
@@ -71,8 +72,10 @@ TEST_P(AnimalSpecies, MeshIsClosedSkinnedAndOutsideTheModelSpace) {
   const MeshReport report = ValidateMesh(mesh);
   EXPECT_TRUE(report.watertight()) << report.Summary();
   EXPECT_EQ(report.degenerate_faces, 0) << report.Summary();
-  EXPECT_GE(a.num_vertices(), 5000);
-  EXPECT_LE(a.num_vertices(), 20000);
+  const geometry::MeshCheckReport cgal = geometry::CheckMeshGeometry(a.rest_vertices, a.faces);
+  EXPECT_TRUE(cgal.clean()) << cgal.Summary();  // closed manifold, outward, no self-intersection
+  EXPECT_EQ(cgal.components, 1);
+  EXPECT_EQ(a.num_vertices(), AnimalBuildOptions{}.target_vertices);  // CGAL simplifies to the target
   // Its own topology: neither the vertex nor the face count of the model template.
   EXPECT_NE(a.num_vertices(), Template().num_vertices());
   EXPECT_NE(a.faces.rows(), Template().num_faces());
@@ -427,6 +430,22 @@ TEST_F(AnimalsOutput, AnimeAndJointsRoundTrip) {
   EXPECT_EQ(meta["generator"]["version"], kAnimalsGeneratorVersion);
 }
 
+// The joints depend on the skeleton and the motion only, not on how the body is meshed: their
+// bytes are pinned to the values written before the meshing moved to OpenVDB + CGAL (the
+// SHA-256 of the 25 files' SHA-256 lines "<hex>\n", in file-name order).
+TEST_F(AnimalsOutput, JointsDoNotDependOnTheMeshing) {
+  const fs::path root = set_->dir.path() / "animals";
+  std::map<std::string, std::string> hashes;
+  for (const auto& e : fs::recursive_directory_iterator(root)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() > 11 && name.substr(name.size() - 11) == "_joints.npy") hashes[name] = Sha256File(e.path());
+  }
+  ASSERT_EQ(hashes.size(), 25u);
+  std::string lines;
+  for (const auto& [name, hash] : hashes) lines += hash + "\n";
+  EXPECT_EQ(Sha256Bytes(lines), "7ce4740614419a41fd3912170244269db7ed4d311c22b537f53b361c67726b56");
+}
+
 TEST_F(AnimalsOutput, SameSeedSameBytes) {
   const fs::path root = set_->dir.path() / "animals";
   testing::TempDir other;
@@ -463,7 +482,7 @@ TEST(AnimalsCommand, WritesTheLayoutAndRejectsBadInput) {
   EXPECT_TRUE(std::regex_match(name, std::regex("bear[A-Z][0-9]_gallop"))) << name;
   AnimeReader reader(out / name / (name + ".anime"));
   EXPECT_EQ(reader.num_frames(), 45);
-  EXPECT_GE(reader.num_vertices(), 4000);
+  EXPECT_EQ(reader.num_vertices(), 5000);  // --vertices: exact
   EXPECT_TRUE(fs::exists(out / "previews" / (name + ".png")));
   EXPECT_EQ(RunGen({"animals", "--out", out.string(), "--species", "cat"}), 1);
   EXPECT_EQ(RunGen({"animals", "--out", out.string(), "--fps", "-1"}), 1);

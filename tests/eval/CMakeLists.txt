@@ -8,3 +8,4 @@ set(PAW4D_CUSTOM_TESTS ${PAW4D_CUSTOM_TESTS} evaluate PARENT_SCOPE)
 paw4d_add_test(eval voxel_export SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/voxel_export_test.cc
                DEPS paw4d::eval paw4d::geometry OpenVDB::openvdb)
 set(PAW4D_CUSTOM_TESTS ${PAW4D_CUSTOM_TESTS} voxel_export PARENT_SCOPE)
+target_compile_definitions(eval_voxel_export_test PRIVATE PAW4D_BLENDER_EXECUTABLE="${PAW4D_BLENDER}")

@@ -3,6 +3,7 @@
 // independent cross-check of the exact run-length IoU3D (agreement up to boundary voxels).
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -209,6 +210,31 @@ TEST(VoxelExport, EvaluateWritesEveryScoredFrame) {
     ++rows;
   }
   EXPECT_EQ(rows, testing::kFrames);
+}
+
+// Blender (when installed) loads the files as Volume data with the "density" float grid.
+TEST(VoxelExport, BlenderLoadsTheFilesAsVolumes) {
+  const std::string blender = PAW4D_BLENDER_EXECUTABLE;
+  if (blender.empty() || !fs::exists(blender)) GTEST_SKIP() << "Blender not found at configure time";
+  const Mesh gt = Body(), pred = Predicted(gt);
+  TempDir dir;
+  const VoxelFrameCounts counts =
+      WriteFrameVoxels(dir.path(), "seq", 0, pred.vertices, pred.faces, gt.vertices, gt.faces, 0.02);
+  const VoxelFramePaths paths = VoxelFrameFiles(dir.path(), "seq", 0);
+  const fs::path script = dir.path() / "load.py", log = dir.path() / "log.txt";
+  std::ofstream(script) << "import bpy\n"
+                        << "v = bpy.data.volumes.load(r'" << paths.intersection.string() << "')\n"
+                        << "v.grids.load(bpy.context.scene.frame_current)\n"
+                        << "o = bpy.data.objects.new('iou', v)\n"
+                        << "bpy.context.scene.collection.objects.link(o)\n"
+                        << "g = v.grids[0]\n"
+                        << "print('PAW4D_VDB', len(v.grids), g.name, g.data_type, v.grids.is_loaded)\n";
+  const std::string command = "\"" + blender + "\" -b --factory-startup -noaudio --python \"" + script.string() +
+                              "\" > \"" + log.string() + "\" 2>&1";
+  ASSERT_EQ(std::system(command.c_str()), 0) << ReadFileBytes(log);
+  const std::string out = ReadFileBytes(log);
+  EXPECT_NE(out.find("PAW4D_VDB 1 density FLOAT True"), std::string::npos) << out;
+  EXPECT_GT(counts.intersection, 0);
 }
 
 }  // namespace
