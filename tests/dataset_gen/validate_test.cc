@@ -158,6 +158,11 @@ TEST_F(FakeRender, CleanRenderValidates) {
   EXPECT_EQ(r.frames_checked, 48);
   EXPECT_GT(r.min_iou, 0.999);
   EXPECT_LT(r.max_depth_median_rel, 1e-5);
+  // CGAL checks of the GT meshes: the box animal's legs and head overlap its body (closed,
+  // outward boxes that cut each other): every frame reports self-intersections, none fails.
+  EXPECT_EQ(r.gt_meshes_self_intersecting, r.frames_checked);
+  EXPECT_GT(r.gt_mesh_self_intersections, r.frames_checked);
+  EXPECT_NE(r.Text().find("GT meshes (CGAL): 48 of 48 checked frames self-intersect"), std::string::npos) << r.Text();
   // Layout of a sequence.
   fs::path seq = dir_ / "ds" / "doggieT1_walk_follow";
   for (const char* f : {"rgb/000011.png", "mask/000000.png", "depth/000005.exr", "mesh/000011.ply", "cameras.json",
