@@ -548,17 +548,7 @@ void SoftOwnership(const Built& built, const MatX3d& verts, double H, MatXd* wei
 // Rows normalised, then `passes` rounds of w ← ½ w + ½ mean over the mesh neighbours.
 void SmoothWeights(const MatX3i& faces, int passes, MatXd* weights) {
   const int nv = static_cast<int>(weights->rows());
-  std::vector<std::vector<int>> nbr(nv);
-  for (int f = 0; f < faces.rows(); ++f)
-    for (int e = 0; e < 3; ++e) {
-      const int a = faces(f, e), b = faces(f, (e + 1) % 3);
-      nbr[a].push_back(b);
-      nbr[b].push_back(a);
-    }
-  for (auto& n : nbr) {
-    std::sort(n.begin(), n.end());
-    n.erase(std::unique(n.begin(), n.end()), n.end());
-  }
+  const std::vector<std::vector<int>> nbr = geometry::VertexNeighbours(faces, nv);
   for (int v = 0; v < nv; ++v) weights->row(v) /= weights->row(v).sum();
   for (int it = 0; it < passes; ++it) {
     MatXd next = *weights;

@@ -21,6 +21,7 @@
 
 #include "core/errors.h"
 #include "core/log.h"
+#include "geometry/sdf.h"
 
 namespace paw4d::geometry {
 namespace {
@@ -108,19 +109,6 @@ double SignedVolume(const MatX3d& v, const MatX3i& f) {
   return volume;
 }
 
-std::vector<std::vector<int>> VertexNeighbours(const MatX3i& faces, Eigen::Index nv) {
-  std::vector<std::vector<int>> n(nv);
-  for (Eigen::Index f = 0; f < faces.rows(); ++f)
-    for (int c = 0; c < 3; ++c) {
-      n[faces(f, c)].push_back(faces(f, (c + 1) % 3));
-      n[faces(f, (c + 1) % 3)].push_back(faces(f, c));
-    }
-  for (auto& l : n) {
-    std::sort(l.begin(), l.end());
-    l.erase(std::unique(l.begin(), l.end()), l.end());
-  }
-  return n;
-}
 
 // ---- CGAL edge collapse -------------------------------------------------------------------
 
@@ -147,6 +135,20 @@ class MaxEdgeLengthFilter {
 };
 
 }  // namespace
+
+std::vector<std::vector<int>> VertexNeighbours(const MatX3i& faces, int num_vertices) {
+  std::vector<std::vector<int>> n(num_vertices);
+  for (Eigen::Index f = 0; f < faces.rows(); ++f)
+    for (int c = 0; c < 3; ++c) {
+      n[faces(f, c)].push_back(faces(f, (c + 1) % 3));
+      n[faces(f, (c + 1) % 3)].push_back(faces(f, c));
+    }
+  for (auto& l : n) {
+    std::sort(l.begin(), l.end());
+    l.erase(std::unique(l.begin(), l.end()), l.end());
+  }
+  return n;
+}
 
 void CheckImplicitMeshOptions(const ImplicitMeshOptions& o) {
   PAW4D_CHECK_VALUE(o.voxel_size > 0 && std::isfinite(o.voxel_size), "meshing: voxel size must be positive, got {}",
@@ -238,15 +240,7 @@ void RelaxOntoLevelSet(Mesh* mesh, const ScalarField& field, const ImplicitMeshO
   const double step = options.gradient_step > 0 ? options.gradient_step : 0.25 * h;
   const double max_move = options.max_projection > 0 ? options.max_projection : h;
   const Eigen::Index nv = mesh->vertices.rows();
-  auto gradient = [&](const Vec3d& p) {
-    Vec3d g;
-    for (int c = 0; c < 3; ++c) {
-      Vec3d e = Vec3d::Zero();
-      e[c] = step;
-      g[c] = (field(p + e) - field(p - e)) / (2 * step);
-    }
-    return g;
-  };
+  auto gradient = [&](const Vec3d& p) { return CentralDifferenceGradient(field, p, step); };
   // Newton steps along the numeric gradient, the total move clamped to max_move.
   auto project = [&](const Vec3d& start) {
     Vec3d p = start;
@@ -260,7 +254,7 @@ void RelaxOntoLevelSet(Mesh* mesh, const ScalarField& field, const ImplicitMeshO
     if ((p - start).norm() > max_move) p = start + max_move * (p - start).normalized();
     return p;
   };
-  const std::vector<std::vector<int>> nbrs = VertexNeighbours(mesh->faces, nv);
+  const std::vector<std::vector<int>> nbrs = VertexNeighbours(mesh->faces, static_cast<int>(nv));
   const int passes = std::max(1, options.relax_iterations);
   for (int pass = 0; pass < passes; ++pass) {
     const bool relax = options.relax_iterations > 0;

@@ -13,6 +13,7 @@
 // from one task, volumeToMesh numbers its output by leaf order, CGAL runs serially).
 // Units: those of the field (metres in the toolkit).
 #include <functional>
+#include <vector>
 
 #include "core/mesh.h"
 #include "core/types.h"
@@ -54,5 +55,8 @@ Mesh SimplifyMesh(const Mesh& mesh, int target_vertices, double max_edge_length 
 // the gradient of `field` (options.newton_steps, gradient_step, max_projection). Serial order
 // within a pass does not matter (each pass reads the previous positions only).
 void RelaxOntoLevelSet(Mesh* mesh, const ScalarField& field, const ImplicitMeshOptions& options);
+
+// Sorted, unique one-ring neighbours of every vertex (ids < num_vertices).
+std::vector<std::vector<int>> VertexNeighbours(const MatX3i& faces, int num_vertices);
 
 }  // namespace paw4d::geometry

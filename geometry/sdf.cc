@@ -44,6 +44,16 @@ double SmoothMin(double a, double b, double k) {
   return std::min(a, b) - h * h * k * 0.25;
 }
 
+Vec3d CentralDifferenceGradient(const std::function<double(const Vec3d&)>& f, const Vec3d& p, double h) {
+  Vec3d g;
+  for (int c = 0; c < 3; ++c) {
+    Vec3d e = Vec3d::Zero();
+    e[c] = h;
+    g[c] = (f(p + e) - f(p - e)) / (2 * h);
+  }
+  return g;
+}
+
 Mat3d FrameAlong(const Vec3d& dir, const Vec3d& hint) {
   const Vec3d x = dir.normalized();
   Vec3d y = hint - hint.dot(x) * x;
@@ -196,13 +206,7 @@ int SdfUnion::NearestTag(const Vec3d& p) const {
 }
 
 Vec3d SdfUnion::Gradient(const Vec3d& p, double h) const {
-  Vec3d g;
-  for (int c = 0; c < 3; ++c) {
-    Vec3d e = Vec3d::Zero();
-    e[c] = h;
-    g[c] = (Eval(p + e) - Eval(p - e)) / (2 * h);
-  }
-  return g;
+  return CentralDifferenceGradient([this](const Vec3d& x) { return Eval(x); }, p, h);
 }
 
 void SdfUnion::Bounds(Vec3d* lo, Vec3d* hi, double margin) const {

@@ -8,6 +8,7 @@
 // with squashes along world axes). Its value at x is base(L⁻¹ (x − anchor)) · σ_min(L): exact
 // for unsquashed round cones, a close bound otherwise. Negative inside; units: those of the
 // caller (metres in the toolkit). Everything here is pure and thread-safe.
+#include <functional>
 #include <vector>
 
 #include "core/types.h"
@@ -25,6 +26,9 @@ double EllipsoidDistance(const Vec3d& q, const Vec3d& r);
 
 // Polynomial smooth minimum with radius k (k ≤ 0: min). Equals min(a, b) when |a − b| ≥ k.
 double SmoothMin(double a, double b, double k);
+
+// Central-difference gradient of f at p with step h (6 evaluations).
+Vec3d CentralDifferenceGradient(const std::function<double(const Vec3d&)>& f, const Vec3d& p, double h);
 
 // Orthonormal frame (columns) whose first column is `dir` and whose second is as close as
 // possible to `hint`.

@@ -123,22 +123,6 @@ geometry::SdfUnion BuildShape(const std::vector<Vec3d>& j, const Landmarks& l) {
   return sh;
 }
 
-// ---- Mesh helpers ------------------------------------------------------------------------
-
-std::vector<std::vector<int>> VertexNeighbours(const MatX3i& faces, int nv) {
-  std::vector<std::vector<int>> n(nv);
-  for (int f = 0; f < faces.rows(); ++f)
-    for (int c = 0; c < 3; ++c) {
-      n[faces(f, c)].push_back(faces(f, (c + 1) % 3));
-      n[faces(f, (c + 1) % 3)].push_back(faces(f, c));
-    }
-  for (auto& l : n) {
-    std::sort(l.begin(), l.end());
-    l.erase(std::unique(l.begin(), l.end()), l.end());
-  }
-  return n;
-}
-
 // Skinning weights. Each vertex belongs to the bone of its nearest primitive (bone k runs from
 // joint k to its main child). Across each joint c the weight passes from the parent bone to
 // bone c with a smoothstep of the signed distance to the plane through J_c whose normal bisects
@@ -355,7 +339,7 @@ ArticulatedModel BuildQuadrupedModel() {
   // Skinning weights from part labels.
   std::vector<int> labels(nv);
   for (int v = 0; v < nv; ++v) labels[v] = shape.NearestTag(mesh.vertices.row(v).transpose());
-  const auto nbrs = VertexNeighbours(mesh.faces, nv);
+  const auto nbrs = geometry::VertexNeighbours(mesh.faces, nv);
   m.weights = SkinningWeights(mesh.vertices, labels, joints, nbrs, 8);
   lap("weights", nv);
 
