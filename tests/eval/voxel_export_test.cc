@@ -148,6 +148,7 @@ int64_t CountBoundaryDisagreements(const std::set<std::array<int, 3>>& a, const 
 
 TEST(VoxelExport, OpenVdbMeshToVolumeCrossChecksIoU3d) {
   const Mesh gt = Body(), pred = Predicted(gt);
+  double previous_share = 1;
   for (const double h : {0.03, 0.015, 0.0075}) {
     openvdb::FloatGrid::Ptr gt_distance, pred_distance;
     const auto gt_vdb = OpenVdbInside(gt, h, &gt_distance);
@@ -163,9 +164,13 @@ TEST(VoxelExport, OpenVdbMeshToVolumeCrossChecksIoU3d) {
     // d disagreeing voxels change |I| and |U| by at most d each: |ΔIoU| ≤ 2d / (|U| − d).
     const double d = static_cast<double>(dg + dp);
     EXPECT_LE(std::abs(iou_vdb - exact.iou), 2 * d / (exact.union_count - d)) << "h = " << h;
-    // Both classify the same voxel centres: disagreements are rare (float vertex coordinates
-    // in OpenVDB, centres within rounding of the surface).
-    EXPECT_LE(d, 0.002 * exact.union_count) << "h = " << h;
+    // Both classify the same voxel centres; they disagree only at boundary voxels (checked
+    // above: OpenVDB's sign near the surface comes from its own distance with float vertices),
+    // whose share of the union falls with the voxel size: 2.9 %, 0.56 %, 0.13 % here.
+    const double share = d / static_cast<double>(exact.union_count);
+    EXPECT_LE(share, 0.04) << "h = " << h;
+    EXPECT_LT(share, previous_share) << "h = " << h;
+    previous_share = share;
     std::printf("h %.4f m: IoU3D exact %.6f, OpenVDB %.6f, %lld/%lld voxels disagree (GT %lld, pred %lld)\n", h,
                 exact.iou, iou_vdb, static_cast<long long>(dg + dp), static_cast<long long>(exact.union_count),
                 static_cast<long long>(dg), static_cast<long long>(dp));
@@ -223,8 +228,9 @@ TEST(VoxelExport, BlenderLoadsTheFilesAsVolumes) {
   const VoxelFramePaths paths = VoxelFrameFiles(dir.path(), "seq", 0);
   const fs::path script = dir.path() / "load.py", log = dir.path() / "log.txt";
   std::ofstream(script) << "import bpy\n"
-                        << "v = bpy.data.volumes.load(r'" << paths.intersection.string() << "')\n"
-                        << "v.grids.load(bpy.context.scene.frame_current)\n"
+                        << "v = bpy.data.volumes.new('iou')\n"
+                        << "v.filepath = r'" << paths.intersection.string() << "'\n"
+                        << "v.grids.load()\n"
                         << "o = bpy.data.objects.new('iou', v)\n"
                         << "bpy.context.scene.collection.objects.link(o)\n"
                         << "g = v.grids[0]\n"
