@@ -26,7 +26,7 @@ inline constexpr const char* kAnimalsFormat = "paw4d.animals";
 inline constexpr const char* kAnimalsFormatVersion = "1.0.0";
 inline constexpr const char* kAnimalSequenceFormat = "paw4d.animal_sequence";
 // Version of the procedural generator: changes whenever the generated geometry changes.
-inline constexpr const char* kAnimalsGeneratorVersion = "1.1.0";
+inline constexpr const char* kAnimalsGeneratorVersion = "1.2.0";
 
 struct AnimalsOptions {
   fs::path out;                        // output directory (created)

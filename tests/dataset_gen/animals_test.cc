@@ -346,6 +346,7 @@ std::string GeometryFingerprint() {
 TEST(AnimalsGeneratorVersion, ChangesWithTheGeometry) {
   const std::map<std::string, std::string> fingerprint_of_version = {
       {"1.1.0", "4a0e055ea68f5d4f38566274d99025c5cc95fa9305c2aeae7ef7d35d52bf6650"},
+      {"1.2.0", "2ede5c80883bd437adda04a841465728871e764142bf418d49db526d623fc249"},  // OpenVDB + CGAL meshing
   };
   const std::string now = GeometryFingerprint();
   ASSERT_TRUE(fingerprint_of_version.count(kAnimalsGeneratorVersion))
