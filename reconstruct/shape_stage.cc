@@ -273,64 +273,103 @@ ShapeFitResult FitModelToPoints(const model::ArticulatedModel& model, const mode
   return r;
 }
 
+namespace {
+
+// Sorted mesh-edge neighbours of every vertex; ValueError for an index outside [0, n).
+std::vector<std::vector<int>> EdgeNeighbours(const MatX3i& faces, int n) {
+  for (int f = 0; f < faces.rows(); ++f)
+    for (int k = 0; k < 3; ++k)
+      if (faces(f, k) < 0 || faces(f, k) >= n)
+        throw ValueError("ARAP refinement", fmt::format("face {} has an index outside [0, {})", f, n), "validate the mesh");
+  std::vector<std::vector<int>> nbr(n);
+  std::set<std::pair<int, int>> edges;
+  for (int f = 0; f < faces.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      int a = faces(f, k), b = faces(f, (k + 1) % 3);
+      if (a > b) std::swap(a, b);
+      if (a != b) edges.insert({a, b});
+    }
+  for (auto [a, b] : edges) nbr[a].push_back(b), nbr[b].push_back(a);
+  return nbr;
+}
+
+// Local step: the rotation R_i that best maps the rest one-ring edges p_i − p_j onto x_i − x_j.
+void FitLocalRotations(const MatX3d& p, const MatX3d& x, const std::vector<std::vector<int>>& nbr, std::vector<Mat3d>* R) {
+  for (size_t i = 0; i < nbr.size(); ++i) {
+    Mat3d S = Mat3d::Zero();
+    for (int j : nbr[i]) S += (p.row(i) - p.row(j)).transpose() * (x.row(i) - x.row(j));
+    Eigen::JacobiSVD<Mat3d> svd(S, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Mat3d U = svd.matrixU();
+    const Mat3d V = svd.matrixV();
+    Mat3d Ri = V * U.transpose();
+    if (Ri.determinant() < 0) {
+      U.col(2) *= -1;
+      Ri = V * U.transpose();
+    }
+    (*R)[i] = Ri;
+  }
+}
+
+// Data targets c_i: the closest target point of each active vertex within max_distance, x_i
+// itself otherwise (no pull).
+MatX3d ClosestTargets(const MatX3d& x, const MatX3i& faces, const geometry::KdTree3& tree, const MatX3d& target,
+                      const ArapOptions& o) {
+  const double max_d2 = o.max_distance * o.max_distance;
+  MatX3d c = x;
+  for (int i : ActiveVertices(x, faces, o.use_view, o.view_center)) {
+    const Vec3d q = x.row(i).transpose();
+    double d2 = 0;
+    const int k = tree.Nearest(q.data(), &d2);
+    if (d2 <= max_d2) c.row(i) = target.row(k);
+  }
+  return c;
+}
+
+}  // namespace
+
+int ArapDataLevel(int iteration, int iterations, int levels) {
+  if (levels <= 1 || iterations <= 1) return std::max(levels - 1, 0);
+  return std::min(levels - 1, iteration * 2 * (levels - 1) / iterations);
+}
+
 MatX3d ArapRefine(const MatX3d& p, const MatX3i& faces, const MatX3d& target, const ArapOptions& o) {
   const int n = static_cast<int>(p.rows());
   if (n == 0 || faces.rows() == 0) throw ValueError("ARAP refinement", "empty mesh", "give a mesh with faces");
+  if (o.data_weight_levels < 1)
+    throw ValueError("ARAP refinement", fmt::format("data_weight_levels {} must be >= 1", o.data_weight_levels), "use 1 for a constant λ");
   CheckReferenceGeometry(target, "ARAP target", 1, 0);
-  std::vector<std::vector<int>> nbr(n);
-  {
-    std::set<std::pair<int, int>> edges;
-    for (int f = 0; f < faces.rows(); ++f)
-      for (int k = 0; k < 3; ++k) {
-        int a = faces(f, k), b = faces(f, (k + 1) % 3);
-        if (a < 0 || b < 0 || a >= n || b >= n)
-          throw ValueError("ARAP refinement", fmt::format("face {} has an index outside [0, {})", f, n), "validate the mesh");
-        if (a > b) std::swap(a, b);
-        if (a != b) edges.insert({a, b});
-      }
-    for (auto [a, b] : edges) nbr[a].push_back(b), nbr[b].push_back(a);
-  }
+  const std::vector<std::vector<int>> nbr = EdgeNeighbours(faces, n);
   double mean_deg = 0;
   for (auto& l : nbr) mean_deg += l.size();
   mean_deg /= n;
-  const double lambda = o.data_weight * mean_deg;
+  // L + λI with λ set per level; the sparsity pattern is analysed once.
   std::vector<Eigen::Triplet<double>> trip;
   for (int i = 0; i < n; ++i) {
-    trip.emplace_back(i, i, static_cast<double>(nbr[i].size()) + lambda);
+    trip.emplace_back(i, i, static_cast<double>(nbr[i].size()));
     for (int j : nbr[i]) trip.emplace_back(i, j, -1.0);
   }
-  Eigen::SparseMatrix<double> A(n, n);
-  A.setFromTriplets(trip.begin(), trip.end());
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(A);
-  if (ldlt.info() != Eigen::Success) throw InternalError("", "ARAP: factorisation of (L + λI) failed");
+  Eigen::SparseMatrix<double> laplacian(n, n);
+  laplacian.setFromTriplets(trip.begin(), trip.end());
+  Eigen::SparseMatrix<double> identity(n, n);
+  identity.setIdentity();
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
+  ldlt.analyzePattern(laplacian + identity);
+  int factored_level = -1;
+  double lambda = 0;
+
   const geometry::KdTree3 tree(target);
-  const double max_d2 = o.max_distance * o.max_distance;
   MatX3d x = p;
   std::vector<Mat3d> R(n);
   for (int it = 0; it < o.iterations; ++it) {
-    // Local step: best rotation per vertex (3×3 SVD).
-    for (int i = 0; i < n; ++i) {
-      Mat3d S = Mat3d::Zero();
-      for (int j : nbr[i]) S += (p.row(i) - p.row(j)).transpose() * (x.row(i) - x.row(j));
-      Eigen::JacobiSVD<Mat3d> svd(S, Eigen::ComputeFullU | Eigen::ComputeFullV);
-      Mat3d U = svd.matrixU(), V = svd.matrixV();
-      Mat3d Ri = V * U.transpose();
-      if (Ri.determinant() < 0) {
-        U.col(2) *= -1;
-        Ri = V * U.transpose();
-      }
-      R[i] = Ri;
+    const int level = ArapDataLevel(it, o.iterations, o.data_weight_levels);
+    if (level != factored_level) {
+      lambda = o.data_weight * mean_deg / static_cast<double>(1 << (o.data_weight_levels - 1 - level));
+      ldlt.factorize(laplacian + lambda * identity);
+      if (ldlt.info() != Eigen::Success) throw InternalError("", "ARAP: factorisation of (L + λI) failed");
+      factored_level = level;
     }
-    // Data: closest target points of the active vertices, x_i itself otherwise.
-    const std::vector<int> active = ActiveVertices(x, faces, o.use_view, o.view_center);
-    MatX3d c = x;
-    for (int i : active) {
-      const Vec3d q = x.row(i).transpose();
-      double d2 = 0;
-      const int k = tree.Nearest(q.data(), &d2);
-      if (d2 <= max_d2) c.row(i) = target.row(k);
-    }
-    MatX3d b = lambda * c;
+    FitLocalRotations(p, x, nbr, &R);
+    MatX3d b = lambda * ClosestTargets(x, faces, tree, target, o);
     for (int i = 0; i < n; ++i)
       for (int j : nbr[i]) b.row(i) += (0.5 * (R[i] + R[j]) * (p.row(i) - p.row(j)).transpose()).transpose();
     for (int k = 0; k < 3; ++k) x.col(k) = ldlt.solve(b.col(k));

@@ -95,7 +95,10 @@ ShapeFitResult FitModelToPoints(const model::ArticulatedModel& model, const mode
 // ---- ARAP refinement ---------------------------------------------------------------------
 struct ArapOptions {
   int iterations = 15;
-  double data_weight = 0.05;   // λ relative to the mean vertex degree (uniform edge weights)
+  double data_weight = 0.05;   // final λ relative to the mean vertex degree (uniform edge weights)
+  // Coarse-to-fine stiffness: λ starts at data_weight / 2^(levels − 1) and doubles per level
+  // over the first half of the iterations (ArapDataLevel); 1 = constant λ.
+  int data_weight_levels = 4;
   double max_distance = 0.05;  // closest points further than this (metres) are not data
   bool use_view = false;       // as ShapeFitOptions::use_view
   Vec3d view_center = Vec3d::Zero();
@@ -103,7 +106,14 @@ struct ArapOptions {
 // Deforms `vertices` (mesh with `faces`) towards `target` points; returns the new vertices.
 // Energy Σ_ij ‖(x_i − x_j) − R_i(p_i − p_j)‖² + λ Σ_i ‖x_i − c_i‖² (uniform weights over mesh
 // edges), c_i = closest target point (or x_i itself when it is not a data vertex).
+// A strong pull from the start snaps vertices to wrong closest points wherever the mesh is still
+// further from the target than the target's point spacing (a flat patch then slides by one
+// spacing and stays there); the weak first levels move the mesh nearly rigidly onto the target,
+// the later ones fit the detail.
 MatX3d ArapRefine(const MatX3d& vertices, const MatX3i& faces, const MatX3d& target, const ArapOptions& options = {});
+// The stiffness level (0 … levels − 1) of iteration `iteration` of `iterations`: the first half
+// of the iterations is split evenly over levels 0 … levels − 2, the second half is the last level.
+int ArapDataLevel(int iteration, int iterations, int levels);
 
 // Per-vertex offsets in the rest frame (model units, before scale) such that adding them to
 // v_shaped moves the posed vertices of `forward` onto `refined`: exact for LBS without

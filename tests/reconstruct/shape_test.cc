@@ -102,8 +102,11 @@ TEST(ShapeStage, FitRecoversKnownBetas) {
 // at zero cost.)
 // (a) A motion below the vertex spacing: closest points are the true correspondences and the
 //     refined mesh equals the rigid motion of the source.
-// (b) A larger motion (≈5 vertex spacings): the result stays rigid (a rigid motion of the
-//     source up to a small residual) and converges onto the target.
+// (b) A larger motion (up to 5 cm, more than the 2–5 cm vertex spacing on the flat back): the
+//     result stays rigid (a rigid motion of the source up to a small residual) and converges
+//     onto the target. With a constant λ (data_weight_levels = 1) the flat back slides by one
+//     vertex spacing onto the neighbours' target points and stays there (17 mm non-rigid
+//     residual after 60 iterations, 14 mm after 1000): the coarse-to-fine λ avoids that.
 TEST(ShapeStage, ArapFollowsRigidMotionRigidly) {
   const MatX3d src = model::Forward(Quadruped(), model::ModelParams::Zero(Quadruped())).vertices;
   auto moved = [&](double angle, const Vec3d& t) {
@@ -134,6 +137,36 @@ TEST(ShapeStage, ArapFollowsRigidMotionRigidly) {
     EXPECT_LT(after, 0.1 * before);
     EXPECT_LT((out - dst).rowwise().norm().maxCoeff(), 0.01 * (src - dst).rowwise().norm().maxCoeff());
   }
+}
+
+// The stiffness schedule: λ levels rise monotonically over the first half, the second half
+// and the last iteration are the final level, every level is used when there are enough
+// iterations, and one level means a constant λ.
+TEST(ShapeStage, ArapDataLevelsRiseOverTheFirstHalf) {
+  for (int iterations : {1, 2, 7, 15, 60}) {
+    const int levels = 4;
+    std::vector<int> used(levels, 0);
+    int previous = 0;
+    for (int it = 0; it < iterations; ++it) {
+      const int level = ArapDataLevel(it, iterations, levels);
+      ASSERT_GE(level, previous) << iterations;
+      ASSERT_LT(level, levels);
+      if (2 * it >= iterations) {
+        EXPECT_EQ(level, levels - 1) << it << " of " << iterations;
+      }
+      ++used[level];
+      previous = level;
+    }
+    EXPECT_EQ(previous, levels - 1) << iterations;
+    if (iterations >= 2 * (levels - 1)) {
+      for (int l = 0; l < levels; ++l) EXPECT_GT(used[l], 0) << "level " << l << " of " << iterations;
+    }
+  }
+  for (int it = 0; it < 15; ++it) EXPECT_EQ(ArapDataLevel(it, 15, 1), 0);
+  ArapOptions bad;
+  bad.data_weight_levels = 0;
+  const MatX3d v = model::Forward(Quadruped(), model::ModelParams::Zero(Quadruped())).vertices;
+  EXPECT_THROW(ArapRefine(v, Quadruped().faces, v, bad), ValueError);
 }
 
 // Offsets in the rest frame reproduce the refined posed vertices exactly.
