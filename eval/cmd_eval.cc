@@ -97,6 +97,9 @@ void AddEvalCommand(CLI::App& app) {
                "Score the frames that have predictions and report coverage instead of failing");
   app.add_option("--threads", o.threads, "Worker threads (0 = all cores); results do not depend on it")
       ->capture_default_str();
+  app.add_option("--voxels-out", o.voxels_out,
+                 "Write each scored frame's IoU3D occupancy (GT, prediction, intersection) as OpenVDB files "
+                 "DIR/<sequence>/{gt,pred,intersection}_<frame>.vdb (Blender: docs/evaluation.md); changes no number");
 
   app.callback([&app, c] {
     if (!app.get_subcommands().empty()) return;

@@ -16,6 +16,7 @@
 #include "eval/image_metrics.h"
 #include "eval/loading.h"
 #include "eval/scoring.h"
+#include "eval/voxel_export.h"
 #include "geometry/icp.h"
 
 namespace paw4d::eval {
@@ -51,6 +52,8 @@ void EvalOptions::Check() const {
   if (threads < 0) throw UsageError("", "--threads must be >= 0", "0 uses every core");
   if (align_frames < 1 || align_frames > 100000)
     throw UsageError("", fmt::format("--align-frames {} is outside [1, 100000]", align_frames), "the protocol uses 10");
+  if (!voxels_out.empty() && fs::exists(voxels_out) && !fs::is_directory(voxels_out))
+    throw UsageError(voxels_out.string(), "--voxels-out names a file, not a directory", "give a directory (created if missing)");
 }
 
 const std::vector<double>& FscoreThresholds() {
@@ -136,6 +139,13 @@ void Aggregate(SequenceResult* s, const MotionScoring& motion_options) {
   s->motion_notes = ms.notes;
 }
 
+// --voxels-out: the occupancy IoU3D counted, on the prediction as it was scored (after the
+// frame alignment) and on the frame's voxel size.
+void ExportFrameVoxels(const fs::path& dir, const std::string& sequence, const FrameInputs& in, const FrameScore& score) {
+  WriteFrameVoxels(dir, sequence, in.frame, score.frame_alignment.Apply(in.pred_in_gt_world), in.pred_mesh.faces,
+                   in.gt_mesh.vertices, in.gt_mesh.faces, score.voxel_size);
+}
+
 // Scores every context; frames in parallel, results stored by index and reduced in a fixed order.
 std::vector<SequenceResult> ScoreAll(const EvalOptions& o, std::vector<std::unique_ptr<SequenceContext>>& contexts) {
   std::vector<SequenceResult> results(contexts.size());
@@ -161,7 +171,9 @@ std::vector<SequenceResult> ScoreAll(const EvalOptions& o, std::vector<std::uniq
       std::vector<std::exception_ptr> errors(ctx.frames.size());
       tbb::parallel_for(size_t{0}, ctx.frames.size(), [&](size_t k) {
         try {
-          results[i].frames[k] = ScoreFrame(LoadFrame(ctx, ctx.frames[k], &ctx.motion[k]), scoring);
+          const FrameInputs in = LoadFrame(ctx, ctx.frames[k], &ctx.motion[k]);
+          results[i].frames[k] = ScoreFrame(in, scoring);
+          if (!o.voxels_out.empty()) ExportFrameVoxels(o.voxels_out, ctx.seq.name, in, results[i].frames[k]);
         } catch (...) {
           errors[k] = std::current_exception();
         }
@@ -270,6 +282,7 @@ Json SequenceJson(const SequenceResult& r, const PredictionManifest& pm) {
   s["alignment"] = {{"frame", FrameAlignName(c.align)}, {"world", WorldAlignmentJson(c.world)}};
   double wt = 0, gwt = 0, amb = 0, ev = 0, vs = 0, icp = 0, pray = 0, gray = 0;
   int icp_n = 0;
+  std::vector<PredictionMeshCheck> mesh_checks;
   std::set<std::string> notes = c.notes;
   for (const auto& n : r.motion_notes) notes.insert(n);
   if (c.world.used != "none" || (c.world_placement && !c.in_gt_world))
@@ -278,6 +291,7 @@ Json SequenceJson(const SequenceResult& r, const PredictionManifest& pm) {
     wt += f.pred_watertight, gwt += f.gt_watertight, amb += f.winding_ambiguous, ev += f.winding_evaluated, vs += f.voxel_size;
     pray += f.pred_ray_crossing, gray += f.gt_ray_crossing;
     if (std::isfinite(f.icp_residual)) icp += f.icp_residual, ++icp_n;
+    mesh_checks.push_back(f.pred_mesh_check);
     for (const auto& n : f.notes) notes.insert(n);
   }
   const double nf = static_cast<double>(r.frames.size());
@@ -288,6 +302,7 @@ Json SequenceJson(const SequenceResult& r, const PredictionManifest& pm) {
                       {"gt_ray_crossing_fraction", nf > 0 ? Number(gray / nf) : Json(nullptr)},
                       {"voxel_size_m_mean", nf > 0 ? Number(vs / nf) : Json(nullptr)},
                       {"icp_mean_residual_m", icp_n > 0 ? Number(icp / icp_n) : Json(nullptr)}};
+  AddPredictionMeshDiagnostics(mesh_checks, &s["diagnostics"]);
   Json mv = Json::object();
   for (int m = 0; m < NumMetrics(); ++m) mv[Metrics()[m].name] = r.values.empty() ? Json(nullptr) : Number(r.values[m]);
   s["metrics"] = mv;

@@ -48,6 +48,8 @@ struct EvalOptions {
   double voxel_size = 0;                  // metres; > 0 overrides voxel_rel
   bool allow_missing = false;             // score what exists, report coverage
   int threads = 0;                        // 0 = TBB default
+  fs::path voxels_out;                    // each scored frame's IoU3D occupancy as .vdb files
+                                          //   (eval/voxel_export.h); empty = none; no number changes
 
   // Throws UsageError naming the option, its bad value and the allowed range.
   void Check() const;

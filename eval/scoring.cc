@@ -152,6 +152,8 @@ void ScoreGeometry(const FrameInputs& in, const FrameScoring& opt, FrameScore* r
   }
   const bool aligned = opt.align != FrameAlign::kNone;
   const MatX3d pred_aligned = aligned ? align.Apply(pred_world) : pred_world;
+  r->frame_alignment = align;
+  r->pred_mesh_check = CheckPredictionMesh(pred_aligned, in.pred_mesh.faces);
   if (aligned) pred_samples = align.Apply(pred_samples);
   const double h = opt.voxel_size > 0 ? opt.voxel_size : opt.voxel_rel * BoundingBoxDiagonal(gt.vertices);
   r->voxel_size = h;

@@ -18,6 +18,7 @@
 #include "core/mesh.h"
 #include "eval/alignment.h"
 #include "eval/evaluate.h"
+#include "eval/mesh_diagnostics.h"
 #include "eval/world_alignment.h"
 
 namespace paw4d::eval {
@@ -72,6 +73,8 @@ struct FrameScore {
   int frame = 0;
   std::vector<double> values;  // NumMetrics(), NaN = not applicable
   double voxel_size = kNaN, icp_residual = kNaN;
+  geometry::Similarity frame_alignment;  // applied to pred_in_gt_world before IoU3D / Chamfer (identity for none)
+  PredictionMeshCheck pred_mesh_check;  // CGAL checks of the prediction as scored (diagnostics only)
   int pred_watertight = 0, gt_watertight = 0;
   int64_t winding_evaluated = 0, winding_ambiguous = 0;
   int pred_ray_crossing = 0, gt_ray_crossing = 0;  // IoU3D inside test: exact ray path (closed mesh)

@@ -1,5 +1,5 @@
 #pragma once
-// The IoU3D occupancy of a scored frame as OpenVDB files (for `paw4d-eval --voxels-out DIR`),
+// `paw4d-eval --voxels-out DIR`: the IoU3D occupancy of every scored frame as OpenVDB files,
 // for looking at what IoU3D counted (Blender opens them as Volume objects: docs/evaluation.md).
 //
 // Per sequence and frame t, three files DIR/<sequence>/{gt,pred,intersection}_<t:06d>.vdb, each

@@ -202,6 +202,44 @@ TEST(Evaluate, BadInputsGiveOneClearError) {
   }
 }
 
+// results.json reports the CGAL checks of the scored prediction meshes per sequence: frame 1
+// turned inside out (closed, not outward), frame 2 with one face removed (open), frame 3 with
+// one vertex pulled through the far side (closed, self-intersecting); the scores stay finite.
+TEST(Evaluate, ReportsPredictionMeshChecks) {
+  Fixture s;
+  const fs::path mesh_dir = s.pred / "foxA_walk_follow" / "mesh";
+  {
+    Mesh m = testing::GtMesh(1);
+    m.faces.col(1).swap(m.faces.col(2));
+    WritePly(mesh_dir / FrameFileName(1, ".ply"), m);
+  }
+  {
+    Mesh m = testing::GtMesh(2);
+    m.faces.conservativeResize(m.faces.rows() - 1, 3);
+    WritePly(mesh_dir / FrameFileName(2, ".ply"), m);
+  }
+  {
+    Mesh m = testing::GtMesh(3);
+    const Vec3d c = m.vertices.colwise().mean().transpose();
+    Eigen::Index top = 0;
+    m.vertices.col(1).maxCoeff(&top);
+    m.vertices.row(top) = (c - 1.5 * (m.vertices.row(top).transpose() - c)).transpose();
+    WritePly(mesh_dir / FrameFileName(3, ".ply"), m);
+  }
+  const Json r = Evaluate(s.Options());
+  for (const Json& seq : r["sequences"]) {
+    const Json& d = seq["diagnostics"];
+    std::printf("%s: %s\n", seq["name"].get<std::string>().c_str(), d.dump().c_str());
+    const bool edited = seq["name"] == "foxA_walk_follow";
+    const double n = testing::kFrames;
+    EXPECT_DOUBLE_EQ(d["pred_manifold_fraction"].get<double>(), 1.0);
+    EXPECT_DOUBLE_EQ(d["pred_closed_fraction"].get<double>(), edited ? (n - 1) / n : 1.0);
+    EXPECT_DOUBLE_EQ(d["pred_outward_fraction"].get<double>(), edited ? (n - 2) / n : 1.0);
+    EXPECT_DOUBLE_EQ(d["pred_self_intersecting_fraction"].get<double>(), edited ? 1 / n : 0.0);
+    EXPECT_TRUE(std::isfinite(seq["metrics"]["iou3d"].get<double>()));
+  }
+}
+
 TEST(Evaluate, CommandLineWritesResultsAndCsv) {
   Fixture s;
   const fs::path out = s.tmp / "results.json", csv = s.tmp / "frames.csv";

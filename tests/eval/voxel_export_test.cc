@@ -6,15 +6,18 @@
 #include <cstdlib>
 #include <fstream>
 #include <set>
+#include <sstream>
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/MeshToVolume.h>
 
 #include "core/mesh.h"
+#include "eval/evaluate.h"
 #include "eval/iou3d.h"
 #include "eval/voxel_export.h"
 #include "geometry/meshing.h"
 #include "geometry/sdf.h"
+#include "tests/eval/fixture.h"
 #include "tests/test_util.h"
 
 namespace paw4d::eval {
@@ -171,6 +174,52 @@ TEST(VoxelExport, OpenVdbMeshToVolumeCrossChecksIoU3d) {
     std::printf("h %.4f m: IoU3D exact %.6f, OpenVDB %.6f, %lld/%lld voxels disagree (GT %lld, pred %lld)\n", h,
                 exact.iou, iou_vdb, static_cast<long long>(dg + dp), static_cast<long long>(exact.union_count),
                 static_cast<long long>(dg), static_cast<long long>(dp));
+  }
+}
+
+TEST(VoxelExport, EvaluateWritesEveryScoredFrame) {
+  TempDir tmp;
+  testing::WriteDataset(tmp / "gt");
+  testing::WritePrediction(tmp / "pred", testing::PredSpec{.scale = 1.1});
+  EvalOptions o;
+  o.pred_dir = tmp / "pred";
+  o.gt_dir = tmp / "gt";
+  o.samples = 1000;
+  o.voxel_rel = 1.0 / 64;
+  // --align none (auto for this world-frame prediction) and icp: the files hold the prediction
+  // as it was scored, after the frame alignment.
+  for (const FrameAlign align : {FrameAlign::kAuto, FrameAlign::kIcp}) {
+    o.align = align;
+    o.voxels_out.clear();
+    std::string csv_plain;
+    const std::string plain = Evaluate(o, &csv_plain).dump(2);
+    o.voxels_out = tmp / FrameAlignName(align);
+    std::string csv;
+    const Json r = Evaluate(o, &csv);
+    EXPECT_EQ(r.dump(2), plain);  // the export changes no number
+    EXPECT_EQ(csv, csv_plain);
+    const std::string seq = r["sequences"][0]["name"];
+    // Per-frame IoU3D from the CSV against the files' counts.
+    std::istringstream lines(csv);
+    std::string header, line;
+    std::getline(lines, header);
+    std::vector<std::string> columns;
+    for (std::stringstream hs(header); std::getline(hs, line, ',');) columns.push_back(line);
+    const size_t iou_col = std::find(columns.begin(), columns.end(), "iou3d") - columns.begin();
+    ASSERT_LT(iou_col, columns.size());
+    int rows = 0;
+    while (std::getline(lines, line)) {
+      std::vector<std::string> cells;
+      for (std::stringstream ls(line); std::getline(ls, header, ',');) cells.push_back(header);
+      const int frame = std::stoi(cells[1]);
+      const VoxelFramePaths paths = VoxelFrameFiles(o.voxels_out, seq, frame);
+      const double inter = static_cast<double>(ReadDensity(paths.intersection)->activeVoxelCount());
+      const double uni = static_cast<double>(ReadDensity(paths.gt)->activeVoxelCount() +
+                                             ReadDensity(paths.pred)->activeVoxelCount()) - inter;
+      EXPECT_NEAR(inter / uni, std::stod(cells[iou_col]), 1e-9) << FrameAlignName(align) << " frame " << frame;
+      ++rows;
+    }
+    EXPECT_EQ(rows, testing::kFrames);
   }
 }
 
