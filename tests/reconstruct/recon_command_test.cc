@@ -2,9 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include <opencv2/core.hpp>
+#include <tbb/global_control.h>
 
 #include "core/errors.h"
+#include "core/fs.h"
+#include "core/json_io.h"
 #include "core/image.h"
 #include "core/mesh.h"
 #include "core/npy.h"
@@ -266,6 +271,55 @@ TEST(ReconCommandTest, EffectiveConfigAppliesFlagsAfterTheFile) {
   EXPECT_EQ(c.Weight("surface_depth"), 0.0);
   EXPECT_EQ(c.Weight("root_depth"), 0.0);
   EXPECT_GT(c.Weight("temporal_translation"), 0.0);
+}
+
+// Determinism: the same sequence fitted with 1 and with 2 worker threads (TBB's global limit)
+// gives bit-identical outputs: meshes, params.npz, trajectory.npy and every number of
+// fit_log.json except its wall-clock timings. (The fitter's per-frame loops write disjoint
+// outputs and reduce in frame order, so the thread count cannot change a bit.)
+TEST(ReconCommandTest, OutputsAreBitIdenticalForOneAndTwoThreads) {
+  paw4d::testing::TempDir dir;
+  WriteToyDataset(dir / "data", dir / "toy.npz");
+  auto run = [&](int threads, const std::string& out) {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+    RunOptions o = Options(dir);
+    o.out = dir / out;
+    o.iterations = 40;
+    ASSERT_EQ(RunRecon(o), 0);
+  };
+  run(1, "pred1");
+  run(2, "pred2");
+  // Timings differ run to run by nature: drop every "seconds"/"*_seconds" member.
+  std::function<void(Json&)> drop_timings = [&](Json& j) {
+    if (!j.is_structured()) return;
+    if (j.is_object()) {
+      for (auto it = j.begin(); it != j.end();) {
+        if (it.key() == "seconds" || it.key().find("_seconds") != std::string::npos) it = j.erase(it);
+        else drop_timings(*it++);
+      }
+    } else {
+      for (Json& v : j) drop_timings(v);
+    }
+  };
+  int compared = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(dir / "pred1")) {
+    if (!entry.is_regular_file()) continue;
+    const fs::path rel = fs::relative(entry.path(), dir / "pred1");
+    const fs::path other = dir / "pred2" / rel;
+    ASSERT_TRUE(fs::exists(other)) << rel;
+    if (entry.path().extension() == ".json") {
+      Json a = ReadJson(entry.path()), b = ReadJson(other);
+      drop_timings(a);
+      drop_timings(b);
+      // The output path is an option of the run, not a result.
+      if (a.contains("options")) a["options"].erase("out"), b["options"].erase("out");
+      EXPECT_EQ(a.dump(), b.dump()) << rel;
+    } else {
+      EXPECT_EQ(ReadFileBytes(entry.path()), ReadFileBytes(other)) << rel << " differs between 1 and 2 threads";
+    }
+    ++compared;
+  }
+  EXPECT_GE(compared, 4 + 3);  // 4 meshes, params.npz, trajectory.npy, fit_log.json (and the manifest)
 }
 
 }  // namespace
