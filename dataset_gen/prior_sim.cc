@@ -4,35 +4,33 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include <opencv2/imgproc.hpp>
 
 #include "core/errors.h"
 #include "core/image.h"
 #include "core/log.h"
+#include "core/random.h"
 #include "core/version.h"
 
 namespace paw4d::gen {
 namespace {
 
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+constexpr double kDegToRad = std::numbers::pi / 180.0;
 constexpr const char* kSource = "simulated (paw4d-gen priors)";
 
-// SplitMix64 stream: portable (std distributions differ between standard libraries).
+// The toolkit's SplitMix64 stream (core/random.h: portable, std distributions differ between
+// standard libraries) with the normal and direction samples the priors need.
 class Rng {
  public:
-  explicit Rng(uint64_t seed) : state_(seed) {}
-  uint64_t Next() {
-    uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double Uniform() { return static_cast<double>(Next() >> 11) * (1.0 / 9007199254740992.0); }  // [0, 1)
+  explicit Rng(uint64_t seed) : stream_(seed) {}
+  uint64_t Next() { return stream_.Next(); }
+  double Uniform() { return stream_.Uniform(); }  // [0, 1)
   double Uniform(double lo, double hi) { return lo + (hi - lo) * Uniform(); }
   double Normal() {  // Box–Muller; 1 − U avoids log(0)
     const double u1 = 1.0 - Uniform(), u2 = Uniform();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * 3.14159265358979323846 * u2);
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
   }
   Vec3d Normal3() {
     const double x = Normal(), y = Normal();
@@ -45,7 +43,7 @@ class Rng {
   }
 
  private:
-  uint64_t state_;
+  SplitMix64 stream_;
 };
 
 // Independent streams per (seed, sequence, component, frame): adding a kind or a sequence does
