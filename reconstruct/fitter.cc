@@ -206,7 +206,7 @@ const std::vector<TermInfo>& BuiltinTerms() {
       {"pose_prior", "pose", 0.05, "L_pose = MSE(theta, theta_init) over joints 1..J-1 (rad^2)"},
       {"temporal_translation", "temp", 200.0, "second differences of world translation (m^2 per frame)"},
       {"temporal_rotation", "temp", 20.0, "second differences of the global rotation matrices"},
-      {"temporal_joints", "temp", 200.0, "second differences of root-relative joints in the root frame"},
+      {"temporal_joints", "temp", 20.0, "second differences of root-relative joints in the root frame"},
       {"shape_prior", "shape", 0.01, "|beta - beta_init|^2 / B, only with fit_shape"},
   };
   return terms;

@@ -65,7 +65,7 @@ struct FitConfig {
   double boundary_beta = 0.1;             // Smooth-L1 β of the boundary terms
   double depth_beta = 0.02;               // Smooth-L1 β of the depth terms (relative depth)
   int temporal_ramp_iterations = 100;     // temporal weights: 0 in the rigid stage, then a linear ramp to 1
-  bool fit_shape = false;                 // also fit shared betas during the rigid stage and after
+  bool fit_shape = true;                  // also fit shared betas (all frames' silhouettes refine the reference shape's size)
   bool cull_backfaces = true;
   int log_every = 10;                     // log row every N epochs (0 = none)
 

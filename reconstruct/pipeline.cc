@@ -386,6 +386,7 @@ void RunOptions::Check() const {
   if (fit_size < 16) throw UsageError("", "--fit-size must be >= 16 pixels", "");
   if (init_yaws < 1) throw UsageError("--init-yaws", "needs at least one heading candidate", "");
   if (rsc_refine_iterations < 0) throw UsageError("--rsc-refine-iterations", "must be >= 0", "");
+  if (fit_shape && no_fit_shape) throw UsageError("", "--fit-shape and --no-fit-shape contradict each other", "give one");
   if (shape_frames < 1) throw UsageError("--shape-frames", "must be >= 1 (1 = the reference frame only)", "");
   if (iterations < -1) throw UsageError("--iterations", "must be >= 0 (or -1 = the configuration's)", "");
 }
@@ -419,6 +420,7 @@ FitConfig EffectiveConfig(const RunOptions& o) {
   if (o.no_temporal) c.weights["temporal_translation"] = c.weights["temporal_rotation"] = c.weights["temporal_joints"] = 0;
   if (o.iterations >= 0) c.iterations = o.iterations;
   if (o.fit_shape) c.fit_shape = true;
+  if (o.no_fit_shape) c.fit_shape = false;
   return c;
 }
 

@@ -33,7 +33,7 @@ struct RunOptions {
   std::string method_name = "ORMA";
   int fit_size = 256;      // longest image side used for fitting (pixels)
   int iterations = -1;     // override of the config (-1 = keep)
-  bool no_depth = false, no_temporal = false, fit_shape = false, force = false;
+  bool no_depth = false, no_temporal = false, fit_shape = false, no_fit_shape = false, force = false;
   std::vector<std::string> weights;   // "term=value"
   std::vector<std::string> disable;   // term names
   int init_yaws = 8;       // yaw candidates of the mask/depth placement

@@ -5,6 +5,8 @@
 #      ORMA again on simulated priors: `paw4d-gen priors`, a simulation of MegaSaM/SAM-like inputs)
 #   -> evaluate -> leaderboard
 # Usage: scripts/demo.sh [BUILD_DIR] [OUT_DIR]
+# DEMO_VARIANTS="orma init-only ..." runs only these reconstruction variants (names below; the
+# simulated-priors row always runs); default: all of them.
 set -euo pipefail
 build=${1:-build}
 out=${2:-demo_out}
@@ -28,9 +30,14 @@ declare -A variants=(
   [orma-no-depth]="--no-depth"
   [orma-no-temporal]="--no-temporal"
   [orma-no-temporal-depth]="--no-temporal --no-depth"
+  [orma-fused-shape]="--shape-frames 6"
   [init-only]="--iterations 0"
 )
-names=(orma orma-no-reference-shape orma-no-rsc orma-no-depth orma-no-temporal orma-no-temporal-depth init-only)
+all_names=(orma orma-no-reference-shape orma-no-rsc orma-no-depth orma-no-temporal orma-no-temporal-depth orma-fused-shape init-only)
+read -r -a names <<< "${DEMO_VARIANTS:-${all_names[*]}}"
+for name in "${names[@]}"; do
+  [ -n "${variants[$name]+set}" ] || { echo "demo.sh: unknown variant '$name' in DEMO_VARIANTS (known: ${all_names[*]})" >&2; exit 2; }
+done
 label() { if [ "$1" = orma ]; then echo "ORMA (GT cameras)"; else echo "$1"; fi; }
 for name in "${names[@]}"; do
   # shellcheck disable=SC2086
