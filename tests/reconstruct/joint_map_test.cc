@@ -39,7 +39,7 @@ TEST(JointMapTest, PairsJointsByNameExceptTheOnesDefinedElsewhere) {
 // The rest skeleton of the model (species preset) aligned with a similarity onto the animal's
 // rest skeleton on the mapped joints. The mapped joints differ by the proportions of the preset
 // and the animal (measured 7.6–9.0 % of the animal's shoulder height H on average); each excluded joint is
-// defined elsewhere on the rig and lies more than 12 % of H and 1.5× that mean away (14–30 %), on every species: so the map
+// defined elsewhere on the rig and lies more than 12 % of H and 1.5× that mean away (13–30 %), on every species: so the map
 // says something true of the rigs, and a new rig definition that moves a joint fails here.
 TEST(JointMapTest, MappedJointsAgreeOnEverySpeciesRestSkeleton) {
   const model::ArticulatedModel m = model::BuildQuadrupedModel();
