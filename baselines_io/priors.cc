@@ -147,8 +147,8 @@ void ImportMegasamPrior(const PriorOptions& o) {
   CameraSequence cams;
   for (int t = 0; t < T; ++t) {
     Mat4d m;
-    for (int r = 0; r < 4; ++r)
-      for (int k = 0; k < 4; ++k) m(r, k) = c2w[t * 16 + 4 * r + k];
+    for (int row = 0; row < 4; ++row)
+      for (int k = 0; k < 4; ++k) m(row, k) = c2w[t * 16 + 4 * row + k];
     if (!m.allFinite()) throw ValueError(o.input.string(), fmt::format("cam_c2w[{}] is not finite", t));
     Mat3d R = m.topLeftCorner<3, 3>();
     if ((R.transpose() * R - Mat3d::Identity()).norm() > 1e-2 || R.determinant() < 0)
