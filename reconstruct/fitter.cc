@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -584,7 +585,7 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
   auto lr_factor = [&](int it) {
     if (config.iterations <= 1) return 1.0;
     const double a = static_cast<double>(it) / (config.iterations - 1);
-    return config.lr_final_fraction + (1 - config.lr_final_fraction) * 0.5 * (1 + std::cos(M_PI * a));
+    return config.lr_final_fraction + (1 - config.lr_final_fraction) * 0.5 * (1 + std::cos(std::numbers::pi * a));
   };
   auto finite_params = [&](const std::vector<FrameParams>& ps) {
     for (const auto& p : ps)

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include "core/errors.h"
 #include "reconstruct/soft_raster.h"
@@ -89,7 +90,7 @@ std::vector<FrameParams> InitialiseFromMasks(const model::ArticulatedModel& mode
     for (int y = 0; y < num_yaws; ++y) {
       FrameParams p;
       p.pose = MatX3d::Zero(model.num_joints(), 3);
-      const double yaw = 2 * M_PI * y / num_yaws;
+      const double yaw = 2 * std::numbers::pi * y / num_yaws;
       p.pose(0, 2) = yaw;
       const Mat3d r = model::AxisAngleToMatrix(Vec3d(0, 0, yaw));
       p.translation = target - root - r * (centre - root);
@@ -125,8 +126,8 @@ std::vector<FrameParams> InitialiseFromMasks(const model::ArticulatedModel& mode
   for (int t = 1; t < t_count; ++t) {
     double& a = out[t].pose(0, 2);
     const double prev = out[t - 1].pose(0, 2);
-    while (a - prev > M_PI) a -= 2 * M_PI;
-    while (a - prev < -M_PI) a += 2 * M_PI;
+    while (a - prev > std::numbers::pi) a -= 2 * std::numbers::pi;
+    while (a - prev < -std::numbers::pi) a += 2 * std::numbers::pi;
   }
   return out;
 }

@@ -2,6 +2,7 @@
 #include "reconstruct/reference_stage.h"
 
 #include <chrono>
+#include <numbers>
 
 #include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
@@ -56,11 +57,11 @@ FeatureBaker::Result BakeFromReferenceMesh(const Mesh& mesh, const MatX3d& model
   const double focal = std::min(intrinsics.fx, intrinsics.fy);
   const double half_size = 0.5 * std::min(intrinsics.width, intrinsics.height);
   const double distance = radius * (focal / (0.9 * half_size)) + radius;  // the bounding sphere fills 90 %
-  const double elevation = 20.0 * M_PI / 180.0;
+  const double elevation = 20.0 * std::numbers::pi / 180.0;
   std::vector<DescriptorImage> descs(views);
   std::vector<Camera> cams(views);
   for (int k = 0; k < views; ++k) {
-    const double az = 2 * M_PI * k / views;
+    const double az = 2 * std::numbers::pi * k / views;
     const Vec3d eye = centre + distance * Vec3d(std::cos(elevation) * std::cos(az), std::cos(elevation) * std::sin(az),
                                                 std::sin(elevation));
     cams[k] = LookAt(eye, centre, intrinsics);  // the toolkit's canonical axes: z up

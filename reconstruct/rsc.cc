@@ -2,6 +2,7 @@
 #include "reconstruct/rsc.h"
 
 #include <cmath>
+#include <numbers>
 
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
@@ -42,8 +43,8 @@ DescriptorImage ComputeDenseDescriptor(const cv::Mat& bgr, const cv::Mat& mask) 
       const float* py = gy.ptr<float>(y);
       for (int x = 0; x < grey.cols; ++x) {
         double a = std::atan2(py[x], px[x]);
-        if (a < 0) a += M_PI;
-        const int bin = static_cast<int>(a / M_PI * 4) % 4;
+        if (a < 0) a += std::numbers::pi;
+        const int bin = static_cast<int>(a / std::numbers::pi * 4) % 4;
         bins[bin].ptr<float>(y)[x] = std::sqrt(px[x] * px[x] + py[x] * py[x]);
       }
     }
