@@ -16,6 +16,11 @@ Json ReadJson(const fs::path& path) {
     return Json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
     throw FormatError(path.string(), fmt::format("invalid JSON at byte {}", e.byte), "fix or regenerate the file");
+  } catch (const nlohmann::json::out_of_range&) {
+    // The parser reports a number beyond a double's range (e.g. 1e309) as out_of_range 406, not
+    // as a parse error (found by fuzz_cameras_json, fuzz_coco_rle and fuzz_dataset_manifest).
+    throw FormatError(path.string(), "invalid JSON: a number is beyond the range of a double (e.g. 1e309)",
+                      "fix or regenerate the file");
   }
 }
 
