@@ -582,8 +582,11 @@ NpzArchive ReadNpzMembers(const fs::path& path, const std::set<std::string>& key
     const std::string context = file + ":" + name;
     if (!(st.valid & ZIP_STAT_SIZE)) throw FormatError(context, "zip entry without a size");
     // Refuse a declared size that no deflate stream of this file can produce (zip bomb or
-    // corrupt directory) before allocating it. Deflate's maximum ratio is about 1032:1.
-    const uint64_t compressed = (st.valid & ZIP_STAT_COMP_SIZE) ? st.comp_size : file_size;
+    // corrupt directory) before allocating it. Deflate's maximum ratio is about 1032:1. The
+    // directory's compressed size is not trusted beyond the file's size (libFuzzer found a
+    // 3 KB file whose entry declared 4 GB of both).
+    const uint64_t declared_compressed = (st.valid & ZIP_STAT_COMP_SIZE) ? st.comp_size : file_size;
+    const uint64_t compressed = std::min(declared_compressed, file_size);
     if (st.size > compressed * 1100 + 65536 || st.size > (uint64_t{1} << 40))
       throw FormatError(context, fmt::format("declared size {} bytes is impossible for {} compressed bytes", st.size,
                                              compressed),
