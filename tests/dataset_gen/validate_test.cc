@@ -119,19 +119,24 @@ std::map<std::string, std::string> Snapshot(const fs::path& dir) {
   return files;
 }
 
+// The fixture's plan: the sources in `src` at 64x48 and 10 fps, two camera modes, one ablation job.
+void WriteTinyPlan(const fs::path& src, const fs::path& plan) {
+  PlanOptions po;
+  po.source_dir = src;
+  po.fps = 10;
+  po.width = 64;
+  po.height = 48;
+  po.camera_modes = {"follow", "orbit"};
+  po.num_ablation = 1;
+  WritePlan(plan, MakePlan(po));
+}
+
 class FakeRender : public ::testing::Test {
  protected:
   void SetUp() override {
     testing::WriteSource(dir_ / "src", "doggieT1_walk", testing::BoxAnimal(12, 10, 1.0));
     testing::WriteSource(dir_ / "src", "foxT2_trot", testing::BoxAnimal(12, 10, 2.0));
-    PlanOptions po;
-    po.source_dir = dir_ / "src";
-    po.fps = 10;
-    po.width = 64;
-    po.height = 48;
-    po.camera_modes = {"follow", "orbit"};
-    po.num_ablation = 1;
-    WritePlan(dir_ / "plan.json", MakePlan(po));
+    WriteTinyPlan(dir_ / "src", dir_ / "plan.json");
     options_.plan = dir_ / "plan.json";
     options_.blender = SelfPath();
     options_.scripts_dir = dir_.path();  // render_job.py must exist; the fake ignores it
@@ -348,14 +353,7 @@ TEST_F(FakeRender, DatasetIdentityDoesNotDependOnTheFolder) {
     const fs::path root = i == 0 ? a : b;
     fs::create_directories(root);
     fs::copy(dir_ / "src", root / "src", fs::copy_options::recursive);
-    PlanOptions po;
-    po.source_dir = root / "src";
-    po.fps = 10;
-    po.width = 64;
-    po.height = 48;
-    po.camera_modes = {"follow", "orbit"};
-    po.num_ablation = 1;
-    WritePlan(root / "plan.json", MakePlan(po));
+    WriteTinyPlan(root / "src", root / "plan.json");
     RenderOptions o = options_;
     o.plan = root / "plan.json";
     o.out = root / "ds";
