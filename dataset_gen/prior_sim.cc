@@ -175,7 +175,7 @@ Json SimulateSequence(const PriorSimOptions& o, const PriorSimParams& p, const S
   const fs::path gt = ResolveInside(o.dataset, seq.name);
   const fs::path dir = out / seq.name;
   fs::create_directories(dir);
-  const WorldSimilarity world = RandomWorldSimilarity(StreamSeed(o.seed, seq.name + "/world"), o.world_scale);
+  const Similarity world = RandomWorldSimilarity(StreamSeed(o.seed, seq.name + "/world"), o.world_scale);
   const auto has = [&](PriorKind k) { return std::find(o.kinds.begin(), o.kinds.end(), k) != o.kinds.end(); };
   Json priors = Json::object();
   Json events_json = Json::object();
@@ -246,31 +246,31 @@ Json SimulateSequence(const PriorSimOptions& o, const PriorSimParams& p, const S
   return {{"num_frames", seq.num_frames},
           {"image_width", seq.width},
           {"image_height", seq.height},
-          {"simulation", {{"prior_from_dataset", world.ToJson()}, {"params", p.ToJson()}, {"level", o.level},
+          {"simulation", {{"prior_from_dataset", PriorFromDatasetJson(world)}, {"params", p.ToJson()}, {"level", o.level},
                           {"seed", o.seed}}},
           {"priors", priors}};
 }
 
 }  // namespace
 
-// ---- WorldSimilarity ------------------------------------------------------------------------
-Camera WorldSimilarity::Apply(const Camera& gt) const {
+// ---- The prior's world ----------------------------------------------------------------------
+Camera MoveCamera(const Similarity& prior_from_dataset, const Camera& gt) {
   Camera c = gt;
-  c.world_from_camera.linear() = rotation * gt.world_from_camera.linear();
-  c.world_from_camera.translation() = Apply(Vec3d(gt.world_from_camera.translation()));
+  c.world_from_camera.linear() = prior_from_dataset.rotation * gt.world_from_camera.linear();
+  c.world_from_camera.translation() = prior_from_dataset.Apply(Vec3d(gt.world_from_camera.translation()));
   return c;
 }
 
-Json WorldSimilarity::ToJson() const {
-  return {{"scale", scale},
-          {"rotation", MatrixRows(rotation)},
-          {"translation", {translation.x(), translation.y(), translation.z()}},
+Json PriorFromDatasetJson(const Similarity& w) {
+  return {{"scale", w.scale},
+          {"rotation", MatrixRows(w.rotation)},
+          {"translation", {w.translation.x(), w.translation.y(), w.translation.z()}},
           {"formula", "x_prior = scale * rotation * x_dataset + translation"}};
 }
 
-WorldSimilarity RandomWorldSimilarity(uint64_t seed, double fixed_scale) {
+Similarity RandomWorldSimilarity(uint64_t seed, double fixed_scale) {
   Rng rng(seed);
-  WorldSimilarity w;
+  Similarity w;
   Eigen::Quaterniond q(rng.Normal(), rng.Normal(), rng.Normal(), rng.Normal());  // uniform on SO(3)
   if (q.norm() < 1e-12) q = Eigen::Quaterniond::Identity();
   w.rotation = q.normalized().toRotationMatrix();
@@ -365,7 +365,7 @@ PriorSimParams PriorSimOptions::EffectiveParams() const {
 }
 
 // ---- Simulations ----------------------------------------------------------------------------
-CameraSequence SimulateCameras(const CameraSequence& gt, const WorldSimilarity& world, const PriorSimParams& p,
+CameraSequence SimulateCameras(const CameraSequence& gt, const Similarity& world, const PriorSimParams& p,
                                uint64_t seed) {
   Rng rng(seed);
   const Vec3d drift_axis = rng.UnitVector(), drift_dir = rng.UnitVector();
@@ -380,7 +380,7 @@ CameraSequence SimulateCameras(const CameraSequence& gt, const WorldSimilarity& 
     c.world_from_camera.linear() = c.world_from_camera.linear() * SmallRotation(dr);  // perturbation in the camera frame
     c.world_from_camera.translation() += dt;
     c.intrinsics.fx *= focal, c.intrinsics.fy *= focal;
-    out.frames.push_back(world.Apply(c));
+    out.frames.push_back(MoveCamera(world, c));
   }
   return out;
 }

@@ -18,24 +18,23 @@
 #include "core/camera.h"
 #include "core/fs.h"
 #include "core/json_io.h"
+#include "geometry/similarity.h"
 
 namespace paw4d::gen {
 
-// The similarity from the dataset's (metric, Z-up) world to the simulated prior's world.
-struct WorldSimilarity {
-  double scale = 1.0;
-  Mat3d rotation = Mat3d::Identity();
-  Vec3d translation = Vec3d::Zero();
+// The similarity from the dataset's (metric, Z-up) world to the simulated prior's world:
+// geometry::Similarity with x_prior = scale · rotation · x_dataset + translation.
+using geometry::Similarity;
 
-  Vec3d Apply(const Vec3d& x_gt) const { return scale * (rotation * x_gt) + translation; }
-  // The same physical camera expressed in the prior's world (intrinsics unchanged).
-  Camera Apply(const Camera& gt) const;
-  Json ToJson() const;  // {"scale", "rotation" (3×3 rows), "translation", "formula"}
-};
+// The same physical camera expressed in the prior's world `prior_from_dataset` (intrinsics
+// unchanged): R_prior = R · R_gt, c_prior = s · R · c_gt + t.
+Camera MoveCamera(const Similarity& prior_from_dataset, const Camera& gt);
+// {"scale", "rotation" (3×3 rows), "translation", "formula"} as the priors manifest records it.
+Json PriorFromDatasetJson(const Similarity& prior_from_dataset);
 
 // Random rotation (uniform on SO(3)), translation uniform in [-5, 5]³ (prior units), scale
 // log-uniform in [0.2, 5] or `fixed_scale` when > 0.
-WorldSimilarity RandomWorldSimilarity(uint64_t seed, double fixed_scale = 0);
+Similarity RandomWorldSimilarity(uint64_t seed, double fixed_scale = 0);
 
 // Every noise size of the simulation (units in the names; metres are dataset metres, applied
 // before the world similarity). AtLevel(L) scales the unit sizes below by L.
@@ -93,7 +92,7 @@ struct PriorSimOptions {
 // ---- Per-sequence simulations (pure; `seed` is the sequence's seed) -------------------------
 
 // Cameras of the prior: noise in the dataset's world, then the world similarity.
-CameraSequence SimulateCameras(const CameraSequence& gt, const WorldSimilarity& world, const PriorSimParams& p,
+CameraSequence SimulateCameras(const CameraSequence& gt, const Similarity& world, const PriorSimParams& p,
                                uint64_t seed);
 // One frame's depth (CV_32F, dataset metres, 0 = sky) → prior depth (CV_32F, every pixel > 0,
 // in the prior's unit: × world.scale).

@@ -62,8 +62,8 @@ PriorSimOptions Options(const fs::path& dataset, const fs::path& out, double lev
   return o;
 }
 
-WorldSimilarity SimilarityFromJson(const Json& j) {
-  WorldSimilarity w;
+Similarity SimilarityFromJson(const Json& j) {
+  Similarity w;
   w.scale = j.at("scale").get<double>();
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) w.rotation(r, c) = j.at("rotation")[r][c].get<double>();
@@ -79,7 +79,7 @@ TEST(PriorSimTest, LevelZeroIsTheGroundTruthInTheMovedWorld) {
   const Json m = SimulatePriors(o);
   const std::string seq = "boxA1_walk_orbit";
   const Json& entry = m["sequences"][seq];
-  const WorldSimilarity w = SimilarityFromJson(entry["simulation"]["prior_from_dataset"]);
+  const Similarity w = SimilarityFromJson(entry["simulation"]["prior_from_dataset"]);
   EXPECT_DOUBLE_EQ(w.scale, 3.0);
   EXPECT_LT((w.rotation * w.rotation.transpose() - Mat3d::Identity()).norm(), 1e-12);
   EXPECT_NEAR(w.rotation.determinant(), 1.0, 1e-12);
@@ -134,7 +134,7 @@ TEST(PriorSimTest, DeterministicBySeedAndDifferentAcrossSeeds) {
 TEST(PriorSimTest, WorldScaleIsLogUniformInItsRange) {
   double lo = 1e9, hi = 0;
   for (uint64_t seed = 0; seed < 200; ++seed) {
-    const WorldSimilarity w = RandomWorldSimilarity(seed);
+    const Similarity w = RandomWorldSimilarity(seed);
     lo = std::min(lo, w.scale), hi = std::max(hi, w.scale);
     ASSERT_GE(w.scale, 0.2);
     ASSERT_LE(w.scale, 5.0);
@@ -150,7 +150,7 @@ TEST(PriorSimTest, NoiseSizesAreWhatTheParametersSay) {
   for (int t = 0; t < 400; ++t) gt.frames.push_back(LookAt(Vec3d(3, 0, 1), Vec3d::Zero(), Intrinsics::FromFocal(60, kW, kH)));
   PriorSimParams p;
   p.camera_rotation_deg = 0.5;
-  WorldSimilarity w;  // identity
+  Similarity w;  // identity
   const CameraSequence sim = SimulateCameras(gt, w, p, 5);
   double sum2 = 0;
   for (int t = 0; t < 400; ++t) {
