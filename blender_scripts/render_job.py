@@ -76,6 +76,7 @@ def build_animal(job, base):
     part = read_f32(base, job["part_file"], nv * 3, "part attributes")
 
     me = triangle_mesh("animal", verts[: nv * 3], faces, smooth=True)
+    set_vertex_normals(me, verts[: nv * 3], faces.reshape(-1, 3))
     a = me.attributes.new("paw4d_rest", "FLOAT_VECTOR", "POINT")
     a.data.foreach_set("vector", rest)
     a = me.attributes.new("paw4d_part", "FLOAT_VECTOR", "POINT")
@@ -89,7 +90,41 @@ def build_animal(job, base):
         obj.data.materials.append(appearance_material(appearance, base, me, nv))
     else:
         obj.data.materials.append(fur_material(job["material"]))
-    return obj, me, verts
+    return obj, me, verts, faces.reshape(-1, 3)
+
+
+def vertex_normals(verts, polygons):
+    """Unit vertex normals of a mesh with polygons of one size k: (F, k) int vertex indices into
+    the flat float32 (x, y, z, ...) `verts`. Each polygon's normal (Newell's sum of edge cross
+    products) is added to its corners' vertices weighted by the corner angle, the weighting
+    Blender's own vertex normals use. Summed in float64 by numpy in a fixed order on one thread,
+    so the same positions give the same float32 bits on every run (Blender 3.4 sums the same
+    terms with atomic float adds from several threads: last bits differ run to run)."""
+    v = verts.reshape(-1, 3).astype(np.float64)
+    corners = [v[polygons[:, i]] for i in range(polygons.shape[1])]
+    face_n = np.zeros((len(polygons), 3))
+    for i, p in enumerate(corners):
+        face_n += np.cross(p, corners[(i + 1) % len(corners)])
+    face_n /= np.maximum(np.linalg.norm(face_n, axis=1, keepdims=True), 1e-300)
+    n = np.zeros_like(v)
+    for i, p in enumerate(corners):
+        to_next, to_prev = corners[(i + 1) % len(corners)] - p, corners[i - 1] - p
+        lengths = np.linalg.norm(to_next, axis=1) * np.linalg.norm(to_prev, axis=1)
+        cos_angle = np.einsum("ij,ij->i", to_next, to_prev) / np.maximum(lengths, 1e-300)
+        np.add.at(n, polygons[:, i], face_n * np.arccos(np.clip(cos_angle, -1.0, 1.0))[:, None])
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.where(length > 0, n / np.maximum(length, 1e-300), np.array([0.0, 0.0, 1.0]))
+    return n.astype(np.float32)
+
+
+def set_vertex_normals(me, verts, polygons):
+    """Makes Cycles shade `me` with vertex_normals(verts, polygons) instead of the normals Blender
+    would compute: custom split normals with auto smooth at 180 degrees, i.e. one smooth normal
+    per vertex. Without this, RGB pixels differ by a level now and then between two renders of
+    the same job (docs/formats/dataset.md "Determinism"). Call after every change of `verts`."""
+    me.use_auto_smooth = True
+    me.auto_smooth_angle = math.pi
+    me.normals_split_custom_set_from_vertices(vertex_normals(verts, polygons))
 
 
 def triangle_mesh(name, verts, faces, smooth=False):
@@ -400,6 +435,7 @@ def build_terrain(job, base):
     me.polygons.foreach_set("loop_total", np.full(len(quads), 4, dtype=np.int32))
     me.polygons.foreach_set("use_smooth", np.ones(len(quads), dtype=bool))
     me.update(calc_edges=True)
+    set_vertex_normals(me, verts.ravel(), quads)
     obj = bpy.data.objects.new("terrain", me)
     obj.pass_index = 0
     bpy.context.scene.collection.objects.link(obj)
@@ -562,7 +598,7 @@ def main():
     t0, c0 = time.time(), time.process_time()
     clear_scene()
     scene = bpy.context.scene
-    animal, me, verts = build_animal(job, base)
+    animal, me, verts, faces = build_animal(job, base)
     sun_info = build_world(job)
     build_terrain(job, base)
     cam_data = bpy.data.cameras.new("camera")
@@ -586,6 +622,7 @@ def main():
         scene.frame_set(f)
         me.vertices.foreach_set("co", verts[f * nv * 3 : (f + 1) * nv * 3])
         me.update()
+        set_vertex_normals(me, verts[f * nv * 3 : (f + 1) * nv * 3], faces)
         c = job["cameras"][f]
         cam.matrix_world = Matrix([c["matrix_world"][4 * i : 4 * i + 4] for i in range(4)])
         cam_data.sensor_width = c["sensor_width_mm"]

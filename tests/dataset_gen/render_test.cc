@@ -1,7 +1,8 @@
 // Blender integration (label "blender"; skipped when Blender cannot be run): a 2-frame 64×64
 // sequence rendered end to end through blender_scripts/render_job.py passes validate (Blender's
 // object-index mask and Z pass agree with the core rasteriser under the stored cameras), and an
-// interrupted run resumed gives the same bytes as a clean one; external appearance (a GLB from
+// interrupted run resumed gives the same bytes as a clean one, also with 1 and 2 Cycles threads
+// (RGB included; the shading normals render_job.py computes are reproducible); external appearance (a GLB from
 // Blender's glTF exporter, vertex colours), a user HDRI and a user terrain file reach the pixels.
 #include "dataset_gen/render.h"
 
@@ -98,6 +99,51 @@ TEST_F(BlenderRender, EndToEndPassesValidate) {
   const std::string readers = testing::CompareDepthWithPythonReaders(seq / "depth/000001.exr", dir_.path());
   if (readers == "skip") GTEST_SKIP() << "/usr/bin/python3 lacks cv2 or imageio (scripts/install-deps.sh)";
   EXPECT_EQ(readers, "");
+}
+
+// RGB pixels do not depend on how many threads Cycles uses: one job rendered with --threads 1
+// and with --threads 2 gives byte-identical files, RGB PNGs included. Blender 3.4's own vertex
+// normals are summed by several threads with atomic float adds, so their last bits change from
+// run to run and a pixel now and then by one level; render_job.py gives Cycles normals it
+// computes itself (docs/formats/dataset.md "Determinism").
+TEST_F(BlenderRender, RgbIsByteIdenticalForOneAndTwoCyclesThreads) {
+  options_.max_jobs = 1;
+  options_.threads = 1;
+  options_.out = dir_ / "one_thread";
+  ASSERT_EQ(RenderDataset(options_).rendered, 1);
+  options_.threads = 2;
+  options_.out = dir_ / "two_threads";
+  ASSERT_EQ(RenderDataset(options_).rendered, 1);
+  const auto one = Snapshot(dir_ / "one_thread");
+  EXPECT_EQ(one.count("doggieB1_walk_follow/rgb/000001.png"), 1u);
+  EXPECT_EQ(Snapshot(dir_ / "two_threads"), one);
+}
+
+// The vertex normals render_job.py gives Cycles (tests/dataset_gen/check_vertex_normals.py, in
+// Blender): a 40 000-triangle sphere and a 25 600-quad paraboloid grid (the procedural
+// terrain's size), their normals recomputed 12 times: the loop normals Cycles shades with have
+// the same bits every time, and agree with the analytic normals and with Blender's own.
+TEST(BlenderNormals, RenderJobNormalsAreReproducibleAndCorrect) {
+  const std::string blender = ResolveBlender("");
+  if (!BlenderAvailable(blender)) GTEST_SKIP() << "Blender not found (" << blender << "); set PAW4D_BLENDER";
+  TempDir dir;
+  const std::string script =
+      paw4d::testing::EnvOr("PAW4D_SOURCE_DIR", PAW4D_TEST_SOURCE_DIR) + "/tests/dataset_gen/check_vertex_normals.py";
+  const int rc = RunProcess({blender, "-b", "--factory-startup", "-noaudio", "--python-exit-code", "2", "-P", script, "--",
+                             (dir / "normals.json").string()},
+                            dir / "normals.log");
+  ASSERT_EQ(rc, 0) << ReadFileBytes(dir / "normals.log");
+  const Json result = ReadJson(dir / "normals.json");
+  for (const char* mesh : {"sphere", "grid"}) {
+    const Json& r = result.at(mesh);
+    EXPECT_EQ(r.at("distinct_custom").get<int>(), 1) << mesh << ": the normals Cycles reads changed between recomputations";
+    // Discretisation error of the meshes (0.02 deg on the sphere, 0.18 deg at the grid's border).
+    EXPECT_LT(r.at("max_deg_analytic").get<double>(), 0.5) << mesh;
+    // Blender's own normals: the same angle weighting, in float32 (measured 0.023 deg).
+    EXPECT_LT(r.at("max_deg_blender").get<double>(), 0.1) << mesh;
+    // For the record: how often Blender's own normals changed (12 of 12 and 9 of 12 measured).
+    ::testing::Test::RecordProperty(std::string(mesh) + "_distinct_blender_normals", r.at("distinct_blender").get<int>());
+  }
 }
 
 // Writes `mesh` (Blender's Z-up world; its uvs per vertex, origin bottom-left) with `texture`
