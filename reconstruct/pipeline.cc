@@ -11,6 +11,7 @@
 #include "core/mesh.h"
 #include "core/npy.h"
 #include "core/progress.h"
+#include "core/staged_dir.h"
 #include "core/version.h"
 #include "reconstruct/fused_shape.h"
 #include "reconstruct/initialisation.h"
@@ -217,16 +218,13 @@ Json LogToJson(const SequenceFitResult& r) {
 
 std::vector<double> Flatten(const MatX3d& m) { return std::vector<double>(m.data(), m.data() + m.size()); }
 
-// Writes one sequence's prediction into OUT/<name>.partial and renames it to OUT/<name>. Bodies
-// and parameters are mapped from the fit world into the input world (x_input = s·R·x_fit), the
-// world of the cameras.json written next to them.
-void WriteSequencePrediction(const fs::path& out, const model::ArticulatedModel& model, const SequenceReconstruction& rec,
-                             const Json& log) {
+// Writes one sequence's prediction files into `partial`. Bodies and parameters are mapped from
+// the fit world into the input world (x_input = s·R·x_fit), the world of the cameras.json written
+// next to them.
+void WriteSequenceFiles(const fs::path& partial, const model::ArticulatedModel& model, const SequenceReconstruction& rec,
+                        const Json& log) {
   const SequenceInputs& in = rec.in;
   const SequenceFitResult& r = rec.fit;
-  const std::string& name = in.name;
-  const fs::path partial = out / (name + ".partial"), final_dir = out / name;
-  fs::remove_all(partial);
   fs::create_directories(partial / "mesh");
   const int t_count = static_cast<int>(r.params.size()), nj = model.num_joints();
   std::vector<model::ModelOutput> bodies(t_count);
@@ -267,8 +265,15 @@ void WriteSequencePrediction(const fs::path& out, const model::ArticulatedModel&
   WriteNpy(partial / "joints.npy", NpyArray::FromDoubles(joints, {t_count, nj, 3}));
   WriteCameras(partial / "cameras.json", CameraSequence{in.cameras});
   WriteJson(partial / "fit_log.json", log);
-  if (fs::exists(final_dir)) fs::remove_all(final_dir);
-  fs::rename(partial, final_dir);
+}
+
+// Writes one sequence's prediction OUT/<name> as a whole (core/staged_dir.h: built in a hidden
+// staging folder, swapped in by one rename): a killed run leaves the previous folder or none,
+// never a half-written one.
+void WriteSequencePrediction(const fs::path& out, const model::ArticulatedModel& model, const SequenceReconstruction& rec,
+                             const Json& log) {
+  WriteDirectoryAtomic(out / rec.in.name, false,
+                       [&](const fs::path& partial) { WriteSequenceFiles(partial, model, rec, log); });
 }
 
 Json FitLog(const SequenceReconstruction& rec, const std::string& config_hash) {
@@ -504,12 +509,24 @@ int RunRecon(const RunOptions& o) {
   fs::create_directories(o.out);
   Json seq_records = Json::object();
   const fs::path manifest_path = o.out / "manifest.json";
+  // While a run changes sequence folders the previous manifest is set aside under a hidden name
+  // (read back by the next run), so a killed run leaves no manifest.json that does not describe
+  // the folder: the prediction looks finished only once every selected sequence is.
+  const fs::path previous_manifest = o.out / ".manifest.previous.json";
+  const fs::path old_manifest = fs::exists(manifest_path) ? manifest_path : previous_manifest;
   Json written = Json::array();
-  if (fs::exists(manifest_path)) {
-    const Json old = ReadManifest(manifest_path, "paw4d.prediction", kPredictionVersion);
+  if (fs::exists(old_manifest)) {
+    const Json old = ReadManifest(old_manifest, "paw4d.prediction", kPredictionVersion);
     written = old.value("sequences", Json::array());
     if (old.contains("options") && old["options"].contains("inputs")) seq_records = old["options"]["inputs"];
   }
+  auto set_manifest_aside = [&] {
+    if (fs::exists(manifest_path)) fs::rename(manifest_path, previous_manifest);
+  };
+  auto list_written = [&](const std::string& name, const Json& inputs) {
+    seq_records[name] = inputs;
+    if (std::find(written.begin(), written.end(), name) == written.end()) written.push_back(name);
+  };
   const std::string config_hash = ConfigHash(o, config);
   int failed = 0;
   Json failures = Json::object();
@@ -517,12 +534,16 @@ int RunRecon(const RunOptions& o) {
   for (const fs::path& seq_dir : seq_dirs) {
     const std::string name = seq_dir.filename().string();
     const fs::path final_dir = o.out / name;
-    if (!o.force && fs::exists(final_dir / "fit_log.json") &&
-        ReadJson(final_dir / "fit_log.json").value("config_sha256", std::string()) == config_hash) {
-      LogInfo("{}: already reconstructed with the same configuration, skipped (--force redoes it)", name);
-      progress.Advance();
-      continue;
+    if (!o.force && fs::exists(final_dir / "fit_log.json")) {
+      const Json log = ReadJson(final_dir / "fit_log.json");
+      if (log.value("config_sha256", std::string()) == config_hash) {
+        LogInfo("{}: already reconstructed with the same configuration, skipped (--force redoes it)", name);
+        list_written(name, log.value("inputs", Json::object()));  // also when a killed run wrote no manifest
+        progress.Advance();
+        continue;
+      }
     }
+    set_manifest_aside();
     auto fail = [&](const Json& record) {
       LogError("{}: {} failed: {}; the sequence is NOT written ({})", name, record["stage"].get<std::string>(),
                record["error"].get<std::string>(), record["hint"].get<std::string>());
@@ -553,8 +574,7 @@ int RunRecon(const RunOptions& o) {
       continue;
     }
     WriteSequencePrediction(o.out, model, rec, FitLog(rec, config_hash));
-    seq_records[name] = rec.in.sources;
-    if (std::find(written.begin(), written.end(), name) == written.end()) written.push_back(name);
+    list_written(name, rec.in.sources);
     progress.Advance();
   }
   progress.Finish();
@@ -594,6 +614,7 @@ int RunRecon(const RunOptions& o) {
   manifest["sequences"] = written;
   if (!failures.empty()) manifest["failed_sequences"] = failures;
   WriteJson(manifest_path, manifest);
+  fs::remove(previous_manifest);
   if (failed)
     LogError("{} of {} sequences failed and were not written (failed_sequences in {})", failed, seq_dirs.size(),
              manifest_path.string());

@@ -11,8 +11,6 @@
 
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -30,6 +28,7 @@
 #include "dataset_gen/stats.h"
 #include "tests/dataset_gen/depth_readers.h"
 #include "tests/dataset_gen/gen_test_util.h"
+#include "tests/process_util.h"
 #include "tests/test_util.h"
 
 namespace paw4d::gen {
@@ -37,6 +36,7 @@ namespace {
 
 using paw4d::testing::ExpectError;
 using paw4d::testing::TempDir;
+using paw4d::testing::WaitExitCode;
 
 std::vector<std::string> SelfArgs() {
   std::ifstream f("/proc/self/cmdline", std::ios::binary);
@@ -235,27 +235,12 @@ TEST_F(FakeRender, ResumeAfterInterruptionGivesIdenticalBytes) {
 // `paw4d-gen render --workers 2` (the real executable, with this binary as its Blender) into
 // `out`, in its own process group; returns its pid (= the group id).
 pid_t StartRenderCommand(const fs::path& plan, const fs::path& out, const fs::path& scripts) {
-  const std::vector<std::string> args = {paw4d::testing::ToolPath("paw4d-gen"), "--quiet", "render", "--plan",
-                                         plan.string(), "--out", out.string(), "--workers", "2", "--threads", "1",
-                                         "--blender", SelfPath(), "--blender-scripts", scripts.string()};
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  posix_spawnattr_t attr;
-  posix_spawnattr_init(&attr);
-  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
-  posix_spawnattr_setpgroup(&attr, 0);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, argv[0], nullptr, &attr, argv.data(), environ);
-  posix_spawnattr_destroy(&attr);
-  EXPECT_EQ(rc, 0) << "cannot start " << argv[0];
+  const pid_t pid = paw4d::testing::SpawnProcess(
+      {paw4d::testing::ToolPath("paw4d-gen"), "--quiet", "render", "--plan", plan.string(), "--out", out.string(),
+       "--workers", "2", "--threads", "1", "--blender", SelfPath(), "--blender-scripts", scripts.string()},
+      /*new_group=*/true);
+  EXPECT_GT(pid, 0) << "cannot start " << paw4d::testing::ToolPath("paw4d-gen");
   return pid;
-}
-
-int WaitExitCode(pid_t pid) {
-  int status = 0;
-  if (::waitpid(pid, &status, 0) != pid) return -1;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
 // Crash safety (issue 18): SIGKILL to the whole process group (paw4d-gen and its two "Blender"

@@ -105,21 +105,6 @@ TEST(ReconCommandTest, AblationFlagsSwitchOffTheReferenceShapeAndRsc) {
   EXPECT_EQ(ReadJson(dir / "pred0" / "toyA1_walk_follow" / "fit_log.json")["iterations"], 0);
 }
 
-// A second sequence "toyB1_walk_follow" (a copy of the toy one) in the dataset's manifest.
-fs::path AddSecondSequence(const fs::path& data) {
-  const fs::path b = data / "toyB1_walk_follow";
-  fs::copy(data / "toyA1_walk_follow", b, fs::copy_options::recursive);
-  Json meta = ReadJson(b / "meta.json");
-  meta["name"] = "toyB1_walk_follow";
-  WriteJson(b / "meta.json", meta);
-  Json manifest = ReadJson(data / "manifest.json");
-  Json entry = manifest["sequences"][0];
-  entry["name"] = "toyB1_walk_follow";
-  manifest["sequences"].push_back(entry);
-  WriteJson(data / "manifest.json", manifest);
-  return b;
-}
-
 // Depth only on a 2×2 patch of every frame: too few points for the reference stage's geometry.
 void KeepTinyDepthPatch(const fs::path& seq, int frames) {
   for (int t = 0; t < frames; ++t) {
@@ -139,7 +124,7 @@ void KeepTinyDepthPatch(const fs::path& seq, int frames) {
 TEST(ReconCommandTest, BatchGoesOnAfterAFailingSequence) {
   paw4d::testing::TempDir dir;
   WriteToyDataset(dir / "data", dir / "toy.npz");
-  const fs::path bad = AddSecondSequence(dir / "data");
+  const fs::path bad = testing::AddToySequenceCopy(dir / "data", "toyB1_walk_follow");
   KeepTinyDepthPatch(bad, 4);
   RunOptions o = Options(dir);
   o.iterations = 10;
@@ -289,37 +274,8 @@ TEST(ReconCommandTest, OutputsAreBitIdenticalForOneAndTwoThreads) {
   };
   run(1, "pred1");
   run(2, "pred2");
-  // Timings differ run to run by nature: drop every "seconds"/"*_seconds" member.
-  std::function<void(Json&)> drop_timings = [&](Json& j) {
-    if (!j.is_structured()) return;
-    if (j.is_object()) {
-      for (auto it = j.begin(); it != j.end();) {
-        if (it.key() == "seconds" || it.key().find("_seconds") != std::string::npos) it = j.erase(it);
-        else drop_timings(*it++);
-      }
-    } else {
-      for (Json& v : j) drop_timings(v);
-    }
-  };
-  int compared = 0;
-  for (const auto& entry : fs::recursive_directory_iterator(dir / "pred1")) {
-    if (!entry.is_regular_file()) continue;
-    const fs::path rel = fs::relative(entry.path(), dir / "pred1");
-    const fs::path other = dir / "pred2" / rel;
-    ASSERT_TRUE(fs::exists(other)) << rel;
-    if (entry.path().extension() == ".json") {
-      Json a = ReadJson(entry.path()), b = ReadJson(other);
-      drop_timings(a);
-      drop_timings(b);
-      // The output path is an option of the run, not a result.
-      if (a.contains("options")) a["options"].erase("out"), b["options"].erase("out");
-      EXPECT_EQ(a.dump(), b.dump()) << rel;
-    } else {
-      EXPECT_EQ(ReadFileBytes(entry.path()), ReadFileBytes(other)) << rel << " differs between 1 and 2 threads";
-    }
-    ++compared;
-  }
-  EXPECT_GE(compared, 4 + 3);  // 4 meshes, params.npz, trajectory.npy, fit_log.json (and the manifest)
+  // 4 meshes, params.npz, trajectory.npy, fit_log.json (and the manifest)
+  EXPECT_GE(testing::ExpectSamePrediction(dir / "pred1", dir / "pred2"), 4 + 3);
 }
 
 }  // namespace

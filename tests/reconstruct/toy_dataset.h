@@ -1,11 +1,16 @@
 #pragma once
 // The toy dataset of the reconstruction tests (one sequence of the toy quadruped walking along +x
 // under a moving camera).
+#include <algorithm>
 #include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
 
 #include "core/camera.h"
+#include "core/fs.h"
 #include "core/image.h"
 #include "core/json_io.h"
 #include "core/raster.h"
@@ -66,6 +71,67 @@ inline void WriteToyDataset(const fs::path& root, const fs::path& model_path, in
   Json manifest = MakeManifest("paw4d.dataset", "1.0.0", "test");
   manifest["sequences"] = Json::array({Json{{"name", name}, {"species", "toy"}, {"split", "eval"}, {"num_frames", frames}}});
   WriteJson(root / "manifest.json", manifest);
+}
+
+// A copy of the toy sequence named `name` (e.g. "toyB1_walk_follow"), added to the dataset's
+// manifest; returns its folder.
+inline fs::path AddToySequenceCopy(const fs::path& data, const std::string& name) {
+  const fs::path copy = data / name;
+  fs::copy(data / "toyA1_walk_follow", copy, fs::copy_options::recursive);
+  Json meta = ReadJson(copy / "meta.json");
+  meta["name"] = name;
+  WriteJson(copy / "meta.json", meta);
+  Json manifest = ReadJson(data / "manifest.json");
+  Json entry = manifest["sequences"][0];
+  entry["name"] = name;
+  manifest["sequences"].push_back(entry);
+  WriteJson(data / "manifest.json", manifest);
+  return copy;
+}
+
+// Removes every wall-clock timing ("seconds" and "*_seconds" members) from `j`, recursively:
+// they differ from run to run by nature.
+inline void DropTimings(Json& j) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end();) {
+      if (it.key() == "seconds" || it.key().find("_seconds") != std::string::npos) it = j.erase(it);
+      else DropTimings(*it++);
+    }
+  } else if (j.is_array()) {
+    for (Json& v : j) DropTimings(v);
+  }
+}
+
+// Every file below `dir` (hidden ones included), relative to it.
+inline std::vector<fs::path> FilesBelow(const fs::path& dir) {
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::recursive_directory_iterator(dir))
+    if (entry.is_regular_file()) files.push_back(fs::relative(entry.path(), dir));
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// Expects the prediction directories `a` and `b` to hold the same files with the same bytes,
+// JSON files compared apart from wall-clock timings and the output path (options.out), which
+// are properties of a run, not results. Returns the number of files compared.
+inline int ExpectSamePrediction(const fs::path& a, const fs::path& b) {
+  const std::vector<fs::path> files = FilesBelow(a);
+  EXPECT_EQ(FilesBelow(b), files) << a << " and " << b << " hold different files";
+  int compared = 0;
+  for (const fs::path& rel : files) {
+    if (!fs::exists(b / rel)) continue;
+    if (rel.extension() == ".json") {
+      Json ja = ReadJson(a / rel), jb = ReadJson(b / rel);
+      DropTimings(ja);
+      DropTimings(jb);
+      if (ja.contains("options")) ja["options"].erase("out"), jb["options"].erase("out");
+      EXPECT_EQ(ja.dump(), jb.dump()) << rel;
+    } else {
+      EXPECT_EQ(ReadFileBytes(a / rel), ReadFileBytes(b / rel)) << rel << " differs";
+    }
+    ++compared;
+  }
+  return compared;
 }
 
 }  // namespace paw4d::recon::testing
