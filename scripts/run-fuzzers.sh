@@ -8,7 +8,7 @@
 # by hand), with fuzz/dict/<target>.dict, ASan + UBSan, a 2 GiB memory limit and a 10 s
 # per-input time limit. A crash, leak, sanitizer report, out-of-memory or timeout leaves its
 # input in BUILD_DIR/fuzz-work/<target>/findings/; the script prints one summary line per
-# target (runs, coverage, findings) and exits 1 when any target has a finding.
+# target (runs, coverage, findings of this run) and exits 1 when any target has a finding.
 # FUZZ_NICE (default 19) sets the niceness, so fuzzing only takes idle CPU.
 set -uo pipefail
 
@@ -43,6 +43,8 @@ for target in "${targets[@]}"; do
   [ -f "$source_dir/fuzz/dict/$target.dict" ] && dict=(-dict="$source_dir/fuzz/dict/$target.dict")
   log="$work/fuzz-$(date +%Y%m%d-%H%M%S).log"
   start=$(date +%s)
+  marker="$work/.run-started"
+  touch "$marker"  # findings of earlier runs stay in findings/ but are not counted again
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=0 \
     nice -n "$nice_level" "$binary" "${dict[@]}" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 \
     -max_len=16384 -print_final_stats=1 -artifact_prefix="$work/findings/" "$work/corpus" >"$log" 2>&1
@@ -51,7 +53,7 @@ for target in "${targets[@]}"; do
   runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -1)
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*')
   ft=$(grep -o 'ft: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*')
-  findings=$(find "$work/findings" -type f | wc -l)
+  findings=$(find "$work/findings" -type f -newer "$marker" | wc -l)
   echo "$target: ${elapsed}s, ${runs:-0} runs, cov ${cov:-?} edges, ft ${ft:-?}, $findings findings, exit $rc (log $log)"
   if [ $rc -ne 0 ] || [ "$findings" -ne 0 ]; then failed=1; fi
 done
