@@ -117,70 +117,140 @@ std::shared_ptr<RscInput> ToyRscInput(const std::vector<FrameObservation>& obs, 
   return rsc;
 }
 
-void CheckChain(const FitConfig& config);
-TEST(FitterTest, ChainGradientMatchesFiniteDifferences) {
-  CheckChain(FitConfig::Default());
-}
-TEST(FitterTest, ChainGradientOfEachTermMatchesFiniteDifferences) {
-  for (const auto& term : BuiltinTerms()) {
-    if (term.name == "shape_prior") continue;
-    FitConfig c = FitConfig::Default();
-    for (auto& [k, w] : c.weights) w = k == term.name ? 1.0 : 0.0;
-    SCOPED_TRACE(term.name);
-    CheckChain(c);
+// The whole chain (LBS → camera → soft rasteriser → every loss term → back) against central
+// finite differences at a state whose motion is *not* linear in time: the second differences of
+// translation, global rotation and joints are nonzero, so the temporal terms have nonzero
+// gradients (with a linear motion they vanish on both sides and a sign error would pass).
+//
+// Tolerances (derived, not measured): everything is float64. A central difference with step
+// h = 1e-6 has truncation error ≈ h²/6 |L‴| and rounding error ≈ ε_mach |L| / h, both ≲ 1e-9
+// here. What remains is the soft silhouette's cut-off: D̃ = max(0, (D − ε)/(1 − ε)) has a slope
+// jump of ≈ ε · 2r/σ ≈ 3.5e-4 per pixel of edge motion (ε = 1e-4, σ = 3 px², r ≈ 5.3 px) where a
+// (pixel, face) pair crosses it, and about one pair crosses inside [x − h, x + h] per probe
+// (~1e4 band pairs spread over r). Against a gradient summed over the ~150-pixel contour that is
+// ≈ 2e-6 relative per crossing, so 1e-4 allows tens of crossings; a wrong sign, a missing
+// factor 2 or a dropped chain-rule term is off by ≥ 50 %. A probe counts only when
+// |dL/dx| ≥ kMinGradient (1e-4: far above the rounding floor, far below the 1e-2 … 1 of the
+// terms here) and no pixel centre changed triangle between the two evaluations (hard face-id
+// changes are not differentiable). Below kMinGradient both sides must be ≈ 0 (a term must not
+// have a gradient where it has no effect, e.g. the pose prior wrt translation).
+struct ChainCheck {
+  int significant = 0;  // probes with |finite difference| ≥ kMinGradient, compared relatively
+  int skipped = 0;      // probes where a pixel centre crossed a hard edge
+  double worst_relative_error = 0;
+};
+constexpr double kChainRelTol = 1e-4, kChainAbsTol = 1e-9, kMinGradient = 1e-4;
+
+// A state off the truth by offsets that grow quadratically in time (nonzero second
+// differences of translation, yaw, roll and the head), plus the truth's own non-linear legs.
+std::vector<FrameParams> CurvedPerturbation(const std::vector<FrameParams>& truth) {
+  std::vector<FrameParams> p = truth;
+  for (size_t t = 0; t < p.size(); ++t) {
+    const double tt = static_cast<double>(t * t);
+    p[t].translation += Vec3d(0.03, -0.02, 0.02) + tt * Vec3d(0.012, -0.008, 0.01);
+    p[t].pose(0, 2) += 0.08 + 0.03 * tt;
+    p[t].pose(0, 0) += 0.02 * tt;
+    p[t].pose(testing::kToyHead, 1) += 0.1 + 0.04 * tt;
   }
+  return p;
 }
-void CheckChain(const FitConfig& config) {
+
+// The toy's joints all hang from the root, so its root-relative joints never move and
+// temporal_joints would be identically 0. For the chain check the tail hangs from the head
+// instead (same mesh and rest pose): head rotations then move the tail joint.
+const model::ArticulatedModel& ChainedModel() {
+  static const model::ArticulatedModel m = [] {
+    model::ArticulatedModel c = testing::ToyQuadruped();
+    c.parents[testing::kToyTail] = testing::kToyHead;
+    c.Validate("toy quadruped, tail on the head");
+    return c;
+  }();
+  return m;
+}
+
+ChainCheck CheckChain(const FitConfig& config) {
   const auto truth = TruthMotion(3);
   SequenceFitInput in;
-  in.model = &Model();
+  in.model = &ChainedModel();  // observations rendered with the toy: any state can be probed
   std::vector<cv::Mat> rgb;
   in.frames = RenderTruth(truth, 64, false, &rgb);
   in.init = truth;
+  in.betas = Eigen::VectorXd::Constant(Model().num_betas(), 0.1);  // the shape prior's target
   in.rsc = ToyRscInput(in.frames, rgb, 0, truth[0], 6);
-  std::vector<FrameParams> p = truth;
-  for (auto& f : p) {
-    f.translation += Vec3d(0.03, -0.02, 0.02);
-    f.pose(0, 2) += 0.08;
-    f.pose(testing::kToyHead, 1) += 0.1;
-  }
+  const std::vector<FrameParams> p = CurvedPerturbation(truth);
+  const Eigen::VectorXd betas = Eigen::VectorXd::Constant(Model().num_betas(), 0.4);
   SequenceObjective obj(in, config);
   obj.set_sigma_px2(3.0);
-  const Evaluation ev = obj.Evaluate(p, Eigen::VectorXd::Zero(Model().num_betas()), true);
+  const Evaluation ev = obj.Evaluate(p, betas, true);
   EXPECT_TRUE(std::isfinite(ev.total));
-  auto loss_at = [&](const std::vector<FrameParams>& q, bool* same) {
-    std::vector<std::vector<int32_t>> ids;
-    for (int t = 0; t < 3; ++t) ids.push_back(obj.last_render(t).face_id);
-    const double l = obj.Evaluate(q, Eigen::VectorXd::Zero(Model().num_betas()), false).total;
-    for (int t = 0; t < 3; ++t) *same = *same && ids[t] == obj.last_render(t).face_id;
+  // Loss at a probed state; `same` is cleared when a frame's face ids differ from those at p.
+  std::vector<std::vector<int32_t>> ids_at_p;
+  for (int t = 0; t < 3; ++t) ids_at_p.push_back(obj.last_render(t).face_id);
+  auto loss_at = [&](const std::vector<FrameParams>& q, const Eigen::VectorXd& b, bool* same) {
+    const double l = obj.Evaluate(q, b, false).total;
+    for (int t = 0; t < 3; ++t) *same = *same && ids_at_p[t] == obj.last_render(t).face_id;
     return l;
   };
   struct Probe {
-    int frame, row, col;  // row -1 = translation
+    int frame, row, col;  // row -1 = translation, -2 = betas (col = coefficient)
   };
-  const std::vector<Probe> probes = {{0, -1, 0}, {1, -1, 1}, {2, -1, 2}, {1, 0, 2}, {0, 0, 0},
-                                     {1, testing::kToyHead, 1}, {2, testing::kToyLegLF, 1},
-                                     {1, testing::kToyTail, 1}};
-  int checked = 0;
+  std::vector<Probe> probes = {{0, -2, 0}};
+  for (int t = 0; t < 3; ++t)
+    for (int c = 0; c < 3; ++c) probes.push_back({t, -1, c}), probes.push_back({t, 0, c});
+  for (int t = 0; t < 3; ++t)
+    for (int joint : {testing::kToyHead, testing::kToyLegLF, testing::kToyTail}) probes.push_back({t, joint, 1});
+  ChainCheck result;
   for (const Probe& pr : probes) {
     const double h = 1e-6;
     auto qp = p, qm = p;
-    double* xp = pr.row < 0 ? &qp[pr.frame].translation[pr.col] : &qp[pr.frame].pose(pr.row, pr.col);
-    double* xm = pr.row < 0 ? &qm[pr.frame].translation[pr.col] : &qm[pr.frame].pose(pr.row, pr.col);
-    *xp += h;
-    *xm -= h;
+    Eigen::VectorXd bp = betas, bm = betas;
+    auto coordinate = [&](std::vector<FrameParams>& q, Eigen::VectorXd& b) -> double& {
+      if (pr.row == -2) return b[pr.col];
+      return pr.row == -1 ? q[pr.frame].translation[pr.col] : q[pr.frame].pose(pr.row, pr.col);
+    };
+    coordinate(qp, bp) += h;
+    coordinate(qm, bm) -= h;
     bool same = true;
-    obj.Evaluate(p, Eigen::VectorXd::Zero(Model().num_betas()), false);
-    const double lp = loss_at(qp, &same);
-    obj.Evaluate(p, Eigen::VectorXd::Zero(Model().num_betas()), false);
-    const double lm = loss_at(qm, &same);
-    if (!same) continue;  // a pixel centre crossed a hard edge: not differentiable there
-    const double fd = (lp - lm) / (2 * h);
-    const double an = pr.row < 0 ? ev.grad[pr.frame].translation[pr.col] : ev.grad[pr.frame].pose(pr.row, pr.col);
-    EXPECT_NEAR(an, fd, 2e-3 * std::max(1.0, std::abs(fd))) << pr.frame << " " << pr.row << " " << pr.col;
-    ++checked;
+    const double fd = (loss_at(qp, bp, &same) - loss_at(qm, bm, &same)) / (2 * h);
+    if (!same) {
+      ++result.skipped;
+      continue;
+    }
+    const double an = pr.row == -2   ? ev.grad_betas[pr.col]
+                      : pr.row == -1 ? ev.grad[pr.frame].translation[pr.col]
+                                     : ev.grad[pr.frame].pose(pr.row, pr.col);
+    SCOPED_TRACE(::testing::Message() << "frame " << pr.frame << " row " << pr.row << " col " << pr.col);
+    if (std::abs(fd) < kMinGradient) {
+      EXPECT_LT(std::abs(an), kMinGradient) << "finite difference " << fd;
+      continue;
+    }
+    EXPECT_NEAR(an, fd, kChainRelTol * std::abs(fd) + kChainAbsTol);
+    result.worst_relative_error = std::max(result.worst_relative_error, std::abs(an - fd) / std::abs(fd));
+    ++result.significant;
   }
-  EXPECT_GE(checked, 5);
+  return result;
+}
+
+TEST(FitterTest, ChainGradientMatchesFiniteDifferences) {
+  const ChainCheck c = CheckChain(FitConfig::Default());
+  std::printf("all terms: %d probes compared, %d skipped, worst relative error %.2e\n", c.significant, c.skipped,
+              c.worst_relative_error);
+  EXPECT_GE(c.significant, 20) << c.skipped << " probes crossed a hard edge";
+}
+
+// Every term alone: each must have a clearly nonzero gradient on several probed coordinates
+// (3 frames × translation / root / joints, and the betas), each matching the finite difference.
+TEST(FitterTest, ChainGradientOfEachTermMatchesFiniteDifferences) {
+  for (const auto& term : BuiltinTerms()) {
+    FitConfig c = FitConfig::Default();
+    for (auto& [k, w] : c.weights) w = k == term.name ? 1.0 : 0.0;
+    SCOPED_TRACE(term.name);
+    const ChainCheck r = CheckChain(c);
+    std::printf("%s: %d probes compared, %d skipped, worst relative error %.2e\n", term.name.c_str(), r.significant,
+                r.skipped, r.worst_relative_error);
+    // The shape prior depends on the betas only (one probe); every other term on ≥ 3 coordinates.
+    EXPECT_GE(r.significant, term.name == "shape_prior" ? 1 : 3) << r.skipped << " probes crossed a hard edge";
+  }
 }
 
 TEST(FitterTest, SyntheticFitConvergesAndRecoversTranslation) {
