@@ -16,6 +16,6 @@ inline constexpr const char* kDatasetFormatVersion = "1.1.0";  // 1.1: depth EXR
 inline constexpr const char* kPredictionFormatVersion = "1.1.0";  // 1.1: world placement, GT-use flags, dataset
 inline constexpr const char* kPriorsFormatVersion = "1.2.0";  // 1.1: simulated priors; 1.2: depth channel "Y"
 inline constexpr const char* kResultsFormatVersion = "1.1.0";  // 1.1: world alignment and world metrics
-inline constexpr const char* kProtocolVersion = "1.1.0";       // docs/metrics.md, "Changes from 1.0.0"
+inline constexpr const char* kProtocolVersion = "1.2.0";       // docs/metrics.md, "Changes from 1.1.0"
 
 }  // namespace paw4d

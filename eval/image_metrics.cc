@@ -273,37 +273,37 @@ PAW4D_SIMD_CLONES std::pair<double, double> SsimCsPlanes(const Plane& xp, const 
       [&](int i) { return DiffSpan(xp.row(i), yp.row(i), xp.cols); });
 }
 
-// 2×2 average pooling with symmetric zero padding (pad_y, pad_x ∈ {0, 1}) per axis,
-// count_include_pad (piq / torch avg_pool2d): out = ¼ (a + b + c + d), zeros outside.
-// `value(r, c)` is the input at [0, rows) × [0, cols), `row_values(r, buffer)` writes row r.
+// piq's MS-SSIM downsampling: p = max(rows mod 2, cols mod 2) rows on top and p columns on the
+// left replicated (F.pad mode "replicate"), then 2×2 average pooling with stride 2 that drops an
+// odd last row / column: out = ¼ (a + b + c + d), (rows + p) / 2 × (cols + p) / 2 values.
+// `row_values(r, buffer)` writes input row r (cols values).
 template <class RowValues>
-inline __attribute__((always_inline)) void AvgPool2Impl(int rows, int cols, int pad_y, int pad_x,
-                                                        const RowValues& row_values, Plane* out) {
-  const int h = (rows + 2 * pad_y - 2) / 2 + 1, w = (cols + 2 * pad_x - 2) / 2 + 1;
+inline __attribute__((always_inline)) void AvgPool2Impl(int rows, int cols, const RowValues& row_values, Plane* out) {
+  const int pad = std::max(rows % 2, cols % 2);
+  const int h = (rows + pad) / 2, w = (cols + pad) / 2;
   out->Resize(h, w);
   thread_local std::vector<double> buffer;
-  buffer.assign(static_cast<size_t>(2) * (cols + 2), 0.0);  // two rows with a zero column each side
+  buffer.assign(static_cast<size_t>(2) * (cols + 1), 0.0);  // two rows with a replicated column -1
   double* a = buffer.data() + 1;
-  double* b = a + cols + 2;
+  double* b = a + cols + 1;
   for (int r = 0; r < h; ++r) {
-    const int r0 = 2 * r - pad_y;
-    if (r0 >= 0 && r0 < rows) row_values(r0, a);
-    else std::fill(a, a + cols, 0.0);
-    if (r0 + 1 < rows) row_values(r0 + 1, b);
-    else std::fill(b, b + cols, 0.0);
+    const int r0 = 2 * r - pad;  // ≥ −1; r0 + 1 ≤ rows − 1 since 2h ≤ rows + pad
+    row_values(std::max(r0, 0), a);
+    row_values(r0 + 1, b);
+    a[-1] = a[0];
+    b[-1] = b[0];
     double* dst = out->row(r);
-    const double* pa = a - pad_x;  // pa[2c] is input column 2c - pad_x (the zero column at -1)
-    const double* pb = b - pad_x;
+    const double* pa = a - pad;  // pa[2c] is input column 2c − pad (column −1 replicates column 0)
+    const double* pb = b - pad;
     for (int c = 0; c < w; ++c) dst[c] = 0.25 * (pa[2 * c] + pa[2 * c + 1] + pb[2 * c] + pb[2 * c + 1]);
   }
 }
-void AvgPool2(const Plane& x, int pad_y, int pad_x, Plane* out) {
-  AvgPool2Impl(x.rows, x.cols, pad_y, pad_x,
-               [&](int r, double* d) { std::copy(x.row(r), x.row(r) + x.cols, d); }, out);
+void AvgPool2(const Plane& x, Plane* out) {
+  AvgPool2Impl(x.rows, x.cols, [&](int r, double* d) { std::copy(x.row(r), x.row(r) + x.cols, d); }, out);
 }
-PAW4D_SIMD_CLONES void AvgPool2(const cv::Mat& image, int k, int pad_y, int pad_x, Plane* out) {
+PAW4D_SIMD_CLONES void AvgPool2(const cv::Mat& image, int k, Plane* out) {
   const int nc = image.channels();
-  AvgPool2Impl(image.rows, image.cols, pad_y, pad_x,
+  AvgPool2Impl(image.rows, image.cols,
                [&](int r, double* d) {
                  const uint8_t* src = image.ptr<uint8_t>(r) + k;
                  if (nc == 1) {
@@ -328,7 +328,7 @@ SplitChannels& Split(const cv::Mat& pred, const cv::Mat& gt) {
   return s;
 }
 
-void SsimImpl(const cv::Mat& pred, const cv::Mat& gt, const SplitChannels& ch, double* ssim_out,
+void SsimImpl(const cv::Mat& pred, const SplitChannels& ch, double* ssim_out,
               double* ms_ssim_out) {
   *ssim_out = kNaN;
   if (ms_ssim_out) *ms_ssim_out = kNaN;
@@ -351,11 +351,11 @@ void SsimImpl(const cv::Mat& pred, const cv::Mat& gt, const SplitChannels& ch, d
         Plane* nx = (level % 2) ? &xa : &xb;
         Plane* ny = (level % 2) ? &ya : &yb;
         if (level == 1) {
-          AvgPool2(pred_ch[k], 0, pred.rows % 2, pred.cols % 2, nx);
-          AvgPool2(gt_ch[k], 0, gt.rows % 2, gt.cols % 2, ny);
+          AvgPool2(pred_ch[k], 0, nx);
+          AvgPool2(gt_ch[k], 0, ny);
         } else {
-          AvgPool2(*xc, xc->rows % 2, xc->cols % 2, nx);
-          AvgPool2(*yc, yc->rows % 2, yc->cols % 2, ny);
+          AvgPool2(*xc, nx);
+          AvgPool2(*yc, ny);
         }
         xc = nx;
         yc = ny;
@@ -512,13 +512,13 @@ double Psnr(const cv::Mat& pred, const cv::Mat& gt, const cv::Mat& region) {
 double Ssim(const cv::Mat& pred, const cv::Mat& gt) {
   CheckPair(pred, gt, "SSIM");
   double ssim;
-  SsimImpl(pred, gt, Split(pred, gt), &ssim, nullptr);
+  SsimImpl(pred, Split(pred, gt), &ssim, nullptr);
   return ssim;
 }
 
 void SsimAndMsSsim(const cv::Mat& pred, const cv::Mat& gt, double* ssim_out, double* ms_ssim_out) {
   CheckPair(pred, gt, "SSIM");
-  SsimImpl(pred, gt, Split(pred, gt), ssim_out, ms_ssim_out);
+  SsimImpl(pred, Split(pred, gt), ssim_out, ms_ssim_out);
 }
 
 double MsSsim(const cv::Mat& pred, const cv::Mat& gt) {
@@ -574,7 +574,7 @@ ImageMetrics ComputeImageMetrics(const cv::Mat& pred, const cv::Mat& gt, const c
     m.psnr_masked = psnr(sse_region, count_region);
   }
   const SplitChannels& ch = Split(pred, gt);
-  SsimImpl(pred, gt, ch, &m.ssim, &m.ms_ssim);
+  SsimImpl(pred, ch, &m.ssim, &m.ms_ssim);
   m.gmsd = GmsdImpl(ch);
   return m;
 }

@@ -23,16 +23,18 @@ double MaskIoU(const cv::Mat& pred_mask, const cv::Mat& gt_mask);
 // (every pixel when `region` is empty). Capped at kPsnrCap; NaN when the region is empty.
 double Psnr(const cv::Mat& pred, const cv::Mat& gt, const cv::Mat& region = cv::Mat());
 
-// Single-scale SSIM (Wang et al. 2004) as piq.ssim / skimage structural_similarity(
-// gaussian_weights=True, sigma=1.5, use_sample_covariance=False, data_range=255): 11-tap
-// σ = 1.5 Gaussian window, k1 = 0.01, k2 = 0.03, valid region only, mean over channels.
+// Single-scale SSIM (Wang et al. 2004) as skimage structural_similarity(gaussian_weights=True,
+// sigma=1.5, use_sample_covariance=False, data_range=255) and piq.ssim(downsample=False): 11-tap
+// σ = 1.5 Gaussian window, k1 = 0.01, k2 = 0.03, valid region only, mean over channels (piq's
+// default downsample=True would first average-pool images with a short side ≥ 384 px).
 // NaN when a side is shorter than 11 pixels.
 double Ssim(const cv::Mat& pred, const cv::Mat& gt);
 
 // MS-SSIM as piq.multi_scale_ssim (defaults): 5 scales with weights
-// (0.0448, 0.2856, 0.3001, 0.2363, 0.1333), 2×2 average pooling (zero padding of one pixel on
-// both sides of an odd dimension, counted in the average), relu on cs / ssim, product over
-// scales, mean over channels. NaN when a side is ≤ 160 pixels.
+// (0.0448, 0.2856, 0.3001, 0.2363, 0.1333); before scales 2–5, p = max(H mod 2, W mod 2) rows on
+// top and columns on the left replicated, then 2×2 average pooling (an odd last row / column
+// dropped); relu on cs / ssim, product over scales, mean over channels. NaN when a side is
+// ≤ 160 pixels.
 double MsSsim(const cv::Mat& pred, const cv::Mat& gt);
 
 // Ssim and MsSsim in one pass (the first MS-SSIM scale is the SSIM computation); same values.

@@ -98,14 +98,15 @@ std::pair<double, double> SsimCs(const cv::Mat& x, const cv::Mat& y) {
   return {sum_ssim / n, sum_cs / n};
 }
 
-// 2×2 average pooling with symmetric zero padding `p` (0 or 1) per axis, count_include_pad.
-cv::Mat AvgPool2(const cv::Mat& x, int pad_y, int pad_x) {
-  const int h = (x.rows + 2 * pad_y - 2) / 2 + 1, w = (x.cols + 2 * pad_x - 2) / 2 + 1;
+// 2×2 average pooling with stride 2 after replicating `pad` rows on top and `pad` columns on the
+// left (an odd last row / column is dropped), as piq's MS-SSIM.
+cv::Mat AvgPool2(const cv::Mat& x, int pad) {
+  const int h = (x.rows + pad) / 2, w = (x.cols + pad) / 2;
   cv::Mat out(h, w, CV_64F);
-  auto at = [&](int r, int c) { return r < 0 || c < 0 || r >= x.rows || c >= x.cols ? 0.0 : x.at<double>(r, c); };
+  auto at = [&](int r, int c) { return x.at<double>(std::max(r, 0), std::max(c, 0)); };
   for (int r = 0; r < h; ++r)
     for (int c = 0; c < w; ++c) {
-      const int r0 = 2 * r - pad_y, c0 = 2 * c - pad_x;
+      const int r0 = 2 * r - pad, c0 = 2 * c - pad;
       out.at<double>(r, c) = 0.25 * (at(r0, c0) + at(r0, c0 + 1) + at(r0 + 1, c0) + at(r0 + 1, c0 + 1));
     }
   return out;
@@ -174,9 +175,9 @@ inline void SsimAndMsSsim(const cv::Mat& pred, const cv::Mat& gt, double* ssim_o
     double value = 1;
     for (int level = 0; level < (multi ? 5 : 1); ++level) {
       if (level > 0) {
-        const int py = xc.rows % 2, px = xc.cols % 2;
-        xc = AvgPool2(xc, py, px);
-        yc = AvgPool2(yc, py, px);
+        const int pad = std::max(xc.rows % 2, xc.cols % 2);
+        xc = AvgPool2(xc, pad);
+        yc = AvgPool2(yc, pad);
       }
       const auto [ssim, cs] = SsimCs(xc, yc);
       if (level == 0) total_ssim += ssim;
@@ -207,7 +208,7 @@ inline double Gmsd(const cv::Mat& pred, const cv::Mat& gt) {
     const int pad = std::max(yl.rows % 2, yl.cols % 2);
     cv::Mat padded;
     cv::copyMakeBorder(yl, padded, 0, pad, 0, pad, cv::BORDER_CONSTANT, 0);
-    return AvgPool2(padded, 0, 0);
+    return AvgPool2(padded, 0);
   };
   auto gradient = [](const cv::Mat& x) {
     // Cross-correlation with Prewitt/3, zero padding 1 (as torch conv2d).

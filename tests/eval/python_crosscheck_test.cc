@@ -72,12 +72,19 @@ json.dump(out, open(d + "/out.json", "w"))
 
 NpyArray FromMat(const MatX3d& m) { return NpyArray::FromMatrix(m, DType::kFloat64); }
 
-NpyArray FromImage(const cv::Mat& image) {
-  std::vector<double> v(image.total() * 3);
-  for (int r = 0; r < image.rows; ++r)
-    for (int c = 0; c < image.cols; ++c)
-      for (int k = 0; k < 3; ++k) v[(static_cast<size_t>(r) * image.cols + c) * 3 + k] = image.at<cv::Vec3b>(r, c)[k];
-  return NpyArray::FromDoubles(v, {image.rows, image.cols, 3}, DType::kUInt8);
+// An 8-bit image as a uint8 npy array: (H, W) for one channel, (H, W, 3) otherwise, channels in
+// OpenCV's BGR order or, with `rgb`, in RGB order (what piq expects).
+NpyArray FromImage(const cv::Mat& image, bool rgb = false) {
+  cv::Mat m;  // a new buffer: converting into a header of `image` would swap the caller's pixels
+  if (rgb && image.channels() == 3) cv::cvtColor(image, m, cv::COLOR_BGR2RGB);
+  else m = image;
+  const int nc = m.channels();
+  std::vector<double> v(m.total() * nc);
+  for (int r = 0; r < m.rows; ++r)
+    for (int i = 0; i < m.cols * nc; ++i) v[static_cast<size_t>(r) * m.cols * nc + i] = m.ptr<uint8_t>(r)[i];
+  std::vector<int64_t> shape = {m.rows, m.cols};
+  if (nc != 1) shape.push_back(nc);
+  return NpyArray::FromDoubles(v, shape, DType::kUInt8);
 }
 
 void ExpectRel(double a, double b, double rel, const std::string& what) {
@@ -165,6 +172,71 @@ TEST(PythonCrossCheck, DistancesImagesUmeyamaIcp) {
   for (int r = 0; r < 3; ++r) {
     EXPECT_NEAR(fit.translation[r], out["ume_t"][r].get<double>(), 1e-9);
     for (int c = 0; c < 3; ++c) EXPECT_NEAR(fit.rotation(r, c), out["ume_r"][r][c].get<double>(), 1e-9);
+  }
+}
+
+// MS-SSIM and GMSD (the LPIPS-proxy column) against tests/eval/piq_reference.py, a numpy
+// transcription of piq's definitions written independently of eval/image_metrics.cc (kernel,
+// constants, scale weights, the replicate top/left padding before MS-SSIM's pooling, the
+// bottom/right zero padding and Y of rgb2yiq in GMSD). Sizes: every pooling level even, odd
+// sides (the padding rules), one grey image, and a composite that equals the GT outside a blob.
+// Tolerance 1e-9 relative: both sides are float64 and differ only in summation order (≲ 1e-12
+// relative, the variance's E[x²] − μ² cancellation included); any change of definition (a pad
+// rule, a weight, a constant, a colour coefficient) moves the values by ≥ 1e-5 (see
+// docs/metrics.md, "Agreement with piq").
+TEST(PythonCrossCheck, MsSsimAndGmsdMatchPiqDefinitions) {
+  const std::string python = paw4d::testing::SystemPythonWith("numpy");
+  if (python.empty()) GTEST_SKIP() << "/usr/bin/python3 with numpy not available";
+  TempDir tmp;
+  struct Case {
+    int h, w, channels;
+    bool composite;  // prediction = GT outside an ellipse
+  };
+  const std::vector<Case> cases = {{192, 256, 3, false}, {201, 179, 3, false}, {170, 333, 1, false},
+                                   {211, 243, 3, true}, {96, 120, 3, false}};
+  Json pairs = Json::array();
+  std::vector<std::pair<cv::Mat, cv::Mat>> images;
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const Case& c = cases[i];
+    cv::Mat gt(c.h, c.w, CV_8UC(c.channels)), noise(c.h, c.w, CV_8UC(c.channels)), pred;
+    for (int r = 0; r < c.h; ++r)
+      for (int k = 0; k < c.w * c.channels; ++k)
+        gt.ptr<uint8_t>(r)[k] = static_cast<uint8_t>(128 + 90 * std::sin(0.05 * r + 0.031 * k) + (r * k) % 23);
+    cv::rectangle(gt, cv::Rect(c.w / 5, c.h / 4, c.w / 3, c.h / 3), cv::Scalar(30, 200, 90), -1);
+    cv::RNG rng(static_cast<uint64_t>(17 + i));
+    rng.fill(noise, cv::RNG::UNIFORM, 0, 50);
+    cv::Mat changed;
+    cv::GaussianBlur(gt + noise, changed, cv::Size(3, 3), 0.9);
+    if (c.composite) {
+      pred = gt.clone();
+      cv::Mat blob = cv::Mat::zeros(c.h, c.w, CV_8UC1);
+      cv::ellipse(blob, cv::Point(c.w / 2, c.h / 2), cv::Size(c.w / 5, c.h / 4), 30, 0, 360, cv::Scalar(255), -1);
+      changed.copyTo(pred, blob);
+    } else {
+      pred = changed;
+    }
+    const std::string p = "pred" + std::to_string(i) + ".npy", g = "gt" + std::to_string(i) + ".npy";
+    WriteNpy(tmp / p, FromImage(pred, true));
+    WriteNpy(tmp / g, FromImage(gt, true));
+    pairs.push_back({p, g});
+    images.emplace_back(pred, gt);
+  }
+  WriteJson(tmp / "piq_pairs.json", Json{{"pairs", pairs}});
+  const std::string script = paw4d::testing::EnvOr("PAW4D_SOURCE_DIR", ".") + "/tests/eval/piq_reference.py";
+  ASSERT_EQ(paw4d::testing::RunCommand(python + " " + script + " " + tmp.path().string()), 0);
+  const Json out = ReadJson(tmp / "piq_out.json");
+  for (size_t i = 0; i < cases.size(); ++i) {
+    SCOPED_TRACE(::testing::Message() << cases[i].h << "x" << cases[i].w << "x" << cases[i].channels);
+    const auto& [pred, gt] = images[i];
+    const double ms = MsSsim(pred, gt), g = Gmsd(pred, gt);
+    if (out["ms_ssim"][i].is_null()) {
+      EXPECT_TRUE(std::isnan(ms)) << "piq refuses sides < 161 px";
+    } else {
+      ExpectRel(ms, out["ms_ssim"][i].get<double>(), 1e-9, "ms_ssim");
+      EXPECT_LT(ms, 0.999);  // a real distortion, not the trivial 1
+    }
+    ExpectRel(g, out["gmsd"][i].get<double>(), 1e-9, "gmsd");
+    EXPECT_GT(g, 1e-3);
   }
 }
 
