@@ -306,7 +306,10 @@ MotionFrame MotionAt(const SequenceContext& ctx, int t) {
   if (ctx.trajectory_source == "trajectory_npy") {
     const std::vector<double>& v = ctx.pred_trajectory_values;
     m.pred_point = Vec3d(v[3 * t], v[3 * t + 1], v[3 * t + 2]);
-    m.gt_point = pm.trajectory_point == "root_joint" && ctx.gt_joints ? Vec3d(gt_joints.row(0).transpose()) : gt_centroid();
+    // The GT joints were read above only when the prediction has joints too.
+    m.gt_point = pm.trajectory_point == "root_joint" && ctx.gt_joints
+                     ? Vec3d(JointsAt(*ctx.gt_joints, ctx.gt_joints_values, t).row(0).transpose())
+                     : gt_centroid();
   } else if (ctx.trajectory_source == "root_joint") {
     m.pred_point = pred_joints.row(ctx.pred_root).transpose();
     m.gt_point = gt_joints.row(0).transpose();
