@@ -309,6 +309,103 @@ TEST(Protocol11, SimilarityMovedWorldScoresTheSame) {
   EXPECT_TRUE(std::isfinite(M(rb, "accel_error")));
 }
 
+// ---- Documented paths with closed-form expected values ---------------------------------------
+
+// The fixture's GT trajectory: the root joint (GtJoints row 0) = the vertex mean of GtMesh(t).
+std::vector<Vec3d> GtRootTrajectory() {
+  std::vector<Vec3d> x;
+  for (int t = 0; t < testing::kFrames; ++t) x.push_back(testing::GtMesh(t).vertices.colwise().mean().transpose());
+  return x;
+}
+
+double Rms(const std::vector<Vec3d>& a, const std::vector<Vec3d>& b) {
+  double s = 0;
+  for (size_t i = 0; i < a.size(); ++i) s += (a[i] - b[i]).squaredNorm();
+  return std::sqrt(s / static_cast<double>(a.size()));
+}
+
+// A prediction in its own world, x ↦ 1.5 R x + t of the GT's, scored without world alignment:
+// --traj-align none sees the raw move, sim3 removes it exactly, and se3 leaves the scale: for
+// Y = sRX the best rigid fit is Rᵀ (H = sRC with C ⪰ 0), so each error is (s − 1)|x_i − x̄|
+// and RMSE = (s − 1) · RMS spread of the GT trajectory.
+TEST(Trajectory, AlignModesThroughEvaluateGiveTheirClosedForms) {
+  testing::WorldMove move;
+  move.scale = 1.5;
+  move.rotation = Eigen::AngleAxisd(0.4, Vec3d(0.2, 0.1, 1).normalized()).toRotationMatrix();
+  move.translation = Vec3d(0.3, -0.2, 0.1);
+  Fixture s(PredSpec{.uses_gt_cameras = false, .cameras = true, .move = move});
+  const std::vector<Vec3d> gt = GtRootTrajectory();
+  std::vector<Vec3d> moved, centred, zero(gt.size(), Vec3d::Zero());
+  Vec3d mean = Vec3d::Zero();
+  for (const Vec3d& x : gt) moved.push_back(move.Apply(x)), mean += x / static_cast<double>(gt.size());
+  for (const Vec3d& x : gt) centred.push_back(x - mean);
+  const double expected_none = Rms(moved, gt), expected_se3 = (move.scale - 1) * Rms(centred, zero);
+  ASSERT_GT(expected_se3, 0.02);  // the fixture moves enough for se3 and sim3 to differ
+  for (const auto& [mode, expected] : std::vector<std::pair<AlignMode, double>>{
+           {AlignMode::kNone, expected_none}, {AlignMode::kSe3, expected_se3}, {AlignMode::kSim3, 0.0}}) {
+    SCOPED_TRACE(geometry::AlignModeName(mode));
+    EvalOptions o = s.Options();
+    o.world_align = WorldAlign::kNone;
+    o.traj_align = mode;
+    const Json r = Evaluate(o);
+    EXPECT_EQ(r["options"]["traj_align"], geometry::AlignModeName(mode));
+    EXPECT_EQ(r["sequences"][0]["trajectory_source"], "root_joint");
+    EXPECT_NEAR(M(r, "traj_rmse"), expected, 1e-9 + 1e-9 * expected);
+  }
+}
+
+// trajectory.npy: compared with the GT root joint ("root_joint", the default) or with the GT
+// mesh's surface centroid ("centroid"). The GT root joint is moved 10 cm up in joints.npy, so
+// the two GT points differ by exactly (0, 0, 0.1): a trajectory of GT centroids scores 0 against
+// "centroid" and 0.1 m against "root_joint" (--traj-align none). Also without joints.npy in the
+// prediction (the GT root must then still be read).
+TEST(Trajectory, TrajectoryPointSelectsTheGtPoint) {
+  for (const bool pred_joints : {true, false}) {
+    SCOPED_TRACE(pred_joints ? "with joints.npy" : "without joints.npy");
+    Fixture s(PredSpec{.joints = pred_joints});
+    for (const std::string seq : {"foxA_walk_follow", "dogB_run_orbit"}) {
+      NpyArray j = ReadNpy(s.gt / seq / "joints.npy");
+      std::vector<double> v = j.ToDoubles();
+      for (int t = 0; t < testing::kFrames; ++t) v[static_cast<size_t>(t) * 35 * 3 + 2] += 0.1;
+      WriteNpy(s.gt / seq / "joints.npy", NpyArray::FromDoubles(v, {testing::kFrames, 35, 3}, DType::kFloat64));
+      // GtMesh(t) is point-symmetric about its centre (0.05 t + 0.002 t², 0, 0.3): the surface
+      // centroid is that centre.
+      std::vector<double> centroids;
+      for (int t = 0; t < testing::kFrames; ++t) centroids.insert(centroids.end(), {0.05 * t + 0.002 * t * t, 0.0, 0.3});
+      WriteNpy(s.pred / seq / "trajectory.npy", NpyArray::FromDoubles(centroids, {testing::kFrames, 3}, DType::kFloat64));
+    }
+    for (const std::string point : {"centroid", "root_joint"}) {
+      SCOPED_TRACE(point);
+      Json manifest = ReadJson(s.pred / "manifest.json");
+      manifest["trajectory_point"] = point;
+      WriteJson(s.pred / "manifest.json", manifest);
+      EvalOptions o = s.Options();
+      o.traj_align = AlignMode::kNone;
+      const Json r = Evaluate(o);
+      EXPECT_EQ(r["sequences"][0]["trajectory_source"], "trajectory_npy");
+      EXPECT_NEAR(M(r, "traj_rmse"), point == "centroid" ? 0.0 : 0.1, 1e-9);
+    }
+  }
+}
+
+// --voxel-size: a fixed voxel in metres replaces the relative one (voxel_rel × GT bounding-box
+// diagonal; GtMesh's box is 0.9 × 0.5 × 0.5 m, its icosphere has vertices on the axes), is echoed
+// and used for every frame, and IoU3D of the prediction scaled by 1.1 about its centroid stays
+// 1/1.1³ (the voxelisation error of a 2 cm voxel on this body is below 0.03).
+TEST(Evaluate, FixedVoxelSizeReplacesTheRelativeOne) {
+  Fixture s(PredSpec{.scale = 1.1});
+  EvalOptions o = s.Options();
+  const Json relative = Evaluate(o);
+  EXPECT_TRUE(relative["options"]["voxel_size"].is_null());
+  EXPECT_NEAR(relative["sequences"][0]["diagnostics"]["voxel_size_m_mean"].get<double>(), std::sqrt(1.31) * o.voxel_rel,
+              1e-12);
+  o.voxel_size = 0.02;
+  const Json r = Evaluate(o);
+  EXPECT_EQ(r["options"]["voxel_size"].get<double>(), 0.02);
+  EXPECT_EQ(r["sequences"][0]["diagnostics"]["voxel_size_m_mean"].get<double>(), 0.02);
+  EXPECT_NEAR(M(r, "iou3d"), 1.0 / (1.1 * 1.1 * 1.1), 0.03);
+}
+
 TEST(Protocol11, OwnWorldWithoutCamerasIsRefused) {
   Fixture s(PredSpec{.uses_gt_cameras = false});
   try {
