@@ -14,6 +14,7 @@
 #include "eval/image_metrics.h"
 #include "leaderboard/board.h"
 #include "leaderboard/overlay.h"
+#include "tests/analytic_silhouette.h"
 #include "tests/eval/fixture.h"
 #include "tests/test_util.h"
 
@@ -139,6 +140,33 @@ TEST(Overlay, SilhouetteMatchesEvaluatorIoU) {
       EXPECT_LT(expected, 0.999);  // the test would not notice a wrong camera otherwise
       EXPECT_GT(expected, 0.5);
     }
+  }
+}
+
+// The overlay's predicted silhouette against closed-form ones (no rasteriser involved): a
+// 5120-face icosphere mapped onto a turned ellipsoid covers every pixel whose centre ray meets
+// the ellipsoid shrunk by the polyhedron's in-radius ratio, and none whose ray misses the
+// ellipsoid itself (tests/analytic_silhouette.h).
+TEST(Overlay, SilhouetteLiesBetweenTheAnalyticEllipsoidSilhouettes) {
+  const fx::TriMesh unit = fx::Icosphere(1.0, Vec3d::Zero(), 4);
+  const double in_radius = paw4d::testing::InRadiusRatio(unit.v, unit.f);
+  paw4d::testing::Ellipsoid e{Vec3d(0.1, 0.05, 0.32), Vec3d(0.45, 0.2, 0.26),
+                              Eigen::AngleAxisd(0.5, Vec3d(0.1, 0.3, 1).normalized()).toRotationMatrix()};
+  Mesh m;
+  m.vertices = paw4d::testing::OnEllipsoid(unit.v, e);
+  m.faces = unit.f;
+  for (int t : {0, 5}) {
+    const Camera cam = fx::GtCamera(t);
+    const cv::Mat got = PredictedSilhouette(cam, m);
+    const cv::Mat outer = paw4d::testing::EllipsoidSilhouette(cam, {e});
+    const cv::Mat inner = paw4d::testing::EllipsoidSilhouette(cam, {e.Scaled(in_radius)});
+    cv::Mat outside_outer, missing_inner;
+    cv::bitwise_and(got, ~outer, outside_outer);
+    cv::bitwise_and(inner, ~got, missing_inner);
+    EXPECT_EQ(cv::countNonZero(outside_outer), 0) << "frame " << t;
+    EXPECT_EQ(cv::countNonZero(missing_inner), 0) << "frame " << t;
+    EXPECT_GT(cv::countNonZero(inner), 200);  // a real silhouette, not an empty frame
+    EXPECT_LT(cv::countNonZero(outer) - cv::countNonZero(inner), cv::countNonZero(inner) / 10);
   }
 }
 
