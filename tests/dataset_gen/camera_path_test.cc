@@ -147,6 +147,32 @@ TEST(CameraPath, EnlargesDistanceWhenTheFillDoesNotFit) {
   ExpectAllVerticesInView(path, frames);
 }
 
+// docs/generator.md: "fill" is the fraction of the image width the body covers at the start
+// distance, d = extent / (fill · 2 tan(fov_x / 2)) with extent = frame 0's bounding-box diagonal
+// (fixed: the whole trajectory's). Checked through the camera itself: a segment of length
+// `extent` through the target, along the camera's x axis, projects to fill × width pixels.
+TEST(CameraPath, StartDistanceMakesTheBodyFillTheSampledWidth) {
+  const auto boxes = FrameBoxes(Walk());
+  for (const CameraMode mode : {CameraMode::kFollow, CameraMode::kFixed}) {
+    SCOPED_TRACE(mode == CameraMode::kFixed ? "fixed" : "follow");
+    CameraPathParams p = Params(mode);
+    p.jitter_rotation_sigma_rad = p.jitter_translation_sigma = 0;
+    p.fill = 0.3;  // small enough that no enlargement is needed
+    const CameraPath path = ComputeCameraPath(boxes, p);
+    ASSERT_EQ(path.enlargements, 0);
+    ASSERT_EQ(path.distance, path.start_distance);
+    Vec3d lo = boxes[0].lo, hi = boxes[0].hi;
+    if (mode == CameraMode::kFixed)
+      for (const auto& b : boxes) lo = lo.cwiseMin(b.lo), hi = hi.cwiseMax(b.hi);
+    const double extent = (hi - lo).norm();
+    const Camera& cam = path.cameras.frames[0];
+    const Vec3d right = cam.world_from_camera.linear().col(0);
+    const Vec2d a = cam.Project(path.targets[0] - 0.5 * extent * right), b = cam.Project(path.targets[0] + 0.5 * extent * right);
+    EXPECT_NEAR((b - a).norm(), p.fill * p.width, 1e-9 * p.width);
+    EXPECT_NEAR(path.start_distance, extent / (p.fill * 2 * std::tan(0.5 * p.fov_x_rad)), 1e-12 * path.start_distance);
+  }
+}
+
 TEST(CameraPath, DeterministicJitter) {
   auto boxes = FrameBoxes(Walk());
   CameraPath a = ComputeCameraPath(boxes, Params(CameraMode::kFollow));

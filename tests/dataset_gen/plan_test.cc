@@ -5,7 +5,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <map>
+#include <numbers>
 #include <set>
 
 #include "core/errors.h"
@@ -219,26 +221,6 @@ TEST_F(PlanFixture, AddingASourceKeepsOtherJobs) {
   }
   // All modes of one source share the texture (it belongs to the animal).
   EXPECT_EQ(after.jobs[0].params.texture_variant, after.jobs[1].params.texture_variant);
-}
-
-TEST_F(PlanFixture, SampledParametersInDocumentedRanges) {
-  Plan plan = MakePlan(options_);
-  for (const auto& j : plan.jobs) {
-    const JobParams& p = j.params;
-    EXPECT_GE(p.elevation_rad, 5 * M_PI / 180 - 1e-12);
-    EXPECT_LE(p.elevation_rad, 30 * M_PI / 180 + 1e-12);
-    EXPECT_GE(p.fov_x_rad, 40 * M_PI / 180 - 1e-12);
-    EXPECT_LE(p.fov_x_rad, 65 * M_PI / 180 + 1e-12);
-    EXPECT_LE(p.target_offset.norm(), 0.1 + 1e-12);
-    if (j.camera_mode == CameraMode::kOrbit) {
-      EXPECT_EQ(p.jitter_rotation_sigma_rad, 0.0);
-      EXPECT_GE(std::abs(p.orbit_angle_rad), 60 * M_PI / 180 - 1e-12);
-      EXPECT_LE(std::abs(p.orbit_angle_rad), 180 * M_PI / 180 + 1e-12);
-    } else {
-      EXPECT_EQ(p.orbit_angle_rad, 0.0);
-      EXPECT_GT(p.jitter_rotation_sigma_rad, 0.0);
-    }
-  }
 }
 
 TEST(Plan, EmptyFolderIsAClearError) {
@@ -458,6 +440,75 @@ TEST(SpeciesTargets, ParseAndReject) {
   EXPECT_EQ(total, 115);
   for (const char* bad : {"dog", "dog=", "=3", "dog=0", "dog=3x", "dog=3,,fox=2"})
     EXPECT_THROW(ParseSpeciesTargets(bad), UsageError) << bad;
+}
+
+}  // namespace
+}  // namespace paw4d::gen
+
+namespace paw4d::gen {
+namespace {
+
+// Every sampled job parameter lies in the range docs/generator.md documents (the numbers are
+// written here from the docs, not read from PlanOptions, so a changed default without a changed
+// page fails) and the samples spread over it: with n independent uniform draws the chance that
+// none falls into the outer 15 % at one end is 0.85ⁿ (< 2e-3 for n ≥ 40; the keys are fixed, so
+// the outcome is deterministic).
+TEST(Plan, SampledParametersCoverTheDocumentedRanges) {
+  paw4d::testing::TempDir dir;
+  for (int i = 0; i < 40; ++i) testing::WriteSource(dir.path(), fmt::format("fox{:02d}_walk", i), testing::BoxAnimal(40, 30));
+  PlanOptions o;
+  o.source_dir = dir.path();
+  const Plan plan = MakePlan(o);
+  ASSERT_EQ(plan.jobs.size(), 120u);
+  struct Range {
+    double lo, hi;
+    std::vector<double> samples;
+  };
+  const double deg = std::numbers::pi / 180;
+  std::map<std::string, Range> ranges = {
+      {"hdri_rotation", {0, 2 * std::numbers::pi, {}}}, {"hdri_strength", {0.8, 1.2, {}}},
+      {"sun_strength", {2, 4, {}}},          {"terrain_relief", {0.3, 1.5, {}}},
+      {"azimuth", {0, 2 * std::numbers::pi, {}}}, {"elevation", {5 * deg, 30 * deg, {}}},
+      {"fov_x", {40 * deg, 65 * deg, {}}},    {"fill (follow, orbit)", {0.5, 0.75, {}}},
+      {"fill (fixed)", {0.6, 0.85, {}}},       {"jitter_rotation", {0.1 * deg, 0.3 * deg, {}}},
+      {"jitter_translation", {0.002, 0.005, {}}}, {"|orbit angle|", {60 * deg, 180 * deg, {}}},
+      {"smoothing", {0.3, 0.8, {}}},          {"look-at offset radius", {0, 0.1, {}}}};
+  int clockwise = 0;
+  for (const PlanJob& job : plan.jobs) {
+    const JobParams& p = job.params;
+    ranges["hdri_rotation"].samples.push_back(p.hdri_rotation_rad);
+    ranges["hdri_strength"].samples.push_back(p.hdri_strength);
+    ranges["sun_strength"].samples.push_back(p.sun_strength);
+    ranges["terrain_relief"].samples.push_back(p.terrain_relief_m);
+    ranges["azimuth"].samples.push_back(p.azimuth_rad);
+    ranges["elevation"].samples.push_back(p.elevation_rad);
+    ranges["fov_x"].samples.push_back(p.fov_x_rad);
+    ranges["smoothing"].samples.push_back(p.smoothing_s);
+    ranges["look-at offset radius"].samples.push_back(p.target_offset.norm());
+    if (job.camera_mode == CameraMode::kFixed) ranges["fill (fixed)"].samples.push_back(p.fill);
+    else ranges["fill (follow, orbit)"].samples.push_back(p.fill);
+    if (job.camera_mode == CameraMode::kOrbit) {
+      ranges["|orbit angle|"].samples.push_back(std::abs(p.orbit_angle_rad));
+      clockwise += p.orbit_angle_rad < 0;
+      EXPECT_EQ(p.jitter_rotation_sigma_rad, 0.0);  // orbits have no jitter
+      EXPECT_EQ(p.jitter_translation_sigma, 0.0);
+    } else {
+      ranges["jitter_rotation"].samples.push_back(p.jitter_rotation_sigma_rad);
+      ranges["jitter_translation"].samples.push_back(p.jitter_translation_sigma);
+      EXPECT_EQ(p.orbit_angle_rad, 0.0);
+    }
+  }
+  for (const auto& [name, r] : ranges) {
+    SCOPED_TRACE(name);
+    ASSERT_GE(r.samples.size(), 40u);
+    const auto [mn, mx] = std::minmax_element(r.samples.begin(), r.samples.end());
+    EXPECT_GE(*mn, r.lo);
+    EXPECT_LE(*mx, r.hi);
+    EXPECT_LT(*mn, r.lo + 0.15 * (r.hi - r.lo));
+    EXPECT_GT(*mx, r.hi - 0.15 * (r.hi - r.lo));
+  }
+  EXPECT_GT(clockwise, 5);  // both orbit directions occur
+  EXPECT_LT(clockwise, 35);
 }
 
 }  // namespace
