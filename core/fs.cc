@@ -4,6 +4,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <atomic>
 #include <cstdio>
 #include <fstream>
@@ -77,11 +79,17 @@ void WriteAtomicWith(const fs::path& path, const std::function<void(const fs::pa
 void WriteFileAtomic(const fs::path& path, std::string_view bytes) {
   WriteAtomicWith(path, [&](const fs::path& tmp) {
     std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) throw IoError(tmp.string(), "cannot open for writing", "check permissions and free space");
+    if (!f)
+      throw IoError(path.string(), fmt::format("cannot create a file in its folder: {}", std::strerror(errno)),
+                    "check permissions and free space");
+    errno = 0;
     bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
     ok = (std::fflush(f) == 0) && ok;
-    ok = (std::fclose(f) == 0) && ok;
-    if (!ok) throw IoError(path.string(), "write failed", "check free space");
+    int error = errno;  // ENOSPC on a full disk
+    if (std::fclose(f) != 0) ok = false, error = error ? error : errno;
+    if (!ok)
+      throw IoError(path.string(), fmt::format("write failed: {}", std::strerror(error ? error : EIO)),
+                    "free space on that disk or write the output elsewhere");
   });
 }
 

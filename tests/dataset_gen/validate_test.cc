@@ -13,6 +13,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
@@ -275,6 +276,111 @@ TEST_F(FakeRender, SigkillAtRandomMomentsWithTwoWorkersThenResumeGivesIdenticalB
   ::unsetenv("PAW4D_FAKE_BLENDER_FRAME_MS");
   EXPECT_GE(interrupted, kTrials / 2);  // the kills really interrupted runs (else the test proves nothing)
   RecordProperty("interrupted_runs", interrupted);
+}
+
+// Bytes a folder's files take on a tmpfs (whole 4 KiB pages per file).
+std::uint64_t PageBytes(const fs::path& dir) {
+  std::uint64_t bytes = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) bytes += (e.file_size() + 4095) / 4096 * 4096;
+  return bytes;
+}
+
+// Runs `args` (a paw4d command) with its output in `log`; returns (exit code, last output line).
+std::pair<int, std::string> RunLogged(const std::vector<std::string>& args, const fs::path& log) {
+  const int rc = WaitExitCode(paw4d::testing::SpawnProcess(args, false, log.string()));
+  std::string text = ReadFileBytes(log);
+  while (!text.empty() && text.back() == '\n') text.pop_back();
+  return {rc, text.substr(text.rfind('\n') == std::string::npos ? 0 : text.rfind('\n') + 1)};
+}
+
+// Files and folders on the disk apart from the filler: what a failed command left there.
+std::vector<std::string> LeftOnDisk(const fs::path& disk) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::recursive_directory_iterator(disk))
+    if (e.path().filename() != "filler") names.push_back(fs::relative(e.path(), disk).string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// Full disk (issue 18): every command that writes a dataset, a prediction or results, run into a
+// small tmpfs with 0, 1/3 and 2/3 of the space its output needs, exits 1 with one error line that
+// names the file, says "No space left on device" and what to do, and leaves no output that looks
+// finished: no dataset or prediction manifest.json, no results.json, no imported prediction, no
+// sequence folder that is not complete. Commands: paw4d-gen render (this binary as Blender),
+// paw4d-recon run --all, paw4d-eval --out, paw4d-import orma.
+TEST_F(FakeRender, FullDiskGivesOneClearErrorAndNoFinishedLookingOutput) {
+  paw4d::testing::SmallTmpfs disk(dir_ / "disk", 64u << 20);
+  if (!disk.mounted())
+    GTEST_SKIP() << "cannot mount a small tmpfs to fill (" << disk.error()
+                 << "); the full-disk test needs root with mount permission (not in a restricted container)";
+  using paw4d::testing::ToolPath;
+  const std::string blender = SelfPath(), scripts = dir_.path().string();
+  auto render = [&](const fs::path& out) {
+    return std::vector<std::string>{ToolPath("paw4d-gen"), "--quiet", "render", "--plan", options_.plan.string(),
+                                    "--out", out.string(), "--blender", blender, "--blender-scripts", scripts};
+  };
+  auto recon = [&](const fs::path& out) {
+    return std::vector<std::string>{ToolPath("paw4d-recon"), "--quiet", "run", "--all", (dir_ / "ds").string(),
+                                    "--out", out.string(), "--iterations", "3", "--fit-size", "48",
+                                    "--no-reference-shape", "--no-rsc"};
+  };
+  auto eval = [&](const fs::path& out) {
+    return std::vector<std::string>{ToolPath("paw4d-eval"), "--quiet", "--pred", (dir_ / "pred").string(),
+                                    "--gt", (dir_ / "ds").string(), "--out", out.string()};
+  };
+  auto import = [&](const fs::path& out) {
+    return std::vector<std::string>{ToolPath("paw4d-import"), "--quiet", "orma", "-i", (dir_ / "pred").string(),
+                                    "-o", out.string()};
+  };
+  // Clean runs on the normal disk: the inputs of the next command and the size each output needs.
+  ASSERT_EQ(RunLogged(render(dir_ / "ds"), dir_ / "log").first, 0) << ReadFileBytes(dir_ / "log");
+  ASSERT_EQ(RunLogged(recon(dir_ / "pred"), dir_ / "log").first, 0) << ReadFileBytes(dir_ / "log");
+  ASSERT_EQ(RunLogged(eval(dir_ / "results.json"), dir_ / "log").first, 0) << ReadFileBytes(dir_ / "log");
+  ASSERT_EQ(RunLogged(import(dir_ / "imported"), dir_ / "log").first, 0) << ReadFileBytes(dir_ / "log");
+  struct Case {
+    std::string tool;
+    std::vector<std::string> args;
+    std::uint64_t needs;
+  };
+  const fs::path out = disk.path() / "out";
+  const std::vector<Case> cases = {
+      {"paw4d-gen", render(out), PageBytes(dir_ / "ds")},
+      {"paw4d-recon", recon(out), PageBytes(dir_ / "pred")},
+      {"paw4d-eval", eval(out / "results.json"), (fs::file_size(dir_ / "results.json") + 4095) / 4096 * 4096},
+      {"paw4d-import", import(out / "imported"), PageBytes(dir_ / "imported")}};
+  int runs = 0;
+  for (const Case& c : cases) {
+    for (int thirds = 0; thirds < 3; ++thirds) {
+      disk.LeaveFree(c.needs * thirds / 3);
+      if (c.tool == "paw4d-eval" || c.tool == "paw4d-import") fs::create_directories(out);
+      const std::string what = c.tool + " with " + std::to_string(thirds) + "/3 of the " + std::to_string(c.needs) + " bytes it needs";
+      const auto [rc, last_line] = RunLogged(c.args, dir_ / "log");
+      EXPECT_EQ(rc, 1) << what << ": " << ReadFileBytes(dir_ / "log");
+      EXPECT_EQ(last_line.rfind(c.tool + ": error: " + out.string(), 0), 0u) << what << ": " << last_line;
+      EXPECT_NE(last_line.find("No space left on device"), std::string::npos) << what << ": " << last_line;
+      EXPECT_NE(last_line.find("free space on that disk"), std::string::npos) << what << ": " << last_line;
+      EXPECT_FALSE(fs::exists(out / "manifest.json")) << what;
+      EXPECT_FALSE(fs::exists(out / "results.json")) << what;
+      EXPECT_FALSE(fs::exists(out / "imported")) << what;
+      for (const std::string& left : LeftOnDisk(disk.path())) {
+        const fs::path rel(left);
+        if (rel.parent_path() != "out" || left.find("/.") != std::string::npos) continue;  // hidden scratch, inside
+        const std::string name = rel.filename().string();
+        if (name.size() > 8 && name.substr(name.size() - 8) == ".partial") continue;  // unfinished by its name
+        // A folder in the output: a finished sequence, complete.
+        const fs::path clean = (c.tool == "paw4d-gen" ? dir_ / "ds" : dir_ / "pred") / name;
+        EXPECT_TRUE(fs::is_directory(clean)) << what << ": " << left << " left on the disk";
+        if (c.tool == "paw4d-gen") {
+          EXPECT_TRUE(fs::exists(disk.path() / rel / "meta.json")) << what << ": " << left;
+        } else {
+          EXPECT_TRUE(fs::exists(disk.path() / rel / "fit_log.json")) << what << ": " << left;
+        }
+      }
+      ++runs;
+    }
+  }
+  EXPECT_EQ(runs, 12);
 }
 
 TEST_F(FakeRender, ShardsPartitionTheJobs) {
