@@ -258,5 +258,27 @@ TEST(ExrTest, BadFiles) {
   ExpectError<FormatError>([&] { ReadExr(dir / "short.exr"); }, "short.exr");
 }
 
+// An attribute that declares more bytes than the file holds is refused before OpenEXR allocates
+// them (a 69-byte file made OpenEXR allocate 1.7 GB: fuzz/corpus/exr/regress_attribute_beyond_file.exr).
+TEST(ExrTest, AttributeLargerThanTheFileIsRefusedBeforeAllocating) {
+  TempDir dir;
+  auto header_with_attribute = [](int32_t declared_size) {
+    std::string bytes("\x76\x2f\x31\x01\x02\x00\x00\x00", 8);  // magic, version 2, single part
+    bytes += std::string("comments\0string\0", 16);
+    bytes.append(reinterpret_cast<const char*>(&declared_size), 4);
+    bytes += "a short value";
+    return bytes;
+  };
+  WriteFileAtomic(dir / "huge.exr", header_with_attribute(1'700'000'000));
+  ExpectError<FormatError>([&] { ReadExr(dir / "huge.exr"); },
+                           "huge.exr: EXR header attribute 'comments' declares 1700000000 bytes, but only 13 bytes follow");
+  ExpectError<FormatError>([&] { ExrChannelNames(dir / "huge.exr"); }, "declares 1700000000 bytes");
+  WriteFileAtomic(dir / "negative.exr", header_with_attribute(-5));
+  ExpectError<FormatError>([&] { ReadExrChannel(dir / "negative.exr", "Y"); }, "declares -5 bytes");
+  // A size that fits is left to OpenEXR (here: a header cut short, reported as unreadable).
+  WriteFileAtomic(dir / "fits.exr", header_with_attribute(13));
+  ExpectError<FormatError>([&] { ReadExr(dir / "fits.exr"); }, "fits.exr: cannot read EXR");
+}
+
 }  // namespace
 }  // namespace paw4d
