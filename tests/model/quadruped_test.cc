@@ -149,22 +149,70 @@ TEST(Quadruped, WeightsAreSparseSmoothAndCoverEveryJoint) {
   EXPECT_LT(worst, 0.65);  // a seam would jump by ~1; joint blends span a few edges
 }
 
-TEST(Quadruped, BendingAJointStretchesNoEdgeMuch) {
+// LBS bounds every posed edge (a, b): with G_k(x) = Rg_k (x − J_k) + tg_k and c_k = w_ak − w_bk,
+// u_a − u_b = Σ_k w_ak (G_k a − G_k b) + Σ_k c_k G_k b. The first sum is a convex combination of
+// rigid images of a − b (norm ≤ |a − b|); the second has Σ c_k = 0, so it is σ (ȳ₊ − ȳ₋) with
+// σ = ½ Σ |c_k| and ȳ± convex combinations of the G_k b with c_k ≷ 0: norm ≤ σ · max |G_k b − G_j b|.
+// So |u_a − u_b| ≤ |a − b| + σ D_ab, edge by edge (a, b = v_posed; no hand-picked factor).
+TEST(Quadruped, BendingJointsStretchEachEdgeWithinItsLbsBound) {
   const ArticulatedModel& m = Quad();
   ModelParams p = ModelParams::Zero(m);
   p.pose.row(8) << 0, -1.0, 0;   // left elbow
   p.pose.row(18) << 0, 1.0, 0;   // left stifle
   p.pose.row(15) << 0, 0.5, 0.4;  // neck
   p.pose.row(26) << 0, 0, 0.6;   // tail
-  const MatX3d posed = Forward(m, p).vertices;
-  double worst = 0;
+  const ModelOutput out = Forward(m, p);
+  auto bone = [&](int k, const Vec3d& x) {
+    return Vec3d(out.global_rotations[k] * (x - out.rest_joints.row(k).transpose()) + out.global_translations[k]);
+  };
+  const MatXd w = MatXd(m.weights);
+  int stretched = 0;
   for (int f = 0; f < m.num_faces(); ++f)
     for (int c = 0; c < 3; ++c) {
       const int a = m.faces(f, c), b = m.faces(f, (c + 1) % 3);
-      const double rest = (m.v_template.row(a) - m.v_template.row(b)).norm();
-      worst = std::max(worst, (posed.row(a) - posed.row(b)).norm() / rest);
+      const Vec3d va = out.v_posed.row(a).transpose(), vb = out.v_posed.row(b).transpose();
+      double sigma = 0, spread = 0;
+      for (int k = 0; k < m.num_joints(); ++k) {
+        const double ck = w(a, k) - w(b, k);
+        sigma += 0.5 * std::abs(ck);
+        if (ck == 0) continue;
+        for (int j = 0; j < m.num_joints(); ++j)
+          if ((w(a, j) - w(b, j)) * ck < 0) spread = std::max(spread, (bone(k, vb) - bone(j, vb)).norm());
+      }
+      const double posed = (out.vertices.row(a) - out.vertices.row(b)).norm();
+      ASSERT_LE(posed, (va - vb).norm() + sigma * spread + 1e-12) << "edge " << a << "-" << b;
+      stretched += posed > (va - vb).norm() * (1 + 1e-9);
     }
-  EXPECT_LT(worst, 3.0);
+  EXPECT_GT(stretched, 0);  // the pose does bend the mesh somewhere
+}
+
+// docs (model frame): x forward, y left, z up. Every "left_*" joint of the built-in model lies at
+// +y and mirrors its "right_*" twin across y = 0, and the vertices a left joint drives most lie at +y.
+TEST(Quadruped, LeftJointsAreAtPlusYAndMirrorTheRightOnes) {
+  const ArticulatedModel& m = Quad();
+  const MatX3d joints = m.j_regressor * m.v_template;
+  int pairs = 0;
+  for (int k = 0; k < m.num_joints(); ++k) {
+    const std::string& name = m.joint_names[k];
+    if (name.rfind("left_", 0) != 0) continue;
+    const int r = m.JointIndex("right_" + name.substr(5));
+    ASSERT_GE(r, 0) << name;
+    EXPECT_GT(joints(k, 1), 0.02) << name;
+    EXPECT_NEAR(joints(r, 1), -joints(k, 1), 1e-9) << name;
+    EXPECT_NEAR(joints(r, 0), joints(k, 0), 1e-9) << name;
+    EXPECT_NEAR(joints(r, 2), joints(k, 2), 1e-9) << name;
+    ++pairs;
+  }
+  EXPECT_EQ(pairs, 9);  // 4 per leg side pair × 2 (front, hind) + the ears
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    Eigen::Index best;
+    MatXd(m.weights.row(v)).row(0).maxCoeff(&best);
+    if (m.joint_names[best].rfind("left_", 0) == 0) {
+      EXPECT_GT(m.v_template(v, 1), 0.0) << "vertex " << v << " of " << m.joint_names[best];
+    }
+  }
+  EXPECT_GT(joints(m.JointIndex("head"), 0), joints(0, 0));  // x forward
+  EXPECT_GT(joints(m.JointIndex("head"), 2), joints(m.JointIndex("left_front_foot"), 2));  // z up
 }
 
 TEST(Quadruped, ShapeDirectionsDoWhatTheirNamesSay) {

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include <cmath>
 #include <random>
 
@@ -230,15 +232,28 @@ TEST(ShapeStage, BadReferenceGeometryIsValueError) {
 TEST(ShapeStage, BackProjectAndReferenceFrame) {
   Camera cam;
   cam.intrinsics = Intrinsics::FromFocal(50, 40, 30);
-  cv::Mat depth(30, 40, CV_32F, cv::Scalar(2.0f)), mask(30, 40, CV_8U, cv::Scalar(0));
+  cam.world_from_camera = LookAt(Vec3d(0.3, -2, 1), Vec3d(0, 0, 0.2), cam.intrinsics).world_from_camera;
+  // Planar depth varying per pixel (exact in float32: multiples of 1/64).
+  cv::Mat depth(30, 40, CV_32F), mask(30, 40, CV_8U, cv::Scalar(0));
+  for (int v = 0; v < 30; ++v)
+    for (int u = 0; u < 40; ++u) depth.at<float>(v, u) = 1.5f + static_cast<float>(u + 2 * v) / 64.0f;
   mask(cv::Rect(10, 8, 12, 10)).setTo(255);
   const MatX3d pts = BackProjectDepth(depth, mask, cam);
   ASSERT_EQ(pts.rows(), 120);
+  // Each point projects back onto the centre of one mask pixel, at that pixel's depth, and
+  // every mask pixel gets exactly one point (world frame: the camera is not the identity).
+  std::set<std::pair<int, int>> pixels;
   for (int i = 0; i < pts.rows(); ++i) {
-    const Vec2d uv = cam.Project(pts.row(i).transpose());
-    EXPECT_NEAR(cam.CameraFromWorld(pts.row(i).transpose()).z(), 2.0, 1e-12);
-    EXPECT_GE(uv.x(), 10 - 1e-9);
+    const Vec3d x = pts.row(i).transpose();
+    const Vec2d uv = cam.Project(x);
+    const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
+    EXPECT_NEAR(uv.x(), u, 1e-9);
+    EXPECT_NEAR(uv.y(), v, 1e-9);
+    ASSERT_TRUE(u >= 10 && u < 22 && v >= 8 && v < 18) << u << "," << v;
+    EXPECT_NEAR(cam.CameraFromWorld(x).z(), depth.at<float>(v, u), 1e-12);
+    pixels.insert({u, v});
   }
+  EXPECT_EQ(pixels.size(), 120u);
   EXPECT_THROW(BackProjectDepth(depth, cv::Mat(10, 10, CV_8U), cam), ValueError);
   cv::Mat border = mask.clone();
   border(cv::Rect(0, 0, 20, 20)).setTo(255);  // larger but touches the border
