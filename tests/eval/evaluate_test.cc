@@ -388,6 +388,44 @@ TEST(Trajectory, TrajectoryPointSelectsTheGtPoint) {
   }
 }
 
+// joint_layout custom: 10 predicted joints in their own order, each one GT joint (the root among
+// them), mapped by joint_map. PA-MPJPE is then 0 and the trajectory uses the mapped root (0 with
+// --traj-align none); the same joints with the map shifted by one pair are scored as wrong, and a
+// pair beyond the arrays is one FormatError naming manifest.json.
+TEST(Evaluate, CustomJointLayoutUsesTheJointMap) {
+  Fixture s;
+  const std::vector<int> gt_of_pred = {7, 0, 16, 33, 24, 3, 20, 12, 28, 15};  // pred joint i = GT joint gt_of_pred[i]
+  for (const std::string seq : {"foxA_walk_follow", "dogB_run_orbit"}) {
+    std::vector<double> joints;
+    for (int t = 0; t < testing::kFrames; ++t) {
+      const MatX3d gt = testing::GtJoints(testing::GtMesh(t));
+      for (int g : gt_of_pred) joints.insert(joints.end(), {gt(g, 0), gt(g, 1), gt(g, 2)});
+    }
+    WriteNpy(s.pred / seq / "joints.npy", NpyArray::FromDoubles(joints, {testing::kFrames, 10, 3}, DType::kFloat64));
+  }
+  auto score_with = [&](const Json& joint_map) {
+    Json manifest = ReadJson(s.pred / "manifest.json");
+    manifest["joint_layout"] = "custom";
+    manifest["joint_map"] = joint_map;
+    WriteJson(s.pred / "manifest.json", manifest);
+    EvalOptions o = s.Options();
+    o.traj_align = AlignMode::kNone;
+    return Evaluate(o);
+  };
+  Json right = Json::array(), shifted = Json::array();
+  for (int i = 0; i < 10; ++i) right.push_back({i, gt_of_pred[i]}), shifted.push_back({i, gt_of_pred[(i + 1) % 10]});
+  const Json r = score_with(right);
+  EXPECT_NEAR(M(r, "pa_mpjpe"), 0.0, 1e-6);  // millimetres
+  EXPECT_EQ(r["sequences"][0]["trajectory_source"], "root_joint");
+  EXPECT_NEAR(M(r, "traj_rmse"), 0.0, 1e-12);
+  const Json w = score_with(shifted);
+  EXPECT_GT(M(w, "pa_mpjpe"), 10.0);
+  EXPECT_GT(M(w, "traj_rmse"), 0.01);  // the "root" is now another joint
+  Json beyond = right;
+  beyond.push_back({10, 0});
+  paw4d::testing::ExpectError<FormatError>([&] { score_with(beyond); }, "joint_map pair [10, 0] is out of range");
+}
+
 // --voxel-size: a fixed voxel in metres replaces the relative one (voxel_rel × GT bounding-box
 // diagonal; GtMesh's box is 0.9 × 0.5 × 0.5 m, its icosphere has vertices on the axes), is echoed
 // and used for every frame, and IoU3D of the prediction scaled by 1.1 about its centroid stays
