@@ -426,6 +426,38 @@ TEST(Evaluate, CustomJointLayoutUsesTheJointMap) {
   paw4d::testing::ExpectError<FormatError>([&] { score_with(beyond); }, "joint_map pair [10, 0] is out of range");
 }
 
+// appearance vertex_colors: the prediction is the GT mesh in one RGB colour (200, 90, 30); the
+// GT frames show the animal in BGR (40, 80, 190) over noise. Inside the silhouette each channel
+// is off by exactly 10 (RGB → BGR swapped right; a wrong order is off by ≥ 110), elsewhere the
+// composite is the GT frame, so psnr_masked = 10 log10(255² / 100) and psnr = 10 log10(255² N /
+// (100 n_t)) per frame (n_t silhouette pixels of N).
+TEST(Evaluate, VertexColorsAppearanceGivesTheClosedFormPsnr) {
+  Fixture s(PredSpec{.appearance = "vertex_colors"});
+  const cv::Vec3b gt_bgr(40, 80, 190);
+  double expected_psnr = 0;
+  for (int t = 0; t < testing::kFrames; ++t) {
+    for (const std::string seq : {"foxA_walk_follow", "dogB_run_orbit"}) {
+      const cv::Mat mask = ReadMask(s.gt / seq / "mask" / FrameFileName(t, ".png"));
+      cv::Mat rgb = testing::Background(t);
+      rgb.setTo(cv::Scalar(gt_bgr[0], gt_bgr[1], gt_bgr[2]), mask);
+      WritePng(s.gt / seq / "rgb" / FrameFileName(t, ".png"), rgb);
+      if (seq == "foxA_walk_follow")
+        expected_psnr += 10 * std::log10(255.0 * 255.0 * mask.total() / (100.0 * cv::countNonZero(mask))) / testing::kFrames;
+      Mesh m = ReadMesh(s.pred / seq / "mesh" / FrameFileName(t, ".ply"));
+      m.colors = MatX3d(m.vertices.rows(), 3);
+      m.colors.rowwise() = Eigen::RowVector3d(200, 90, 30) / 255.0;  // RGB, stored as bytes
+      WritePly(s.pred / seq / "mesh" / FrameFileName(t, ".ply"), m, true);
+    }
+  }
+  EvalOptions o = s.Options();
+  o.sequences = {"foxA_walk_follow"};
+  const Json r = Evaluate(o);
+  EXPECT_EQ(r["sequences"][0]["appearance_source"], "vertex_colors");
+  EXPECT_DOUBLE_EQ(M(r, "iou"), 1.0);
+  EXPECT_NEAR(M(r, "psnr_masked"), 10 * std::log10(255.0 * 255.0 / 100.0), 1e-9);
+  EXPECT_NEAR(M(r, "psnr"), expected_psnr, 1e-9);
+}
+
 // --voxel-size: a fixed voxel in metres replaces the relative one (voxel_rel × GT bounding-box
 // diagonal; GtMesh's box is 0.9 × 0.5 × 0.5 m, its icosphere has vertices on the axes), is echoed
 // and used for every frame, and IoU3D of the prediction scaled by 1.1 about its centroid stays
