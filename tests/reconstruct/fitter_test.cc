@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <tuple>
 
 #include "core/errors.h"
 #include "core/raster.h"
@@ -404,6 +405,32 @@ TEST(FitterTest, DivergenceIsReported) {
   const SequenceFitResult r = FitSequence(in, config);
   EXPECT_TRUE(r.diverged);
   EXPECT_NE(r.stop_reason.find("diverged"), std::string::npos);
+}
+
+// Early stopping (docs/reconstruction.md: "no relative gain > rel_tol in patience epochs, once σ
+// is final"): with rel_tol = 0.9 no epoch counts as a gain, so the fit stops exactly `patience`
+// epochs after the settle point max(sigma_iterations, rigid_iterations + temporal ramp).
+TEST(FitterTest, EarlyStopComesPatienceEpochsAfterTheSettlePoint) {
+  const auto truth = TruthMotion(3);
+  SequenceFitInput in;
+  in.model = &Model();
+  in.frames = RenderTruth(truth, 48);
+  in.init = truth;
+  for (const auto& [sigma_iterations, rigid, ramp] : {std::tuple{0, 0, 0}, std::tuple{6, 2, 3}}) {
+    FitConfig config = FitConfig::Default();
+    config.iterations = 100;
+    config.patience = 4;
+    config.rel_tol = 0.9;
+    config.sigma_iterations = sigma_iterations;
+    config.rigid_iterations = rigid;
+    config.temporal_ramp_iterations = ramp;
+    config.log_every = 0;
+    const SequenceFitResult r = FitSequence(in, config);
+    const int settle = std::max(sigma_iterations, rigid + ramp);
+    EXPECT_EQ(r.iterations, settle + config.patience) << r.stop_reason;
+    EXPECT_EQ(r.stop_reason.rfind("converged", 0), 0u) << r.stop_reason;
+    EXPECT_FALSE(r.diverged);
+  }
 }
 
 TEST(FitterTest, ConfigJsonRoundTripAndErrors) {
