@@ -392,12 +392,18 @@ TEST(FitterTest, RscWithFeaturesBakedFromAReferenceMeshMovesLegsBack) {
   EXPECT_LT(r.with, r.initial);
 }
 
-TEST(FitterTest, DivergenceIsReported) {
+// Three frames of TruthMotion rendered at 48 px, initialised at the truth.
+SequenceFitInput SmallInputAtTruth() {
   const auto truth = TruthMotion(3);
   SequenceFitInput in;
   in.model = &Model();
   in.frames = RenderTruth(truth, 48);
   in.init = truth;
+  return in;
+}
+
+TEST(FitterTest, DivergenceIsReported) {
+  SequenceFitInput in = SmallInputAtTruth();
   // A NaN in the observed soft mask poisons the Dice term.
   in.frames[1].mask[100] = std::nan("");
   FitConfig config = FitConfig::Default();
@@ -411,11 +417,7 @@ TEST(FitterTest, DivergenceIsReported) {
 // is final"): with rel_tol = 0.9 no epoch counts as a gain, so the fit stops exactly `patience`
 // epochs after the settle point max(sigma_iterations, rigid_iterations + temporal ramp).
 TEST(FitterTest, EarlyStopComesPatienceEpochsAfterTheSettlePoint) {
-  const auto truth = TruthMotion(3);
-  SequenceFitInput in;
-  in.model = &Model();
-  in.frames = RenderTruth(truth, 48);
-  in.init = truth;
+  const SequenceFitInput in = SmallInputAtTruth();
   for (const auto& [sigma_iterations, rigid, ramp] : {std::tuple{0, 0, 0}, std::tuple{6, 2, 3}}) {
     FitConfig config = FitConfig::Default();
     config.iterations = 100;
