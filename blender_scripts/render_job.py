@@ -106,12 +106,16 @@ def vertex_normals(verts, polygons):
     for i, p in enumerate(corners):
         face_n += np.cross(p, corners[(i + 1) % len(corners)])
     face_n /= np.maximum(np.linalg.norm(face_n, axis=1, keepdims=True), 1e-300)
-    n = np.zeros_like(v)
+    angles = np.empty(polygons.shape)
     for i, p in enumerate(corners):
         to_next, to_prev = corners[(i + 1) % len(corners)] - p, corners[i - 1] - p
         lengths = np.linalg.norm(to_next, axis=1) * np.linalg.norm(to_prev, axis=1)
         cos_angle = np.einsum("ij,ij->i", to_next, to_prev) / np.maximum(lengths, 1e-300)
-        np.add.at(n, polygons[:, i], face_n * np.arccos(np.clip(cos_angle, -1.0, 1.0))[:, None])
+        angles[:, i] = np.arccos(np.clip(cos_angle, -1.0, 1.0))
+    # Per vertex, the sum over its corners in (polygon, corner) order: bincount adds sequentially.
+    corner_vertex = polygons.ravel()
+    n = np.stack([np.bincount(corner_vertex, (angles * face_n[:, c : c + 1]).ravel(), minlength=len(v)) for c in range(3)],
+                 axis=1)
     length = np.linalg.norm(n, axis=1, keepdims=True)
     n = np.where(length > 0, n / np.maximum(length, 1e-300), np.array([0.0, 0.0, 1.0]))
     return n.astype(np.float32)
