@@ -153,6 +153,27 @@ TEST(ReconCommandTest, BatchGoesOnAfterAFailingSequence) {
   EXPECT_FALSE(again.contains("failed_sequences"));
 }
 
+// A sequence whose motion fit diverges (a translation step of 1e300 m makes the loss non-finite)
+// is a failure of the motion stage: --all returns 1, lists it with the stop reason and the
+// documented hint, and writes no folder for it.
+TEST(ReconCommandTest, DivergedSequenceIsAFailedSequence) {
+  paw4d::testing::TempDir dir;
+  WriteToyDataset(dir / "data", dir / "toy.npz");
+  WriteJson(dir / "diverge.json", Json{{"lr_translation", 1e300}});
+  RunOptions o = Options(dir);
+  o.iterations = 10;
+  o.no_reference_shape = o.no_rsc = true;
+  o.config = dir / "diverge.json";
+  EXPECT_EQ(RunRecon(o), 1);
+  const Json manifest = ReadManifest(dir / "pred" / "manifest.json", "paw4d.prediction", "1.0.0");
+  EXPECT_EQ(manifest["sequences"], Json::array());
+  const Json& failure = manifest["failed_sequences"]["toyA1_walk_follow"];
+  EXPECT_EQ(failure["stage"], "motion stage") << failure.dump();
+  EXPECT_NE(failure["error"].get<std::string>().find("diverged"), std::string::npos) << failure.dump();
+  EXPECT_NE(failure["hint"].get<std::string>().find("smaller learning rates"), std::string::npos) << failure.dump();
+  EXPECT_FALSE(fs::exists(dir / "pred" / "toyA1_walk_follow"));
+}
+
 // --iterations counts every epoch of the motion stage, the RSC second pass included.
 TEST(ReconCommandTest, IterationsCountBothPasses) {
   EXPECT_EQ(SplitEpochs(300, 100).first, 200);
