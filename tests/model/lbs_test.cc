@@ -61,6 +61,32 @@ TEST(Lbs, ZeroPoseReproducesTemplate) {
   EXPECT_LT((Forward(m, empty).vertices - m.v_template).cwiseAbs().maxCoeff(), 1e-14);
 }
 
+// The pose-blendshape layout of docs/formats/model.md: posedirs row 3v + c, column
+// 9(k − 1) + 3r + cc holds the effect of (R_k − I)(r, cc) on coordinate c of vertex v. One unit
+// entry per probe, a rotation about z by a (so (R − I)(0, 1) = −sin a but (1, 0) = +sin a: a
+// transposed or column-major layout changes the sign or moves the effect), checked on v_posed.
+TEST(Lbs, PoseBlendshapeLayoutIsRowMajorPerJoint) {
+  ArticulatedModel m = RandomModel(40, 5, /*with_posedirs=*/false);
+  const int nv = m.num_vertices(), nj = m.num_joints();
+  ASSERT_GE(nj, 3);
+  const double a = 0.7;
+  const Mat3d r_minus_i = Eigen::AngleAxisd(a, Vec3d::UnitZ()).toRotationMatrix() - Mat3d::Identity();
+  struct Probe {
+    int vertex, coord, joint, r, cc;
+  };
+  for (const Probe& pr : {Probe{3, 0, 1, 0, 1}, Probe{17, 2, 2, 1, 0}, Probe{39, 1, nj - 1, 0, 0}}) {
+    m.posedirs = MatXd::Zero(3 * nv, 9 * (nj - 1));
+    m.posedirs(3 * pr.vertex + pr.coord, 9 * (pr.joint - 1) + 3 * pr.r + pr.cc) = 1.0;
+    ModelParams p = ModelParams::Zero(m);
+    p.pose.row(pr.joint) << 0, 0, a;
+    const ModelOutput out = Forward(m, p);
+    MatX3d expected = m.v_template;
+    expected(pr.vertex, pr.coord) += r_minus_i(pr.r, pr.cc);
+    EXPECT_LT((out.v_posed - expected).cwiseAbs().maxCoeff(), 1e-15)
+        << "vertex " << pr.vertex << " coord " << pr.coord << " joint " << pr.joint;
+  }
+}
+
 TEST(Lbs, ShapeBlendAndTranslationScale) {
   const ArticulatedModel m = RandomModel();
   ModelParams p = ModelParams::Zero(m);
