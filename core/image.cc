@@ -15,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/errors.h"
+#include "core/exr_header.h"
 #include "core/limits.h"
 #include "core/log.h"
 
@@ -44,41 +45,6 @@ std::vector<std::string> NamesOf(const Imf::Header& header) {
   std::vector<std::string> names;
   for (auto it = header.channels().begin(); it != header.channels().end(); ++it) names.emplace_back(it.name());
   return names;
-}
-
-// Walks the attribute list of every header of an OpenEXR file (name\0 type\0 int32 size, value)
-// and refuses an attribute whose declared size is negative or runs past the end of the file,
-// before OpenEXR allocates it: OpenEXR reads an attribute of unknown type into a buffer of the
-// declared size, so a 69-byte file could make it allocate 1.7 GB (libFuzzer, fuzz_exr). Anything
-// else that is malformed is left to OpenEXR, which reports it.
-void RequireExrAttributesWithinFile(const fs::path& path) {
-  std::error_code ec;
-  const uint64_t file_size = fs::file_size(path, ec);
-  std::ifstream in(path, std::ios::binary);
-  unsigned char head[8];
-  if (ec || !in.read(reinterpret_cast<char*>(head), sizeof head)) return;
-  const bool exr_magic = head[0] == 0x76 && head[1] == 0x2f && head[2] == 0x31 && head[3] == 0x01;
-  if (!exr_magic) return;
-  const bool multipart = (head[5] & 0x10) != 0;  // version flag 0x1000: OpenEXR 2 multi-part, headers until an empty one
-  auto read_string = [&](std::string& out) { return static_cast<bool>(std::getline(in, out, '\0')); };
-  for (;;) {  // one header per pass; a single-part file has one
-    std::string name, type;
-    if (!read_string(name) || name.empty()) return;  // an empty name here ends a multi-part header list
-    for (;;) {
-      int32_t size = 0;  // little-endian, as OpenEXR stores it (this toolkit builds for little-endian hosts)
-      if (!read_string(type) || !in.read(reinterpret_cast<char*>(&size), sizeof size)) return;
-      const uint64_t left = file_size - std::min<uint64_t>(file_size, static_cast<uint64_t>(in.tellg()));
-      if (size < 0 || static_cast<uint64_t>(size) > left)
-        throw FormatError(path.string(),
-                          fmt::format("EXR header attribute '{}' declares {} bytes, but only {} bytes follow in the file",
-                                      name, size, left),
-                          "the file is corrupt or not an OpenEXR image; re-export it");
-      in.seekg(size, std::ios::cur);
-      if (!read_string(name)) return;
-      if (name.empty()) break;  // end of this header
-    }
-    if (!multipart) return;
-  }
 }
 
 // Runs an OpenEXR call, turning its exceptions (Iex::BaseExc is a std::exception) into
@@ -242,7 +208,7 @@ void WritePng(const fs::path& path, const cv::Mat& image) {
 
 std::vector<std::string> ExrChannelNames(const fs::path& path) {
   RequireFile(path, "EXR file");
-  RequireExrAttributesWithinFile(path);
+  CheckExrHeader(path);
   return WithExrErrors(path, [&]() {
     Imf::InputFile file(path.c_str());
     return NamesOf(file.header());
@@ -251,7 +217,7 @@ std::vector<std::string> ExrChannelNames(const fs::path& path) {
 
 cv::Mat ReadExrChannel(const fs::path& path, const std::string& channel) {
   RequireFile(path, "EXR file");
-  RequireExrAttributesWithinFile(path);
+  CheckExrHeader(path);
   return WithExrErrors(path, [&]() {
     Imf::InputFile file(path.c_str());
     std::string name = FindChannel(file.header(), channel, path);
@@ -261,7 +227,7 @@ cv::Mat ReadExrChannel(const fs::path& path, const std::string& channel) {
 
 cv::Mat ReadExr(const fs::path& path) {
   RequireFile(path, "EXR file");
-  RequireExrAttributesWithinFile(path);
+  CheckExrHeader(path);
   return WithExrErrors(path, [&]() {
     Imf::InputFile file(path.c_str());
     std::vector<std::string> names = NamesOf(file.header());

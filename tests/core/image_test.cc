@@ -258,25 +258,35 @@ TEST(ExrTest, BadFiles) {
   ExpectError<FormatError>([&] { ReadExr(dir / "short.exr"); }, "short.exr");
 }
 
-// An attribute that declares more bytes than the file holds is refused before OpenEXR allocates
-// them (a 69-byte file made OpenEXR allocate 1.7 GB: fuzz/corpus/exr/regress_attribute_beyond_file.exr).
-TEST(ExrTest, AttributeLargerThanTheFileIsRefusedBeforeAllocating) {
+// Inconsistent header attributes are refused before OpenEXR allocates anything: a size beyond
+// the file (a 69-byte file made OpenEXR allocate 1.7 GB: fuzz/corpus/exr/regress_attribute_beyond_file.exr),
+// a fixed-size type with another size (OpenEXR then parses the rest of the header from the wrong
+// place: regress_attribute_type_size.exr), a preview whose width × height disagrees with its size.
+std::string ExrHeaderWithAttribute(const std::string& name, const std::string& type, int32_t declared_size,
+                                   const std::string& value) {
+  std::string bytes("\x76\x2f\x31\x01\x02\x00\x00\x00", 8);  // magic, version 2, single part
+  bytes += name + '\0' + type + '\0';
+  bytes.append(reinterpret_cast<const char*>(&declared_size), 4);
+  return bytes + value;
+}
+
+TEST(ExrTest, InconsistentHeaderAttributesAreRefusedBeforeAllocating) {
   TempDir dir;
-  auto header_with_attribute = [](int32_t declared_size) {
-    std::string bytes("\x76\x2f\x31\x01\x02\x00\x00\x00", 8);  // magic, version 2, single part
-    bytes += std::string("comments\0string\0", 16);
-    bytes.append(reinterpret_cast<const char*>(&declared_size), 4);
-    bytes += "a short value";
-    return bytes;
-  };
-  WriteFileAtomic(dir / "huge.exr", header_with_attribute(1'700'000'000));
+  WriteFileAtomic(dir / "huge.exr", ExrHeaderWithAttribute("comments", "string", 1'700'000'000, "a short value"));
   ExpectError<FormatError>([&] { ReadExr(dir / "huge.exr"); },
                            "huge.exr: EXR header attribute 'comments' declares 1700000000 bytes, but only 13 bytes follow");
   ExpectError<FormatError>([&] { ExrChannelNames(dir / "huge.exr"); }, "declares 1700000000 bytes");
-  WriteFileAtomic(dir / "negative.exr", header_with_attribute(-5));
+  WriteFileAtomic(dir / "negative.exr", ExrHeaderWithAttribute("comments", "string", -5, "a short value"));
   ExpectError<FormatError>([&] { ReadExrChannel(dir / "negative.exr", "Y"); }, "declares -5 bytes");
-  // A size that fits is left to OpenEXR (here: a header cut short, reported as unreadable).
-  WriteFileAtomic(dir / "fits.exr", header_with_attribute(13));
+  WriteFileAtomic(dir / "tiles.exr", ExrHeaderWithAttribute("tiles", "tiledesc", 12, std::string(12, '\1')));
+  ExpectError<FormatError>([&] { ReadExr(dir / "tiles.exr"); },
+                           "attribute 'tiles' of type 'tiledesc' declares 12 bytes, but its value occupies 9");
+  const uint32_t preview_wh[2] = {60000, 60000};
+  std::string preview(reinterpret_cast<const char*>(preview_wh), 8);
+  WriteFileAtomic(dir / "preview.exr", ExrHeaderWithAttribute("preview", "preview", 16, preview + std::string(8, 'x')));
+  ExpectError<FormatError>([&] { ReadExr(dir / "preview.exr"); }, "declares 16 bytes, but its value occupies 14400000008");
+  // A consistent attribute is left to OpenEXR (here: a header cut short, reported as unreadable).
+  WriteFileAtomic(dir / "fits.exr", ExrHeaderWithAttribute("comments", "string", 13, "a short value"));
   ExpectError<FormatError>([&] { ReadExr(dir / "fits.exr"); }, "fits.exr: cannot read EXR");
 }
 
