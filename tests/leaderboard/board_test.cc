@@ -2,8 +2,11 @@
 // files, LaTeX compiled with pdflatex and the HTML page rendered by headless Chromium.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <sstream>
+#include <tuple>
 
 #include "core/errors.h"
 #include "core/fs.h"
@@ -87,12 +90,22 @@ TEST(BoardStats, ExactPermutationPValue) {
 
 class BoardFiles : public ::testing::Test {
  protected:
+  // Per-sequence values: orma is best on IoU, genzoo best on Chamfer, animer lacks Chamfer.
+  struct Input {
+    std::string method;
+    std::vector<double> iou, chamfer;
+  };
+  static const std::vector<Input>& Inputs() {
+    static const std::vector<Input> in = {{"orma", {0.9, 0.8, 0.85, 0.95}, {0.02, 0.03, 0.025, 0.02}},
+                                          {"genzoo", {0.7, 0.6, 0.65, 0.75}, {0.01, 0.015, 0.012, 0.013}},
+                                          {"animer", {0.8, 0.7, 0.75, 0.85}, {NAN, NAN, NAN, NAN}}};
+    return in;
+  }
   void SetUp() override {
-    // orma is best on IoU, genzoo best on Chamfer, animer lacks Chamfer entirely.
-    WriteJson(dir_ / "orma.json", ResultsFile("orma", {0.9, 0.8, 0.85, 0.95}, {0.02, 0.03, 0.025, 0.02}));
-    WriteJson(dir_ / "genzoo.json", ResultsFile("genzoo", {0.7, 0.6, 0.65, 0.75}, {0.01, 0.015, 0.012, 0.013}));
-    WriteJson(dir_ / "animer.json", ResultsFile("animer", {0.8, 0.7, 0.75, 0.85}, {NAN, NAN, NAN, NAN}));
-    options_.results = {(dir_ / "orma.json").string(), (dir_ / "genzoo.json").string(), (dir_ / "animer.json").string()};
+    for (const auto& [method, iou, chamfer] : Inputs()) {
+      WriteJson(dir_ / (method + ".json"), ResultsFile(method, iou, chamfer));
+      options_.results.push_back((dir_ / (method + ".json")).string());
+    }
     options_.out = (dir_ / "board").string();
   }
   TempDir dir_;
@@ -136,6 +149,39 @@ TEST_F(BoardFiles, GoldenFiles) {
     EXPECT_EQ(produced, Read(golden / name)) << name << " differs from " << (golden / name)
                                              << " (rerun with PAW4D_UPDATE_GOLDEN=1 after checking the change)";
   }
+  // The golden files come from the code; their numbers are also checked against values computed
+  // here from the inputs: means, and the exact paired-permutation p of 4 sequences whose
+  // differences to the best all have one sign (only the two all-equal sign patterns are as
+  // extreme: 2/16), empty for the best method and for a missing metric; CI low ≤ mean ≤ high.
+  std::istringstream csv(Read(fs::path(options_.out) / "leaderboard.csv"));
+  std::string line;
+  std::getline(csv, line);
+  ASSERT_EQ(line, "method,coverage,iou,iou_ci_low,iou_ci_high,iou_p_vs_best,chamfer,chamfer_ci_low,chamfer_ci_high,chamfer_p_vs_best");
+  int rows = 0;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> cell;
+    std::stringstream row(line);
+    for (std::string c; std::getline(row, c, ',');) cell.push_back(c);
+    cell.resize(10);
+    const auto input = std::find_if(Inputs().begin(), Inputs().end(), [&](const Input& i) { return i.method == cell[0]; });
+    ASSERT_NE(input, Inputs().end()) << line;
+    ++rows;
+    for (const auto& [column, values, best] : {std::tuple{2, input->iou, std::string("orma")},
+                                               std::tuple{6, input->chamfer, std::string("genzoo")}}) {
+      if (std::isnan(values[0])) {
+        EXPECT_TRUE(cell[column].empty() && cell[column + 3].empty()) << line;
+        continue;
+      }
+      double mean = 0;
+      for (double v : values) mean += v / static_cast<double>(values.size());
+      EXPECT_NEAR(std::stod(cell[column]), mean, 1e-12) << line;
+      EXPECT_LE(std::stod(cell[column + 1]), mean + 1e-12) << line;
+      EXPECT_GE(std::stod(cell[column + 2]), mean - 1e-12) << line;
+      if (cell[0] == best) EXPECT_TRUE(cell[column + 3].empty()) << line;
+      else EXPECT_DOUBLE_EQ(std::stod(cell[column + 3]), 2.0 / 16.0) << line;
+    }
+  }
+  EXPECT_EQ(rows, 3);
 }
 
 TEST_F(BoardFiles, DeterministicOutput) {
