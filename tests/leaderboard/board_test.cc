@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <tuple>
 
@@ -66,12 +67,38 @@ TEST(BoardStats, BootstrapIntervalBracketsTheMeanAndIsDeterministic) {
   EXPECT_EQ(a.high, b.high);
   EXPECT_LT(a.low, Mean(v));
   EXPECT_GT(a.high, Mean(v));
-  // The interval of a mean of n values is roughly mean ± 1.96 σ/√n (σ population): loose check.
-  double sd = 0;
-  for (double x : v) sd += (x - Mean(v)) * (x - Mean(v));
-  sd = std::sqrt(sd / v.size());
-  double half = 1.96 * sd / std::sqrt(v.size());
-  EXPECT_NEAR(a.high - a.low, 2 * half, 0.35 * 2 * half);
+  // Against the exact bootstrap distribution of the mean: every composition (c_1..c_7) of 7
+  // draws has probability 7! / Π c_i! / 7⁷ (1716 of them). A Monte-Carlo percentile from 4000
+  // draws is the exact quantile at a level within 4 binomial σ = 4 √(p(1 − p)/4000) ≈ 0.0099 of
+  // p (failure odds ~1e-4, and the seed is fixed), so each end must lie between the exact
+  // quantiles at p ∓ 0.0099.
+  std::vector<std::pair<double, double>> dist;  // (mean, probability)
+  std::vector<int> counts(v.size(), 0);
+  const double n = static_cast<double>(v.size());
+  std::function<void(size_t, int)> compose = [&](size_t i, int left) {
+    if (i + 1 == v.size()) {
+      counts[i] = left;
+      double mean = 0, log_p = std::lgamma(n + 1) - n * std::log(n);
+      for (size_t k = 0; k < v.size(); ++k) mean += counts[k] * v[k] / n, log_p -= std::lgamma(counts[k] + 1.0);
+      dist.emplace_back(mean, std::exp(log_p));
+      return;
+    }
+    for (int c = 0; c <= left; ++c) counts[i] = c, compose(i + 1, left - c);
+  };
+  compose(0, static_cast<int>(v.size()));
+  ASSERT_EQ(dist.size(), 1716u);
+  std::sort(dist.begin(), dist.end());
+  auto quantile = [&](double p) {
+    double cdf = 0;
+    for (const auto& [mean, prob] : dist)
+      if ((cdf += prob) >= p) return mean;
+    return dist.back().first;
+  };
+  const double band = 4 * std::sqrt(0.025 * 0.975 / 4000);
+  EXPECT_GE(a.low, quantile(0.025 - band) - 1e-12);
+  EXPECT_LE(a.low, quantile(0.025 + band) + 1e-12);
+  EXPECT_GE(a.high, quantile(0.975 - band) - 1e-12);
+  EXPECT_LE(a.high, quantile(0.975 + band) + 1e-12);
 }
 
 TEST(BoardStats, ExactPermutationPValue) {
