@@ -38,6 +38,11 @@ void AddRunCommand(CLI::App& app) {
   run->add_option("--shape-frames", opts->shape_frames, "multi-frame reference shape: fuse the depth of this many frames (evenly spread, the reference frame included), carried into the reference frame's pose by the first motion pass, and refit the instance shape to them before the second pass; 1 = the reference frame's depth only")->default_val(1)->check(CLI::PositiveNumber);
   run->add_option("--reference-frame", opts->reference_frame, "reference frame of the shape stage and of RSC feature baking (0-based); -1 = the first frame with the mask away from the border and a large area")->default_val(-1);
   run->add_option("--init-yaws", opts->init_yaws, "heading candidates of the mask/depth initialisation (>= 1)")->default_val(8);
+  run->add_option("--animal-size", opts->animal_size,
+                  "priors whose cameras have no metric scale: the animal's size over its species preset's, which sets the "
+                  "world scale (docs/reconstruction.md \"Estimated priors\"; the built-in generator's animals: 0.86 on the "
+                  "dev set)")
+      ->default_val(1.0);
   run->callback([opts, split, preset]() {
     opts->split = ParseSplitFilter(*split);
     opts->preset = ShapePreset::Parse(*preset);

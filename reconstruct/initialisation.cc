@@ -101,8 +101,10 @@ std::vector<FrameParams> InitialiseFromMasks(const model::ArticulatedModel& mode
       cand[t][y] = p;
     }
   }
-  // Viterbi: maximise Σ IoU − λ·|Δheading|/π.
-  const double lambda = 0.3;
+  // Viterbi: maximise Σ IoU − λ·|Δheading|/π. λ = 1 (was 0.3): with heading candidates fixed
+  // relative to the view (prior_world.h) the dev set's bear switched 90° between candidates for 9
+  // frames at 0.3 (per-frame silhouettes of walking legs are ambiguous) and kept one heading at 1.
+  const double lambda = 1.0;
   std::vector<std::vector<double>> best(t_count, std::vector<double>(num_yaws));
   std::vector<std::vector<int>> from(t_count, std::vector<int>(num_yaws, 0));
   best[0] = score[0];

@@ -325,8 +325,9 @@ Json DatasetRecord(const RunOptions& o) {
 std::string ConfigHash(const RunOptions& o, const FitConfig& config) {
   return Sha256Bytes(config.ToJson().dump() + o.priors.string() + o.preset.ToString() + o.model.string() +
                      std::to_string(o.fit_size) +
-                     fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=1|fused={}", o.shape.string(), o.no_reference_shape,
-                                 o.reference_frame, o.rsc_refine_iterations, o.shape_frames));
+                     fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=2|fused={}|animal={}", o.shape.string(),
+                                 o.no_reference_shape, o.reference_frame, o.rsc_refine_iterations, o.shape_frames,
+                                 o.animal_size));
 }
 
 // The stages of one sequence's reconstruction, named in failed_sequences.
@@ -390,6 +391,8 @@ void RunOptions::Check() const {
   if (out.empty()) throw UsageError("", "--out PRED is required", "");
   if (fit_size < 16) throw UsageError("", "--fit-size must be >= 16 pixels", "");
   if (init_yaws < 1) throw UsageError("--init-yaws", "needs at least one heading candidate", "");
+  if (!(animal_size >= 0.2 && animal_size <= 5))
+    throw UsageError("--animal-size", fmt::format("{} is outside [0.2, 5]", animal_size), "1 = the species preset's size");
   if (rsc_refine_iterations < 0) throw UsageError("--rsc-refine-iterations", "must be >= 0", "");
   if (fit_shape && no_fit_shape) throw UsageError("", "--fit-shape and --no-fit-shape contradict each other", "give one");
   if (shape_frames < 1) throw UsageError("--shape-frames", "must be >= 1 (1 = the reference frame only)", "");
@@ -442,7 +445,7 @@ SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOpt
   Eigen::VectorXd betas = InitialBetas(model, o.preset, in.species, in.has_pose_init ? in.pose_init_betas : Eigen::VectorXd(), &rec.shape_source);
   const int reference_frame = ReferenceFrameOf(in, o.reference_frame);
   enter(kStagePriorWorld);
-  rec.prior_world = PrepareFitWorld(&in, model, betas, reference_frame);
+  rec.prior_world = PrepareFitWorld(&in, model, betas, reference_frame, o.animal_size);
   in.sources["uses_gt"] = {{"cameras", in.uses_gt_cameras}, {"masks", in.uses_gt_masks}, {"depth", in.uses_gt_depth}};
   in.sources["world"] = rec.prior_world["input_world"];
 

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include <Eigen/Eigenvalues>
 #include <opencv2/imgproc.hpp>
@@ -97,10 +98,26 @@ MatX3d AnimalPoints(const FrameObservation& obs) {
   return BackProjectDepth(depth, mask, obs.camera, 1);
 }
 
+// RMS distance of the model's vertices (mean pose, no offsets) from their centroid, metres.
+double RmsRadius(const model::ArticulatedModel& model, const Eigen::VectorXd& betas) {
+  model::ModelParams rest = model::ModelParams::Zero(model);
+  rest.betas = betas;
+  const MatX3d v = model::Forward(model, rest).vertices;
+  return std::sqrt((v.rowwise() - v.colwise().mean()).rowwise().squaredNorm().mean());
+}
+
 // Rotation taking +Z onto `up` by the shortest arc.
 Mat3d RotationFromZTo(const Vec3d& up) {
   return Eigen::Quaterniond::FromTwoVectors(Vec3d::UnitZ(), up.normalized()).toRotationMatrix();
 }
+
+// The fit world's heading: the reference camera's optical axis, projected on the ground, along
+// +y (CanonicalHeading). The initialisation's heading candidates and the shape stage's starting
+// rotations are fixed in the fit world's axes, so this puts them at the same place relative to
+// the view in every world: without it the dataset's metric world (the generator's animals walk
+// along +x) offers a candidate at the true heading that a moved world lacks, and the two fits
+// differ (docs/reconstruction.md, "Estimated priors").
+constexpr double kCanonicalViewYaw = std::numbers::pi / 2;
 
 // Cameras and depth of in->frames from the input world into the fit world
 // x_fit = Rᵀ·x_input / s, depth × depth_factor / s.
@@ -118,6 +135,21 @@ void ApplyFitWorld(SequenceInputs* in, double depth_factor) {
 }
 
 }  // namespace
+
+Mat3d CanonicalHeading(const SequenceInputs& in, int frame, const Mat3d& up_rotation, Json* report) {
+  const Vec3d axis = up_rotation.transpose() * in.frames[frame].camera.world_from_camera.linear().col(2);
+  const double horizontal = std::hypot(axis.x(), axis.y());
+  (*report)["reference_frame"] = frame;
+  if (horizontal < 1e-6) {  // looking straight down: no heading to tell
+    (*report)["yaw_rad"] = 0.0;
+    (*report)["method"] = "none: the reference camera looks along the vertical";
+    return Mat3d::Identity();
+  }
+  const double yaw = std::atan2(axis.y(), axis.x()) - kCanonicalViewYaw;
+  (*report)["yaw_rad"] = yaw;
+  (*report)["method"] = "reference camera's optical axis, projected on the ground, along +y of the fit world";
+  return model::AxisAngleToMatrix(Vec3d(0, 0, yaw));
+}
 
 std::optional<Vec3d> EstimateGroundUp(const SequenceInputs& in, Json* report) {
   const int t_count = static_cast<int>(in.frames.size());
@@ -220,21 +252,23 @@ double ModelSizeScale(const model::ArticulatedModel& model, const Eigen::VectorX
   CheckReferenceGeometry(points, fmt::format("{} reference frame {} depth", in.name, frame), 50, 0);
   model::ModelParams rest = model::ModelParams::Zero(model);
   rest.betas = betas;
-  const MatX3d v = model::Forward(model, rest).vertices * rotation.transpose();
+  const MatX3d v = model::Forward(model, rest).vertices;
+  // The depth in the axes of the fit world (x_fit_axes = rotationᵀ·x): the multi-start
+  // alignment's starting rotations are then the same relative to the scene in every world.
+  const MatX3d points_f = points * rotation;
   // 1. Multi-start similarity ICP (both directions, all vertices): a rough scale s0.
-  const RigidAlignment a = AlignMultiStart(v, points, true);
+  const RigidAlignment a = AlignMultiStart(v, points_f, true);
   // 2. In units of s0 (the data then has about the model's metric size, so the fit's step sizes
   //    hold), global pose and scale refined on the camera-facing vertices only, as the shape stage
   //    does for one partial view: both-direction Chamfer on all vertices shrinks the model into the
   //    seen side.
-  const MatX3d points_n = points / a.scale;
-  const model::ModelParams init =
-      ApplySimilarityToParams(model, rest, 1.0, a.rotation * rotation, a.translation / a.scale);
+  const MatX3d points_n = points_f / a.scale;
+  const model::ModelParams init = ApplySimilarityToParams(model, rest, 1.0, a.rotation, a.translation / a.scale);
   ShapeFitOptions fo;
   fo.iterations = 150;
   fo.fit_betas = fo.fit_pose = false;
   fo.use_view = true;
-  fo.view_center = ref.camera.center_in_world() / a.scale;
+  fo.view_center = rotation.transpose() * ref.camera.center_in_world() / a.scale;
   const ShapeFitResult fit = FitModelToPoints(model, init, points_n, fo);
   const double scale = a.scale * fit.params.scale;
   (*report)["model_size"] = {{"frame", frame}, {"points", points.rows()}, {"icp_scale", a.scale},
@@ -243,8 +277,33 @@ double ModelSizeScale(const model::ArticulatedModel& model, const Eigen::VectorX
   return scale;
 }
 
+double EstimateWorldScale(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, const SequenceInputs& in,
+                          int frame, const Mat3d& rotation, double animal_size, Json* report) {
+  // 1. The preset model's size on the depth (mean pose, rigid + scale).
+  const double s0 = ModelSizeScale(model, betas, in, frame, rotation, report);
+  // 2. In the world of s0, the shape stage of the reference stage (betas, metric scale fixed)
+  //    absorbs the pose and partial-view misfit that s0 left in the size: the RMS radius of its
+  //    shape over the preset's corrects s0. The same stage on the dataset's metric depth gives the
+  //    animal's true size over the preset's, so at level 0 the product is s · that ratio.
+  SequenceInputs trial = in;
+  trial.world.scale = s0;
+  trial.world.rotation = rotation;
+  ApplyFitWorld(&trial, 1.0);
+  const FrameObservation& ref = trial.frames[frame];
+  const ShapeResult shape = RunShapeStageOnDepth(model, betas, ObservedDepth(ref), ObservedMask(ref), ref.camera, 1,
+                                                 ShapeStageOptions{}, fmt::format("{} reference frame {} depth", in.name, frame));
+  const double rho = RmsRadius(model, shape.betas) / RmsRadius(model, betas);
+  // 3. The animal is assumed `animal_size` times its preset.
+  const double scale = s0 * rho / animal_size;
+  (*report)["model_size_scale"] = s0;
+  (*report)["shape_size_ratio"] = rho;
+  (*report)["animal_size"] = animal_size;
+  (*report)["scale"] = scale;
+  return scale;
+}
+
 Json PrepareFitWorld(SequenceInputs* in, const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
-                     int reference_frame) {
+                     int reference_frame, double animal_size) {
   Json rep = Json::object();
   double depth_factor = 1.0;
   // 1. Depth that does not share the cameras' scale: one factor per sequence.
@@ -254,7 +313,9 @@ Json PrepareFitWorld(SequenceInputs* in, const model::ArticulatedModel& model, c
       depth_factor = *c;
       cal["method"] = "multi-view background consistency under the cameras";
     } else if (in->cameras_metric) {
-      depth_factor = 1.0 / ModelSizeScale(model, betas, *in, reference_frame, Mat3d::Identity(), &cal);
+      Json unused;
+      const Mat3d heading = CanonicalHeading(*in, reference_frame, Mat3d::Identity(), &unused);
+      depth_factor = 1.0 / ModelSizeScale(model, betas, *in, reference_frame, heading, &cal);
       cal["method"] = "size of the model on the reference frame (the cameras cannot tell the scale)";
     } else {
       cal["method"] = "none: neither the cameras nor a metric model can tell it; the depth terms are off";
@@ -286,6 +347,10 @@ Json PrepareFitWorld(SequenceInputs* in, const model::ArticulatedModel& model, c
     for (FrameObservation& obs : in->frames)
       for (double& z : obs.depth) z /= depth_factor;
   }
+  // 3. Every run (the dataset's cameras too): the heading of the fit world is the reference camera's.
+  Json heading = Json::object();
+  in->world.rotation = in->world.rotation * CanonicalHeading(*in, reference_frame, in->world.rotation, &heading);
+  rep["heading"] = heading;
   if (!in->cameras_metric) {
     Json sc = Json::object();
     if (in->has_depth()) {
@@ -293,8 +358,8 @@ Json PrepareFitWorld(SequenceInputs* in, const model::ArticulatedModel& model, c
       SequenceInputs scaled = *in;
       for (FrameObservation& obs : scaled.frames)
         for (double& z : obs.depth) z *= depth_factor;
-      in->world.scale = ModelSizeScale(model, betas, scaled, reference_frame, in->world.rotation, &sc);
-      sc["method"] = "similarity of the metric model onto the reference frame's depth";
+      in->world.scale = EstimateWorldScale(model, betas, scaled, reference_frame, in->world.rotation, animal_size, &sc);
+      sc["method"] = "size of the model on the reference frame's depth, refined by the shape stage, over the assumed animal size";
     } else {
       sc["method"] = "none (no depth): the prior's unit is taken as metres";
       LogWarning("{}: prior cameras of unknown scale and no depth: the world scale cannot be estimated", in->name);
@@ -304,7 +369,7 @@ Json PrepareFitWorld(SequenceInputs* in, const model::ArticulatedModel& model, c
   ApplyFitWorld(in, depth_factor);
   rep["input_world"] = in->world.ToJson();
   rep["depth_factor"] = depth_factor;
-  if (!in->world.IsIdentity())
+  if (in->world.scale != 1.0 || !in->cameras_z_up)
     LogInfo("{}: fit world = prior world / {:.5g}, rotated to the estimated ground normal", in->name, in->world.scale);
   PlacePoseInit(in, model);
   return rep;

@@ -9,10 +9,14 @@
 // * Prior cameras of arbitrary scale and world (MegaSaM) are kept as they are: the fit runs in
 //   their world, rotated so that the estimated ground normal is +Z (EstimateGroundUp) and divided
 //   by the estimated world scale s (input units per metre, from the size of the metric model on
-//   the reference frame's depth). The metric model keeps its metric shape; s is the one world
+//   the reference frame's depth, EstimateWorldScale). The metric model keeps its metric shape; s is the one world
 //   scale. Every metric setting of the fit (learning rates in metres, temporal weights in m²,
 //   distance thresholds of the shape stage) therefore keeps its meaning. The outputs are mapped
 //   back (x_input = s·R·x_fit): the prediction lives in the prior cameras' world.
+// * Every run (the dataset's metric cameras too) turns its fit world about +Z so that the
+//   reference camera looks along +y: the heading candidates of the initialisation and the shape
+//   stage's starting rotations are then the same relative to the view in any world, and a run on
+//   priors in a moved world is the dataset-camera run moved.
 #include <optional>
 
 #include "model/model.h"
@@ -32,14 +36,28 @@ std::optional<Vec3d> EstimateGroundUp(const SequenceInputs& in, Json* report);
 std::optional<double> CalibrateDepthScale(const SequenceInputs& in, Json* report);
 
 // Scale s of the similarity aligning the model (`betas`, mean pose, metric; oriented with
-// `rotation`) onto the back-projected depth of `frame`: depth units per model metre.
+// `rotation`, the fit world's axes in the input world) onto the back-projected depth of `frame`:
+// depth units per model metre. The alignment runs in the fit world's axes.
 double ModelSizeScale(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, const SequenceInputs& in,
                       int frame, const Mat3d& rotation, Json* report);
 
+// The world scale of priors without a metric anchor (input units per metre): ModelSizeScale s0,
+// times the size of the shape stage's fit in the world of s0 over the preset's (the stage absorbs
+// the preset pose's and the partial view's misfit), over `animal_size`, the assumed size of the
+// animal relative to its preset (1: the preset is the animal's size). `in` in the input world with
+// calibrated depth; `rotation` the fit world's axes.
+double EstimateWorldScale(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, const SequenceInputs& in,
+                          int frame, const Mat3d& rotation, double animal_size, Json* report);
+
 // Decides and applies the depth calibration and the fit world (in->world; cameras and depth of
-// in->frames are then in the fit world; the pose prior is placed again). Returns the report
-// recorded under fit_log "prior_world" and the manifest's inputs.
+// in->frames are then in the fit world; the pose prior is placed again). `animal_size` as for
+// EstimateWorldScale. Returns the report recorded under fit_log "prior_world" and the manifest's
+// inputs.
 Json PrepareFitWorld(SequenceInputs* in, const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
-                     int reference_frame);
+                     int reference_frame, double animal_size = 1.0);
+
+// Yaw about +Z of the fit world (whose axes in the input world are `up_rotation`) that makes the
+// reference camera `frame` look along +y; identity for a camera looking straight down.
+Mat3d CanonicalHeading(const SequenceInputs& in, int frame, const Mat3d& up_rotation, Json* report);
 
 }  // namespace paw4d::recon

@@ -77,6 +77,65 @@ RunOptions ToyRun(const paw4d::testing::TempDir& dir, const fs::path& out) {
   return o;
 }
 
+gen::PriorSimOptions LevelZeroSimulation(const paw4d::testing::TempDir& dir) {
+  gen::PriorSimOptions sim;
+  sim.dataset = dir / "data";
+  sim.out = dir / "priors";
+  sim.level = 0;
+  sim.world_scale = 3;
+  sim.seed = 4;
+  return sim;
+}
+
+Mat3d RotationOf(const Json& rows) {
+  Mat3d r;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) r(i, j) = rows[i][j].get<double>();
+  return r;
+}
+
+// At level 0 the priors are the dataset in a world moved by a similarity (scale 3): the fit world
+// of the priors must be the dataset run's fit world. Its axes are the similarity's rotation times
+// the dataset run's heading (the reference camera looking along +y), and its world scale is 3
+// times what the same estimator says on the dataset's metric inputs (the estimator depends on the
+// scene, not on the world it is written in).
+TEST(PriorWorldTest, LevelZeroFitWorldIsTheDatasetFitWorldMoved) {
+  paw4d::testing::TempDir dir;
+  testing::WriteToyDataset(dir / "data", dir / "toy.npz", 6, 64, /*ground=*/true);
+  const Json pm = gen::SimulatePriors(LevelZeroSimulation(dir));
+  const std::string name = "toyA1_walk_follow";
+  const Json& sim = pm["sequences"][name]["simulation"]["prior_from_dataset"];
+  const model::ArticulatedModel model = model::LoadModel(dir / "toy.npz");
+  const Eigen::VectorXd betas = Eigen::VectorXd::Zero(model.num_betas());
+
+  SequenceInputs gt = LoadSequenceInputs(dir / "data" / name, SequenceInputOptions{"", 64}, model);
+  SequenceInputs prior = LoadSequenceInputs(dir / "data" / name, SequenceInputOptions{dir / "priors", 64}, model);
+  ASSERT_FALSE(prior.cameras_metric);
+  const int frame = 2;
+  Json heading_report;
+  const Mat3d heading = CanonicalHeading(gt, frame, Mat3d::Identity(), &heading_report);
+  // The heading turns the reference camera's optical axis onto +y of the fit world.
+  const Vec3d axis = heading.transpose() * gt.frames[frame].camera.world_from_camera.linear().col(2);
+  EXPECT_NEAR(std::atan2(axis.y(), axis.x()), M_PI / 2, 1e-9);
+  Json gt_report;
+  const double gt_scale = EstimateWorldScale(model, betas, gt, frame, heading, 1.0, &gt_report);
+
+  const Json rep = PrepareFitWorld(&prior, model, betas, frame);
+  const Mat3d expected_axes = RotationOf(sim["rotation"]) * heading;
+  const double angle = Eigen::AngleAxisd(prior.world.rotation.transpose() * expected_axes).angle();
+  EXPECT_LT(angle, 0.5 * M_PI / 180) << rep.dump();
+  EXPECT_NEAR(prior.world.scale / gt_scale, 3.0, 0.03) << rep.dump() << "\n" << gt_report.dump();
+  // The assumed animal size divides the scale.
+  Json half_report;
+  EXPECT_NEAR(EstimateWorldScale(model, betas, gt, frame, heading, 0.5, &half_report), 2 * gt_scale, 1e-9 * gt_scale);
+  // The dataset run itself gets the heading too (and no scale).
+  const Json gt_rep = PrepareFitWorld(&gt, model, betas, frame);
+  EXPECT_EQ(gt.world.scale, 1.0);
+  EXPECT_LT((gt.world.rotation - heading).norm(), 1e-12) << gt_rep.dump();
+  std::printf("level 0, world scale 3: estimated %.4f = 3 x %.4f (the estimate on the dataset's inputs x %.4f), axes off by %.3f deg\n",
+              prior.world.scale, gt_scale, prior.world.scale / gt_scale, angle * 180 / M_PI);
+}
+
 // The level-0 priors are the ground truth in a world moved by a similarity of scale 3: the
 // reconstruction in that world, mapped back with the recorded similarity, is close to the
 // ground-truth-camera run (root track within 5 cm), and the prediction carries the prior's
@@ -84,13 +143,7 @@ RunOptions ToyRun(const paw4d::testing::TempDir& dir, const fs::path& out) {
 TEST(PriorWorldTest, LevelZeroPriorsReproduceTheGroundTruthRun) {
   paw4d::testing::TempDir dir;
   testing::WriteToyDataset(dir / "data", dir / "toy.npz", 6, 64, /*ground=*/true);
-  gen::PriorSimOptions sim;
-  sim.dataset = dir / "data";
-  sim.out = dir / "priors";
-  sim.level = 0;
-  sim.world_scale = 3;
-  sim.seed = 4;
-  const Json pm = gen::SimulatePriors(sim);
+  const Json pm = gen::SimulatePriors(LevelZeroSimulation(dir));
   const std::string name = "toyA1_walk_follow";
   const Json& w = pm["sequences"][name]["simulation"]["prior_from_dataset"];
   Mat3d rot;
