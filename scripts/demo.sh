@@ -46,10 +46,12 @@ done
 # The paper's two ORMA rows: with the dataset's cameras (the run "orma" above) and with estimated
 # priors. Here the priors are SIMULATED from the dataset's ground truth (docs/generator.md,
 # "priors"): cameras and depth in a randomly moved and scaled world with level-1 noise, noisy
-# masks. They are not MegaSaM or SAM output.
+# masks. They are not MegaSaM or SAM output. The priors carry no metric scale: the world scale
+# assumes the generator's animals are 0.86 x their species preset (measured on the dev set,
+# docs/reconstruction.md "Estimated priors").
 "$bin/paw4d-gen" priors "$dataset" --out "$out/priors" --level 1 --seed 0 --force
 "$bin/paw4d-recon" run --all "$dataset" --priors "$out/priors" --out "$out/predictions/orma-simulated-priors" \
-  --method-name "ORMA (simulated priors)"
+  --method-name "ORMA (simulated priors)" --animal-size 0.86
 
 step "3/4 evaluate (paw4d-eval)"
 mkdir -p "$out/results"

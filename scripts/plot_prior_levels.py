@@ -2,13 +2,15 @@
 """Headline metrics of ORMA on simulated priors against the prior noise level (docs/results.md).
 
 Usage:
-  scripts/plot_prior_levels.py --out docs/images/prior_levels.png \
+  scripts/plot_prior_levels.py --out docs/images/prior_levels.png [--title TEXT] \
       [--reference results/orma-gt-cameras.json] LEVEL=results.json [LEVEL=results.json ...]
 
 Each LEVEL=FILE is a paw4d-eval results.json (docs/formats/results.md) of a reconstruction on
 `paw4d-gen priors --level LEVEL` priors; --reference is the run with the dataset's cameras, masks
 and depth, drawn as a dashed line. The values are the per-sequence means (summary.sequence_mean).
+--title names the data (default: "dev set"); the figure always says the priors are simulated.
 Also prints the table as Markdown. Needs python3-matplotlib (scripts/install-deps.sh).
+Tested by tests/python/test_plot_prior_levels.py.
 """
 import argparse
 import json
@@ -46,6 +48,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, help="PNG to write")
     ap.add_argument("--reference", help="results.json of the run with the dataset's cameras (dashed line)")
+    ap.add_argument("--title", default="dev set", help="which data the runs are on (shown in the figure's title)")
     ap.add_argument("levels", nargs="+", metavar="LEVEL=RESULTS", help="noise level and its results.json")
     a = ap.parse_args()
     points = []
@@ -79,7 +82,8 @@ def main():
     for ax in list(axes.flat)[len(metrics):]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=6)
-    fig.suptitle("ORMA on simulated priors (demo data; a simulation, not MegaSaM/SAM output)", fontsize=10)
+    fig.suptitle(f"ORMA on simulated priors ({a.title}; paw4d-gen priors, a simulation, not MegaSaM/SAM output)",
+                 fontsize=10)
     fig.tight_layout()
     fig.savefig(a.out, dpi=110)
 
