@@ -201,7 +201,10 @@ TEST(ReconCommandTest, MultiFrameReferenceShape) {
   paw4d::testing::TempDir dir;
   WriteToyDataset(dir / "data", dir / "toy.npz");
   RunOptions o = Options(dir);
-  o.iterations = 40;
+  // 60 + 60 epochs: the first pass must get past its 40 rigid epochs for the fused frames' bodies
+  // to fit (at 40 = 20 + 20 it was rigid only and kept 57 of the points, with the heading candidates
+  // no longer on the toy world's +x).
+  o.iterations = 120;
   o.no_rsc = true;
   o.shape_frames = 3;
   ASSERT_EQ(RunRecon(o), 0);
