@@ -21,6 +21,11 @@ seconds=$2
 shift 2
 source_dir=$(cd "$(dirname "$0")/.." && pwd)
 nice_level=${FUZZ_NICE:-19}
+# Images are fuzzed under a 4-megapixel ceiling (default 2^28): a 500-byte EXR may declare a data
+# window within the default ceiling, which the reader then allocates (up to 1 GB, legitimately:
+# docs/reliability.md "Resource ceilings"); under ASan that takes longer than the per-input time
+# limit and hides the parser bugs the run is for. The ceiling checks are tested in core/limits_test.
+export PAW4D_MAX_IMAGE_PIXELS=${PAW4D_MAX_IMAGE_PIXELS:-4194304}
 
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
