@@ -322,12 +322,14 @@ Json DatasetRecord(const RunOptions& o) {
   return d;
 }
 
+// Everything of the run that changes a sequence's output (the fit configuration holds the weights,
+// --no-rsc, --no-depth, ...): a rerun skips a sequence only when this hash is unchanged.
 std::string ConfigHash(const RunOptions& o, const FitConfig& config) {
   return Sha256Bytes(config.ToJson().dump() + o.priors.string() + o.preset.ToString() + o.model.string() +
                      std::to_string(o.fit_size) +
-                     fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=2|fused={}|animal={}", o.shape.string(),
+                     fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=2|fused={}|animal={}|yaws={}", o.shape.string(),
                                  o.no_reference_shape, o.reference_frame, o.rsc_refine_iterations, o.shape_frames,
-                                 o.animal_size));
+                                 o.animal_size, o.init_yaws));
 }
 
 // The stages of one sequence's reconstruction, named in failed_sequences.

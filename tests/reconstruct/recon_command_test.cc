@@ -77,6 +77,11 @@ TEST(ReconCommandTest, WritesAPredictionDirectory) {
   const auto mtime = fs::last_write_time(seq / "fit_log.json");
   ASSERT_EQ(RunRecon(o), 0);
   EXPECT_EQ(fs::last_write_time(seq / "fit_log.json"), mtime);
+  // One that changes an option of the fit outside its configuration (here the heading candidates
+  // of the initialisation) redoes it.
+  o.init_yaws = 4;
+  ASSERT_EQ(RunRecon(o), 0);
+  EXPECT_NE(fs::last_write_time(seq / "fit_log.json"), mtime);
 }
 
 // The ablation flags: the preset shape (no offsets) and one pass without RSC.
