@@ -22,7 +22,7 @@ class DiceTerm : public FrameTerm {
  public:
   std::string name() const override { return "dice"; }
   double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
-    return DiceLoss(c.render->silhouette, c.obs->mask, 1.0, w, g ? &g->silhouette : nullptr);
+    return DiceLoss(c.render->silhouette, c.obs->mask, 1.0, w, g ? &g->silhouette : nullptr, &c.image_roi);
   }
 };
 class BoundaryRatioTerm : public FrameTerm {
@@ -47,7 +47,7 @@ class SurfaceDepthTerm : public FrameTerm {
   double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
     if (c.obs->depth.empty()) return 0.0;
     return SurfaceDepthLoss(c.render->depth, c.obs->depth, c.obs->mask_binary, c.config->depth_beta, w,
-                            g ? &g->depth : nullptr);
+                            g ? &g->depth : nullptr, nullptr, &c.image_roi);
   }
 };
 class RootDepthTerm : public FrameTerm {
@@ -56,7 +56,7 @@ class RootDepthTerm : public FrameTerm {
   double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
     if (c.obs->depth.empty()) return 0.0;
     return RootDepthLoss(c.render->depth, c.obs->depth, c.obs->mask_binary, c.config->depth_beta, w,
-                         g ? &g->depth : nullptr);
+                         g ? &g->depth : nullptr, &c.image_roi);
   }
 };
 class PosePriorTerm : public FrameTerm {
@@ -86,7 +86,10 @@ class RscTerm : public FrameTerm {
       uv.row(k) = rb.projected.row(id);
       visible[k] = VertexVisible(uv.row(k).transpose(), vc(id, 2), rb.depth, rb.width, rb.height);
     }
-    const auto matches = FindMatches(rsc.frames[c.frame], rsc.masks[c.frame], uv, rsc.features, visible, rsc.options);
+    const auto matches =
+        c.rsc_pixel_norms
+            ? FindMatches(rsc.frames[c.frame], *c.rsc_pixel_norms, rsc.masks[c.frame], uv, rsc.features, visible, rsc.options)
+            : FindMatches(rsc.frames[c.frame], rsc.masks[c.frame], uv, rsc.features, visible, rsc.options);
     const double inv_r2 = 1.0 / std::max(1.0, static_cast<double>(rsc.options.radius * rsc.options.radius));
     MatXd g_uv;
     const double loss = RscLoss(uv, matches, g ? &g_uv : nullptr) * inv_r2;
@@ -194,6 +197,13 @@ void PrepareObservation(FrameObservation* obs, double edge_eps, const std::strin
     for (int u = 0; u < w; ++u)
       if (obs->mask_edges[static_cast<size_t>(v) * w + u] > 0) r = r.Union(PixelRect{u, v, u, v});
   obs->mask_edge_rect = r.Grown(1, w, h);
+  PixelRect m;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const size_t q = static_cast<size_t>(v) * w + u;
+      if (obs->mask[q] > 0 || (!obs->depth.empty() && obs->depth[q] > 0)) m = m.Union(PixelRect{u, v, u, v});
+    }
+  obs->mask_rect = m;
 }
 
 const std::vector<TermInfo>& BuiltinTerms() {
@@ -361,12 +371,18 @@ model::ModelOutput PoseModel(const model::ArticulatedModel& model, const Eigen::
   return model::Forward(model, mp);
 }
 
-double MaskIoU(const std::vector<uint8_t>& pred, const std::vector<uint8_t>& obs) {
+double MaskIoU(const std::vector<uint8_t>& pred, const std::vector<uint8_t>& obs, const ImageRoi* roi) {
   int64_t inter = 0, uni = 0;
-  for (size_t q = 0; q < pred.size(); ++q) {
+  auto count = [&](size_t q) {
     const bool a = pred[q] != 0, b = obs[q] != 0;
     inter += a && b;
     uni += a || b;
+  };
+  if (roi == nullptr) {
+    for (size_t q = 0; q < pred.size(); ++q) count(q);
+  } else {
+    for (int v = roi->rect.v0; v <= roi->rect.v1; ++v)
+      for (int u = roi->rect.u0; u <= roi->rect.u1; ++u) count(static_cast<size_t>(v) * roi->width + u);
   }
   return uni == 0 ? 1.0 : static_cast<double>(inter) / uni;
 }
@@ -409,6 +425,11 @@ SequenceObjective::SequenceObjective(const SequenceFitInput& input, const FitCon
   ro.cull_backfaces = config.cull_backfaces;
   for (const auto& f : input.frames) renderers_.push_back(std::make_unique<SoftRenderer>(f.camera.intrinsics, input.model->faces, ro));
   renders_.resize(input.frames.size());
+  if (input.rsc && config.Weight("rsc") > 0)
+    for (const auto& d : input.rsc->frames) rsc_pixel_norms_.push_back(DescriptorPixelNorms(d));
+  bodies_.resize(input.frames.size());
+  vertices_in_camera_.resize(input.frames.size());
+  grads_.resize(input.frames.size());
 }
 
 SequenceObjective::~SequenceObjective() = default;
@@ -422,9 +443,10 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
   const model::ArticulatedModel& model = *input_.model;
   const int t_count = static_cast<int>(params.size());
   const int nv = model.num_vertices(), nj = model.num_joints();
-  std::vector<model::ModelOutput> bodies(t_count);
-  std::vector<MatX3d> vcam(t_count);
-  std::vector<FrameGradient> grads(t_count);
+  PAW4D_CHECK(t_count == static_cast<int>(renders_.size()), "{} frame parameters for {} frames", t_count, renders_.size());
+  std::vector<model::ModelOutput>& bodies = bodies_;
+  std::vector<MatX3d>& vcam = vertices_in_camera_;
+  std::vector<FrameGradient>& grads = grads_;
   const size_t nft = terms_.frame_terms.size(), nst = terms_.sequence_terms.size();
   std::vector<std::vector<double>> frame_values(t_count, std::vector<double>(nft, 0.0));
   std::vector<double> ious(t_count, 0.0);
@@ -454,25 +476,14 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
       ctx.init = &input_.init[t];
       ctx.config = &config_;
       ctx.input = &input_;
-      {
-        const RenderBuffers& rb = renders_[t];
-        PixelRect band;
-        for (int v = 0; v < rb.height; ++v) {
-          const uint8_t* row = &rb.band[static_cast<size_t>(v) * rb.width];
-          int first = -1, last = -1;
-          for (int u = 0; u < rb.width; ++u)
-            if (row[u]) {
-              if (first < 0) first = u;
-              last = u;
-            }
-          if (first >= 0) band = band.Union(PixelRect{first, v, last, v});
-        }
-        ctx.edge_roi = band.Grown(1, rb.width, rb.height).Union(obs.mask_edge_rect);
-      }
+      const RenderBuffers& rb = renders_[t];
+      ctx.edge_roi = rb.band_rect.Grown(1, rb.width, rb.height).Union(obs.mask_edge_rect);
+      ctx.image_roi = ImageRoi{rb.width, rb.cover_rect.Union(rb.band_rect).Union(obs.mask_rect)};
+      if (!rsc_pixel_norms_.empty()) ctx.rsc_pixel_norms = &rsc_pixel_norms_[t];
       for (size_t k = 0; k < nft; ++k)
         frame_values[t][k] =
             terms_.frame_terms[k].first->Evaluate(ctx, terms_.frame_terms[k].second * inv_t, with_gradient ? &g : nullptr);
-      ious[t] = MaskIoU(renders_[t].coverage, obs.mask_binary);
+      ious[t] = MaskIoU(rb.coverage, obs.mask_binary, &ctx.image_roi);
       auto t3 = Clock::now();
       if (with_gradient) {
         MatX3d gcam;

@@ -32,6 +32,7 @@ struct FrameObservation {
   Image depth;                        // observed planar depth, metres; 0 = unknown
   Image mask_edges;                   // E(mask): Sobel magnitude, filled by PrepareObservation
   PixelRect mask_edge_rect;           // where mask_edges > 0, grown by one pixel
+  PixelRect mask_rect;                // where mask > 0 (or depth > 0)
 };
 // Fills mask_binary and mask_edges; throws ValueError on size mismatch or an empty mask
 // (`context` names the frame in the message).
@@ -107,6 +108,8 @@ struct FrameContext {
   const FitConfig* config = nullptr;
   const SequenceFitInput* input = nullptr;  // the whole input (RSC data, model, ...)
   PixelRect edge_roi;  // rectangle outside which E(A) and E(M) vanish (band ∪ mask edges)
+  ImageRoi image_roi;  // rectangle outside which A, the rendered depth, M and the observed depth vanish
+  const std::vector<double>* rsc_pixel_norms = nullptr;  // DescriptorPixelNorms of this frame's RSC descriptor
 };
 struct FrameGradient {
   Image silhouette;        // dL/dA (H·W)
@@ -206,6 +209,11 @@ class SequenceObjective {
   std::vector<std::string> term_names_;
   std::vector<std::unique_ptr<SoftRenderer>> renderers_;
   std::vector<RenderBuffers> renders_;
+  std::vector<std::vector<double>> rsc_pixel_norms_;  // per frame, when L_RSC is on
+  // Per-frame buffers kept between evaluations (no reallocation in the fit's loop).
+  std::vector<model::ModelOutput> bodies_;
+  std::vector<MatX3d> vertices_in_camera_;
+  std::vector<FrameGradient> grads_;
   double sequence_factor_ = 1.0;
 };
 
@@ -222,7 +230,8 @@ std::string FormatLogRow(const IterationLog& row);
 model::ModelOutput PoseModel(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, double scale,
                              const FrameParams& params, const MatX3d& offsets = MatX3d());
 
-// Hard IoU of two binary masks (pred = rendered, obs = observed); 1 when both are empty.
-double MaskIoU(const std::vector<uint8_t>& pred, const std::vector<uint8_t>& obs);
+// Hard IoU of two binary masks (pred = rendered, obs = observed); 1 when both are empty. With
+// `roi`, both masks must be 0 outside it.
+double MaskIoU(const std::vector<uint8_t>& pred, const std::vector<uint8_t>& obs, const ImageRoi* roi = nullptr);
 
 }  // namespace paw4d::recon

@@ -18,58 +18,128 @@ double SmoothL1Derivative(double x, double beta) {
   return x > 0 ? 1.0 : -1.0;
 }
 
-double DiceLoss(const Image& pred, const Image& obs, double eps, double scale, Image* grad_pred) {
+namespace {
+// Calls fn(q) for the pixels of `roi` (all `npix` pixels when null) in row-major order: the
+// sums below visit the pixels that contribute in the same order either way.
+template <class Fn>
+void ForEachPixel(size_t npix, const ImageRoi* roi, Fn&& fn) {
+  if (roi == nullptr) {
+    for (size_t q = 0; q < npix; ++q) fn(q);
+    return;
+  }
+  const PixelRect& r = roi->rect;
+  for (int v = r.v0; v <= r.v1; ++v) {
+    const size_t row = static_cast<size_t>(v) * roi->width;
+    for (int u = r.u0; u <= r.u1; ++u) fn(row + u);
+  }
+}
+}  // namespace
+
+double DiceLoss(const Image& pred, const Image& obs, double eps, double scale, Image* grad_pred, const ImageRoi* roi) {
   PAW4D_CHECK(pred.size() == obs.size(), "dice: sizes {} and {}", pred.size(), obs.size());
   double inter = 0, sum = eps;
-  for (size_t q = 0; q < pred.size(); ++q) {
+  ForEachPixel(pred.size(), roi, [&](size_t q) {
     inter += pred[q] * obs[q];
     sum += pred[q] + obs[q];
-  }
+  });
   const double loss = 1.0 - 2.0 * inter / sum;
   if (grad_pred) {
     // d/dA_q of −2I/S = −2 (M_q S − I) / S².
     const double s2 = sum * sum;
-    for (size_t q = 0; q < pred.size(); ++q) (*grad_pred)[q] += scale * -2.0 * (obs[q] * sum - inter) / s2;
+    ForEachPixel(pred.size(), roi, [&](size_t q) { (*grad_pred)[q] += scale * -2.0 * (obs[q] * sum - inter) / s2; });
   }
   return loss;
 }
 
-PixelRect PixelRect::Union(const PixelRect& o) const {
-  if (empty()) return o;
-  if (o.empty()) return *this;
-  return {std::min(u0, o.u0), std::min(v0, o.v0), std::max(u1, o.u1), std::max(v1, o.v1)};
-}
-
-PixelRect PixelRect::Grown(int pixels, int width, int height) const {
-  if (empty()) return *this;
-  return {std::max(0, u0 - pixels), std::max(0, v0 - pixels), std::min(width - 1, u1 + pixels),
-          std::min(height - 1, v1 + pixels)};
-}
-
 namespace {
 
-// Correlation with the Sobel kernels, zero padding, inside `r` only.
-void SobelXY(const Image& x, int w, int h, const PixelRect& r, Image* gx, Image* gy) {
-  auto at = [&](int u, int v) -> double {
-    return (u < 0 || v < 0 || u >= w || v >= h) ? 0.0 : x[static_cast<size_t>(v) * w + u];
-  };
-  for (int v = r.v0; v <= r.v1; ++v)
-    for (int u = r.u0; u <= r.u1; ++u) {
-      const size_t q = static_cast<size_t>(v) * w + u;
-      double a, b, c, d, f, g, hh, i;
-      if (u > 0 && v > 0 && u + 1 < w && v + 1 < h) {
-        const double* p = &x[q];
-        a = p[-w - 1], b = p[-w], c = p[-w + 1], d = p[-1], f = p[1], g = p[w - 1], hh = p[w], i = p[w + 1];
-      } else {
-        a = at(u - 1, v - 1), b = at(u, v - 1), c = at(u + 1, v - 1), d = at(u - 1, v), f = at(u + 1, v);
-        g = at(u - 1, v + 1), hh = at(u, v + 1), i = at(u + 1, v + 1);
-      }
-      (*gx)[q] = (c + 2 * f + i) - (a + 2 * d + g);
-      (*gy)[q] = (g + 2 * hh + i) - (a + 2 * b + c);
-    }
-}
-
 PixelRect RoiOrFull(const PixelRect* roi, int w, int h) { return roi ? *roi : PixelRect::Full(w, h); }
+
+// The Sobel responses, the edge magnitude and (for the backward pass) its adjoint inside one
+// rectangle `r` of a w×h image, in buffers of the rectangle's size (row-major, (v − r.v0)·rw +
+// u − r.u0) so that the cost follows the animal, not the image.
+class RoiSobel {
+ public:
+  RoiSobel(const Image& x, int w, int h, const PixelRect& r, double eps) : w_(w), h_(h), r_(r), eps_(eps) {
+    rw_ = r.empty() ? 0 : r.u1 - r.u0 + 1;
+    rh_ = r.empty() ? 0 : r.v1 - r.v0 + 1;
+    const size_t n = static_cast<size_t>(rw_) * rh_;
+    gx_.resize(n);
+    gy_.resize(n);
+    mag_.resize(n);
+    // Correlation with the Sobel kernels, zero padding outside the image.
+    auto at = [&](int u, int v) -> double {
+      return (u < 0 || v < 0 || u >= w || v >= h) ? 0.0 : x[static_cast<size_t>(v) * w + u];
+    };
+    for (int v = r.v0; v <= r.v1; ++v)
+      for (int u = r.u0; u <= r.u1; ++u) {
+        const size_t q = static_cast<size_t>(v) * w + u;
+        double a, b, c, d, f, g, hh, i;
+        if (u > 0 && v > 0 && u + 1 < w && v + 1 < h) {
+          const double* p = &x[q];
+          a = p[-w - 1], b = p[-w], c = p[-w + 1], d = p[-1], f = p[1], g = p[w - 1], hh = p[w], i = p[w + 1];
+        } else {
+          a = at(u - 1, v - 1), b = at(u, v - 1), c = at(u + 1, v - 1), d = at(u - 1, v), f = at(u + 1, v);
+          g = at(u - 1, v + 1), hh = at(u, v + 1), i = at(u + 1, v + 1);
+        }
+        const size_t k = Local(u, v);
+        gx_[k] = (c + 2 * f + i) - (a + 2 * d + g);
+        gy_[k] = (g + 2 * hh + i) - (a + 2 * b + c);
+        mag_[k] = std::sqrt(gx_[k] * gx_[k] + gy_[k] * gy_[k] + eps * eps) - eps;
+      }
+  }
+  size_t Local(int u, int v) const { return static_cast<size_t>(v - r_.v0) * rw_ + (u - r_.u0); }
+  double magnitude(int u, int v) const { return mag_[Local(u, v)]; }
+
+  // Adds the adjoint of E to `grad_image` (full w×h), written inside r grown by one pixel, given
+  // dL/dE at the pixels of r (`grad_mag(u, v)`).
+  template <class GradMag>
+  void Backward(GradMag&& grad_mag, Image* grad_image) const {
+    if (r_.empty()) return;
+    // dE/dGx = Gx / sqrt(Gx² + Gy² + eps²), held in buffers padded by 2 pixels of zeros: the
+    // adjoint reads one pixel beyond r grown by one, where the gradient is 0.
+    const int pw = rw_ + 4, ph = rh_ + 4;
+    std::vector<double> dgx(static_cast<size_t>(pw) * ph, 0.0), dgy(static_cast<size_t>(pw) * ph, 0.0);
+    for (int v = r_.v0; v <= r_.v1; ++v)
+      for (int u = r_.u0; u <= r_.u1; ++u) {
+        const size_t k = Local(u, v);
+        const double n = std::sqrt(gx_[k] * gx_[k] + gy_[k] * gy_[k] + eps_ * eps_);
+        const double gm = grad_mag(u, v);
+        const size_t pk = static_cast<size_t>(v - r_.v0 + 2) * pw + (u - r_.u0 + 2);
+        dgx[pk] = gm * gx_[k] / n;
+        dgy[pk] = gm * gy_[k] / n;
+      }
+    // Adjoint of correlation with kernel K: dX(p) = Σ_k K(k) dG(p − k) (same sums, same order as
+    // a zero-padded full-image pass).
+    const PixelRect out = r_.Grown(1, w_, h_);
+    for (int v = out.v0; v <= out.v1; ++v) {
+      // Rows v − 1, v, v + 1 of the padded buffers; column u is at index u − r.u0 + 2.
+      const size_t row = static_cast<size_t>(v - r_.v0 + 1) * pw;
+      const double* xm = dgx.data() + row + 2;
+      const double* x0 = xm + pw;
+      const double* xp = x0 + pw;
+      const double* ym = dgy.data() + row + 2;
+      const double* yp = ym + 2 * pw;
+      double* gi = grad_image->data() + static_cast<size_t>(v) * w_;
+      for (int u = out.u0; u <= out.u1; ++u) {
+        const int i = u - r_.u0;
+        double s = 0;
+        s += (xp[i - 1] + 2 * x0[i - 1] + xm[i - 1]);
+        s -= (xp[i + 1] + 2 * x0[i + 1] + xm[i + 1]);
+        s += (ym[i + 1] + 2 * ym[i] + ym[i - 1]);
+        s -= (yp[i + 1] + 2 * yp[i] + yp[i - 1]);
+        gi[u] += s;
+      }
+    }
+  }
+
+ private:
+  int w_, h_;
+  PixelRect r_;
+  double eps_;
+  int rw_ = 0, rh_ = 0;
+  std::vector<double> gx_, gy_, mag_;
+};
 
 }  // namespace
 
@@ -77,62 +147,35 @@ Image SobelMagnitude(const Image& image, int width, int height, double eps, cons
   PAW4D_CHECK(image.size() == static_cast<size_t>(width) * height, "sobel: size {} != {}x{}", image.size(), width,
               height);
   const PixelRect r = RoiOrFull(roi, width, height);
-  Image gx(image.size(), 0.0), gy(image.size(), 0.0), mag(image.size(), 0.0);
-  SobelXY(image, width, height, r, &gx, &gy);
+  const RoiSobel sobel(image, width, height, r, eps);
+  Image mag(image.size(), 0.0);
   for (int v = r.v0; v <= r.v1; ++v)
-    for (int u = r.u0; u <= r.u1; ++u) {
-      const size_t q = static_cast<size_t>(v) * width + u;
-      mag[q] = std::sqrt(gx[q] * gx[q] + gy[q] * gy[q] + eps * eps) - eps;
-    }
+    for (int u = r.u0; u <= r.u1; ++u) mag[static_cast<size_t>(v) * width + u] = sobel.magnitude(u, v);
   return mag;
 }
 
 void SobelMagnitudeBackward(const Image& image, int w, int h, double eps, const Image& grad_mag, Image* grad_image,
                             const PixelRect* roi) {
   const PixelRect r = RoiOrFull(roi, w, h);
-  Image gx(image.size(), 0.0), gy(image.size(), 0.0);
-  SobelXY(image, w, h, r, &gx, &gy);
-  // dE/dGx = Gx / sqrt(Gx² + Gy² + eps²); zero outside r.
-  Image dgx(image.size(), 0.0), dgy(image.size(), 0.0);
-  for (int v = r.v0; v <= r.v1; ++v)
-    for (int u = r.u0; u <= r.u1; ++u) {
-      const size_t q = static_cast<size_t>(v) * w + u;
-      const double n = std::sqrt(gx[q] * gx[q] + gy[q] * gy[q] + eps * eps);
-      dgx[q] = grad_mag[q] * gx[q] / n;
-      dgy[q] = grad_mag[q] * gy[q] / n;
-    }
-  // Adjoint of correlation with kernel K: dX(p) = Σ_k K(k) dG(p − k).
-  auto at = [&](const Image& img, int u, int v) -> double {
-    return (u < 0 || v < 0 || u >= w || v >= h) ? 0.0 : img[static_cast<size_t>(v) * w + u];
-  };
-  const PixelRect out = r.Grown(1, w, h);
-  for (int v = out.v0; v <= out.v1; ++v)
-    for (int u = out.u0; u <= out.u1; ++u) {
-      double s = 0;
-      s += (at(dgx, u - 1, v + 1) + 2 * at(dgx, u - 1, v) + at(dgx, u - 1, v - 1));
-      s -= (at(dgx, u + 1, v + 1) + 2 * at(dgx, u + 1, v) + at(dgx, u + 1, v - 1));
-      s += (at(dgy, u + 1, v - 1) + 2 * at(dgy, u, v - 1) + at(dgy, u - 1, v - 1));
-      s -= (at(dgy, u + 1, v + 1) + 2 * at(dgy, u, v + 1) + at(dgy, u - 1, v + 1));
-      (*grad_image)[static_cast<size_t>(v) * w + u] += s;
-    }
+  const RoiSobel sobel(image, w, h, r, eps);
+  sobel.Backward([&](int u, int v) { return grad_mag[static_cast<size_t>(v) * w + u]; }, grad_image);
 }
 
 double BoundaryRatioLoss(const Image& pred, const Image& obs_edges, int width, int height, double edge_eps,
                          double beta, double scale, Image* grad_pred, const PixelRect* roi) {
   const PixelRect r = RoiOrFull(roi, width, height);
-  const Image e = SobelMagnitude(pred, width, height, edge_eps, &r);
+  const RoiSobel e(pred, width, height, r, edge_eps);
   double sum_pred = 0, sum_obs = 1e-6;
   for (int v = r.v0; v <= r.v1; ++v)
     for (int u = r.u0; u <= r.u1; ++u) {
-      const size_t q = static_cast<size_t>(v) * width + u;
-      sum_pred += e[q];
-      sum_obs += obs_edges[q];
+      sum_pred += e.magnitude(u, v);
+      sum_obs += obs_edges[static_cast<size_t>(v) * width + u];
     }
   const double x = sum_pred / sum_obs - 1.0;
   const double loss = SmoothL1(x, beta);
   if (grad_pred) {
-    Image grad_e(e.size(), scale * SmoothL1Derivative(x, beta) / sum_obs);
-    SobelMagnitudeBackward(pred, width, height, edge_eps, grad_e, grad_pred, &r);
+    const double grad_e = scale * SmoothL1Derivative(x, beta) / sum_obs;  // the same at every pixel
+    e.Backward([&](int, int) { return grad_e; }, grad_pred);
   }
   return loss;
 }
@@ -140,64 +183,64 @@ double BoundaryRatioLoss(const Image& pred, const Image& obs_edges, int width, i
 double BoundaryAlignLoss(const Image& pred, const Image& obs_edges, int width, int height, double edge_eps,
                          double beta, double scale, Image* grad_pred, const PixelRect* roi) {
   const PixelRect r = RoiOrFull(roi, width, height);
-  const Image e = SobelMagnitude(pred, width, height, edge_eps, &r);
+  const RoiSobel e(pred, width, height, r, edge_eps);
   double sum_obs = 1e-6, total = 0;
-  Image grad_e;
-  if (grad_pred) grad_e.assign(e.size(), 0.0);
   for (int v = r.v0; v <= r.v1; ++v)
     for (int u = r.u0; u <= r.u1; ++u) {
       const size_t q = static_cast<size_t>(v) * width + u;
       sum_obs += obs_edges[q];
-      total += SmoothL1(e[q] - obs_edges[q], beta);
+      total += SmoothL1(e.magnitude(u, v) - obs_edges[q], beta);
     }
-  if (grad_pred) {
-    for (int v = r.v0; v <= r.v1; ++v)
-      for (int u = r.u0; u <= r.u1; ++u) {
-        const size_t q = static_cast<size_t>(v) * width + u;
-        grad_e[q] = scale * SmoothL1Derivative(e[q] - obs_edges[q], beta) / sum_obs;
-      }
-    SobelMagnitudeBackward(pred, width, height, edge_eps, grad_e, grad_pred, &r);
-  }
+  if (grad_pred)
+    e.Backward(
+        [&](int u, int v) {
+          const size_t q = static_cast<size_t>(v) * width + u;
+          return scale * SmoothL1Derivative(e.magnitude(u, v) - obs_edges[q], beta) / sum_obs;
+        },
+        grad_pred);
   return total / sum_obs;
 }
 
 double SurfaceDepthLoss(const Image& pred_depth, const Image& obs_depth, const std::vector<uint8_t>& obs_mask,
-                        double beta, double scale, Image* grad, int64_t* num_pixels) {
+                        double beta, double scale, Image* grad, int64_t* num_pixels, const ImageRoi* roi) {
   double ref = 0;
   int64_t nref = 0;
-  for (size_t q = 0; q < obs_depth.size(); ++q)
-    if (obs_mask[q] && obs_depth[q] > 0) ref += obs_depth[q], ++nref;
   int64_t n = 0;
-  for (size_t q = 0; q < obs_depth.size(); ++q)
-    if (obs_mask[q] && obs_depth[q] > 0 && pred_depth[q] > 0) ++n;
+  ForEachPixel(obs_depth.size(), roi, [&](size_t q) {
+    if (obs_mask[q] && obs_depth[q] > 0) {
+      ref += obs_depth[q], ++nref;
+      if (pred_depth[q] > 0) ++n;
+    }
+  });
   if (num_pixels) *num_pixels = n;
   if (n == 0 || nref == 0) return 0.0;
   ref /= nref;
   double total = 0;
-  for (size_t q = 0; q < obs_depth.size(); ++q) {
-    if (!(obs_mask[q] && obs_depth[q] > 0 && pred_depth[q] > 0)) continue;
+  ForEachPixel(obs_depth.size(), roi, [&](size_t q) {
+    if (!(obs_mask[q] && obs_depth[q] > 0 && pred_depth[q] > 0)) return;
     const double r = (pred_depth[q] - obs_depth[q]) / ref;
     total += SmoothL1(r, beta);
     if (grad) (*grad)[q] += scale * SmoothL1Derivative(r, beta) / (ref * n);
-  }
+  });
   return total / n;
 }
 
 double RootDepthLoss(const Image& pred_depth, const Image& obs_depth, const std::vector<uint8_t>& obs_mask,
-                     double beta, double scale, Image* grad) {
+                     double beta, double scale, Image* grad, const ImageRoi* roi) {
   double sp = 0, so = 0;
   int64_t np = 0, no = 0;
-  for (size_t q = 0; q < obs_depth.size(); ++q) {
+  ForEachPixel(obs_depth.size(), roi, [&](size_t q) {
     if (pred_depth[q] > 0) sp += pred_depth[q], ++np;
     if (obs_mask[q] && obs_depth[q] > 0) so += obs_depth[q], ++no;
-  }
+  });
   if (np == 0 || no == 0) return 0.0;
   const double zp = sp / np, zo = so / no;
   const double r = (zp - zo) / zo;
   if (grad) {
     const double g = scale * SmoothL1Derivative(r, beta) / (zo * np);
-    for (size_t q = 0; q < obs_depth.size(); ++q)
+    ForEachPixel(obs_depth.size(), roi, [&](size_t q) {
       if (pred_depth[q] > 0) (*grad)[q] += g;
+    });
   }
   return SmoothL1(r, beta);
 }

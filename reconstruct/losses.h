@@ -11,28 +11,32 @@
 #include <vector>
 
 #include "core/types.h"
+#include "reconstruct/pixel_rect.h"
 
 namespace paw4d::recon {
 
 using Image = std::vector<double>;  // row-major H×W
 
-// Inclusive pixel rectangle. Edge terms are evaluated only inside it: callers pass a rectangle
-// outside of which both edge maps vanish (the band of the soft silhouette and the observed mask
-// boundary), which makes the result exact and the cost proportional to the animal's size.
-struct PixelRect {
-  int u0 = 0, v0 = 0, u1 = -1, v1 = -1;
-  bool empty() const { return u1 < u0 || v1 < v0; }
-  static PixelRect Full(int width, int height) { return {0, 0, width - 1, height - 1}; }
-  PixelRect Union(const PixelRect& o) const;
-  PixelRect Grown(int pixels, int width, int height) const;  // clamped to the image
-};
+// Edge terms are evaluated only inside a PixelRect: callers pass a rectangle outside of which
+// both edge maps vanish (the band of the soft silhouette and the observed mask boundary), which
+// makes the result exact and the cost proportional to the animal's size.
 
 // Smooth-L1 (Huber) penalty ρ_β(x) = x²/(2β) for |x| < β, |x| − β/2 otherwise, and ρ'.
 double SmoothL1(double x, double beta);
 double SmoothL1Derivative(double x, double beta);
 
-// L_dice = 1 − 2⟨A, M⟩ / (‖A‖₁ + ‖M‖₁ + ε).
-double DiceLoss(const Image& pred, const Image& obs, double eps, double scale, Image* grad_pred);
+// Where a whole-image term may look: the pixels of `rect` in a `width`-wide image. The caller
+// guarantees that the term's inputs vanish outside it (the terms then give the same value as a
+// whole-image pass); gradients are written inside it only.
+struct ImageRoi {
+  int width = 0;
+  PixelRect rect;
+};
+
+// L_dice = 1 − 2⟨A, M⟩ / (‖A‖₁ + ‖M‖₁ + ε). With `roi`, A and M must be 0 outside it and
+// dL/dA is written inside it only (the renderer reads it on the soft band only).
+double DiceLoss(const Image& pred, const Image& obs, double eps, double scale, Image* grad_pred,
+                const ImageRoi* roi = nullptr);
 
 // Sobel edge magnitude E(X)_q = sqrt(Gx² + Gy² + eps²) − eps with zero padding outside the
 // image (Gx = [-1 0 1; -2 0 2; -1 0 1] correlation, Gy its transpose). `gx`, `gy` optional.
@@ -54,14 +58,17 @@ double BoundaryAlignLoss(const Image& pred, const Image& obs_edges, int width, i
 // L_surf = mean over pixels q with pred_depth_q > 0, obs_mask_q and obs_depth_q > 0 of
 // ρ((z_pred − z_obs) / z_ref), z_ref = mean observed foreground depth (a unit-free residual).
 // Returns 0 (no gradient) when no pixel qualifies; `num_pixels` (optional) gets the count.
+// With `roi`: `obs_mask` must be 0 outside it.
 double SurfaceDepthLoss(const Image& pred_depth, const Image& obs_depth, const std::vector<uint8_t>& obs_mask,
-                        double beta, double scale, Image* grad_pred_depth, int64_t* num_pixels = nullptr);
+                        double beta, double scale, Image* grad_pred_depth, int64_t* num_pixels = nullptr,
+                        const ImageRoi* roi = nullptr);
 // L_root = ρ((z̄_pred − z̄_obs) / z̄_obs): the whole animal's camera-space depth, with z̄_pred the
 // mean rendered depth over the rendered foreground and z̄_obs the mean observed depth over the
 // observed mask (valid depth only). Places the animal along the viewing ray even where the
 // silhouettes do not overlap yet. 0 when either set is empty.
+// With `roi`: `obs_mask` and `pred_depth` must be 0 outside it.
 double RootDepthLoss(const Image& pred_depth, const Image& obs_depth, const std::vector<uint8_t>& obs_mask,
-                     double beta, double scale, Image* grad_pred_depth);
+                     double beta, double scale, Image* grad_pred_depth, const ImageRoi* roi = nullptr);
 
 // L_pose = mean over joints 1..J−1 and axes of (θ − θ_init)² (the root / global orientation
 // row 0 is not included). Adds to `grad_pose` (J×3).

@@ -87,38 +87,106 @@ MatXd SampleDescriptor(const DescriptorImage& desc, const MatXd& uv) {
   return out;
 }
 
+std::vector<double> DescriptorPixelNorms(const DescriptorImage& desc) {
+  const size_t npix = static_cast<size_t>(desc.width) * desc.height;
+  std::vector<double> norms(npix, 0.0);
+  for (size_t p = 0; p < npix; ++p) {
+    const float* v = desc.data.data() + p * desc.channels;
+    double vn = 0;
+    for (int c = 0; c < desc.channels; ++c) vn += double(v[c]) * v[c];
+    norms[p] = vn < 1e-24 ? 0.0 : std::sqrt(vn);
+  }
+  return norms;
+}
+
 std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const cv::Mat& mask, const MatXd& uv, const MatXd& features,
                                   const std::vector<bool>& visible, const RscOptions& o) {
+  return FindMatches(desc, DescriptorPixelNorms(desc), mask, uv, features, visible, o);
+}
+
+namespace {
+struct Candidate {
+  int x, y;
+  double s;
+};
+
+// Cosine similarities of one feature (`feature`, C doubles, norm `fn`) with the window pixels
+// `pixels` (descriptor offsets, norms): each similarity is the same sequential sum over the
+// channels as a plain loop; four pixels are summed side by side (independent chains).
+void WindowSimilarities(const float* desc, int channels, const double* feature, double fn, const std::vector<size_t>& pixels,
+                        const std::vector<double>& norms, std::vector<double>* s) {
+  const size_t n = pixels.size();
+  s->resize(n);
+  size_t k = 0;
+  for (; k + 4 <= n; k += 4) {
+    const float* a = desc + pixels[k] * channels;
+    const float* b = desc + pixels[k + 1] * channels;
+    const float* c = desc + pixels[k + 2] * channels;
+    const float* d = desc + pixels[k + 3] * channels;
+    double da = 0, db = 0, dc = 0, dd = 0;
+    for (int ch = 0; ch < channels; ++ch) {
+      const double f = feature[ch];
+      da += f * a[ch];
+      db += f * b[ch];
+      dc += f * c[ch];
+      dd += f * d[ch];
+    }
+    (*s)[k] = da / (fn * norms[k]);
+    (*s)[k + 1] = db / (fn * norms[k + 1]);
+    (*s)[k + 2] = dc / (fn * norms[k + 2]);
+    (*s)[k + 3] = dd / (fn * norms[k + 3]);
+  }
+  for (; k < n; ++k) {
+    const float* a = desc + pixels[k] * channels;
+    double da = 0;
+    for (int ch = 0; ch < channels; ++ch) da += feature[ch] * a[ch];
+    (*s)[k] = da / (fn * norms[k]);
+  }
+}
+}  // namespace
+
+std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const std::vector<double>& pixel_norms, const cv::Mat& mask,
+                                  const MatXd& uv, const MatXd& features, const std::vector<bool>& visible, const RscOptions& o) {
   if (mask.empty() || mask.type() != CV_8U || mask.cols != desc.width || mask.rows != desc.height)
     throw ValueError("RSC matching", "the mask must be 8-bit and the size of the descriptor image", "resize the mask");
   if (features.rows() != uv.rows() || features.cols() != desc.channels || static_cast<Eigen::Index>(visible.size()) != uv.rows())
     throw ValueError("RSC matching", fmt::format("uv ({}), features ({}x{}) and visible ({}) disagree", uv.rows(), features.rows(),
                                                  features.cols(), visible.size()),
                      "bake features with SampleDescriptor on the same vertices");
+  PAW4D_CHECK(pixel_norms.size() == static_cast<size_t>(desc.width) * desc.height, "pixel norms: {} for {}x{}",
+              pixel_norms.size(), desc.width, desc.height);
   std::vector<RscMatch> out;
-  struct Candidate {
-    int x, y;
-    double s;
-  };
   std::vector<Candidate> valid;
+  std::vector<size_t> pixels;       // window pixels that may match (foreground, non-zero descriptor)
+  std::vector<double> norms, sims;  // their descriptor norms and similarities
+  std::vector<double> feature(desc.channels);
   for (int i = 0; i < uv.rows(); ++i) {
     if (!visible[i] || !std::isfinite(uv(i, 0)) || !std::isfinite(uv(i, 1))) continue;
     const double fn = features.row(i).norm();
     if (fn < 1e-12) continue;
+    for (int c = 0; c < desc.channels; ++c) feature[c] = features(i, c);
     const long cx = std::lround(uv(i, 0)), cy = std::lround(uv(i, 1));
+    pixels.clear();
+    norms.clear();
+    for (long y = std::max(0L, cy - o.radius); y <= std::min<long>(desc.height - 1, cy + o.radius); ++y) {
+      const uint8_t* mrow = mask.ptr<uint8_t>(static_cast<int>(y));
+      for (long x = std::max(0L, cx - o.radius); x <= std::min<long>(desc.width - 1, cx + o.radius); ++x) {
+        if (mrow[x] <= 127) continue;
+        const size_t p = static_cast<size_t>(y) * desc.width + x;
+        if (pixel_norms[p] == 0) continue;
+        pixels.push_back(p);
+        norms.push_back(pixel_norms[p]);
+      }
+    }
+    WindowSimilarities(desc.data.data(), desc.channels, feature.data(), fn, pixels, norms, &sims);
     valid.clear();
     double best = -2;
-    for (long y = std::max(0L, cy - o.radius); y <= std::min<long>(desc.height - 1, cy + o.radius); ++y)
-      for (long x = std::max(0L, cx - o.radius); x <= std::min<long>(desc.width - 1, cx + o.radius); ++x) {
-        if (mask.at<uint8_t>(y, x) <= 127) continue;
-        const float* v = desc.At(static_cast<int>(x), static_cast<int>(y));
-        double dot = 0, vn = 0;
-        for (int c = 0; c < desc.channels; ++c) dot += features(i, c) * v[c], vn += double(v[c]) * v[c];
-        if (vn < 1e-24) continue;
-        const double s = dot / (fn * std::sqrt(vn));
-        if (s > o.eta) valid.push_back({static_cast<int>(x), static_cast<int>(y), s});
-        best = std::max(best, s);
-      }
+    for (size_t k = 0; k < pixels.size(); ++k) {
+      const double s = sims[k];
+      if (s > o.eta)
+        valid.push_back({static_cast<int>(pixels[k] % desc.width), static_cast<int>(pixels[k] / desc.width), s});
+      best = std::max(best, s);
+    }
     if (valid.empty()) continue;
     // α ∝ exp(s/τ), shifted by the best similarity for numerical safety.
     double wsum = 0;

@@ -105,6 +105,24 @@ BoxI PixelBox(double xmin, double ymin, double xmax, double ymax, int width, int
   return b;
 }
 
+// The plane of a camera-frame triangle as PlaneDepthAtPixel uses it: n = x1×x2 + x2×x0 + x0×x1
+// and a = x0·(x1×x2); the depth at a pixel is a / (d·n) with d the pixel's ray (unit z).
+struct FacePlane {
+  Vec3d n;
+  double a;
+};
+FacePlane MakeFacePlane(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2) {
+  const Vec3d c12 = x1.cross(x2), c20 = x2.cross(x0), c01 = x0.cross(x1);
+  return {c12 + c20 + c01, x0.dot(c12)};
+}
+// Same operations, same result as PlaneDepthAtPixel(k, u, v, x0, x1, x2).
+inline double PlaneDepth(const FacePlane& p, const Intrinsics& k, double u, double v) {
+  const Vec3d d((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+  const double b = d.dot(p.n);
+  if (b == 0 || !std::isfinite(b)) return 0.0;
+  return p.a / b;
+}
+
 // Bins boxes to tiles in box order: offsets (ntiles + 1) and the concatenated lists.
 void BinBoxes(const std::vector<BoxI>& boxes, const std::vector<uint8_t>& use_tile, int tile, int tiles_x,
               int tiles_y, std::vector<int32_t>* offsets, std::vector<int32_t>* lists) {
@@ -254,6 +272,7 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
   const int w = out->width, h = out->height, tile = options_.tile_size;
   const int tiles_x = (w + tile - 1) / tile, tiles_y = (h + tile - 1) / tile;
   const int nf = static_cast<int>(faces_.rows());
+  out->cover_rect = PixelRect();
   std::vector<BoxI> boxes(nf, BoxI{1, 1, 0, 0});
   for (int f = 0; f < nf; ++f) {
     if (!out->face_valid[f]) continue;
@@ -263,6 +282,8 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
       xmin = std::min(xmin, x), xmax = std::max(xmax, x), ymin = std::min(ymin, y), ymax = std::max(ymax, y);
     }
     boxes[f] = PixelBox(xmin, ymin, xmax, ymax, w, h);
+    const BoxI& b = boxes[f];
+    if (b.u0 <= b.u1 && b.v0 <= b.v1) out->cover_rect = out->cover_rect.Union(PixelRect{b.u0, b.v0, b.u1, b.v1});
   }
   std::vector<int32_t> offsets, lists;
   BinBoxes(boxes, {}, tile, tiles_x, tiles_y, &offsets, &lists);
@@ -279,14 +300,14 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
         if (area2 == 0) continue;
         const double s = area2 > 0 ? 1.0 : -1.0;
         const BoxI& bx = boxes[f];
-        const Vec3d X0 = vertices.row(a), X1 = vertices.row(b), X2 = vertices.row(c);
+        const FacePlane plane = MakeFacePlane(vertices.row(a), vertices.row(b), vertices.row(c));
         for (int v = std::max(bx.v0, tv0); v <= std::min(bx.v1, tv1); ++v)
           for (int u = std::max(bx.u0, tu0); u <= std::min(bx.u1, tu1); ++u) {
             const double e0 = s * Cross2(x1 - x0, y1 - y0, u - x0, v - y0);
             const double e1 = s * Cross2(x2 - x1, y2 - y1, u - x1, v - y1);
             const double e2 = s * Cross2(x0 - x2, y0 - y2, u - x2, v - y2);
             if (e0 < 0 || e1 < 0 || e2 < 0) continue;
-            const double z = PlaneDepthAtPixel(intrinsics_, u, v, X0, X1, X2);
+            const double z = PlaneDepth(plane, intrinsics_, u, v);
             if (!(z > options_.near)) continue;
             const size_t q = static_cast<size_t>(v) * w + u;
             const int cur = out->face_id[q];
@@ -305,49 +326,60 @@ void SoftRenderer::ComputeBand(RenderBuffers* out) const {
   const int w = out->width, h = out->height;
   const size_t npix = static_cast<size_t>(w) * h;
   out->band.assign(npix, 0);
+  out->band_rect = PixelRect();
   if (!options_.band) {
     std::fill(out->band.begin(), out->band.end(), 1);
+    out->band_rect = PixelRect::Full(w, h);
     return;
   }
   const int radius = static_cast<int>(std::ceil(options_.InfluenceRadius())) + 1;
-  // Pixels where the coverage changes to a 4-neighbour.
-  std::vector<uint8_t> edge(npix, 0);
+  // Pixels where the coverage changes to a 4-neighbour: inside the covered rectangle grown by one.
+  const PixelRect edges = out->cover_rect.Grown(1, w, h);
+  if (edges.empty()) return;
+  const PixelRect r = edges.Grown(radius, w, h);  // the band lies inside: the dilation below
+  const int rw = r.u1 - r.u0 + 1, rh = r.v1 - r.v0 + 1;
+  std::vector<uint8_t> edge(static_cast<size_t>(rw) * rh, 0);  // local to r, (v − r.v0)·rw + u − r.u0
+  PixelRect edge_box;
   const auto& cov = out->coverage;
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u) {
+  for (int v = edges.v0; v <= edges.v1; ++v)
+    for (int u = edges.u0; u <= edges.u1; ++u) {
       const size_t q = static_cast<size_t>(v) * w + u;
       const uint8_t c = cov[q];
       if ((u + 1 < w && cov[q + 1] != c) || (u > 0 && cov[q - 1] != c) || (v + 1 < h && cov[q + w] != c) ||
-          (v > 0 && cov[q - w] != c))
-        edge[q] = 1;
+          (v > 0 && cov[q - w] != c)) {
+        edge[static_cast<size_t>(v - r.v0) * rw + (u - r.u0)] = 1;
+        edge_box = edge_box.Union(PixelRect{u, v, u, v});
+      }
     }
+  if (edge_box.empty()) return;
+  out->band_rect = edge_box.Grown(radius, w, h);
   // Square dilation by `radius`, separable: distance to the nearest edge pixel along rows, then
-  // along columns.
-  std::vector<uint8_t> rows(npix, 0);
-  for (int v = 0; v < h; ++v) {
-    const uint8_t* e = &edge[static_cast<size_t>(v) * w];
-    uint8_t* r = &rows[static_cast<size_t>(v) * w];
+  // along columns (within r: no edge pixel is within `radius` of a pixel outside it).
+  std::vector<uint8_t> rows(edge.size(), 0);
+  for (int j = 0; j < rh; ++j) {
+    const uint8_t* e = &edge[static_cast<size_t>(j) * rw];
+    uint8_t* rr = &rows[static_cast<size_t>(j) * rw];
     int last = -1000000;
-    for (int u = 0; u < w; ++u) {
-      if (e[u]) last = u;
-      if (u - last <= radius) r[u] = 1;
+    for (int i = 0; i < rw; ++i) {
+      if (e[i]) last = i;
+      if (i - last <= radius) rr[i] = 1;
     }
     last = 1000000;
-    for (int u = w - 1; u >= 0; --u) {
-      if (e[u]) last = u;
-      if (last - u <= radius) r[u] = 1;
+    for (int i = rw - 1; i >= 0; --i) {
+      if (e[i]) last = i;
+      if (last - i <= radius) rr[i] = 1;
     }
   }
-  for (int u = 0; u < w; ++u) {
+  for (int i = 0; i < rw; ++i) {
     int last = -1000000;
-    for (int v = 0; v < h; ++v) {
-      if (rows[static_cast<size_t>(v) * w + u]) last = v;
-      if (v - last <= radius) out->band[static_cast<size_t>(v) * w + u] = 1;
+    for (int j = 0; j < rh; ++j) {
+      if (rows[static_cast<size_t>(j) * rw + i]) last = j;
+      if (j - last <= radius) out->band[static_cast<size_t>(j + r.v0) * w + i + r.u0] = 1;
     }
     last = 1000000;
-    for (int v = h - 1; v >= 0; --v) {
-      if (rows[static_cast<size_t>(v) * w + u]) last = v;
-      if (last - v <= radius) out->band[static_cast<size_t>(v) * w + u] = 1;
+    for (int j = rh - 1; j >= 0; --j) {
+      if (rows[static_cast<size_t>(j) * rw + i]) last = j;
+      if (last - j <= radius) out->band[static_cast<size_t>(j + r.v0) * w + i + r.u0] = 1;
     }
   }
 }
@@ -358,8 +390,9 @@ void SoftRenderer::BinFaces(RenderBuffers* out) const {
   out->tiles_y = (h + tile - 1) / tile;
   std::vector<uint8_t> use_tile(out->tiles_x * out->tiles_y, 0);
   int64_t nband = 0;
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u)
+  const PixelRect& br = out->band_rect;
+  for (int v = br.v0; v <= br.v1; ++v)
+    for (int u = br.u0; u <= br.u1; ++u)
       if (out->band[static_cast<size_t>(v) * w + u]) {
         use_tile[(v / tile) * out->tiles_x + u / tile] = 1;
         ++nband;
@@ -505,8 +538,9 @@ void SoftRenderer::Backward(const MatX3d& vertices, const RenderBuffers& buf, co
   }
   if (!grad_depth.empty()) {
     Vec3d g0, g1, g2;
-    for (int v = 0; v < h; ++v)
-      for (int u = 0; u < w; ++u) {
+    const PixelRect& cr = buf.cover_rect;
+    for (int v = cr.v0; v <= cr.v1; ++v)
+      for (int u = cr.u0; u <= cr.u1; ++u) {
         const size_t q = static_cast<size_t>(v) * w + u;
         const int f = buf.face_id[q];
         if (f < 0 || grad_depth[q] == 0) continue;

@@ -24,6 +24,7 @@
 
 #include "core/camera.h"
 #include "core/types.h"
+#include "reconstruct/pixel_rect.h"
 
 namespace paw4d::recon {
 
@@ -53,6 +54,8 @@ struct RenderBuffers {
   std::vector<int32_t> face_id;     // visible face, -1 = none
   std::vector<uint8_t> coverage;    // hard coverage 0/1
   std::vector<uint8_t> band;        // 1 where A was evaluated softly
+  PixelRect cover_rect;             // holds every covered pixel (union of the valid faces' pixel boxes)
+  PixelRect band_rect;              // bounding rectangle of the band pixels
   MatX2d projected;                 // #V×2 pixel positions of the vertices
   std::vector<uint8_t> face_valid;  // 1 if all three vertices are in front of the near plane
   std::vector<uint8_t> face_front;  // 1 if the face is front-facing (and valid)
