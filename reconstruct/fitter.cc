@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <optional>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -29,6 +30,8 @@ class BoundaryRatioTerm : public FrameTerm {
  public:
   std::string name() const override { return "boundary_ratio"; }
   double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
+    if (c.pred_edges)
+      return BoundaryRatioLoss(*c.pred_edges, c.obs->mask_edges, c.config->boundary_beta, w, g ? &g->silhouette : nullptr);
     return BoundaryRatioLoss(c.render->silhouette, c.obs->mask_edges, c.render->width, c.render->height,
                              c.config->edge_eps, c.config->boundary_beta, w, g ? &g->silhouette : nullptr, &c.edge_roi);
   }
@@ -37,6 +40,8 @@ class BoundaryAlignTerm : public FrameTerm {
  public:
   std::string name() const override { return "boundary"; }
   double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
+    if (c.pred_edges)
+      return BoundaryAlignLoss(*c.pred_edges, c.obs->mask_edges, c.config->boundary_beta, w, g ? &g->silhouette : nullptr);
     return BoundaryAlignLoss(c.render->silhouette, c.obs->mask_edges, c.render->width, c.render->height,
                              c.config->edge_eps, c.config->boundary_beta, w, g ? &g->silhouette : nullptr, &c.edge_roi);
   }
@@ -88,7 +93,7 @@ class RscTerm : public FrameTerm {
     }
     const auto matches =
         c.rsc_pixel_norms
-            ? FindMatches(rsc.frames[c.frame], *c.rsc_pixel_norms, rsc.masks[c.frame], uv, rsc.features, visible, rsc.options)
+            ? FindMatches(rsc.frames[c.frame], *c.rsc_pixel_norms, uv, rsc.features, visible, rsc.options)
             : FindMatches(rsc.frames[c.frame], rsc.masks[c.frame], uv, rsc.features, visible, rsc.options);
     const double inv_r2 = 1.0 / std::max(1.0, static_cast<double>(rsc.options.radius * rsc.options.radius));
     MatXd g_uv;
@@ -426,7 +431,10 @@ SequenceObjective::SequenceObjective(const SequenceFitInput& input, const FitCon
   for (const auto& f : input.frames) renderers_.push_back(std::make_unique<SoftRenderer>(f.camera.intrinsics, input.model->faces, ro));
   renders_.resize(input.frames.size());
   if (input.rsc && config.Weight("rsc") > 0)
-    for (const auto& d : input.rsc->frames) rsc_pixel_norms_.push_back(DescriptorPixelNorms(d));
+    for (size_t t = 0; t < input.rsc->frames.size(); ++t)
+      rsc_pixel_norms_.push_back(MatchablePixelNorms(input.rsc->frames[t], input.rsc->masks[t]));
+  for (const auto& [term, weight] : terms_.frame_terms)
+    if (term->name() == "boundary" || term->name() == "boundary_ratio") uses_edges_ = true;
   bodies_.resize(input.frames.size());
   vertices_in_camera_.resize(input.frames.size());
   grads_.resize(input.frames.size());
@@ -480,6 +488,11 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
       ctx.edge_roi = rb.band_rect.Grown(1, rb.width, rb.height).Union(obs.mask_edge_rect);
       ctx.image_roi = ImageRoi{rb.width, rb.cover_rect.Union(rb.band_rect).Union(obs.mask_rect)};
       if (!rsc_pixel_norms_.empty()) ctx.rsc_pixel_norms = &rsc_pixel_norms_[t];
+      std::optional<EdgeMap> pred_edges;
+      if (uses_edges_) {
+        pred_edges.emplace(rb.silhouette, rb.width, rb.height, ctx.edge_roi, config_.edge_eps);
+        ctx.pred_edges = &*pred_edges;
+      }
       for (size_t k = 0; k < nft; ++k)
         frame_values[t][k] =
             terms_.frame_terms[k].first->Evaluate(ctx, terms_.frame_terms[k].second * inv_t, with_gradient ? &g : nullptr);

@@ -109,7 +109,8 @@ struct FrameContext {
   const SequenceFitInput* input = nullptr;  // the whole input (RSC data, model, ...)
   PixelRect edge_roi;  // rectangle outside which E(A) and E(M) vanish (band ∪ mask edges)
   ImageRoi image_roi;  // rectangle outside which A, the rendered depth, M and the observed depth vanish
-  const std::vector<double>* rsc_pixel_norms = nullptr;  // DescriptorPixelNorms of this frame's RSC descriptor
+  const EdgeMap* pred_edges = nullptr;  // E(A) inside edge_roi (shared by the boundary terms), or null
+  const std::vector<double>* rsc_pixel_norms = nullptr;  // MatchablePixelNorms of this frame's RSC descriptor and mask
 };
 struct FrameGradient {
   Image silhouette;        // dL/dA (H·W)
@@ -210,6 +211,7 @@ class SequenceObjective {
   std::vector<std::unique_ptr<SoftRenderer>> renderers_;
   std::vector<RenderBuffers> renders_;
   std::vector<std::vector<double>> rsc_pixel_norms_;  // per frame, when L_RSC is on
+  bool uses_edges_ = false;  // a boundary term is on: E(A) is computed once per frame for both
   // Per-frame buffers kept between evaluations (no reallocation in the fit's loop).
   std::vector<model::ModelOutput> bodies_;
   std::vector<MatX3d> vertices_in_camera_;

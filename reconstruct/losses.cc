@@ -55,150 +55,143 @@ namespace {
 
 PixelRect RoiOrFull(const PixelRect* roi, int w, int h) { return roi ? *roi : PixelRect::Full(w, h); }
 
-// The Sobel responses, the edge magnitude and (for the backward pass) its adjoint inside one
-// rectangle `r` of a w×h image, in buffers of the rectangle's size (row-major, (v − r.v0)·rw +
-// u − r.u0) so that the cost follows the animal, not the image.
-class RoiSobel {
- public:
-  RoiSobel(const Image& x, int w, int h, const PixelRect& r, double eps) : w_(w), h_(h), r_(r), eps_(eps) {
-    rw_ = r.empty() ? 0 : r.u1 - r.u0 + 1;
-    rh_ = r.empty() ? 0 : r.v1 - r.v0 + 1;
-    const size_t n = static_cast<size_t>(rw_) * rh_;
-    gx_.resize(n);
-    gy_.resize(n);
-    mag_.resize(n);
-    // Correlation with the Sobel kernels, zero padding outside the image.
-    auto at = [&](int u, int v) -> double {
-      return (u < 0 || v < 0 || u >= w || v >= h) ? 0.0 : x[static_cast<size_t>(v) * w + u];
-    };
-    for (int v = r.v0; v <= r.v1; ++v)
-      for (int u = r.u0; u <= r.u1; ++u) {
-        const size_t q = static_cast<size_t>(v) * w + u;
-        double a, b, c, d, f, g, hh, i;
-        if (u > 0 && v > 0 && u + 1 < w && v + 1 < h) {
-          const double* p = &x[q];
-          a = p[-w - 1], b = p[-w], c = p[-w + 1], d = p[-1], f = p[1], g = p[w - 1], hh = p[w], i = p[w + 1];
-        } else {
-          a = at(u - 1, v - 1), b = at(u, v - 1), c = at(u + 1, v - 1), d = at(u - 1, v), f = at(u + 1, v);
-          g = at(u - 1, v + 1), hh = at(u, v + 1), i = at(u + 1, v + 1);
-        }
-        const size_t k = Local(u, v);
-        gx_[k] = (c + 2 * f + i) - (a + 2 * d + g);
-        gy_[k] = (g + 2 * hh + i) - (a + 2 * b + c);
-        mag_[k] = std::sqrt(gx_[k] * gx_[k] + gy_[k] * gy_[k] + eps * eps) - eps;
-      }
-  }
-  size_t Local(int u, int v) const { return static_cast<size_t>(v - r_.v0) * rw_ + (u - r_.u0); }
-  double magnitude(int u, int v) const { return mag_[Local(u, v)]; }
+}  // namespace
 
-  // Adds the adjoint of E to `grad_image` (full w×h), written inside r grown by one pixel, given
-  // dL/dE at the pixels of r (`grad_mag(u, v)`).
-  template <class GradMag>
-  void Backward(GradMag&& grad_mag, Image* grad_image) const {
-    if (r_.empty()) return;
-    // dE/dGx = Gx / sqrt(Gx² + Gy² + eps²), held in buffers padded by 2 pixels of zeros: the
-    // adjoint reads one pixel beyond r grown by one, where the gradient is 0.
-    const int pw = rw_ + 4, ph = rh_ + 4;
-    std::vector<double> dgx(static_cast<size_t>(pw) * ph, 0.0), dgy(static_cast<size_t>(pw) * ph, 0.0);
-    for (int v = r_.v0; v <= r_.v1; ++v)
-      for (int u = r_.u0; u <= r_.u1; ++u) {
-        const size_t k = Local(u, v);
-        const double n = std::sqrt(gx_[k] * gx_[k] + gy_[k] * gy_[k] + eps_ * eps_);
-        const double gm = grad_mag(u, v);
-        const size_t pk = static_cast<size_t>(v - r_.v0 + 2) * pw + (u - r_.u0 + 2);
-        dgx[pk] = gm * gx_[k] / n;
-        dgy[pk] = gm * gy_[k] / n;
+EdgeMap::EdgeMap(const Image& x, int w, int h, const PixelRect& r, double eps) : w_(w), h_(h), r_(r) {
+  PAW4D_CHECK(x.size() == static_cast<size_t>(w) * h, "sobel: size {} != {}x{}", x.size(), w, h);
+  rw_ = r.empty() ? 0 : r.u1 - r.u0 + 1;
+  rh_ = r.empty() ? 0 : r.v1 - r.v0 + 1;
+  const size_t n = static_cast<size_t>(rw_) * rh_;
+  gx_.resize(n);
+  gy_.resize(n);
+  norm_.resize(n);
+  mag_.resize(n);
+  // Correlation with the Sobel kernels, zero padding outside the image.
+  auto pixel = [&](int u, int v) -> double {
+    return (u < 0 || v < 0 || u >= w || v >= h) ? 0.0 : x[static_cast<size_t>(v) * w + u];
+  };
+  for (int v = r.v0; v <= r.v1; ++v)
+    for (int u = r.u0; u <= r.u1; ++u) {
+      const size_t q = static_cast<size_t>(v) * w + u;
+      double a, b, c, d, f, g, hh, i;
+      if (u > 0 && v > 0 && u + 1 < w && v + 1 < h) {
+        const double* p = &x[q];
+        a = p[-w - 1], b = p[-w], c = p[-w + 1], d = p[-1], f = p[1], g = p[w - 1], hh = p[w], i = p[w + 1];
+      } else {
+        a = pixel(u - 1, v - 1), b = pixel(u, v - 1), c = pixel(u + 1, v - 1), d = pixel(u - 1, v), f = pixel(u + 1, v);
+        g = pixel(u - 1, v + 1), hh = pixel(u, v + 1), i = pixel(u + 1, v + 1);
       }
-    // Adjoint of correlation with kernel K: dX(p) = Σ_k K(k) dG(p − k) (same sums, same order as
-    // a zero-padded full-image pass).
-    const PixelRect out = r_.Grown(1, w_, h_);
-    for (int v = out.v0; v <= out.v1; ++v) {
-      // Rows v − 1, v, v + 1 of the padded buffers; column u is at index u − r.u0 + 2.
-      const size_t row = static_cast<size_t>(v - r_.v0 + 1) * pw;
-      const double* xm = dgx.data() + row + 2;
-      const double* x0 = xm + pw;
-      const double* xp = x0 + pw;
-      const double* ym = dgy.data() + row + 2;
-      const double* yp = ym + 2 * pw;
-      double* gi = grad_image->data() + static_cast<size_t>(v) * w_;
-      for (int u = out.u0; u <= out.u1; ++u) {
-        const int i = u - r_.u0;
-        double s = 0;
-        s += (xp[i - 1] + 2 * x0[i - 1] + xm[i - 1]);
-        s -= (xp[i + 1] + 2 * x0[i + 1] + xm[i + 1]);
-        s += (ym[i + 1] + 2 * ym[i] + ym[i - 1]);
-        s -= (yp[i + 1] + 2 * yp[i] + yp[i - 1]);
-        gi[u] += s;
-      }
+      const size_t k = Local(u, v);
+      gx_[k] = (c + 2 * f + i) - (a + 2 * d + g);
+      gy_[k] = (g + 2 * hh + i) - (a + 2 * b + c);
+      norm_[k] = std::sqrt(gx_[k] * gx_[k] + gy_[k] * gy_[k] + eps * eps);
+      mag_[k] = norm_[k] - eps;
+    }
+}
+
+void EdgeMap::Backward(const std::vector<double>& grad_mag, Image* grad_image) const {
+  if (r_.empty()) return;
+  PAW4D_CHECK(grad_mag.size() == mag_.size(), "edge map gradient: {} values for {}", grad_mag.size(), mag_.size());
+  // dE/dGx = Gx / sqrt(Gx² + Gy² + eps²), held in buffers padded by 2 pixels of zeros: the
+  // adjoint reads one pixel beyond the rectangle grown by one, where the gradient is 0.
+  const int pw = rw_ + 4, ph = rh_ + 4;
+  std::vector<double> dgx(static_cast<size_t>(pw) * ph, 0.0), dgy(static_cast<size_t>(pw) * ph, 0.0);
+  for (int j = 0; j < rh_; ++j)
+    for (int i = 0; i < rw_; ++i) {
+      const size_t k = static_cast<size_t>(j) * rw_ + i;
+      const size_t pk = static_cast<size_t>(j + 2) * pw + (i + 2);
+      dgx[pk] = grad_mag[k] * gx_[k] / norm_[k];
+      dgy[pk] = grad_mag[k] * gy_[k] / norm_[k];
+    }
+  // Adjoint of correlation with kernel K: dX(p) = Σ_k K(k) dG(p − k) (the sums and their order
+  // of a zero-padded whole-image pass).
+  const PixelRect out = r_.Grown(1, w_, h_);
+  for (int v = out.v0; v <= out.v1; ++v) {
+    // Rows v − 1, v, v + 1 of the padded buffers; column u is at index u − r.u0 + 2.
+    const size_t row = static_cast<size_t>(v - r_.v0 + 1) * pw;
+    const double* xm = dgx.data() + row + 2;
+    const double* x0 = xm + pw;
+    const double* xp = x0 + pw;
+    const double* ym = dgy.data() + row + 2;
+    const double* yp = ym + 2 * pw;
+    double* gi = grad_image->data() + static_cast<size_t>(v) * w_;
+    for (int u = out.u0; u <= out.u1; ++u) {
+      const int i = u - r_.u0;
+      double s = 0;
+      s += (xp[i - 1] + 2 * x0[i - 1] + xm[i - 1]);
+      s -= (xp[i + 1] + 2 * x0[i + 1] + xm[i + 1]);
+      s += (ym[i + 1] + 2 * ym[i] + ym[i - 1]);
+      s -= (yp[i + 1] + 2 * yp[i] + yp[i - 1]);
+      gi[u] += s;
     }
   }
-
- private:
-  int w_, h_;
-  PixelRect r_;
-  double eps_;
-  int rw_ = 0, rh_ = 0;
-  std::vector<double> gx_, gy_, mag_;
-};
-
-}  // namespace
+}
 
 Image SobelMagnitude(const Image& image, int width, int height, double eps, const PixelRect* roi) {
   PAW4D_CHECK(image.size() == static_cast<size_t>(width) * height, "sobel: size {} != {}x{}", image.size(), width,
               height);
   const PixelRect r = RoiOrFull(roi, width, height);
-  const RoiSobel sobel(image, width, height, r, eps);
+  const EdgeMap e(image, width, height, r, eps);
   Image mag(image.size(), 0.0);
   for (int v = r.v0; v <= r.v1; ++v)
-    for (int u = r.u0; u <= r.u1; ++u) mag[static_cast<size_t>(v) * width + u] = sobel.magnitude(u, v);
+    for (int u = r.u0; u <= r.u1; ++u) mag[static_cast<size_t>(v) * width + u] = e.at(u, v);
   return mag;
 }
 
 void SobelMagnitudeBackward(const Image& image, int w, int h, double eps, const Image& grad_mag, Image* grad_image,
                             const PixelRect* roi) {
   const PixelRect r = RoiOrFull(roi, w, h);
-  const RoiSobel sobel(image, w, h, r, eps);
-  sobel.Backward([&](int u, int v) { return grad_mag[static_cast<size_t>(v) * w + u]; }, grad_image);
+  const EdgeMap e(image, w, h, r, eps);
+  std::vector<double> g(e.size());
+  for (int v = r.v0; v <= r.v1; ++v)
+    for (int u = r.u0; u <= r.u1; ++u) g[e.Local(u, v)] = grad_mag[static_cast<size_t>(v) * w + u];
+  e.Backward(g, grad_image);
+}
+
+double BoundaryRatioLoss(const EdgeMap& e, const Image& obs_edges, double beta, double scale, Image* grad_pred) {
+  const PixelRect& r = e.rect();
+  double sum_pred = 0, sum_obs = 1e-6;
+  for (int v = r.v0; v <= r.v1; ++v)
+    for (int u = r.u0; u <= r.u1; ++u) {
+      sum_pred += e.at(u, v);
+      sum_obs += obs_edges[static_cast<size_t>(v) * e.width() + u];
+    }
+  const double x = sum_pred / sum_obs - 1.0;
+  const double loss = SmoothL1(x, beta);
+  if (grad_pred) e.Backward(std::vector<double>(e.size(), scale * SmoothL1Derivative(x, beta) / sum_obs), grad_pred);
+  return loss;
+}
+
+double BoundaryAlignLoss(const EdgeMap& e, const Image& obs_edges, double beta, double scale, Image* grad_pred) {
+  const PixelRect& r = e.rect();
+  double sum_obs = 1e-6, total = 0;
+  for (int v = r.v0; v <= r.v1; ++v)
+    for (int u = r.u0; u <= r.u1; ++u) {
+      const size_t q = static_cast<size_t>(v) * e.width() + u;
+      sum_obs += obs_edges[q];
+      total += SmoothL1(e.at(u, v) - obs_edges[q], beta);
+    }
+  if (grad_pred) {
+    std::vector<double> g(e.size());
+    for (int v = r.v0; v <= r.v1; ++v)
+      for (int u = r.u0; u <= r.u1; ++u)
+        g[e.Local(u, v)] =
+            scale * SmoothL1Derivative(e.at(u, v) - obs_edges[static_cast<size_t>(v) * e.width() + u], beta) / sum_obs;
+    e.Backward(g, grad_pred);
+  }
+  return total / sum_obs;
 }
 
 double BoundaryRatioLoss(const Image& pred, const Image& obs_edges, int width, int height, double edge_eps,
                          double beta, double scale, Image* grad_pred, const PixelRect* roi) {
-  const PixelRect r = RoiOrFull(roi, width, height);
-  const RoiSobel e(pred, width, height, r, edge_eps);
-  double sum_pred = 0, sum_obs = 1e-6;
-  for (int v = r.v0; v <= r.v1; ++v)
-    for (int u = r.u0; u <= r.u1; ++u) {
-      sum_pred += e.magnitude(u, v);
-      sum_obs += obs_edges[static_cast<size_t>(v) * width + u];
-    }
-  const double x = sum_pred / sum_obs - 1.0;
-  const double loss = SmoothL1(x, beta);
-  if (grad_pred) {
-    const double grad_e = scale * SmoothL1Derivative(x, beta) / sum_obs;  // the same at every pixel
-    e.Backward([&](int, int) { return grad_e; }, grad_pred);
-  }
-  return loss;
+  return BoundaryRatioLoss(EdgeMap(pred, width, height, RoiOrFull(roi, width, height), edge_eps), obs_edges, beta,
+                           scale, grad_pred);
 }
 
 double BoundaryAlignLoss(const Image& pred, const Image& obs_edges, int width, int height, double edge_eps,
                          double beta, double scale, Image* grad_pred, const PixelRect* roi) {
-  const PixelRect r = RoiOrFull(roi, width, height);
-  const RoiSobel e(pred, width, height, r, edge_eps);
-  double sum_obs = 1e-6, total = 0;
-  for (int v = r.v0; v <= r.v1; ++v)
-    for (int u = r.u0; u <= r.u1; ++u) {
-      const size_t q = static_cast<size_t>(v) * width + u;
-      sum_obs += obs_edges[q];
-      total += SmoothL1(e.magnitude(u, v) - obs_edges[q], beta);
-    }
-  if (grad_pred)
-    e.Backward(
-        [&](int u, int v) {
-          const size_t q = static_cast<size_t>(v) * width + u;
-          return scale * SmoothL1Derivative(e.magnitude(u, v) - obs_edges[q], beta) / sum_obs;
-        },
-        grad_pred);
-  return total / sum_obs;
+  return BoundaryAlignLoss(EdgeMap(pred, width, height, RoiOrFull(roi, width, height), edge_eps), obs_edges, beta,
+                           scale, grad_pred);
 }
 
 double SurfaceDepthLoss(const Image& pred_depth, const Image& obs_depth, const std::vector<uint8_t>& obs_mask,

@@ -47,6 +47,30 @@ Image SobelMagnitude(const Image& image, int width, int height, double eps, cons
 void SobelMagnitudeBackward(const Image& image, int width, int height, double eps, const Image& grad_magnitude,
                             Image* grad_image, const PixelRect* roi = nullptr);
 
+// The Sobel edge magnitude E(X) of an image inside a rectangle (the values of SobelMagnitude
+// there), kept with what its backward pass needs: both boundary terms of a frame share one.
+class EdgeMap {
+ public:
+  EdgeMap(const Image& image, int width, int height, const PixelRect& rect, double eps);
+  const PixelRect& rect() const { return r_; }
+  int width() const { return w_; }
+  int height() const { return h_; }
+  // E at pixel (u, v) of rect().
+  double at(int u, int v) const { return mag_[Local(u, v)]; }
+  // Index of (u, v) in rect-sized buffers (row-major over rect()).
+  size_t Local(int u, int v) const { return static_cast<size_t>(v - r_.v0) * rw_ + (u - r_.u0); }
+  size_t size() const { return mag_.size(); }
+  // Adds dL/d(image) to `grad_image` (full image, written inside rect() grown by one pixel) given
+  // dL/dE at the pixels of rect() (`grad_magnitude`, rect-sized, Local order).
+  void Backward(const std::vector<double>& grad_magnitude, Image* grad_image) const;
+
+ private:
+  int w_, h_;
+  PixelRect r_;
+  int rw_ = 0, rh_ = 0;
+  std::vector<double> gx_, gy_, norm_, mag_;  // Sobel responses, sqrt(Gx² + Gy² + eps²), E
+};
+
 // L_per = ρ(‖E(A)‖₁ / (‖E(M)‖₁ + ε) − 1): similar overall boundary length. `obs_edges` = E(M).
 double BoundaryRatioLoss(const Image& pred, const Image& obs_edges, int width, int height, double edge_eps,
                          double beta, double scale, Image* grad_pred, const PixelRect* roi = nullptr);
@@ -54,6 +78,9 @@ double BoundaryRatioLoss(const Image& pred, const Image& obs_edges, int width, i
 // observed boundary length so that it does not depend on the image size.
 double BoundaryAlignLoss(const Image& pred, const Image& obs_edges, int width, int height, double edge_eps,
                          double beta, double scale, Image* grad_pred, const PixelRect* roi = nullptr);
+// The same two terms on a precomputed E(A) (`pred_edges`, evaluated inside its rectangle).
+double BoundaryRatioLoss(const EdgeMap& pred_edges, const Image& obs_edges, double beta, double scale, Image* grad_pred);
+double BoundaryAlignLoss(const EdgeMap& pred_edges, const Image& obs_edges, double beta, double scale, Image* grad_pred);
 
 // L_surf = mean over pixels q with pred_depth_q > 0, obs_mask_q and obs_depth_q > 0 of
 // ρ((z_pred − z_obs) / z_ref), z_ref = mean observed foreground depth (a unit-free residual).

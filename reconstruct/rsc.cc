@@ -87,21 +87,26 @@ MatXd SampleDescriptor(const DescriptorImage& desc, const MatXd& uv) {
   return out;
 }
 
-std::vector<double> DescriptorPixelNorms(const DescriptorImage& desc) {
-  const size_t npix = static_cast<size_t>(desc.width) * desc.height;
-  std::vector<double> norms(npix, 0.0);
-  for (size_t p = 0; p < npix; ++p) {
-    const float* v = desc.data.data() + p * desc.channels;
-    double vn = 0;
-    for (int c = 0; c < desc.channels; ++c) vn += double(v[c]) * v[c];
-    norms[p] = vn < 1e-24 ? 0.0 : std::sqrt(vn);
+std::vector<double> MatchablePixelNorms(const DescriptorImage& desc, const cv::Mat& mask) {
+  if (mask.empty() || mask.type() != CV_8U || mask.cols != desc.width || mask.rows != desc.height)
+    throw ValueError("RSC matching", "the mask must be 8-bit and the size of the descriptor image", "resize the mask");
+  std::vector<double> norms(static_cast<size_t>(desc.width) * desc.height, 0.0);
+  for (int y = 0; y < desc.height; ++y) {
+    const uint8_t* m = mask.ptr<uint8_t>(y);
+    for (int x = 0; x < desc.width; ++x) {
+      if (m[x] <= 127) continue;
+      const float* v = desc.At(x, y);
+      double vn = 0;
+      for (int c = 0; c < desc.channels; ++c) vn += double(v[c]) * v[c];
+      if (vn >= 1e-24) norms[static_cast<size_t>(y) * desc.width + x] = std::sqrt(vn);
+    }
   }
   return norms;
 }
 
 std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const cv::Mat& mask, const MatXd& uv, const MatXd& features,
                                   const std::vector<bool>& visible, const RscOptions& o) {
-  return FindMatches(desc, DescriptorPixelNorms(desc), mask, uv, features, visible, o);
+  return FindMatches(desc, MatchablePixelNorms(desc, mask), uv, features, visible, o);
 }
 
 namespace {
@@ -145,10 +150,8 @@ void WindowSimilarities(const float* desc, int channels, const double* feature, 
 }
 }  // namespace
 
-std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const std::vector<double>& pixel_norms, const cv::Mat& mask,
-                                  const MatXd& uv, const MatXd& features, const std::vector<bool>& visible, const RscOptions& o) {
-  if (mask.empty() || mask.type() != CV_8U || mask.cols != desc.width || mask.rows != desc.height)
-    throw ValueError("RSC matching", "the mask must be 8-bit and the size of the descriptor image", "resize the mask");
+std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const std::vector<double>& pixel_norms, const MatXd& uv,
+                                  const MatXd& features, const std::vector<bool>& visible, const RscOptions& o) {
   if (features.rows() != uv.rows() || features.cols() != desc.channels || static_cast<Eigen::Index>(visible.size()) != uv.rows())
     throw ValueError("RSC matching", fmt::format("uv ({}), features ({}x{}) and visible ({}) disagree", uv.rows(), features.rows(),
                                                  features.cols(), visible.size()),
@@ -159,6 +162,7 @@ std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const std::vector
   std::vector<Candidate> valid;
   std::vector<size_t> pixels;       // window pixels that may match (foreground, non-zero descriptor)
   std::vector<double> norms, sims;  // their descriptor norms and similarities
+  std::vector<double> alphas;       // exp((s − best)/τ) of the valid pixels
   std::vector<double> feature(desc.channels);
   for (int i = 0; i < uv.rows(); ++i) {
     if (!visible[i] || !std::isfinite(uv(i, 0)) || !std::isfinite(uv(i, 1))) continue;
@@ -169,11 +173,9 @@ std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const std::vector
     pixels.clear();
     norms.clear();
     for (long y = std::max(0L, cy - o.radius); y <= std::min<long>(desc.height - 1, cy + o.radius); ++y) {
-      const uint8_t* mrow = mask.ptr<uint8_t>(static_cast<int>(y));
       for (long x = std::max(0L, cx - o.radius); x <= std::min<long>(desc.width - 1, cx + o.radius); ++x) {
-        if (mrow[x] <= 127) continue;
         const size_t p = static_cast<size_t>(y) * desc.width + x;
-        if (pixel_norms[p] == 0) continue;
+        if (pixel_norms[p] == 0) continue;  // background or a zero descriptor
         pixels.push_back(p);
         norms.push_back(pixel_norms[p]);
       }
@@ -191,14 +193,18 @@ std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const std::vector
     // α ∝ exp(s/τ), shifted by the best similarity for numerical safety.
     double wsum = 0;
     Vec2d target = Vec2d::Zero();
-    for (const Candidate& c : valid) {
+    alphas.resize(valid.size());
+    for (size_t k = 0; k < valid.size(); ++k) {
+      const Candidate& c = valid[k];
       const double a = std::exp((c.s - best) / o.tau);
+      alphas[k] = a;
       wsum += a;
       target += a * Vec2d(c.x, c.y);
     }
     target /= wsum;
     double spread2 = 0;
-    for (const Candidate& c : valid) spread2 += std::exp((c.s - best) / o.tau) / wsum * (Vec2d(c.x, c.y) - target).squaredNorm();
+    for (size_t k = 0; k < valid.size(); ++k)
+      spread2 += alphas[k] / wsum * (Vec2d(valid[k].x, valid[k].y) - target).squaredNorm();
     const double spread = std::sqrt(spread2);
     if (o.max_spread > 0 && spread > o.max_spread) continue;
     out.push_back({i, target, best, static_cast<int>(valid.size()), spread});

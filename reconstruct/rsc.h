@@ -52,14 +52,14 @@ struct RscMatch {
 // provided that the match is localised (spread ≤ max_spread).
 std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const cv::Mat& mask, const MatXd& uv,
                                   const MatXd& features, const std::vector<bool>& visible, const RscOptions& options = {});
-// The same with the descriptor's per-pixel norms precomputed (DescriptorPixelNorms of `desc`):
-// the fit matches every frame in every epoch and computes the norms once per frame.
-std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const std::vector<double>& pixel_norms, const cv::Mat& mask,
-                                  const MatXd& uv, const MatXd& features, const std::vector<bool>& visible,
-                                  const RscOptions& options = {});
-// ‖descriptor‖₂ of every pixel (row-major y·width + x); 0 where the squared norm is below 1e-24
-// (such pixels never match).
-std::vector<double> DescriptorPixelNorms(const DescriptorImage& desc);
+// The same with the frame's matchable pixels precomputed (MatchablePixelNorms of `desc` and the
+// mask): the fit matches every frame in every epoch and prepares each frame once.
+std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const std::vector<double>& matchable_norms, const MatXd& uv,
+                                  const MatXd& features, const std::vector<bool>& visible, const RscOptions& options = {});
+// ‖descriptor‖₂ of every pixel (row-major y·width + x) where `mask` > 127, 0 where the pixel
+// cannot match (background, or a squared norm below 1e-24). Throws ValueError when the mask is
+// not 8-bit or not the descriptor's size.
+std::vector<double> MatchablePixelNorms(const DescriptorImage& desc, const cv::Mat& mask);
 
 // L = (1/|U|) Σ_{u∈U} ‖uv_u − p̄_u‖² (pixels²; 0 without matches), U = the matched vertices; when
 // `grad` is given it receives dL/duv (#N×2), the matches held fixed. (The paper prints
