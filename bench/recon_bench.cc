@@ -1,7 +1,9 @@
 // Per-iteration cost of the ORMA fitting engine per frame at 256×256 for the built-in model,
-// split into LBS forward, rendering forward, losses, rendering backward and LBS backward.
+// split into LBS forward, rendering forward, losses, rendering backward and LBS backward; and the
+// whole objective over several frames with 1 or 2 TBB threads (frames evaluated in parallel).
 // docs/performance.md "## Reconstruction" lists the figures.
 #include <benchmark/benchmark.h>
+#include <tbb/global_control.h>
 
 #include "core/camera.h"
 #include "core/raster.h"
@@ -48,14 +50,17 @@ struct Frame {
   std::vector<FrameParams> params;
 };
 
-Frame MakeFrame(int size) {
+// `index` > 0 turns the animal and moves the camera (frames of a sequence); index 0 is the frame
+// of BM_FrameIteration.
+Frame MakeFrame(int size, int index = 0) {
   Frame f;
   const auto& m = Model();
   FrameParams truth;
   truth.pose = MatX3d::Zero(m.num_joints(), 3);
-  truth.pose(0, 2) = 0.4;
+  truth.pose(0, 2) = 0.4 + 0.15 * index;
   truth.translation = Vec3d::Zero();
-  const Camera cam = LookAt(Vec3d(0.8, -2.0, 0.9), Vec3d(0, 0, 0.35), Intrinsics::FromFocal(1.2 * size, size, size));
+  const Vec3d eye = index == 0 ? Vec3d(0.8, -2.0, 0.9) : Vec3d(0.8 + 0.05 * index, -2.0, 0.9 - 0.02 * index);
+  const Camera cam = LookAt(eye, Vec3d(0, 0, 0.35), Intrinsics::FromFocal(1.2 * size, size, size));
   const model::ModelOutput body = PoseModel(m, Eigen::VectorXd(), 1.0, truth);
   const RasterResult r = Rasterize(cam, body.vertices, m.faces);
   FrameObservation o;
@@ -105,6 +110,43 @@ void BM_FrameIteration(benchmark::State& state) {
   state.counters["faces"] = Model().num_faces();
   state.counters["rsc_vertices"] = state.range(1) ? static_cast<double>(f.input.rsc->vertices.size()) : 0.0;
 }
+
+// The whole objective with gradients over FRAMES frames (256², L_RSC on, temporal terms on) with
+// THREADS TBB threads: wall time per frame-iteration, and the process CPU time (all threads).
+void BM_SequenceEvaluate(benchmark::State& state) {
+  const int t_count = static_cast<int>(state.range(0));
+  const int threads = static_cast<int>(state.range(1));
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+  SequenceFitInput input;
+  auto rsc = std::make_shared<RscInput>();
+  std::vector<FrameParams> params;
+  for (int t = 0; t < t_count; ++t) {
+    Frame f = MakeFrame(256, t + 1);
+    input.frames.push_back(f.input.frames[0]);
+    input.init.push_back(f.input.init[0]);
+    params.push_back(f.params[0]);
+    rsc->frames.push_back(f.input.rsc->frames[0]);
+    rsc->masks.push_back(f.input.rsc->masks[0]);
+    if (t == 0) rsc->vertices = f.input.rsc->vertices, rsc->features = f.input.rsc->features;
+  }
+  input.model = &Model();
+  input.rsc = rsc;
+  const FitConfig config = FitConfig::Default();
+  SequenceObjective obj(input, config);
+  obj.set_sigma_px2(config.sigma_end_px2);
+  const Eigen::VectorXd betas = Eigen::VectorXd::Zero(Model().num_betas());
+  for (auto _ : state) {
+    Evaluation e = obj.Evaluate(params, betas, true);
+    benchmark::DoNotOptimize(e.total);
+  }
+  state.counters["frames"] = t_count;  // time / frames = per frame-iteration
+}
+BENCHMARK(BM_SequenceEvaluate)
+    ->Args({8, 1})
+    ->Args({8, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MeasureProcessCPUTime();
 
 // The built-in dense descriptor of one frame (once per frame and sequence, before the fit).
 void BM_DenseDescriptor(benchmark::State& state) {

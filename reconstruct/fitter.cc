@@ -206,7 +206,9 @@ void PrepareObservation(FrameObservation* obs, double edge_eps, const std::strin
   for (int v = 0; v < h; ++v)
     for (int u = 0; u < w; ++u) {
       const size_t q = static_cast<size_t>(v) * w + u;
-      if (obs->mask[q] > 0 || (!obs->depth.empty() && obs->depth[q] > 0)) m = m.Union(PixelRect{u, v, u, v});
+      // Mask or depth not exactly 0, NaN included: a corrupt observation must still reach the
+      // terms, so that the fit reports the divergence.
+      if (!(obs->mask[q] == 0) || (!obs->depth.empty() && !(obs->depth[q] == 0))) m = m.Union(PixelRect{u, v, u, v});
     }
   obs->mask_rect = m;
 }

@@ -11,13 +11,6 @@
 namespace paw4d::recon {
 namespace {
 
-// s·Σ_k w_ik·Rg_k: the linear part of vertex i's LBS map (rest offset → posed offset).
-Mat3d LbsLinearPart(const model::ArticulatedModel& model, const model::ModelOutput& f, int i) {
-  Mat3d a = Mat3d::Zero();
-  for (model::SparseRowMat::InnerIterator it(model.weights, i); it; ++it) a += it.value() * f.global_rotations[it.col()];
-  return f.scale * a;
-}
-
 // Up to `count` frames with depth, evenly spread, the reference frame first.
 std::vector<int> FusionFrames(const SequenceFitInput& fit, int reference_frame, int count) {
   const int t_count = static_cast<int>(fit.frames.size());
@@ -51,8 +44,8 @@ MatX3d CarryPointsToPose(const model::ArticulatedModel& model, const model::Mode
       ++dropped;
       continue;
     }
-    const Vec3d rest_offset = LbsLinearPart(model, from, i).fullPivLu().solve(x - from.vertices.row(i).transpose());
-    out.row(kept++) = (to.vertices.row(i).transpose() + LbsLinearPart(model, to, i) * rest_offset).transpose();
+    const Vec3d rest_offset = VertexLinearPart(model, from, i).fullPivLu().solve(x - from.vertices.row(i).transpose());
+    out.row(kept++) = (to.vertices.row(i).transpose() + VertexLinearPart(model, to, i) * rest_offset).transpose();
   }
   if (rejected) *rejected = dropped;
   return out.topRows(kept);

@@ -1,8 +1,10 @@
 // Robust semantic correspondences (see rsc.h).
 #include "reconstruct/rsc.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <optional>
 
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
@@ -164,8 +166,18 @@ std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const std::vector
   std::vector<double> norms, sims;  // their descriptor norms and similarities
   std::vector<double> alphas;       // exp((s − best)/τ) of the valid pixels
   std::vector<double> feature(desc.channels);
-  for (int i = 0; i < uv.rows(); ++i) {
-    if (!visible[i] || !std::isfinite(uv(i, 0)) || !std::isfinite(uv(i, 1))) continue;
+  // The vertices are matched in the order of their windows in the image (rows, then columns), so
+  // that neighbouring windows share the descriptor rows in cache; each vertex's match is
+  // independent of the others, and `out` lists them by vertex index as before.
+  std::vector<int> order;
+  for (int i = 0; i < uv.rows(); ++i)
+    if (visible[i] && std::isfinite(uv(i, 0)) && std::isfinite(uv(i, 1))) order.push_back(i);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    const long ya = std::lround(uv(a, 1)), yb = std::lround(uv(b, 1));
+    return ya != yb ? ya < yb : std::lround(uv(a, 0)) < std::lround(uv(b, 0));
+  });
+  std::vector<std::optional<RscMatch>> found(uv.rows());
+  for (const int i : order) {
     const double fn = features.row(i).norm();
     if (fn < 1e-12) continue;
     for (int c = 0; c < desc.channels; ++c) feature[c] = features(i, c);
@@ -207,8 +219,10 @@ std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const std::vector
       spread2 += alphas[k] / wsum * (Vec2d(valid[k].x, valid[k].y) - target).squaredNorm();
     const double spread = std::sqrt(spread2);
     if (o.max_spread > 0 && spread > o.max_spread) continue;
-    out.push_back({i, target, best, static_cast<int>(valid.size()), spread});
+    found[i] = RscMatch{i, target, best, static_cast<int>(valid.size()), spread};
   }
+  for (const auto& m : found)
+    if (m) out.push_back(*m);
   return out;
 }
 

@@ -377,14 +377,11 @@ MatX3d ArapRefine(const MatX3d& p, const MatX3i& faces, const MatX3d& target, co
   return x;
 }
 
-namespace {
-// Per-vertex linear part of the posed-from-rest map: s·Σ_k w_ik·Rg_k.
 Mat3d VertexLinearPart(const model::ArticulatedModel& model, const model::ModelOutput& f, int i) {
   Mat3d A = Mat3d::Zero();
   for (model::SparseRowMat::InnerIterator it(model.weights, i); it; ++it) A += it.value() * f.global_rotations[it.col()];
   return f.scale * A;
 }
-}  // namespace
 
 MatX3d RestOffsetsFromPosed(const model::ArticulatedModel& model, const model::ModelOutput& f, const MatX3d& refined) {
   PAW4D_CHECK(refined.rows() == f.vertices.rows(), "refined has {} rows, model {}", refined.rows(), f.vertices.rows());

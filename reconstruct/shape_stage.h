@@ -115,6 +115,9 @@ MatX3d ArapRefine(const MatX3d& vertices, const MatX3i& faces, const MatX3d& tar
 // of the iterations is split evenly over levels 0 … levels − 2, the second half is the last level.
 int ArapDataLevel(int iteration, int iterations, int levels);
 
+// Linear part of vertex i's LBS map in `forward` (rest offset → posed offset): s·Σ_k w_ik·Rg_k.
+Mat3d VertexLinearPart(const model::ArticulatedModel& model, const model::ModelOutput& forward, int i);
+
 // Per-vertex offsets in the rest frame (model units, before scale) such that adding them to
 // v_shaped moves the posed vertices of `forward` onto `refined`: exact for LBS without
 // posedirs (the posed vertex is affine in the rest vertex, linear part s·Σ_k w_ik·Rg_k).

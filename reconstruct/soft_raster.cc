@@ -123,6 +123,15 @@ inline double PlaneDepth(const FacePlane& p, const Intrinsics& k, double u, doub
   return p.a / b;
 }
 
+// Sets the pixels of `rect` in the row-major `width`-wide image to `value`.
+template <class T>
+void ClearRect(const PixelRect& rect, int width, T value, std::vector<T>* image) {
+  for (int v = rect.v0; v <= rect.v1; ++v) {
+    auto row = image->begin() + static_cast<ptrdiff_t>(v) * width;
+    std::fill(row + rect.u0, row + rect.u1 + 1, value);
+  }
+}
+
 // Bins boxes to tiles in box order: offsets (ntiles + 1) and the concatenated lists.
 void BinBoxes(const std::vector<BoxI>& boxes, const std::vector<uint8_t>& use_tile, int tile, int tiles_x,
               int tiles_y, std::vector<int32_t>* offsets, std::vector<int32_t>* lists) {
@@ -229,9 +238,26 @@ void SoftRenderer::Render(const MatX3d& vertices, RenderBuffers* out) const {
     throw ValueError("", fmt::format("face index outside [0, {}) in the soft renderer", nv),
                      "faces and vertices come from different meshes");
   const int w = intrinsics_.width, h = intrinsics_.height;
+  const size_t npix = static_cast<size_t>(w) * h;
+  // Buffers of an earlier render at this size are reused: only the rectangles that render wrote
+  // are cleared (the animal covers a small part of the image).
+  const bool reuse = out->width == w && out->height == h && out->depth.size() == npix && out->face_id.size() == npix &&
+                     out->coverage.size() == npix && out->band.size() == npix && out->silhouette.size() == npix;
+  if (reuse) {
+    ClearRect(out->cover_rect, w, 0.0, &out->depth);
+    ClearRect(out->cover_rect, w, int32_t{-1}, &out->face_id);
+    ClearRect(out->cover_rect, w, uint8_t{0}, &out->coverage);
+    ClearRect(out->band_rect, w, uint8_t{0}, &out->band);
+    ClearRect(out->cover_rect.Union(out->band_rect), w, 0.0, &out->silhouette);
+  } else {
+    out->depth.assign(npix, 0.0);
+    out->face_id.assign(npix, -1);
+    out->coverage.assign(npix, 0);
+    out->band.assign(npix, 0);
+    out->silhouette.assign(npix, 0.0);
+  }
   out->width = w;
   out->height = h;
-  const size_t npix = static_cast<size_t>(w) * h;
   out->projected.resize(nv, 2);
   for (int i = 0; i < nv; ++i) {
     const double z = vertices(i, 2);
@@ -259,9 +285,6 @@ void SoftRenderer::Render(const MatX3d& vertices, RenderBuffers* out) const {
       }
       out->face_edges[f] = static_cast<uint8_t>(mask);
     }
-  out->depth.assign(npix, 0.0);
-  out->face_id.assign(npix, -1);
-  out->coverage.assign(npix, 0);
   HardPass(vertices, out);
   ComputeBand(out);
   BinFaces(out);
@@ -324,8 +347,6 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
 
 void SoftRenderer::ComputeBand(RenderBuffers* out) const {
   const int w = out->width, h = out->height;
-  const size_t npix = static_cast<size_t>(w) * h;
-  out->band.assign(npix, 0);
   out->band_rect = PixelRect();
   if (!options_.band) {
     std::fill(out->band.begin(), out->band.end(), 1);
@@ -416,9 +437,13 @@ void SoftRenderer::BinFaces(RenderBuffers* out) const {
 
 void SoftRenderer::SoftPass(RenderBuffers* out) const {
   const int w = out->width, h = out->height, tile = options_.tile_size;
-  const size_t npix = static_cast<size_t>(w) * h;
-  out->silhouette.assign(npix, 0.0);
-  for (size_t q = 0; q < npix; ++q) out->silhouette[q] = out->coverage[q];
+  // A = hard coverage outside the band (0 outside the covered rectangle: cleared by Render).
+  const PixelRect& cr = out->cover_rect;
+  for (int v = cr.v0; v <= cr.v1; ++v)
+    for (int u = cr.u0; u <= cr.u1; ++u) {
+      const size_t q = static_cast<size_t>(v) * w + u;
+      out->silhouette[q] = out->coverage[q];
+    }
   const double r = options_.InfluenceRadius();
   const double inv_sigma = 1.0 / options_.sigma_px2;
   const double r2 = r * r;

@@ -404,8 +404,10 @@ SequenceFitInput SmallInputAtTruth() {
 
 TEST(FitterTest, DivergenceIsReported) {
   SequenceFitInput in = SmallInputAtTruth();
-  // A NaN in the observed soft mask poisons the Dice term.
+  // A NaN in the observed soft mask poisons the Dice term (prepared again, as every observation
+  // is: the terms look only where the prepared mask or depth is not 0).
   in.frames[1].mask[100] = std::nan("");
+  PrepareObservation(&in.frames[1], 1e-2, "frame 1");
   FitConfig config = FitConfig::Default();
   config.iterations = 5;
   const SequenceFitResult r = FitSequence(in, config);
