@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 
 #include "core/errors.h"
+#include "core/limits.h"
 
 namespace paw4d {
 namespace {
@@ -63,6 +64,7 @@ class HeaderWalker {
     if (*size < 0 || static_cast<uint64_t>(*size) > left)
       Fail(name, fmt::format("declares {} bytes, but only {} bytes follow in the file", *size, left));
     RequireSizeOfType(name, *type, static_cast<uint64_t>(*size));
+    if (type == "box2i" && (name == "dataWindow" || name == "displayWindow")) CheckWindow(name);
     pos_ += static_cast<uint64_t>(*size);
     return true;
   }
@@ -80,6 +82,16 @@ class HeaderWalker {
       Fail(name, fmt::format("of type 'floatvector' declares {} bytes, not a multiple of 4", size));
     if (occupied && *occupied != size)
       Fail(name, fmt::format("of type '{}' declares {} bytes, but its value occupies {}", type, size, *occupied));
+  }
+
+  // box2i: int32 xMin, yMin, xMax, yMax (the value at pos_, 16 bytes in the file).
+  void CheckWindow(const std::string& name) {
+    Have(pos_ + 16);
+    int32_t box[4];
+    std::memcpy(box, buffer_.data() + pos_, sizeof box);
+    const int64_t width = int64_t{box[2]} - box[0] + 1, height = int64_t{box[3]} - box[1] + 1;
+    if (width > 0 && height > 0)
+      CheckExrWindowCeiling(path_.string(), name == "dataWindow" ? "data" : "display", width, height);
   }
 
   // chlist: (name\0, int32 pixel type, uint8 pLinear, 3 reserved, int32 x and y sampling)* \0,
@@ -170,5 +182,10 @@ class HeaderWalker {
 }  // namespace
 
 void CheckExrHeader(const fs::path& path) { HeaderWalker(path).Walk(); }
+
+void CheckExrWindowCeiling(const std::string& file, const char* which, int64_t width, int64_t height) {
+  CheckCeiling(Ceiling::kImagePixels, static_cast<uint64_t>(width) * static_cast<uint64_t>(height), file,
+               fmt::format("EXR {} window {}x{}", which, width, height), "pixels");
+}
 
 }  // namespace paw4d

@@ -97,11 +97,10 @@ cv::Mat ReadChannelFromFile(Imf::InputFile& file, const std::string& name, const
   const int64_t height64 = int64_t{display.max.y} - display.min.y + 1;
   if (dw64 <= 0 || dh64 <= 0 || width64 <= 0 || height64 <= 0)
     throw FormatError(path.string(), "EXR has an empty data or display window");
-  // Refuse absurd windows (corrupt headers) before allocating (the image pixel ceiling).
-  CheckCeiling(Ceiling::kImagePixels, static_cast<uint64_t>(dw64) * static_cast<uint64_t>(dh64), path.string(),
-               fmt::format("EXR data window {}x{}", dw64, dh64), "pixels");
-  CheckCeiling(Ceiling::kImagePixels, static_cast<uint64_t>(width64) * static_cast<uint64_t>(height64), path.string(),
-               fmt::format("EXR display window {}x{}", width64, height64), "pixels");
+  // Refuse absurd windows (corrupt headers) before allocating (the image pixel ceiling; CheckExrHeader
+  // checked the windows it walked already, this covers whatever OpenEXR read).
+  CheckExrWindowCeiling(path.string(), "data", dw64, dh64);
+  CheckExrWindowCeiling(path.string(), "display", width64, height64);
   const int dw = static_cast<int>(dw64), dh = static_cast<int>(dh64);
   const int width = static_cast<int>(width64), height = static_cast<int>(height64);
   cv::Mat buffer(dh, dw, CV_32FC1, cv::Scalar(0));

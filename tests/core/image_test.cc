@@ -285,6 +285,11 @@ TEST(ExrTest, InconsistentHeaderAttributesAreRefusedBeforeAllocating) {
   std::string preview(reinterpret_cast<const char*>(preview_wh), 8);
   WriteFileAtomic(dir / "preview.exr", ExrHeaderWithAttribute("preview", "preview", 16, preview + std::string(8, 'x')));
   ExpectError<FormatError>([&] { ReadExr(dir / "preview.exr"); }, "declares 16 bytes, but its value occupies 14400000008");
+  // A data window above the pixel ceiling is refused before OpenEXR sizes its line-offset table by it.
+  const int32_t tall_window[4] = {0, -50'331'648, 7, 5};
+  WriteFileAtomic(dir / "tall.exr", ExrHeaderWithAttribute("dataWindow", "box2i", 16,
+                                                           std::string(reinterpret_cast<const char*>(tall_window), 16)));
+  ExpectError<ValueError>([&] { ExrChannelNames(dir / "tall.exr"); }, "EXR data window 8x50331654");
   // A consistent attribute is left to OpenEXR (here: a header cut short, reported as unreadable).
   WriteFileAtomic(dir / "fits.exr", ExrHeaderWithAttribute("comments", "string", 13, "a short value"));
   ExpectError<FormatError>([&] { ReadExr(dir / "fits.exr"); }, "fits.exr: cannot read EXR");
