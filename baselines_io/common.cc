@@ -15,6 +15,7 @@
 #include "core/log.h"
 #include "core/npy.h"
 #include "core/version.h"
+#include "formats/prediction.h"
 
 namespace paw4d::io {
 
@@ -207,7 +208,7 @@ std::vector<double> ReadNumbers(const fs::path& path) {
 // ---- Dataset -----------------------------------------------------------------------------
 
 SequenceInfo ReadSequenceInfo(const fs::path& dataset, const std::string& seq) {
-  Json manifest = ReadManifest(dataset / "manifest.json", "paw4d.dataset", kDatasetFormatVersion);
+  Json manifest = ReadManifest(dataset / "manifest.json", kDatasetFormat, kDatasetFormatVersion);
   std::string file = (dataset / "manifest.json").string();
   SequenceInfo info;
   bool found = false;
@@ -382,7 +383,7 @@ void PredictionWriter::WriteSequence(const std::string& seq, const std::vector<M
   fs::path manifest_path = out_dir_ / "manifest.json";
   Json manifest;
   if (fs::exists(manifest_path)) {
-    manifest = ReadManifest(manifest_path, "paw4d.prediction", kPredictionFormatVersion);
+    manifest = formats::ReadPredictionManifest(out_dir_).json;
     auto same = [&](const char* key, const Json& value) {
       if (manifest.contains(key) && manifest[key] != value)
         throw ValueError(manifest_path.string(),
@@ -417,29 +418,28 @@ void PredictionWriter::WriteSequence(const std::string& seq, const std::vector<M
              NpyArray::FromDoubles(values, {static_cast<int64_t>(joints.size()), J, 3}, DType::kFloat32));
   }
   // Manifest (merge).
-  Json m = MakeManifest("paw4d.prediction", kPredictionFormatVersion, "paw4d-import", info_.options);
-  m["method"] = info_.method;
-  m["method_version"] = info_.method_version;
-  m["mesh_frame"] = info_.mesh_frame;
-  m["uses_gt_cameras"] = info_.uses_gt_cameras;
-  if (info_.uses_gt_masks) m["uses_gt_masks"] = *info_.uses_gt_masks;
-  if (info_.uses_gt_depth) m["uses_gt_depth"] = *info_.uses_gt_depth;
-  m["appearance"] = info_.appearance;
-  if (info_.scale_free) m["scale_free"] = *info_.scale_free;
-  if (info_.places_in_world) m["places_in_world"] = *info_.places_in_world;
-  if (!info_.dataset.empty())
-    m["dataset"] = {{"path", fs::absolute(info_.dataset).lexically_normal().string()},
-                    {"manifest_sha256", Sha256File(info_.dataset / "manifest.json")}};
-  m["vertex_correspondence"] = "none";
-  if (!info_.joint_layout.empty()) m["joint_layout"] = info_.joint_layout;
+  formats::PredictionManifestFields m;
+  m.method = info_.method;
+  m.method_version = info_.method_version;
+  m.mesh_frame = info_.mesh_frame;
+  m.uses_gt_cameras = info_.uses_gt_cameras;
+  m.uses_gt_masks = info_.uses_gt_masks;
+  m.uses_gt_depth = info_.uses_gt_depth;
+  m.appearance = info_.appearance;
+  m.scale_free = info_.scale_free;
+  m.places_in_world = info_.places_in_world;
+  if (!info_.dataset.empty()) formats::RecordDataset(info_.dataset, &m);
+  m.vertex_correspondence = "none";
+  m.joint_layout = info_.joint_layout;
+  if (manifest.contains("joint_layout") && info_.joint_layout.empty())
+    m.joint_layout = manifest["joint_layout"].get<std::string>();
   std::set<std::string> seqs;
   if (manifest.contains("sequences") && manifest["sequences"].is_array())
     for (const auto& s : manifest["sequences"]) seqs.insert(s.get<std::string>());
   seqs.insert(seq);
-  m["sequences"] = Json(std::vector<std::string>(seqs.begin(), seqs.end()));
-  if (manifest.contains("joint_layout") && info_.joint_layout.empty()) m["joint_layout"] = manifest["joint_layout"];
-  for (const auto& [key, value] : info_.carried.items()) m[key] = value;
-  WriteJson(manifest_path, m);
+  m.sequences.assign(seqs.begin(), seqs.end());
+  m.extra = info_.carried;
+  formats::WritePredictionManifest(out_dir_, "paw4d-import", info_.options, m);
   LogInfo("wrote {} frames of {}", meshes.size(), seq);
 }
 
@@ -450,7 +450,7 @@ void CheckPriorsCompatible(const fs::path& priors_dir, const std::string& seq, i
   CheckSequenceName(seq);
   fs::path path = priors_dir / "manifest.json";
   if (!fs::exists(path)) return;
-  Json manifest = ReadManifest(path, "paw4d.priors", kPriorsFormatVersion);
+  Json manifest = ReadManifest(path, kPriorsFormat, kPriorsFormatVersion);
   if (!manifest.contains("sequences") || !manifest["sequences"].contains(seq)) return;
   const Json& s = manifest["sequences"][seq];
   auto check = [&](const char* key, int value) {
@@ -472,12 +472,12 @@ Json MergePriorsManifest(const fs::path& priors_dir, const std::string& seq, int
   fs::path path = priors_dir / "manifest.json";
   Json manifest;
   if (fs::exists(path)) {
-    manifest = ReadManifest(path, "paw4d.priors", kPriorsFormatVersion);
+    manifest = ReadManifest(path, kPriorsFormat, kPriorsFormatVersion);
   } else {
-    manifest = MakeManifest("paw4d.priors", kPriorsFormatVersion, "paw4d-import", options);
+    manifest = MakeManifest(kPriorsFormat, kPriorsFormatVersion, "paw4d-import", options);
     manifest["sequences"] = Json::object();
   }
-  Json made = MakeManifest("paw4d.priors", kPriorsFormatVersion, "paw4d-import", options);
+  Json made = MakeManifest(kPriorsFormat, kPriorsFormatVersion, "paw4d-import", options);
   manifest["tool"] = made["tool"];
   manifest["options"] = options;
   if (!manifest.contains("sequences") || !manifest["sequences"].is_object()) manifest["sequences"] = Json::object();

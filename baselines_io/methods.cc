@@ -9,6 +9,7 @@
 #include "core/npy.h"
 #include "core/progress.h"
 #include "core/version.h"
+#include "formats/prediction.h"
 #include "model/model.h"
 
 namespace paw4d::io {
@@ -540,10 +541,8 @@ void Import4dFauna(const FourDFaunaOptions& o) {
 
 void ImportOrma(const ImportOptions& o) {
   fs::path manifest_path = o.input / "manifest.json";
-  Json manifest = ReadManifest(manifest_path, "paw4d.prediction", kPredictionFormatVersion);
-  for (const char* key : {"method", "mesh_frame", "uses_gt_cameras", "appearance"})
-    if (!manifest.contains(key))
-      throw FormatError(manifest_path.string(), fmt::format("required key '{}' is missing", key), "see docs/formats/prediction.md");
+  // The one prediction reader: format, version, required keys and allowed values checked.
+  const Json manifest = formats::ReadPredictionManifest(o.input).json;
   std::vector<std::string> seqs;
   if (!o.seq.empty()) {
     CheckSequenceName(o.seq);

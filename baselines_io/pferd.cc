@@ -447,7 +447,7 @@ Json WriteSequence(const PferdOptions& o, const PlannedVideo& p, const model::Ar
   for (int f : p.map.missing)
     if (f >= p.first && f < p.last) missing.push_back(f - p.first);
   Json meta = {
-      {"format", "paw4d.sequence"},
+      {"format", kSequenceMetaFormat},
       {"format_version", kDatasetFormatVersion},
       {"name", seq},
       {"species", "horse"},
@@ -543,7 +543,7 @@ PferdSummary ConvertPferd(const PferdOptions& o) {
                   {"mocap_rate_hz", o.mocap_rate},
                   {"max_frames", o.max_frames},
                   {"model_sha256", model_sha}};
-  Json manifest = MakeManifest("paw4d.dataset", kDatasetFormatVersion, "paw4d-import", options);
+  Json manifest = MakeManifest(kDatasetFormat, kDatasetFormatVersion, "paw4d-import", options);
   manifest["num_sequences"] = planned.size();
   manifest["num_frames"] = summary.frames;
   manifest["sequences"] = sequences;

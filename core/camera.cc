@@ -163,7 +163,7 @@ Camera CameraFromJson(const Json& j, const std::string& file) {
 
 Json CamerasToJson(const CameraSequence& cameras) {
   Json j;
-  j["format"] = "paw4d.cameras";
+  j["format"] = kCamerasFormat;
   j["format_version"] = kCamerasFormatVersion;
   j["convention"] = "opencv: x right, y down, z forward; world Z up";
   j["pixel_centers"] = "integer: pixel (0,0) is centred at (0,0); centred principal point = ((W-1)/2, (H-1)/2)";
@@ -176,7 +176,7 @@ Json CamerasToJson(const CameraSequence& cameras) {
 }
 
 CameraSequence CamerasFromJson(const Json& j, const std::string& file) {
-  CheckManifest(j, "paw4d.cameras", kCamerasFormatVersion, file);
+  CheckManifest(j, kCamerasFormat, kCamerasFormatVersion, file);
   const Json& frames = j.contains("frames") ? j["frames"] : Json();
   if (!frames.is_array() || frames.empty()) throw FormatError(file, "'frames' must be a non-empty array");
   CheckCeiling(Ceiling::kFrames, frames.size(), file, "camera count", "frames");

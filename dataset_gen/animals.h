@@ -17,16 +17,11 @@
 
 #include "core/fs.h"
 #include "core/json_io.h"
+#include "core/version.h"
 #include "dataset_gen/animal_motion.h"
 #include "dataset_gen/animal_rig.h"
 
 namespace paw4d::gen {
-
-inline constexpr const char* kAnimalsFormat = "paw4d.animals";
-inline constexpr const char* kAnimalsFormatVersion = "1.0.0";
-inline constexpr const char* kAnimalSequenceFormat = "paw4d.animal_sequence";
-// Version of the procedural generator: changes whenever the generated geometry changes.
-inline constexpr const char* kAnimalsGeneratorVersion = "1.2.0";
 
 struct AnimalsOptions {
   fs::path out;                        // output directory (created)

@@ -17,15 +17,11 @@
 
 #include "core/json_io.h"
 #include "core/types.h"
+#include "core/version.h"
 #include "dataset_gen/appearance.h"
 #include "dataset_gen/species.h"
 
 namespace paw4d::gen {
-
-inline constexpr const char* kPlanFormat = "paw4d.plan";
-// 1.1.0: options record list contents (deny/allow/ablation) instead of machine paths, plus the
-// preset, species targets and camera-mode policy; "source_dir" may be absent (dataset copy).
-inline constexpr const char* kPlanFormatVersion = "1.1.0";
 
 // ---- Keyed deterministic random numbers (platform- and library-independent) ----
 // First 8 bytes of SHA-256(key), big-endian.

@@ -141,7 +141,7 @@ SequenceMeta ReadSequenceMeta(const fs::path& dataset, const std::string& name) 
   const fs::path seq_dir = ResolveInside(dataset, name);
   const fs::path meta_path = seq_dir / "meta.json";
   RequireFile(meta_path, "sequence metadata (is the sequence rendered?)");
-  const Json meta = ReadManifest(meta_path, "paw4d.sequence", "1.0.0");
+  const Json meta = ReadManifest(meta_path, kSequenceMetaFormat, kDatasetFormatVersion);
   SequenceMeta s;
   s.name = name;
   s.num_frames = JsonGet<int>(meta, "num_frames", meta_path.string());
@@ -164,7 +164,7 @@ Json KindEntry(Json entry, const SequenceMeta& seq, const PriorSimOptions& o, co
   entry["source"] = kSource;
   entry["simulated"] = true;
   entry["source_files"] = Json::array({{{"path", (o.dataset / seq.name / "meta.json").string()}, {"sha256", seq.meta_sha256}}});
-  entry["tool"] = MakeManifest("paw4d.priors", kPriorsFormatVersion, "paw4d-gen")["tool"];
+  entry["tool"] = MakeManifest(kPriorsFormat, kPriorsFormatVersion, "paw4d-gen")["tool"];
   entry["options"] = options;
   return entry;
 }
@@ -471,7 +471,7 @@ Json SimulatePriors(const PriorSimOptions& o) {
   const PriorSimParams p = o.EffectiveParams();
   const fs::path dataset_manifest = o.dataset / "manifest.json";
   RequireFile(dataset_manifest, "dataset manifest (is DATASET a rendered dataset?)");
-  const Json dm = ReadManifest(dataset_manifest, "paw4d.dataset", "1.0.0");
+  const Json dm = ReadManifest(dataset_manifest, kDatasetFormat, kDatasetFormatVersion);
   std::vector<std::string> names = o.sequences;
   if (names.empty())
     for (const auto& s : dm.value("sequences", Json::array())) names.push_back(s.at("name").get<std::string>());
@@ -494,7 +494,7 @@ Json SimulatePriors(const PriorSimOptions& o) {
   const fs::path partial = o.out.string() + ".partial";
   fs::remove_all(partial);
   fs::create_directories(partial);
-  Json manifest = MakeManifest("paw4d.priors", kPriorsFormatVersion, "paw4d-gen", options);
+  Json manifest = MakeManifest(kPriorsFormat, kPriorsFormatVersion, "paw4d-gen", options);
   manifest["simulated"] = true;
   manifest["sequences"] = Json::object();
   for (const auto& name : names) {

@@ -796,7 +796,7 @@ bool WriteDatasetManifest(const Plan& plan, const fs::path& plan_path, const fs:
   Json options{{"plan_sha256", Sha256Bytes(plan_bytes)},
                {"plan_options", plan.manifest.value("options", Json::object())},
                {"blender_version", blender_version}};
-  Json manifest = MakeManifest("paw4d.dataset", kDatasetFormatVersion, "paw4d-gen", options);
+  Json manifest = MakeManifest(kDatasetFormat, kDatasetFormatVersion, "paw4d-gen", options);
   int frames = 0;
   for (const auto& job : plan.jobs) frames += job.num_frames;
   manifest["num_sequences"] = plan.jobs.size();

@@ -16,14 +16,12 @@
 #include "core/camera.h"
 #include "core/json_io.h"
 #include "core/mesh.h"
+#include "core/version.h"
 #include "dataset_gen/camera_path.h"
 #include "dataset_gen/plan.h"
 
 namespace paw4d::gen {
 
-inline constexpr const char* kSequenceMetaFormat = "paw4d.sequence";
-inline constexpr const char* kBlenderJobFormat = "paw4d.blender_job";
-inline constexpr const char* kBlenderJobFormatVersion = "1.0.0";
 // DATASET/provenance.json: where the dataset was built (absolute source, plan and dataset paths).
 // Machine-specific, so neither manifest.json nor any meta.json hashes it.
 inline constexpr const char* kProvenanceFile = "provenance.json";

@@ -11,11 +11,9 @@
 
 #include "core/json_io.h"
 #include "core/types.h"
+#include "core/version.h"
 
 namespace paw4d::gen {
-
-inline constexpr const char* kSpeciesTableFormat = "paw4d.species_table";
-inline constexpr const char* kSpeciesTableFormatVersion = "1.0.0";
 
 // One procedural fur texture variant (colours are linear RGB in [0, 1]).
 struct TextureVariant {

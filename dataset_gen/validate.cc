@@ -130,7 +130,7 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
   if (!fs::exists(manifest_path))
     throw IoError(manifest_path.string(), "missing",
                   "the dataset is not complete: finish paw4d-gen render (finished jobs are skipped on rerun)");
-  Json manifest = ReadManifest(manifest_path, "paw4d.dataset", kDatasetFormatVersion);
+  Json manifest = ReadManifest(manifest_path, kDatasetFormat, kDatasetFormatVersion);
   const std::string dataset_version = manifest.at("format_version").get<std::string>();
   ValidateReport report;
   std::mutex mutex;

@@ -415,7 +415,7 @@ Json Evaluate(const EvalOptions& o, std::string* csv) {
   RequireCoverage(o, contexts);
   const std::vector<SequenceResult> results = ScoreAll(o, contexts);
 
-  Json out = MakeManifest("paw4d.results", kResultsFormatVersion, "paw4d-eval", OptionsJson(o, align, dataset));
+  Json out = MakeManifest(kResultsFormat, kResultsFormatVersion, "paw4d-eval", OptionsJson(o, align, dataset));
   Json results_json = Json::object();
   results_json["format"] = out["format"];
   results_json["format_version"] = out["format_version"];

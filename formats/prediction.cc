@@ -33,13 +33,17 @@ std::string OneOf(const Json& json, const char* key, const std::vector<std::stri
 }  // namespace
 
 PredictionManifest ReadPredictionManifest(const fs::path& pred_dir) {
+  return ReadPredictionManifest(pred_dir, layout::kManifestFile);
+}
+
+PredictionManifest ReadPredictionManifest(const fs::path& pred_dir, const std::string& manifest_name) {
   RequireDirectory(pred_dir, "prediction directory");
-  const fs::path path = ResolveInside(pred_dir, layout::kManifestFile);
+  const fs::path path = ResolveInside(pred_dir, manifest_name);
   RequireFile(path, "prediction manifest");
   const std::string file = path.string();
   PredictionManifest m;
   m.root = pred_dir;
-  m.json = ReadManifest(path, "paw4d.prediction", kPredictionFormatVersion);
+  m.json = ReadManifest(path, kPredictionFormat, kPredictionFormatVersion);
   m.sha256 = Sha256File(path);
   m.format_version = JsonGet<std::string>(m.json, "format_version", file);
   m.method = JsonGet<std::string>(m.json, "method", file);
@@ -107,12 +111,69 @@ std::vector<DatasetSequence> DatasetManifest::InSplit(Split split) const {
   return out;
 }
 
+namespace {
+
+void RequireAllowed(const char* key, const std::string& value, std::initializer_list<const char*> allowed) {
+  for (const char* a : allowed)
+    if (value == a) return;
+  throw InternalError("", fmt::format("prediction manifest: \"{}\" = \"{}\" is not a value of the format", key, value));
+}
+
+}  // namespace
+
+void RecordDataset(const fs::path& dataset_dir, PredictionManifestFields* fields) {
+  fields->dataset_path = fs::absolute(dataset_dir).lexically_normal();
+  const fs::path manifest = dataset_dir / layout::kManifestFile;
+  fields->dataset_sha256 = fs::is_regular_file(manifest) ? Sha256File(manifest) : std::string();
+}
+
+Json PredictionManifestJson(std::string_view tool, const Json& options, const PredictionManifestFields& f) {
+  RequireAllowed("mesh_frame", f.mesh_frame, {"world", "camera"});
+  RequireAllowed("appearance", f.appearance, {"renders", "vertex_colors", "none"});
+  if (!f.vertex_correspondence.empty()) RequireAllowed("vertex_correspondence", f.vertex_correspondence, {"none", "gt"});
+  if (!f.joint_layout.empty()) RequireAllowed("joint_layout", f.joint_layout, {"smal35", "custom"});
+  if (!f.trajectory_point.empty()) RequireAllowed("trajectory_point", f.trajectory_point, {"root_joint", "centroid"});
+  if (f.method.empty()) throw InternalError("", "prediction manifest: empty method name");
+
+  Json m = MakeManifest(kPredictionFormat, kPredictionFormatVersion, tool, options);
+  m["method"] = f.method;
+  m["method_version"] = f.method_version;
+  m["mesh_frame"] = f.mesh_frame;
+  m["uses_gt_cameras"] = f.uses_gt_cameras;
+  if (f.uses_gt_masks) m["uses_gt_masks"] = *f.uses_gt_masks;
+  if (f.uses_gt_depth) m["uses_gt_depth"] = *f.uses_gt_depth;
+  if (f.places_in_world) m["places_in_world"] = *f.places_in_world;
+  if (!f.dataset_path.empty()) {
+    m["dataset"] = {{"path", f.dataset_path.string()}};
+    if (!f.dataset_sha256.empty()) m["dataset"]["manifest_sha256"] = f.dataset_sha256;
+  }
+  m["appearance"] = f.appearance;
+  if (f.scale_free) m["scale_free"] = *f.scale_free;
+  if (!f.vertex_correspondence.empty()) m["vertex_correspondence"] = f.vertex_correspondence;
+  if (!f.joint_layout.empty()) m["joint_layout"] = f.joint_layout;
+  if (!f.joint_names.empty()) m["joint_names"] = f.joint_names;
+  if (!f.joint_map.empty()) {
+    Json pairs = Json::array();
+    for (auto [pred, gt] : f.joint_map) pairs.push_back({pred, gt});
+    m["joint_map"] = pairs;
+  }
+  if (!f.trajectory_point.empty()) m["trajectory_point"] = f.trajectory_point;
+  m["sequences"] = f.sequences;
+  for (const auto& [key, value] : f.extra.items()) m[key] = value;
+  return m;
+}
+
+void WritePredictionManifest(const fs::path& pred_dir, std::string_view tool, const Json& options,
+                             const PredictionManifestFields& fields) {
+  WriteJson(pred_dir / layout::kManifestFile, PredictionManifestJson(tool, options, fields));
+}
+
 DatasetManifest ReadDatasetManifest(const fs::path& dataset_dir) {
   RequireDirectory(dataset_dir, "dataset directory");
   const fs::path path = dataset_dir / layout::kManifestFile;
   RequireFile(path, "dataset manifest");
   const std::string file = path.string();
-  const Json json = ReadManifest(path, "paw4d.dataset", kDatasetFormatVersion);
+  const Json json = ReadManifest(path, kDatasetFormat, kDatasetFormatVersion);
   DatasetManifest d;
   d.root = dataset_dir;
   d.sha256 = Sha256File(path);

@@ -3,6 +3,7 @@
 // a dataset directory (docs/formats/dataset.md) the evaluator needs.
 #include <optional>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -36,6 +37,46 @@ struct PredictionManifest {
 // Reads and checks PRED/manifest.json (format, major version, keys, allowed values). Throws
 // IoError / FormatError / ValueError naming the file, the key and what to do.
 PredictionManifest ReadPredictionManifest(const fs::path& pred_dir);
+// The same for a manifest kept under another name inside PRED (paw4d-recon sets the previous
+// manifest aside as .manifest.previous.json while a run changes the folder).
+PredictionManifest ReadPredictionManifest(const fs::path& pred_dir, const std::string& manifest_name);
+
+// ---- Writing PRED/manifest.json: the one writer (paw4d-recon, paw4d-import, paw4d.PredictionWriter)
+
+// What a producer states after the four common fields (format, format_version, tool, options;
+// docs/formats/manifest.md). Unset or empty fields are not written: absent means the default
+// docs/formats/prediction.md gives. Keys are written in the order of its annotated example.
+struct PredictionManifestFields {
+  std::string method, method_version;
+  std::string mesh_frame;                          // "world" | "camera"
+  bool uses_gt_cameras = false;
+  std::optional<bool> uses_gt_masks, uses_gt_depth;  // unset = not stated
+  std::optional<bool> places_in_world;
+  fs::path dataset_path;                           // "dataset": {"path", "manifest_sha256"}; empty = absent
+  std::string dataset_sha256;                      // empty = no "manifest_sha256"
+  std::string appearance;                          // "renders" | "vertex_colors" | "none"
+  std::optional<bool> scale_free;
+  std::string vertex_correspondence;               // "" | "none" | "gt"
+  std::string joint_layout;                        // "" | "smal35" | "custom"
+  std::vector<std::string> joint_names;            // empty = absent
+  std::vector<std::pair<int, int>> joint_map;      // (pred index, gt index); empty = absent
+  std::string trajectory_point;                    // "" | "root_joint" | "centroid"
+  std::vector<std::string> sequences;              // always written (may be [])
+  // Further fields written after these, verbatim; a key named above gets this value instead
+  // (the ORMA identity import carries its source's fields this way).
+  Json extra = Json::object();
+};
+
+// The "dataset" record of dataset directory `dataset_dir`: its absolute, normalised path and
+// the SHA-256 of its manifest.json (left empty when it has none).
+void RecordDataset(const fs::path& dataset_dir, PredictionManifestFields* fields);
+
+// MakeManifest(kPredictionFormat, kPredictionFormatVersion, tool, options) plus `fields`.
+// Throws InternalError when a field has a value the format does not allow (a writer's bug).
+Json PredictionManifestJson(std::string_view tool, const Json& options, const PredictionManifestFields& fields);
+// Writes PredictionManifestJson to PRED/manifest.json atomically (core WriteJson).
+void WritePredictionManifest(const fs::path& pred_dir, std::string_view tool, const Json& options,
+                             const PredictionManifestFields& fields);
 
 // Which of the dataset's sequences a command takes (the sequences' "split" field).
 enum class Split { kEval, kAblation, kAll };

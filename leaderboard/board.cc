@@ -7,6 +7,7 @@
 #include "core/errors.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "core/version.h"
 #include "leaderboard/export.h"
 #include "leaderboard/html.h"
 
@@ -70,7 +71,7 @@ std::vector<std::string> RunBoard(const BoardOptions& options) {
   for (const Table& t : per_mode) markdown += ToMarkdown(t) + "\n";
   markdown += "## Statistics\n\n" + ToMarkdownStatistics(overall);
 
-  Json json = {{"format", "paw4d.leaderboard"}, {"format_version", "1.0.0"}, {"overall", ToJson(overall)}};
+  Json json = {{"format", kLeaderboardFormat}, {"format_version", kLeaderboardFormatVersion}, {"overall", ToJson(overall)}};
   json["per_species"] = Json::array();
   for (const Table& t : per_species) json["per_species"].push_back(ToJson(t));
   json["per_camera_mode"] = Json::array();

@@ -93,7 +93,7 @@ std::string AlignmentLabel(const Json& j) {
 
 MethodResult LoadResult(const fs::path& path) {
   const std::string file = path.string();
-  Json j = ReadManifest(path, "paw4d.results", kResultsFormatVersion);
+  Json j = ReadManifest(path, kResultsFormat, kResultsFormatVersion);
   MethodResult r;
   r.file = file;
   r.method = JsonGet<std::string>(j, "method", file);

@@ -228,7 +228,7 @@ ArticulatedModel LoadModel(const fs::path& path) {
   if (in.Has("info")) {
     const Json info = in.JsonValue("info");
     if (!info.is_object()) in.Fail("'info' must be a JSON object");
-    if (info.contains("format_version")) CheckManifest(info, "paw4d.model", kModelFormatVersion, in.file());
+    if (info.contains("format_version")) CheckManifest(info, kModelFormat, kModelFormatVersion, in.file());
     if (info.contains("units") && info["units"].is_string()) m.units = info["units"].get<std::string>();
     if (info.contains("source") && info["source"].is_string()) m.source = info["source"].get<std::string>();
   } else {
@@ -330,7 +330,7 @@ void SaveModel(const fs::path& path, const ArticulatedModel& m) {
   const int nv = m.num_vertices(), nj = m.num_joints(), nb = m.num_betas();
   NpzArchive a;
   Json info = Json::object();
-  info["format"] = "paw4d.model";
+  info["format"] = kModelFormat;
   info["format_version"] = kModelFormatVersion;
   info["units"] = m.units;
   info["source"] = m.source;

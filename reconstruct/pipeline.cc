@@ -13,6 +13,7 @@
 #include "core/progress.h"
 #include "core/staged_dir.h"
 #include "core/version.h"
+#include "formats/prediction.h"
 #include "reconstruct/fused_shape.h"
 #include "reconstruct/initialisation.h"
 #include "reconstruct/joint_map.h"
@@ -22,8 +23,6 @@
 
 namespace paw4d::recon {
 namespace {
-
-constexpr const char* kPredictionVersion = "1.1.0";  // 1.1: places_in_world, uses_gt_masks/depth, dataset
 
 // The motion stage, in one or two passes. Two when, between them, the first pass's motion is
 // needed: (a) RSC features baked from the reference frame (the depth path) are re-baked at the
@@ -303,7 +302,7 @@ std::vector<fs::path> SequenceDirectories(const RunOptions& o) {
     dirs.push_back(o.seq.lexically_normal().has_filename() ? o.seq : o.seq.parent_path());
     return dirs;
   }
-  const Json dm = ReadManifest(o.all / "manifest.json", "paw4d.dataset", "1.0.0");
+  const Json dm = ReadManifest(o.all / "manifest.json", kDatasetFormat, kDatasetFormatVersion);
   for (const auto& s : dm.value("sequences", Json::array())) {
     const std::string split = s.value("split", std::string("eval"));
     if (o.split == SplitFilter::kAll || split == SplitFilterName(o.split))
@@ -314,12 +313,9 @@ std::vector<fs::path> SequenceDirectories(const RunOptions& o) {
   return dirs;
 }
 
-// The dataset the prediction was made for: its folder and the SHA-256 of its manifest.
-Json DatasetRecord(const RunOptions& o) {
-  const fs::path root = !o.all.empty() ? o.all : o.seq.lexically_normal().parent_path();
-  Json d{{"path", fs::absolute(root).lexically_normal().string()}};
-  if (fs::is_regular_file(root / "manifest.json")) d["manifest_sha256"] = Sha256File(root / "manifest.json");
-  return d;
+// The dataset the prediction was made for: --all, or the folder holding --seq.
+fs::path DatasetDirectory(const RunOptions& o) {
+  return !o.all.empty() ? o.all : o.seq.lexically_normal().parent_path();
 }
 
 // Everything of the run that changes a sequence's output (the fit configuration holds the weights,
@@ -521,7 +517,7 @@ int RunRecon(const RunOptions& o) {
   const fs::path old_manifest = fs::exists(manifest_path) ? manifest_path : previous_manifest;
   Json written = Json::array();
   if (fs::exists(old_manifest)) {
-    const Json old = ReadManifest(old_manifest, "paw4d.prediction", kPredictionVersion);
+    const Json old = formats::ReadPredictionManifest(o.out, old_manifest.filename().string()).json;
     written = old.value("sequences", Json::array());
     if (old.contains("options") && old["options"].contains("inputs")) seq_records = old["options"]["inputs"];
   }
@@ -591,34 +587,32 @@ int RunRecon(const RunOptions& o) {
                {"preset", o.preset.ToString()},
                {"priors", o.priors.string()},
                {"inputs", seq_records}};
-  Json manifest = MakeManifest("paw4d.prediction", kPredictionVersion, "paw4d-recon", options);
+  formats::PredictionManifestFields fields;
   const std::string version = VersionText("paw4d-recon");
-  manifest["method"] = o.method_name;
-  manifest["method_version"] = version.substr(0, version.find('\n'));
-  manifest["mesh_frame"] = "world";
-  manifest["places_in_world"] = true;
-  manifest["uses_gt_cameras"] = AnySequenceUsesGt(seq_records, "cameras");
-  manifest["uses_gt_masks"] = AnySequenceUsesGt(seq_records, "masks");
-  manifest["uses_gt_depth"] = AnySequenceUsesGt(seq_records, "depth");
-  manifest["dataset"] = DatasetRecord(o);
-  manifest["appearance"] = "vertex_colors";
-  manifest["scale_free"] = false;
+  fields.method = o.method_name;
+  fields.method_version = version.substr(0, version.find('\n'));
+  fields.mesh_frame = "world";
+  fields.places_in_world = true;
+  fields.uses_gt_cameras = AnySequenceUsesGt(seq_records, "cameras");
+  fields.uses_gt_masks = AnySequenceUsesGt(seq_records, "masks");
+  fields.uses_gt_depth = AnySequenceUsesGt(seq_records, "depth");
+  formats::RecordDataset(DatasetDirectory(o), &fields);
+  fields.appearance = "vertex_colors";
+  fields.scale_free = false;
   // PA-MPJPE pairs: the map of the SMAL-35 joints onto the built-in animals' rigs (joint_map.h;
   // docs/metrics.md "PA-MPJPE"), which leaves out the joints the animals define elsewhere.
   const auto joint_pairs = AnimalJointMap(model.joint_names);
   if (joint_pairs.size() >= 3) {
-    manifest["joint_layout"] = "custom";
-    Json pairs = Json::array();
-    for (auto [p, g] : joint_pairs) pairs.push_back({p, g});
-    manifest["joint_map"] = pairs;
-    manifest["joint_map_source"] = "SMAL-35 joints onto the PAW4D built-in animals' rigs (all by name except " +
-                                   fmt::format("{}", fmt::join(JointsNotInTheAnimalMap(), ", ")) + ")";
+    fields.joint_layout = "custom";
+    fields.joint_map = joint_pairs;
+    fields.extra["joint_map_source"] = "SMAL-35 joints onto the PAW4D built-in animals' rigs (all by name except " +
+                                       fmt::format("{}", fmt::join(JointsNotInTheAnimalMap(), ", ")) + ")";
   }
-  manifest["joint_names"] = model.joint_names;
-  manifest["trajectory_point"] = "root_joint";
-  manifest["sequences"] = written;
-  if (!failures.empty()) manifest["failed_sequences"] = failures;
-  WriteJson(manifest_path, manifest);
+  fields.joint_names = model.joint_names;
+  fields.trajectory_point = "root_joint";
+  fields.sequences = written.get<std::vector<std::string>>();
+  if (!failures.empty()) fields.extra["failed_sequences"] = failures;
+  formats::WritePredictionManifest(o.out, "paw4d-recon", options, fields);
   fs::remove(previous_manifest);
   if (failed)
     LogError("{} of {} sequences failed and were not written (failed_sequences in {})", failed, seq_dirs.size(),

@@ -61,7 +61,7 @@ Image ResizeDepth(const cv::Mat& depth, int w, int h) {
 // The priors manifest entry of the sequence (null when the priors do not have it).
 Json ReadSequencePriors(const fs::path& priors, const std::string& name, int num_frames) {
   if (priors.empty()) return Json();
-  const Json pm = ReadManifest(priors / "manifest.json", "paw4d.priors", kPriorsFormatVersion);
+  const Json pm = ReadManifest(priors / "manifest.json", kPriorsFormat, kPriorsFormatVersion);
   if (!pm.contains("sequences") || !pm["sequences"].contains(name)) {
     LogWarning("priors {}: no entry for sequence {}; using the dataset's inputs", priors.string(), name);
     return Json();

@@ -13,6 +13,7 @@
 #include "core/errors.h"
 #include "core/log.h"
 #include "core/npy.h"
+#include "core/version.h"
 #include "geometry/icp.h"
 #include "geometry/kdtree.h"
 
@@ -482,8 +483,8 @@ void WriteShapeResult(const fs::path& dir, const ShapeResult& r) {
   npz["translation"] = NpyArray::FromDoubles({r.params.translation.x(), r.params.translation.y(), r.params.translation.z()}, {3});
   WriteNpz(dir / "shape.npz", npz);
   Json rep = r.report;
-  rep["format"] = "paw4d.shape_report";
-  rep["format_version"] = "1.0.0";
+  rep["format"] = kShapeReportFormat;
+  rep["format_version"] = kShapeReportFormatVersion;
   WriteJson(dir / "shape_report.json", rep);
 }
 

@@ -34,7 +34,7 @@ class PredictionWriter:
         uses_gt_cameras=False lives in its own world and needs set_cameras() for every sequence
         (protocol 1.1: close() refuses it otherwise, as paw4d-eval does).
       uses_gt_masks, uses_gt_depth: whether the method used the GT masks / depth (format 1.1;
-        None = not stated, written as null and reported as such in results).
+        None = not stated: not written, reported as null in results).
       places_in_world: whether the method places the animal in a world (format 1.1): False for
         single-image methods (trajectory and world metrics are then null); None = not written
         (paw4d-eval infers it: true for world-frame meshes, own cameras or a trajectory).
@@ -158,15 +158,22 @@ class PredictionWriter:
 
     # -- helpers ------------------------------------------------------------------------------
     def _write_manifest(self) -> None:
-        manifest = json.loads(_paw4d._make_manifest("paw4d.prediction", _paw4d.format_versions["prediction"],
-                                                     "paw4d-python", self._options))
-        manifest.update(self._fields)
-        if self._has_trajectory:
-            manifest["trajectory_point"] = self._trajectory_point
-        manifest["sequences"] = sorted(self._sequences)
+        # The C++ tools' one prediction manifest writer (formats::PredictionManifestJson).
+        fields = self._fields
+        dataset = fields.get("dataset", {})
+        text = _paw4d._prediction_manifest(
+            "paw4d-python", self._options, method=fields["method"], method_version=fields["method_version"],
+            mesh_frame=fields["mesh_frame"], uses_gt_cameras=fields["uses_gt_cameras"],
+            uses_gt_masks=fields["uses_gt_masks"], uses_gt_depth=fields["uses_gt_depth"],
+            places_in_world=fields.get("places_in_world"), dataset_path=dataset.get("path", ""),
+            dataset_sha256=dataset.get("manifest_sha256", ""), appearance=fields["appearance"],
+            scale_free=fields.get("scale_free"), vertex_correspondence=fields["vertex_correspondence"],
+            joint_layout=fields.get("joint_layout") or "", joint_map=fields.get("joint_map", []),
+            trajectory_point=self._trajectory_point if self._has_trajectory else "",
+            sequences=sorted(self._sequences))
         tmp = os.path.join(self._tmp, "manifest.json.tmp")
         with open(tmp, "w", encoding="utf-8") as f:
-            json.dump(manifest, f, indent=2)
+            json.dump(json.loads(text), f, indent=2)
             f.write("\n")
         os.replace(tmp, os.path.join(self._tmp, "manifest.json"))
 

@@ -5,6 +5,9 @@
 #include <pybind11/stl/filesystem.h>
 
 #include <map>
+#include <optional>
+#include <utility>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -232,15 +235,48 @@ py::dict DatasetManifestDict(const fs::path& dataset_dir) {
   return out;
 }
 
-std::string MakeManifestText(const std::string& format, const std::string& version, const std::string& tool,
-                             const std::string& options_json) {
-  Json options;
+Json ParseOptions(const std::string& options_json) {
   try {
-    options = Json::parse(options_json);
+    return Json::parse(options_json);
   } catch (const nlohmann::json::exception& e) {
     throw ValueError("", std::string("options: not JSON: ") + e.what(), "");
   }
-  return MakeManifest(format, version, tool, options).dump();
+}
+
+std::string MakeManifestText(const std::string& format, const std::string& version, const std::string& tool,
+                             const std::string& options_json) {
+  return MakeManifest(format, version, tool, ParseOptions(options_json)).dump();
+}
+
+// PRED/manifest.json text from paw4d.PredictionWriter's fields, by the one prediction manifest
+// writer of the C++ tools (formats::PredictionManifestJson); None = not written.
+std::string PredictionManifestText(const std::string& tool, const std::string& options_json, const std::string& method,
+                                   const std::string& method_version, const std::string& mesh_frame,
+                                   bool uses_gt_cameras, std::optional<bool> uses_gt_masks,
+                                   std::optional<bool> uses_gt_depth, std::optional<bool> places_in_world,
+                                   const std::string& dataset_path, const std::string& dataset_sha256,
+                                   const std::string& appearance, std::optional<bool> scale_free,
+                                   const std::string& vertex_correspondence, const std::string& joint_layout,
+                                   const std::vector<std::pair<int, int>>& joint_map,
+                                   const std::string& trajectory_point, const std::vector<std::string>& sequences) {
+  formats::PredictionManifestFields f;
+  f.method = method;
+  f.method_version = method_version;
+  f.mesh_frame = mesh_frame;
+  f.uses_gt_cameras = uses_gt_cameras;
+  f.uses_gt_masks = uses_gt_masks;
+  f.uses_gt_depth = uses_gt_depth;
+  f.places_in_world = places_in_world;
+  f.dataset_path = dataset_path;
+  f.dataset_sha256 = dataset_sha256;
+  f.appearance = appearance;
+  f.scale_free = scale_free;
+  f.vertex_correspondence = vertex_correspondence;
+  f.joint_layout = joint_layout;
+  f.joint_map = joint_map;
+  f.trajectory_point = trajectory_point;
+  f.sequences = sequences;
+  return formats::PredictionManifestJson(tool, ParseOptions(options_json), f).dump();
 }
 
 }  // namespace
@@ -296,6 +332,11 @@ void RegisterIo(py::module_& m) {
         "metres, 0 = background; face_id (H, W) int32, -1 = background).");
   m.def("_read_dataset_manifest", &DatasetManifestDict, arg("dataset_dir"));
   m.def("_make_manifest", &MakeManifestText, arg("format"), arg("format_version"), arg("tool"), arg("options_json"));
+  m.def("_prediction_manifest", &PredictionManifestText, arg("tool"), arg("options_json"), arg("method"),
+        arg("method_version"), arg("mesh_frame"), arg("uses_gt_cameras"), arg("uses_gt_masks"), arg("uses_gt_depth"),
+        arg("places_in_world"), arg("dataset_path"), arg("dataset_sha256"), arg("appearance"), arg("scale_free"),
+        arg("vertex_correspondence"), arg("joint_layout"), arg("joint_map"), arg("trajectory_point"),
+        arg("sequences"));
 }
 
 }  // namespace paw4d::python

@@ -102,14 +102,15 @@ def test_format_1_1_fields_round_trip(tmp_path, dataset_dir):
     assert results["dataset"]["matches_prediction"] is True
 
 
-def test_unstated_gt_use_is_null_and_places_in_world_absent(tmp_path, dataset_dir):
+def test_unstated_gt_use_and_places_in_world_are_absent(tmp_path, dataset_dir):
     path = tmp_path / "p"
     with paw4d.PredictionWriter(path, method="X", mesh_frame="world", uses_gt_cameras=True, gt=dataset_dir) as w:
         for name, *_ in fx.SEQUENCES:
             for t in range(fx.FRAMES):
                 w.add_mesh(name, t, *fx.gt_mesh(t))
     manifest = json.load(open(path / "manifest.json"))
-    assert manifest["uses_gt_masks"] is None and manifest["uses_gt_depth"] is None
+    # Not stated = absent, as paw4d-import writes it (the format reads absent and null alike).
+    assert "uses_gt_masks" not in manifest and "uses_gt_depth" not in manifest
     assert "places_in_world" not in manifest
     assert paw4d.evaluate(path, split="all", samples=500)["prediction"]["uses_gt_masks"] is None
 
