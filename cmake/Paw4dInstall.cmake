@@ -4,16 +4,18 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
 get_property(paw4d_libraries GLOBAL PROPERTY PAW4D_LIBRARIES)
-get_property(paw4d_modules GLOBAL PROPERTY PAW4D_MODULES)
+get_property(paw4d_folders GLOBAL PROPERTY PAW4D_FOLDERS)
 get_property(paw4d_executables GLOBAL PROPERTY PAW4D_EXECUTABLES)
 
 install(TARGETS ${paw4d_libraries} EXPORT paw4dTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/paw4d)
-foreach(module ${paw4d_modules})
-  install(DIRECTORY ${PROJECT_SOURCE_DIR}/${module}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/paw4d/${module}
-          FILES_MATCHING PATTERN "*.h")
+# Headers by folder (the include path is "<folder>/<header>.h": dataset_gen/, not gen/), without
+# the command declarations (commands.h), which belong to the executables only.
+foreach(folder ${paw4d_folders})
+  install(DIRECTORY ${PROJECT_SOURCE_DIR}/${folder}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/paw4d/${folder}
+          FILES_MATCHING PATTERN "*.h" PATTERN "commands.h" EXCLUDE)
 endforeach()
 if(paw4d_executables)
   install(TARGETS ${paw4d_executables} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
