@@ -43,6 +43,41 @@ std::string LatexEscape(std::string s) {
   return out;
 }
 
+// One row of the asset table both exports show: a label, one cell per species (in
+// DatasetStats::species order) and the total. Markdown adds the duration row; LaTeX does not.
+struct AssetRow {
+  std::string label;
+  std::vector<std::string> cells;
+  std::string total;
+};
+
+std::vector<AssetRow> AssetRows(const DatasetStats& st, bool with_duration) {
+  std::vector<AssetRow> rows;
+  auto add = [&](const std::string& label, auto value, const std::string& total) {
+    AssetRow r{label, {}, total};
+    for (const auto& name : st.species) r.cells.push_back(value(st.per_species.at(name)));
+    rows.push_back(std::move(r));
+  };
+  add("Animations", [](const GroupStats& g) { return std::to_string(g.animations.size()); },
+      std::to_string(st.total.animations.size()));
+  add("Textures", [](const GroupStats& g) { return std::to_string(g.textures.size()); },
+      std::to_string(st.texture_variants_total));
+  if (!st.textures_available.empty()) {
+    int total = 0;
+    for (const auto& [name, set] : st.textures_available) total += static_cast<int>(set.size());
+    AssetRow r{"Textures available", {}, std::to_string(total)};
+    for (const auto& name : st.species)
+      r.cells.push_back(std::to_string(st.textures_available.count(name) ? st.textures_available.at(name).size() : 0));
+    rows.push_back(std::move(r));
+  }
+  add("Videos", [](const GroupStats& g) { return std::to_string(g.videos); }, std::to_string(st.total.videos));
+  add("Frames", [](const GroupStats& g) { return std::to_string(g.frames); }, std::to_string(st.total.frames));
+  if (with_duration)
+    add("Duration (s)", [](const GroupStats& g) { return fmt::format("{:.1f}", g.duration_s); },
+        fmt::format("{:.1f}", st.total.duration_s));
+  return rows;
+}
+
 }  // namespace
 
 Json DatasetStats::ToJson() const {
@@ -61,7 +96,7 @@ Json DatasetStats::ToJson() const {
 }
 
 DatasetStats ComputeStats(const fs::path& dataset) {
-  Json manifest = ReadManifest(dataset / "manifest.json", "paw4d.dataset", kDatasetFormatVersion);
+  Json manifest = ReadManifest(dataset / "manifest.json", kDatasetFormat, kDatasetFormatVersion);
   DatasetStats stats;
   std::set<std::string> species_textures;
   for (const auto& s : JsonGet<Json>(manifest, "sequences", (dataset / "manifest.json").string())) {
@@ -115,27 +150,11 @@ std::string StatsMarkdown(const DatasetStats& st) {
     sep += "---:|";
   }
   s += " Total |\n" + sep + "---:|\n";
-  auto row = [&](const std::string& label, auto value, const std::string& total) {
-    s += "| " + label + " |";
-    for (const auto& name : st.species) s += " " + value(st.per_species.at(name)) + " |";
-    s += " **" + total + "** |\n";
-  };
-  row("Animations", [](const GroupStats& g) { return std::to_string(g.animations.size()); },
-      std::to_string(st.total.animations.size()));
-  row("Textures", [](const GroupStats& g) { return std::to_string(g.textures.size()); },
-      std::to_string(st.texture_variants_total));
-  if (!st.textures_available.empty()) {
-    int total = 0;
-    for (const auto& [name, set] : st.textures_available) total += static_cast<int>(set.size());
-    s += "| Textures available |";
-    for (const auto& name : st.species)
-      s += " " + std::to_string(st.textures_available.count(name) ? st.textures_available.at(name).size() : 0) + " |";
-    s += " **" + std::to_string(total) + "** |\n";
+  for (const AssetRow& r : AssetRows(st, /*with_duration=*/true)) {
+    s += "| " + r.label + " |";
+    for (const auto& cell : r.cells) s += " " + cell + " |";
+    s += " **" + r.total + "** |\n";
   }
-  row("Videos", [](const GroupStats& g) { return std::to_string(g.videos); }, std::to_string(st.total.videos));
-  row("Frames", [](const GroupStats& g) { return std::to_string(g.frames); }, std::to_string(st.total.frames));
-  row("Duration (s)", [](const GroupStats& g) { return fmt::format("{:.1f}", g.duration_s); },
-      fmt::format("{:.1f}", st.total.duration_s));
   s += "\n| Camera mode | Videos | Frames | Duration (s) |\n|---|---:|---:|---:|\n";
   for (const auto& [mode, g] : st.per_camera_mode)
     s += fmt::format("| {} | {} | {} | {:.1f} |\n", mode, g.videos, g.frames, g.duration_s);
@@ -152,25 +171,11 @@ std::string StatsLatex(const DatasetStats& st) {
                    st.species.size() + 2);
   for (const auto& name : st.species) s += " & " + LatexEscape(Capitalise(name));
   s += " & Total \\\\\n\\midrule\n";
-  auto row = [&](const std::string& label, auto value, const std::string& total) {
-    s += label;
-    for (const auto& name : st.species) s += " & " + value(st.per_species.at(name));
-    s += " & \\textbf{" + total + "} \\\\\n";
-  };
-  row("Animations", [](const GroupStats& g) { return std::to_string(g.animations.size()); },
-      std::to_string(st.total.animations.size()));
-  row("Textures", [](const GroupStats& g) { return std::to_string(g.textures.size()); },
-      std::to_string(st.texture_variants_total));
-  if (!st.textures_available.empty()) {
-    int total = 0;
-    for (const auto& [name, set] : st.textures_available) total += static_cast<int>(set.size());
-    s += "Textures available";
-    for (const auto& name : st.species)
-      s += " & " + std::to_string(st.textures_available.count(name) ? st.textures_available.at(name).size() : 0);
-    s += " & \\textbf{" + std::to_string(total) + "} \\\\\n";
+  for (const AssetRow& r : AssetRows(st, /*with_duration=*/false)) {
+    s += r.label;
+    for (const auto& cell : r.cells) s += " & " + cell;
+    s += " & \\textbf{" + r.total + "} \\\\\n";
   }
-  row("Videos", [](const GroupStats& g) { return std::to_string(g.videos); }, std::to_string(st.total.videos));
-  row("Frames", [](const GroupStats& g) { return std::to_string(g.frames); }, std::to_string(st.total.frames));
   s += "\\bottomrule\n\\end{tabular}\n";
   std::string modes;
   for (const auto& [mode, g] : st.per_camera_mode) modes += fmt::format("{}{} {}", modes.empty() ? "" : ", ", g.videos, mode);

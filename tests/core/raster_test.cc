@@ -4,13 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <map>
 #include <random>
 #include <utility>
 #include <vector>
 
 #include "core/errors.h"
 #include "core/mesh.h"
+#include "tests/eval/test_meshes.h"
 
 namespace paw4d {
 namespace {
@@ -27,41 +27,13 @@ Vec3d At(const Camera& camera, double u, double v, double z) { return camera.Unp
 
 int CountCovered(const cv::Mat& face_id) { return cv::countNonZero(face_id >= 0); }
 
-// Unit icosphere subdivided `levels` times, radius `r`, centre `c`; faces CCW seen from outside.
+// Icosphere subdivided `levels` times, radius `r`, centre `c`; faces CCW seen from outside (the
+// evaluator tests' mesh, as a core Mesh).
 Mesh Icosphere(int levels, double r, const Vec3d& c) {
-  const double t = (1 + std::sqrt(5.0)) / 2;
-  std::vector<Vec3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                          {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-  std::vector<std::array<int, 3>> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
-                                       {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
-                                       {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
-                                       {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
-  for (auto& p : v) p.normalize();
-  for (int l = 0; l < levels; ++l) {
-    std::map<std::pair<int, int>, int> mid;
-    auto midpoint = [&](int a, int b) {
-      auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      v.push_back((v[a] + v[b]).normalized());
-      return mid[key] = static_cast<int>(v.size()) - 1;
-    };
-    std::vector<std::array<int, 3>> g;
-    for (const auto& tri : f) {
-      int a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]), cc = midpoint(tri[2], tri[0]);
-      g.push_back({tri[0], a, cc});
-      g.push_back({tri[1], b, a});
-      g.push_back({tri[2], cc, b});
-      g.push_back({a, b, cc});
-    }
-    f = g;
-  }
+  const eval::testing::TriMesh sphere = eval::testing::Icosphere(r, c, levels);
   Mesh mesh;
-  mesh.vertices.resize(static_cast<Eigen::Index>(v.size()), 3);
-  for (size_t i = 0; i < v.size(); ++i) mesh.vertices.row(static_cast<Eigen::Index>(i)) = c + r * v[i];
-  mesh.faces.resize(static_cast<Eigen::Index>(f.size()), 3);
-  for (size_t i = 0; i < f.size(); ++i)
-    mesh.faces.row(static_cast<Eigen::Index>(i)) << f[i][0], f[i][1], f[i][2];
+  mesh.vertices = sphere.v;
+  mesh.faces = sphere.f;
   return mesh;
 }
 
