@@ -94,6 +94,13 @@ void AddCommonOptions(const ToolSpec& spec, CLI::App& app) {
 }
 }  // namespace
 
+CLI::Option* AddListOption(CLI::App* app, const std::string& name, std::vector<std::string>* values,
+                           const std::string& description, bool split_commas) {
+  CLI::Option* option = app->add_option(name, *values, description)->allow_extra_args(false);
+  if (split_commas) option->delimiter(',');
+  return option;
+}
+
 int RunTool(const ToolSpec& spec, int argc, char** argv, const std::function<void(CLI::App&)>& configure) {
   std::vector<std::string> args;
   for (int i = 1; i < argc; ++i) args.emplace_back(argv[i]);

@@ -35,6 +35,13 @@ int RunTool(const ToolSpec& spec, int argc, char** argv, const std::function<voi
 int RunTool(const ToolSpec& spec, const std::vector<std::string>& args,
             const std::function<void(CLI::App&)>& configure);
 
+// The one convention for list options in every tool: `--name a,b` and `--name a --name b` both
+// give {a, b}. Each occurrence takes one value, so a list option never swallows the positional
+// arguments after it (`paw4d-board --metrics iou,chamfer a.json b.json`). `split_commas` false
+// for values that may contain a comma (paths: `--pred NAME=DIR`): repeat the flag instead.
+CLI::Option* AddListOption(CLI::App* app, const std::string& name, std::vector<std::string>* values,
+                           const std::string& description, bool split_commas = true);
+
 // Formats any exception as the single stderr line a command prints; returns the exit code.
 int ReportException(const std::string& tool_name, std::exception_ptr error);
 

@@ -3,6 +3,7 @@
 #include <string>
 #include <vector>
 
+#include "core/cli.h"
 #include "dataset_gen/animals.h"
 #include "dataset_gen/commands.h"
 
@@ -19,12 +20,10 @@ void AddAnimalsCommand(CLI::App& app) {
   cmd->add_option("--seed", options->seed, "Random seed: identities (sizes, colours, objectIDs), gait phases, turn "
                                             "directions, idle head turns; same seed = same bytes")
       ->default_val(0);
-  cmd->add_option("--species", options->species,
-                  "Species to generate, comma separated; allowed: dog, fox, puma, bear, horse (default: all)")
-      ->delimiter(',');
-  cmd->add_option("--actions", options->actions,
-                  "Actions to generate, comma separated; allowed: walk, trot, gallop (alias run), idle, turn (default: all)")
-      ->delimiter(',');
+  AddListOption(cmd, "--species", &options->species,
+                  "Species to generate, comma separated; allowed: dog, fox, puma, bear, horse (default: all)");
+  AddListOption(cmd, "--actions", &options->actions,
+                  "Actions to generate, comma separated; allowed: walk, trot, gallop (alias run), idle, turn (default: all)");
   cmd->add_option("--identities", options->identities, "Animals per species, in [1, 100]")->default_val(1);
   cmd->add_option("--frames", options->num_frames, "Frames per sequence, in [2, 100000] (60 = 2 s at 30 fps)")
       ->default_val(60);

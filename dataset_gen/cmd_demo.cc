@@ -1,6 +1,7 @@
 // paw4d-gen demo: procedural animals -> plan -> render (low resolution) -> validate -> stats.
 #include <memory>
 
+#include "core/cli.h"
 #include "dataset_gen/commands.h"
 #include "dataset_gen/render_demo.h"
 
@@ -13,12 +14,12 @@ void AddDemoCommand(CLI::App& app) {
       "demo", "End-to-end demo in a few minutes on 2 cores: procedural animals -> plan -> render (low resolution, few "
               "samples) -> validate -> stats, all under --out");
   cmd->add_option("--out", *out, "Output folder (created; rerunning skips finished render jobs)")->required();
-  cmd->add_option("--species", o->species, "Species, comma separated; allowed: dog, fox, puma, bear")
-      ->delimiter(',')->default_str("dog,fox,puma,bear");
-  cmd->add_option("--actions", o->actions, "Procedural actions, comma separated; allowed: walk, trot, gallop, idle, turn")
-      ->delimiter(',')->default_str("walk");
-  cmd->add_option("--camera-modes", o->camera_modes, "Camera modes, comma separated; allowed: follow, fixed, orbit")
-      ->delimiter(',')->default_str("follow,fixed,orbit");
+  AddListOption(cmd, "--species", &o->species, "Species, comma separated; allowed: dog, fox, puma, bear")
+      ->default_str("dog,fox,puma,bear");
+  AddListOption(cmd, "--actions", &o->actions, "Procedural actions, comma separated; allowed: walk, trot, gallop, idle, turn")
+      ->default_str("walk");
+  AddListOption(cmd, "--camera-modes", &o->camera_modes, "Camera modes, comma separated; allowed: follow, fixed, orbit")
+      ->default_str("follow,fixed,orbit");
   cmd->add_option("--modes-per-source", o->modes_per_source,
                   "Camera modes per animal (rotating through --camera-modes); 0: all")->capture_default_str();
   cmd->add_option("--frames", o->frames, "Frames per sequence (>= 1 s at --fps)")->capture_default_str();

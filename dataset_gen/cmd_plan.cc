@@ -4,6 +4,7 @@
 #include <map>
 #include <memory>
 
+#include "core/cli.h"
 #include "core/errors.h"
 #include "core/log.h"
 #include "dataset_gen/commands.h"
@@ -54,10 +55,9 @@ void AddPlanCommand(CLI::App& app) {
   cmd->add_option("--ablation-list", *ablation,
                   "Text file of animation names (<objectID>_<action>) for the ablation split; replaces --num-ablation")
       ->default_str("none");
-  cmd->add_option("--species", o->species, "Species to keep, comma separated (names of the species table)")
-      ->delimiter(',')->default_str("dog,fox,puma,bear");
-  cmd->add_option("--camera-modes", o->camera_modes, "Camera modes per sequence, comma separated; allowed: follow, fixed, orbit")
-      ->delimiter(',')->default_str("follow,fixed,orbit");
+  AddListOption(cmd, "--species", &o->species, "Species to keep, comma separated (names of the species table)")->default_str("dog,fox,puma,bear");
+  AddListOption(cmd, "--camera-modes", &o->camera_modes, "Camera modes per sequence, comma separated; allowed: follow, fixed, orbit")
+      ->default_str("follow,fixed,orbit");
   cmd->add_option("--modes-per-source", o->modes_per_source,
                   "0: every camera mode per source; k: the i-th source gets modes i..i+k-1 (demo-sized plans)")
       ->capture_default_str();
@@ -99,8 +99,7 @@ void AddPlanCommand(CLI::App& app) {
                   "User terrain mesh (metres; OBJ/PLY Z up, glTF/GLB +Y up; flat at z = 0 and covering the ground under "
                   "the animals) replacing the procedural terrain")
       ->default_str("procedural");
-  cmd->add_option("--hdris", o->hdris, "HDRIs to sample from (Blender's shipped studiolights/world files), comma separated")
-      ->delimiter(',')->default_str("forest.exr,courtyard.exr,sunrise.exr,sunset.exr,city.exr");
+  AddListOption(cmd, "--hdris", &o->hdris, "HDRIs to sample from (Blender's shipped studiolights/world files), comma separated")->default_str("forest.exr,courtyard.exr,sunrise.exr,sunset.exr,city.exr");
   cmd->callback([o, source, out, table, deny, print_table, preset, targets, allow, ablation, all_modes, one_mode,
                  hdri_dir, appearance_dir, terrain]() {
     if (*print_table) {

@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include "core/cli.h"
 #include "core/errors.h"
 #include "dataset_gen/commands.h"
 #include "dataset_gen/prior_sim.h"
@@ -43,19 +44,18 @@ void AddPriorsCommand(CLI::App& app) {
       "(MegaSaM-like, one unknown scale), noisy masks (SAM-like). A seeded simulation, not MegaSaM or SAM output");
   cmd->add_option("dataset", *dataset, "Dataset folder (with manifest.json)")->required();
   cmd->add_option("--out", *out, "Priors folder to write (docs/formats/priors.md)")->required();
-  cmd->add_option("--seq", o->sequences, "Sequences to simulate (comma separated or repeated); default: all")->delimiter(',');
+  AddListOption(cmd, "--seq", &o->sequences, "Sequences to simulate (comma separated or repeated); default: all");
   cmd->add_option("--level", o->level, "Noise level: 0 = exact ground truth in a moved world; every noise size grows "
                                        "linearly with it (level 1 sizes in docs/generator.md)")->capture_default_str();
   cmd->add_option("--seed", o->seed, "Seed of every random draw (world similarity, noise)")->capture_default_str();
-  cmd->add_option("--kinds", *kinds, "Prior kinds to write, comma separated: cameras, depth, masks (without cameras the "
-                                     "reconstruction uses the dataset's cameras and calibrates the depth scale)")
-      ->delimiter(',')->default_str("cameras,depth,masks");
+  AddListOption(cmd, "--kinds", kinds.get(), "Prior kinds to write, comma separated: cameras, depth, masks (without cameras the "
+                                     "reconstruction uses the dataset's cameras and calibrates the depth scale)")->default_str("cameras,depth,masks");
   cmd->add_option("--world-scale", o->world_scale, "Fixed scale of the world similarity (> 0); 0 = random, "
                                                    "log-uniform in [0.2, 5]")->capture_default_str();
   cmd->add_option("--camera-level", o->camera_level, "Level of the camera noise only (default: --level)");
   cmd->add_option("--depth-level", o->depth_level, "Level of the depth noise only (default: --level)");
   cmd->add_option("--mask-level", o->mask_level, "Level of the mask noise only (default: --level)");
-  cmd->add_option("--param", *params,
+  AddListOption(cmd, "--param", params.get(),
                   fmt::format("NAME=VALUE: set one noise parameter (repeatable), applied after the levels; names: {}",
                               fmt::join(PriorSimParams::Names(), ", ")));
   cmd->add_flag("--force", o->force, "Replace --out when it exists");

@@ -4,6 +4,7 @@
 
 #include <fmt/core.h>
 
+#include "core/cli.h"
 #include "core/errors.h"
 #include "core/fs.h"
 #include "core/log.h"
@@ -70,7 +71,7 @@ void AddEvalCommand(CLI::App& app) {
   app.add_option("--out", c->out, "Write results.json here (docs/formats/results.md); default: none, summary on stdout");
   app.add_option("--per-frame", c->per_frame, "Write the per-frame metrics CSV here");
   app.add_option("--split", c->split, "Sequences to score: eval | ablation | all")->capture_default_str();
-  app.add_option("--sequence", o.sequences, "Only these sequence names (repeatable); default: the whole split");
+  AddListOption(&app, "--sequence", &o.sequences, "Only these sequence names (repeatable); default: the whole split");
   app.add_option("--align", c->align,
                  "Per-frame 3D alignment before IoU3D/Chamfer: auto (none for world-frame metric predictions, icp "
                  "otherwise) | none | icp (per-frame multi-start similarity ICP) | se3 | sim3 (Umeyama on "

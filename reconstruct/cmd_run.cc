@@ -2,6 +2,7 @@
 #include <memory>
 #include <string>
 
+#include "core/cli.h"
 #include "core/errors.h"
 #include "reconstruct/commands.h"
 #include "reconstruct/pipeline.h"
@@ -24,8 +25,8 @@ void AddRunCommand(CLI::App& app) {
   run->add_option("--method-name", opts->method_name, "method name written to the prediction manifest")->default_val("ORMA");
   run->add_option("--fit-size", opts->fit_size, "longest image side used for fitting, pixels (>= 16)")->default_val(256);
   run->add_option("--iterations", opts->iterations, "maximum epochs of the whole motion stage, both passes when RSC runs a second pass (which takes min(--rsc-refine-iterations, N/2) of them); 0 = write the initialisation; -1 = the configuration's value (default 300)")->default_val(-1);
-  run->add_option("--weight", opts->weights, "TERM=VALUE: set a loss weight (repeatable); terms: dice boundary_ratio boundary surface_depth root_depth rsc pose_prior temporal_translation temporal_rotation temporal_joints shape_prior");
-  run->add_option("--disable", opts->disable, "TERM: switch a loss term off (repeatable)");
+  AddListOption(run, "--weight", &opts->weights, "TERM=VALUE: set a loss weight (repeatable); terms: dice boundary_ratio boundary surface_depth root_depth rsc pose_prior temporal_translation temporal_rotation temporal_joints shape_prior");
+  AddListOption(run, "--disable", &opts->disable, "TERM: switch a loss term off (repeatable)");
   run->add_flag("--no-depth", opts->no_depth, "switch off surface_depth and root_depth (ablation)");
   run->add_flag("--no-temporal", opts->no_temporal, "switch off the three temporal terms (ablation)");
   run->add_flag("--fit-shape", opts->fit_shape, "fit shape coefficients shared by all frames (the default: every frame's silhouette refines the reference shape's betas; its per-vertex offsets stay)");

@@ -4,6 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <string>
+#include <utility>
+#include <vector>
+
 #include "core/errors.h"
 #include "core/log.h"
 #include "core/progress.h"
@@ -143,6 +147,33 @@ TEST(CliTest, TopLevelToolWithoutSubcommands) {
   std::string err = GetCapturedStderr();
   EXPECT_EQ(code, 2);
   EXPECT_NE(err.find("--in"), std::string::npos) << err;
+}
+
+// The list convention of every tool (AddListOption): commas and repeated flags both work, in
+// any mix, and the option takes one value per flag, so positionals after it stay positionals.
+TEST(CliTest, ListOptionsTakeCommasAndRepeatsAndLeavePositionals) {
+  ToolSpec spec{"paw4d-list", "Lists.", false};
+  auto parse = [&](const std::vector<std::string>& args, bool split_commas = true) {
+    std::vector<std::string> values, files;
+    CaptureStderr();
+    const int code = RunTool(spec, args, [&](CLI::App& app) {
+      app.add_option("files", files, "Input files")->required();
+      AddListOption(&app, "--metrics", &values, "Metric names", split_commas);
+    });
+    const std::string err = GetCapturedStderr();
+    EXPECT_EQ(code, 0) << err;
+    return std::make_pair(values, files);
+  };
+  using Strings = std::vector<std::string>;
+  const Strings both = {"iou", "chamfer"}, files = {"a.json", "b.json"};
+  EXPECT_EQ(parse({"--metrics", "iou,chamfer", "a.json", "b.json"}), std::make_pair(both, files));
+  EXPECT_EQ(parse({"--metrics", "iou", "--metrics", "chamfer", "a.json", "b.json"}), std::make_pair(both, files));
+  EXPECT_EQ(parse({"a.json", "--metrics", "iou,chamfer", "b.json"}), std::make_pair(both, files));
+  EXPECT_EQ(parse({"--metrics", "iou,chamfer", "--metrics", "psnr", "a.json", "b.json"}),
+            std::make_pair(Strings{"iou", "chamfer", "psnr"}, files));
+  // Values that may hold a comma (paths) are only repeated.
+  EXPECT_EQ(parse({"--metrics", "orma=runs/a,b", "a.json", "b.json"}, false),
+            std::make_pair(Strings{"orma=runs/a,b"}, files));
 }
 
 TEST(CliTest, LogLevelOptions) {
