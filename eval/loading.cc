@@ -118,15 +118,7 @@ bool TopologyCache::Same(const Mesh& mesh) const {
 }
 
 Camera SequenceContext::EvalCamera(int t) const {
-  const Camera& gt = gt_cameras.frames[t];
-  if (pred->mesh_frame == "camera") {
-    Camera cam = gt;
-    if (pred_cameras) cam.intrinsics = pred_cameras->frames[t].intrinsics;
-    cam.world_from_camera = Isometry3d::Identity();
-    return cam;
-  }
-  // World-frame meshes: the prediction's own cameras when it ships them (protocol 1.1.0).
-  return pred_cameras ? pred_cameras->frames[t] : gt;
+  return formats::EvaluationCamera(gt_cameras.frames[t], pred->mesh_frame, pred_cameras ? &pred_cameras->frames[t] : nullptr);
 }
 
 Isometry3d SequenceContext::PredWorldFromMesh(int t) const {

@@ -201,6 +201,16 @@ DatasetManifest ReadDatasetManifest(const fs::path& dataset_dir) {
   return d;
 }
 
+Camera EvaluationCamera(const Camera& gt_camera, const std::string& mesh_frame, const Camera* own_camera) {
+  if (mesh_frame == "camera") {
+    Camera camera = gt_camera;
+    if (own_camera) camera.intrinsics = own_camera->intrinsics;
+    camera.world_from_camera = Isometry3d::Identity();
+    return camera;
+  }
+  return own_camera ? *own_camera : gt_camera;
+}
+
 std::optional<fs::path> FindPredictionFile(const fs::path& pred_dir, const std::string& relative) {
   const fs::path path = ResolveInside(pred_dir, relative);
   std::error_code ec;

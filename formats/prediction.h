@@ -112,6 +112,14 @@ std::optional<fs::path> FindPredictionFile(const fs::path& pred_dir, const std::
 // the evaluator and `paw4d-eval check` report; returns quietly when the rule is met.
 void RequireOwnCamerasWhereNeeded(const PredictionManifest& manifest, const std::string& sequence);
 
+// The camera a predicted mesh of frame t is rendered with for the 2D metrics, by the evaluator and
+// by the board's overlays (docs/formats/prediction.md "Frames of the meshes"). `own_camera` is
+// frame t of PRED/<seq>/cameras.json, null when the prediction ships none:
+//   mesh_frame "camera": the GT camera's image size, the own intrinsics (else the GT's) and an
+//                        identity pose (the vertices are already in the camera frame);
+//   mesh_frame "world":  the own camera (its own world, protocol 1.1), else the GT camera.
+Camera EvaluationCamera(const Camera& gt_camera, const std::string& mesh_frame, const Camera* own_camera);
+
 // `paw4d-eval check`: every problem found, one line each (empty = valid). With a dataset, also
 // frame counts, image sizes and every sequence of `split` ("eval" | "ablation" | "all") present.
 std::vector<std::string> CheckPrediction(const fs::path& pred_dir, const std::optional<fs::path>& dataset_dir,

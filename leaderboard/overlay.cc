@@ -92,15 +92,6 @@ std::vector<int> OverlayFrames(int num_frames, int count) {
   return frames;
 }
 
-Camera EvaluationCamera(const Camera& gt_camera, const std::string& mesh_frame, const Camera* own_camera) {
-  Camera camera = gt_camera;
-  if (mesh_frame == "camera") {
-    if (own_camera) camera.intrinsics = own_camera->intrinsics;
-    camera.world_from_camera = Isometry3d::Identity();
-  }
-  return camera;
-}
-
 cv::Mat PredictedSilhouette(const Camera& eval_camera, const Mesh& prediction) {
   return Rasterize(eval_camera, prediction.vertices, prediction.faces).Mask();
 }

@@ -14,6 +14,7 @@
 #include "core/camera.h"
 #include "core/fs.h"
 #include "core/mesh.h"
+#include "formats/prediction.h"
 #include "leaderboard/results.h"
 
 namespace paw4d::board {
@@ -37,12 +38,9 @@ inline const cv::Vec3b kPredContourColor(255, 0, 255);  // magenta: predicted si
 // for count 1); fewer when the sequence is shorter. Sorted, distinct.
 std::vector<int> OverlayFrames(int num_frames, int count);
 
-// The camera that paw4d-eval rasterises a prediction's mesh with for IoU (eval/evaluate.cc):
-// world-frame meshes (`mesh_frame` "world") use the GT camera; camera-frame meshes use the
-// prediction's own intrinsics (`own_camera`, from PRED/<seq>/cameras.json; the GT intrinsics
-// when null) and an identity pose, since their vertices are already in the camera frame.
-// No 3D alignment is involved: IoU scores the mesh as predicted.
-Camera EvaluationCamera(const Camera& gt_camera, const std::string& mesh_frame, const Camera* own_camera);
+// The camera that paw4d-eval rasterises a prediction's mesh with for IoU: the one function both
+// use (formats::EvaluationCamera). No 3D alignment is involved: IoU scores the mesh as predicted.
+using formats::EvaluationCamera;
 
 // The predicted mesh's silhouette under `eval_camera` (CV_8UC1, 0/255, the camera's size).
 cv::Mat PredictedSilhouette(const Camera& eval_camera, const Mesh& prediction);
