@@ -370,13 +370,17 @@ LegSwapResult FitSwappedLegs(bool from_mesh) {
 void ExpectUnswapped(const LegSwapResult& r, const char* what) {
   std::printf("%s: front-leg error initial %.3f rad, silhouette only %.3f, with RSC %.3f (IoU %.3f / %.3f), %zu baked vertices\n",
               what, r.initial, r.without, r.with, r.iou_without, r.iou_with, r.baked);
-  EXPECT_GT(r.without, 0.25);  // the swap is a local minimum of the silhouette terms
-  EXPECT_LT(r.with, 0.35 * r.initial);
+  // The swapped start is `initial` away from the truth (the worst front-leg angle): a leg that
+  // ends less than initial / 2 from its true angle has passed the midpoint of the swap. The
+  // silhouette terms alone keep the swap (a local minimum: they never get past the midpoint);
+  // with RSC every front leg must pass it, in every frame.
+  EXPECT_GT(r.without, 0.5 * r.initial);
+  EXPECT_LT(r.with, 0.5 * r.initial);
   EXPECT_GT(r.iou_with, r.iou_without);
 }
 
 TEST(FitterTest, RscUnswapsLegsThatTheSilhouetteCannotTellApart) {
-  ExpectUnswapped(FitSwappedLegs(false), "baked from frame 0");  // 0.58 -> 0.13 rad here
+  ExpectUnswapped(FitSwappedLegs(false), "baked from frame 0");
 }
 
 // Features from renders of the mesh (8 azimuths at 20° elevation) meet the frames' side view with
