@@ -63,9 +63,14 @@ TEST(ReconCommandTest, WritesAPredictionDirectory) {
   EXPECT_EQ(params.at("transl").shape, (std::vector<int64_t>{4, 3}));
   const Json log = ReadJson(seq / "fit_log.json");
   EXPECT_GT(log["final"]["mean_iou"].get<double>(), log["initial"]["mean_iou"].get<double>() + 0.1);
-  // The trajectory follows the truth's x motion (0.05 m per frame) to a few centimetres.
+  // The trajectory follows the truth's motion (0.05 m per frame along x, none along y and z) to
+  // within one pixel's footprint at the animal: the toy camera (toy_dataset.h) has a focal length
+  // of 1.2 × 64 px and stands |(0.3, -2.6, 0.75)| ≈ 2.72 m from its target, so 1 px ≈ 3.5 cm.
   const auto tv = traj.ToDoubles();
-  EXPECT_NEAR(tv[9] - tv[0], 0.15, 0.06);
+  const double pixel_at_animal = Vec3d(0.3, -2.6, 1.1 - 0.35).norm() / (1.2 * 64);
+  EXPECT_NEAR(tv[9] - tv[0], 0.15, pixel_at_animal);
+  EXPECT_NEAR(tv[10] - tv[1], 0.0, pixel_at_animal);
+  EXPECT_NEAR(tv[11] - tv[2], 0.0, pixel_at_animal);
   // The reference stage ran: instance shape (offsets, scale) and RSC in two passes.
   EXPECT_EQ(params.at("offsets").shape, (std::vector<int64_t>{testing::ToyQuadruped().num_vertices(), 3}));
   EXPECT_GE(log["reference_stage"]["frame"].get<int>(), 0);
