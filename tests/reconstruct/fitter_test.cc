@@ -10,6 +10,7 @@
 #include "reconstruct/reference_stage.h"
 #include "reconstruct/rsc.h"
 #include "model/model.h"
+#include "tests/analytic_silhouette.h"
 #include "tests/reconstruct/test_model.h"
 
 namespace paw4d::recon {
@@ -252,6 +253,84 @@ TEST(FitterTest, ChainGradientOfEachTermMatchesFiniteDifferences) {
     // The shape prior depends on the betas only (one probe); every other term on ≥ 3 coordinates.
     EXPECT_GE(r.significant, term.name == "shape_prior" ? 1 : 3) << r.skipped << " probes crossed a hard edge";
   }
+}
+
+// Observations that do not come from a rasteriser: the toy in its rest pose moved by
+// `translation` is the union of its parts' ellipsoids, so each pixel's mask and planar depth follow
+// from the closed-form ray / ellipsoid intersection (tests/analytic_silhouette.h) at the pixel
+// centre. The toy camera of RenderTruth (focal 1.2 × size, about 2.7 m away).
+std::vector<FrameObservation> AnalyticToyObservations(const std::vector<Vec3d>& translations, int size) {
+  std::vector<FrameObservation> obs;
+  const Intrinsics k = Intrinsics::FromFocal(1.2 * size, size, size);
+  for (size_t t = 0; t < translations.size(); ++t) {
+    std::vector<::paw4d::testing::Ellipsoid> parts;
+    for (const testing::ToyPart& p : testing::ToyParts()) parts.push_back({p.centre + translations[t], p.radii});
+    const Camera cam = LookAt(Vec3d(0.3 + 0.04 * t, -2.6, 1.1), Vec3d(0.04 * t, 0, 0.35), k);
+    FrameObservation o;
+    o.camera = cam;
+    o.mask.assign(size * size, 0.0);
+    o.depth.assign(size * size, 0.0);
+    const Vec3d origin = cam.center_in_world();
+    for (int v = 0; v < size; ++v)
+      for (int u = 0; u < size; ++u) {
+        const Vec3d dir_cam((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);  // planar depth = ray parameter
+        const Vec3d dir = cam.world_from_camera.linear() * dir_cam;
+        double nearest = 0;
+        for (const auto& el : parts) {
+          // |q + s e|² = 1 with q, e in the ellipsoid's unit-ball frame; the smaller root.
+          const Vec3d q = el.semi_axes.cwiseInverse().cwiseProduct(origin - el.centre);
+          const Vec3d e = el.semi_axes.cwiseInverse().cwiseProduct(dir);
+          const double a = e.squaredNorm(), b = q.dot(e), c = q.squaredNorm() - 1.0, disc = b * b - a * c;
+          if (disc < 0) continue;
+          const double s = (-b - std::sqrt(disc)) / a;
+          if (s > 0 && (nearest == 0 || s < nearest)) nearest = s;
+        }
+        if (nearest > 0) {
+          o.mask[v * size + u] = 1.0;
+          o.depth[v * size + u] = nearest;
+        }
+      }
+    PrepareObservation(&o, 1e-2, "frame");
+    obs.push_back(std::move(o));
+  }
+  return obs;
+}
+
+// The fit against masks and depth from that independent route recovers the translation to within
+// one pixel's footprint at the animal (2.72 m / 153.6 px = 1.8 cm at 128 px), from 8 cm and 10°.
+TEST(FitterTest, FitToAnalyticSilhouettesRecoversTheTranslation) {
+  const int frames = 3, size = 128;
+  std::vector<Vec3d> translations;
+  std::vector<FrameParams> truth(frames);
+  for (int t = 0; t < frames; ++t) {
+    translations.push_back(Vec3d(0.04 * t, 0.01 * t, 0.0));
+    truth[t].pose = MatX3d::Zero(Model().num_joints(), 3);
+    truth[t].translation = translations[t];
+  }
+  SequenceFitInput in;
+  in.model = &Model();
+  in.frames = AnalyticToyObservations(translations, size);
+  in.init = truth;
+  for (int t = 0; t < frames; ++t) {
+    in.init[t].translation += Vec3d(0.06, -0.05, 0.03);
+    in.init[t].pose(0, 2) += 0.17;
+  }
+  FitConfig config = FitConfig::Default();
+  config.iterations = 150;
+  config.rigid_iterations = 30;
+  config.sigma_iterations = 80;
+  config.log_every = 0;
+  const SequenceFitResult r = FitSequence(in, config);
+  EXPECT_FALSE(r.diverged) << r.stop_reason;
+  const double pixel_at_animal = Vec3d(0.3, -2.6, 1.1 - 0.35).norm() / (1.2 * size);
+  for (int t = 0; t < frames; ++t) {
+    const double err = (r.params[t].translation - truth[t].translation).norm();
+    EXPECT_GT((in.init[t].translation - truth[t].translation).norm(), 4 * pixel_at_animal);  // a real recovery
+    std::printf("frame %d: translation error %.4f m (one pixel %.4f m), IoU %.3f\n", t, err, pixel_at_animal,
+                r.final.mean_iou);
+    EXPECT_LT(err, pixel_at_animal) << "frame " << t;
+  }
+  EXPECT_GT(r.final.mean_iou, 0.9);
 }
 
 TEST(FitterTest, SyntheticFitConvergesAndRecoversTranslation) {

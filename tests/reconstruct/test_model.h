@@ -8,16 +8,23 @@ namespace paw4d::recon::testing {
 
 enum ToyJoint { kToyRoot = 0, kToyHead = 1, kToyLegLF = 2, kToyLegRF = 3, kToyLegLH = 4, kToyLegRH = 5, kToyTail = 6 };
 
-inline model::ArticulatedModel ToyQuadruped() {
-  struct Part {
-    Vec3d centre, radii;
-    int parent;
-  };
-  const std::vector<Part> parts = {
+// The toy's parts in the rest pose (ToyJoint order): ellipsoid centre and semi-axes (metres, world
+// axes), parent joint. Each part's mesh is an Icosphere(2) mapped onto its ellipsoid.
+struct ToyPart {
+  Vec3d centre, radii;
+  int parent;
+};
+inline const std::vector<ToyPart>& ToyParts() {
+  static const std::vector<ToyPart> parts = {
       {{0, 0, 0.45}, {0.4, 0.15, 0.14}, -1},  {{0.5, 0, 0.62}, {0.15, 0.09, 0.09}, 0},
       {{0.28, 0.1, 0.2}, {0.05, 0.05, 0.2}, 0}, {{0.28, -0.1, 0.2}, {0.05, 0.05, 0.2}, 0},
       {{-0.28, 0.1, 0.2}, {0.05, 0.05, 0.2}, 0}, {{-0.28, -0.1, 0.2}, {0.05, 0.05, 0.2}, 0},
       {{-0.52, 0, 0.52}, {0.16, 0.03, 0.03}, 0}};
+  return parts;
+}
+
+inline model::ArticulatedModel ToyQuadruped() {
+  const std::vector<ToyPart>& parts = ToyParts();
   model::ArticulatedModel m;
   std::vector<Vec3d> verts;
   std::vector<Eigen::Vector3i> faces;
