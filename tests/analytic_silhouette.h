@@ -27,20 +27,38 @@ struct Ellipsoid {
   Ellipsoid Scaled(double s) const { return {centre, s * semi_axes, rotation}; }
 };
 
-// True when the ray from the camera centre through pixel centre (u, v) meets `e` in front of
-// the camera: with q = E(o − c), e = E d (E maps the ellipsoid onto the unit ball), |q + s e|² = 1
-// has a root s > 0 iff (q·e)² ≥ |e|² (|q|² − 1) and (q·e < 0 or |q| ≤ 1).
-inline bool RayHitsEllipsoid(const Camera& camera, double u, double v, const Ellipsoid& el) {
+// The ray from the camera centre through pixel centre (u, v), x(s) = o + s·d with d the
+// world direction of camera ray (x', y', 1) (so s is the planar depth), in the frame where `el` is
+// the unit ball: q = E(o − c), e = E d.
+struct UnitBallRay {
+  Vec3d q, e;
+};
+inline UnitBallRay RayInUnitBallFrame(const Camera& camera, double u, double v, const Ellipsoid& el) {
   const Intrinsics& k = camera.intrinsics;
   const Vec3d dir_cam((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
   const Vec3d dir = camera.world_from_camera.linear() * dir_cam;
-  const Vec3d origin = camera.center_in_world();
   const Vec3d inv_axes = el.semi_axes.cwiseInverse();
-  const Vec3d q = inv_axes.cwiseProduct(el.rotation.transpose() * (origin - el.centre));
-  const Vec3d e = inv_axes.cwiseProduct(el.rotation.transpose() * dir);
+  return {inv_axes.cwiseProduct(el.rotation.transpose() * (camera.center_in_world() - el.centre)),
+          inv_axes.cwiseProduct(el.rotation.transpose() * dir)};
+}
+
+// True when the ray through pixel centre (u, v) meets `el` in front of the camera: |q + s e|² = 1
+// has a root s > 0 iff (q·e)² ≥ |e|² (|q|² − 1) and (q·e < 0 or |q| ≤ 1).
+inline bool RayHitsEllipsoid(const Camera& camera, double u, double v, const Ellipsoid& el) {
+  const auto [q, e] = RayInUnitBallFrame(camera, u, v, el);
   const double qe = q.dot(e), qq = q.squaredNorm() - 1.0;
   if (qq <= 0) return true;  // the camera is inside
   return qe < 0 && qe * qe >= e.squaredNorm() * qq;
+}
+
+// Planar depth (metres) of the nearest surface point of `el` seen through pixel centre (u, v), or 0
+// when the ray misses it (camera outside `el`): the smaller root of |q + s e|² = 1 when positive.
+inline double EllipsoidDepth(const Camera& camera, double u, double v, const Ellipsoid& el) {
+  const auto [q, e] = RayInUnitBallFrame(camera, u, v, el);
+  const double a = e.squaredNorm(), b = q.dot(e), disc = b * b - a * (q.squaredNorm() - 1.0);
+  if (disc < 0) return 0;
+  const double s = (-b - std::sqrt(disc)) / a;
+  return s > 0 ? s : 0;
 }
 
 // 8-bit mask (255 = a ray through the pixel centre meets one of the ellipsoids).

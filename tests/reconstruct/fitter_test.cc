@@ -270,20 +270,12 @@ std::vector<FrameObservation> AnalyticToyObservations(const std::vector<Vec3d>& 
     o.camera = cam;
     o.mask.assign(size * size, 0.0);
     o.depth.assign(size * size, 0.0);
-    const Vec3d origin = cam.center_in_world();
     for (int v = 0; v < size; ++v)
       for (int u = 0; u < size; ++u) {
-        const Vec3d dir_cam((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);  // planar depth = ray parameter
-        const Vec3d dir = cam.world_from_camera.linear() * dir_cam;
         double nearest = 0;
         for (const auto& el : parts) {
-          // |q + s e|² = 1 with q, e in the ellipsoid's unit-ball frame; the smaller root.
-          const Vec3d q = el.semi_axes.cwiseInverse().cwiseProduct(origin - el.centre);
-          const Vec3d e = el.semi_axes.cwiseInverse().cwiseProduct(dir);
-          const double a = e.squaredNorm(), b = q.dot(e), c = q.squaredNorm() - 1.0, disc = b * b - a * c;
-          if (disc < 0) continue;
-          const double s = (-b - std::sqrt(disc)) / a;
-          if (s > 0 && (nearest == 0 || s < nearest)) nearest = s;
+          const double depth = ::paw4d::testing::EllipsoidDepth(cam, u, v, el);
+          if (depth > 0 && (nearest == 0 || depth < nearest)) nearest = depth;
         }
         if (nearest > 0) {
           o.mask[v * size + u] = 1.0;
