@@ -75,25 +75,51 @@ Fit FitFirstFrames(const WorldAlignInputs& in, int k) {
   return FitSim3(pred, gt, "first_frames");
 }
 
-// The documented fallback: first frame's camera pose, scale from camera-to-subject distances.
-Fit FitCameraPose(const WorldAlignInputs& in) {
-  if (in.pred_world_from_camera.empty() || in.pred_track.rows() == 0)
-    return {std::nullopt, "camera_pose: needs the prediction's cameras and a root or centroid track"};
+// Median of the ratios ‖gt root − gt camera centre‖ / ‖pred root − pred camera centre‖ over
+// the frames where both are defined: the GT-world-per-prediction-world scale of a camera pose
+// fit (the distance of the camera to the animal is what a monocular method gets wrong in scale).
+std::optional<double> CameraToSubjectScale(const WorldAlignInputs& in) {
   std::vector<double> ratios;
   for (Eigen::Index t = 0; t < in.pred_track.rows(); ++t) {
     const double pred_distance = (in.pred_track.row(t).transpose() - in.pred_world_from_camera[t].translation()).norm();
     const double gt_distance = (in.gt_track.row(t).transpose() - in.gt_world_from_camera[t].translation()).norm();
     if (pred_distance > 1e-12 && std::isfinite(gt_distance / pred_distance)) ratios.push_back(gt_distance / pred_distance);
   }
-  if (ratios.empty()) return {std::nullopt, "camera_pose: the track passes through every camera centre"};
+  if (ratios.empty()) return std::nullopt;
   std::sort(ratios.begin(), ratios.end());
   const size_t m = ratios.size();
+  return m % 2 ? ratios[m / 2] : 0.5 * (ratios[m / 2 - 1] + ratios[m / 2]);
+}
+
+// Chordal L2 mean of the per-frame world rotations R_gt,t · R_pred,tᵀ (gt_world_from_pred_world
+// as each frame's camera pair says it): the rotation R minimising Σ_t ‖R − R_gt,t R_pred,tᵀ‖_F²,
+// i.e. the SVD projection U·diag(1, 1, det(U Vᵀ))·Vᵀ of their sum onto SO(3) (Hartley, Trumpf,
+// Dai and Li, "Rotation averaging", IJCV 2013: the L2 chordal mean).
+Mat3d ChordalMeanWorldRotation(const WorldAlignInputs& in) {
+  Mat3d sum = Mat3d::Zero();
+  for (size_t t = 0; t < in.pred_world_from_camera.size(); ++t)
+    sum += in.gt_world_from_camera[t].linear() * in.pred_world_from_camera[t].linear().transpose();
+  Eigen::JacobiSVD<Mat3d> svd(sum, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Mat3d u = svd.matrixU(), v = svd.matrixV();
+  const Vec3d sign(1, 1, (u * v.transpose()).determinant() < 0 ? -1 : 1);
+  return u * sign.asDiagonal() * v.transpose();
+}
+
+// The documented fallback: every frame's camera pose. Rotation = chordal mean of the per-frame
+// rotations, scale = median camera-to-subject distance ratio, translation = least squares over
+// all camera centres given both: argmin_t Σ ‖c_gt,t − (s R c_pred,t + t)‖² = mean c_gt − s R mean c_pred.
+Fit FitCameraPose(const WorldAlignInputs& in) {
+  if (in.pred_world_from_camera.empty() || in.pred_track.rows() == 0)
+    return {std::nullopt, "camera_pose: needs the prediction's cameras and a root or centroid track"};
+  const std::optional<double> scale = CameraToSubjectScale(in);
+  if (!scale) return {std::nullopt, "camera_pose: the track passes through every camera centre"};
   WorldAlignment a;
   a.used = "camera_pose";
-  a.transform.scale = m % 2 ? ratios[m / 2] : 0.5 * (ratios[m / 2 - 1] + ratios[m / 2]);
-  a.transform.rotation = in.gt_world_from_camera[0].linear() * in.pred_world_from_camera[0].linear().transpose();
-  a.transform.translation =
-      in.gt_world_from_camera[0].translation() - a.transform.scale * a.transform.rotation * in.pred_world_from_camera[0].translation();
+  a.transform.scale = *scale;
+  a.transform.rotation = ChordalMeanWorldRotation(in);
+  const Vec3d pred_centre = Centres(in.pred_world_from_camera).colwise().mean().transpose();
+  const Vec3d gt_centre = Centres(in.gt_world_from_camera).colwise().mean().transpose();
+  a.transform.translation = gt_centre - a.transform.scale * a.transform.rotation * pred_centre;
   a.residual_m = RmsResidual(a.transform, in.pred_track, in.gt_track);
   a.conditioning = kNaN;
   a.points = static_cast<int>(in.pred_track.rows());

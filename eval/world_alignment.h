@@ -17,9 +17,10 @@
 // Conditioning of a point set (centred, N×3, RMS singular values σ1 ≥ σ2 ≥ σ3): usable when
 // N ≥ 3, the GT set spreads (σ1 ≥ kMinSpreadM) and neither set is collinear (σ2 ≥ kMinPlanarity·σ1).
 // Fallback (one frame, static camera and animal, collinear tracks — Umeyama is undetermined):
-//   camera_pose  rotation and translation from the first scored frame's camera pose
-//                (gt_world_from_camera · pred_camera_from_world) and the scale from the median
-//                over frames of ‖gt root − gt camera centre‖ / ‖pred root − pred camera centre‖;
+//   camera_pose  from every scored frame's camera pose: rotation = chordal L2 mean over frames
+//                of R_gt,t · R_pred,tᵀ (projected onto SO(3) by SVD, det +1), scale = median over
+//                frames of ‖gt root − gt camera centre‖ / ‖pred root − pred camera centre‖,
+//                translation = least squares over all camera centres given rotation and scale;
 //                needs the prediction's cameras; else the identity ("none") with a note.
 // The chosen mode, the reason, the transform, its scale, the residual (RMS distance in metres of
 // the aligned fitting points to theirs in the GT world) and the conditioning go into results.json.

@@ -48,7 +48,7 @@ TEST(Evaluate, PerfectWorldPrediction) {
   std::string csv;
   const Json r = Evaluate(s.Options(), &csv);
   EXPECT_EQ(r["format"], "paw4d.results");
-  EXPECT_EQ(r["protocol_version"], "1.2.0");
+  EXPECT_EQ(r["protocol_version"], "1.3.0");
   EXPECT_EQ(r["method"], "TestMethod");
   EXPECT_EQ(r["options"]["align"], "none");
   EXPECT_EQ(r["options"]["align_requested"], "auto");

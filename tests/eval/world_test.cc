@@ -266,6 +266,70 @@ TEST(WorldAlignment, DegenerateCasesFallBackToTheCameraPoseAndSaySo) {
   EXPECT_NE(none.reason.find("identity"), std::string::npos) << none.reason;
 }
 
+// A follow shot on a straight walk: the animal walks along +x, the camera moves beside it on a
+// parallel line and looks at it from a lead/lag that changes per frame (so every frame's camera
+// rotation differs). Both tracks are collinear: auto falls back to camera_pose. The prediction
+// is this scene in the world of `s`, each predicted camera rotation optionally perturbed by a
+// seeded random rotation exp([ω]×), ω ~ N(0, σ² I₃) in the camera frame.
+struct FollowShot {
+  WorldAlignInputs in;
+  Similarity s;
+  std::vector<Mat3d> gt_rotation_per_pred;  // R_gt,t R_pred,tᵀ per frame (what frame t alone says)
+  FollowShot(int frames, double sigma_rad, uint64_t seed) : s(RandomSimilarity(7)) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> n(0, sigma_rad);
+    in.pred_track.resize(frames, 3);
+    in.gt_track.resize(frames, 3);
+    for (int t = 0; t < frames; ++t) {
+      const Vec3d root(0.1 * t, 0, 0.3);
+      const Vec3d eye(0.1 * t + 0.4 * std::sin(0.7 * t), -3, 1.2);
+      const Camera c = LookAt(eye, root, Intrinsics::FromFocal(100, 64, 48));
+      Isometry3d pred = Moved(s, c.world_from_camera);
+      const Vec3d w(n(rng), n(rng), n(rng));
+      if (w.norm() > 0) pred.linear() = pred.linear() * Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+      in.gt_world_from_camera.push_back(c.world_from_camera);
+      in.pred_world_from_camera.push_back(pred);
+      gt_rotation_per_pred.push_back(c.world_from_camera.linear() * pred.linear().transpose());
+      in.gt_track.row(t) = root.transpose();
+      in.pred_track.row(t) = s.Apply(root).transpose();
+    }
+  }
+};
+
+double AngleBetween(const Mat3d& a, const Mat3d& b) { return Eigen::AngleAxisd(a * b.transpose()).angle(); }
+
+TEST(WorldAlignment, CameraPoseUsesEveryFrameAndIsExactOnNoiseFreeInput) {
+  const FollowShot shot(20, 0.0, 1);
+  const WorldAlignment a = AlignWorld(shot.in, WorldAlign::kAuto, false);
+  EXPECT_EQ(a.used, "camera_pose");
+  EXPECT_NE(a.reason.find("collinear"), std::string::npos) << a.reason;
+  ExpectSimilarityNear(a.transform, Inverse(shot.s), 1e-9);
+  EXPECT_LT(a.residual_m, 1e-9);
+}
+
+// With per-frame rotation noise σ per axis, one frame's rotation is off by |ω| (RMS σ√3 over
+// trials); the chordal mean of T frames is, to first order in σ, exp(mean ω), off by RMS σ√(3/T).
+// Measured over 200 seeded trials (the RMS of the RMS estimate is within ~4 % for 600 degrees of
+// freedom): the all-frame error is σ√(3/T) within ±15 %, frame 0's σ√3 within ±15 %.
+TEST(WorldAlignment, CameraPoseAllFrameRotationBeatsFrameZeroBySqrtT) {
+  const int frames = 25, trials = 200;
+  const double sigma = 2.0 * M_PI / 180;
+  double all_sq = 0, first_sq = 0;
+  for (int trial = 0; trial < trials; ++trial) {
+    const FollowShot shot(frames, sigma, 1000 + trial);
+    const WorldAlignment a = AlignWorld(shot.in, WorldAlign::kAuto, false);
+    ASSERT_EQ(a.used, "camera_pose");
+    const Mat3d truth = Inverse(shot.s).rotation;
+    all_sq += std::pow(AngleBetween(a.transform.rotation, truth), 2);
+    first_sq += std::pow(AngleBetween(shot.gt_rotation_per_pred[0], truth), 2);
+    // Noise in rotation only: the scale (camera-to-subject distances) stays exact.
+    EXPECT_NEAR(a.transform.scale, 1 / shot.s.scale, 1e-9);
+  }
+  const double all_rms = std::sqrt(all_sq / trials), first_rms = std::sqrt(first_sq / trials);
+  EXPECT_NEAR(all_rms, sigma * std::sqrt(3.0 / frames), 0.15 * sigma * std::sqrt(3.0 / frames));
+  EXPECT_NEAR(first_rms, sigma * std::sqrt(3.0), 0.15 * sigma * std::sqrt(3.0));
+}
+
 TEST(WorldAlignment, FirstFramesFitsOnTheirJointsOnly) {
   Scene scene(20, true, true);
   // Frames after the first k drift away: first_frames keeps s⁻¹, trajectory does not.
