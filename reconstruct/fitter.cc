@@ -91,10 +91,9 @@ class RscTerm : public FrameTerm {
       uv.row(k) = rb.projected.row(id);
       visible[k] = VertexVisible(uv.row(k).transpose(), vc(id, 2), rb.depth, rb.width, rb.height);
     }
-    const auto matches =
-        c.rsc_pixel_norms
-            ? FindMatches(rsc.frames[c.frame], *c.rsc_pixel_norms, uv, rsc.features, visible, rsc.options)
-            : FindMatches(rsc.frames[c.frame], rsc.masks[c.frame], uv, rsc.features, visible, rsc.options);
+    const auto matches = c.rsc_pixels
+                             ? FindMatches(*c.rsc_pixels, uv, rsc.features, visible, rsc.options)
+                             : FindMatches(rsc.frames[c.frame], rsc.masks[c.frame], uv, rsc.features, visible, rsc.options);
     const double inv_r2 = 1.0 / std::max(1.0, static_cast<double>(rsc.options.radius * rsc.options.radius));
     MatXd g_uv;
     const double loss = RscLoss(uv, matches, g ? &g_uv : nullptr) * inv_r2;
@@ -329,8 +328,19 @@ void FitConfig::MergeJson(const Json& j, const std::string& file) {
 }
 
 void FrameGradient::Reset(int num_pixels, int num_vertices, int num_joints) {
-  silhouette.assign(num_pixels, 0.0);
-  depth.assign(num_pixels, 0.0);
+  auto clear = [&](Image* image) {
+    if (image->size() != static_cast<size_t>(num_pixels) || width <= 0) {
+      image->assign(num_pixels, 0.0);
+      return;
+    }
+    for (int v = written.v0; v <= written.v1; ++v) {
+      auto row = image->begin() + static_cast<ptrdiff_t>(v) * width;
+      std::fill(row + written.u0, row + written.u1 + 1, 0.0);
+    }
+  };
+  clear(&silhouette);
+  clear(&depth);
+  written = PixelRect();
   vertices_world.setZero(num_vertices, 3);
   joints_world.setZero(num_joints, 3);
   pose.setZero(num_joints, 3);
@@ -434,7 +444,7 @@ SequenceObjective::SequenceObjective(const SequenceFitInput& input, const FitCon
   renders_.resize(input.frames.size());
   if (input.rsc && config.Weight("rsc") > 0)
     for (size_t t = 0; t < input.rsc->frames.size(); ++t)
-      rsc_pixel_norms_.push_back(MatchablePixelNorms(input.rsc->frames[t], input.rsc->masks[t]));
+      rsc_pixels_.push_back(MakeMatchablePixels(input.rsc->frames[t], input.rsc->masks[t]));
   for (const auto& [term, weight] : terms_.frame_terms)
     if (term->name() == "boundary" || term->name() == "boundary_ratio") uses_edges_ = true;
   bodies_.resize(input.frames.size());
@@ -489,7 +499,11 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
       const RenderBuffers& rb = renders_[t];
       ctx.edge_roi = rb.band_rect.Grown(1, rb.width, rb.height).Union(obs.mask_edge_rect);
       ctx.image_roi = ImageRoi{rb.width, rb.cover_rect.Union(rb.band_rect).Union(obs.mask_rect)};
-      if (!rsc_pixel_norms_.empty()) ctx.rsc_pixel_norms = &rsc_pixel_norms_[t];
+      if (with_gradient) {
+        g.width = rb.width;
+        g.written = ctx.image_roi.rect.Union(ctx.edge_roi.Grown(1, rb.width, rb.height));
+      }
+      if (!rsc_pixels_.empty()) ctx.rsc_pixels = &rsc_pixels_[t];
       std::optional<EdgeMap> pred_edges;
       if (uses_edges_) {
         pred_edges.emplace(rb.silhouette, rb.width, rb.height, ctx.edge_roi, config_.edge_eps);

@@ -32,7 +32,7 @@ struct FrameObservation {
   Image depth;                        // observed planar depth, metres; 0 = unknown
   Image mask_edges;                   // E(mask): Sobel magnitude, filled by PrepareObservation
   PixelRect mask_edge_rect;           // where mask_edges > 0, grown by one pixel
-  PixelRect mask_rect;                // where mask > 0 (or depth > 0)
+  PixelRect mask_rect;                // where mask or depth is not exactly 0 (NaN included)
 };
 // Fills mask_binary and mask_edges; throws ValueError on size mismatch or an empty mask
 // (`context` names the frame in the message).
@@ -110,7 +110,7 @@ struct FrameContext {
   PixelRect edge_roi;  // rectangle outside which E(A) and E(M) vanish (band ∪ mask edges)
   ImageRoi image_roi;  // rectangle outside which A, the rendered depth, M and the observed depth vanish
   const EdgeMap* pred_edges = nullptr;  // E(A) inside edge_roi (shared by the boundary terms), or null
-  const std::vector<double>* rsc_pixel_norms = nullptr;  // MatchablePixelNorms of this frame's RSC descriptor and mask
+  const MatchablePixels* rsc_pixels = nullptr;  // MakeMatchablePixels of this frame's RSC descriptor and mask, or null
 };
 struct FrameGradient {
   Image silhouette;        // dL/dA (H·W)
@@ -119,13 +119,20 @@ struct FrameGradient {
   MatX3d joints_world;     // dL/d(world joints) (J×3)
   MatX3d pose;             // direct dL/dpose (J×3)
   Vec3d translation = Vec3d::Zero();
+  // The images are non-zero only inside this rectangle of a `width`-wide image: the terms write
+  // inside their ROIs only, and the objective sets it to their union.
+  PixelRect written;
+  int width = 0;
+  // Zeroes everything; images that already have `num_pixels` pixels are cleared inside `written`
+  // only (then set to empty), other sizes are reallocated.
   void Reset(int num_pixels, int num_vertices, int num_joints);
 };
 class FrameTerm {
  public:
   virtual ~FrameTerm() = default;
   virtual std::string name() const = 0;
-  // Returns the unweighted loss; when `grad` is given adds weight × gradient to it.
+  // Returns the unweighted loss; when `grad` is given adds weight × gradient to it, the image
+  // gradients inside ctx.image_roi and ctx.edge_roi grown by one pixel only.
   virtual double Evaluate(const FrameContext& ctx, double weight, FrameGradient* grad) const = 0;
 };
 struct SequenceContext {
@@ -210,7 +217,7 @@ class SequenceObjective {
   std::vector<std::string> term_names_;
   std::vector<std::unique_ptr<SoftRenderer>> renderers_;
   std::vector<RenderBuffers> renders_;
-  std::vector<std::vector<double>> rsc_pixel_norms_;  // per frame, when L_RSC is on
+  std::vector<MatchablePixels> rsc_pixels_;  // per frame, when L_RSC is on
   bool uses_edges_ = false;  // a boundary term is on: E(A) is computed once per frame for both
   // Per-frame buffers kept between evaluations (no reallocation in the fit's loop).
   std::vector<model::ModelOutput> bodies_;

@@ -89,26 +89,34 @@ MatXd SampleDescriptor(const DescriptorImage& desc, const MatXd& uv) {
   return out;
 }
 
-std::vector<double> MatchablePixelNorms(const DescriptorImage& desc, const cv::Mat& mask) {
+MatchablePixels MakeMatchablePixels(const DescriptorImage& desc, const cv::Mat& mask) {
   if (mask.empty() || mask.type() != CV_8U || mask.cols != desc.width || mask.rows != desc.height)
     throw ValueError("RSC matching", "the mask must be 8-bit and the size of the descriptor image", "resize the mask");
-  std::vector<double> norms(static_cast<size_t>(desc.width) * desc.height, 0.0);
+  MatchablePixels t;
+  t.width = desc.width, t.height = desc.height, t.channels = desc.channels;
+  t.before.assign(static_cast<size_t>(desc.width) * desc.height + 1, 0);
   for (int y = 0; y < desc.height; ++y) {
     const uint8_t* m = mask.ptr<uint8_t>(y);
     for (int x = 0; x < desc.width; ++x) {
+      const size_t p = static_cast<size_t>(y) * desc.width + x;
+      t.before[p] = static_cast<int32_t>(t.pixel.size());
       if (m[x] <= 127) continue;
       const float* v = desc.At(x, y);
       double vn = 0;
       for (int c = 0; c < desc.channels; ++c) vn += double(v[c]) * v[c];
-      if (vn >= 1e-24) norms[static_cast<size_t>(y) * desc.width + x] = std::sqrt(vn);
+      if (vn < 1e-24) continue;  // a zero descriptor matches nothing
+      t.pixel.push_back(static_cast<int32_t>(p));
+      t.norm.push_back(std::sqrt(vn));
+      t.descriptor.insert(t.descriptor.end(), v, v + desc.channels);
     }
   }
-  return norms;
+  t.before.back() = static_cast<int32_t>(t.pixel.size());
+  return t;
 }
 
 std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const cv::Mat& mask, const MatXd& uv, const MatXd& features,
                                   const std::vector<bool>& visible, const RscOptions& o) {
-  return FindMatches(desc, MatchablePixelNorms(desc, mask), uv, features, visible, o);
+  return FindMatches(MakeMatchablePixels(desc, mask), uv, features, visible, o);
 }
 
 namespace {
@@ -117,19 +125,22 @@ struct Candidate {
   double s;
 };
 
-// Cosine similarities of one feature (`feature`, C doubles, norm `fn`) with the window pixels
-// `pixels` (descriptor offsets, norms): each similarity is the same sequential sum over the
-// channels as a plain loop; four pixels are summed side by side (independent chains).
-void WindowSimilarities(const float* desc, int channels, const double* feature, double fn, const std::vector<size_t>& pixels,
-                        const std::vector<double>& norms, std::vector<double>* s) {
-  const size_t n = pixels.size();
+// Cosine similarities of one feature (`feature`, C doubles, norm `fn`) with the table entries
+// `entries`: each similarity is the same sequential sum over the channels as a plain loop; four
+// entries are summed side by side (independent chains).
+void WindowSimilarities(const MatchablePixels& table, const double* feature, double fn, const std::vector<int32_t>& entries,
+                        std::vector<double>* s) {
+  const int channels = table.channels;
+  const float* desc = table.descriptor.data();
+  const double* norms = table.norm.data();
+  const size_t n = entries.size();
   s->resize(n);
   size_t k = 0;
   for (; k + 4 <= n; k += 4) {
-    const float* a = desc + pixels[k] * channels;
-    const float* b = desc + pixels[k + 1] * channels;
-    const float* c = desc + pixels[k + 2] * channels;
-    const float* d = desc + pixels[k + 3] * channels;
+    const float* a = desc + static_cast<size_t>(entries[k]) * channels;
+    const float* b = desc + static_cast<size_t>(entries[k + 1]) * channels;
+    const float* c = desc + static_cast<size_t>(entries[k + 2]) * channels;
+    const float* d = desc + static_cast<size_t>(entries[k + 3]) * channels;
     double da = 0, db = 0, dc = 0, dd = 0;
     for (int ch = 0; ch < channels; ++ch) {
       const double f = feature[ch];
@@ -138,37 +149,38 @@ void WindowSimilarities(const float* desc, int channels, const double* feature, 
       dc += f * c[ch];
       dd += f * d[ch];
     }
-    (*s)[k] = da / (fn * norms[k]);
-    (*s)[k + 1] = db / (fn * norms[k + 1]);
-    (*s)[k + 2] = dc / (fn * norms[k + 2]);
-    (*s)[k + 3] = dd / (fn * norms[k + 3]);
+    (*s)[k] = da / (fn * norms[entries[k]]);
+    (*s)[k + 1] = db / (fn * norms[entries[k + 1]]);
+    (*s)[k + 2] = dc / (fn * norms[entries[k + 2]]);
+    (*s)[k + 3] = dd / (fn * norms[entries[k + 3]]);
   }
   for (; k < n; ++k) {
-    const float* a = desc + pixels[k] * channels;
+    const float* a = desc + static_cast<size_t>(entries[k]) * channels;
     double da = 0;
     for (int ch = 0; ch < channels; ++ch) da += feature[ch] * a[ch];
-    (*s)[k] = da / (fn * norms[k]);
+    (*s)[k] = da / (fn * norms[entries[k]]);
   }
 }
 }  // namespace
 
-std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const std::vector<double>& pixel_norms, const MatXd& uv,
-                                  const MatXd& features, const std::vector<bool>& visible, const RscOptions& o) {
-  if (features.rows() != uv.rows() || features.cols() != desc.channels || static_cast<Eigen::Index>(visible.size()) != uv.rows())
+std::vector<RscMatch> FindMatches(const MatchablePixels& table, const MatXd& uv, const MatXd& features,
+                                  const std::vector<bool>& visible, const RscOptions& o) {
+  if (features.rows() != uv.rows() || features.cols() != table.channels || static_cast<Eigen::Index>(visible.size()) != uv.rows())
     throw ValueError("RSC matching", fmt::format("uv ({}), features ({}x{}) and visible ({}) disagree", uv.rows(), features.rows(),
                                                  features.cols(), visible.size()),
                      "bake features with SampleDescriptor on the same vertices");
-  PAW4D_CHECK(pixel_norms.size() == static_cast<size_t>(desc.width) * desc.height, "pixel norms: {} for {}x{}",
-              pixel_norms.size(), desc.width, desc.height);
+  const int width = table.width, height = table.height;
+  PAW4D_CHECK(table.before.size() == static_cast<size_t>(width) * height + 1, "matchable pixels: {} offsets for {}x{}",
+              table.before.size(), width, height);
   std::vector<RscMatch> out;
   std::vector<Candidate> valid;
-  std::vector<size_t> pixels;       // window pixels that may match (foreground, non-zero descriptor)
-  std::vector<double> norms, sims;  // their descriptor norms and similarities
-  std::vector<double> alphas;       // exp((s − best)/τ) of the valid pixels
-  std::vector<double> feature(desc.channels);
+  std::vector<int32_t> entries;  // the window's table entries, in row-major pixel order
+  std::vector<double> sims;      // their similarities
+  std::vector<double> alphas;    // exp((s − best)/τ) of the valid pixels
+  std::vector<double> feature(table.channels);
   // The vertices are matched in the order of their windows in the image (rows, then columns), so
-  // that neighbouring windows share the descriptor rows in cache; each vertex's match is
-  // independent of the others, and `out` lists them by vertex index as before.
+  // that neighbouring windows share the table's rows in cache; each vertex's match is
+  // independent of the others, and `out` lists them by vertex index.
   std::vector<int> order;
   for (int i = 0; i < uv.rows(); ++i)
     if (visible[i] && std::isfinite(uv(i, 0)) && std::isfinite(uv(i, 1))) order.push_back(i);
@@ -180,25 +192,22 @@ std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const std::vector
   for (const int i : order) {
     const double fn = features.row(i).norm();
     if (fn < 1e-12) continue;
-    for (int c = 0; c < desc.channels; ++c) feature[c] = features(i, c);
+    for (int c = 0; c < table.channels; ++c) feature[c] = features(i, c);
     const long cx = std::lround(uv(i, 0)), cy = std::lround(uv(i, 1));
-    pixels.clear();
-    norms.clear();
-    for (long y = std::max(0L, cy - o.radius); y <= std::min<long>(desc.height - 1, cy + o.radius); ++y) {
-      for (long x = std::max(0L, cx - o.radius); x <= std::min<long>(desc.width - 1, cx + o.radius); ++x) {
-        const size_t p = static_cast<size_t>(y) * desc.width + x;
-        if (pixel_norms[p] == 0) continue;  // background or a zero descriptor
-        pixels.push_back(p);
-        norms.push_back(pixel_norms[p]);
+    entries.clear();
+    const long x0 = std::max(0L, cx - o.radius), x1 = std::min<long>(width - 1, cx + o.radius);
+    if (x0 <= x1)
+      for (long y = std::max(0L, cy - o.radius); y <= std::min<long>(height - 1, cy + o.radius); ++y) {
+        const size_t row = static_cast<size_t>(y) * width;
+        for (int32_t k = table.before[row + x0]; k < table.before[row + x1 + 1]; ++k) entries.push_back(k);
       }
-    }
-    WindowSimilarities(desc.data.data(), desc.channels, feature.data(), fn, pixels, norms, &sims);
+    WindowSimilarities(table, feature.data(), fn, entries, &sims);
     valid.clear();
     double best = -2;
-    for (size_t k = 0; k < pixels.size(); ++k) {
+    for (size_t k = 0; k < entries.size(); ++k) {
       const double s = sims[k];
-      if (s > o.eta)
-        valid.push_back({static_cast<int>(pixels[k] % desc.width), static_cast<int>(pixels[k] / desc.width), s});
+      const int32_t p = table.pixel[entries[k]];
+      if (s > o.eta) valid.push_back({p % width, p / width, s});
       best = std::max(best, s);
     }
     if (valid.empty()) continue;

@@ -2,6 +2,7 @@
 // Robust semantic correspondences (RSC, issue 8): a built-in, non-learned dense descriptor,
 // feature baking onto model vertices from a reference frame, per-frame matching of projected
 // vertices within a local foreground window, and a weighted 2-D loss with its gradient.
+#include <cstdint>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -52,14 +53,24 @@ struct RscMatch {
 // provided that the match is localised (spread ≤ max_spread).
 std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const cv::Mat& mask, const MatXd& uv,
                                   const MatXd& features, const std::vector<bool>& visible, const RscOptions& options = {});
-// The same with the frame's matchable pixels precomputed (MatchablePixelNorms of `desc` and the
-// mask): the fit matches every frame in every epoch and prepares each frame once.
-std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const std::vector<double>& matchable_norms, const MatXd& uv,
-                                  const MatXd& features, const std::vector<bool>& visible, const RscOptions& options = {});
-// ‖descriptor‖₂ of every pixel (row-major y·width + x) where `mask` > 127, 0 where the pixel
-// cannot match (background, or a squared norm below 1e-24). Throws ValueError when the mask is
-// not 8-bit or not the descriptor's size.
-std::vector<double> MatchablePixelNorms(const DescriptorImage& desc, const cv::Mat& mask);
+// The pixels of a frame that can match: foreground (`mask` > 127) with a descriptor of squared
+// norm ≥ 1e-24, in row-major order, each with its descriptor and its norm side by side. The fit
+// matches every frame in every epoch and prepares each frame once; the animal covers a small part
+// of the image, so that this table is a fraction of the descriptor image, and a window's
+// candidates in one image row are one contiguous run of it.
+struct MatchablePixels {
+  int width = 0, height = 0, channels = 0;
+  std::vector<int32_t> before;    // (width·height + 1): number of entries before pixel y·width + x
+  std::vector<int32_t> pixel;     // per entry: y·width + x
+  std::vector<double> norm;       // per entry: ‖descriptor‖₂ (> 0)
+  std::vector<float> descriptor;  // per entry: `channels` values
+  size_t size() const { return pixel.size(); }
+};
+// Throws ValueError when the mask is not 8-bit or not the descriptor's size.
+MatchablePixels MakeMatchablePixels(const DescriptorImage& desc, const cv::Mat& mask);
+// The same matching with the frame's table (MakeMatchablePixels of its descriptor and mask).
+std::vector<RscMatch> FindMatches(const MatchablePixels& pixels, const MatXd& uv, const MatXd& features,
+                                  const std::vector<bool>& visible, const RscOptions& options = {});
 
 // L = (1/|U|) Σ_{u∈U} ‖uv_u − p̄_u‖² (pixels²; 0 without matches), U = the matched vertices; when
 // `grad` is given it receives dL/duv (#N×2), the matches held fixed. (The paper prints

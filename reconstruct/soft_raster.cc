@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <unordered_map>
 
 #include <tbb/blocked_range.h>
@@ -50,9 +51,15 @@ Face2D MakeFace2D(const MatX2d& p, int a, int b, int c, int edge_mask = 7) {
   return f;
 }
 
-// Signed squared distance of (qx, qy) to the face boundary; when `grad` is given, fills the 6
-// derivatives with respect to (x0, y0, x1, y1, x2, y2).
-inline double FaceSignedDist2(const Face2D& f, double qx, double qy, double* grad) {
+// The signed squared distance of (qx, qy) to the face boundary (over its contour edges), with the
+// nearest point: on edge `edge`, at parameter t, residual (rx, ry) = q − point.
+struct EdgeDistance {
+  double sd2;  // +d² inside, −d² outside; ±inf for a face without contour edges
+  int edge;
+  double t, rx, ry;
+  bool inside;
+};
+inline EdgeDistance FaceEdgeDistance(const Face2D& f, double qx, double qy) {
   double best = std::numeric_limits<double>::infinity();
   int best_edge = 0;
   double best_t = 0, best_rx = 0, best_ry = 0;
@@ -74,21 +81,36 @@ inline double FaceSignedDist2(const Face2D& f, double qx, double qy, double* gra
     }
   }
   const double sign = inside ? 1.0 : -1.0;
-  if (f.edge_mask == 0) {  // interior face: hard inside / outside, no gradient
-    if (grad)
-      for (int k = 0; k < 6; ++k) grad[k] = 0;
-    return sign * std::numeric_limits<double>::infinity();
-  }
+  const double sd2 = f.edge_mask == 0 ? sign * std::numeric_limits<double>::infinity()  // interior face: hard
+                                      : sign * best;
+  return {sd2, best_edge, best_t, best_rx, best_ry, inside};
+}
+
+// d(sd2)/d(x0, y0, x1, y1, x2, y2) of a face with contour edges at the nearest point (edge, t,
+// residual (rx, ry)): d² = |q − a − t (b − a)|² with t optimal (or clamped), ∂/∂a = −2 r (1 − t),
+// ∂/∂b = −2 r t.
+inline void EdgeDistanceGradient(int edge, double t, double rx, double ry, bool inside, double* grad) {
+  for (int k = 0; k < 6; ++k) grad[k] = 0;
+  const double sign = inside ? 1.0 : -1.0;
+  const int a = edge, b = (edge + 1) % 3;
+  grad[2 * a] = sign * -2.0 * rx * (1.0 - t);
+  grad[2 * a + 1] = sign * -2.0 * ry * (1.0 - t);
+  grad[2 * b] += sign * -2.0 * rx * t;
+  grad[2 * b + 1] += sign * -2.0 * ry * t;
+}
+
+// Signed squared distance of (qx, qy) to the face boundary; when `grad` is given, fills the 6
+// derivatives with respect to (x0, y0, x1, y1, x2, y2) (0 for a face without contour edges).
+inline double FaceSignedDist2(const Face2D& f, double qx, double qy, double* grad) {
+  const EdgeDistance e = FaceEdgeDistance(f, qx, qy);
   if (grad) {
-    for (int k = 0; k < 6; ++k) grad[k] = 0;
-    const int a = best_edge, b = (best_edge + 1) % 3;
-    // d² = |q - a - t (b - a)|² with t optimal (or clamped): ∂/∂a = -2 r (1 - t), ∂/∂b = -2 r t.
-    grad[2 * a] = sign * -2.0 * best_rx * (1.0 - best_t);
-    grad[2 * a + 1] = sign * -2.0 * best_ry * (1.0 - best_t);
-    grad[2 * b] += sign * -2.0 * best_rx * best_t;
-    grad[2 * b + 1] += sign * -2.0 * best_ry * best_t;
+    if (f.edge_mask == 0) {
+      for (int k = 0; k < 6; ++k) grad[k] = 0;
+    } else {
+      EdgeDistanceGradient(e.edge, e.t, e.rx, e.ry, e.inside, grad);
+    }
   }
-  return sign * best;
+  return e.sd2;
 }
 
 struct BoxI {
@@ -323,14 +345,30 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
         if (area2 == 0) continue;
         const double s = area2 > 0 ? 1.0 : -1.0;
         const BoxI& bx = boxes[f];
-        const FacePlane plane = MakeFacePlane(vertices.row(a), vertices.row(b), vertices.row(c));
-        for (int v = std::max(bx.v0, tv0); v <= std::min(bx.v1, tv1); ++v)
-          for (int u = std::max(bx.u0, tu0); u <= std::min(bx.u1, tu1); ++u) {
-            const double e0 = s * Cross2(x1 - x0, y1 - y0, u - x0, v - y0);
-            const double e1 = s * Cross2(x2 - x1, y2 - y1, u - x1, v - y1);
-            const double e2 = s * Cross2(x0 - x2, y0 - y2, u - x2, v - y2);
-            if (e0 < 0 || e1 < 0 || e2 < 0) continue;
-            const double z = PlaneDepth(plane, intrinsics_, u, v);
+        std::optional<FacePlane> plane;  // made at the face's first covered pixel
+        const auto covers = [&](int u, int v) {
+          const double e0 = s * Cross2(x1 - x0, y1 - y0, u - x0, v - y0);
+          const double e1 = s * Cross2(x2 - x1, y2 - y1, u - x1, v - y1);
+          const double e2 = s * Cross2(x0 - x2, y0 - y2, u - x2, v - y2);
+          return !(e0 < 0 || e1 < 0 || e2 < 0);
+        };
+        // With moderate finite coordinates every edge function is a monotone function of u also
+        // in floating point (each operation rounds monotonically, no overflow), so the covered
+        // pixels of a row are one run and only its two ends are searched. Otherwise (NaN, inf
+        // or huge coordinates) every pixel is tested.
+        const bool runs = std::abs(x0) <= 1e150 && std::abs(y0) <= 1e150 && std::abs(x1) <= 1e150 &&
+                          std::abs(y1) <= 1e150 && std::abs(x2) <= 1e150 && std::abs(y2) <= 1e150;
+        const int ua = std::max(bx.u0, tu0), ub = std::min(bx.u1, tu1);
+        for (int v = std::max(bx.v0, tv0); v <= std::min(bx.v1, tv1); ++v) {
+          int lo = ua, hi = ub;
+          if (runs) {
+            while (lo <= hi && !covers(lo, v)) ++lo;
+            while (hi > lo && !covers(hi, v)) --hi;
+          }
+          for (int u = lo; u <= hi; ++u) {
+            if (!runs && !covers(u, v)) continue;
+            if (!plane) plane = MakeFacePlane(vertices.row(a), vertices.row(b), vertices.row(c));
+            const double z = PlaneDepth(*plane, intrinsics_, u, v);
             if (!(z > options_.near)) continue;
             const size_t q = static_cast<size_t>(v) * w + u;
             const int cur = out->face_id[q];
@@ -340,6 +378,7 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
               out->coverage[q] = 1;
             }
           }
+        }
       }
     }
   });
@@ -450,9 +489,14 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
   const double eps = options_.prob_eps, inv_one_minus_eps = 1.0 / (1.0 - options_.prob_eps);
   const int ntiles = out->tiles_x * out->tiles_y;
   std::vector<int64_t> pairs(ntiles, 0);
+  out->tile_pairs.resize(ntiles);
+  out->pair_end.resize(out->tile_faces.size());
+  out->soft_sigma_px2 = options_.sigma_px2;
   tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& range) {
     std::vector<double> prod(static_cast<size_t>(tile) * tile);
     for (int t = range.begin(); t < range.end(); ++t) {
+      std::vector<SoftPair>& kept = out->tile_pairs[t];
+      kept.clear();
       if (out->tile_offsets[t] == out->tile_offsets[t + 1]) continue;
       const int tu0 = (t % out->tiles_x) * tile, tv0 = (t / out->tiles_x) * tile;
       const int tu1 = std::min(w - 1, tu0 + tile - 1), tv1 = std::min(h - 1, tv0 + tile - 1);
@@ -472,14 +516,17 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
             const size_t q = static_cast<size_t>(v) * w + u;
             if (!out->band[q]) continue;
             ++npairs;
-            const double sd2 = FaceSignedDist2(face, u, v, nullptr);
-            if (sd2 < -r2) continue;
+            const EdgeDistance e = FaceEdgeDistance(face, u, v);
+            if (e.sd2 < -r2) continue;
             // D̃ = (D − ε)/(1 − ε) so that a face fades out continuously at the cut-off radius:
             // 1 − D̃ = (1 − D)/(1 − ε).
-            const double d = Sigmoid(sd2 * inv_sigma);
+            const double d = Sigmoid(e.sd2 * inv_sigma);
             if (d <= eps) continue;
             prod[(v - tv0) * tile + (u - tu0)] *= (1.0 - d) * inv_one_minus_eps;
+            if (face.edge_mask)  // kept for the backward pass (a face without contour edges has no gradient)
+              kept.push_back(SoftPair{static_cast<int32_t>(q), static_cast<uint8_t>(e.edge), e.inside, d, e.t, e.rx, e.ry});
           }
+        out->pair_end[i] = static_cast<int32_t>(kept.size());
       }
       for (int v = tv0; v <= tv1; ++v)
         for (int u = tu0; u <= tu1; ++u) {
@@ -497,7 +544,7 @@ void SoftRenderer::Backward(const MatX3d& vertices, const RenderBuffers& buf, co
                             const std::vector<double>& grad_depth, MatX3d* grad_vertices) const {
   const int nv = static_cast<int>(vertices.rows());
   if (grad_vertices->rows() != nv) grad_vertices->setZero(nv, 3);
-  const int w = buf.width, h = buf.height, tile = options_.tile_size;
+  const int w = buf.width, h = buf.height;
   const size_t npix = static_cast<size_t>(w) * h;
   PAW4D_CHECK(grad_sil.empty() || grad_sil.size() == npix, "silhouette gradient size {} != {}", grad_sil.size(), npix);
   PAW4D_CHECK(grad_depth.empty() || grad_depth.size() == npix, "depth gradient size {} != {}", grad_depth.size(),
@@ -505,41 +552,32 @@ void SoftRenderer::Backward(const MatX3d& vertices, const RenderBuffers& buf, co
   MatX2d grad2d = MatX2d::Zero(nv, 2);
 
   if (!grad_sil.empty()) {
-    const double r = options_.InfluenceRadius();
-    const double inv_sigma = 1.0 / options_.sigma_px2;
-    const double r2 = r * r;
     const int ntiles = buf.tiles_x * buf.tiles_y;
     std::vector<double> pair_grad(6 * buf.tile_faces.size(), 0.0);
+    PAW4D_CHECK(buf.tile_pairs.size() == static_cast<size_t>(ntiles) && buf.pair_end.size() == buf.tile_faces.size(),
+                "soft backward: the buffers do not come from Render");
+    // The pairs the soft pass kept (D_f > ε at a band pixel, faces with a contour edge), in the
+    // order it met them: dA/d(sd2_f) = D_f (1 − A) / σ, with σ of that render.
+    const double inv_sigma = 1.0 / buf.soft_sigma_px2;
     tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& range) {
       for (int t = range.begin(); t < range.end(); ++t) {
-        if (buf.tile_offsets[t] == buf.tile_offsets[t + 1]) continue;
-        const int tu0 = (t % buf.tiles_x) * tile, tv0 = (t / buf.tiles_x) * tile;
-        const int tu1 = std::min(w - 1, tu0 + tile - 1), tv1 = std::min(h - 1, tv0 + tile - 1);
+        const std::vector<SoftPair>& kept = buf.tile_pairs[t];
+        int32_t begin = 0;
         for (int i = buf.tile_offsets[t]; i < buf.tile_offsets[t + 1]; ++i) {
-          const int f = buf.tile_faces[i];
-          if (buf.face_edges[f] == 0) continue;  // interior face: no gradient
-          const Face2D face = MakeFace2D(buf.projected, faces_(f, 0), faces_(f, 1), faces_(f, 2), buf.face_edges[f]);
-          const double rf = face.edge_mask ? r : 0.0;
-          const double xmin = std::min({face.x[0], face.x[1], face.x[2]}) - rf;
-          const double xmax = std::max({face.x[0], face.x[1], face.x[2]}) + rf;
-          const double ymin = std::min({face.y[0], face.y[1], face.y[2]}) - rf;
-          const double ymax = std::max({face.y[0], face.y[1], face.y[2]}) + rf;
-          const BoxI b = PixelBox(xmin, ymin, xmax, ymax, w, h);
+          const int32_t end = buf.pair_end[i];
           double acc[6] = {0, 0, 0, 0, 0, 0};
           double g[6];
-          for (int v = std::max(b.v0, tv0); v <= std::min(b.v1, tv1); ++v)
-            for (int u = std::max(b.u0, tu0); u <= std::min(b.u1, tu1); ++u) {
-              const size_t q = static_cast<size_t>(v) * w + u;
-              if (!buf.band[q] || grad_sil[q] == 0) continue;
-              const double sd2 = FaceSignedDist2(face, u, v, g);
-              if (sd2 < -r2) continue;
-              // A = 1 − Π(1 − D̃_g) with 1 − D̃ = (1 − D)/(1 − ε): dA/d(sd2_f) = D_f (1 − A) / σ.
-              const double d = Sigmoid(sd2 * inv_sigma);
-              if (d <= options_.prob_eps) continue;
-              const double coef = grad_sil[q] * d * (1.0 - buf.silhouette[q]) * inv_sigma;
-              for (int k = 0; k < 6; ++k) acc[k] += coef * g[k];
-            }
-          for (int k = 0; k < 6; ++k) pair_grad[6 * static_cast<size_t>(i) + k] = acc[k];
+          for (int32_t k = begin; k < end; ++k) {
+            const SoftPair& pr = kept[k];
+            if (grad_sil[pr.pixel] == 0) continue;
+            EdgeDistanceGradient(pr.edge, pr.t, pr.rx, pr.ry, pr.inside, g);
+            // A = 1 − Π(1 − D̃_g) with 1 − D̃ = (1 − D)/(1 − ε): dA/d(sd2_f) = D_f (1 − A) / σ.
+            const double coef = grad_sil[pr.pixel] * pr.d * (1.0 - buf.silhouette[pr.pixel]) * inv_sigma;
+            for (int k6 = 0; k6 < 6; ++k6) acc[k6] += coef * g[k6];
+          }
+          if (end > begin)
+            for (int k6 = 0; k6 < 6; ++k6) pair_grad[6 * static_cast<size_t>(i) + k6] = acc[k6];
+          begin = end;
         }
       }
     });

@@ -45,6 +45,17 @@ struct SoftRasterOptions {
   double InfluenceRadius() const;
 };
 
+// One (band pixel, face) pair of the soft pass where the face counts (D_f > ε), with what the
+// backward pass needs: the sigmoid and the nearest point on the face's contour edges.
+struct SoftPair {
+  int32_t pixel = 0;   // v·width + u
+  uint8_t edge = 0;    // the nearest edge i (vertex i → vertex (i + 1) % 3)
+  bool inside = false; // the pixel centre is inside the triangle (s = +1)
+  double d = 0;        // D_f = sigmoid(s·dist² / σ)
+  double t = 0;        // the nearest point's parameter on the edge, in [0, 1]
+  double rx = 0, ry = 0;  // pixel centre − nearest point (pixels)
+};
+
 // Everything one render produces, plus what the backward pass needs. Images are row-major,
 // index v * width + u.
 struct RenderBuffers {
@@ -65,6 +76,12 @@ struct RenderBuffers {
   int tiles_x = 0, tiles_y = 0;
   std::vector<int32_t> tile_offsets;  // tiles_x * tiles_y + 1
   std::vector<int32_t> tile_faces;
+  // The soft pass's pairs of faces with a contour edge, per tile in bin order; pair_end[i] is
+  // the end of bin entry i's pairs in its tile's list (they start where entry i − 1's end, or at
+  // 0 for a tile's first entry). soft_sigma_px2 is the σ they were evaluated with.
+  std::vector<std::vector<SoftPair>> tile_pairs;
+  std::vector<int32_t> pair_end;
+  double soft_sigma_px2 = 0;
 
   // Statistics of the last render.
   int64_t num_band_pixels = 0;

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 
 #include <opencv2/imgproc.hpp>
@@ -90,12 +92,79 @@ TEST(Rsc, MatchingRecoversAShift) {
   EXPECT_TRUE(FindMatches(db, cv::Mat(a.size(), CV_8U, cv::Scalar(0)), uv, feats, std::vector<bool>(uv.rows(), true), o).empty());
 }
 
+// The compact table of matchable pixels against a direct scan of the descriptor image: the
+// entries are exactly the foreground pixels with a non-zero descriptor, and each vertex's best
+// similarity and number of valid pixels agree with a brute-force window scan (Eigen, double).
+TEST(Rsc, MatchablePixelsAgreeWithAWholeImageScan) {
+  const int w = 64, h = 48;
+  DescriptorImage d = ComputeDenseDescriptor(Texture(w, h, 9));
+  cv::Mat mask(h, w, CV_8U, cv::Scalar(0));
+  cv::ellipse(mask, cv::Point(30, 24), cv::Size(22, 14), 15, 0, 360, cv::Scalar(255), -1);
+  std::fill_n(d.data.begin() + (static_cast<size_t>(24) * w + 30) * d.channels, d.channels, 0.f);  // a zero descriptor
+  const MatchablePixels table = MakeMatchablePixels(d, mask);
+  size_t expected = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const size_t p = static_cast<size_t>(y) * w + x;
+      ASSERT_EQ(table.before[p], static_cast<int32_t>(expected));
+      if (mask.at<uint8_t>(y, x) <= 127 || (x == 30 && y == 24)) continue;
+      ASSERT_EQ(table.pixel[expected], static_cast<int32_t>(p));
+      EXPECT_NEAR(table.norm[expected], 1.0, 1e-6);  // the descriptor is L2-normalised
+      ++expected;
+    }
+  EXPECT_EQ(table.size(), expected);
+  EXPECT_EQ(table.before.back(), static_cast<int32_t>(expected));
+  EXPECT_LT(table.size(), static_cast<size_t>(w) * h / 2);
+
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> pos(-4, 68);
+  const int n = 60;
+  MatXd uv(n, 2), features(n, d.channels);
+  for (int i = 0; i < n; ++i) {
+    uv(i, 0) = pos(rng), uv(i, 1) = pos(rng) * 0.75;
+    const int sx = std::clamp(static_cast<int>(uv(i, 0)) + 1, 0, w - 1), sy = std::clamp(static_cast<int>(uv(i, 1)), 0, h - 1);
+    for (int c = 0; c < d.channels; ++c) features(i, c) = d.At(sx, sy)[c] + 0.05 * std::sin(3.0 * c + i);
+  }
+  RscOptions o;
+  o.eta = 0.6;
+  o.max_spread = 0;
+  const std::vector<RscMatch> matches = FindMatches(table, uv, features, std::vector<bool>(n, true), o);
+  std::vector<const RscMatch*> by_vertex(n, nullptr);
+  for (const RscMatch& m : matches) by_vertex[m.vertex] = &m;
+  int compared = 0;
+  for (int i = 0; i < n; ++i) {
+    const long cx = std::lround(uv(i, 0)), cy = std::lround(uv(i, 1));
+    double best = -2;
+    int valid = 0;
+    for (long y = std::max(0L, cy - o.radius); y <= std::min<long>(h - 1, cy + o.radius); ++y)
+      for (long x = std::max(0L, cx - o.radius); x <= std::min<long>(w - 1, cx + o.radius); ++x) {
+        if (mask.at<uint8_t>(y, x) <= 127 || (x == 30 && y == 24)) continue;
+        Eigen::VectorXd px(d.channels);
+        for (int c = 0; c < d.channels; ++c) px(c) = d.At(x, y)[c];
+        const double s = features.row(i).dot(px) / (features.row(i).norm() * px.norm());
+        best = std::max(best, s);
+        valid += s > o.eta;
+      }
+    if (valid == 0) {
+      EXPECT_EQ(by_vertex[i], nullptr) << "vertex " << i;
+      continue;
+    }
+    ASSERT_NE(by_vertex[i], nullptr) << "vertex " << i;
+    EXPECT_NEAR(by_vertex[i]->similarity, best, 1e-12);
+    EXPECT_EQ(by_vertex[i]->num_valid, valid);
+    ++compared;
+  }
+  EXPECT_GT(compared, 10);
+}
+
 TEST(Rsc, BadInputIsValueError) {
   EXPECT_THROW(ComputeDenseDescriptor(cv::Mat()), ValueError);
   EXPECT_THROW(ComputeDenseDescriptor(cv::Mat(10, 10, CV_8U)), ValueError);
   const DescriptorImage d = ComputeDenseDescriptor(Texture(20, 20, 1));
   EXPECT_THROW(FindMatches(d, cv::Mat(10, 10, CV_8U), MatXd::Zero(1, 2), MatXd::Zero(1, d.channels), {true}), ValueError);
   EXPECT_THROW(FindMatches(d, cv::Mat(20, 20, CV_8U), MatXd::Zero(2, 2), MatXd::Zero(1, d.channels), {true}), ValueError);
+  EXPECT_THROW(MakeMatchablePixels(d, cv::Mat(20, 10, CV_8U)), ValueError);
+  EXPECT_THROW(MakeMatchablePixels(d, cv::Mat(20, 20, CV_32F)), ValueError);
   EXPECT_THROW(ComputeDenseDescriptor(Texture(20, 20, 1), cv::Mat(10, 20, CV_8U)), ValueError);
   FeatureBaker baker(5, d.channels);
   EXPECT_THROW(baker.AddView(d, MatX2d::Zero(4, 2), MatX3d::Zero(5, 3), std::vector<double>(400)), ValueError);
