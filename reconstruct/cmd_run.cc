@@ -40,10 +40,14 @@ void AddRunCommand(CLI::App& app) {
   run->add_option("--reference-frame", opts->reference_frame, "reference frame of the shape stage and of RSC feature baking (0-based); -1 = the first frame with the mask away from the border and a large area")->default_val(-1);
   run->add_option("--init-yaws", opts->init_yaws, "heading candidates of the mask/depth initialisation (>= 1)")->default_val(8);
   run->add_option("--animal-size", opts->animal_size,
-                  "priors whose cameras have no metric scale: the animal's size over its species preset's, which sets the "
-                  "world scale (docs/reconstruction.md \"Estimated priors\"; the built-in generator's animals: 0.86 on the "
-                  "dev set)")
+                  "the animal's assumed size over its species preset's, which sets the estimated world scale of the fit "
+                  "(docs/reconstruction.md \"Estimated priors\"; the built-in generator's animals: 0.86 on the dev set); "
+                  "the outputs stay in the input cameras' world, so with metric cameras it changes no unit, only the fit")
       ->default_val(1.0);
+  run->add_flag("--metric-fit-world", opts->metric_fit_world,
+                "with the dataset's metric Z-up cameras, fit in metres with +Z up (the former default) instead of "
+                "the world scale and ground normal estimated from the scene as for priors; the fit then depends on the "
+                "world the inputs are written in, and a run on level-0 priors is no longer this run moved");
   run->callback([opts, split, preset]() {
     opts->split = ParseSplitFilter(*split);
     opts->preset = ShapePreset::Parse(*preset);

@@ -323,9 +323,9 @@ fs::path DatasetDirectory(const RunOptions& o) {
 std::string ConfigHash(const RunOptions& o, const FitConfig& config) {
   return Sha256Bytes(config.ToJson().dump() + o.priors.string() + o.preset.ToString() + o.model.string() +
                      std::to_string(o.fit_size) +
-                     fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=2|fused={}|animal={}|yaws={}", o.shape.string(),
-                                 o.no_reference_shape, o.reference_frame, o.rsc_refine_iterations, o.shape_frames,
-                                 o.animal_size, o.init_yaws));
+                     fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=3|metricworld={}|fused={}|animal={}|yaws={}", o.shape.string(),
+                                 o.no_reference_shape, o.reference_frame, o.rsc_refine_iterations, o.metric_fit_world,
+                                 o.shape_frames, o.animal_size, o.init_yaws));
 }
 
 // The stages of one sequence's reconstruction, named in failed_sequences.
@@ -443,7 +443,8 @@ SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOpt
   Eigen::VectorXd betas = InitialBetas(model, o.preset, in.species, in.has_pose_init ? in.pose_init_betas : Eigen::VectorXd(), &rec.shape_source);
   const int reference_frame = ReferenceFrameOf(in, o.reference_frame);
   enter(kStagePriorWorld);
-  rec.prior_world = PrepareFitWorld(&in, model, betas, reference_frame, o.animal_size);
+  // A shape file of `paw4d-recon shape` carries a metric scale: metric cameras then keep metres.
+  rec.prior_world = PrepareFitWorld(&in, model, betas, reference_frame, o.animal_size, !o.metric_fit_world && o.shape.empty());
   in.sources["uses_gt"] = {{"cameras", in.uses_gt_cameras}, {"masks", in.uses_gt_masks}, {"depth", in.uses_gt_depth}};
   in.sources["world"] = rec.prior_world["input_world"];
 

@@ -43,7 +43,8 @@ struct RunOptions {
   int reference_frame = -1;  // -1 = automatic (shape_stage.h ChooseReferenceFrame)
   int rsc_refine_iterations = 100;  // epochs of the second motion pass (RSC re-baked, fused shape), taken out of iterations
   int shape_frames = 1;    // frames whose depth the multi-frame reference shape fuses (1 = the reference frame only)
-  double animal_size = 1.0;  // assumed animal size over its species preset's, for priors without a metric scale
+  double animal_size = 1.0;  // assumed animal size over its species preset's: sets the estimated world scale
+  bool metric_fit_world = false;  // metric Z-up cameras fit in metres and +Z (not equivariant; prior_world.h)
 
   void Check() const;      // UsageError naming the option
 };

@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 #include <opencv2/imgproc.hpp>
 
+#include "core/errors.h"
 #include "core/log.h"
 #include "reconstruct/shape_stage.h"
 
@@ -303,7 +304,7 @@ double EstimateWorldScale(const model::ArticulatedModel& model, const Eigen::Vec
 }
 
 Json PrepareFitWorld(SequenceInputs* in, const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
-                     int reference_frame, double animal_size) {
+                     int reference_frame, double animal_size, bool equivariant) {
   Json rep = Json::object();
   double depth_factor = 1.0;
   // 1. Depth that does not share the cameras' scale: one factor per sequence.
@@ -328,19 +329,25 @@ Json PrepareFitWorld(SequenceInputs* in, const model::ArticulatedModel& model, c
     in->sources["depth"]["calibration"] = cal;
     LogInfo("{}: depth calibrated to the cameras: x {:.5g} ({})", in->name, depth_factor, cal["method"].get<std::string>());
   }
-  // 2. Prior cameras not in the toolkit's world: up from the ground plane, scale from the model.
-  if (!in->cameras_z_up) {
+  // 2. The fit world's up: the ground plane's normal in the (calibrated) depth. Prior cameras in
+  //    their source's world need it; the dataset's Z-up cameras get it too when `equivariant`, so
+  //    that a run on the same scene in a moved world sees the same fit world (with no ground plane
+  //    found they keep their +Z, the prior cameras fall back to the mean image-up direction).
+  if (!in->cameras_z_up || equivariant) {
     for (FrameObservation& obs : in->frames)  // the ground fit needs the calibrated depth
       for (double& z : obs.depth) z *= depth_factor;
     Json up_rep = Json::object();
     std::optional<Vec3d> up = in->has_depth() ? EstimateGroundUp(*in, &up_rep) : std::nullopt;
-    if (!up) {  // the cameras' mean image-up direction (−y of the OpenCV camera)
+    if (up) {
+      up_rep["method"] = "normal of the background depth's ground plane";
+    } else if (in->cameras_z_up) {
+      up = Vec3d::UnitZ();
+      up_rep["method"] = "the cameras' +Z (no ground plane in the depth)";
+    } else {  // the cameras' mean image-up direction (−y of the OpenCV camera)
       Vec3d m = Vec3d::Zero();
       for (const FrameObservation& obs : in->frames) m -= obs.camera.world_from_camera.linear().col(1);
       up = m.normalized();
       up_rep["method"] = "mean image-up direction of the cameras (no ground plane)";
-    } else {
-      up_rep["method"] = "normal of the background depth's ground plane";
     }
     in->world.rotation = RotationFromZTo(*up);
     rep["up"] = up_rep;
@@ -351,26 +358,38 @@ Json PrepareFitWorld(SequenceInputs* in, const model::ArticulatedModel& model, c
   Json heading = Json::object();
   in->world.rotation = in->world.rotation * CanonicalHeading(*in, reference_frame, in->world.rotation, &heading);
   rep["heading"] = heading;
-  if (!in->cameras_metric) {
+  // 4. The world scale: needed by prior cameras without a metric scale; estimated the same way for
+  //    metric cameras when `equivariant` (the fit world is then the same for the scene in any world;
+  //    the outputs go back into the input world, so a metric prediction stays metric).
+  if (!in->cameras_metric || equivariant) {
     Json sc = Json::object();
     if (in->has_depth()) {
       // ModelSizeScale aligns in the input world: depth as calibrated.
       SequenceInputs scaled = *in;
       for (FrameObservation& obs : scaled.frames)
         for (double& z : obs.depth) z *= depth_factor;
-      in->world.scale = EstimateWorldScale(model, betas, scaled, reference_frame, in->world.rotation, animal_size, &sc);
-      sc["method"] = "size of the model on the reference frame's depth, refined by the shape stage, over the assumed animal size";
-    } else {
+      try {
+        in->world.scale = EstimateWorldScale(model, betas, scaled, reference_frame, in->world.rotation, animal_size, &sc);
+        sc["method"] = "size of the model on the reference frame's depth, refined by the shape stage, over the assumed animal size";
+      } catch (const ValueError& e) {
+        if (!in->cameras_metric) throw;
+        in->world.scale = 1.0;  // metric cameras: the metres stay (the reference stage reports the depth's fault)
+        sc["method"] = fmt::format("none: {} ({}); metric cameras keep metres", e.problem(), e.file());
+      }
+    } else if (!in->cameras_metric) {
       sc["method"] = "none (no depth): the prior's unit is taken as metres";
       LogWarning("{}: prior cameras of unknown scale and no depth: the world scale cannot be estimated", in->name);
+    } else {
+      sc["method"] = "none (no depth): metric cameras keep metres";
     }
     rep["world_scale"] = sc;
   }
   ApplyFitWorld(in, depth_factor);
   rep["input_world"] = in->world.ToJson();
   rep["depth_factor"] = depth_factor;
+  rep["equivariant"] = equivariant;
   if (in->world.scale != 1.0 || !in->cameras_z_up)
-    LogInfo("{}: fit world = prior world / {:.5g}, rotated to the estimated ground normal", in->name, in->world.scale);
+    LogInfo("{}: fit world = input world / {:.5g}, rotated to the estimated ground normal", in->name, in->world.scale);
   PlacePoseInit(in, model);
   return rep;
 }

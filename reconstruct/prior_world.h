@@ -15,8 +15,11 @@
 //   back (x_input = s·R·x_fit): the prediction lives in the prior cameras' world.
 // * Every run (the dataset's metric cameras too) turns its fit world about +Z so that the
 //   reference camera looks along +y: the heading candidates of the initialisation and the shape
-//   stage's starting rotations are then the same relative to the view in any world, and a run on
-//   priors in a moved world is the dataset-camera run moved.
+//   stage's starting rotations are then the same relative to the view in any world.
+// * By default the dataset's metric cameras also get the estimated up and world scale: the fit's
+//   settings in metres (learning rates, temporal weights, the shape stage's distances, the
+//   metric model at scale 1) make it sensitive to the world's scale and tilt, so only the same
+//   estimated fit world makes a run on priors in a moved world the dataset-camera run moved.
 #include <optional>
 
 #include "model/model.h"
@@ -51,10 +54,14 @@ double EstimateWorldScale(const model::ArticulatedModel& model, const Eigen::Vec
 
 // Decides and applies the depth calibration and the fit world (in->world; cameras and depth of
 // in->frames are then in the fit world; the pose prior is placed again). `animal_size` as for
-// EstimateWorldScale. Returns the report recorded under fit_log "prior_world" and the manifest's
-// inputs.
+// EstimateWorldScale. `equivariant`: metric Z-up cameras (the dataset's) get the fit world that
+// priors get, up from the ground plane and scale from the model's size on the depth, both
+// estimated from the scene; the fit world then depends on the scene only, not on the world it is
+// written in, and a run on level-0 priors (the dataset in a similarity-moved world) is the
+// dataset-camera run moved. false: metric cameras keep metres and +Z (only the heading turns).
+// Returns the report recorded under fit_log "prior_world" and the manifest's inputs.
 Json PrepareFitWorld(SequenceInputs* in, const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
-                     int reference_frame, double animal_size = 1.0);
+                     int reference_frame, double animal_size = 1.0, bool equivariant = true);
 
 // Yaw about +Z of the fit world (whose axes in the input world are `up_rotation`) that makes the
 // reference camera `frame` look along +y; identity for a camera looking straight down.

@@ -16,9 +16,10 @@
 namespace paw4d::recon {
 
 // The world the fit runs in ("fit world") and the world of the inputs ("input world": the
-// dataset's, or the prior cameras' own world): x_input = scale · rotation · x_fit. Identity for
-// metric, Z-up inputs; for prior cameras of arbitrary scale `scale` is the estimated world scale
-// (input units per metre) and `rotation` brings the estimated ground normal to +Z (prior_world.h).
+// dataset's, or the prior cameras' own world): x_input = scale · rotation · x_fit. `scale` is the
+// estimated world scale (input units per metre of the model at scale 1) and `rotation` brings the
+// estimated ground normal to +Z and the reference camera's heading to +y (prior_world.h); with
+// --metric-fit-world, metric Z-up inputs keep scale 1 and only turn about +Z.
 struct InputWorld {
   double scale = 1.0;
   Mat3d rotation = Mat3d::Identity();

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/mesh.h"
 #include "core/npy.h"
 #include "dataset_gen/prior_sim.h"
 #include "reconstruct/pipeline.h"
@@ -95,10 +96,11 @@ Mat3d RotationOf(const Json& rows) {
 }
 
 // At level 0 the priors are the dataset in a world moved by a similarity (scale 3): the fit world
-// of the priors must be the dataset run's fit world. Its axes are the similarity's rotation times
-// the dataset run's heading (the reference camera looking along +y), and its world scale is 3
-// times what the same estimator says on the dataset's metric inputs (the estimator depends on the
-// scene, not on the world it is written in).
+// of the priors must be the dataset run's fit world. The dataset run estimates its up and world
+// scale from the scene as the priors run does (the equivariant default), so the two fit worlds are
+// the same up to a translation: equal camera orientations, camera centres and depth maps (the
+// priors' depth is stored in float32: relative rounding ~1e-7), a world scale 3 times the dataset
+// run's. With --metric-fit-world the dataset run keeps metres and +Z and only turns to the heading.
 TEST(PriorWorldTest, LevelZeroFitWorldIsTheDatasetFitWorldMoved) {
   paw4d::testing::TempDir dir;
   testing::WriteToyDataset(dir / "data", dir / "toy.npz", 6, 64, /*ground=*/true);
@@ -112,34 +114,58 @@ TEST(PriorWorldTest, LevelZeroFitWorldIsTheDatasetFitWorldMoved) {
   SequenceInputs prior = LoadSequenceInputs(dir / "data" / name, SequenceInputOptions{dir / "priors", 64}, model);
   ASSERT_FALSE(prior.cameras_metric);
   const int frame = 2;
-  Json heading_report;
-  const Mat3d heading = CanonicalHeading(gt, frame, Mat3d::Identity(), &heading_report);
-  // The heading turns the reference camera's optical axis onto +y of the fit world.
-  const Vec3d axis = heading.transpose() * gt.frames[frame].camera.world_from_camera.linear().col(2);
-  EXPECT_NEAR(std::atan2(axis.y(), axis.x()), M_PI / 2, 1e-9);
-  Json gt_report;
-  const double gt_scale = EstimateWorldScale(model, betas, gt, frame, heading, 1.0, &gt_report);
+  SequenceInputs metric = gt;
+  const Json metric_rep = PrepareFitWorld(&metric, model, betas, frame, 1.0, /*equivariant=*/false);
+  const Json gt_rep = PrepareFitWorld(&gt, model, betas, frame, 0.9);
+  const Json rep = PrepareFitWorld(&prior, model, betas, frame, 0.9);
 
-  const Json rep = PrepareFitWorld(&prior, model, betas, frame);
-  const Mat3d expected_axes = RotationOf(sim["rotation"]) * heading;
+  // The heading turns the reference camera's optical axis onto +y of the fit world.
+  for (const SequenceInputs* in : {&metric, &gt, &prior}) {
+    const Vec3d axis = in->frames[frame].camera.world_from_camera.linear().col(2);
+    EXPECT_NEAR(std::atan2(axis.y(), axis.x()), M_PI / 2, 1e-9);
+  }
+  // --metric-fit-world: metres, +Z, only the heading.
+  EXPECT_EQ(metric.world.scale, 1.0);
+  EXPECT_LT((metric.world.rotation.col(2) - Vec3d::UnitZ()).norm(), 1e-12) << metric_rep.dump();
+  // Equivariant: the dataset run estimates a scale too, and the priors' is 3 times it.
+  EXPECT_NE(gt.world.scale, 1.0) << gt_rep.dump();
+  EXPECT_NEAR(prior.world.scale / gt.world.scale, 3.0, 3e-6) << rep.dump() << "\n" << gt_rep.dump();
+  const Mat3d expected_axes = RotationOf(sim["rotation"]) * gt.world.rotation;
   const double angle = Eigen::AngleAxisd(prior.world.rotation.transpose() * expected_axes).angle();
-  EXPECT_LT(angle, 0.5 * M_PI / 180) << rep.dump();
-  EXPECT_NEAR(prior.world.scale / gt_scale, 3.0, 0.03) << rep.dump() << "\n" << gt_report.dump();
+  EXPECT_LT(angle, 1e-5) << rep.dump() << "\n" << gt_rep.dump();
+  // The fit worlds: the same cameras up to one translation, the same depth.
+  const Vec3d shift = prior.frames[0].camera.center_in_world() - gt.frames[0].camera.center_in_world();
+  double rot_err = 0, centre_err = 0, depth_err = 0;
+  for (size_t t = 0; t < gt.frames.size(); ++t) {
+    const Camera& a = gt.frames[t].camera;
+    const Camera& b = prior.frames[t].camera;
+    rot_err = std::max(rot_err, (a.world_from_camera.linear() - b.world_from_camera.linear()).norm());
+    centre_err = std::max(centre_err, (b.center_in_world() - a.center_in_world() - shift).norm());
+    ASSERT_EQ(gt.frames[t].depth.size(), prior.frames[t].depth.size());
+    for (size_t q = 0; q < gt.frames[t].depth.size(); ++q) {
+      const double za = gt.frames[t].depth[q], zb = prior.frames[t].depth[q];
+      if (za > 0) depth_err = std::max(depth_err, std::abs(zb - za) / za);
+    }
+  }
+  EXPECT_LT(rot_err, 1e-5);
+  EXPECT_LT(centre_err, 1e-5);
+  EXPECT_LT(depth_err, 1e-6);
   // The assumed animal size divides the scale.
   Json half_report;
-  EXPECT_NEAR(EstimateWorldScale(model, betas, gt, frame, heading, 0.5, &half_report), 2 * gt_scale, 1e-9 * gt_scale);
-  // The dataset run itself gets the heading too (and no scale).
-  const Json gt_rep = PrepareFitWorld(&gt, model, betas, frame);
-  EXPECT_EQ(gt.world.scale, 1.0);
-  EXPECT_LT((gt.world.rotation - heading).norm(), 1e-12) << gt_rep.dump();
-  std::printf("level 0, world scale 3: estimated %.4f = 3 x %.4f (the estimate on the dataset's inputs x %.4f), axes off by %.3f deg\n",
-              prior.world.scale, gt_scale, prior.world.scale / gt_scale, angle * 180 / M_PI);
+  const double s09 = EstimateWorldScale(model, betas, metric, frame, Mat3d::Identity(), 0.9, &half_report);
+  EXPECT_NEAR(EstimateWorldScale(model, betas, metric, frame, Mat3d::Identity(), 0.45, &half_report), 2 * s09, 1e-9 * s09);
+  std::printf("level 0, world scale 3: estimated %.6f = 3 x %.6f (the dataset run's) x %.7f, axes off by %.2e rad, "
+              "cameras %.1e / %.1e, depth %.1e\n",
+              prior.world.scale, gt.world.scale, prior.world.scale / gt.world.scale / 3, angle, rot_err, centre_err, depth_err);
 }
 
-// The level-0 priors are the ground truth in a world moved by a similarity of scale 3: the
-// reconstruction in that world, mapped back with the recorded similarity, is close to the
-// ground-truth-camera run (root track within 5 cm), and the prediction carries the prior's
-// cameras and honest flags.
+// The level-0 priors are the ground truth in a world moved by a similarity of scale 3 (and a
+// world-scale estimate that is not 3: the priors hold no metric anchor). The two runs fit in the
+// same estimated fit world, so the reconstruction in the priors' world, mapped back with the
+// simulated similarity, is the ground-truth-camera run: the same silhouettes, root track and
+// meshes up to the float32 rounding of the priors' depth carried through the fit (measured
+// 0.3 mm; the former rule, metres for the dataset's cameras, gave 16 mm and a different IoU), and
+// the prediction carries the prior's cameras and honest flags.
 TEST(PriorWorldTest, LevelZeroPriorsReproduceTheGroundTruthRun) {
   paw4d::testing::TempDir dir;
   testing::WriteToyDataset(dir / "data", dir / "toy.npz", 6, 64, /*ground=*/true);
@@ -178,9 +204,7 @@ TEST(PriorWorldTest, LevelZeroPriorsReproduceTheGroundTruthRun) {
   EXPECT_NEAR(world_scale, 3.0, 0.3) << log["prior_world"].dump();
   const Json glog = ReadJson(dir / "gt_pred" / name / "fit_log.json");
   const double iou_gt = glog["final"]["mean_iou"].get<double>(), iou_prior = log["final"]["mean_iou"].get<double>();
-  // Silhouettes fit at least as well as with the dataset's inputs (the fit world differs from the
-  // metric one by the scale estimate's error, so the two fits are not identical).
-  EXPECT_GT(iou_prior, iou_gt - 0.05);
+  EXPECT_NEAR(iou_prior, iou_gt, 2e-4);
   // Trajectory mapped back into the dataset's world with the recorded similarity.
   const auto tg = ReadNpy(dir / "gt_pred" / name / "trajectory.npy").ToDoubles();
   const auto tp = ReadNpy(dir / "prior_pred" / name / "trajectory.npy").ToDoubles();
@@ -190,9 +214,22 @@ TEST(PriorWorldTest, LevelZeroPriorsReproduceTheGroundTruthRun) {
     const Vec3d back = rot.transpose() * (p - tr) / 3.0;
     max_err = std::max(max_err, (back - Vec3d(tg[3 * t], tg[3 * t + 1], tg[3 * t + 2])).norm());
   }
-  EXPECT_LT(max_err, 0.05) << "root track differs from the GT-camera run by " << max_err << " m";
-  std::printf("level 0, world scale 3: estimated %.4f, IoU %.4f vs %.4f (GT cameras), root track max diff %.4f m\n",
-              world_scale, iou_prior, iou_gt, max_err);
+  EXPECT_LT(max_err, 0.002) << "root track differs from the GT-camera run by " << max_err << " m";
+  // Every frame's mesh, mapped back the same way, on the GT-camera run's mesh.
+  double max_vertex = 0;
+  for (size_t t = 0; t * 3 < tg.size(); ++t) {
+    const Mesh a = ReadMesh(dir / "gt_pred" / name / "mesh" / FrameFileName(static_cast<int>(t), ".ply"));
+    const Mesh b = ReadMesh(dir / "prior_pred" / name / "mesh" / FrameFileName(static_cast<int>(t), ".ply"));
+    ASSERT_EQ(a.vertices.rows(), b.vertices.rows());
+    for (Eigen::Index i = 0; i < a.vertices.rows(); ++i) {
+      const Vec3d back = rot.transpose() * (b.vertices.row(i).transpose() - tr) / 3.0;
+      max_vertex = std::max(max_vertex, (back - a.vertices.row(i).transpose()).norm());
+    }
+  }
+  EXPECT_LT(max_vertex, 0.002) << "meshes differ from the GT-camera run by " << max_vertex << " m";
+  std::printf("level 0, world scale 3: estimated %.4f, IoU %.6f vs %.6f (GT cameras), root track max diff %.5f m, "
+              "mesh vertices max diff %.5f m\n",
+              world_scale, iou_prior, iou_gt, max_err, max_vertex);
 }
 
 }  // namespace
