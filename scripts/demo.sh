@@ -39,19 +39,24 @@ for name in "${names[@]}"; do
   [ -n "${variants[$name]+set}" ] || { echo "demo.sh: unknown variant '$name' in DEMO_VARIANTS (known: ${all_names[*]})" >&2; exit 2; }
 done
 label() { if [ "$1" = orma ]; then echo "ORMA (GT cameras)"; else echo "$1"; fi; }
+# Every ORMA run fits in the world estimated from its scene (docs/reconstruction.md "Estimated
+# priors"), whose scale assumes the generator's animals are 0.86 x their species preset (measured
+# on the dev set): the same --animal-size for the GT-camera runs and the priors run, so that both
+# normalise the fit the same way.
+animal_size=0.86
 for name in "${names[@]}"; do
   # shellcheck disable=SC2086
-  "$bin/paw4d-recon" run --all "$dataset" --out "$out/predictions/$name" --method-name "$(label "$name")" ${variants[$name]}
+  "$bin/paw4d-recon" run --all "$dataset" --out "$out/predictions/$name" --method-name "$(label "$name")" \
+    --animal-size "$animal_size" ${variants[$name]}
 done
 # The paper's two ORMA rows: with the dataset's cameras (the run "orma" above) and with estimated
 # priors. Here the priors are SIMULATED from the dataset's ground truth (docs/generator.md,
 # "priors"): cameras and depth in a randomly moved and scaled world with level-1 noise, noisy
 # masks. They are not MegaSaM or SAM output. The priors carry no metric scale: the world scale
-# assumes the generator's animals are 0.86 x their species preset (measured on the dev set,
-# docs/reconstruction.md "Estimated priors").
+# uses the same assumed animal size as the runs above.
 "$bin/paw4d-gen" priors "$dataset" --out "$out/priors" --level 1 --seed 0 --force
 "$bin/paw4d-recon" run --all "$dataset" --priors "$out/priors" --out "$out/predictions/orma-simulated-priors" \
-  --method-name "ORMA (simulated priors)" --animal-size 0.86
+  --method-name "ORMA (simulated priors)" --animal-size "$animal_size"
 
 step "3/4 evaluate (paw4d-eval)"
 mkdir -p "$out/results"
