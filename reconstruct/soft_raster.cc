@@ -137,9 +137,22 @@ FacePlane MakeFacePlane(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2) {
   const Vec3d c12 = x1.cross(x2), c20 = x2.cross(x0), c01 = x0.cross(x1);
   return {c12 + c20 + c01, x0.dot(c12)};
 }
+// The rays of the pixel centres with unit z, d = ((u − cx)/fx, (v − cy)/fy, 1): x per column,
+// y per row (computed once per render instead of at every covered pixel).
+struct PixelRays {
+  std::vector<double> x, y;
+};
+PixelRays MakePixelRays(const Intrinsics& k, int width, int height) {
+  PixelRays r;
+  r.x.resize(width);
+  r.y.resize(height);
+  for (int u = 0; u < width; ++u) r.x[u] = (static_cast<double>(u) - k.cx) / k.fx;
+  for (int v = 0; v < height; ++v) r.y[v] = (static_cast<double>(v) - k.cy) / k.fy;
+  return r;
+}
 // Same operations, same result as PlaneDepthAtPixel(k, u, v, x0, x1, x2).
-inline double PlaneDepth(const FacePlane& p, const Intrinsics& k, double u, double v) {
-  const Vec3d d((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+inline double PlaneDepth(const FacePlane& p, const PixelRays& rays, int u, int v) {
+  const Vec3d d(rays.x[u], rays.y[v], 1.0);
   const double b = d.dot(p.n);
   if (b == 0 || !std::isfinite(b)) return 0.0;
   return p.a / b;
@@ -191,13 +204,22 @@ double SignedSquaredEdgeDistance(const Vec2d& q, const Vec2d& p0, const Vec2d& p
   return FaceSignedDist2(f, q.x(), q.y(), grad);
 }
 
-double PlaneDepthAtPixel(const Intrinsics& k, double u, double v, const Vec3d& x0, const Vec3d& x1, const Vec3d& x2,
-                         Vec3d* dz_dx0, Vec3d* dz_dx1, Vec3d* dz_dx2) {
-  // Ray direction with unit z: d = ((u - cx)/fx, (v - cy)/fy, 1); the plane n·x = n·x0 with
-  // n = (x1 - x0) × (x2 - x0). z = a / b with a = x0·(x1 × x2) and b = d·n.
-  const Vec3d d((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
-  const Vec3d c12 = x1.cross(x2), c20 = x2.cross(x0), c01 = x0.cross(x1);
-  const double a = x0.dot(c12);
+namespace {
+// What the planar depth of a face and its gradient need from the face alone (the backward pass
+// keeps it while consecutive pixels show the same face).
+struct FaceDepth {
+  Vec3d x0, x1, x2, c12, c20, c01;
+  double a;
+};
+FaceDepth MakeFaceDepth(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2) {
+  FaceDepth f{x0, x1, x2, x1.cross(x2), x2.cross(x0), x0.cross(x1), 0.0};
+  f.a = x0.dot(f.c12);
+  return f;
+}
+// Depth along the ray d (unit z) and its gradient (see PlaneDepthAtPixel).
+double FaceDepthAlongRay(const FaceDepth& f, const Vec3d& d, Vec3d* dz_dx0, Vec3d* dz_dx1, Vec3d* dz_dx2) {
+  const Vec3d &x0 = f.x0, &x1 = f.x1, &x2 = f.x2, &c12 = f.c12, &c20 = f.c20, &c01 = f.c01;
+  const double a = f.a;
   const double b = d.dot(c12 + c20 + c01);
   if (b == 0 || !std::isfinite(b)) {
     if (dz_dx0) dz_dx0->setZero();
@@ -213,6 +235,15 @@ double PlaneDepthAtPixel(const Intrinsics& k, double u, double v, const Vec3d& x
     *dz_dx2 = (c01 - z * d.cross(x1 - x0)) / b;
   }
   return z;
+}
+}  // namespace
+
+double PlaneDepthAtPixel(const Intrinsics& k, double u, double v, const Vec3d& x0, const Vec3d& x1, const Vec3d& x2,
+                         Vec3d* dz_dx0, Vec3d* dz_dx1, Vec3d* dz_dx2) {
+  // Ray direction with unit z: d = ((u - cx)/fx, (v - cy)/fy, 1); the plane n·x = n·x0 with
+  // n = (x1 - x0) × (x2 - x0). z = a / b with a = x0·(x1 × x2) and b = d·n.
+  const Vec3d d((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+  return FaceDepthAlongRay(MakeFaceDepth(x0, x1, x2), d, dz_dx0, dz_dx1, dz_dx2);
 }
 
 SoftRenderer::SoftRenderer(const Intrinsics& intrinsics, MatX3i faces, SoftRasterOptions options)
@@ -333,6 +364,7 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
   std::vector<int32_t> offsets, lists;
   BinBoxes(boxes, {}, tile, tiles_x, tiles_y, &offsets, &lists);
   const MatX2d& p = out->projected;
+  const PixelRays rays = MakePixelRays(intrinsics_, w, h);
   tbb::parallel_for(tbb::blocked_range<int>(0, tiles_x * tiles_y, 1), [&](const tbb::blocked_range<int>& range) {
     for (int t = range.begin(); t < range.end(); ++t) {
       const int tu0 = (t % tiles_x) * tile, tv0 = (t / tiles_x) * tile;
@@ -368,7 +400,7 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
           for (int u = lo; u <= hi; ++u) {
             if (!runs && !covers(u, v)) continue;
             if (!plane) plane = MakeFacePlane(vertices.row(a), vertices.row(b), vertices.row(c));
-            const double z = PlaneDepth(*plane, intrinsics_, u, v);
+            const double z = PlaneDepth(*plane, rays, u, v);
             if (!(z > options_.near)) continue;
             const size_t q = static_cast<size_t>(v) * w + u;
             const int cur = out->face_id[q];
@@ -602,13 +634,17 @@ void SoftRenderer::Backward(const MatX3d& vertices, const RenderBuffers& buf, co
   if (!grad_depth.empty()) {
     Vec3d g0, g1, g2;
     const PixelRect& cr = buf.cover_rect;
+    const PixelRays rays = MakePixelRays(intrinsics_, w, h);
+    int face = -1;  // the face of `fd`
+    FaceDepth fd;
     for (int v = cr.v0; v <= cr.v1; ++v)
       for (int u = cr.u0; u <= cr.u1; ++u) {
         const size_t q = static_cast<size_t>(v) * w + u;
         const int f = buf.face_id[q];
         if (f < 0 || grad_depth[q] == 0) continue;
         const int a = faces_(f, 0), b = faces_(f, 1), c = faces_(f, 2);
-        PlaneDepthAtPixel(intrinsics_, u, v, vertices.row(a), vertices.row(b), vertices.row(c), &g0, &g1, &g2);
+        if (f != face) fd = MakeFaceDepth(vertices.row(a), vertices.row(b), vertices.row(c)), face = f;
+        FaceDepthAlongRay(fd, Vec3d(rays.x[u], rays.y[v], 1.0), &g0, &g1, &g2);
         grad_vertices->row(a) += grad_depth[q] * g0.transpose();
         grad_vertices->row(b) += grad_depth[q] * g1.transpose();
         grad_vertices->row(c) += grad_depth[q] * g2.transpose();
