@@ -107,10 +107,22 @@ MatchablePixels MakeMatchablePixels(const DescriptorImage& desc, const cv::Mat& 
       if (vn < 1e-24) continue;  // a zero descriptor matches nothing
       t.pixel.push_back(static_cast<int32_t>(p));
       t.norm.push_back(std::sqrt(vn));
-      t.descriptor.insert(t.descriptor.end(), v, v + desc.channels);
     }
   }
   t.before.back() = static_cast<int32_t>(t.pixel.size());
+  // Channel-major per image row: a window row's run of entries reads each channel contiguously.
+  const int channels = desc.channels;
+  t.descriptor.resize(t.pixel.size() * channels);
+  for (int y = 0; y < desc.height; ++y) {
+    const int32_t first = t.before[static_cast<size_t>(y) * desc.width];
+    const int32_t n = t.before[static_cast<size_t>(y + 1) * desc.width] - first;
+    float* row = t.descriptor.data() + static_cast<size_t>(first) * channels;
+    for (int32_t j = 0; j < n; ++j) {
+      const int32_t p = t.pixel[first + j];
+      const float* v = desc.At(p % desc.width, p / desc.width);
+      for (int c = 0; c < channels; ++c) row[static_cast<size_t>(c) * n + j] = v[c];
+    }
+  }
   return t;
 }
 
@@ -125,40 +137,28 @@ struct Candidate {
   double s;
 };
 
-// Cosine similarities of one feature (`feature`, C doubles, norm `fn`) with the table entries
-// `entries`: each similarity is the same sequential sum over the channels as a plain loop; four
-// entries are summed side by side (independent chains).
-void WindowSimilarities(const MatchablePixels& table, const double* feature, double fn, const std::vector<int32_t>& entries,
-                        std::vector<double>* s) {
+// Appends the cosine similarities of one feature (`feature`, C doubles, norm `fn`) with the
+// table entries [k0, k1) of image row y. Each similarity is the same sequential sum over the
+// channels as a plain per-pixel loop; the run's entries are summed side by side (independent
+// sums over contiguous values, which the compiler vectorises).
+void RunSimilarities(const MatchablePixels& table, int y, int32_t k0, int32_t k1, const double* feature, double fn,
+                     std::vector<double>* s) {
+  constexpr int kMaxRun = 64;
   const int channels = table.channels;
-  const float* desc = table.descriptor.data();
-  const double* norms = table.norm.data();
-  const size_t n = entries.size();
-  s->resize(n);
-  size_t k = 0;
-  for (; k + 4 <= n; k += 4) {
-    const float* a = desc + static_cast<size_t>(entries[k]) * channels;
-    const float* b = desc + static_cast<size_t>(entries[k + 1]) * channels;
-    const float* c = desc + static_cast<size_t>(entries[k + 2]) * channels;
-    const float* d = desc + static_cast<size_t>(entries[k + 3]) * channels;
-    double da = 0, db = 0, dc = 0, dd = 0;
+  const int32_t first = table.before[static_cast<size_t>(y) * table.width];
+  const int32_t n = table.before[static_cast<size_t>(y + 1) * table.width] - first;
+  const float* row = table.descriptor.data() + static_cast<size_t>(first) * channels;
+  for (int32_t k = k0; k < k1; k += kMaxRun) {
+    const int m = static_cast<int>(std::min<int32_t>(kMaxRun, k1 - k));
+    double acc[kMaxRun];
+    std::fill_n(acc, m, 0.0);
+    const float* col = row + (k - first);
     for (int ch = 0; ch < channels; ++ch) {
       const double f = feature[ch];
-      da += f * a[ch];
-      db += f * b[ch];
-      dc += f * c[ch];
-      dd += f * d[ch];
+      const float* src = col + static_cast<size_t>(ch) * n;
+      for (int j = 0; j < m; ++j) acc[j] += f * src[j];
     }
-    (*s)[k] = da / (fn * norms[entries[k]]);
-    (*s)[k + 1] = db / (fn * norms[entries[k + 1]]);
-    (*s)[k + 2] = dc / (fn * norms[entries[k + 2]]);
-    (*s)[k + 3] = dd / (fn * norms[entries[k + 3]]);
-  }
-  for (; k < n; ++k) {
-    const float* a = desc + static_cast<size_t>(entries[k]) * channels;
-    double da = 0;
-    for (int ch = 0; ch < channels; ++ch) da += feature[ch] * a[ch];
-    (*s)[k] = da / (fn * norms[entries[k]]);
+    for (int j = 0; j < m; ++j) s->push_back(acc[j] / (fn * table.norm[k + j]));
   }
 }
 }  // namespace
@@ -195,13 +195,15 @@ std::vector<RscMatch> FindMatches(const MatchablePixels& table, const MatXd& uv,
     for (int c = 0; c < table.channels; ++c) feature[c] = features(i, c);
     const long cx = std::lround(uv(i, 0)), cy = std::lround(uv(i, 1));
     entries.clear();
+    sims.clear();
     const long x0 = std::max(0L, cx - o.radius), x1 = std::min<long>(width - 1, cx + o.radius);
     if (x0 <= x1)
       for (long y = std::max(0L, cy - o.radius); y <= std::min<long>(height - 1, cy + o.radius); ++y) {
         const size_t row = static_cast<size_t>(y) * width;
-        for (int32_t k = table.before[row + x0]; k < table.before[row + x1 + 1]; ++k) entries.push_back(k);
+        const int32_t k0 = table.before[row + x0], k1 = table.before[row + x1 + 1];
+        for (int32_t k = k0; k < k1; ++k) entries.push_back(k);
+        RunSimilarities(table, static_cast<int>(y), k0, k1, feature.data(), fn, &sims);
       }
-    WindowSimilarities(table, feature.data(), fn, entries, &sims);
     valid.clear();
     double best = -2;
     for (size_t k = 0; k < entries.size(); ++k) {

@@ -54,16 +54,19 @@ struct RscMatch {
 std::vector<RscMatch> FindMatches(const DescriptorImage& desc, const cv::Mat& mask, const MatXd& uv,
                                   const MatXd& features, const std::vector<bool>& visible, const RscOptions& options = {});
 // The pixels of a frame that can match: foreground (`mask` > 127) with a descriptor of squared
-// norm ≥ 1e-24, in row-major order, each with its descriptor and its norm side by side. The fit
+// norm ≥ 1e-24, in row-major order (the entries), with their norms and descriptors. The fit
 // matches every frame in every epoch and prepares each frame once; the animal covers a small part
 // of the image, so that this table is a fraction of the descriptor image, and a window's
-// candidates in one image row are one contiguous run of it.
+// candidates in one image row are one contiguous run of entries. The descriptors are stored
+// channel-major per image row, so that a run's values of one channel are contiguous: channel c of
+// entry k in row y is descriptor[channels·before[y·width] + c·n_y + (k − before[y·width])], with
+// n_y the row's number of entries.
 struct MatchablePixels {
   int width = 0, height = 0, channels = 0;
   std::vector<int32_t> before;    // (width·height + 1): number of entries before pixel y·width + x
   std::vector<int32_t> pixel;     // per entry: y·width + x
   std::vector<double> norm;       // per entry: ‖descriptor‖₂ (> 0)
-  std::vector<float> descriptor;  // per entry: `channels` values
+  std::vector<float> descriptor;  // channels × entries, channel-major per image row (above)
   size_t size() const { return pixel.size(); }
 };
 // Throws ValueError when the mask is not 8-bit or not the descriptor's size.
