@@ -34,7 +34,7 @@ inline constexpr const char* kModelFormatVersion = "1.0.0";
 // Also the version of every DATASET/<seq>/meta.json (part of the dataset format).
 inline constexpr const char* kDatasetFormatVersion = "1.1.0";  // 1.1: depth EXR channel "Y" (docs/formats/dataset.md)
 inline constexpr const char* kPredictionFormatVersion = "1.1.0";  // 1.1: world placement, GT-use flags, dataset
-inline constexpr const char* kPriorsFormatVersion = "1.2.0";  // 1.1: simulated priors; 1.2: depth channel "Y"
+inline constexpr const char* kPriorsFormatVersion = "1.3.0";  // 1.1: simulated priors; 1.2: depth channel "Y"; 1.3: simulated pose_init
 inline constexpr const char* kResultsFormatVersion = "1.1.0";  // 1.1: world alignment and world metrics
 inline constexpr const char* kProtocolVersion = "1.3.0";       // docs/metrics.md, "Changes from 1.2.0"
 // 1.1.0: options record list contents (deny/allow/ablation) instead of machine paths, plus the

@@ -12,7 +12,11 @@
 #include "core/image.h"
 #include "core/log.h"
 #include "core/random.h"
+#include "core/npy.h"
 #include "core/version.h"
+#include "dataset_gen/prior_pose.h"
+#include "model/joint_map.h"
+#include "model/model.h"
 
 namespace paw4d::gen {
 namespace {
@@ -82,6 +86,11 @@ const std::vector<ParamEntry>& ParamTable() {
       {"mask_drop_rate", &PriorSimParams::mask_drop_rate, 0.02},
       {"mask_shift_rate", &PriorSimParams::mask_shift_rate, 0.02},
       {"mask_shift_px", &PriorSimParams::mask_shift_px, 3.0},
+      {"pose_rotation_deg", &PriorSimParams::pose_rotation_deg, 5.0},
+      {"pose_root_deg", &PriorSimParams::pose_root_deg, 3.0},
+      {"pose_depth_error", &PriorSimParams::pose_depth_error, 0.05},
+      {"pose_swap_rate", &PriorSimParams::pose_swap_rate, 0.03},
+      {"pose_flip_rate", &PriorSimParams::pose_flip_rate, 0.01},
   };
   return table;
 }
@@ -133,6 +142,7 @@ cv::Mat ShiftMask(const cv::Mat& mask, int dx, int dy) {
 
 struct SequenceMeta {
   std::string name;
+  std::string species;  // "" when meta.json has none
   int num_frames = 0, width = 0, height = 0;
   std::string meta_sha256;
 };
@@ -147,6 +157,7 @@ SequenceMeta ReadSequenceMeta(const fs::path& dataset, const std::string& name) 
   s.num_frames = JsonGet<int>(meta, "num_frames", meta_path.string());
   s.width = JsonGet<int>(meta, "width", meta_path.string());
   s.height = JsonGet<int>(meta, "height", meta_path.string());
+  s.species = meta.value("species", std::string());
   if (s.num_frames < 1 || s.width < 1 || s.height < 1)
     throw FormatError(meta_path.string(), "num_frames, width and height must be >= 1", "regenerate the sequence");
   s.meta_sha256 = Sha256File(meta_path);
@@ -169,9 +180,100 @@ Json KindEntry(Json entry, const SequenceMeta& seq, const PriorSimOptions& o, co
   return entry;
 }
 
+// The sequence's GT joints (DATASET/<seq>/joints.npy, (T, J, 3) world metres) as T J×3 matrices.
+std::vector<MatX3d> ReadGtJoints(const fs::path& seq_dir, int num_frames) {
+  const fs::path file = seq_dir / "joints.npy";
+  if (!fs::is_regular_file(file))
+    throw IoError(file.string(), "missing: the pose prior is fitted to the GT joints",
+                  "drop pose_init from --kinds (this sequence has no GT joints)");
+  const NpyArray a = ReadNpy(file);
+  if (a.ndim() != 3 || a.shape[0] != num_frames || a.shape[2] != 3)
+    throw FormatError(file.string(), fmt::format("joints must be (T, J, 3) with T = {} frames", num_frames),
+                      "regenerate the sequence");
+  const auto v = a.ToDoubles();
+  const auto nj = static_cast<Eigen::Index>(a.shape[1]);
+  std::vector<MatX3d> joints(num_frames, MatX3d(nj, 3));
+  for (int t = 0; t < num_frames; ++t)
+    for (Eigen::Index k = 0; k < nj; ++k)
+      for (int c = 0; c < 3; ++c) joints[t](k, c) = v[(static_cast<size_t>(t) * nj + k) * 3 + c];
+  return joints;
+}
+
+// PRIORS/<seq>/pose_init.npz as docs/formats/priors.md specifies it (simulated: no `pred_cam`
+// and `crop`, which only an image-crop estimator has; priors 1.3.0).
+void WritePoseInit(const fs::path& file, const CameraPosePrior& prior, const CameraSequence& gt_cams, int width,
+                   int height) {
+  const auto T = static_cast<int64_t>(prior.pose.size());
+  const auto J = static_cast<int64_t>(prior.pose.empty() ? 0 : prior.pose[0].rows());
+  const auto B = static_cast<int64_t>(prior.betas.size());
+  std::vector<double> pose, global, transl, ks, betas(prior.betas.data(), prior.betas.data() + B), per_frame;
+  for (int64_t t = 0; t < T; ++t) {
+    for (int64_t k = 0; k < J; ++k)
+      for (int c = 0; c < 3; ++c) pose.push_back(prior.pose[t](k, c));
+    for (int c = 0; c < 3; ++c) global.push_back(prior.pose[t](0, c)), transl.push_back(prior.transl[t][c]);
+    const Mat3d k = gt_cams.frames[t].intrinsics.K();
+    for (int r = 0; r < 9; ++r) ks.push_back(k(r / 3, r % 3));
+    per_frame.insert(per_frame.end(), betas.begin(), betas.end());
+  }
+  NpzArchive npz;
+  npz["betas"] = NpyArray::FromDoubles(betas, {B}, DType::kFloat32);
+  npz["betas_per_frame"] = NpyArray::FromDoubles(per_frame, {T, B}, DType::kFloat32);
+  npz["pose"] = NpyArray::FromDoubles(pose, {T, J, 3}, DType::kFloat32);
+  npz["global_orient"] = NpyArray::FromDoubles(global, {T, 3}, DType::kFloat32);
+  npz["transl"] = NpyArray::FromDoubles(transl, {T, 3}, DType::kFloat32);
+  npz["K"] = NpyArray::FromDoubles(ks, {T, 3, 3}, DType::kFloat64);
+  npz["image_size"] = NpyArray::FromInt64({width, height}, {2}, DType::kInt32);
+  npz["valid"] = NpyArray::FromInt64(std::vector<int64_t>(T, 1), {T}, DType::kUInt8);
+  WriteNpz(file, npz);
+}
+
+// The pose prior of one sequence: IK of the built-in model onto the GT joints, moved into each
+// GT camera's frame, then the estimator-like errors. Returns its manifest entry (without KindEntry).
+Json SimulatePoseInit(const model::ArticulatedModel& model, const SequenceMeta& seq, const fs::path& gt,
+                      const CameraSequence& gt_cams, const PriorSimParams& p, uint64_t seed, const fs::path& dir) {
+  const std::vector<MatX3d> joints = ReadGtJoints(gt, seq.num_frames);
+  const auto pairs = model::AnimalJointMap(model.joint_names);
+  for (auto [m, g] : pairs)
+    if (g >= joints[0].rows())
+      throw FormatError((gt / "joints.npy").string(),
+                        fmt::format("{} joints per frame, not the SMAL-35 layout of the built-in animals", joints[0].rows()),
+                        "drop pose_init from --kinds (the joint map fits the built-in animals' rigs only)");
+  const bool preset = model.presets.count(seq.species) > 0;
+  const Eigen::VectorXd betas0 = preset ? model.presets.at(seq.species) : Eigen::VectorXd::Zero(model.num_betas());
+  JointFit fit;
+  try {
+    fit = FitModelToJoints(model, joints, pairs, betas0);
+  } catch (const ValueError& e) {
+    throw FormatError((gt / "joints.npy").string(), e.problem(), "regenerate the sequence");
+  }
+  const CameraPosePrior prior = SimulatePoseErrors(model, ToCameraFrames(model, fit, gt_cams), p, seed);
+  WritePoseInit(dir / "pose_init.npz", prior, gt_cams, seq.width, seq.height);
+  Json events = Json::object();
+  for (size_t t = 0; t < prior.events.size(); ++t)
+    if (prior.events[t] != "ok") events[std::to_string(t)] = prior.events[t];
+  return {{"file", "pose_init.npz"},
+          {"model", "smal-35"},
+          {"model_source", model.source},
+          {"num_joints", model.num_joints()},
+          {"num_betas", model.num_betas()},
+          {"rotation", "axis-angle"},
+          {"frame", "camera"},
+          {"translation_units", "metres (the model's own units, not the prior cameras' scale)"},
+          {"valid_frames", seq.num_frames},
+          {"focal_convention", "the dataset's intrinsics (K); simulated, no crop camera"},
+          {"ik", {{"method", "Levenberg-Marquardt on the model's analytic joint Jacobian, joint map of model/joint_map.h"},
+                  {"initial_betas", preset ? "preset " + seq.species : "model mean"},
+                  {"mapped_joints", pairs.size()},
+                  {"rms_m", fit.RmsOverFrames()},
+                  {"max_frame_rms_m", fit.MaxFrameRms()}}},
+          {"frame_events", events},
+          {"notes", "simulated AniMer+-like pose: the built-in model fitted to the GT joints, in each GT camera's "
+                    "frame, with joint-angle, root and depth noise, leg swaps and flipped frames; not AniMer+ output"}};
+}
+
 // One sequence: reads the ground truth, writes PRIORS/<seq>/..., returns its manifest entry.
 Json SimulateSequence(const PriorSimOptions& o, const PriorSimParams& p, const SequenceMeta& seq, const fs::path& out,
-                      const Json& options) {
+                      const Json& options, const model::ArticulatedModel* model) {
   const fs::path gt = ResolveInside(o.dataset, seq.name);
   const fs::path dir = out / seq.name;
   fs::create_directories(dir);
@@ -243,6 +345,9 @@ Json SimulateSequence(const PriorSimOptions& o, const PriorSimParams& p, const S
                                            "(dropped) and shifted frames; not SAM output"}},
                                 seq, o, options);
   }
+  if (has(PriorKind::kPoseInit))
+    priors["pose_init"] = KindEntry(
+        SimulatePoseInit(*model, seq, gt, gt_cams, p, StreamSeed(o.seed, seq.name + "/pose_init"), dir), seq, o, options);
   return {{"num_frames", seq.num_frames},
           {"image_width", seq.width},
           {"image_height", seq.height},
@@ -310,8 +415,8 @@ void PriorSimParams::Check() const {
     if (!std::isfinite(v) || v < 0)
       throw ValueError("", fmt::format("prior-simulation parameter {} = {} must be finite and >= 0", e.name, v), "");
   }
-  for (double r : {mask_drop_rate, mask_shift_rate})
-    if (r > 1) throw ValueError("", fmt::format("mask rates must be <= 1, got {}", r), "");
+  for (double r : {mask_drop_rate, mask_shift_rate, pose_swap_rate, pose_flip_rate})
+    if (r > 1) throw ValueError("", fmt::format("rates (mask_*_rate, pose_*_rate) must be <= 1, got {}", r), "");
 }
 
 Json PriorSimParams::ToJson() const {
@@ -324,13 +429,15 @@ PriorKind ParsePriorKind(const std::string& name) {
   if (name == "cameras") return PriorKind::kCameras;
   if (name == "depth") return PriorKind::kDepth;
   if (name == "masks") return PriorKind::kMasks;
-  throw UsageError("--kinds", fmt::format("unknown prior kind '{}'", name), "use cameras, depth and/or masks");
+  if (name == "pose_init") return PriorKind::kPoseInit;
+  throw UsageError("--kinds", fmt::format("unknown prior kind '{}'", name), "use cameras, depth, masks and/or pose_init");
 }
 std::string PriorKindName(PriorKind kind) {
   switch (kind) {
     case PriorKind::kCameras: return "cameras";
     case PriorKind::kDepth: return "depth";
     case PriorKind::kMasks: return "masks";
+    case PriorKind::kPoseInit: return "pose_init";
   }
   return "?";
 }
@@ -339,12 +446,12 @@ void PriorSimOptions::Check() const {
   if (dataset.empty()) throw UsageError("DATASET", "the dataset folder is required", "");
   if (out.empty()) throw UsageError("--out", "the priors folder is required", "");
   // Component levels < 0 mean "the --level value".
-  for (double l : {level, camera_level, depth_level, mask_level})
+  for (double l : {level, camera_level, depth_level, mask_level, pose_level})
     if (!std::isfinite(l)) throw UsageError("--level", "levels must be finite", "0 = exact GT in a moved world");
   if (level < 0) throw UsageError("--level", fmt::format("the level must be >= 0, got {}", level), "0 = exact GT in a moved world");
   if (!std::isfinite(world_scale) || world_scale < 0)
     throw UsageError("--world-scale", fmt::format("must be > 0 (or 0 = random in [0.2, 5]), got {}", world_scale), "");
-  if (kinds.empty()) throw UsageError("--kinds", "at least one prior kind is needed", "cameras, depth, masks");
+  if (kinds.empty()) throw UsageError("--kinds", "at least one prior kind is needed", "cameras, depth, masks, pose_init");
   EffectiveParams().Check();
 }
 
@@ -360,6 +467,7 @@ PriorSimParams PriorSimOptions::EffectiveParams() const {
   component(camera_level, IsCameraParam);
   component(depth_level, IsDepthParam);
   component(mask_level, [](const std::string& n) { return n.rfind("mask_", 0) == 0; });
+  component(pose_level, [](const std::string& n) { return n.rfind("pose_", 0) == 0; });
   for (const auto& [name, value] : params) p.Set(name, value);
   return p;
 }
@@ -490,16 +598,19 @@ Json SimulatePriors(const PriorSimOptions& o) {
   for (PriorKind k : o.kinds) kinds.push_back(PriorKindName(k));
   const Json options{{"kind", "simulated"}, {"dataset", o.dataset.string()}, {"dataset_manifest_sha256", Sha256File(dataset_manifest)},
                      {"seed", o.seed}, {"level", o.level}, {"camera_level", o.camera_level}, {"depth_level", o.depth_level},
-                     {"mask_level", o.mask_level}, {"world_scale", o.world_scale}, {"kinds", kinds}, {"params", p.ToJson()}};
+                     {"mask_level", o.mask_level}, {"pose_level", o.pose_level}, {"world_scale", o.world_scale}, {"kinds", kinds}, {"params", p.ToJson()}};
   const fs::path partial = o.out.string() + ".partial";
   fs::remove_all(partial);
   fs::create_directories(partial);
   Json manifest = MakeManifest(kPriorsFormat, kPriorsFormatVersion, "paw4d-gen", options);
   manifest["simulated"] = true;
   manifest["sequences"] = Json::object();
+  // The built-in model the pose prior drives (≈ 1.5 s to build: only when it is asked for).
+  const bool pose = std::find(o.kinds.begin(), o.kinds.end(), PriorKind::kPoseInit) != o.kinds.end();
+  const model::ArticulatedModel model = pose ? model::BuildQuadrupedModel() : model::ArticulatedModel();
   for (const auto& name : names) {
     const SequenceMeta seq = ReadSequenceMeta(o.dataset, name);
-    manifest["sequences"][name] = SimulateSequence(o, p, seq, partial, options);
+    manifest["sequences"][name] = SimulateSequence(o, p, seq, partial, options, &model);
     LogInfo("{}: simulated priors (level {:g}, world scale {:.4g})", name, o.level,
             manifest["sequences"][name]["simulation"]["prior_from_dataset"]["scale"].get<double>());
   }

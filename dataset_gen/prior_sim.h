@@ -7,7 +7,8 @@
 // Level 0 is the ground truth exactly, in a world moved by a random similarity
 //   x_prior = s · R · x_gt + t        (s log-uniform in [0.2, 5] unless fixed),
 // so cameras and depth share the unknown scale s, as MegaSaM's do. Higher levels add noise whose
-// sizes grow linearly with the level (PriorSimParams::AtLevel).
+// sizes grow linearly with the level (PriorSimParams::AtLevel). On request (kind pose_init) an
+// AniMer+-like per-frame pose of the built-in model, fitted to the GT joints (prior_pose.h).
 #include <cstdint>
 #include <map>
 #include <string>
@@ -58,6 +59,12 @@ struct PriorSimParams {
   double mask_drop_rate = 0;         // probability that a frame repeats the previous frame's mask
   double mask_shift_rate = 0;        // probability that a frame's mask is shifted
   double mask_shift_px = 0;          // length of such a shift, pixels (random direction)
+  // Pose (AniMer+-like single-frame estimator; dataset_gen/prior_pose.h).
+  double pose_rotation_deg = 0;      // σ per axis of a rotation perturbation of every joint k ≥ 1 (its own frame)
+  double pose_root_deg = 0;          // σ per axis of a perturbation of the root orientation (camera frame)
+  double pose_depth_error = 0;       // σ of a per-frame log-normal factor on the root's camera distance
+  double pose_swap_rate = 0;         // probability that a frame's left and right legs are exchanged
+  double pose_flip_rate = 0;         // probability that a frame is turned by π about the model's up axis
 
   static PriorSimParams AtLevel(double level);
   // Sets one parameter by its name above (ValueError for an unknown name).
@@ -67,9 +74,9 @@ struct PriorSimParams {
   Json ToJson() const;
 };
 
-// Which prior kinds `paw4d-gen priors` writes.
-enum class PriorKind { kCameras, kDepth, kMasks };
-PriorKind ParsePriorKind(const std::string& name);  // "cameras" | "depth" | "masks" (UsageError otherwise)
+// Which prior kinds `paw4d-gen priors` writes (pose_init: only on request, it needs GT joints).
+enum class PriorKind { kCameras, kDepth, kMasks, kPoseInit };
+PriorKind ParsePriorKind(const std::string& name);  // "cameras" | "depth" | "masks" | "pose_init" (UsageError otherwise)
 std::string PriorKindName(PriorKind kind);
 
 struct PriorSimOptions {
@@ -79,7 +86,7 @@ struct PriorSimOptions {
   uint64_t seed = 0;
   double level = 1.0;
   // Per-component levels (< 0: `level`), then single parameters by name (PriorSimParams::Set).
-  double camera_level = -1, depth_level = -1, mask_level = -1;
+  double camera_level = -1, depth_level = -1, mask_level = -1, pose_level = -1;
   std::map<std::string, double> params;
   double world_scale = 0;              // > 0: fixed world scale instead of a random one
   std::vector<PriorKind> kinds = {PriorKind::kCameras, PriorKind::kDepth, PriorKind::kMasks};

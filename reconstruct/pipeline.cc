@@ -14,9 +14,9 @@
 #include "core/staged_dir.h"
 #include "core/version.h"
 #include "formats/prediction.h"
+#include "model/joint_map.h"
 #include "reconstruct/fused_shape.h"
 #include "reconstruct/initialisation.h"
-#include "reconstruct/joint_map.h"
 #include "reconstruct/prior_world.h"
 #include "reconstruct/shape_stage.h"
 #include "reconstruct/soft_raster.h"
@@ -602,12 +602,12 @@ int RunRecon(const RunOptions& o) {
   fields.scale_free = false;
   // PA-MPJPE pairs: the map of the SMAL-35 joints onto the built-in animals' rigs (joint_map.h;
   // docs/metrics.md "PA-MPJPE"), which leaves out the joints the animals define elsewhere.
-  const auto joint_pairs = AnimalJointMap(model.joint_names);
+  const auto joint_pairs = model::AnimalJointMap(model.joint_names);
   if (joint_pairs.size() >= 3) {
     fields.joint_layout = "custom";
     fields.joint_map = joint_pairs;
     fields.extra["joint_map_source"] = "SMAL-35 joints onto the PAW4D built-in animals' rigs (all by name except " +
-                                       fmt::format("{}", fmt::join(JointsNotInTheAnimalMap(), ", ")) + ")";
+                                       fmt::format("{}", fmt::join(model::JointsNotInTheAnimalMap(), ", ")) + ")";
   }
   fields.joint_names = model.joint_names;
   fields.trajectory_point = "root_joint";

@@ -9,6 +9,7 @@
 
 #include "core/errors.h"
 #include "core/image.h"
+#include "tests/dataset_gen/priors_fixture.h"
 #include "tests/test_util.h"
 
 namespace paw4d::gen {
@@ -41,25 +42,12 @@ fs::path WriteTinyDataset(const fs::path& root, const std::string& name = "boxA1
     WriteExrDepth(seq / "depth" / FrameFileName(t, ".exr"), depth);
   }
   WriteCameras(seq / "cameras.json", cams);
-  Json meta = MakeManifest("paw4d.sequence", "1.0.0", "test");
-  meta["name"] = name;
-  meta["num_frames"] = kFrames;
-  meta["width"] = kW;
-  meta["height"] = kH;
-  WriteJson(seq / "meta.json", meta);
-  Json manifest = MakeManifest("paw4d.dataset", "1.0.0", "test");
-  manifest["sequences"] = Json::array({{{"name", name}, {"split", "eval"}, {"num_frames", kFrames}}});
-  WriteJson(root / "manifest.json", manifest);
+  testing::WriteOneSequenceManifests(root, name, kFrames, kW, kH);
   return root;
 }
 
 PriorSimOptions Options(const fs::path& dataset, const fs::path& out, double level, uint64_t seed = 7) {
-  PriorSimOptions o;
-  o.dataset = dataset;
-  o.out = out;
-  o.level = level;
-  o.seed = seed;
-  return o;
+  return testing::SimOptions(dataset, out, level, seed);
 }
 
 Similarity SimilarityFromJson(const Json& j) {

@@ -1,5 +1,5 @@
-// The joint map of the built-in quadruped against the built-in animals' rigs (reconstruct/joint_map.h).
-#include "reconstruct/joint_map.h"
+// The joint map of the built-in quadruped against the built-in animals' rigs (model/joint_map.h).
+#include "model/joint_map.h"
 
 #include <gtest/gtest.h>
 
@@ -23,17 +23,17 @@ MatX3d Rows(const MatX3d& m, const std::vector<int>& ids) {
 
 TEST(JointMapTest, PairsJointsByNameExceptTheOnesDefinedElsewhere) {
   const model::ArticulatedModel m = model::BuildQuadrupedModel();
-  const auto pairs = AnimalJointMap(m.joint_names);
+  const auto pairs = model::AnimalJointMap(m.joint_names);
   ASSERT_EQ(pairs.size(), 32u);
   for (auto [p, g] : pairs) {
     EXPECT_EQ(p, g);  // same layout
-    for (const std::string& name : JointsNotInTheAnimalMap()) EXPECT_NE(m.joint_names[p], name);
+    for (const std::string& name : model::JointsNotInTheAnimalMap()) EXPECT_NE(m.joint_names[p], name);
   }
   // Names, not indices: a model with its joints in another order maps by name.
   std::vector<std::string> shuffled = m.joint_names;
   std::reverse(shuffled.begin(), shuffled.end());
-  for (auto [p, g] : AnimalJointMap(shuffled)) EXPECT_EQ(shuffled[p], model::Smal35JointNames()[g]);
-  EXPECT_TRUE(AnimalJointMap({"joint_0", "joint_1"}).empty());
+  for (auto [p, g] : model::AnimalJointMap(shuffled)) EXPECT_EQ(shuffled[p], model::Smal35JointNames()[g]);
+  EXPECT_TRUE(model::AnimalJointMap({"joint_0", "joint_1"}).empty());
 }
 
 // The rest skeleton of the model (species preset) aligned with a similarity onto the animal's
@@ -43,7 +43,7 @@ TEST(JointMapTest, PairsJointsByNameExceptTheOnesDefinedElsewhere) {
 // says something true of the rigs, and a new rig definition that moves a joint fails here.
 TEST(JointMapTest, MappedJointsAgreeOnEverySpeciesRestSkeleton) {
   const model::ArticulatedModel m = model::BuildQuadrupedModel();
-  const auto pairs = AnimalJointMap(m.joint_names);
+  const auto pairs = model::AnimalJointMap(m.joint_names);
   std::vector<int> pred_ids, gt_ids;
   for (auto [p, g] : pairs) pred_ids.push_back(p), gt_ids.push_back(g);
   for (gen::Species species : gen::AllSpecies()) {
@@ -62,7 +62,7 @@ TEST(JointMapTest, MappedJointsAgreeOnEverySpeciesRestSkeleton) {
       for (int p : pred_ids) mean += error(p) / pred_ids.size();
       std::printf("%-6s seed %d: mapped joints %.3f H on average;", gen::SpeciesName(species), static_cast<int>(seed), mean);
       EXPECT_LT(mean, 0.10) << gen::SpeciesName(species);
-      for (const std::string& name : JointsNotInTheAnimalMap()) {
+      for (const std::string& name : model::JointsNotInTheAnimalMap()) {
         std::printf(" %s %.3f H", name.c_str(), error(m.JointIndex(name)));
         EXPECT_GT(error(m.JointIndex(name)), std::max(0.12, 1.5 * mean)) << gen::SpeciesName(species) << " " << name;
       }

@@ -1,10 +1,10 @@
-#include "reconstruct/joint_map.h"
+#include "model/joint_map.h"
 
 #include <algorithm>
 
 #include "model/model.h"
 
-namespace paw4d::recon {
+namespace paw4d::model {
 
 const std::vector<std::string>& JointsNotInTheAnimalMap() {
   static const std::vector<std::string> kNames = {"left_front_leg1", "right_front_leg1", "mouth"};
@@ -12,7 +12,7 @@ const std::vector<std::string>& JointsNotInTheAnimalMap() {
 }
 
 std::vector<std::pair<int, int>> AnimalJointMap(const std::vector<std::string>& model_joint_names) {
-  const std::vector<std::string>& animal = model::Smal35JointNames();  // the animals' rig (animal_rig.h)
+  const std::vector<std::string>& animal = Smal35JointNames();  // the animals' rig (animal_rig.h)
   const auto& excluded = JointsNotInTheAnimalMap();
   std::vector<std::pair<int, int>> pairs;
   for (int p = 0; p < static_cast<int>(model_joint_names.size()); ++p) {
@@ -24,4 +24,4 @@ std::vector<std::pair<int, int>> AnimalJointMap(const std::vector<std::string>& 
   return pairs;
 }
 
-}  // namespace paw4d::recon
+}  // namespace paw4d::model

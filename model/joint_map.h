@@ -5,12 +5,14 @@
 // means the same anatomical point except `mouth`: the model's (and SMAL's) is the jaw hinge, a few
 // centimetres in front of the head joint, the animals' sits on the jaw three quarters of the way
 // to the snout tip. The map pairs every joint by name except that one; it is verified against
-// the rest skeletons of every species in tests/reconstruct/joint_map_test.cc.
+// the rest skeletons of every species in tests/reconstruct/joint_map_test.cc. It lives in model/
+// (not reconstruct/) because the generator's simulated pose prior (dataset_gen/prior_pose.h) fits
+// the model to the animals' joints through it, and dataset_gen may not depend on reconstruct/.
 #include <string>
 #include <utility>
 #include <vector>
 
-namespace paw4d::recon {
+namespace paw4d::model {
 
 // Joint names of the SMAL-35 layout that the built-in animals do not define like SMAL.
 const std::vector<std::string>& JointsNotInTheAnimalMap();
@@ -20,4 +22,4 @@ const std::vector<std::string>& JointsNotInTheAnimalMap();
 // JointsNotInTheAnimalMap(). Empty when the model has none of the SMAL-35 names.
 std::vector<std::pair<int, int>> AnimalJointMap(const std::vector<std::string>& model_joint_names);
 
-}  // namespace paw4d::recon
+}  // namespace paw4d::model
