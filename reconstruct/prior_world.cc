@@ -236,9 +236,15 @@ std::optional<double> CalibrateDepthScale(const SequenceInputs& in, Json* report
   }
   const double c = std::pow(10.0, 0.5 * (lo + hi));
   const double cost = ReprojectionCost(in, pairs, samples, c);
+  // The minimum must be sharp: the cost ×/÷ 1.26 away (two grid steps) at least twice the best
+  // one. A flat minimum cannot tell the scale: cameras at one height over a flat ground (an orbit,
+  // a level follow) see one horizontal plane for every factor (the plane scaled about each
+  // camera centre is the same plane), and the measured minimum is then anywhere on the flat part.
+  constexpr int kSharpSteps = 2;
+  const double flank = std::min(costs[std::max(0, best - kSharpSteps)], costs[std::min(steps - 1, best + kSharpSteps)]);
   (*report)["multi_view"] = {{"pairs", pairs.size()}, {"factor", c}, {"median_relative_disagreement", cost},
-                             {"median_over_grid", median_cost}};
-  if (best == 0 || best == steps - 1 || !(cost < 0.5 * median_cost) || cost > 0.2) {
+                             {"median_over_grid", median_cost}, {"flank_over_best", flank / std::max(1e-12, costs[best])}};
+  if (best == 0 || best == steps - 1 || !(cost < 0.5 * median_cost) || cost > 0.2 || !(flank >= 2 * costs[best])) {
     (*report)["multi_view"]["accepted"] = false;
     return std::nullopt;
   }
@@ -316,8 +322,11 @@ Json PrepareFitWorld(SequenceInputs* in, const model::ArticulatedModel& model, c
     } else if (in->cameras_metric) {
       Json unused;
       const Mat3d heading = CanonicalHeading(*in, reference_frame, Mat3d::Identity(), &unused);
-      depth_factor = 1.0 / ModelSizeScale(model, betas, *in, reference_frame, heading, &cal);
-      cal["method"] = "size of the model on the reference frame (the cameras cannot tell the scale)";
+      // The same size estimate as the world scale of priors (the preset's similarity refined by the
+      // shape stage, over the assumed animal size): the similarity alone is 0.65–0.83 × the scale.
+      depth_factor = 1.0 / EstimateWorldScale(model, betas, *in, reference_frame, heading, animal_size, &cal);
+      cal["method"] = "size of the model on the reference frame, refined by the shape stage, over the assumed animal "
+                      "size (the cameras cannot tell the scale)";
     } else {
       cal["method"] = "none: neither the cameras nor a metric model can tell it; the depth terms are off";
       for (FrameObservation& obs : in->frames) obs.depth.clear();

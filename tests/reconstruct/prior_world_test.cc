@@ -45,6 +45,32 @@ SequenceInputs GroundScene(double depth_factor, const Mat3d& world_rotation = Ma
   return in;
 }
 
+// Cameras 0.6 rad apart on a circle of radius 3 m at 1 m height, looking at (0, 0, 0.6) over the
+// ground plane z = 0 (frames T/3 apart overlap in part, as on an orbit clip).
+SequenceInputs OrbitScene(double depth_factor) {
+  SequenceInputs in;
+  in.name = "orbit";
+  const Intrinsics k = Intrinsics::FromFocal(50, kSize, kSize);
+  for (int t = 0; t < 6; ++t) {
+    const double a = 0.6 * t;
+    FrameObservation o;
+    o.camera = LookAt(Vec3d(3 * std::cos(a), 3 * std::sin(a), 1.0), Vec3d(0, 0, 0.6), k);
+    cv::Mat depth(kSize, kSize, CV_32F, cv::Scalar(0));
+    testing::AddGroundDepth(o.camera, &depth);
+    o.mask.assign(kSize * kSize, 0.0);
+    for (int v = 18; v < 30; ++v)
+      for (int u = 18; u < 30; ++u) o.mask[v * kSize + u] = 1.0;
+    o.depth.assign(kSize * kSize, 0.0);
+    for (int q = 0; q < kSize * kSize; ++q) {
+      const float z = depth.ptr<float>()[q];
+      o.depth[q] = depth_factor * (z > 0 ? z : 100.0);  // the sky at a far value, as a depth prior clips it
+    }
+    PrepareObservation(&o, 0.01, "frame");
+    in.frames.push_back(o);
+  }
+  return in;
+}
+
 TEST(PriorWorldTest, DepthScaleIsCalibratedByMultiViewConsistency) {
   for (double factor : {0.2, 2.5}) {
     Json rep;
@@ -57,6 +83,11 @@ TEST(PriorWorldTest, DepthScaleIsCalibratedByMultiViewConsistency) {
   for (auto& f : still.frames) f.camera = still.frames[0].camera, f.depth = still.frames[0].depth;
   Json rep;
   EXPECT_FALSE(CalibrateDepthScale(still, &rep).has_value()) << rep.dump();
+  // Nor can cameras orbiting at one height over the flat ground: the ground scaled by any factor
+  // about each camera centre is the same horizontal plane (measured before the sharpness check:
+  // accepted: here with a flank ratio 1.02, on a dev-set orbit with a factor off by 1.8).
+  Json orbit_rep;
+  EXPECT_FALSE(CalibrateDepthScale(OrbitScene(2.0), &orbit_rep).has_value()) << orbit_rep.dump();
 }
 
 TEST(PriorWorldTest, GroundNormalIsFoundInAMovedWorld) {
@@ -157,6 +188,26 @@ TEST(PriorWorldTest, LevelZeroFitWorldIsTheDatasetFitWorldMoved) {
   std::printf("level 0, world scale 3: estimated %.6f = 3 x %.6f (the dataset run's) x %.7f, axes off by %.2e rad, "
               "cameras %.1e / %.1e, depth %.1e\n",
               prior.world.scale, gt.world.scale, prior.world.scale / gt.world.scale / 3, angle, rot_err, centre_err, depth_err);
+}
+
+// The dataset's metric cameras with level-0 depth of another scale (× 3, `--kinds depth,masks`):
+// the calibrated factor is 1/3 to within the size prior's error (the multi-view search, or when it
+// cannot tell, the model's size refined by the shape stage as for the world scale of priors).
+TEST(PriorWorldTest, ArbitraryDepthWithTheDatasetCamerasIsCalibrated) {
+  paw4d::testing::TempDir dir;
+  testing::WriteToyDataset(dir / "data", dir / "toy.npz", 6, 64, /*ground=*/true);
+  gen::PriorSimOptions sim = LevelZeroSimulation(dir);
+  sim.kinds = {gen::PriorKind::kDepth, gen::PriorKind::kMasks};
+  gen::SimulatePriors(sim);
+  const model::ArticulatedModel model = model::LoadModel(dir / "toy.npz");
+  SequenceInputs in = LoadSequenceInputs(dir / "data" / "toyA1_walk_follow", SequenceInputOptions{dir / "priors", 64}, model);
+  ASSERT_TRUE(in.cameras_metric);
+  ASSERT_FALSE(in.depth_consistent);
+  const Json rep = PrepareFitWorld(&in, model, Eigen::VectorXd::Zero(model.num_betas()), 2);
+  const double factor = rep["depth_factor"].get<double>();
+  EXPECT_NEAR(3 * factor, 1.0, 0.15) << rep.dump();
+  std::printf("depth x 3 with the dataset's cameras: factor %.4f = 1/3 x %.4f (%s)\n", factor, 3 * factor,
+              rep["depth_calibration"]["method"].get<std::string>().c_str());
 }
 
 // The level-0 priors are the ground truth in a world moved by a similarity of scale 3 (and a
