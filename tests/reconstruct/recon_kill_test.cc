@@ -55,6 +55,20 @@ int ExpectNothingHalfWritten(const fs::path& clean, const fs::path& out, const s
   return complete;
 }
 
+// Waits until `path` exists while the child `pid` runs (polling every millisecond); false when the
+// child exited first or after `timeout_s`. Used to kill a run at a state rather than at a time, so
+// that the test does not depend on the machine's load.
+bool WaitForFileWhileRunning(const fs::path& path, pid_t pid, double timeout_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < end) {
+    if (fs::exists(path)) return true;
+    int status = 0;
+    if (::waitpid(pid, &status, WNOHANG) == pid) return false;  // exited (and reaped) before
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return false;
+}
+
 TEST(ReconKill, SigkillAtRandomMomentsThenRerunGivesTheUninterruptedPrediction) {
   paw4d::testing::TempDir dir;
   testing::WriteToyDataset(dir / "data", dir / "toy.npz");
@@ -64,8 +78,11 @@ TEST(ReconKill, SigkillAtRandomMomentsThenRerunGivesTheUninterruptedPrediction) 
   const double clean_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   for (const char* name : kSequences) ASSERT_TRUE(fs::exists(dir / "clean" / name / "fit_log.json")) << name;
 
-  std::mt19937 rng(18);  // fixed seed: the same kill moments on every run
-  std::uniform_real_distribution<double> moment(0.0, clean_s);
+  // Fixed seed: the same kill moments on every run. They fall in the first 3/4 of the clean run's
+  // time, so that a run that goes faster than the clean one under a changing load is still
+  // interrupted in most trials.
+  std::mt19937 rng(18);
+  std::uniform_real_distribution<double> moment(0.0, 0.75 * clean_s);
   constexpr int kTrials = 6;
   int interrupted = 0, partly_done = 0;
   for (int trial = 0; trial < kTrials; ++trial) {
@@ -89,11 +106,12 @@ TEST(ReconKill, SigkillAtRandomMomentsThenRerunGivesTheUninterruptedPrediction) 
     const fs::path out = dir / "replaced";
     fs::copy(dir / "clean", out, fs::copy_options::recursive);
     const pid_t pid = StartRecon(dir.path(), out, 21);
-    std::this_thread::sleep_for(std::chrono::duration<double>(0.5 * clean_s));
+    // Killed as soon as the run has set the old manifest aside (it then changes sequence folders).
+    ASSERT_TRUE(WaitForFileWhileRunning(out / ".manifest.previous.json", pid, 120))
+        << "the replacing run never set the old manifest aside while it ran";
     ::kill(pid, SIGKILL);
-    WaitExitCode(pid);
+    EXPECT_EQ(WaitExitCode(pid), 128 + SIGKILL) << "the replacing run finished before it was killed";
     EXPECT_FALSE(fs::exists(out / "manifest.json")) << "killed half-way, the old manifest must be set aside";
-    EXPECT_TRUE(fs::exists(out / ".manifest.previous.json"));
     ASSERT_EQ(WaitExitCode(StartRecon(dir.path(), out, 21)), 0);
     const Json manifest = ReadJson(out / "manifest.json");
     EXPECT_EQ(manifest["options"]["config"]["iterations"], 21);
