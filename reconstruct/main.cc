@@ -8,5 +8,6 @@ int main(int argc, char** argv) {
                         argc, argv, [](CLI::App& app) {
                           paw4d::recon::AddRunCommand(app);
                           paw4d::recon::AddShapeCommand(app);
+                          paw4d::recon::AddOracleFitCommand(app);
                         });
 }

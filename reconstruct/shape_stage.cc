@@ -187,10 +187,55 @@ RigidAlignment AlignMultiStart(const MatX3d& source, const MatX3d& target, bool 
   return r;
 }
 
+ChamferTarget::ChamferTarget(const MatX3d& points) : points_(points) {
+  CheckReferenceGeometry(points_, "shape fit target", 3, 0);
+  tree_ = std::make_unique<geometry::KdTree3>(points_);
+}
+ChamferTarget::~ChamferTarget() = default;
+ChamferTarget::ChamferTarget(ChamferTarget&&) noexcept = default;
+ChamferTarget& ChamferTarget::operator=(ChamferTarget&&) noexcept = default;
+
+double ChamferTarget::LossAndGradient(const MatX3d& V, const MatX3i& faces, const ShapeFitOptions& o,
+                                      MatX3d* dV) const {
+  const MatX3d& target = points_;
+  // model → target over the active vertices.
+  const std::vector<int> active = ActiveVertices(V, faces, o.use_view, o.view_center);
+  std::vector<double> d2(active.size());
+  std::vector<int> nn(active.size());
+  for (size_t a = 0; a < active.size(); ++a) {
+    const Vec3d q = V.row(active[a]).transpose();
+    nn[a] = tree_->Nearest(q.data(), &d2[a]);
+  }
+  double thr = KeepThreshold(d2, o.keep), loss = 0;
+  int kept = 0;
+  for (double d : d2) kept += d <= thr;
+  for (size_t a = 0; a < active.size(); ++a)
+    if (d2[a] <= thr) {
+      loss += 0.5 * d2[a] / kept;
+      dV->row(active[a]) += (V.row(active[a]) - target.row(nn[a])) / kept;
+    }
+  // target → model.
+  const geometry::KdTree3 vtree(V);
+  std::vector<double> e2(target.rows());
+  std::vector<int> mm(target.rows());
+  for (int i = 0; i < target.rows(); ++i) {
+    const Vec3d q = target.row(i).transpose();
+    mm[i] = vtree.Nearest(q.data(), &e2[i]);
+  }
+  thr = KeepThreshold(e2, o.keep);
+  kept = 0;
+  for (double d : e2) kept += d <= thr;
+  for (int i = 0; i < target.rows(); ++i)
+    if (e2[i] <= thr) {
+      loss += 0.5 * e2[i] / kept;
+      dV->row(mm[i]) += (V.row(mm[i]) - target.row(i)) / kept;
+    }
+  return loss;
+}
+
 ShapeFitResult FitModelToPoints(const model::ArticulatedModel& model, const model::ModelParams& init,
                                 const MatX3d& target, const ShapeFitOptions& o) {
-  CheckReferenceGeometry(target, "shape fit target", 3, 0);
-  const geometry::KdTree3 target_tree(target);
+  const ChamferTarget chamfer_target(target);
   const int B = model.num_betas(), J = model.num_joints(), P = model::NumParams(model);
   Eigen::VectorXd x = model::PackParams(model, init);
   const Eigen::VectorXd x0 = x;
@@ -206,41 +251,9 @@ ShapeFitResult FitModelToPoints(const model::ArticulatedModel& model, const mode
   auto loss_grad = [&](const Eigen::VectorXd& xx, Eigen::VectorXd* grad, MatX3d* verts) {
     const model::ModelParams p = model::UnpackParams(model, xx);
     const model::ModelOutput f = model::Forward(model, p);
-    const MatX3d& V = f.vertices;
-    if (verts) *verts = V;
-    MatX3d dV = MatX3d::Zero(V.rows(), 3);
-    // model → target over the active vertices.
-    const std::vector<int> active = ActiveVertices(V, model.faces, o.use_view, o.view_center);
-    std::vector<double> d2(active.size());
-    std::vector<int> nn(active.size());
-    for (size_t a = 0; a < active.size(); ++a) {
-      const Vec3d q = V.row(active[a]).transpose();
-      nn[a] = target_tree.Nearest(q.data(), &d2[a]);
-    }
-    double thr = KeepThreshold(d2, o.keep), loss = 0;
-    int kept = 0;
-    for (double d : d2) kept += d <= thr;
-    for (size_t a = 0; a < active.size(); ++a)
-      if (d2[a] <= thr) {
-        loss += 0.5 * d2[a] / kept;
-        dV.row(active[a]) += (V.row(active[a]) - target.row(nn[a])) / kept;
-      }
-    // target → model.
-    const geometry::KdTree3 vtree(V);
-    std::vector<double> e2(target.rows());
-    std::vector<int> mm(target.rows());
-    for (int i = 0; i < target.rows(); ++i) {
-      const Vec3d q = target.row(i).transpose();
-      mm[i] = vtree.Nearest(q.data(), &e2[i]);
-    }
-    thr = KeepThreshold(e2, o.keep);
-    kept = 0;
-    for (double d : e2) kept += d <= thr;
-    for (int i = 0; i < target.rows(); ++i)
-      if (e2[i] <= thr) {
-        loss += 0.5 * e2[i] / kept;
-        dV.row(mm[i]) += (V.row(mm[i]) - target.row(i)) / kept;
-      }
+    if (verts) *verts = f.vertices;
+    MatX3d dV = MatX3d::Zero(f.vertices.rows(), 3);
+    double loss = chamfer_target.LossAndGradient(f.vertices, model.faces, o, &dV);
     Eigen::VectorXd g = model::PackGradient(model, model::Backward(model, f, dV, MatX3d()));
     // Priors.
     loss += o.beta_prior * xx.head(B).squaredNorm();

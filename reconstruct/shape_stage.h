@@ -13,6 +13,7 @@
 // 4. Vertex refinement: local–global ARAP with a soft data term (closest target points),
 //    (L + λI) factorised once with Eigen SimplicialLDLT; the result is stored as per-vertex
 //    offsets in the model's rest frame (exact inverse of the per-vertex LBS linear part).
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,10 @@
 #include "core/json_io.h"
 #include "core/types.h"
 #include "model/model.h"
+
+namespace paw4d::geometry {
+class KdTree3;
+}
 
 namespace paw4d::recon {
 
@@ -84,6 +89,29 @@ struct ShapeFitOptions {
   bool use_view = false;
   Vec3d view_center = Vec3d::Zero();  // world camera centre when use_view
 };
+// The data term of FitModelToPoints on a fixed target point set (metres), with the target's
+// nearest-neighbour tree built once: ½·(mean over the kept model vertices of the squared distance
+// to the nearest target point) + ½·(mean over the kept target points of the squared distance to
+// the nearest model vertex), each direction keeping the `keep` fraction of smallest distances;
+// the model→target direction only over the vertices facing `view_center` when `use_view`.
+class ChamferTarget {
+ public:
+  explicit ChamferTarget(const MatX3d& points);  // CheckReferenceGeometry(points, ..., 3, 0)
+  ~ChamferTarget();
+  ChamferTarget(ChamferTarget&&) noexcept;
+  ChamferTarget& operator=(ChamferTarget&&) noexcept;
+
+  const MatX3d& points() const { return points_; }
+  // The loss (m²) at posed `vertices` (mesh `faces`, for the view test); adds dL/dvertices to
+  // `*d_vertices` (sized like `vertices`).
+  double LossAndGradient(const MatX3d& vertices, const MatX3i& faces, const ShapeFitOptions& options,
+                         MatX3d* d_vertices) const;
+
+ private:
+  MatX3d points_;
+  std::unique_ptr<geometry::KdTree3> tree_;
+};
+
 struct ShapeFitResult {
   model::ModelParams params;
   double chamfer_before = 0, chamfer_after = 0;  // TrimmedChamfer(vertices, target, keep)
