@@ -6,6 +6,8 @@
 #include <limits>
 #include <numbers>
 
+#include <fmt/format.h>
+
 #include "core/errors.h"
 #include "reconstruct/soft_raster.h"
 
@@ -52,12 +54,36 @@ Vec3d ModelCentre(const model::ArticulatedModel& model, const Eigen::VectorXd& b
   return 0.5 * (lo + hi);
 }
 
+double DepthConsistentIoU(const std::vector<uint8_t>& coverage, const std::vector<double>& rendered_depth,
+                          const std::vector<uint8_t>& mask, const std::vector<double>& observed_depth,
+                          double depth_tolerance) {
+  const bool with_depth = !observed_depth.empty();
+  if (coverage.size() != mask.size() || rendered_depth.size() != mask.size() ||
+      (with_depth && observed_depth.size() != mask.size()))
+    throw ValueError("", fmt::format("DepthConsistentIoU: sizes differ (coverage {}, rendered depth {}, mask {}, observed depth {})",
+                                     coverage.size(), rendered_depth.size(), mask.size(), observed_depth.size()),
+                     "");
+  int64_t shared = 0, either = 0;
+  for (size_t q = 0; q < mask.size(); ++q) {
+    const bool a = coverage[q] != 0, b = mask[q] != 0;
+    either += a || b;
+    if (!(a && b)) continue;
+    const double z_obs = with_depth ? observed_depth[q] : 0.0;
+    // Unknown observed depth (0, NaN) cannot contradict the candidate.
+    const bool known = z_obs > 0 && std::isfinite(z_obs);
+    shared += !known || std::abs(rendered_depth[q] - z_obs) <= depth_tolerance;
+  }
+  return either ? static_cast<double>(shared) / static_cast<double>(either) : 0.0;
+}
+
 std::vector<FrameParams> InitialiseFromMasks(const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
                                              const std::vector<FrameObservation>& frames, int num_yaws, double scale) {
   const int t_count = static_cast<int>(frames.size());
   num_yaws = std::max(1, num_yaws);
   Vec3d half, root;
   const Vec3d centre = ModelCentre(model, betas, scale, &half, &root);
+  // Relative to the model's length, so that the choice does not depend on the fit world's scale.
+  const double depth_tolerance = kHeadingDepthTolerance * 2.0 * half.maxCoeff();
   std::vector<std::vector<double>> score(t_count, std::vector<double>(num_yaws, 0.0));
   std::vector<std::vector<FrameParams>> cand(t_count, std::vector<FrameParams>(num_yaws));
   SoftRasterOptions ro;
@@ -97,7 +123,7 @@ std::vector<FrameParams> InitialiseFromMasks(const model::ArticulatedModel& mode
       const model::ModelOutput body = PoseModel(model, betas, scale, p);
       const MatX3d vc = (body.vertices * cw.linear().transpose()).rowwise() + cw.translation().transpose();
       renderer.Render(vc, &buf);
-      score[t][y] = MaskIoU(buf.coverage, o.mask_binary);
+      score[t][y] = DepthConsistentIoU(buf.coverage, buf.depth, o.mask_binary, o.depth, depth_tolerance);
       cand[t][y] = p;
     }
   }

@@ -1,6 +1,7 @@
 #pragma once
 // Initial per-frame parameters of the motion stage when the priors have no pose
 // (docs/reconstruction.md, "Inputs and initialisation").
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -23,10 +24,24 @@ struct ShapePreset {
 Eigen::VectorXd InitialBetas(const model::ArticulatedModel& model, const ShapePreset& preset, const std::string& species,
                              const Eigen::VectorXd& pose_prior_betas, std::string* source);
 
+// Score of a heading candidate on one frame: the IoU of its hard `coverage` with the observed
+// `mask`, where a pixel of both counts as shared only if the candidate's rendered planar depth is
+// within `depth_tolerance` of the observed depth (fit-world units; observed depth 0, NaN or an
+// empty `observed_depth` never contradicts). Without depth it is the mask IoU. Why: a heading and
+// its mirror through the view plane (or a shorter body turned towards the camera) have nearly the
+// same silhouette; the depth tells which end is near (the dev bear: mask IoU chose a heading 95°
+// or 140° off, docs/reconstruction.md "Level 0"). ValueError when the sizes differ.
+double DepthConsistentIoU(const std::vector<uint8_t>& coverage, const std::vector<double>& rendered_depth,
+                          const std::vector<uint8_t>& mask, const std::vector<double>& observed_depth,
+                          double depth_tolerance);
+// depth_tolerance of the heading candidates, as a fraction of the rest model's length (the
+// largest side of its bounding box): scale-free, so the same candidate wins in any world scale.
+inline constexpr double kHeadingDepthTolerance = 0.1;
+
 // Rest pose placed by each frame's mask and depth: translation from the unprojected mask
-// centroid, heading from the best-IoU yaw about the fit world's +Z among `num_yaws` candidates,
-// chosen jointly over frames (Viterbi with a penalty on heading changes). `scale` is the model
-// scale of the fit. Returns fit-world parameters.
+// centroid, heading from the best yaw about the fit world's +Z among `num_yaws` candidates by
+// DepthConsistentIoU, chosen jointly over frames (Viterbi with a penalty on heading changes).
+// `scale` is the model scale of the fit. Returns fit-world parameters.
 std::vector<FrameParams> InitialiseFromMasks(const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
                                              const std::vector<FrameObservation>& frames, int num_yaws,
                                              double scale = 1.0);

@@ -1,0 +1,117 @@
+#include "reconstruct/initialisation.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "core/errors.h"
+#include "core/raster.h"
+#include "tests/reconstruct/test_model.h"
+
+namespace paw4d::recon {
+namespace {
+
+const model::ArticulatedModel& Model() {
+  static const model::ArticulatedModel m = testing::ToyQuadruped();
+  return m;
+}
+
+// Frames of the toy in its rest pose at heading `yaw` (rad about world +Z), walking along x,
+// seen by a camera on −y that looks along +y (a side view: a heading and its mirror through the
+// view plane, yaw and −yaw, have nearly the same silhouette). Mask and planar depth from the core
+// rasteriser (an independent implementation).
+std::vector<FrameObservation> SideViewFrames(double yaw, int frames, int size) {
+  std::vector<FrameObservation> obs;
+  const Intrinsics k = Intrinsics::FromFocal(1.2 * size, size, size);
+  for (int t = 0; t < frames; ++t) {
+    FrameParams p;
+    p.pose = MatX3d::Zero(Model().num_joints(), 3);
+    p.pose(0, 2) = yaw;
+    p.translation = Vec3d(0.05 * t, 0, 0);
+    const model::ModelOutput body = PoseModel(Model(), Eigen::VectorXd(), 1.0, p);
+    const Vec3d centre(0.05 * t, 0, 0.4);
+    const Camera cam = LookAt(centre + Vec3d(0, -2.4, 0.3), centre, k);
+    const RasterResult r = Rasterize(cam, body.vertices, Model().faces);
+    FrameObservation o;
+    o.camera = cam;
+    o.mask.assign(size * size, 0.0);
+    o.depth.assign(size * size, 0.0);
+    for (int v = 0; v < size; ++v)
+      for (int u = 0; u < size; ++u)
+        if (r.face_id.at<int32_t>(v, u) >= 0) {
+          o.mask[v * size + u] = 1.0;
+          o.depth[v * size + u] = r.depth.at<float>(v, u);
+        }
+    PrepareObservation(&o, 1e-2, "frame");
+    obs.push_back(std::move(o));
+  }
+  return obs;
+}
+
+double WrappedDifference(double a, double b) { return std::remainder(a - b, 2 * std::numbers::pi); }
+
+TEST(InitialisationTest, DepthConsistentIoUCountsOnlyPixelsWhoseDepthAgrees) {
+  // Pixels: 0 both, depth equal; 1 both, depth 0.3 off; 2 both, no observed depth; 3 both, NaN
+  // observed depth; 4 prediction only; 5 mask only; 6 neither.
+  const std::vector<uint8_t> coverage = {1, 1, 1, 1, 1, 0, 0};
+  const std::vector<uint8_t> mask = {1, 1, 1, 1, 0, 1, 0};
+  const std::vector<double> rendered = {2.0, 2.3, 2.0, 2.0, 2.0, 0.0, 0.0};
+  const std::vector<double> observed = {2.0, 2.0, 0.0, std::nan(""), 0.0, 2.0, 0.0};
+  // Union = pixels 0..5 (6); shared within 0.1: 0, 2, 3 → 3/6; within 0.5 also 1 → 4/6.
+  EXPECT_DOUBLE_EQ(DepthConsistentIoU(coverage, rendered, mask, observed, 0.1), 3.0 / 6.0);
+  EXPECT_DOUBLE_EQ(DepthConsistentIoU(coverage, rendered, mask, observed, 0.5), 4.0 / 6.0);
+  // Without observed depth it is the mask IoU (4 shared of 6), equal to MaskIoU.
+  EXPECT_DOUBLE_EQ(DepthConsistentIoU(coverage, rendered, mask, {}, 0.1), 4.0 / 6.0);
+  EXPECT_DOUBLE_EQ(DepthConsistentIoU(coverage, rendered, mask, {}, 0.1), MaskIoU(coverage, mask));
+  EXPECT_DOUBLE_EQ(DepthConsistentIoU({0, 0}, {0, 0}, {0, 0}, {}, 0.1), 0.0);
+  EXPECT_THROW(DepthConsistentIoU(coverage, rendered, mask, {1.0, 2.0}, 0.1), ValueError);
+  EXPECT_THROW(DepthConsistentIoU({1}, rendered, mask, observed, 0.1), ValueError);
+}
+
+// The mirrored heading (−yaw in this side view) has almost the same silhouette, so the mask IoU
+// alone cannot tell them apart; the depth does, in any world scale (the tolerance is relative to
+// the model's size). The dev bear's initialisation picked such a wrong heading by mask IoU
+// (docs/reconstruction.md "Level 0").
+TEST(InitialisationTest, DepthTellsAHeadingFromItsMirrorThroughTheViewPlane) {
+  const int yaws = 8, size = 64;
+  int blind_wrong = 0;
+  for (const double truth : {std::numbers::pi / 4, -std::numbers::pi / 4, 3 * std::numbers::pi / 4}) {
+    const std::vector<FrameObservation> frames = SideViewFrames(truth, 3, size);
+    const std::vector<FrameParams> init = InitialiseFromMasks(Model(), Eigen::VectorXd(), frames, yaws);
+    ASSERT_EQ(init.size(), frames.size());
+    for (const FrameParams& p : init) EXPECT_NEAR(WrappedDifference(p.pose(0, 2), truth), 0.0, 1e-9) << "truth " << truth;
+
+    // Without depth (the mask IoU alone) the choice is not the truth: the test fails if the
+    // initialisation ignores the depth.
+    std::vector<FrameObservation> no_depth = frames;
+    for (auto& o : no_depth) o.depth.clear();
+    const std::vector<FrameParams> blind = InitialiseFromMasks(Model(), Eigen::VectorXd(), no_depth, yaws);
+    blind_wrong += std::abs(WrappedDifference(blind[0].pose(0, 2), truth)) > 1e-6;
+  }
+  EXPECT_GE(blind_wrong, 2) << "the mask IoU alone should miss these headings (measured: 2 of 3)";
+}
+
+TEST(InitialisationTest, HeadingChoiceDoesNotDependOnTheWorldScale) {
+  // The same scene in a world scaled by s (cameras' centres and depth times s, model scale s):
+  // the chosen candidate is the same for every s.
+  const std::vector<FrameObservation> frames = SideViewFrames(std::numbers::pi / 4, 2, 64);
+  const std::vector<FrameParams> reference = InitialiseFromMasks(Model(), Eigen::VectorXd(), frames, 8);
+  for (const double s : {0.5, 0.97, 1.03, 3.0}) {
+    std::vector<FrameObservation> scaled = frames;
+    for (auto& o : scaled) {
+      Isometry3d wc = o.camera.world_from_camera;
+      wc.translation() *= s;
+      o.camera.world_from_camera = wc;
+      for (double& z : o.depth) z *= s;
+    }
+    const std::vector<FrameParams> init = InitialiseFromMasks(Model(), Eigen::VectorXd(), scaled, 8, s);
+    for (size_t t = 0; t < init.size(); ++t) {
+      EXPECT_NEAR(init[t].pose(0, 2), reference[t].pose(0, 2), 1e-12) << "scale " << s;
+      EXPECT_NEAR((init[t].translation - s * reference[t].translation).norm(), 0.0, 1e-9 * s) << "scale " << s;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace paw4d::recon
