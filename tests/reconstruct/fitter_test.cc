@@ -66,20 +66,8 @@ std::vector<FrameObservation> RenderTruth(const std::vector<FrameParams>& truth,
     const Vec3d centre(0.04 * t, 0, 0.35);
     const Camera cam = side_view ? LookAt(centre + Vec3d(0, -2.6, 0.1), centre, k)
                                  : LookAt(Vec3d(0.3 + 0.04 * t, -2.6, 1.1), centre, k);
-    const RasterResult r = Rasterize(cam, body.vertices, Model().faces);
-    FrameObservation o;
-    o.camera = cam;
-    o.mask.assign(size * size, 0.0);
-    o.depth.assign(size * size, 0.0);
-    for (int v = 0; v < size; ++v)
-      for (int u = 0; u < size; ++u) {
-        if (r.face_id.at<int32_t>(v, u) >= 0) {
-          o.mask[v * size + u] = 1.0;
-          o.depth[v * size + u] = r.depth.at<float>(v, u);
-        }
-      }
-    PrepareObservation(&o, 1e-2, "frame");
-    obs.push_back(std::move(o));
+    RasterResult r;
+    obs.push_back(testing::RasterObservation(cam, body.vertices, Model().faces, size, &r));
     if (rgb) {
       const cv::Mat colour = InterpolateVertexAttribute(r, Model().faces, ToyColours());
       cv::Mat img(size, size, CV_8UC3, cv::Scalar(128, 128, 128));

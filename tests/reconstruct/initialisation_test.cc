@@ -6,7 +6,6 @@
 #include <numbers>
 
 #include "core/errors.h"
-#include "core/raster.h"
 #include "tests/reconstruct/test_model.h"
 
 namespace paw4d::recon {
@@ -32,19 +31,7 @@ std::vector<FrameObservation> SideViewFrames(double yaw, int frames, int size) {
     const model::ModelOutput body = PoseModel(Model(), Eigen::VectorXd(), 1.0, p);
     const Vec3d centre(0.05 * t, 0, 0.4);
     const Camera cam = LookAt(centre + Vec3d(0, -2.4, 0.3), centre, k);
-    const RasterResult r = Rasterize(cam, body.vertices, Model().faces);
-    FrameObservation o;
-    o.camera = cam;
-    o.mask.assign(size * size, 0.0);
-    o.depth.assign(size * size, 0.0);
-    for (int v = 0; v < size; ++v)
-      for (int u = 0; u < size; ++u)
-        if (r.face_id.at<int32_t>(v, u) >= 0) {
-          o.mask[v * size + u] = 1.0;
-          o.depth[v * size + u] = r.depth.at<float>(v, u);
-        }
-    PrepareObservation(&o, 1e-2, "frame");
-    obs.push_back(std::move(o));
+    obs.push_back(testing::RasterObservation(cam, body.vertices, Model().faces, size));
   }
   return obs;
 }

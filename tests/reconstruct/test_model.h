@@ -1,7 +1,9 @@
 #pragma once
 // A small articulated "toy quadruped" for fast reconstruction tests: seven closed ellipsoids
 // (body, head, four legs, tail), each rigidly skinned to its own joint. ~1.1k vertices.
+#include "core/raster.h"
 #include "model/model.h"
+#include "reconstruct/fitter.h"
 #include "tests/reconstruct/test_meshes.h"
 
 namespace paw4d::recon::testing {
@@ -67,6 +69,27 @@ inline model::ArticulatedModel ToyQuadruped() {
   m.source = "toy quadruped (tests)";
   m.Validate("toy quadruped");
   return m;
+}
+
+// The observation of `vertices` (world, metres) seen by `cam` (size × size pixels), rendered by the
+// core rasteriser (an independent implementation): mask 1 where a face is hit, planar depth there,
+// 0 elsewhere; prepared by PrepareObservation. `raster` (optional) receives the raster result.
+inline FrameObservation RasterObservation(const Camera& cam, const MatX3d& vertices, const MatX3i& faces, int size,
+                                          RasterResult* raster = nullptr) {
+  const RasterResult r = Rasterize(cam, vertices, faces);
+  FrameObservation o;
+  o.camera = cam;
+  o.mask.assign(size * size, 0.0);
+  o.depth.assign(size * size, 0.0);
+  for (int v = 0; v < size; ++v)
+    for (int u = 0; u < size; ++u)
+      if (r.face_id.at<int32_t>(v, u) >= 0) {
+        o.mask[v * size + u] = 1.0;
+        o.depth[v * size + u] = r.depth.at<float>(v, u);
+      }
+  PrepareObservation(&o, 1e-2, "frame");
+  if (raster) *raster = r;
+  return o;
 }
 
 }  // namespace paw4d::recon::testing
