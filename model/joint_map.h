@@ -2,9 +2,11 @@
 // The joint map between a SMAL-35 layout model (the built-in quadruped, SMAL itself) and the
 // built-in procedural animals' rigs (docs/animals.md), for PA-MPJPE on the built-in data
 // (docs/metrics.md, "PA-MPJPE"). Both use the 35 SMAL joint names and parents, and every joint
-// means the same anatomical point except `mouth`: the model's (and SMAL's) is the jaw hinge, a few
-// centimetres in front of the head joint, the animals' sits on the jaw three quarters of the way
-// to the snout tip. The map pairs every joint by name except that one; it is verified against
+// means the same anatomical point except three: `mouth` (the model's, and SMAL's, is the jaw
+// hinge, a few centimetres in front of the head joint; the animals' sits on the jaw three quarters
+// of the way to the snout tip) and `left_front_leg1` / `right_front_leg1` (the animals' are the
+// scapula tops on the spine line, a SMAL model's the shoulder joints). The map pairs every joint
+// by name except those three (JointsNotInTheAnimalMap); it is verified against
 // the rest skeletons of every species in tests/reconstruct/joint_map_test.cc. It lives in model/
 // (not reconstruct/) because the generator's simulated pose prior (dataset_gen/prior_pose.h) fits
 // the model to the animals' joints through it, and dataset_gen may not depend on reconstruct/.

@@ -11,7 +11,6 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <fmt/format.h>
-#include <fmt/ranges.h>
 #include <tbb/parallel_for.h>
 
 #include "core/cli.h"
@@ -22,12 +21,12 @@
 #include "core/progress.h"
 #include "core/random.h"
 #include "core/staged_dir.h"
-#include "core/version.h"
 #include "formats/dataset_layout.h"
 #include "formats/prediction.h"
 #include "geometry/kdtree.h"
 #include "geometry/sampling.h"
 #include "model/joint_map.h"
+#include "reconstruct/pipeline.h"
 
 namespace paw4d::recon {
 namespace {
@@ -494,29 +493,14 @@ void RunOracleFit(const OracleFitOptions& o) {
                      {"model", o.model.empty() ? std::string("built-in quadruped") : o.model.string()},
                      {"model_source", model.source},
                      {"preset", o.preset.ToString()}};
-  formats::PredictionManifestFields fields;
-  const std::string version = VersionText("paw4d-recon");
+  formats::PredictionManifestFields fields = ReconManifestFields(model);
   fields.method = o.method_name.empty() ? DefaultOracleMethodName(o.fit.offsets) : o.method_name;
-  fields.method_version = version.substr(0, version.find('\n'));
-  fields.mesh_frame = "world";
-  fields.places_in_world = true;
   // It saw the GT meshes, which carry everything the GT masks, depth and placement do.
   fields.uses_gt_cameras = true;
   fields.uses_gt_masks = true;
   fields.uses_gt_depth = true;
   formats::RecordDataset(o.dataset, &fields);
   fields.appearance = "none";
-  fields.scale_free = false;
-  // PA-MPJPE pairs as paw4d-recon run writes them (model/joint_map.h, docs/metrics.md "PA-MPJPE").
-  const auto joint_pairs = model::AnimalJointMap(model.joint_names);
-  if (joint_pairs.size() >= 3) {
-    fields.joint_layout = "custom";
-    fields.joint_map = joint_pairs;
-    fields.extra["joint_map_source"] = "SMAL-35 joints onto the PAW4D built-in animals' rigs (all by name except " +
-                                       fmt::format("{}", fmt::join(model::JointsNotInTheAnimalMap(), ", ")) + ")";
-  }
-  fields.joint_names = model.joint_names;
-  fields.trajectory_point = "root_joint";
   fields.sequences = written;
   fields.extra["uses_gt_meshes"] = true;
   fields.extra["diagnostic"] =

@@ -501,6 +501,27 @@ SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOpt
   return rec;
 }
 
+formats::PredictionManifestFields ReconManifestFields(const model::ArticulatedModel& model) {
+  formats::PredictionManifestFields fields;
+  const std::string version = VersionText("paw4d-recon");
+  fields.method_version = version.substr(0, version.find('\n'));
+  fields.mesh_frame = "world";
+  fields.places_in_world = true;
+  fields.scale_free = false;
+  // PA-MPJPE pairs: the map of the SMAL-35 joints onto the built-in animals' rigs, which leaves
+  // out the joints the animals define elsewhere.
+  const auto joint_pairs = model::AnimalJointMap(model.joint_names);
+  if (joint_pairs.size() >= 3) {
+    fields.joint_layout = "custom";
+    fields.joint_map = joint_pairs;
+    fields.extra["joint_map_source"] = "SMAL-35 joints onto the PAW4D built-in animals' rigs (all by name except " +
+                                       fmt::format("{}", fmt::join(model::JointsNotInTheAnimalMap(), ", ")) + ")";
+  }
+  fields.joint_names = model.joint_names;
+  fields.trajectory_point = "root_joint";
+  return fields;
+}
+
 // ---- The command -----------------------------------------------------------------------------
 int RunRecon(const RunOptions& o) {
   o.Check();
@@ -588,29 +609,13 @@ int RunRecon(const RunOptions& o) {
                {"preset", o.preset.ToString()},
                {"priors", o.priors.string()},
                {"inputs", seq_records}};
-  formats::PredictionManifestFields fields;
-  const std::string version = VersionText("paw4d-recon");
+  formats::PredictionManifestFields fields = ReconManifestFields(model);
   fields.method = o.method_name;
-  fields.method_version = version.substr(0, version.find('\n'));
-  fields.mesh_frame = "world";
-  fields.places_in_world = true;
   fields.uses_gt_cameras = AnySequenceUsesGt(seq_records, "cameras");
   fields.uses_gt_masks = AnySequenceUsesGt(seq_records, "masks");
   fields.uses_gt_depth = AnySequenceUsesGt(seq_records, "depth");
   formats::RecordDataset(DatasetDirectory(o), &fields);
   fields.appearance = "vertex_colors";
-  fields.scale_free = false;
-  // PA-MPJPE pairs: the map of the SMAL-35 joints onto the built-in animals' rigs (joint_map.h;
-  // docs/metrics.md "PA-MPJPE"), which leaves out the joints the animals define elsewhere.
-  const auto joint_pairs = model::AnimalJointMap(model.joint_names);
-  if (joint_pairs.size() >= 3) {
-    fields.joint_layout = "custom";
-    fields.joint_map = joint_pairs;
-    fields.extra["joint_map_source"] = "SMAL-35 joints onto the PAW4D built-in animals' rigs (all by name except " +
-                                       fmt::format("{}", fmt::join(model::JointsNotInTheAnimalMap(), ", ")) + ")";
-  }
-  fields.joint_names = model.joint_names;
-  fields.trajectory_point = "root_joint";
   fields.sequences = written.get<std::vector<std::string>>();
   if (!failures.empty()) fields.extra["failed_sequences"] = failures;
   formats::WritePredictionManifest(o.out, "paw4d-recon", options, fields);

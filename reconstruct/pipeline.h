@@ -14,6 +14,10 @@
 #include "reconstruct/reference_stage.h"
 #include "reconstruct/sequence_inputs.h"
 
+namespace paw4d::formats {
+struct PredictionManifestFields;
+}
+
 namespace paw4d::recon {
 
 // Which sequences of a dataset `--all` reconstructs.
@@ -79,6 +83,12 @@ struct SequenceReconstruction {
 // caller that catches an error knows where it came from.
 SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOptions& options, const FitConfig& config,
                                            const model::ArticulatedModel& model, std::string* stage = nullptr);
+
+// The manifest fields every prediction of `model` written by paw4d-recon shares (`run` and
+// `oracle-fit`): its version, world-frame meshes placed in the world, metric, root-joint
+// trajectory, the model's joint names and, for a SMAL-35 layout, the joint map onto the built-in
+// animals' rigs used by PA-MPJPE (model/joint_map.h; docs/metrics.md "PA-MPJPE").
+formats::PredictionManifestFields ReconManifestFields(const model::ArticulatedModel& model);
 
 // Runs the command; returns the number of sequences that failed. With --all a sequence whose
 // reconstruction throws (bad files, too little reference geometry, ...) or diverges is listed in
