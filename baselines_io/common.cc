@@ -7,6 +7,7 @@
 #include <regex>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include <Eigen/SVD>
 #include <fmt/format.h>
@@ -14,8 +15,10 @@
 #include "core/errors.h"
 #include "core/log.h"
 #include "core/npy.h"
-#include "core/version.h"
+#include "formats/dataset.h"
+#include "formats/dataset_layout.h"
 #include "formats/prediction.h"
+#include "formats/priors.h"
 
 namespace paw4d::io {
 
@@ -208,25 +211,15 @@ std::vector<double> ReadNumbers(const fs::path& path) {
 // ---- Dataset -----------------------------------------------------------------------------
 
 SequenceInfo ReadSequenceInfo(const fs::path& dataset, const std::string& seq) {
-  Json manifest = ReadManifest(dataset / "manifest.json", kDatasetFormat, kDatasetFormatVersion);
-  std::string file = (dataset / "manifest.json").string();
+  const formats::DatasetManifest manifest = formats::ReadDatasetManifest(dataset);
+  const std::string file = (dataset / formats::layout::kManifestFile).string();
   SequenceInfo info;
-  bool found = false;
-  std::vector<std::string> names;
-  if (manifest.contains("sequences") && manifest["sequences"].is_array()) {
-    for (const Json& s : manifest["sequences"]) {
-      std::string name = JsonGet<std::string>(s, "name", file);
-      names.push_back(name);
-      if (name == seq) {
-        found = true;
-        info.num_frames = JsonGet<int>(s, "num_frames", file);
-      }
-    }
-  }
-  if (!found)
-    throw ValueError(file, fmt::format("sequence '{}' is not in the dataset ({} sequences{})", seq, names.size(),
-                                       names.empty() ? "" : ", e.g. " + names.front()),
+  const formats::DatasetSequence* entry = manifest.Find(seq);
+  if (!entry)
+    throw ValueError(file, fmt::format("sequence '{}' is not in the dataset ({} sequences{})", seq, manifest.sequences.size(),
+                                       manifest.sequences.empty() ? "" : ", e.g. " + manifest.sequences.front().name),
                      "pass --seq with a sequence name of the dataset");
+  info.num_frames = entry->num_frames;
   fs::path cams = ResolveInside(dataset, fs::path(seq) / "cameras.json");
   if (fs::exists(cams)) {
     info.cameras = ReadCameras(cams);
@@ -445,63 +438,47 @@ void PredictionWriter::WriteSequence(const std::string& seq, const std::vector<M
 
 // ---- Priors manifest ---------------------------------------------------------------------
 
+namespace {
+
+// A priors import must agree with the sizes the sequence's other kinds already state.
+void CheckPriorSizes(const fs::path& priors_dir, const formats::PriorsSequence& s, int num_frames, int image_width,
+                     int image_height, const std::string& kind) {
+  for (const auto& [key, stated, value] : {std::tuple{"num_frames", s.num_frames, num_frames},
+                                           std::tuple{"image_width", s.image_width, image_width},
+                                           std::tuple{"image_height", s.image_height, image_height}})
+    if (value > 0 && stated > 0 && stated != value)
+      throw ValueError((priors_dir / formats::layout::kManifestFile).string(),
+                       fmt::format("sequence '{}' has {} = {} in the priors, but this {} import has {}", s.name, key,
+                                   stated, kind, value),
+                       "priors of one sequence must share frame count and image size; pass --width/--height or "
+                       "--dataset, or use a new --out");
+}
+
+}  // namespace
+
 void CheckPriorsCompatible(const fs::path& priors_dir, const std::string& seq, int num_frames, int image_width,
                            int image_height, const std::string& kind) {
   CheckSequenceName(seq);
-  fs::path path = priors_dir / "manifest.json";
-  if (!fs::exists(path)) return;
-  Json manifest = ReadManifest(path, kPriorsFormat, kPriorsFormatVersion);
-  if (!manifest.contains("sequences") || !manifest["sequences"].contains(seq)) return;
-  const Json& s = manifest["sequences"][seq];
-  auto check = [&](const char* key, int value) {
-    if (value > 0 && s.contains(key) && s[key].is_number_integer() && s[key].get<int>() != value)
-      throw ValueError(path.string(),
-                       fmt::format("sequence '{}' has {} = {} in the priors, but this {} import has {}", seq, key,
-                                   s[key].get<int>(), kind, value),
-                       "priors of one sequence must share frame count and image size; pass --width/--height or "
-                       "--dataset, or use a new --out");
-  };
-  check("num_frames", num_frames);
-  check("image_width", image_width);
-  check("image_height", image_height);
+  if (!fs::exists(priors_dir / formats::layout::kManifestFile)) return;
+  const formats::PriorsManifest manifest = formats::ReadPriorsManifest(priors_dir);
+  if (const formats::PriorsSequence* s = manifest.Find(seq))
+    CheckPriorSizes(priors_dir, *s, num_frames, image_width, image_height, kind);
 }
 
 Json MergePriorsManifest(const fs::path& priors_dir, const std::string& seq, int num_frames, int image_width,
                          int image_height, const std::string& kind, Json entry, const Json& options) {
   CheckSequenceName(seq);
-  fs::path path = priors_dir / "manifest.json";
-  Json manifest;
-  if (fs::exists(path)) {
-    manifest = ReadManifest(path, kPriorsFormat, kPriorsFormatVersion);
-  } else {
-    manifest = MakeManifest(kPriorsFormat, kPriorsFormatVersion, "paw4d-import", options);
-    manifest["sequences"] = Json::object();
-  }
-  Json made = MakeManifest(kPriorsFormat, kPriorsFormatVersion, "paw4d-import", options);
-  manifest["tool"] = made["tool"];
-  manifest["options"] = options;
-  if (!manifest.contains("sequences") || !manifest["sequences"].is_object()) manifest["sequences"] = Json::object();
-  Json& s = manifest["sequences"][seq];
-  if (!s.is_object()) s = Json::object();
-  auto check = [&](const char* key, int value) {
-    if (value <= 0) return;
-    if (s.contains(key) && s[key].is_number_integer() && s[key].get<int>() != value)
-      throw ValueError(path.string(),
-                       fmt::format("sequence '{}' has {} = {} in the priors, but this {} import has {}", seq, key,
-                                   s[key].get<int>(), kind, value),
-                       "priors of one sequence must share frame count and image size; pass --width/--height or "
-                       "--dataset, or use a new --out");
-    s[key] = value;
-  };
-  check("num_frames", num_frames);
-  check("image_width", image_width);
-  check("image_height", image_height);
-  if (!s.contains("priors") || !s["priors"].is_object()) s["priors"] = Json::object();
-  entry["tool"] = made["tool"];
-  entry["options"] = options;
-  s["priors"][kind] = entry;
-  WriteJson(path, manifest);
-  return manifest;
+  formats::PriorsManifest manifest;  // a new directory: this build's format version
+  if (fs::exists(priors_dir / formats::layout::kManifestFile)) manifest = formats::ReadPriorsManifest(priors_dir);
+  formats::PriorsSequence& s = manifest.FindOrAdd(seq);
+  CheckPriorSizes(priors_dir, s, num_frames, image_width, image_height, kind);
+  if (num_frames > 0) s.num_frames = num_frames;
+  if (image_width > 0) s.image_width = image_width;
+  if (image_height > 0) s.image_height = image_height;
+  s.priors[kind] = formats::PriorEntry(std::move(entry), "paw4d-import", options);
+  const Json json = formats::PriorsManifestJson(manifest, "paw4d-import", options);
+  WriteJson(priors_dir / formats::layout::kManifestFile, json);
+  return json;
 }
 
 }  // namespace paw4d::io

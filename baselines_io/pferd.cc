@@ -19,7 +19,8 @@
 #include "core/npy.h"
 #include "core/npz_members.h"
 #include "core/progress.h"
-#include "core/version.h"
+#include "formats/dataset.h"
+#include "formats/dataset_layout.h"
 #include "model/model.h"
 
 namespace paw4d::io {
@@ -368,18 +369,8 @@ cv::Mat NextFrame(cv::VideoCapture& cap, const fs::path& file, int index) {
   return frame;
 }
 
-Json FilesJson(const fs::path& dir) {
-  Json files = Json::object();
-  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
-    if (!entry.is_regular_file()) continue;
-    const std::string rel = fs::relative(entry.path(), dir).generic_string();
-    if (rel != "meta.json") files[rel] = Sha256File(entry.path());
-  }
-  return files;
-}
-
 // Writes one sequence into OUT/<seq>.partial and renames it; returns its manifest entry.
-Json WriteSequence(const PferdOptions& o, const PlannedVideo& p, const model::ArticulatedModel& hsmal,
+formats::DatasetSequence WriteSequence(const PferdOptions& o, const PlannedVideo& p, const model::ArticulatedModel& hsmal,
                    const std::string& model_sha) {
   const std::string seq = p.video.name;
   const fs::path final_dir = o.out / seq, dir = o.out / (seq + ".partial");
@@ -446,17 +437,11 @@ Json WriteSequence(const PferdOptions& o, const PlannedVideo& p, const model::Ar
   Json missing = Json::array();
   for (int f : p.map.missing)
     if (f >= p.first && f < p.last) missing.push_back(f - p.first);
-  Json meta = {
-      {"format", kSequenceMetaFormat},
-      {"format_version", kDatasetFormatVersion},
-      {"name", seq},
-      {"species", "horse"},
-      {"camera_mode", "static"},
-      {"split", "eval"},
-      {"fps", p.info.fps},
-      {"num_frames", n},
-      {"width", W},
-      {"height", H},
+  formats::SequenceMeta meta;
+  meta.sequence = {seq, "horse", "static", "eval", n, p.info.fps};
+  meta.width = W;
+  meta.height = H;
+  meta.records = {
       {"source",
        {{"dataset", "PFERD"},
         {"video", p.video.name},
@@ -488,12 +473,11 @@ Json WriteSequence(const PferdOptions& o, const PlannedVideo& p, const model::Ar
         {"model_source", hsmal.source},
         {"num_joints", hsmal.num_joints()},
         {"joints", "posed bone origins of the model (model::Forward), world frame"}}}};
-  meta["files"] = FilesJson(dir);
-  WriteJson(dir / "meta.json", meta);
+  meta.records["files"] = formats::SequenceFileHashes(dir);
+  formats::WriteSequenceMeta(dir, meta);
   fs::remove_all(final_dir);
   fs::rename(dir, final_dir);
-  return {{"name", seq}, {"species", "horse"}, {"camera_mode", "static"}, {"split", "eval"},
-          {"num_frames", n}, {"fps", p.info.fps}};
+  return meta.sequence;
 }
 
 }  // namespace
@@ -525,12 +509,14 @@ PferdSummary ConvertPferd(const PferdOptions& o) {
   fs::create_directories(o.out);
   const std::string model_sha = Sha256File(o.model);
   PferdSummary summary;
-  Json sequences = Json::array(), files = Json::object();
+  std::vector<formats::DatasetSequence> sequences;
+  Json files = Json::object();
   for (const PlannedVideo& p : planned) {
     sequences.push_back(WriteSequence(o, p, hsmal, model_sha));
     summary.sequences.push_back(p.video.name);
     summary.frames += p.last - p.first;
-    files[p.video.name + "/meta.json"] = Sha256File(o.out / p.video.name / "meta.json");
+    const fs::path meta = formats::SequenceAt(o.out, p.video.name).Meta();
+    files[p.video.name + "/" + formats::layout::kMetaFile] = Sha256File(meta);
   }
   Json clip_json = Json::array();
   for (const PferdClip& c : clips) clip_json.push_back({{"video", c.video}, {"start_s", c.start_s}, {"end_s", c.end_s}});
@@ -543,12 +529,7 @@ PferdSummary ConvertPferd(const PferdOptions& o) {
                   {"mocap_rate_hz", o.mocap_rate},
                   {"max_frames", o.max_frames},
                   {"model_sha256", model_sha}};
-  Json manifest = MakeManifest(kDatasetFormat, kDatasetFormatVersion, "paw4d-import", options);
-  manifest["num_sequences"] = planned.size();
-  manifest["num_frames"] = summary.frames;
-  manifest["sequences"] = sequences;
-  manifest["files"] = files;
-  WriteJson(o.out / "manifest.json", manifest);
+  formats::WriteDatasetManifest(o.out, "paw4d-import", options, sequences, files);
   return summary;
 }
 

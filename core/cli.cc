@@ -5,19 +5,18 @@
 #include <fmt/format.h>
 
 #include "core/errors.h"
+#include "core/format_versions.h"
 #include "core/log.h"
 #include "core/version.h"
 
 namespace paw4d {
 
 std::string VersionText(const std::string& tool_name) {
-  return fmt::format(
-      "{} {} (git {})\n"
-      "formats: cameras {}, model {}, dataset {}, prediction {}, priors {}, results {}; "
-      "evaluation protocol {}; reads {}\n",
-      tool_name, ToolkitVersion(), GitHash(), kCamerasFormatVersion, kModelFormatVersion,
-      kDatasetFormatVersion, kPredictionFormatVersion, kPriorsFormatVersion, kResultsFormatVersion,
-      kProtocolVersion, kAnimeFormat);
+  std::string formats;
+  for (const FormatVersion& f : FormatVersions())
+    formats += fmt::format("{}{} {}", formats.empty() ? "" : ", ", f.label, f.version);
+  return fmt::format("{} {} (git {})\nformats: {}; reads {}\n", tool_name, ToolkitVersion(), GitHash(), formats,
+                     kAnimeFormat);
 }
 
 int ReportException(const std::string& tool_name, std::exception_ptr error) {

@@ -17,6 +17,8 @@
 #include "dataset_gen/prior_pose.h"
 #include "model/joint_map.h"
 #include "model/model.h"
+#include "formats/dataset.h"
+#include "formats/dataset_layout.h"
 
 namespace paw4d::gen {
 namespace {
@@ -148,19 +150,14 @@ struct SequenceMeta {
 };
 
 SequenceMeta ReadSequenceMeta(const fs::path& dataset, const std::string& name) {
-  const fs::path seq_dir = ResolveInside(dataset, name);
-  const fs::path meta_path = seq_dir / "meta.json";
-  RequireFile(meta_path, "sequence metadata (is the sequence rendered?)");
-  const Json meta = ReadManifest(meta_path, kSequenceMetaFormat, kDatasetFormatVersion);
+  const formats::SequenceMeta meta = formats::ReadSequenceMeta(ResolveInside(dataset, name));
   SequenceMeta s;
   s.name = name;
-  s.num_frames = JsonGet<int>(meta, "num_frames", meta_path.string());
-  s.width = JsonGet<int>(meta, "width", meta_path.string());
-  s.height = JsonGet<int>(meta, "height", meta_path.string());
-  s.species = meta.value("species", std::string());
-  if (s.num_frames < 1 || s.width < 1 || s.height < 1)
-    throw FormatError(meta_path.string(), "num_frames, width and height must be >= 1", "regenerate the sequence");
-  s.meta_sha256 = Sha256File(meta_path);
+  s.num_frames = meta.sequence.num_frames;
+  s.width = meta.width;
+  s.height = meta.height;
+  s.species = meta.sequence.species;
+  s.meta_sha256 = meta.sha256;
   return s;
 }
 
@@ -577,26 +574,24 @@ std::vector<cv::Mat> SimulateMasks(const std::vector<cv::Mat>& gt_masks, const P
 Json SimulatePriors(const PriorSimOptions& o) {
   o.Check();
   const PriorSimParams p = o.EffectiveParams();
-  const fs::path dataset_manifest = o.dataset / "manifest.json";
+  const fs::path dataset_manifest = o.dataset / formats::layout::kManifestFile;
   RequireFile(dataset_manifest, "dataset manifest (is DATASET a rendered dataset?)");
-  const Json dm = ReadManifest(dataset_manifest, kDatasetFormat, kDatasetFormatVersion);
+  const formats::DatasetManifest dm = formats::ReadDatasetManifest(o.dataset);
   std::vector<std::string> names = o.sequences;
   if (names.empty())
-    for (const auto& s : dm.value("sequences", Json::array())) names.push_back(s.at("name").get<std::string>());
+    for (const formats::DatasetSequence& s : dm.sequences) names.push_back(s.name);
   else
-    for (const auto& n : names) {
-      const auto& seqs = dm.value("sequences", Json::array());
-      if (std::none_of(seqs.begin(), seqs.end(), [&](const Json& s) { return s.value("name", std::string()) == n; }))
+    for (const auto& n : names)
+      if (!dm.Find(n))
         throw ValueError(dataset_manifest.string(), fmt::format("no sequence '{}' in the dataset", n),
                          "pass a name listed in the dataset's manifest.json");
-    }
   if (names.empty()) throw ValueError(dataset_manifest.string(), "the dataset has no sequences", "");
   if (fs::exists(o.out) && !o.force)
     throw UsageError("--out", fmt::format("{} exists", o.out.string()), "pass --force to replace it, or pick a new folder");
 
   Json kinds = Json::array();
   for (PriorKind k : o.kinds) kinds.push_back(PriorKindName(k));
-  const Json options{{"kind", "simulated"}, {"dataset", o.dataset.string()}, {"dataset_manifest_sha256", Sha256File(dataset_manifest)},
+  const Json options{{"kind", "simulated"}, {"dataset", o.dataset.string()}, {"dataset_manifest_sha256", dm.sha256},
                      {"seed", o.seed}, {"level", o.level}, {"camera_level", o.camera_level}, {"depth_level", o.depth_level},
                      {"mask_level", o.mask_level}, {"pose_level", o.pose_level}, {"world_scale", o.world_scale}, {"kinds", kinds}, {"params", p.ToJson()}};
   const fs::path partial = o.out.string() + ".partial";

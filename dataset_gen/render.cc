@@ -29,6 +29,8 @@
 #include "core/progress.h"
 #include "dataset_gen/appearance.h"
 #include "core/version.h"
+#include "formats/dataset.h"
+#include "formats/dataset_layout.h"
 
 #ifndef PAW4D_BLENDER_EXECUTABLE
 #define PAW4D_BLENDER_EXECUTABLE ""
@@ -57,6 +59,11 @@ constexpr double kSensorWidthMm = 36.0;
 constexpr double kSkyDepth = 1e9;  // Blender writes 1e10 where no surface is hit
 
 MatX3d RoundToFloat(const MatX3d& x) { return x.cast<float>().cast<double>(); }
+
+// The job's entry in the dataset manifest, and the common fields of its meta.json.
+formats::DatasetSequence JobSequence(const PlanJob& job) {
+  return {job.name, job.species, CameraModeName(job.camera_mode), job.split, job.num_frames, job.fps};
+}
 
 std::string Tail(const fs::path& log, size_t max_chars = 1500) {
   std::error_code ec;
@@ -571,18 +578,6 @@ Json TextureMetaJson(const PlanJob& job, const TextureVariant& tex, const JobApp
   return j;
 }
 
-// Relative paths of every file under `dir` (sorted), except `skip`.
-std::vector<std::string> RelativeFiles(const fs::path& dir, const std::string& skip) {
-  std::vector<std::string> files;
-  for (const auto& e : fs::recursive_directory_iterator(dir))
-    if (e.is_regular_file()) {
-      std::string rel = fs::relative(e.path(), dir).generic_string();
-      if (rel != skip) files.push_back(rel);
-    }
-  std::sort(files.begin(), files.end());
-  return files;
-}
-
 }  // namespace
 
 JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, const RenderOptions& options) {
@@ -680,19 +675,12 @@ JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, c
   const SpeciesEntry& species = *plan.species_table.Find(job.species);
   const TextureVariant& tex = species.textures.at(job.params.texture_variant);
   const Intrinsics& K = g.path.cameras.frames[0].intrinsics;
-  Json files = Json::object();
-  for (const auto& rel : RelativeFiles(partial, "meta.json")) files[rel] = Sha256File(partial / rel);
-  Json meta{
-      {"format", kSequenceMetaFormat},
-      {"format_version", kDatasetFormatVersion},
-      {"name", job.name},
-      {"species", job.species},
-      {"camera_mode", CameraModeName(job.camera_mode)},
-      {"split", job.split},
-      {"fps", job.fps},
-      {"num_frames", job.num_frames},
-      {"width", job.params.width},
-      {"height", job.params.height},
+  const Json files = formats::SequenceFileHashes(partial);
+  formats::SequenceMeta meta;
+  meta.sequence = JobSequence(job);
+  meta.width = job.params.width;
+  meta.height = job.params.height;
+  meta.records = Json{
       {"source",
        {{"name", source.name},
         {"object_id", source.object_id},
@@ -740,7 +728,7 @@ JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, c
         {"seed", job.params.render_seed}}},
       {"blender_version", info.value("blender_version", std::string("unknown"))},
       {"files", files}};
-  WriteJson(partial / "meta.json", meta);
+  formats::WriteSequenceMeta(partial, meta);
   if (fs::exists(final_dir)) fs::remove_all(final_dir);  // a folder without meta.json: unfinished
   fs::rename(partial, final_dir);
   if (!options.keep_work) fs::remove_all(work);
@@ -777,33 +765,20 @@ bool WriteDatasetManifest(const Plan& plan, const fs::path& plan_path, const fs:
                  {"terrain_file", plan.terrain_file},
                  {"plan", fs::absolute(plan_path).lexically_normal().string()},
                  {"dataset", fs::absolute(out).lexically_normal().string()}});
-  Json sequences = Json::array();
+  std::vector<formats::DatasetSequence> sequences;
   Json files = Json::object();
   files["plan.json"] = Sha256Bytes(plan_bytes);
   std::string blender_version;
   for (const auto& job : plan.jobs) {
-    fs::path meta_path = out / job.name / "meta.json";
-    Json meta = ReadJson(meta_path);
-    blender_version = meta.value("blender_version", std::string());
-    sequences.push_back(Json{{"name", job.name},
-                             {"species", job.species},
-                             {"camera_mode", CameraModeName(job.camera_mode)},
-                             {"split", job.split},
-                             {"num_frames", job.num_frames},
-                             {"fps", job.fps}});
-    files[job.name + "/meta.json"] = Sha256File(meta_path);
+    const formats::SequenceMeta meta = formats::ReadSequenceMeta(out / job.name);
+    blender_version = meta.records.value("blender_version", std::string());
+    sequences.push_back(JobSequence(job));
+    files[job.name + "/" + formats::layout::kMetaFile] = meta.sha256;
   }
   Json options{{"plan_sha256", Sha256Bytes(plan_bytes)},
                {"plan_options", plan.manifest.value("options", Json::object())},
                {"blender_version", blender_version}};
-  Json manifest = MakeManifest(kDatasetFormat, kDatasetFormatVersion, "paw4d-gen", options);
-  int frames = 0;
-  for (const auto& job : plan.jobs) frames += job.num_frames;
-  manifest["num_sequences"] = plan.jobs.size();
-  manifest["num_frames"] = frames;
-  manifest["sequences"] = sequences;
-  manifest["files"] = files;
-  WriteJson(out / "manifest.json", manifest);
+  formats::WriteDatasetManifest(out, "paw4d-gen", options, sequences, files);
   return true;
 }
 

@@ -4,8 +4,7 @@
 
 #include "core/errors.h"
 #include "core/fs.h"
-#include "core/version.h"
-#include "formats/dataset_layout.h"
+#include "formats/dataset.h"
 #include "dataset_gen/plan.h"
 
 namespace paw4d::gen {
@@ -96,25 +95,23 @@ Json DatasetStats::ToJson() const {
 }
 
 DatasetStats ComputeStats(const fs::path& dataset) {
-  Json manifest = ReadManifest(dataset / "manifest.json", kDatasetFormat, kDatasetFormatVersion);
+  const formats::DatasetManifest manifest = formats::ReadDatasetManifest(dataset);
   DatasetStats stats;
   std::set<std::string> species_textures;
-  for (const auto& s : JsonGet<Json>(manifest, "sequences", (dataset / "manifest.json").string())) {
-    std::string name = JsonGet<std::string>(s, "name", "manifest.json");
-    fs::path meta_path = formats::SequenceLayout{ResolveInside(dataset, name)}.Meta();
-    Json meta = ReadJson(meta_path);
-    const std::string f = meta_path.string();
-    std::string species = JsonGet<std::string>(meta, "species", f);
-    std::string mode = JsonGet<std::string>(meta, "camera_mode", f);
-    std::string split = JsonGet<std::string>(meta, "split", f);
-    std::string animation = JsonGet<std::string>(JsonGet<Json>(meta, "source", f), "name", f);
-    const Json texture_meta = JsonGet<Json>(meta, "texture", f);
+  for (const formats::DatasetSequence& s : manifest.sequences) {
+    const formats::SequenceMeta meta = formats::ReadSequenceMeta(ResolveInside(dataset, s.name));
+    const std::string f = meta.path.string();
+    const std::string& species = meta.sequence.species;
+    const std::string& mode = meta.sequence.camera_mode;
+    const std::string& split = meta.sequence.split;
+    const Json source = JsonGet<Json>(meta.records, "source", f);
+    std::string animation = JsonGet<std::string>(source, "name", f);
+    const Json texture_meta = JsonGet<Json>(meta.records, "texture", f);
     std::string texture = JsonGet<std::string>(texture_meta, "name", f);
     if (texture_meta.value("source", std::string()) == "appearance")  // variants belong to an identity
-      texture = JsonGet<std::string>(JsonGet<Json>(meta, "source", f), "object_id", f) + "/" + texture;
-    int frames = JsonGet<int>(meta, "num_frames", f);
-    double fps = JsonGet<double>(meta, "fps", f);
-    if (!(fps > 0)) throw FormatError(f, "fps must be positive", "re-render the sequence");
+      texture = JsonGet<std::string>(source, "object_id", f) + "/" + texture;
+    const int frames = meta.sequence.num_frames;
+    const double fps = meta.sequence.fps;
     Add(stats.per_species[species], animation, texture, frames, fps);
     Add(stats.per_camera_mode[mode], animation, texture, frames, fps);
     Add(stats.per_split[split], animation, texture, frames, fps);

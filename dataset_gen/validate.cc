@@ -18,7 +18,7 @@
 #include "geometry/mesh_checks.h"
 #include "core/progress.h"
 #include "core/raster.h"
-#include "core/version.h"
+#include "formats/dataset.h"
 #include "formats/dataset_layout.h"
 
 namespace paw4d::gen {
@@ -130,8 +130,9 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
   if (!fs::exists(manifest_path))
     throw IoError(manifest_path.string(), "missing",
                   "the dataset is not complete: finish paw4d-gen render (finished jobs are skipped on rerun)");
-  Json manifest = ReadManifest(manifest_path, kDatasetFormat, kDatasetFormatVersion);
-  const std::string dataset_version = manifest.at("format_version").get<std::string>();
+  const formats::DatasetManifest dm = formats::ReadDatasetManifest(options.dataset);
+  const Json& manifest = dm.json;
+  const std::string dataset_version = dm.format_version;
   ValidateReport report;
   std::mutex mutex;
   auto problem = [&](std::string p) {
@@ -140,7 +141,7 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
   };
 
   Json files = manifest.value("files", Json::object());
-  Json sequences = manifest.value("sequences", Json::array());
+  const std::vector<formats::DatasetSequence>& sequences = dm.sequences;
   if (sequences.empty()) problem("manifest.json lists no sequences");
   if (manifest.contains("num_sequences") && manifest["num_sequences"].get<size_t>() != sequences.size())
     problem(fmt::format("manifest num_sequences {} but {} sequences listed", manifest["num_sequences"].get<size_t>(),
@@ -159,20 +160,18 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
       problem("SHA-256 mismatch: " + it.key());
   }
   std::set<std::string> wanted(options.sequences.begin(), options.sequences.end());
-  std::vector<Json> selected;
+  std::vector<formats::DatasetSequence> selected;
   for (const auto& s : sequences)
-    if (wanted.empty() || wanted.count(s.value("name", std::string()))) selected.push_back(s);
-  for (const auto& w : wanted) {
-    bool found = std::any_of(selected.begin(), selected.end(), [&](const Json& s) { return s.value("name", "") == w; });
-    if (!found) problem("sequence " + w + " is not in manifest.json");
-  }
+    if (wanted.empty() || wanted.count(s.name)) selected.push_back(s);
+  for (const auto& w : wanted)
+    if (!dm.Find(w)) problem("sequence " + w + " is not in manifest.json");
 
   size_t total_frames = 0;
-  for (const auto& s : selected) total_frames += s.value("num_frames", 0);
+  for (const auto& s : selected) total_frames += s.num_frames;
   Progress progress("validate", total_frames, "frame");
   for (const auto& s : selected) {
-    const std::string name = s.value("name", std::string());
-    const int n = s.value("num_frames", 0);
+    const std::string name = s.name;
+    const int n = s.num_frames;
     ++report.sequences;
     fs::path dir;
     try {
@@ -188,12 +187,11 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
       progress.Advance(n);
       continue;
     }
-    Json meta;
+    formats::SequenceMeta meta;
     try {
-      meta = ReadJson(meta_path);
-      if (JsonGet<int>(meta, "num_frames", meta_path.string()) != n)
-        problem(name + ": meta.json num_frames differs from manifest.json");
-      Json mfiles = JsonGet<Json>(meta, "files", meta_path.string());
+      meta = formats::ReadSequenceMeta(dir);
+      if (meta.sequence.num_frames != n) problem(name + ": meta.json num_frames differs from manifest.json");
+      Json mfiles = JsonGet<Json>(meta.records, "files", meta_path.string());
       for (auto it = mfiles.begin(); it != mfiles.end(); ++it) {
         fs::path p = ResolveInside(dir, it.key());
         if (!fs::exists(p))
@@ -208,8 +206,8 @@ ValidateReport ValidateDataset(const ValidateOptions& options) {
     }
     // Captured (real) sequences, e.g. PFERD: no depth, and the GT mesh is a fit that a real
     // silhouette matches only roughly; frames without a fit are listed and not compared.
-    const Json capture = meta.value("capture", Json::object());
-    const bool real = capture.value("kind", std::string()) == "real";
+    const Json capture = meta.Record("capture");
+    const bool real = meta.IsCaptured();
     std::set<int> unfitted;
     for (const auto& f : capture.value("missing_frames", Json::array())) unfitted.insert(f.get<int>());
     namespace layout = formats::layout;

@@ -87,30 +87,6 @@ PredictionManifest ReadPredictionManifest(const fs::path& pred_dir, const std::s
   return m;
 }
 
-Split ParseSplit(const std::string& text) {
-  if (text == "eval") return Split::kEval;
-  if (text == "ablation") return Split::kAblation;
-  if (text == "all") return Split::kAll;
-  throw UsageError("", fmt::format("--split {} is not one of eval, ablation, all", text), "see --help");
-}
-
-const char* SplitName(Split split) {
-  switch (split) {
-    case Split::kEval: return "eval";
-    case Split::kAblation: return "ablation";
-    case Split::kAll: return "all";
-  }
-  return "?";
-}
-
-std::vector<DatasetSequence> DatasetManifest::InSplit(Split split) const {
-  std::vector<DatasetSequence> out;
-  for (const auto& s : sequences)
-    if (split == Split::kAll || s.split == SplitName(split)) out.push_back(s);
-  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
-  return out;
-}
-
 namespace {
 
 void RequireAllowed(const char* key, const std::string& value, std::initializer_list<const char*> allowed) {
@@ -168,38 +144,6 @@ void WritePredictionManifest(const fs::path& pred_dir, std::string_view tool, co
   WriteJson(pred_dir / layout::kManifestFile, PredictionManifestJson(tool, options, fields));
 }
 
-DatasetManifest ReadDatasetManifest(const fs::path& dataset_dir) {
-  RequireDirectory(dataset_dir, "dataset directory");
-  const fs::path path = dataset_dir / layout::kManifestFile;
-  RequireFile(path, "dataset manifest");
-  const std::string file = path.string();
-  const Json json = ReadManifest(path, kDatasetFormat, kDatasetFormatVersion);
-  DatasetManifest d;
-  d.root = dataset_dir;
-  d.sha256 = Sha256File(path);
-  d.format_version = JsonGet<std::string>(json, "format_version", file);
-  const Json sequences = JsonGet<Json>(json, "sequences", file);
-  if (!sequences.is_array()) ThrowJsonKeyError(file, "sequences", "must be a list");
-  std::set<std::string> seen;
-  for (const Json& s : sequences) {
-    DatasetSequence seq;
-    seq.name = JsonGet<std::string>(s, "name", file);
-    seq.species = s.contains("species") ? JsonGet<std::string>(s, "species", file) : "unknown";
-    seq.camera_mode = s.contains("camera_mode") ? JsonGet<std::string>(s, "camera_mode", file) : "unknown";
-    seq.split = s.contains("split") ? JsonGet<std::string>(s, "split", file) : "eval";
-    seq.num_frames = JsonGet<int>(s, "num_frames", file);
-    seq.fps = JsonGet<double>(s, "fps", file);
-    if (seq.num_frames <= 0 || !(seq.fps > 0))
-      throw FormatError(file, fmt::format("sequence '{}' has num_frames {} and fps {}", seq.name, seq.num_frames, seq.fps),
-                        "num_frames and fps must be positive");
-    CheckCeiling(Ceiling::kFrames, static_cast<uint64_t>(seq.num_frames), file,
-                 fmt::format("sequence '{}' frame count", seq.name), "frames");
-    if (!seen.insert(seq.name).second)
-      throw FormatError(file, fmt::format("sequence '{}' is listed twice", seq.name), "sequence names must be unique");
-    d.sequences.push_back(seq);
-  }
-  return d;
-}
 
 Camera EvaluationCamera(const Camera& gt_camera, const std::string& mesh_frame, const Camera* own_camera) {
   if (mesh_frame == "camera") {

@@ -1,6 +1,6 @@
 #pragma once
-// Reading and validating prediction directories (docs/formats/prediction.md) and the parts of
-// a dataset directory (docs/formats/dataset.md) the evaluator needs.
+// Reading, writing and validating prediction directories (docs/formats/prediction.md); the
+// dataset's manifest and meta.json are in formats/dataset.h.
 #include <optional>
 #include <string>
 #include <string_view>
@@ -10,6 +10,7 @@
 #include "core/camera.h"
 #include "core/fs.h"
 #include "core/json_io.h"
+#include "formats/dataset.h"
 
 namespace paw4d::formats {
 
@@ -78,24 +79,6 @@ Json PredictionManifestJson(std::string_view tool, const Json& options, const Pr
 void WritePredictionManifest(const fs::path& pred_dir, std::string_view tool, const Json& options,
                              const PredictionManifestFields& fields);
 
-// Which of the dataset's sequences a command takes (the sequences' "split" field).
-enum class Split { kEval, kAblation, kAll };
-Split ParseSplit(const std::string& text);  // "eval" | "ablation" | "all"; UsageError otherwise
-const char* SplitName(Split split);
-
-struct DatasetSequence {
-  std::string name, species, camera_mode, split;
-  int num_frames = 0;
-  double fps = 0;
-};
-struct DatasetManifest {
-  fs::path root;
-  std::string sha256, format_version;
-  std::vector<DatasetSequence> sequences;
-  // The sequences of `split`, sorted by name.
-  std::vector<DatasetSequence> InSplit(Split split) const;
-};
-DatasetManifest ReadDatasetManifest(const fs::path& dataset_dir);
 
 // Per-frame mesh of a predicted sequence: PRED/<seq>/mesh/<frame>.<ext> for the mesh
 // extensions the core reads; std::nullopt when absent. Throws ValueError when the path leaves

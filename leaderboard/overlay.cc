@@ -147,9 +147,8 @@ OverlayIndex WriteOverlays(const std::vector<MethodResult>& results, const Overl
       if (!r.prediction_id.empty() && pm.sha256 != r.prediction_id)
         LogWarning("overlays of '{}': {} is not the prediction that was evaluated (manifest SHA-256 differs from {})",
                    r.method, in.prediction.string(), r.file);
-      const fs::path dataset_manifest = in.dataset / formats::layout::kManifestFile;
-      RequireFile(dataset_manifest, "dataset manifest");
-      if (!r.dataset_id.empty() && Sha256File(dataset_manifest) != r.dataset_id)
+      const formats::DatasetManifest dataset = formats::ReadDatasetManifest(in.dataset);
+      if (!r.dataset_id.empty() && dataset.sha256 != r.dataset_id)
         LogWarning("overlays of '{}': {} is not the dataset that was evaluated (manifest SHA-256 differs from {})",
                    r.method, in.dataset.string(), r.file);
       auto& per_sequence = index[r.method];

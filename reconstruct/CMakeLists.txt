@@ -7,8 +7,8 @@ set(recon_sources ${recon_all})
 list(REMOVE_ITEM recon_sources ${CMAKE_CURRENT_SOURCE_DIR}/main.cc ${recon_commands})
 paw4d_add_library(recon
   SOURCES ${recon_sources}
-  PUBLIC_DEPS paw4d::core paw4d::model
-  PRIVATE_DEPS TBB::tbb opencv_imgproc opencv_imgcodecs paw4d::geometry paw4d::formats)
+  PUBLIC_DEPS paw4d::core paw4d::formats paw4d::model
+  PRIVATE_DEPS TBB::tbb opencv_imgproc opencv_imgcodecs paw4d::geometry)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
   paw4d_add_executable(paw4d-recon SOURCES main.cc ${recon_commands} DEPS paw4d::recon)
 endif()

@@ -49,7 +49,7 @@ void AddRunCommand(CLI::App& app) {
                 "the world scale and ground normal estimated from the scene as for priors; the fit then depends on the "
                 "world the inputs are written in, and a run on level-0 priors is no longer this run moved");
   run->callback([opts, split, preset]() {
-    opts->split = ParseSplitFilter(*split);
+    opts->split = formats::ParseSplit(*split);
     opts->preset = ShapePreset::Parse(*preset);
     const int failed = RunRecon(*opts);
     if (failed)

@@ -12,7 +12,8 @@
 #include "core/npy.h"
 #include "core/progress.h"
 #include "core/staged_dir.h"
-#include "core/version.h"
+#include "formats/dataset.h"
+#include "formats/dataset_layout.h"
 #include "formats/prediction.h"
 #include "model/joint_map.h"
 #include "reconstruct/fused_shape.h"
@@ -302,14 +303,12 @@ std::vector<fs::path> SequenceDirectories(const RunOptions& o) {
     dirs.push_back(o.seq.lexically_normal().has_filename() ? o.seq : o.seq.parent_path());
     return dirs;
   }
-  const Json dm = ReadManifest(o.all / "manifest.json", kDatasetFormat, kDatasetFormatVersion);
-  for (const auto& s : dm.value("sequences", Json::array())) {
-    const std::string split = s.value("split", std::string("eval"));
-    if (o.split == SplitFilter::kAll || split == SplitFilterName(o.split))
-      dirs.push_back(ResolveInside(o.all, s.at("name").get<std::string>()));
-  }
+  const formats::DatasetManifest dm = formats::ReadDatasetManifest(o.all);
+  for (const formats::DatasetSequence& s : dm.sequences)  // in manifest order
+    if (formats::InSplit(s, o.split)) dirs.push_back(ResolveInside(o.all, s.name));
   if (dirs.empty())
-    throw ValueError((o.all / "manifest.json").string(), fmt::format("no sequence in split '{}'", SplitFilterName(o.split)), "");
+    throw ValueError((o.all / formats::layout::kManifestFile).string(),
+                     fmt::format("no sequence in split '{}'", formats::SplitName(o.split)), "choose another --split");
   return dirs;
 }
 
@@ -367,21 +366,6 @@ EpochSplit SplitEpochs(int total, int refine_iterations) {
   split.second = std::clamp(std::min(refine_iterations, total / 2), 0, std::max(0, total));
   split.first = std::max(0, total) - split.second;
   return split;
-}
-
-SplitFilter ParseSplitFilter(const std::string& text) {
-  if (text == "all") return SplitFilter::kAll;
-  if (text == "eval") return SplitFilter::kEval;
-  if (text == "ablation") return SplitFilter::kAblation;
-  throw UsageError("--split", fmt::format("must be eval, ablation or all, not '{}'", text), "");
-}
-std::string SplitFilterName(SplitFilter split) {
-  switch (split) {
-    case SplitFilter::kEval: return "eval";
-    case SplitFilter::kAblation: return "ablation";
-    case SplitFilter::kAll: break;
-  }
-  return "all";
 }
 
 void RunOptions::Check() const {

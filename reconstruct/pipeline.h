@@ -8,6 +8,7 @@
 
 #include "core/fs.h"
 #include "core/json_io.h"
+#include "formats/dataset.h"
 #include "model/model.h"
 #include "reconstruct/fitter.h"
 #include "reconstruct/initialisation.h"
@@ -20,15 +21,10 @@ struct PredictionManifestFields;
 
 namespace paw4d::recon {
 
-// Which sequences of a dataset `--all` reconstructs.
-enum class SplitFilter { kAll, kEval, kAblation };
-SplitFilter ParseSplitFilter(const std::string& text);  // "all" | "eval" | "ablation" (UsageError otherwise)
-std::string SplitFilterName(SplitFilter split);
-
 struct RunOptions {
   fs::path seq;            // DATASET/SEQ (one sequence), or empty
   fs::path all;            // DATASET (every sequence of `split`), or empty
-  SplitFilter split = SplitFilter::kAll;
+  formats::Split split = formats::Split::kAll;  // which sequences of `all` (formats::ParseSplit)
   fs::path priors;         // PRIORS dir, optional
   fs::path out;            // PRED dir
   fs::path config;         // JSON fit configuration, optional

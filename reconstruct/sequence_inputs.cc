@@ -9,7 +9,9 @@
 #include "core/image.h"
 #include "core/log.h"
 #include "core/npy.h"
-#include "core/version.h"
+#include "formats/dataset.h"
+#include "formats/dataset_layout.h"
+#include "formats/priors.h"
 
 namespace paw4d::recon {
 namespace {
@@ -61,17 +63,17 @@ Image ResizeDepth(const cv::Mat& depth, int w, int h) {
 // The priors manifest entry of the sequence (null when the priors do not have it).
 Json ReadSequencePriors(const fs::path& priors, const std::string& name, int num_frames) {
   if (priors.empty()) return Json();
-  const Json pm = ReadManifest(priors / "manifest.json", kPriorsFormat, kPriorsFormatVersion);
-  if (!pm.contains("sequences") || !pm["sequences"].contains(name)) {
+  const formats::PriorsManifest pm = formats::ReadPriorsManifest(priors);
+  const formats::PriorsSequence* s = pm.Find(name);
+  if (!s) {
     LogWarning("priors {}: no entry for sequence {}; using the dataset's inputs", priors.string(), name);
     return Json();
   }
-  const int pf = pm["sequences"][name].value("num_frames", num_frames);
-  if (pf != num_frames)
-    throw FormatError((priors / "manifest.json").string(),
-                      fmt::format("priors of {} have {} frames, the dataset {}", name, pf, num_frames),
+  if (s->num_frames > 0 && s->num_frames != num_frames)
+    throw FormatError((priors / formats::layout::kManifestFile).string(),
+                      fmt::format("priors of {} have {} frames, the dataset {}", name, s->num_frames, num_frames),
                       "re-import the priors for this dataset");
-  return pm["sequences"][name].value("priors", Json::object());
+  return s->priors;
 }
 
 bool HasPrior(const SequenceInputs& in, const char* kind) { return in.priors.is_object() && in.priors.contains(kind); }
@@ -252,14 +254,11 @@ SequenceInputs LoadSequenceInputs(const fs::path& seq_dir, const SequenceInputOp
   RequireDirectory(seq_dir, "sequence directory");
   in.name = seq_dir.filename().string();
   if (in.name.empty()) in.name = seq_dir.parent_path().filename().string();
-  const fs::path meta_path = seq_dir / "meta.json";
-  RequireFile(meta_path, "sequence metadata");
-  const Json meta = ReadJson(meta_path);
-  const int num_frames = JsonGet<int>(meta, "num_frames", meta_path.string());
-  in.width = JsonGet<int>(meta, "width", meta_path.string());
-  in.height = JsonGet<int>(meta, "height", meta_path.string());
-  in.species = meta.value("species", std::string());
-  if (num_frames < 1) throw FormatError(meta_path.string(), "num_frames must be >= 1", "");
+  const formats::SequenceMeta meta = formats::ReadSequenceMeta(seq_dir);
+  const int num_frames = meta.sequence.num_frames;
+  in.width = meta.width;
+  in.height = meta.height;
+  in.species = meta.sequence.species;
 
   const Json priors_seq = ReadSequencePriors(o.priors, in.name, num_frames);
   if (priors_seq.is_object()) in.prior_dir = o.priors / in.name, in.priors = priors_seq;

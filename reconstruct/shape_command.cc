@@ -9,6 +9,8 @@
 #include "core/json_io.h"
 #include "core/log.h"
 #include "core/mesh.h"
+#include "formats/dataset.h"
+#include "formats/dataset_layout.h"
 #include "model/model.h"
 
 namespace paw4d::recon {
@@ -26,7 +28,7 @@ ShapeResult RunShapeCommand(const ShapeCommandOptions& o) {
   o.Check();
   const model::ArticulatedModel model = o.model.empty() ? model::BuildQuadrupedModel() : model::LoadModel(o.model);
   std::string species;
-  if (fs::exists(o.seq / "meta.json")) species = ReadJson(o.seq / "meta.json").value("species", std::string());
+  if (fs::exists(formats::SequenceLayout{o.seq}.Meta())) species = formats::ReadSequenceMeta(o.seq).sequence.species;
   model::ModelParams init = model::ModelParams::Zero(model);
   std::string shape_source;
   init.betas = InitialBetas(model, o.preset, species, Eigen::VectorXd(), &shape_source);

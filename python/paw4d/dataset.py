@@ -125,9 +125,8 @@ class Sequence:
     @property
     def meta(self) -> Dict[str, Any]:
         """meta.json of the sequence (docs/formats/dataset.md): width, height, source, camera, render, ..."""
-        if self._meta is None:
-            with open(os.path.join(self.path, "meta.json"), encoding="utf-8") as f:
-                self._meta = json.load(f)
+        if self._meta is None:  # read and checked by the toolkit's one meta.json reader
+            self._meta = json.loads(_paw4d._read_sequence_meta(self.path))
         return self._meta
 
     def frame(self, t: int, fields: Tuple[str, ...] = ("rgb", "mask", "depth")) -> Dict[str, Any]:

@@ -14,10 +14,12 @@
 #include "core/camera.h"
 #include "core/errors.h"
 #include "core/image.h"
+#include "core/format_versions.h"
 #include "core/json_io.h"
 #include "core/mesh.h"
 #include "core/raster.h"
 #include "core/version.h"
+#include "formats/dataset.h"
 #include "formats/prediction.h"
 #include "python/src/bindings.h"
 #include "python/src/convert.h"
@@ -235,6 +237,19 @@ py::dict DatasetManifestDict(const fs::path& dataset_dir) {
   return out;
 }
 
+// DATASET/<seq>/meta.json as JSON text, read and checked by the one meta.json reader
+// (formats::ReadSequenceMeta); the file's own format_version is kept.
+std::string SequenceMetaText(const fs::path& seq_dir) {
+  formats::SequenceMeta meta;
+  {
+    Release release;
+    meta = formats::ReadSequenceMeta(seq_dir);
+  }
+  Json json = formats::SequenceMetaJson(meta);
+  json["format_version"] = meta.format_version;
+  return json.dump();
+}
+
 Json ParseOptions(const std::string& options_json) {
   try {
     return Json::parse(options_json);
@@ -284,12 +299,8 @@ std::string PredictionManifestText(const std::string& tool, const std::string& o
 void RegisterIo(py::module_& m) {
   m.attr("__version__") = ToolkitVersion();
   m.attr("git_hash") = GitHash();
-  py::dict versions;
-  versions["dataset"] = kDatasetFormatVersion;
-  versions["prediction"] = kPredictionFormatVersion;
-  versions["cameras"] = kCamerasFormatVersion;
-  versions["results"] = kResultsFormatVersion;
-  versions["protocol"] = kProtocolVersion;
+  py::dict versions;  // the formats --version prints
+  for (const FormatVersion& f : FormatVersions()) versions[f.key] = f.version;
   m.attr("format_versions") = versions;
 
   m.def("read_mesh", &ReadMeshArrays, arg("path"),
@@ -331,6 +342,7 @@ void RegisterIo(py::module_& m) {
         "integer coordinates, as the evaluator renders predictions). Returns (depth (H, W) float32 planar z in\n"
         "metres, 0 = background; face_id (H, W) int32, -1 = background).");
   m.def("_read_dataset_manifest", &DatasetManifestDict, arg("dataset_dir"));
+  m.def("_read_sequence_meta", &SequenceMetaText, arg("seq_dir"));
   m.def("_make_manifest", &MakeManifestText, arg("format"), arg("format_version"), arg("tool"), arg("options_json"));
   m.def("_prediction_manifest", &PredictionManifestText, arg("tool"), arg("options_json"), arg("method"),
         arg("method_version"), arg("mesh_frame"), arg("uses_gt_cameras"), arg("uses_gt_masks"), arg("uses_gt_depth"),

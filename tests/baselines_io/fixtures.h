@@ -15,6 +15,7 @@
 #include "core/mesh.h"
 #include "core/npy.h"
 #include "core/types.h"
+#include "formats/dataset.h"
 #include "model/model.h"
 
 namespace paw4d::io::testing {
@@ -77,15 +78,16 @@ inline std::vector<double> Flatten(const std::vector<Mat3d>& rots) {
 
 // A minimal dataset directory: manifest + one sequence's cameras.json.
 inline void WriteMiniDataset(const fs::path& dir, const std::string& seq, const CameraSequence& cams) {
-  Json m = MakeManifest("paw4d.dataset", "1.0.0", "test");
-  m["sequences"] = Json::array({{{"name", seq},
-                                 {"species", "fox"},
-                                 {"camera_mode", "fixed"},
-                                 {"split", "eval"},
-                                 {"num_frames", static_cast<int>(cams.frames.size())},
-                                 {"fps", 30}}});
-  WriteJson(dir / "manifest.json", m);
   WriteCameras(dir / seq / "cameras.json", cams);
+  // meta.json and manifest.json by the generator's writers (formats/dataset.h).
+  formats::SequenceMeta meta;
+  meta.sequence = {seq, "fox", "fixed", "eval", static_cast<int>(cams.frames.size()), 30.0};
+  meta.width = cams.frames.front().intrinsics.width;
+  meta.height = cams.frames.front().intrinsics.height;
+  meta.records["files"] = formats::SequenceFileHashes(dir / seq);
+  formats::WriteSequenceMeta(dir / seq, meta);
+  formats::WriteDatasetManifest(dir, "test", Json::object(), {meta.sequence},
+                                Json{{seq + "/meta.json", Sha256File(dir / seq / "meta.json")}});
 }
 
 // A small 35-joint SMAL-layout model (2 vertices per joint, rigid skinning, 41 random shape

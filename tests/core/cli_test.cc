@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "core/format_versions.h"
 #include "core/log.h"
 #include "core/progress.h"
 #include "core/version.h"
@@ -54,6 +55,17 @@ TEST(CliTest, VersionPrintsVersionGitHashAndFormats) {
       << o.out;
   EXPECT_NE(o.out.find(std::string("cameras ") + kCamerasFormatVersion), std::string::npos) << o.out;
   EXPECT_NE(o.out.find(std::string("evaluation protocol ") + kProtocolVersion), std::string::npos) << o.out;
+  // Every versioned format of core/version.h, the generator's included.
+  for (const std::string& part :
+       {std::string("plan ") + kPlanFormatVersion, std::string("species table ") + kSpeciesTableFormatVersion,
+        std::string("animals ") + kAnimalsFormatVersion, std::string("animal generator ") + kAnimalsGeneratorVersion,
+        std::string("Blender job ") + kBlenderJobFormatVersion, std::string("dataset ") + kDatasetFormatVersion,
+        std::string("prediction ") + kPredictionFormatVersion, std::string("priors ") + kPriorsFormatVersion,
+        std::string("results ") + kResultsFormatVersion, std::string("model ") + kModelFormatVersion,
+        std::string("shape report ") + kShapeReportFormatVersion, std::string("leaderboard ") + kLeaderboardFormatVersion})
+    EXPECT_NE(o.out.find(part), std::string::npos) << part << " missing from: " << o.out;
+  EXPECT_EQ(FormatVersions().size(), 14u);
+  EXPECT_EQ(Lines(o.out), 2);
   EXPECT_STRNE(GitHash(), "");
   EXPECT_EQ(o.out, VersionText("paw4d-test"));
 }

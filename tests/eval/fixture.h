@@ -14,6 +14,7 @@
 #include "core/npy.h"
 #include "core/raster.h"
 #include "core/version.h"
+#include "formats/dataset.h"
 #include "tests/eval/test_meshes.h"
 
 namespace paw4d::eval::testing {
@@ -71,13 +72,11 @@ inline Json ToolJson() { return Json{{"name", "test"}, {"version", "0"}, {"git",
 
 // DATASET with one sequence "foxA_walk_follow" (split eval) and one "dogB_run_orbit" (ablation).
 inline void WriteDataset(const fs::path& root) {
-  Json manifest = MakeManifest("paw4d.dataset", kDatasetFormatVersion, "paw4d-gen");
-  Json seqs = Json::array();
+  std::vector<formats::DatasetSequence> seqs;
+  Json files = Json::object();
   for (const auto& [name, species, mode, split] :
        std::vector<std::tuple<std::string, std::string, std::string, std::string>>{
            {"foxA_walk_follow", "fox", "follow", "eval"}, {"dogB_run_orbit", "dog", "orbit", "ablation"}}) {
-    seqs.push_back({{"name", name}, {"species", species}, {"camera_mode", mode}, {"split", split},
-                    {"num_frames", kFrames}, {"fps", kFps}});
     const fs::path dir = root / name;
     CameraSequence cams;
     std::vector<double> joints;
@@ -96,11 +95,17 @@ inline void WriteDataset(const fs::path& root) {
     }
     WriteCameras(dir / "cameras.json", cams);
     WriteNpy(dir / "joints.npy", NpyArray::FromDoubles(joints, {kFrames, 35, 3}, DType::kFloat64));
-    WriteJson(dir / "meta.json", {{"species", species}, {"fps", kFps}, {"camera_mode", mode}, {"width", kWidth},
-                                  {"height", kHeight}, {"num_frames", kFrames}});
+    // meta.json and manifest.json by the generator's writers (formats/dataset.h).
+    formats::SequenceMeta meta;
+    meta.sequence = {name, species, mode, split, kFrames, kFps};
+    meta.width = kWidth;
+    meta.height = kHeight;
+    meta.records["files"] = formats::SequenceFileHashes(dir);
+    formats::WriteSequenceMeta(dir, meta);
+    seqs.push_back(meta.sequence);
+    files[name + "/meta.json"] = Sha256File(dir / "meta.json");
   }
-  manifest["sequences"] = seqs;
-  WriteJson(root / "manifest.json", manifest);
+  formats::WriteDatasetManifest(root, "paw4d-gen", Json::object(), seqs, files);
 }
 
 // A similarity x ↦ scale·R·x + t that moves a whole prediction into another world.

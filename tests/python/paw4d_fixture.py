@@ -2,6 +2,7 @@
 twin of tests/eval/fixture.h): two sequences of 6 frames, 224 x 168 pixels (MS-SSIM needs both sides above 160), an elongated
 icosphere moving along x, cameras looking at it, RGB/mask/depth rendered with the toolkit's
 rasteriser, SMAL-sized joints."""
+import hashlib
 import json
 import os
 
@@ -99,9 +100,26 @@ def gt_joints(v):
     return j
 
 
+def sha256_file(path: str) -> str:
+    with open(path, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
+
+
+def file_hashes(directory: str) -> dict:
+    """meta.json's "files": relative path (sorted) -> SHA-256 of every file under `directory` but meta.json."""
+    out = {}
+    for base, _, names in os.walk(directory):
+        for n in names:
+            rel = os.path.relpath(os.path.join(base, n), directory).replace(os.sep, "/")
+            if rel != "meta.json":
+                out[rel] = sha256_file(os.path.join(base, n))
+    return dict(sorted(out.items()))
+
+
 def write_dataset(root: str) -> str:
     os.makedirs(root, exist_ok=True)
     entries = []
+    files = {}
     for name, species, mode, split in SEQUENCES:
         directory = os.path.join(root, name)
         for sub in ("rgb", "mask", "depth", "mesh"):
@@ -120,16 +138,19 @@ def write_dataset(root: str) -> str:
             joints.append(gt_joints(v))
         paw4d.write_cameras(os.path.join(directory, "cameras.json"), np.array(Ks), np.array(ws), WIDTH, HEIGHT)
         np.save(os.path.join(directory, "joints.npy"), np.array(joints, np.float32))
-        meta = {"format": "paw4d.sequence", "format_version": "1.0.0", "name": name, "species": species,
-                "camera_mode": mode, "split": split, "fps": FPS, "num_frames": FRAMES, "width": WIDTH,
-                "height": HEIGHT}
+        # The generator's meta.json: the common fields, then "files" (SHA-256 of every other file).
+        meta = {"format": "paw4d.sequence", "format_version": paw4d.format_versions["dataset"], "name": name,
+                "species": species, "camera_mode": mode, "split": split, "fps": FPS, "num_frames": FRAMES,
+                "width": WIDTH, "height": HEIGHT, "files": file_hashes(directory)}
         with open(os.path.join(directory, "meta.json"), "w") as fh:
-            json.dump(meta, fh)
+            json.dump(meta, fh, indent=2)
+        files[name + "/meta.json"] = sha256_file(os.path.join(directory, "meta.json"))
         entries.append({"name": name, "species": species, "camera_mode": mode, "split": split,
                         "num_frames": FRAMES, "fps": FPS})
     manifest = json.loads(paw4d._paw4d._make_manifest("paw4d.dataset", paw4d.format_versions["dataset"],
                                                        "paw4d-gen", "{}"))
-    manifest.update({"num_sequences": len(entries), "num_frames": FRAMES * len(entries), "sequences": entries})
+    manifest.update({"num_sequences": len(entries), "num_frames": FRAMES * len(entries), "sequences": entries,
+                     "files": files})
     with open(os.path.join(root, "manifest.json"), "w") as fh:
         json.dump(manifest, fh, indent=2)
     return root

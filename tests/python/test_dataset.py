@@ -100,6 +100,28 @@ def test_bad_dataset_directories_raise_one_line_errors(tmp_path, dataset_dir):
         paw4d.Dataset(copy)
 
 
+def test_meta_is_read_by_the_toolkits_meta_reader(tmp_path, dataset_dir):
+    seq = paw4d.Dataset(dataset_dir)["foxA_walk_follow"]
+    with open(os.path.join(seq.path, "meta.json"), encoding="utf-8") as f:
+        assert seq.meta == json.load(f)  # the whole file, as written
+    copy = tmp_path / "ds"
+    shutil.copytree(dataset_dir, copy)
+    meta_path = copy / "foxA_walk_follow" / "meta.json"
+    meta = json.loads(meta_path.read_text())
+    for edit, needle in [({"format_version": "2.0.0"}, "2.0.0"), ({"fps": "fast"}, "fps"), ({"width": 0}, "x")]:
+        meta_path.write_text(json.dumps({**meta, **edit}))
+        with pytest.raises(paw4d.FormatError) as info:
+            paw4d.Dataset(copy)["foxA_walk_follow"].meta
+        assert str(meta_path) in str(info.value) and needle in str(info.value) and "\n" not in str(info.value)
+
+
+def test_format_versions_list_every_versioned_format():
+    assert set(paw4d.format_versions) == {
+        "cameras", "model", "dataset", "prediction", "priors", "results", "plan", "species_table", "animals",
+        "animals_generator", "blender_job", "shape_report", "leaderboard", "protocol"}
+    assert all(v.count(".") == 2 for v in paw4d.format_versions.values())
+
+
 @pytest.mark.parametrize("channel", ["Z", "Y"])
 def test_depth_reads_both_the_legacy_and_the_opencv_readable_channel(tmp_path, dataset_dir, channel):
     # Dataset format 1.0 depth files name their one channel "Z"; newer ones "Y" (readable by OpenCV).

@@ -14,6 +14,7 @@
 #include "core/image.h"
 #include "core/json_io.h"
 #include "core/raster.h"
+#include "formats/dataset.h"
 #include "reconstruct/fitter.h"
 #include "tests/reconstruct/test_model.h"
 
@@ -33,6 +34,8 @@ inline void AddGroundDepth(const Camera& cam, cv::Mat* depth) {
       if (ray.z() < -1e-9) z = static_cast<float>(-c.z() / ray.z());
     }
 }
+
+inline constexpr double kToyFps = 24.0;  // frame rate recorded for the toy sequence
 
 // A tiny dataset in the PAW4D layout rendered from the toy model with the core rasteriser;
 // with `ground`, the depth of the background is that of the plane z = 0 (terrain) where the
@@ -66,11 +69,14 @@ inline void WriteToyDataset(const fs::path& root, const fs::path& model_path, in
     WriteExrDepth(seq / "depth" / FrameFileName(t, ".exr"), depth);
   }
   WriteCameras(seq / "cameras.json", cams);
-  WriteJson(seq / "meta.json", Json{{"format", "paw4d.sequence"}, {"format_version", "1.0.0"}, {"name", name}, {"species", "toy"},
-                                    {"num_frames", frames}, {"width", size}, {"height", size}, {"split", "eval"}});
-  Json manifest = MakeManifest("paw4d.dataset", "1.0.0", "test");
-  manifest["sequences"] = Json::array({Json{{"name", name}, {"species", "toy"}, {"split", "eval"}, {"num_frames", frames}}});
-  WriteJson(root / "manifest.json", manifest);
+  // meta.json and manifest.json by the generator's writers (formats/dataset.h).
+  formats::SequenceMeta meta;
+  meta.sequence = {name, "toy", "follow", "eval", frames, kToyFps};
+  meta.width = meta.height = size;
+  meta.records["files"] = formats::SequenceFileHashes(seq);
+  formats::WriteSequenceMeta(seq, meta);
+  formats::WriteDatasetManifest(root, "test", Json::object(), {meta.sequence},
+                                Json{{name + "/meta.json", Sha256File(seq / "meta.json")}});
 }
 
 // A copy of the toy sequence named `name` (e.g. "toyB1_walk_follow"), added to the dataset's
@@ -78,14 +84,15 @@ inline void WriteToyDataset(const fs::path& root, const fs::path& model_path, in
 inline fs::path AddToySequenceCopy(const fs::path& data, const std::string& name) {
   const fs::path copy = data / name;
   fs::copy(data / "toyA1_walk_follow", copy, fs::copy_options::recursive);
-  Json meta = ReadJson(copy / "meta.json");
-  meta["name"] = name;
-  WriteJson(copy / "meta.json", meta);
-  Json manifest = ReadJson(data / "manifest.json");
-  Json entry = manifest["sequences"][0];
-  entry["name"] = name;
-  manifest["sequences"].push_back(entry);
-  WriteJson(data / "manifest.json", manifest);
+  formats::SequenceMeta meta = formats::ReadSequenceMeta(copy);
+  meta.sequence.name = name;
+  formats::WriteSequenceMeta(copy, meta);
+  const formats::DatasetManifest manifest = formats::ReadDatasetManifest(data);
+  std::vector<formats::DatasetSequence> sequences = manifest.sequences;
+  sequences.push_back(meta.sequence);
+  Json files = manifest.json["files"];
+  files[name + "/meta.json"] = Sha256File(copy / "meta.json");
+  formats::WriteDatasetManifest(data, "test", Json::object(), sequences, files);
   return copy;
 }
 
