@@ -1,5 +1,6 @@
 // paw4d-import prior {megasam, sam, hunyuan3d, animer-plus, features} (docs/importers.md).
 #include <memory>
+#include <string>
 
 #include "baselines_io/commands.h"
 #include "baselines_io/common.h"
@@ -34,26 +35,34 @@ void AddPriorCommands(CLI::App& app) {
   }
   {
     auto o = std::make_shared<SamOptions>();
+    auto format = std::make_shared<std::string>(SamMaskFormatName(o->format));
     auto* cmd = prior->add_subcommand("sam", "SAM / SAM2 masks: PNGs, logits .npy or COCO RLE .json per frame");
     AddPriorCommon(cmd, *o, "Folder of per-frame mask files");
-    cmd->add_option("--format", o->format, "Mask file format")->check(CLI::IsMember({"auto", "png", "logits", "rle"}));
+    cmd->add_option("--format", *format, "Mask file format")->check(CLI::IsMember({"auto", "png", "logits", "rle"}));
     cmd->add_option("--logit-threshold", o->logit_threshold, "Logits above this value are animal");
     cmd->add_option("--png-threshold", o->png_threshold, "PNG values above this (0..255) are animal")->check(CLI::Range(0, 254));
     cmd->add_option("--object-id", o->object_id, "PNG: the value of the animal's object id (-1 = use --png-threshold)");
     cmd->add_option("--object-index", o->object_index, "Logits/RLE with several masks: which one")->check(CLI::NonNegativeNumber);
-    cmd->callback([o]() { ImportAtomically(*o, ImportSamPrior); });
+    cmd->callback([o, format]() {
+      o->format = ParseSamMaskFormat(*format);
+      ImportAtomically(*o, ImportSamPrior);
+    });
   }
   {
     auto o = std::make_shared<HunyuanOptions>();
+    auto axes = std::make_shared<std::string>(SourceAxesName(o->axes));
     auto* cmd = prior->add_subcommand("hunyuan3d", "Hunyuan3D reference mesh (GLB/glTF/OBJ/PLY) with texture, axes converted");
     AddPriorCommon(cmd, *o, "Mesh file");
-    cmd->add_option("--axes", o->axes,
+    cmd->add_option("--axes", *axes,
                     "Source axes: view (Hunyuan3D's own: glTF axes of the input view, +Y up, +Z towards the camera; "
                     "the heading is estimated from the shape), gltf (fixed map, right only for an animal facing the "
                     "camera) or toolkit (no conversion)")
         ->check(CLI::IsMember({"view", "gltf", "toolkit"}));
     cmd->add_option("--texture", o->texture, "Texture image overriding the one in the mesh file");
-    cmd->callback([o]() { ImportAtomically(*o, ImportHunyuanPrior); });
+    cmd->callback([o, axes]() {
+      o->axes = ParseSourceAxes(*axes);
+      ImportAtomically(*o, ImportHunyuanPrior);
+    });
   }
   {
     auto o = std::make_shared<PosePriorOptions>();
@@ -68,12 +77,16 @@ void AddPriorCommands(CLI::App& app) {
   }
   {
     auto o = std::make_shared<FeatureOptions>();
+    auto layout = std::make_shared<std::string>(FeatureLayoutName(o->layout));
     auto* cmd = prior->add_subcommand("features", "Per-frame dense features (.npy (H,W,C) or (C,h,w)), e.g. DINOv2 / AnyUp");
     AddPriorCommon(cmd, *o, "Folder of per-frame feature .npy files");
-    cmd->add_option("--layout", o->layout, "Array layout of the source files")->check(CLI::IsMember({"auto", "hwc", "chw"}));
+    cmd->add_option("--layout", *layout, "Array layout of the source files")->check(CLI::IsMember({"auto", "hwc", "chw"}));
     cmd->add_option("--stride", o->stride, "Image pixels per feature cell (0 = image width / grid width)")->check(CLI::NonNegativeNumber);
     cmd->add_option("--name", o->name, "Feature name recorded as the source (e.g. dinov2-vitb14)");
-    cmd->callback([o]() { ImportAtomically(*o, ImportFeaturePrior); });
+    cmd->callback([o, layout]() {
+      o->layout = ParseFeatureLayout(*layout);
+      ImportAtomically(*o, ImportFeaturePrior);
+    });
   }
 }
 

@@ -362,6 +362,17 @@ void CheckSequenceName(const std::string& name) {
     throw UsageError("", fmt::format("'{}' is not a sequence name", name), "pass --seq NAME, e.g. foxAB1_walk_follow");
 }
 
+void CheckSourceOptions(const fs::path& input, const fs::path& out, const std::string& seq, int width, int height,
+                        const FrameMatchOptions& frames) {
+  if (input.empty()) throw UsageError("--input", "is required", "give the source file or folder");
+  if (out.empty()) throw UsageError("--out", "is required", "give the output directory");
+  if (!seq.empty()) CheckSequenceName(seq);
+  if (width < 0 || height < 0) throw UsageError("--width/--height", "must be >= 0", "");
+  if ((width > 0) != (height > 0)) throw UsageError("--width/--height", "give both --width and --height, or neither", "");
+  if (frames.first_frame < 0) throw UsageError("--first-frame", "must be >= 0", "");
+  if (frames.num_frames < -1) throw UsageError("--num-frames", "must be >= 0, or -1 (as found)", "");
+}
+
 PredictionWriter::PredictionWriter(fs::path out_dir, PredictionInfo info) : out_dir_(std::move(out_dir)), info_(std::move(info)) {
   if (info_.mesh_frame != "camera" && info_.mesh_frame != "world")
     throw InternalError("", "mesh_frame must be camera or world");

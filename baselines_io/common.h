@@ -167,6 +167,11 @@ void ImportAtomically(const Options& options, void (*import)(const Options&)) {
 // Throws ValueError unless `name` is a usable sequence folder name (no '/', not "." / "..").
 void CheckSequenceName(const std::string& name);
 
+// The checks of the options every importer shares (--input, --out, --seq when given,
+// --width/--height, --first-frame, --num-frames): UsageError naming the option.
+void CheckSourceOptions(const fs::path& input, const fs::path& out, const std::string& seq, int width, int height,
+                        const FrameMatchOptions& frames);
+
 // ---- Priors manifest ---------------------------------------------------------------------
 
 // Throws ValueError when PRIORS/manifest.json already holds `seq` with another frame count or

@@ -24,6 +24,7 @@ struct Context {
 };
 
 Context MakeContext(const ImportOptions& o) {
+  o.Check();  // the method's checks (virtual)
   CheckSequenceName(o.seq);
   Context c;
   c.frames = o.frames;
@@ -208,6 +209,42 @@ Vec3d AnimerFullCameraTranslation(const AnimerFrame& fr, int W, int H, double cr
     *intrinsics = Intrinsics{f, f, CornerToCentre(W / 2.0), CornerToCentre(H / 2.0), W, H};
   }
   return t;
+}
+
+// ---- Option checks (UsageError naming the option) --------------------------------------------
+namespace {
+void RequirePositive(double value, const char* option) {
+  if (!(value > 0) || !std::isfinite(value)) throw UsageError(option, "must be a positive number", "");
+}
+}  // namespace
+
+void ImportOptions::Check() const { CheckSourceOptions(input, out, seq, width, height, frames); }
+
+void AnimerOptions::Check() const {
+  ImportOptions::Check();
+  if (detection < 0) throw UsageError("--detection", "must be >= 0", "");
+  if (!(focal_length >= 0) || !std::isfinite(focal_length))
+    throw UsageError("--focal-length", "must be >= 0 (0 = 1000/256 x the longer image side)", "");
+  RequirePositive(crop_focal, "--crop-focal");
+  RequirePositive(crop_size, "--crop-size");
+}
+
+void GenzooOptions::Check() const {
+  ImportOptions::Check();
+  if (input_size < 0) throw UsageError("--input-size", "must be >= 0 (0 = estimated)", "");
+  RequirePositive(ortho_distance_ratio, "--ortho-distance-ratio");
+}
+
+void FaunaOptions::Check() const {
+  ImportOptions::Check();
+  if (!(fov_deg > 0 && fov_deg < 180)) throw UsageError("--fov-deg", "must be in (0, 180) degrees", "");
+  if (!std::isfinite(cam_z_offset)) throw UsageError("--cam-z-offset", "must be finite", "");
+  RequirePositive(crop_size, "--crop-size");
+}
+
+void FourDFaunaOptions::Check() const {
+  ImportOptions::Check();
+  RequirePositive(max_fit_error_px, "--max-fit-error");
 }
 
 void ImportAnimer(const AnimerOptions& o) {
@@ -540,6 +577,7 @@ void Import4dFauna(const FourDFaunaOptions& o) {
 // ---- ORMA --------------------------------------------------------------------------------
 
 void ImportOrma(const ImportOptions& o) {
+  o.Check();
   fs::path manifest_path = o.input / "manifest.json";
   // The one prediction reader: format, version, required keys and allowed values checked.
   const Json manifest = formats::ReadPredictionManifest(o.input).json;

@@ -27,6 +27,10 @@ struct ImportOptions {
   std::string method_name;       // empty: the importer's default ("AniMer", "GenZoo", ...)
   std::string method_version;    // free text for the manifest
   bool gt_placement = false;     // place camera-frame meshes in the world with GT world_from_camera
+
+  virtual ~ImportOptions() = default;
+  // UsageError naming the option; each importer calls it first (its method's Check, virtual).
+  virtual void Check() const;
 };
 
 // ---- AniMer / AniMer+ --------------------------------------------------------------------
@@ -44,6 +48,7 @@ struct AnimerOptions : ImportOptions {
   double crop_focal = 1000;   // parameter mode: focal length of the 256-pixel crop camera
   double crop_size = 256;     // parameter mode: network input size in pixels
   fs::path model;             // converted SMAL npz (docs/formats/model.md); empty = OBJ mode
+  void Check() const override;
 };
 void ImportAnimer(const AnimerOptions& options);
 
@@ -76,6 +81,7 @@ struct GenzooOptions : ImportOptions {
   fs::path boxes;                     // optional crop boxes (file or folder, see ReadCropBoxes)
   int input_size = 0;                 // S; 0 = estimated from vertices_2d (or the crop width)
   double ortho_distance_ratio = 1000;  // camera distance / mesh size
+  void Check() const override;
 };
 void ImportGenzoo(const GenzooOptions& options);
 
@@ -94,6 +100,7 @@ struct FaunaOptions : ImportOptions {
   double fov_deg = 25;        // crop camera field of view (3D-Fauna: 25°)
   double cam_z_offset = 10;   // 3D-Fauna's cam_pos_z_offset
   double crop_size = 256;     // network crop size in pixels
+  void Check() const override;
 };
 void Import3dFauna(const FaunaOptions& options);
 
@@ -102,6 +109,7 @@ void Import3dFauna(const FaunaOptions& options);
 struct FourDFaunaOptions : ImportOptions {
   fs::path metadata_dir;        // where `{id}_metadata.json` live; empty = input
   double max_fit_error_px = 1.0;  // refuse frames whose fitted camera reprojects worse (RMS)
+  void Check() const override;
 };
 void Import4dFauna(const FourDFaunaOptions& options);
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <sstream>
+#include <utility>
 
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
@@ -30,7 +31,31 @@ struct PriorContext {
   int width = 0, height = 0;
 };
 
+// The enum-like options, parsed once (the command line) and named in the manifest's "options".
+template <typename Enum, size_t N>
+Enum ParseName(const std::string& text, const std::pair<Enum, const char*> (&names)[N], const char* option) {
+  std::string list;
+  for (const auto& [value, name] : names) {
+    if (text == name) return value;
+    list += (list.empty() ? "" : " | ") + std::string(name);
+  }
+  throw UsageError(option, fmt::format("unknown value '{}'", text), list);
+}
+template <typename Enum, size_t N>
+const char* NameOf(Enum value, const std::pair<Enum, const char*> (&names)[N]) {
+  for (const auto& [v, name] : names)
+    if (v == value) return name;
+  return "?";
+}
+constexpr std::pair<SamMaskFormat, const char*> kSamMaskFormats[] = {
+    {SamMaskFormat::kAuto, "auto"}, {SamMaskFormat::kPng, "png"}, {SamMaskFormat::kLogits, "logits"}, {SamMaskFormat::kRle, "rle"}};
+constexpr std::pair<SourceAxes, const char*> kSourceAxes[] = {
+    {SourceAxes::kView, "view"}, {SourceAxes::kGltf, "gltf"}, {SourceAxes::kToolkit, "toolkit"}};
+constexpr std::pair<FeatureLayout, const char*> kFeatureLayouts[] = {
+    {FeatureLayout::kAuto, "auto"}, {FeatureLayout::kHwc, "hwc"}, {FeatureLayout::kChw, "chw"}};
+
 PriorContext MakePriorContext(const PriorOptions& o) {
+  o.Check();  // the kind's checks (virtual)
   CheckSequenceName(o.seq);
   PriorContext c;
   c.num_frames = o.frames.num_frames;
@@ -91,6 +116,34 @@ Mat3d Orthonormalise(const Mat3d& R) {
 }  // namespace
 
 // ---- MegaSaM -----------------------------------------------------------------------------
+
+SamMaskFormat ParseSamMaskFormat(const std::string& text) { return ParseName(text, kSamMaskFormats, "--format"); }
+const char* SamMaskFormatName(SamMaskFormat format) { return NameOf(format, kSamMaskFormats); }
+SourceAxes ParseSourceAxes(const std::string& text) { return ParseName(text, kSourceAxes, "--axes"); }
+const char* SourceAxesName(SourceAxes axes) { return NameOf(axes, kSourceAxes); }
+FeatureLayout ParseFeatureLayout(const std::string& text) { return ParseName(text, kFeatureLayouts, "--layout"); }
+const char* FeatureLayoutName(FeatureLayout layout) { return NameOf(layout, kFeatureLayouts); }
+
+// ---- Option checks (UsageError naming the option) --------------------------------------------
+void PriorOptions::Check() const { CheckSourceOptions(input, out, seq, width, height, frames); }
+
+void SamOptions::Check() const {
+  PriorOptions::Check();
+  if (png_threshold < 0 || png_threshold > 254) throw UsageError("--png-threshold", "must be in [0, 254]", "");
+  if (object_index < 0) throw UsageError("--object-index", "must be >= 0", "");
+  if (!std::isfinite(logit_threshold)) throw UsageError("--logit-threshold", "must be finite", "");
+}
+
+void PosePriorOptions::Check() const {
+  PriorOptions::Check();
+  if (!(crop_focal > 0) || !std::isfinite(crop_focal)) throw UsageError("--crop-focal", "must be a positive number", "");
+  if (!(crop_size > 0) || !std::isfinite(crop_size)) throw UsageError("--crop-size", "must be a positive number", "");
+}
+
+void FeatureOptions::Check() const {
+  PriorOptions::Check();
+  if (!(stride >= 0) || !std::isfinite(stride)) throw UsageError("--stride", "must be >= 0 (0 = from the grid)", "");
+}
 
 void ImportMegasamPrior(const PriorOptions& o) {
   PriorContext c = MakePriorContext(o);
@@ -349,26 +402,27 @@ cv::Mat MaskFromRleJson(const fs::path& file, const SamOptions& o) {
 
 void ImportSamPrior(const SamOptions& o) {
   PriorContext c = MakePriorContext(o);
-  std::string format = o.format;
+  SamMaskFormat format = o.format;
   FrameMatchOptions fm = o.frames;
   fm.num_frames = c.num_frames;
   std::string regex;
-  if (format == "auto") {
+  if (format == SamMaskFormat::kAuto) {
     auto has = [&](const std::string& ext) { return !ListFiles(o.input, {ext}).empty(); };
     RequireDirectory(o.input, "SAM mask directory");
     int kinds = has(".png") + has(".npy") + has(".json");
     if (kinds != 1)
       throw UsageError("", fmt::format("{}: cannot tell the mask format ({} kinds of .png/.npy/.json files)", o.input.string(), kinds),
                        "pass --format png|logits|rle");
-    format = has(".png") ? "png" : has(".npy") ? "logits" : "rle";
+    format = has(".png") ? SamMaskFormat::kPng : has(".npy") ? SamMaskFormat::kLogits : SamMaskFormat::kRle;
   }
-  if (format == "png") regex = ".*\\.png";
-  else if (format == "logits") regex = ".*\\.npy";
-  else if (format == "rle") regex = ".*\\.json";
-  else throw UsageError("", fmt::format("unknown mask format '{}'", format), "png | logits | rle | auto");
+  if (format == SamMaskFormat::kPng) regex = ".*\\.png";
+  else if (format == SamMaskFormat::kLogits) regex = ".*\\.npy";
+  else regex = ".*\\.json";
   auto files = MatchFrameFiles(o.input, regex, fm, "SAM mask");
   auto decode = [&](const fs::path& file) {
-    return format == "png" ? MaskFromPng(file, o) : format == "logits" ? MaskFromLogits(file, o) : MaskFromRleJson(file, o);
+    return format == SamMaskFormat::kPng      ? MaskFromPng(file, o)
+           : format == SamMaskFormat::kLogits ? MaskFromLogits(file, o)
+                                              : MaskFromRleJson(file, o);
   };
   int W = c.width, H = c.height;
   if (W <= 0) {
@@ -398,12 +452,12 @@ void ImportSamPrior(const SamOptions& o) {
                 {"directory", "masks"},
                 {"width", W},
                 {"height", H},
-                {"source_kind", format},
+                {"source_kind", SamMaskFormatName(format)},
                 {"source_files", SourceFilesJson(files)}};
-  if (format == "logits") entry["threshold"] = o.logit_threshold;
-  if (format == "png") entry["threshold"] = o.object_id >= 0 ? o.object_id : o.png_threshold;
+  if (format == SamMaskFormat::kLogits) entry["threshold"] = o.logit_threshold;
+  if (format == SamMaskFormat::kPng) entry["threshold"] = o.object_id >= 0 ? o.object_id : o.png_threshold;
   Json opts = PriorOptionsJson(o, "sam");
-  opts["format"] = format;
+  opts["format"] = SamMaskFormatName(format);
   opts["object_id"] = o.object_id;
   opts["object_index"] = o.object_index;
   MergePriorsManifest(o.out, o.seq, static_cast<int>(files.size()), W, H, "masks", entry, opts);
@@ -533,13 +587,11 @@ Json HeadingJson(const HeadingEstimate& h) {
 
 void ImportHunyuanPrior(const HunyuanOptions& o) {
   PriorContext c = MakePriorContext(o);
-  if (o.axes != "view" && o.axes != "gltf" && o.axes != "toolkit")
-    throw UsageError("", fmt::format("unknown --axes '{}'", o.axes), "view | gltf | toolkit");
   Mesh mesh = ReadMesh(o.input);
   Mat3d R = Mat3d::Identity();
   Json heading;
-  if (o.axes == "gltf") R = ToolkitFromGltfAxes();
-  if (o.axes == "view") {
+  if (o.axes == SourceAxes::kGltf) R = ToolkitFromGltfAxes();
+  if (o.axes == SourceAxes::kView) {
     Mesh zup = mesh;
     for (int i = 0; i < zup.num_vertices(); ++i)
       zup.vertices.row(i) = (ZUpFromViewAxes() * Vec3d(mesh.vertices.row(i).transpose())).transpose();
@@ -582,8 +634,8 @@ void ImportHunyuanPrior(const HunyuanOptions& o) {
   fs::create_directories(dir);
   for (const char* stale : {"reference_texture.png", "reference_mesh_uv.obj", "reference_mesh_uv.mtl"})
     if (fs::exists(dir / stale)) fs::remove(dir / stale);
-  Json entry = {{"source", "hunyuan3d"}, {"file", "reference_mesh.ply"}, {"axes", "toolkit"}, {"source_axes", o.axes}};
-  if (o.axes == "view") {
+  Json entry = {{"source", "hunyuan3d"}, {"file", "reference_mesh.ply"}, {"axes", "toolkit"}, {"source_axes", SourceAxesName(o.axes)}};
+  if (o.axes == SourceAxes::kView) {
     entry["source_axes_meaning"] = "input view: glTF +Y up, +Z towards the input camera, +X image right";
     entry["heading"] = heading;
   }
@@ -620,7 +672,7 @@ void ImportHunyuanPrior(const HunyuanOptions& o) {
   entry["source_files"] = SourceFilesJson(sources);
   WritePly(dir / "reference_mesh.ply", mesh);
   Json opts = PriorOptionsJson(o, "hunyuan3d");
-  opts["axes"] = o.axes;
+  opts["axes"] = SourceAxesName(o.axes);
   if (!o.texture.empty()) opts["texture"] = o.texture.string();
   MergePriorsManifest(o.out, o.seq, c.num_frames, c.width, c.height, "reference_mesh", entry, opts);
 }
@@ -738,15 +790,15 @@ void ImportFeaturePrior(const FeatureOptions& o) {
   fs::path dir = SeqDir(o) / "features";
   ReplaceDir(dir);
   int gh = 0, gw = 0, C = 0;
-  std::string layout;
+  FeatureLayout layout = FeatureLayout::kAuto;  // of frame 0
   Progress progress("import features", files.size(), "frame");
   for (size_t f = 0; f < files.size(); ++f) {
     NpyArray a = ReadNpy(files[f]);
     if (a.ndim() != 3) throw FormatError(files[f].string(), fmt::format("feature map has {} dimensions, expected 3", a.ndim()));
     if (a.dtype != DType::kFloat16 && a.dtype != DType::kFloat32 && a.dtype != DType::kFloat64)
       throw FormatError(files[f].string(), "feature maps must be float16/32/64");
-    std::string lay = o.layout;
-    if (lay == "auto") {
+    FeatureLayout lay = o.layout;
+    if (lay == FeatureLayout::kAuto) {
       if (c.width <= 0) throw UsageError("", "--layout auto needs the image size", "pass --layout hwc|chw, or --dataset/--width/--height");
       double aspect = static_cast<double>(c.width) / c.height;
       auto close = [&](double rows, double cols) { return std::abs(cols / rows - aspect) < 0.1 * aspect; };
@@ -755,12 +807,12 @@ void ImportFeaturePrior(const FeatureOptions& o) {
         throw UsageError("", fmt::format("{}: cannot tell whether shape ({}, {}, {}) is (H,W,C) or (C,H,W)", files[f].string(),
                                          a.shape[0], a.shape[1], a.shape[2]),
                          "pass --layout hwc or --layout chw");
-      lay = chw ? "chw" : "hwc";
+      lay = chw ? FeatureLayout::kChw : FeatureLayout::kHwc;
     }
-    if (lay != "hwc" && lay != "chw") throw UsageError("", fmt::format("unknown --layout '{}'", lay), "auto | hwc | chw");
-    int h = static_cast<int>(lay == "chw" ? a.shape[1] : a.shape[0]);
-    int w = static_cast<int>(lay == "chw" ? a.shape[2] : a.shape[1]);
-    int ch = static_cast<int>(lay == "chw" ? a.shape[0] : a.shape[2]);
+    const bool chw = lay == FeatureLayout::kChw;
+    int h = static_cast<int>(chw ? a.shape[1] : a.shape[0]);
+    int w = static_cast<int>(chw ? a.shape[2] : a.shape[1]);
+    int ch = static_cast<int>(chw ? a.shape[0] : a.shape[2]);
     if (f == 0) {
       gh = h;
       gw = w;
@@ -768,14 +820,14 @@ void ImportFeaturePrior(const FeatureOptions& o) {
       layout = lay;
     } else if (h != gh || w != gw || ch != C || lay != layout) {
       throw FormatError(files[f].string(), fmt::format("feature map ({}x{}x{}, {}) differs from frame 0 ({}x{}x{}, {})", h, w, ch,
-                                                       lay, gh, gw, C, layout));
+                                                       FeatureLayoutName(lay), gh, gw, C, FeatureLayoutName(layout)));
     }
     auto v = a.ToDoubles();
     std::vector<double> out(v.size());
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x)
         for (int k = 0; k < ch; ++k) {
-          size_t src = lay == "chw" ? (static_cast<size_t>(k) * h + y) * w + x : (static_cast<size_t>(y) * w + x) * ch + k;
+          size_t src = chw ? (static_cast<size_t>(k) * h + y) * w + x : (static_cast<size_t>(y) * w + x) * ch + k;
           double val = v[src];
           if (!std::isfinite(val)) throw ValueError(files[f].string(), "feature map has a non-finite value");
           out[(static_cast<size_t>(y) * w + x) * ch + k] = val;
@@ -789,11 +841,11 @@ void ImportFeaturePrior(const FeatureOptions& o) {
     sx = static_cast<double>(c.width) / gw;
     sy = static_cast<double>(c.height) / gh;
   }
-  Json entry = {{"source", o.name},       {"directory", "features"}, {"layout", "HWC"},     {"source_layout", layout == "chw" ? "CHW" : "HWC"},
+  Json entry = {{"source", o.name},       {"directory", "features"}, {"layout", "HWC"},     {"source_layout", layout == FeatureLayout::kChw ? "CHW" : "HWC"},
                 {"channels", C},          {"grid_width", gw},        {"grid_height", gh},   {"stride_x", sx},
                 {"stride_y", sy},         {"source_files", SourceFilesJson(files)}};
   Json opts = PriorOptionsJson(o, "features");
-  opts["layout"] = o.layout;
+  opts["layout"] = FeatureLayoutName(o.layout);
   opts["stride"] = o.stride;
   opts["name"] = o.name;
   MergePriorsManifest(o.out, o.seq, static_cast<int>(files.size()), c.width, c.height, "features", entry, opts);

@@ -16,7 +16,26 @@ struct PriorOptions {
   fs::path dataset;           // optional: frame count and image size of the sequence
   int width = 0, height = 0;  // image size the priors refer to (0: dataset, else the source's)
   FrameMatchOptions frames;
+
+  virtual ~PriorOptions() = default;
+  // UsageError naming the option; each importer calls it first (its kind's Check, virtual).
+  virtual void Check() const;
 };
+
+// How `paw4d-import prior sam` masks are stored (--format); kAuto decides by the file extensions.
+enum class SamMaskFormat { kAuto, kPng, kLogits, kRle };
+SamMaskFormat ParseSamMaskFormat(const std::string& text);  // "auto" | "png" | "logits" | "rle"; UsageError otherwise
+const char* SamMaskFormatName(SamMaskFormat format);
+
+// The axes of a `paw4d-import prior hunyuan3d` mesh (--axes).
+enum class SourceAxes { kView, kGltf, kToolkit };
+SourceAxes ParseSourceAxes(const std::string& text);  // "view" | "gltf" | "toolkit"; UsageError otherwise
+const char* SourceAxesName(SourceAxes axes);
+
+// The array layout of `paw4d-import prior features` files (--layout); kAuto decides by the image's aspect.
+enum class FeatureLayout { kAuto, kHwc, kChw };
+FeatureLayout ParseFeatureLayout(const std::string& text);  // "auto" | "hwc" | "chw"; UsageError otherwise
+const char* FeatureLayoutName(FeatureLayout layout);
 
 // MegaSaM `*_sgd_cvd_hr.npz` (or `*_droid.npz`): images (T,H,W,3), depths (T,H,W) float16/32,
 // intrinsic (3,3) at H×W in pixel-index coordinates (as MegaSaM's cvd_opt.py uses it),
@@ -31,11 +50,12 @@ void ImportMegasamPrior(const PriorOptions& options);
 // logit_threshold) or of COCO RLE .json (an RLE {size, counts}, an annotation with
 // "segmentation", or a list of those: object_index). `format` "auto" decides by extension.
 struct SamOptions : PriorOptions {
-  std::string format = "auto";  // auto | png | logits | rle
+  SamMaskFormat format = SamMaskFormat::kAuto;
   double logit_threshold = 0.0;
   int png_threshold = 127;
   int object_id = -1;
   int object_index = 0;
+  void Check() const override;
 };
 void ImportSamPrior(const SamOptions& options);
 
@@ -50,7 +70,7 @@ cv::Mat DecodeCocoRle(const Json& rle, const std::string& context);
 // shape, baselines_io/hunyuan.h), "gltf" (the fixed glTF map below: right only when the animal
 // faced the input camera), "toolkit" (no change).
 struct HunyuanOptions : PriorOptions {
-  std::string axes = "view";
+  SourceAxes axes = SourceAxes::kView;
   fs::path texture;
 };
 Mat3d ToolkitFromGltfAxes();  // [[0,0,1],[1,0,0],[0,1,0]]: glTF +Z → x, +X → y, +Y → z
@@ -63,15 +83,17 @@ struct PosePriorOptions : PriorOptions {
   bool allow_missing = false;
   double crop_focal = 1000, crop_size = 256;
   std::string source = "animer-plus";
+  void Check() const override;
 };
 void ImportAnimerPosePrior(const PosePriorOptions& options);
 
 // Per-frame dense features (.npy, (H,W,C) or (C,h,w), float16/32/64) → features/*.npy (h,w,C)
 // float32 with the stride.
 struct FeatureOptions : PriorOptions {
-  std::string layout = "auto";  // auto | hwc | chw
+  FeatureLayout layout = FeatureLayout::kAuto;
   double stride = 0;            // image pixels per cell; 0 = image_width / grid_width
   std::string name = "dino";    // recorded as the source
+  void Check() const override;
 };
 void ImportFeaturePrior(const FeatureOptions& options);
 

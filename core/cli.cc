@@ -11,14 +11,6 @@
 
 namespace paw4d {
 
-std::string VersionText(const std::string& tool_name) {
-  std::string formats;
-  for (const FormatVersion& f : FormatVersions())
-    formats += fmt::format("{}{} {}", formats.empty() ? "" : ", ", f.label, f.version);
-  return fmt::format("{} {} (git {})\nformats: {}; reads {}\n", tool_name, ToolkitVersion(), GitHash(), formats,
-                     kAnimeFormat);
-}
-
 int ReportException(const std::string& tool_name, std::exception_ptr error) {
   try {
     std::rethrow_exception(error);

@@ -15,6 +15,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "core/format_versions.h"  // VersionText
+
 namespace paw4d {
 
 struct ToolSpec {
@@ -25,8 +27,6 @@ struct ToolSpec {
   bool requires_subcommand = true;
 };
 
-// The --version text: "<name> <version> (git <hash>)" and the format versions.
-std::string VersionText(const std::string& tool_name);
 
 // Builds the app, lets `configure` add options and subcommands, parses and runs. Never throws.
 int RunTool(const ToolSpec& spec, int argc, char** argv, const std::function<void(CLI::App&)>& configure);

@@ -1,5 +1,7 @@
 #include "core/format_versions.h"
 
+#include <fmt/format.h>
+
 #include "core/version.h"
 
 namespace paw4d {
@@ -22,6 +24,14 @@ const std::vector<FormatVersion>& FormatVersions() {
       {"protocol", "evaluation protocol", kProtocolVersion},
   };
   return versions;
+}
+
+std::string VersionText(const std::string& tool_name) {
+  std::string formats;
+  for (const FormatVersion& f : FormatVersions())
+    formats += fmt::format("{}{} {}", formats.empty() ? "" : ", ", f.label, f.version);
+  return fmt::format("{} {} (git {})\nformats: {}; reads {}\n", tool_name, ToolkitVersion(), GitHash(), formats,
+                     kAnimeFormat);
 }
 
 }  // namespace paw4d

@@ -1,7 +1,7 @@
 #pragma once
-// The list of every versioned file format of core/version.h, for `--version` (core/cli.h
-// VersionText) and the Python package's `paw4d.format_versions`: one list, so neither can leave
-// a format out.
+// The list of every versioned file format of core/version.h, for `--version` (VersionText) and
+// the Python package's `paw4d.format_versions`: one list, so neither can leave a format out.
+#include <string>
 #include <vector>
 
 namespace paw4d {
@@ -14,5 +14,9 @@ struct FormatVersion {
 
 // In the order --version prints them.
 const std::vector<FormatVersion>& FormatVersions();
+
+// The --version text: "<name> <version> (git <hash>)" and the format versions (also recorded by
+// paw4d-recon in its run log). No CLI11 here: library code may include this header.
+std::string VersionText(const std::string& tool_name);
 
 }  // namespace paw4d

@@ -62,7 +62,8 @@ std::string AnimalSequenceName(const Animal& animal, Action action) {
   return animal.object_id + "_" + ActionName(action);
 }
 
-void CheckAnimalsOptions(const AnimalsOptions& options) {
+void AnimalsOptions::Check() const {
+  const AnimalsOptions& options = *this;
   if (options.out.empty()) throw UsageError("", "--out is required", "pass the output directory, e.g. --out animals/");
   if (options.num_frames < 2 || options.num_frames > 100000)
     throw ValueError("", fmt::format("--frames must be in [2, 100000], got {}", options.num_frames), "60 frames = 2 s at 30 fps");
@@ -160,7 +161,7 @@ Json WriteAnimalSequence(const fs::path& out, const Animal& animal, const Animal
 }
 
 Json GenerateAnimals(const AnimalsOptions& options) {
-  CheckAnimalsOptions(options);
+  options.Check();
   const auto start = std::chrono::steady_clock::now();
   std::vector<Species> species;
   if (options.species.empty()) {

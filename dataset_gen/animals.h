@@ -33,10 +33,9 @@ struct AnimalsOptions {
   double fps = 30.0;                   // frames per second
   int target_vertices = 9000;          // approximate vertices per animal
   bool preview = false;                // also write PNG previews under DIR/previews/
+  // Validates the options (ValueError / UsageError with a hint); GenerateAnimals calls it first.
+  void Check() const;
 };
-
-// Validates the options (ValueError / UsageError with a hint).
-void CheckAnimalsOptions(const AnimalsOptions& options);
 
 // Generates everything and returns the manifest that was written. Deterministic: the same
 // options give byte-identical .anime / .npy files whatever the thread count.

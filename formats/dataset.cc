@@ -7,6 +7,7 @@
 #include "core/limits.h"
 #include "core/version.h"
 #include "formats/dataset_layout.h"
+#include "formats/manifest_file.h"
 
 namespace paw4d::formats {
 
@@ -78,14 +79,14 @@ const DatasetSequence* DatasetManifest::Find(const std::string& name) const {
 
 DatasetManifest ReadDatasetManifest(const fs::path& dataset_dir) {
   RequireDirectory(dataset_dir, "dataset directory");
-  const fs::path path = dataset_dir / layout::kManifestFile;
-  RequireFile(path, "dataset manifest (is DATASET a finished dataset?)");
-  const std::string file = path.string();
+  ManifestFile f = ReadManifestFile(dataset_dir / layout::kManifestFile, "dataset manifest (is DATASET a finished dataset?)",
+                                    kDatasetFormat, kDatasetFormatVersion);
+  const std::string& file = f.file;
   DatasetManifest d;
-  d.json = ReadManifest(path, kDatasetFormat, kDatasetFormatVersion);
   d.root = dataset_dir;
-  d.sha256 = Sha256File(path);
-  d.format_version = JsonGet<std::string>(d.json, "format_version", file);
+  d.sha256 = f.sha256;
+  d.format_version = f.format_version;
+  d.json = std::move(f.json);
   const Json sequences = JsonGet<Json>(d.json, "sequences", file);
   if (!sequences.is_array()) ThrowJsonKeyError(file, "sequences", "must be a list");
   std::set<std::string> seen;
@@ -143,13 +144,14 @@ Json SequenceMeta::Record(const char* key) const {
 
 SequenceMeta ReadSequenceMeta(const fs::path& seq_dir) {
   const fs::path path = seq_dir / layout::kMetaFile;
-  RequireFile(path, "sequence metadata (is the sequence finished?)");
-  const std::string file = path.string();
-  const Json json = ReadManifest(path, kSequenceMetaFormat, kDatasetFormatVersion);
+  const ManifestFile f =
+      ReadManifestFile(path, "sequence metadata (is the sequence finished?)", kSequenceMetaFormat, kDatasetFormatVersion);
+  const std::string& file = f.file;
+  const Json& json = f.json;
   SequenceMeta m;
   m.path = path;
-  m.sha256 = Sha256File(path);
-  m.format_version = JsonGet<std::string>(json, "format_version", file);
+  m.sha256 = f.sha256;
+  m.format_version = f.format_version;
   DatasetSequence& s = m.sequence;
   s.name = JsonGet<std::string>(json, "name", file);
   s.species = JsonGet<std::string>(json, "species", file);

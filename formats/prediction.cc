@@ -9,6 +9,7 @@
 #include "core/npy.h"
 #include "core/version.h"
 #include "formats/dataset_layout.h"
+#include "formats/manifest_file.h"
 
 namespace paw4d::formats {
 
@@ -38,14 +39,14 @@ PredictionManifest ReadPredictionManifest(const fs::path& pred_dir) {
 
 PredictionManifest ReadPredictionManifest(const fs::path& pred_dir, const std::string& manifest_name) {
   RequireDirectory(pred_dir, "prediction directory");
-  const fs::path path = ResolveInside(pred_dir, manifest_name);
-  RequireFile(path, "prediction manifest");
-  const std::string file = path.string();
+  ManifestFile f = ReadManifestFile(ResolveInside(pred_dir, manifest_name), "prediction manifest", kPredictionFormat,
+                                    kPredictionFormatVersion);
+  const std::string& file = f.file;
   PredictionManifest m;
   m.root = pred_dir;
-  m.json = ReadManifest(path, kPredictionFormat, kPredictionFormatVersion);
-  m.sha256 = Sha256File(path);
-  m.format_version = JsonGet<std::string>(m.json, "format_version", file);
+  m.sha256 = f.sha256;
+  m.format_version = f.format_version;
+  m.json = std::move(f.json);
   m.method = JsonGet<std::string>(m.json, "method", file);
   if (m.method.empty()) throw FormatError(file, "\"method\" is empty", "name the method that made the predictions");
   m.method_version = m.json.contains("method_version") ? JsonGet<std::string>(m.json, "method_version", file) : "";

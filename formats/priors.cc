@@ -6,6 +6,7 @@
 #include "core/limits.h"
 #include "core/version.h"
 #include "formats/dataset_layout.h"
+#include "formats/manifest_file.h"
 
 namespace paw4d::formats {
 
@@ -78,14 +79,15 @@ PriorsSequence& PriorsManifest::FindOrAdd(const std::string& name) {
 
 PriorsManifest ReadPriorsManifest(const fs::path& priors_dir) {
   RequireDirectory(priors_dir, "priors directory");
-  const fs::path path = priors_dir / layout::kManifestFile;
-  RequireFile(path, "priors manifest (is PRIORS a priors directory?)");
-  const std::string file = path.string();
-  const Json json = ReadManifest(path, kPriorsFormat, kPriorsFormatVersion);
+  const ManifestFile f = ReadManifestFile(priors_dir / layout::kManifestFile,
+                                          "priors manifest (is PRIORS a priors directory?)", kPriorsFormat,
+                                          kPriorsFormatVersion);
+  const std::string& file = f.file;
+  const Json& json = f.json;
   PriorsManifest m;
   m.root = priors_dir;
-  m.sha256 = Sha256File(path);
-  m.format_version = JsonGet<std::string>(json, "format_version", file);
+  m.sha256 = f.sha256;
+  m.format_version = f.format_version;
   m.tool = json.value("tool", Json::object());
   m.options = json.value("options", Json::object());
   const Json sequences = JsonGet<Json>(json, "sequences", file);

@@ -39,8 +39,15 @@ std::vector<MetricInfo> SelectMetrics(const std::vector<MethodResult>& results, 
 
 }  // namespace
 
+void BoardOptions::Check() const {
+  if (results.empty()) throw UsageError("", "no results files given");
+  if (out.empty()) throw UsageError("--out", "is required", "give the output directory");
+  table.Check();
+  overlays.Check();
+}
+
 std::vector<std::string> RunBoard(const BoardOptions& options) {
-  if (options.results.empty()) throw UsageError("", "no results files given");
+  options.Check();
   std::vector<MethodResult> results;
   for (const std::string& file : options.results) results.push_back(LoadResult(file));
   for (std::size_t i = 0; i < results.size(); ++i)

@@ -19,6 +19,7 @@ struct BoardOptions {
   std::vector<std::string> metrics;  // subset and order of metric names (empty = all)
   TableOptions table;
   OverlayOptions overlays;           // overlay frames of the HTML drill-down (not with no_html)
+  void Check() const;                // UsageError naming the option (also the table's and overlays')
 };
 
 // Writes <out>/{leaderboard|ablation}.{md,tex,csv,json}, <name>_table.tex (the tabular alone)

@@ -13,6 +13,7 @@ namespace paw4d::board {
 void AddBoardCommand(CLI::App& app) {
   auto options = std::make_shared<BoardOptions>();
   auto predictions = std::make_shared<std::vector<std::string>>();  // --pred NAME=DIR
+  auto overlay_format = std::make_shared<std::string>(OverlayFormatName(options->overlays.format));
   app.add_option("results", options->results, "paw4d-eval results.json files, one per method (row order)")
       ->required()
       ->check(CLI::ExistingFile);
@@ -45,7 +46,7 @@ void AddBoardCommand(CLI::App& app) {
   app.add_option("--overlay-width", options->overlays.max_width,
                  "Overlay thumbnail width cap (pixels; smaller frames keep their size)")
       ->check(CLI::Range(16, 8192));
-  app.add_option("--overlay-format", options->overlays.format, "Overlay thumbnail format: jpg (quality 90) | png")
+  app.add_option("--overlay-format", *overlay_format, "Overlay thumbnail format: jpg (quality 90) | png")
       ->check(CLI::IsMember({"jpg", "png"}));
   auto* dataset = app.add_option("--dataset", options->overlays.dataset,
                                  "Dataset directory for the overlays (default: dataset.path of each results file)");
@@ -53,7 +54,8 @@ void AddBoardCommand(CLI::App& app) {
                              "Prediction directory of one method for the overlays, as NAME=DIR (repeatable; "
                              "default: prediction.path of its results file)",
                              /*split_commas=*/false);
-  app.callback([options, predictions, overlays, dataset, pred]() {
+  app.callback([options, predictions, overlays, dataset, pred, overlay_format]() {
+    options->overlays.format = ParseOverlayFormat(*overlay_format);
     for (const std::string& p : *predictions) {
       const auto eq = p.find('=');
       if (eq == std::string::npos || eq == 0 || eq + 1 == p.size())

@@ -45,7 +45,8 @@ cv::Mat ScaleMask(const cv::Mat& mask, const cv::Size& size) {
   return scaled >= 128;  // 0/255
 }
 
-std::string Encode(const cv::Mat& image, const std::string& format) {
+std::string Encode(const cv::Mat& image, OverlayFormat overlay_format) {
+  const std::string format = OverlayFormatName(overlay_format);
   std::vector<uchar> bytes;
   std::vector<int> params;
   if (format == "jpg") params = {cv::IMWRITE_JPEG_QUALITY, 90};
@@ -125,12 +126,24 @@ cv::Mat DrawOverlay(const cv::Mat& gt_rgb, const cv::Mat& gt_mask, const cv::Mat
   return image;
 }
 
+OverlayFormat ParseOverlayFormat(const std::string& text) {
+  if (text == "jpg") return OverlayFormat::kJpg;
+  if (text == "png") return OverlayFormat::kPng;
+  throw UsageError("--overlay-format", fmt::format("unknown value '{}'", text), "jpg | png");
+}
+
+const char* OverlayFormatName(OverlayFormat format) { return format == OverlayFormat::kPng ? "png" : "jpg"; }
+
+void OverlayOptions::Check() const {
+  if (frames < 0) throw UsageError("--overlays", "must be >= 0 (0 = none)", "");
+  if (max_width < 16) throw UsageError("--overlay-width", "must be >= 16 pixels", "");
+}
+
 OverlayIndex WriteOverlays(const std::vector<MethodResult>& results, const OverlayOptions& options, const fs::path& out,
                            std::vector<std::string>* written) {
   OverlayIndex index;
+  options.Check();
   if (options.frames <= 0) return index;
-  if (options.format != "jpg" && options.format != "png")
-    throw UsageError("", fmt::format("overlay format '{}'", options.format), "use jpg or png");
   for (const auto& [method, dir] : options.predictions)
     if (std::none_of(results.begin(), results.end(), [&name = method](const MethodResult& r) { return r.method == name; }))
       throw UsageError("", fmt::format("--pred {}={}: no results file has method '{}'", method, dir, method),
@@ -179,7 +192,7 @@ OverlayIndex WriteOverlays(const std::vector<MethodResult>& results, const Overl
                                 "give intrinsics for the dataset's image size");
             pred_mask = PredictedSilhouette(camera, ReadMesh(*mesh_path));
           }
-          const std::string file = "overlays/" + slug + "/" + Slug(s.name) + "/" + FrameFileName(t, "." + options.format);
+          const std::string file = "overlays/" + slug + "/" + Slug(s.name) + "/" + FrameFileName(t, std::string(".") + OverlayFormatName(options.format));
           WriteFileAtomic(out / file, Encode(DrawOverlay(rgb, gt_mask, pred_mask, options.max_width), options.format));
           if (written) written->push_back((out / file).string());
           images.push_back({t, file, mesh_path.has_value()});

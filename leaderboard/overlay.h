@@ -19,15 +19,21 @@
 
 namespace paw4d::board {
 
+// Overlay thumbnail encoding (--overlay-format).
+enum class OverlayFormat { kJpg, kPng };
+OverlayFormat ParseOverlayFormat(const std::string& text);  // "jpg" | "png"; UsageError otherwise
+const char* OverlayFormatName(OverlayFormat format);         // also the file extension
+
 struct OverlayOptions {
   int frames = 3;               // thumbnails per sequence and method, evenly spaced; 0 = none
   int max_width = 320;          // thumbnail width cap in pixels (smaller frames keep their size)
-  std::string format = "jpg";   // "jpg" (quality 90) | "png" (lossless)
+  OverlayFormat format = OverlayFormat::kJpg;  // JPEG (quality 90) | PNG (lossless)
   // The user asked for overlays explicitly (--overlays, --dataset or --pred given): missing
   // datasets or predictions are errors. Otherwise they give one warning line and no overlays.
   bool required = false;
   std::string dataset;                              // overrides every result's dataset.path
   std::map<std::string, std::string> predictions;  // method -> directory, overrides prediction.path
+  void Check() const;  // UsageError naming the option
 };
 
 // BGR colours of the contours.

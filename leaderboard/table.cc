@@ -7,6 +7,8 @@
 
 #include <fmt/format.h>
 
+#include "core/errors.h"
+
 namespace paw4d::board {
 
 bool SequenceFilter::Accepts(const SequenceResult& s) const {
@@ -79,6 +81,13 @@ void AssignPValues(std::vector<Row>& rows, const std::vector<std::map<std::strin
 }
 
 }  // namespace
+
+void TableOptions::Check() const {
+  if (!(confidence > 0 && confidence < 1)) throw UsageError("--confidence", "must be in (0, 1)", "");
+  if (bootstrap_resamples < 1) throw UsageError("--bootstrap", "must be >= 1", "");
+  if (!(alpha > 0 && alpha < 1)) throw UsageError("--alpha", "must be in (0, 1)", "");
+  if (reference_row < -1) throw UsageError("", "reference row must be -1 (the best) or a row index", "");
+}
 
 Table BuildTable(const std::vector<MethodResult>& results, const std::vector<MetricInfo>& metrics,
                  const SequenceFilter& filter, const TableOptions& options, std::string title) {

@@ -45,6 +45,7 @@ struct TableOptions {
   // Row the paired tests compare against: -1 = the best method per column (leaderboards),
   // 0 = the first file (ablations: the full method).
   int reference_row = -1;
+  void Check() const;  // UsageError naming the option
 };
 
 struct Table {

@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/cli.h"
 #include "core/errors.h"
+#include "core/format_versions.h"
 #include "core/image.h"
 #include "core/log.h"
 #include "core/mesh.h"

@@ -37,3 +37,9 @@ set_tests_properties(install/find_package_test PROPERTIES TIMEOUT 600 LABELS ins
 add_test(NAME docs/cli_md_test
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/../scripts/gen-cli-docs.sh --check ${PROJECT_BINARY_DIR})
 set_tests_properties(docs/cli_md_test PROPERTIES TIMEOUT 120 LABELS docs)
+
+# Every relative link and every repository path in a code span of README.md and docs/ exists
+# (tests/docs/check_links.py; its --self-test checks the checker on a tree with broken links).
+add_test(NAME docs/links_test COMMAND ${PAW4D_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_links.py ${PROJECT_SOURCE_DIR})
+add_test(NAME docs/links_self_test COMMAND ${PAW4D_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_links.py --self-test)
+set_tests_properties(docs/links_test docs/links_self_test PROPERTIES TIMEOUT 60 LABELS docs)

@@ -182,7 +182,7 @@ TEST(HunyuanHeading, FixedGltfMapStillAvailable) {
   o.input = tmp / "a.glb";
   o.out = tmp / "priors";
   o.seq = "s";
-  o.axes = "gltf";
+  o.axes = SourceAxes::kGltf;
   ImportHunyuanPrior(o);
   const Json e = HunyuanEntry(o.out, "s");
   EXPECT_EQ(e["source_axes"], "gltf");

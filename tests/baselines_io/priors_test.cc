@@ -351,7 +351,7 @@ TEST(HunyuanPrior, GlbAxesAndTextureColours) {
   o.input = tmp / "quad.glb";
   o.out = tmp / "priors";
   o.seq = "s";
-  o.axes = "gltf";  // the fixed map; the default "view" estimates the heading (hunyuan_test.cc)
+  o.axes = SourceAxes::kGltf;  // the fixed map; the default "view" estimates the heading (hunyuan_test.cc)
   ImportHunyuanPrior(o);
   ExpectQuadImported(o.out, "s", true);
   Mat3d R = ToolkitFromGltfAxes();
@@ -375,11 +375,12 @@ TEST(HunyuanPrior, ObjWithMtlTextureSameColours) {
   o.input = tmp / "src" / "quad.obj";
   o.out = tmp / "priors";
   o.seq = "s";
-  o.axes = "toolkit";
+  o.axes = SourceAxes::kToolkit;
   ImportHunyuanPrior(o);
   ExpectQuadImported(o.out, "s", false);
-  o.axes = "y-up";
-  EXPECT_THROW(ImportHunyuanPrior(o), UsageError);
+  EXPECT_THROW(ParseSourceAxes("y-up"), UsageError);  // parsed once, on the command line
+  o.out.clear();
+  EXPECT_THROW(ImportHunyuanPrior(o), UsageError);  // Check(): --out is required
 }
 
 // ---- AniMer+ pose initialisation ------------------------------------------------------------
@@ -498,7 +499,7 @@ TEST(Priors, KindsMergeIntoOneManifest) {
   f.input = tmp / "feat";
   f.out = tmp / "priors";
   f.seq = "s";
-  f.layout = "hwc";
+  f.layout = FeatureLayout::kHwc;
   f.stride = 2;
   f.width = 8;
   f.height = 6;
@@ -514,6 +515,48 @@ TEST(Priors, KindsMergeIntoOneManifest) {
   // Two mask frames where the sequence has one: refused.
   WritePng(tmp / "masks" / "1.png", cv::Mat(6, 8, CV_8UC1, cv::Scalar(0)));
   EXPECT_THROW(ImportSamPrior(s), ValueError);
+}
+
+// ---- Options: enum-like values parsed once, Check() naming the option ------------------------
+
+TEST(PriorOptions, EnumLikeValuesRoundTripThroughTheirNames) {
+  for (SamMaskFormat f : {SamMaskFormat::kAuto, SamMaskFormat::kPng, SamMaskFormat::kLogits, SamMaskFormat::kRle})
+    EXPECT_EQ(ParseSamMaskFormat(SamMaskFormatName(f)), f);
+  for (SourceAxes a : {SourceAxes::kView, SourceAxes::kGltf, SourceAxes::kToolkit})
+    EXPECT_EQ(ParseSourceAxes(SourceAxesName(a)), a);
+  for (FeatureLayout l : {FeatureLayout::kAuto, FeatureLayout::kHwc, FeatureLayout::kChw})
+    EXPECT_EQ(ParseFeatureLayout(FeatureLayoutName(l)), l);
+  EXPECT_STREQ(SamMaskFormatName(SamMaskFormat::kLogits), "logits");  // the names the manifests record
+  EXPECT_STREQ(SourceAxesName(SourceAxes::kView), "view");
+  EXPECT_STREQ(FeatureLayoutName(FeatureLayout::kChw), "chw");
+  paw4d::testing::ExpectError<UsageError>([] { ParseSamMaskFormat("jpeg"); }, "png | logits | rle");
+  paw4d::testing::ExpectError<UsageError>([] { ParseFeatureLayout("whc"); }, "--layout");
+}
+
+TEST(PriorOptions, CheckNamesTheOption) {
+  SamOptions s;
+  s.input = "masks";
+  s.out = "priors";
+  s.seq = "fox";
+  EXPECT_NO_THROW(s.Check());
+  s.png_threshold = 300;
+  paw4d::testing::ExpectError<UsageError>([&] { s.Check(); }, "--png-threshold");
+  s.png_threshold = 127;
+  s.width = 64;  // without --height
+  paw4d::testing::ExpectError<UsageError>([&] { s.Check(); }, "--width/--height");
+  s.width = 0;
+  s.seq = "../up";
+  EXPECT_THROW(s.Check(), ValueError);
+  PosePriorOptions p;
+  p.input = "dumps";
+  p.out = "priors";
+  p.crop_size = 0;
+  paw4d::testing::ExpectError<UsageError>([&] { p.Check(); }, "--crop-size");
+  const PriorOptions& base = p;  // the importers call Check() through the base: the kind's checks run
+  paw4d::testing::ExpectError<UsageError>([&] { base.Check(); }, "--crop-size");
+  FeatureOptions f;
+  f.input = "feat";
+  paw4d::testing::ExpectError<UsageError>([&] { f.Check(); }, "--out");
 }
 
 }  // namespace

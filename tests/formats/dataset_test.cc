@@ -9,18 +9,16 @@
 
 #include "core/errors.h"
 #include "core/version.h"
+#include "tests/formats/format_test_util.h"
 #include "tests/test_util.h"
 
 namespace paw4d::formats {
 namespace {
 
 using paw4d::testing::TempDir;
-
-std::vector<std::string> Keys(const Json& object) {
-  std::vector<std::string> keys;
-  for (auto it = object.begin(); it != object.end(); ++it) keys.push_back(it.key());
-  return keys;
-}
+using testing::ErrorLine;
+using testing::ExpectOneLineNaming;
+using testing::Keys;
 
 std::vector<DatasetSequence> TwoSequences() {
   return {{"foxA_walk_follow", "fox", "follow", "eval", 24, 24.0}, {"dogB_run_orbit", "dog", "orbit", "ablation", 12, 30.0}};
@@ -36,17 +34,6 @@ SequenceMeta FoxMeta() {
                    {"blender_version", "3.4.1"},
                    {"files", {{"rgb/000000.png", "ab"}}}};
   return m;
-}
-
-// Runs `read` and returns the one line of the error it must throw (empty when it throws none).
-template <typename E>
-std::string ErrorLine(const std::function<void()>& read) {
-  try {
-    read();
-  } catch (const E& e) {
-    return e.OneLine();
-  }
-  return "";
 }
 
 TEST(DatasetManifest, RoundTripInDocumentedKeyOrder) {
@@ -96,11 +83,7 @@ TEST(DatasetManifest, BadInputIsOneLineNamingTheFile) {
     WriteJson(file, m);
   };
   auto read = [&] { ReadDatasetManifest(dir.path()); };
-  auto expect_line = [&](const std::string& line, const std::string& what) {
-    EXPECT_NE(line.find(file.string()), std::string::npos) << line;
-    EXPECT_NE(line.find(what), std::string::npos) << line;
-    EXPECT_EQ(line.find('\n'), std::string::npos) << line;
-  };
+  auto expect_line = [&](const std::string& line, const std::string& what) { ExpectOneLineNaming(line, file, what); };
   EXPECT_NE(ErrorLine<IoError>(read).find(file.string()), std::string::npos);  // no manifest yet
 
   write([](Json& m) { m["format_version"] = "2.0.0"; });
@@ -182,11 +165,7 @@ TEST(SequenceMeta, BadInputIsOneLineNamingTheFile) {
     WriteJson(file, m);
   };
   auto read = [&] { ReadSequenceMeta(dir.path()); };
-  auto expect_line = [&](const std::string& line, const std::string& what) {
-    EXPECT_NE(line.find(file.string()), std::string::npos) << line;
-    EXPECT_NE(line.find(what), std::string::npos) << line;
-    EXPECT_EQ(line.find('\n'), std::string::npos) << line;
-  };
+  auto expect_line = [&](const std::string& line, const std::string& what) { ExpectOneLineNaming(line, file, what); };
   EXPECT_NE(ErrorLine<IoError>(read).find(file.string()), std::string::npos);  // unfinished sequence
 
   write([](Json& m) { m["format_version"] = "2.0.0"; });

@@ -9,18 +9,16 @@
 
 #include "core/errors.h"
 #include "core/version.h"
+#include "tests/formats/format_test_util.h"
 #include "tests/test_util.h"
 
 namespace paw4d::formats {
 namespace {
 
 using paw4d::testing::TempDir;
-
-std::vector<std::string> Keys(const Json& object) {
-  std::vector<std::string> keys;
-  for (auto it = object.begin(); it != object.end(); ++it) keys.push_back(it.key());
-  return keys;
-}
+using testing::ErrorLine;
+using testing::ExpectOneLineNaming;
+using testing::Keys;
 
 // A simulated priors manifest as paw4d-gen priors writes it: "simulated", one sequence with its
 // sizes, a "simulation" record and two kinds.
@@ -35,16 +33,6 @@ PriorsManifest Simulated() {
   s.priors["cameras"] = PriorEntry(Json{{"source", "simulated"}, {"file", "cameras.json"}}, "paw4d-gen", Json::object());
   s.priors["masks"] = PriorEntry(Json{{"source", "simulated"}, {"directory", "masks"}}, "paw4d-gen", Json::object());
   return m;
-}
-
-template <typename E>
-std::string ErrorLine(const std::function<void()>& read) {
-  try {
-    read();
-  } catch (const E& e) {
-    return e.OneLine();
-  }
-  return "";
 }
 
 TEST(PriorsManifest, RoundTripInDocumentedKeyOrder) {
@@ -109,11 +97,7 @@ TEST(PriorsManifest, BadInputIsOneLineNamingTheFile) {
     WriteJson(file, m);
   };
   auto read = [&] { ReadPriorsManifest(dir.path()); };
-  auto expect_line = [&](const std::string& line, const std::string& what) {
-    EXPECT_NE(line.find(file.string()), std::string::npos) << line;
-    EXPECT_NE(line.find(what), std::string::npos) << line;
-    EXPECT_EQ(line.find('\n'), std::string::npos) << line;
-  };
+  auto expect_line = [&](const std::string& line, const std::string& what) { ExpectOneLineNaming(line, file, what); };
   EXPECT_NE(ErrorLine<IoError>(read).find(file.string()), std::string::npos);  // no manifest
 
   write([](Json& m) { m["format_version"] = "9.0.0"; });

@@ -51,7 +51,7 @@ struct Scene {
     b.results = {results.string()};
     b.out = (tmp / out_name).string();
     b.table.bootstrap_resamples = 100;
-    b.overlays.format = "png";
+    b.overlays.format = OverlayFormat::kPng;
     return b;
   }
 };
@@ -265,7 +265,7 @@ TEST(Overlay, PageShowsOverlaysThatLoadInChromium) {
   Scene s;
   s.Evaluate();
   BoardOptions b = s.Board();
-  b.overlays.format = "jpg";
+  b.overlays.format = OverlayFormat::kJpg;
   RunBoard(b);
   // The folder copied elsewhere: relative links keep working.
   const fs::path copy = s.tmp / "copied";

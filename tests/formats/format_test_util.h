@@ -1,0 +1,39 @@
+#pragma once
+// Helpers of the formats/ reader and writer tests: a JSON object's keys in file order, and the
+// one-line error a bad file must give.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "core/fs.h"
+#include "core/json_io.h"
+
+namespace paw4d::formats::testing {
+
+inline std::vector<std::string> Keys(const Json& object) {
+  std::vector<std::string> keys;
+  for (auto it = object.begin(); it != object.end(); ++it) keys.push_back(it.key());
+  return keys;
+}
+
+// Runs `read` and returns the one line of the error E it must throw (empty when it throws none).
+template <typename E>
+std::string ErrorLine(const std::function<void()>& read) {
+  try {
+    read();
+  } catch (const E& e) {
+    return e.OneLine();
+  }
+  return "";
+}
+
+// `line` is one line that names `file` and contains `what`.
+inline void ExpectOneLineNaming(const std::string& line, const fs::path& file, const std::string& what) {
+  EXPECT_NE(line.find(file.string()), std::string::npos) << line;
+  EXPECT_NE(line.find(what), std::string::npos) << line;
+  EXPECT_EQ(line.find('\n'), std::string::npos) << line;
+}
+
+}  // namespace paw4d::formats::testing
