@@ -164,7 +164,7 @@ void ImportAtomically(const Options& options, void (*import)(const Options&)) {
   });
 }
 
-// Throws ValueError unless `name` is a usable sequence folder name (no '/', not "." / "..").
+// Throws UsageError unless `name` is a usable sequence folder name (no '/', not "." / "..").
 void CheckSequenceName(const std::string& name);
 
 // The checks of the options every importer shares (--input, --out, --seq when given,

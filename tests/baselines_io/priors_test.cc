@@ -546,7 +546,7 @@ TEST(PriorOptions, CheckNamesTheOption) {
   paw4d::testing::ExpectError<UsageError>([&] { s.Check(); }, "--width/--height");
   s.width = 0;
   s.seq = "../up";
-  EXPECT_THROW(s.Check(), ValueError);
+  paw4d::testing::ExpectError<UsageError>([&] { s.Check(); }, "is not a sequence name");
   PosePriorOptions p;
   p.input = "dumps";
   p.out = "priors";
