@@ -13,12 +13,12 @@
 #include "core/log.h"
 #include "core/random.h"
 #include "core/npy.h"
-#include "core/version.h"
 #include "dataset_gen/prior_pose.h"
 #include "model/joint_map.h"
 #include "model/model.h"
 #include "formats/dataset.h"
 #include "formats/dataset_layout.h"
+#include "formats/priors.h"
 
 namespace paw4d::gen {
 namespace {
@@ -144,7 +144,7 @@ cv::Mat ShiftMask(const cv::Mat& mask, int dx, int dy) {
 
 struct SequenceMeta {
   std::string name;
-  std::string species;  // "" when meta.json has none
+  std::string species;  // meta.json "species" (a preset name of the model, or not)
   int num_frames = 0, width = 0, height = 0;
   std::string meta_sha256;
 };
@@ -172,9 +172,7 @@ Json KindEntry(Json entry, const SequenceMeta& seq, const PriorSimOptions& o, co
   entry["source"] = kSource;
   entry["simulated"] = true;
   entry["source_files"] = Json::array({{{"path", (o.dataset / seq.name / "meta.json").string()}, {"sha256", seq.meta_sha256}}});
-  entry["tool"] = MakeManifest(kPriorsFormat, kPriorsFormatVersion, "paw4d-gen")["tool"];
-  entry["options"] = options;
-  return entry;
+  return formats::PriorEntry(std::move(entry), "paw4d-gen", options);
 }
 
 // The sequence's GT joints (DATASET/<seq>/joints.npy, (T, J, 3) world metres) as T J×3 matrices.
@@ -269,8 +267,8 @@ Json SimulatePoseInit(const model::ArticulatedModel& model, const SequenceMeta& 
 }
 
 // One sequence: reads the ground truth, writes PRIORS/<seq>/..., returns its manifest entry.
-Json SimulateSequence(const PriorSimOptions& o, const PriorSimParams& p, const SequenceMeta& seq, const fs::path& out,
-                      const Json& options, const model::ArticulatedModel* model) {
+formats::PriorsSequence SimulateSequence(const PriorSimOptions& o, const PriorSimParams& p, const SequenceMeta& seq,
+                                         const fs::path& out, const Json& options, const model::ArticulatedModel* model) {
   const fs::path gt = ResolveInside(o.dataset, seq.name);
   const fs::path dir = out / seq.name;
   fs::create_directories(dir);
@@ -345,12 +343,15 @@ Json SimulateSequence(const PriorSimOptions& o, const PriorSimParams& p, const S
   if (has(PriorKind::kPoseInit))
     priors["pose_init"] = KindEntry(
         SimulatePoseInit(*model, seq, gt, gt_cams, p, StreamSeed(o.seed, seq.name + "/pose_init"), dir), seq, o, options);
-  return {{"num_frames", seq.num_frames},
-          {"image_width", seq.width},
-          {"image_height", seq.height},
-          {"simulation", {{"prior_from_dataset", PriorFromDatasetJson(world)}, {"params", p.ToJson()}, {"level", o.level},
-                          {"seed", o.seed}}},
-          {"priors", priors}};
+  formats::PriorsSequence entry;
+  entry.name = seq.name;
+  entry.num_frames = seq.num_frames;
+  entry.image_width = seq.width;
+  entry.image_height = seq.height;
+  entry.records["simulation"] = {{"prior_from_dataset", PriorFromDatasetJson(world)}, {"params", p.ToJson()},
+                                 {"level", o.level}, {"seed", o.seed}};
+  entry.priors = priors;
+  return entry;
 }
 
 }  // namespace
@@ -597,22 +598,22 @@ Json SimulatePriors(const PriorSimOptions& o) {
   const fs::path partial = o.out.string() + ".partial";
   fs::remove_all(partial);
   fs::create_directories(partial);
-  Json manifest = MakeManifest(kPriorsFormat, kPriorsFormatVersion, "paw4d-gen", options);
-  manifest["simulated"] = true;
-  manifest["sequences"] = Json::object();
+  formats::PriorsManifest manifest;  // written by the one priors manifest writer (formats/priors.h)
+  manifest.records["simulated"] = true;
   // The built-in model the pose prior drives (≈ 1.5 s to build: only when it is asked for).
   const bool pose = std::find(o.kinds.begin(), o.kinds.end(), PriorKind::kPoseInit) != o.kinds.end();
   const model::ArticulatedModel model = pose ? model::BuildQuadrupedModel() : model::ArticulatedModel();
   for (const auto& name : names) {
     const SequenceMeta seq = ReadSequenceMeta(o.dataset, name);
-    manifest["sequences"][name] = SimulateSequence(o, p, seq, partial, options, &model);
+    manifest.sequences.push_back(SimulateSequence(o, p, seq, partial, options, &model));
     LogInfo("{}: simulated priors (level {:g}, world scale {:.4g})", name, o.level,
-            manifest["sequences"][name]["simulation"]["prior_from_dataset"]["scale"].get<double>());
+            manifest.sequences.back().records["simulation"]["prior_from_dataset"]["scale"].get<double>());
   }
-  WriteJson(partial / "manifest.json", manifest);
+  const Json json = formats::PriorsManifestJson(manifest, "paw4d-gen", options);
+  WriteJson(partial / formats::layout::kManifestFile, json);
   if (fs::exists(o.out)) fs::remove_all(o.out);
   fs::rename(partial, o.out);
-  return manifest;
+  return json;
 }
 
 }  // namespace paw4d::gen
