@@ -17,6 +17,7 @@ namespace {
 
 using paw4d::testing::TempDir;
 using testing::ErrorLine;
+using testing::ExpectHeaderChecks;
 using testing::ExpectOneLineNaming;
 using testing::Keys;
 
@@ -84,12 +85,8 @@ TEST(DatasetManifest, BadInputIsOneLineNamingTheFile) {
   };
   auto read = [&] { ReadDatasetManifest(dir.path()); };
   auto expect_line = [&](const std::string& line, const std::string& what) { ExpectOneLineNaming(line, file, what); };
-  EXPECT_NE(ErrorLine<IoError>(read).find(file.string()), std::string::npos);  // no manifest yet
-
-  write([](Json& m) { m["format_version"] = "2.0.0"; });
-  expect_line(ErrorLine<FormatError>(read), "2.0.0");
-  write([](Json& m) { m["format"] = "paw4d.prediction"; });
-  expect_line(ErrorLine<FormatError>(read), "paw4d.prediction");
+  ExpectHeaderChecks(file, DatasetManifestJson("test", Json::object(), TwoSequences(), Json::object()), read,
+                     "paw4d.prediction");
   write([](Json& m) { m["sequences"][1].erase("num_frames"); });
   expect_line(ErrorLine<FormatError>(read), "num_frames");
   write([](Json& m) { m["sequences"][0]["fps"] = "24"; });
@@ -166,12 +163,7 @@ TEST(SequenceMeta, BadInputIsOneLineNamingTheFile) {
   };
   auto read = [&] { ReadSequenceMeta(dir.path()); };
   auto expect_line = [&](const std::string& line, const std::string& what) { ExpectOneLineNaming(line, file, what); };
-  EXPECT_NE(ErrorLine<IoError>(read).find(file.string()), std::string::npos);  // unfinished sequence
-
-  write([](Json& m) { m["format_version"] = "2.0.0"; });
-  expect_line(ErrorLine<FormatError>(read), "2.0.0");
-  write([](Json& m) { m["format"] = "paw4d.dataset"; });
-  expect_line(ErrorLine<FormatError>(read), "paw4d.dataset");
+  ExpectHeaderChecks(file, SequenceMetaJson(FoxMeta()), read, "paw4d.dataset");
   for (const char* key : {"name", "species", "camera_mode", "split", "fps", "num_frames", "width", "height"}) {
     write([&](Json& m) { m.erase(key); });
     expect_line(ErrorLine<FormatError>(read), key);

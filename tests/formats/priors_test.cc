@@ -17,6 +17,7 @@ namespace {
 
 using paw4d::testing::TempDir;
 using testing::ErrorLine;
+using testing::ExpectHeaderChecks;
 using testing::ExpectOneLineNaming;
 using testing::Keys;
 
@@ -98,12 +99,7 @@ TEST(PriorsManifest, BadInputIsOneLineNamingTheFile) {
   };
   auto read = [&] { ReadPriorsManifest(dir.path()); };
   auto expect_line = [&](const std::string& line, const std::string& what) { ExpectOneLineNaming(line, file, what); };
-  EXPECT_NE(ErrorLine<IoError>(read).find(file.string()), std::string::npos);  // no manifest
-
-  write([](Json& m) { m["format_version"] = "9.0.0"; });
-  expect_line(ErrorLine<FormatError>(read), "9.0.0");
-  write([](Json& m) { m["format"] = "paw4d.dataset"; });
-  expect_line(ErrorLine<FormatError>(read), "paw4d.dataset");
+  ExpectHeaderChecks(file, PriorsManifestJson(Simulated(), "test", Json::object()), read, "paw4d.dataset");
   write([](Json& m) { m.erase("sequences"); });
   expect_line(ErrorLine<FormatError>(read), "sequences");
   write([](Json& m) { m["sequences"] = Json::array(); });
