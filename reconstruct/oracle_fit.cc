@@ -13,7 +13,6 @@
 #include <fmt/format.h>
 #include <tbb/parallel_for.h>
 
-#include "core/cli.h"
 #include "core/errors.h"
 #include "core/log.h"
 #include "core/mesh.h"
