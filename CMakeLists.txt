@@ -33,6 +33,8 @@ endif()
 
 # Modules, bottom to top (see docs/architecture.md). A module only links modules above it.
 add_subdirectory(core)
+# The command-line framework of the tools (not a library of the installed package).
+add_subdirectory(cli)
 foreach(module geometry formats model eval dataset_gen baselines_io reconstruct leaderboard)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})

@@ -1,7 +1,7 @@
 // paw4d-import: other methods' outputs → prediction directories, external priors → priors
 // directories. See docs/importers.md.
 #include "baselines_io/commands.h"
-#include "core/cli.h"
+#include "cli/cli.h"
 
 int main(int argc, char** argv) {
   return paw4d::RunTool({"paw4d-import", "Imports other methods' outputs and external priors into PAW4D formats."}, argc,

@@ -1,4 +1,4 @@
-# paw4d::core: errors, logging, progress, CLI, camera, mesh, images, .anime, npy/npz, JSON
+# paw4d::core: errors, logging, progress, camera, mesh, images, .anime, npy/npz, JSON
 # manifests, atomic writes, hashing, CPU rasteriser. Depends on nothing of ours.
 find_package(Git QUIET)
 set(PAW4D_GIT_HASH "unknown")
@@ -14,5 +14,5 @@ configure_file(${PROJECT_SOURCE_DIR}/cmake/version.cc.in ${CMAKE_CURRENT_BINARY_
 file(GLOB core_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 paw4d_add_library(core
   SOURCES ${core_sources} ${CMAKE_CURRENT_BINARY_DIR}/version.cc
-  PUBLIC_DEPS Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json CLI11::CLI11 opencv_core Threads::Threads
+  PUBLIC_DEPS Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json opencv_core Threads::Threads
   PRIVATE_DEPS TBB::tbb opencv_imgproc opencv_imgcodecs OpenEXR::OpenEXR assimp::assimp OpenSSL::Crypto PkgConfig::LIBZIP)

@@ -3,7 +3,7 @@
 #include <string>
 #include <vector>
 
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "dataset_gen/animals.h"
 #include "dataset_gen/commands.h"
 

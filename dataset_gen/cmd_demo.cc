@@ -1,7 +1,7 @@
 // paw4d-gen demo: procedural animals -> plan -> render (low resolution) -> validate -> stats.
 #include <memory>
 
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "dataset_gen/commands.h"
 #include "dataset_gen/render_demo.h"
 

@@ -4,7 +4,7 @@
 #include <map>
 #include <memory>
 
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "core/errors.h"
 #include "core/log.h"
 #include "dataset_gen/commands.h"

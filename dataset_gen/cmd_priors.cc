@@ -4,7 +4,7 @@
 
 #include <fmt/format.h>
 
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "core/errors.h"
 #include "dataset_gen/commands.h"
 #include "dataset_gen/prior_sim.h"

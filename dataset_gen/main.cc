@@ -1,6 +1,6 @@
 // paw4d-gen: builds the PAW4D benchmark (model, procedural animals, plan, render, validate,
 // stats, demo, simulated priors). This file only dispatches; each command lives in cmd_<name>.cc.
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "dataset_gen/commands.h"
 
 int main(int argc, char** argv) {

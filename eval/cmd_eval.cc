@@ -4,7 +4,7 @@
 
 #include <fmt/core.h>
 
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "core/errors.h"
 #include "core/fs.h"
 #include "core/log.h"

@@ -2,7 +2,7 @@
 // dispatches; each command lives in cmd_<name>.cc.
 #include <fmt/core.h>
 
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "core/version.h"
 #include "eval/commands.h"
 

@@ -3,7 +3,7 @@
 #include <string>
 #include <vector>
 
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "core/errors.h"
 #include "leaderboard/board.h"
 #include "leaderboard/commands.h"

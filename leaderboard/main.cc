@@ -1,6 +1,6 @@
 // paw4d-board: leaderboard tables (Markdown, LaTeX, CSV, JSON, HTML) from paw4d-eval results.
 // This file only dispatches; the command lives in cmd_board.cc.
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "leaderboard/commands.h"
 
 int main(int argc, char** argv) {

@@ -3,7 +3,7 @@
 #include <memory>
 #include <string>
 
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "reconstruct/commands.h"
 #include "reconstruct/oracle_fit.h"
 

@@ -2,7 +2,7 @@
 #include <memory>
 #include <string>
 
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "core/errors.h"
 #include "reconstruct/commands.h"
 #include "reconstruct/pipeline.h"

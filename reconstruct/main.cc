@@ -1,6 +1,6 @@
 // paw4d-recon: the ORMA reconstruction core (docs/reconstruction.md). This file only dispatches;
 // each command lives in cmd_<name>.cc.
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "reconstruct/commands.h"
 
 int main(int argc, char** argv) {

@@ -9,7 +9,7 @@
 #include <random>
 
 #include "baselines_io/commands.h"
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "core/errors.h"
 #include "core/mesh.h"
 #include "core/npy.h"

@@ -1,6 +1,6 @@
 // Tests of what every paw4d-* command shares (core/cli.h, core/log.h, core/progress.h): exit
 // codes, --version/--help, one-line errors, log levels, progress lines.
-#include "core/cli.h"
+#include "cli/cli.h"
 
 #include <gtest/gtest.h>
 

@@ -11,7 +11,7 @@
 #include <fmt/format.h>
 
 #include "core/anime.h"
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "core/errors.h"
 #include "core/fs.h"
 #include "core/json_io.h"

@@ -4,7 +4,7 @@
 // (tests/dataset_gen/make_pose_fixture.py); a fit of another joint count is refused.
 #include <gtest/gtest.h>
 
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "core/errors.h"
 #include "core/mesh.h"
 #include "core/npy.h"

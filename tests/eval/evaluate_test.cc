@@ -6,7 +6,7 @@
 #include <fstream>
 #include <random>
 
-#include "core/cli.h"
+#include "cli/cli.h"
 #include "core/errors.h"
 #include "eval/commands.h"
 #include "eval/evaluate.h"
