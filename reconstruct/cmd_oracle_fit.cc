@@ -4,6 +4,7 @@
 #include <string>
 
 #include "cli/cli.h"
+#include "formats/dataset.h"
 #include "reconstruct/commands.h"
 #include "reconstruct/oracle_fit.h"
 
@@ -12,6 +13,7 @@ namespace paw4d::recon {
 void AddOracleFitCommand(CLI::App& app) {
   auto opts = std::make_shared<OracleFitOptions>();
   auto preset = std::make_shared<std::string>("auto");
+  auto split = std::make_shared<std::string>(formats::SplitName(opts->split));
   CLI::App* cmd = app.add_subcommand(
       "oracle-fit",
       "DIAGNOSTIC, NOT A METHOD: the model ceiling. READS THE GROUND-TRUTH WORLD MESHES (DATASET/<seq>/mesh/*.ply) and "
@@ -22,7 +24,7 @@ void AddOracleFitCommand(CLI::App& app) {
   cmd->add_option("DATASET", opts->dataset, "dataset folder with GT world meshes (docs/formats/dataset.md)")->required();
   cmd->add_option("--out", opts->out, "prediction directory to write (docs/formats/prediction.md); its manifest says oracle")->required();
   AddListOption(cmd, "--sequence", &opts->sequences, "NAME: fit only this sequence (repeatable); default: every sequence of --split");
-  cmd->add_option("--split", opts->split, "without --sequence: eval | ablation | all")->default_val("all")->check(CLI::IsMember({"eval", "ablation", "all"}));
+  cmd->add_option("--split", *split, "without --sequence: eval | ablation | all")->default_val("all")->check(CLI::IsMember({"eval", "ablation", "all"}));
   cmd->add_flag("--offsets", opts->fit.offsets, "also fit per-vertex rest-frame offsets shared by all frames (ARAP per frame, pooled by least squares), then refit the poses");
   cmd->add_option("--model", opts->model, "articulated model .npz (docs/formats/model.md); default: the built-in quadruped");
   cmd->add_option("--preset", *preset, "initial shape: a preset name of the model, 'auto' (species of meta.json) or 'mean'")->default_val("auto");
@@ -33,7 +35,8 @@ void AddOracleFitCommand(CLI::App& app) {
   cmd->add_option("--frame-iterations", opts->fit.frame_iterations, "Adam iterations per later frame (pose, translation; started from the previous frame)")->default_val(100);
   cmd->add_option("--joint-iterations", opts->fit.joint_iterations, "Adam iterations of the joint fit (shared betas, every frame's pose and translation; again after --offsets)")->default_val(300);
   cmd->add_option("--arap-iterations", opts->fit.arap.iterations, "with --offsets: ARAP local-global iterations per frame (>= 1)")->default_val(15);
-  cmd->callback([opts, preset]() {
+  cmd->callback([opts, preset, split]() {
+    opts->split = formats::ParseSplit(*split);
     opts->preset = ShapePreset::Parse(*preset);
     RunOracleFit(*opts);
   });

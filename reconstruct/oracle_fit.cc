@@ -228,9 +228,10 @@ std::vector<MatX3d> ReadGtJoints(const formats::SequenceLayout& seq, int frames)
 
 std::vector<formats::DatasetSequence> SelectSequences(const OracleFitOptions& o, const formats::DatasetManifest& dm) {
   if (o.sequences.empty()) {
-    std::vector<formats::DatasetSequence> seqs = dm.InSplit(formats::ParseSplit(o.split));
+    std::vector<formats::DatasetSequence> seqs = dm.InSplit(o.split);
     if (seqs.empty())
-      throw ValueError((o.dataset / "manifest.json").string(), fmt::format("no sequence in split '{}'", o.split), "");
+      throw ValueError((o.dataset / "manifest.json").string(), fmt::format("no sequence in split '{}'", formats::SplitName(o.split)),
+                       "choose another --split");
     return seqs;
   }
   std::vector<formats::DatasetSequence> seqs;
@@ -428,8 +429,8 @@ void OracleFitOptions::Check() const {
   if (dataset.empty() || !fs::is_directory(dataset))
     throw UsageError(dataset.string(), "DATASET must be an existing dataset folder", "see docs/formats/dataset.md");
   if (out.empty()) throw UsageError("", "--out PRED is required", "");
-  if (split != "eval" && split != "ablation" && split != "all")
-    throw UsageError("--split", fmt::format("must be eval, ablation or all, not '{}'", split), "");
+  if (split != formats::Split::kEval && split != formats::Split::kAblation && split != formats::Split::kAll)
+    throw UsageError("--split", "must be eval, ablation or all (formats::ParseSplit)", "");
   if (samples < 100) throw UsageError("--samples", "must be >= 100", "");
   if (fit.first_frame_iterations < 0 || fit.start_iterations < 0 || fit.frame_iterations < 0 || fit.joint_iterations < 0)
     throw UsageError("--iterations", "iteration counts must be >= 0", "");

@@ -30,6 +30,7 @@
 #include "core/fs.h"
 #include "core/json_io.h"
 #include "core/types.h"
+#include "formats/dataset.h"
 #include "model/model.h"
 #include "reconstruct/initialisation.h"
 #include "reconstruct/shape_stage.h"
@@ -77,7 +78,7 @@ struct OracleFitOptions {
   fs::path dataset;                      // DATASET (manifest.json, <seq>/mesh/*.ply, meta.json)
   fs::path out;                          // PRED directory to write (docs/formats/prediction.md)
   std::vector<std::string> sequences;    // empty = every sequence of `split`
-  std::string split = "all";             // eval | ablation | all
+  formats::Split split = formats::Split::kAll;  // which sequences without `sequences` (formats::ParseSplit)
   fs::path model;                        // model npz; empty = built-in quadruped
   ShapePreset preset;                    // initial β: auto (species of meta.json) | mean | name
   std::string method_name;               // empty = the default name (with or without offsets)

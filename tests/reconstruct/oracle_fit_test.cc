@@ -250,5 +250,20 @@ TEST(OracleFitTest, UnknownSequenceIsAUsageError) {
   paw4d::testing::ExpectError<UsageError>([&] { RunOracleFit(o); }, "catZ9_walk_fixed");
 }
 
+// --split is parsed once (the command line, formats::ParseSplit): a bad word is one UsageError
+// naming the option; an ablation split of an eval-only dataset selects nothing, a ValueError
+// naming the split; Check() rejects a value outside the enum.
+TEST(OracleFitTest, SplitIsParsedOnceAndAnEmptySplitIsOneError) {
+  paw4d::testing::ExpectError<UsageError>([] { formats::ParseSplit("train"); }, "--split train");
+  paw4d::testing::TempDir dir;
+  WriteModelDataset(dir / "data", 1);
+  OracleFitOptions o = CommandOptions(dir);
+  o.split = formats::ParseSplit("ablation");
+  paw4d::testing::ExpectError<ValueError>([&] { RunOracleFit(o); }, "no sequence in split 'ablation'");
+  EXPECT_FALSE(fs::exists(dir / "pred" / "manifest.json"));
+  o.split = static_cast<formats::Split>(7);
+  paw4d::testing::ExpectError<UsageError>([&] { o.Check(); }, "--split");
+}
+
 }  // namespace
 }  // namespace paw4d::recon
