@@ -2,6 +2,7 @@
 // (baselines_io/pferd.h, docs/evaluation.md "PFERD").
 #include <cstdio>
 #include <memory>
+#include <string>
 
 #include "baselines_io/commands.h"
 #include "baselines_io/pferd.h"
@@ -61,6 +62,7 @@ void AddDatasetCommands(CLI::App& app) {
   auto* dataset = app.add_subcommand("dataset", "Convert an external dataset into a PAW4D dataset (docs/formats/dataset.md)");
   dataset->require_subcommand(1);
   auto o = std::make_shared<PferdOptions>();
+  auto protocol = std::make_shared<std::string>();  // empty: the --video names
   auto* cmd = dataset->add_subcommand(
       "pferd", "PFERD (real horse videos, hSMAL motion-capture fits) from its own layout: undistorted frames, masks, "
                "pinhole cameras, GT meshes and joints posed with your converted hSMAL");
@@ -70,7 +72,7 @@ void AddDatasetCommands(CLI::App& app) {
   cmd->add_option("--out,-o", o->out, "New dataset folder")->required();
   cmd->add_option("--video", o->videos, "Video <trial>_<camcode> to convert, e.g. 20201128_ID_2_0010_Miqus_65_20715 "
                                          "(repeatable; or --protocol)");
-  cmd->add_option("--protocol", o->protocol,
+  cmd->add_option("--protocol", *protocol,
                   "paper: the seeded choice of --count videos covering all five horses; dessie: DESSIE's five "
                   "evaluation clips")
       ->check(CLI::IsMember({"paper", "dessie"}));
@@ -82,7 +84,8 @@ void AddDatasetCommands(CLI::App& app) {
                 "Keep frames whose mocap frame has no hSMAL fit (listed in meta.json capture.missing_frames)");
   cmd->add_option("--mocap-rate", o->mocap_rate, "Rate of the hSMAL fits in Hz")->default_val(240.0);
   cmd->add_option("--max-frames", o->max_frames, "At most this many frames per video (-1 = all)")->default_val(-1);
-  cmd->callback([o]() {
+  cmd->callback([o, protocol]() {
+    o->protocol = protocol->empty() ? PferdProtocol::kVideos : ParsePferdProtocol(*protocol);
     // The dataset folder appears whole or not at all (a staging folder renamed on success).
     PferdSummary s;
     WriteDirectoryAtomic(o->out, /*start_from_target=*/true, [&](const fs::path& staging) {

@@ -288,14 +288,31 @@ std::vector<std::pair<int, int>> JointMapByRestPose(const MatX3d& from_joints, c
 
 // ---- conversion -----------------------------------------------------------------------------
 
+const char* PferdProtocolName(PferdProtocol protocol) {
+  switch (protocol) {
+    case PferdProtocol::kVideos: return "videos";
+    case PferdProtocol::kPaper: return "paper";
+    case PferdProtocol::kDessie: return "dessie";
+  }
+  return "?";
+}
+
+PferdProtocol ParsePferdProtocol(const std::string& name) {
+  if (name == "videos") return PferdProtocol::kVideos;
+  if (name == "paper") return PferdProtocol::kPaper;
+  if (name == "dessie") return PferdProtocol::kDessie;
+  throw UsageError("--protocol", fmt::format("unknown protocol '{}'", name), "paper | dessie");
+}
+
 void PferdOptions::Check() const {
   if (root.empty()) throw UsageError("", "--pferd is required", "the PFERD folder holding ID_1 .. ID_5");
   if (model.empty()) throw UsageError("", "--model is required", "your hSMAL converted with scripts/convert_smal_pkl.py");
   if (out.empty()) throw UsageError("", "--out is required");
-  if (protocol != "" && protocol != "paper" && protocol != "dessie")
-    throw UsageError("", fmt::format("unknown --protocol '{}'", protocol), "paper | dessie");
-  if (protocol.empty() && videos.empty()) throw UsageError("", "give --video NAME (repeatable) or --protocol paper|dessie");
-  if (!protocol.empty() && !videos.empty()) throw UsageError("", "--video and --protocol exclude each other");
+  if (protocol != PferdProtocol::kVideos && protocol != PferdProtocol::kPaper && protocol != PferdProtocol::kDessie)
+    throw UsageError("--protocol", "must be paper or dessie (ParsePferdProtocol)", "paper | dessie");
+  const bool by_videos = protocol == PferdProtocol::kVideos;
+  if (by_videos && videos.empty()) throw UsageError("", "give --video NAME (repeatable) or --protocol paper|dessie");
+  if (!by_videos && !videos.empty()) throw UsageError("", "--video and --protocol exclude each other");
   if (!(mocap_rate > 0)) throw UsageError("", "--mocap-rate must be positive");
 }
 
@@ -492,11 +509,11 @@ PferdSummary ConvertPferd(const PferdOptions& o) {
 
   // Which videos, and which part of each.
   std::vector<PferdClip> clips;
-  if (o.protocol == "dessie") {
+  if (o.protocol == PferdProtocol::kDessie) {
     clips = DessieClips();
   } else {
     const std::vector<std::string> names =
-        o.protocol == "paper" ? PferdProtocolVideos(ListPferdVideos(o.root), o.root, o.protocol_count, o.seed, 5) : o.videos;
+        o.protocol == PferdProtocol::kPaper ? PferdProtocolVideos(ListPferdVideos(o.root), o.root, o.protocol_count, o.seed, 5) : o.videos;
     for (const std::string& name : names) clips.push_back({name, 0, 0});
   }
   std::vector<PlannedVideo> planned;
@@ -521,7 +538,7 @@ PferdSummary ConvertPferd(const PferdOptions& o) {
   Json clip_json = Json::array();
   for (const PferdClip& c : clips) clip_json.push_back({{"video", c.video}, {"start_s", c.start_s}, {"end_s", c.end_s}});
   Json options = {{"source", "PFERD"},
-                  {"protocol", o.protocol.empty() ? "videos" : o.protocol},
+                  {"protocol", PferdProtocolName(o.protocol)},
                   {"seed", o.seed},
                   {"clips", clip_json},
                   {"undistort", o.undistort},

@@ -98,12 +98,19 @@ std::vector<std::pair<int, int>> JointMapByRestPose(const MatX3d& from_joints, c
                                                     const MatX3d& to_joints, const MatX3d& to_vertices,
                                                     double max_distance = 0.05);
 
+// Which videos ConvertPferd takes: kVideos = the --video names; kPaper = the seeded choice of
+// --count videos (PferdProtocolVideos); kDessie = DESSIE's evaluation clips. Named "videos" |
+// "paper" | "dessie" (the manifest's "protocol"; --protocol takes paper | dessie).
+enum class PferdProtocol { kVideos, kPaper, kDessie };
+const char* PferdProtocolName(PferdProtocol protocol);
+PferdProtocol ParsePferdProtocol(const std::string& name);  // UsageError naming --protocol
+
 struct PferdOptions {
   fs::path root;                    // PFERD folder holding ID_1 .. ID_5
   fs::path model;                   // converted hSMAL (scripts/convert_smal_pkl.py)
   fs::path out;                     // dataset folder
   std::vector<std::string> videos;  // explicit names; or:
-  std::string protocol;             // "paper" (26 seeded) | "dessie" (DESSIE's clips) | "" (use videos)
+  PferdProtocol protocol = PferdProtocol::kVideos;  // paper (26 seeded) | dessie (DESSIE's clips) | the videos
   int seed = 2024;
   int protocol_count = 26;
   bool undistort = true;

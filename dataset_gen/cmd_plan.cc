@@ -28,6 +28,7 @@ void AddPlanCommand(CLI::App& app) {
   auto hdri_dir = std::make_shared<std::string>();
   auto appearance_dir = std::make_shared<std::string>();
   auto terrain = std::make_shared<std::string>();
+  auto source_up = std::make_shared<std::string>(SourceUpName(o->source_up));
   CLI::App* cmd = app.add_subcommand(
       "plan", "Scan a DeformingThings4D-layout folder, filter sequences (with reasons) and sample every job's render "
               "parameters into plan.json");
@@ -68,7 +69,7 @@ void AddPlanCommand(CLI::App& app) {
   cmd->add_option("--max-frames", o->max_frames, "Keep at most this many frames per sequence (0: all)")->capture_default_str();
   cmd->add_option("--source-scale", o->source_scale, "Metres per source unit (DeformingThings4D is assumed to be metres)")
       ->capture_default_str();
-  cmd->add_option("--source-up", o->source_up, "Up axis of the sources: z (as is) or y (rotated to z up)")
+  cmd->add_option("--source-up", *source_up, "Up axis of the sources: z (as is) or y (rotated to z up)")
       ->check(CLI::IsMember({"z", "y"}))->capture_default_str();
   cmd->add_option("--max-penetration", o->max_penetration,
                   "Exclude when the lowest point sinks below the median contact level by more than this fraction of "
@@ -101,7 +102,7 @@ void AddPlanCommand(CLI::App& app) {
       ->default_str("procedural");
   AddListOption(cmd, "--hdris", &o->hdris, "HDRIs to sample from (Blender's shipped studiolights/world files), comma separated")->default_str("forest.exr,courtyard.exr,sunrise.exr,sunset.exr,city.exr");
   cmd->callback([o, source, out, table, deny, print_table, preset, targets, allow, ablation, all_modes, one_mode,
-                 hdri_dir, appearance_dir, terrain]() {
+                 hdri_dir, appearance_dir, terrain, source_up]() {
     if (*print_table) {
       std::fputs(DefaultSpeciesTable().ToJson().dump(2).append("\n").c_str(), stdout);
       return;
@@ -109,6 +110,7 @@ void AddPlanCommand(CLI::App& app) {
     if (source->empty() || out->empty())
       throw UsageError("", "--source and --out are required", "paw4d-gen plan --source DIR --out plan.json");
     o->source_dir = *source;
+    o->source_up = ParseSourceUp(*source_up);
     o->species_table = *table;
     o->deny_list = *deny;
     o->allow_list = *allow;
@@ -121,9 +123,9 @@ void AddPlanCommand(CLI::App& app) {
     o->preset = *preset;
     if (*preset == "paw4d") {
       o->targets = PaperSpeciesTargets();
-      o->mode_policy = *all_modes ? "all" : "one";
+      o->mode_policy = *all_modes ? ModePolicy::kAll : ModePolicy::kOne;
     }
-    if (*one_mode) o->mode_policy = "one";
+    if (*one_mode) o->mode_policy = ModePolicy::kOne;
     if (!targets->empty()) o->targets = ParseSpeciesTargets(*targets);
     Plan plan = MakePlan(*o);
     WritePlan(*out, plan);

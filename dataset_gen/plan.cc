@@ -75,6 +75,22 @@ CameraMode ParseCameraMode(const std::string& name) {
   throw UsageError("", "unknown camera mode '" + name + "'", "use follow, fixed or orbit");
 }
 
+const char* ModePolicyName(ModePolicy policy) { return policy == ModePolicy::kOne ? "one" : "all"; }
+
+ModePolicy ParseModePolicy(const std::string& name) {
+  if (name == "all") return ModePolicy::kAll;
+  if (name == "one") return ModePolicy::kOne;
+  throw UsageError("", "unknown camera-mode policy '" + name + "'", "use all or one");
+}
+
+const char* SourceUpName(SourceUp up) { return up == SourceUp::kY ? "y" : "z"; }
+
+SourceUp ParseSourceUp(const std::string& name) {
+  if (name == "z") return SourceUp::kZ;
+  if (name == "y") return SourceUp::kY;
+  throw UsageError("--source-up", "unknown up axis '" + name + "'", "use z (as is) or y (DeformingThings4D-style Y-up)");
+}
+
 Mat3d Placement::Rotation() const {
   if (up == "z") return Mat3d::Identity();
   // Y-up source: rotate +90° about x, so source +y becomes world +z and source +z becomes -y.
@@ -247,7 +263,7 @@ void PlanOptions::Check() const {
   auto bad = [](const std::string& what, const std::string& hint) { throw UsageError("", what, hint); };
   if (!(fps > 0)) bad("--fps must be positive", "e.g. --fps 30");
   if (!(source_scale > 0)) bad("--source-scale must be positive", "metres per source unit, e.g. 1 or 0.01");
-  if (source_up != "z" && source_up != "y") bad("--source-up must be z or y", "DeformingThings4D-style Y-up: y");
+  if (source_up != SourceUp::kZ && source_up != SourceUp::kY) bad("--source-up must be z or y", "DeformingThings4D-style Y-up: y");
   if (width < 16 || height < 16 || width > 8192 || height > 8192) bad("--width/--height must be in [16, 8192]", "");
   if (samples < 1) bad("--samples must be >= 1", "");
   if (num_ablation < 0) bad("--num-ablation must be >= 0", "");
@@ -257,8 +273,8 @@ void PlanOptions::Check() const {
   if (hdris.empty()) bad("--hdris is empty", "e.g. --hdris forest.exr,courtyard.exr");
   if (max_frames < 0) bad("--max-frames must be >= 0", "0 keeps all frames");
   if (modes_per_source < 0) bad("--modes-per-source must be >= 0", "0: every camera mode for every source");
-  if (mode_policy != "all" && mode_policy != "one") bad("camera-mode policy must be 'all' or 'one'", "");
-  if (mode_policy == "one" && modes_per_source > 0)
+  if (mode_policy != ModePolicy::kAll && mode_policy != ModePolicy::kOne) bad("camera-mode policy must be 'all' or 'one'", "");
+  if (mode_policy == ModePolicy::kOne && modes_per_source > 0)
     bad("--modes-per-source and one mode per animation (--preset paw4d) exclude each other", "drop one of them");
   std::set<std::string> seen;
   for (const auto& t : targets) {
@@ -305,7 +321,7 @@ Json PlanOptions::ToJson() const {
   for (const auto& t : targets) target_json[t.species] = t.animations;
   return Json{{"preset", preset},
               {"targets", target_json},
-              {"mode_policy", mode_policy},
+              {"mode_policy", ModePolicyName(mode_policy)},
               {"species", species},
               {"camera_modes", camera_modes},
               {"modes_per_source", modes_per_source},
@@ -314,7 +330,7 @@ Json PlanOptions::ToJson() const {
               {"min_duration_s", min_duration_s},
               {"max_frames", max_frames},
               {"source_scale", source_scale},
-              {"source_up", source_up},
+              {"source_up", SourceUpName(source_up)},
               {"max_penetration", max_penetration},
               {"max_root_step", max_root_step},
               {"max_lift", max_lift},
@@ -371,7 +387,7 @@ SourceInfo AnalyseSource(const fs::path& source_dir, const fs::path& anime_path,
   s.action = us == std::string::npos ? std::string() : s.name.substr(us + 1);
   s.fps = options.fps;
   s.placement.scale = options.source_scale;
-  s.placement.up = options.source_up;
+  s.placement.up = SourceUpName(options.source_up);
   auto exclude = [&](std::string code, std::string detail) { s.exclusions.push_back({std::move(code), std::move(detail)}); };
   if (!ValidName(s.name)) exclude("bad_name", "sequence names may only hold letters, digits, '_' and '-'");
 
@@ -774,7 +790,7 @@ Plan MakePlan(const PlanOptions& requested) {
     const SpeciesEntry& species = *table.Find(s.species);
     std::vector<std::string> modes = options.camera_modes;
     const int n = static_cast<int>(options.camera_modes.size());
-    if (options.mode_policy == "one") {
+    if (options.mode_policy == ModePolicy::kOne) {
       const auto pos = std::find(animations.begin(), animations.end(), &s) - animations.begin();
       modes = {options.camera_modes[pos % n]};
     } else if (options.modes_per_source > 0) {

@@ -38,6 +38,17 @@ std::string CameraModeName(CameraMode mode);  // "follow" | "fixed" | "orbit"
 // Throws UsageError listing the allowed names.
 CameraMode ParseCameraMode(const std::string& name);
 
+// PlanOptions' camera-mode policy: kAll = every camera mode per animation; kOne = one mode per
+// animation (round-robin, --preset paw4d / --one-mode-per-animation). Named "all" | "one" in plan.json.
+enum class ModePolicy { kAll, kOne };
+const char* ModePolicyName(ModePolicy policy);
+ModePolicy ParseModePolicy(const std::string& name);  // UsageError listing the names
+
+// The sources' up axis (--source-up): kZ as is, kY rotated +90° about x (y -> z). Named "z" | "y".
+enum class SourceUp { kZ, kY };
+const char* SourceUpName(SourceUp up);
+SourceUp ParseSourceUp(const std::string& name);  // UsageError naming --source-up
+
 // world = rotation(up) · (scale · x_source) + translation. Metres, Z up, ground z = 0.
 struct Placement {
   double scale = 1.0;       // source units -> metres
@@ -137,7 +148,7 @@ struct PlanOptions {
   fs::path allow_list;     // empty: none. Same syntax as the deny list: only matching sources
   // "all": every camera mode per animation. "one": one mode per animation, assigned round-robin
   // over the animations ordered by (species, selection hash): balanced across modes and species.
-  std::string mode_policy = "all";
+  ModePolicy mode_policy = ModePolicy::kAll;
   fs::path ablation_list;  // empty: hash choice. Names of animations (sources) for the ablation split
   fs::path species_table;  // empty: built-in
   fs::path deny_list;      // empty: none. Lines: sequence names or globs; '#' comments
@@ -152,7 +163,7 @@ struct PlanOptions {
   double min_duration_s = 1.0;
   int max_frames = 0;          // 0: all frames
   double source_scale = 1.0;   // source units -> metres
-  std::string source_up = "z";
+  SourceUp source_up = SourceUp::kZ;
   double max_penetration = 0.10;  // fraction of body height
   double max_root_step = 0.5;     // fraction of body length per frame
   double max_lift = 1.0;          // fraction of body height

@@ -212,6 +212,25 @@ TEST(PferdProtocol, SeededChoiceCoversEveryHorse) {
   EXPECT_EQ(DessieClips().size(), 5u);
 }
 
+// --protocol is parsed once (the command line): each name parses back to its value, the manifest
+// names the --video choice "videos", a bad word is one UsageError naming the option, and Check()
+// still rejects --video with a protocol and neither.
+TEST(PferdProtocol, NamesRoundTripAndCheckNeedsVideosOrAProtocol) {
+  for (PferdProtocol p : {PferdProtocol::kVideos, PferdProtocol::kPaper, PferdProtocol::kDessie})
+    EXPECT_EQ(ParsePferdProtocol(PferdProtocolName(p)), p);
+  EXPECT_STREQ(PferdProtocolName(PferdProtocol::kVideos), "videos");
+  paw4d::testing::ExpectError<UsageError>([] { ParsePferdProtocol("dessy"); }, "--protocol");
+  PferdOptions o;
+  o.root = "pferd";
+  o.model = "hsmal.npz";
+  o.out = "out";
+  paw4d::testing::ExpectError<UsageError>([&] { o.Check(); }, "--video NAME");
+  o.protocol = PferdProtocol::kPaper;
+  EXPECT_NO_THROW(o.Check());
+  o.videos = {"20201128_ID_2_0010_Miqus_65_20715"};
+  paw4d::testing::ExpectError<UsageError>([&] { o.Check(); }, "exclude each other");
+}
+
 TEST(PferdJointMap, RestPoseCorrespondenceSkipsTheExtraJoint) {
   // "to" = the "from" skeleton scaled ×1.8 and shifted, with one extra joint inserted at index 16
   // (as hSMAL adds one joint to SMAL's 35) far from every other joint.

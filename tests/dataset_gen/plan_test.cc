@@ -249,6 +249,22 @@ TEST(Plan, UnknownSpeciesOptionIsAUsageError) {
   EXPECT_THROW(MakePlan(o), UsageError);
 }
 
+// The enum-like plan options are parsed once (the command line) and named in plan.json with the
+// words the command line takes: each name parses back to its value, a bad word is a UsageError.
+TEST(Plan, ModePolicyAndSourceUpNamesRoundTrip) {
+  for (ModePolicy p : {ModePolicy::kAll, ModePolicy::kOne}) EXPECT_EQ(ParseModePolicy(ModePolicyName(p)), p);
+  for (SourceUp u : {SourceUp::kZ, SourceUp::kY}) EXPECT_EQ(ParseSourceUp(SourceUpName(u)), u);
+  EXPECT_STREQ(ModePolicyName(ModePolicy::kOne), "one");
+  EXPECT_STREQ(SourceUpName(SourceUp::kY), "y");
+  paw4d::testing::ExpectError<UsageError>([] { ParseSourceUp("x"); }, "--source-up");
+  EXPECT_THROW(ParseModePolicy("some"), UsageError);
+  PlanOptions o;
+  o.source_up = SourceUp::kY;
+  o.mode_policy = ModePolicy::kOne;
+  EXPECT_EQ(o.ToJson()["source_up"], "y");
+  EXPECT_EQ(o.ToJson()["mode_policy"], "one");
+}
+
 TEST(Plan, SidecarFpsAndSpecies) {
   TempDir dir;
   WriteSource(dir.path(), "blobX_walk", BoxAnimal(20, 30));
@@ -310,7 +326,7 @@ class PresetFixture : public ::testing::Test {
     Add("dragonF1_walk");
     options_.source_dir = src_;
     options_.targets = PaperSpeciesTargets();
-    options_.mode_policy = "one";
+    options_.mode_policy = ModePolicy::kOne;
   }
   void Add(const std::string& name) { testing::WriteSource(src_, name, anime_); }
   static std::map<std::string, std::set<std::string>> SplitsBySource(const Plan& plan) {
@@ -364,7 +380,7 @@ TEST_F(PresetFixture, PaperCompositionModesAndSplits) {
 }
 
 TEST_F(PresetFixture, AllModesKeepsAnimationsTogether) {
-  options_.mode_policy = "all";
+  options_.mode_policy = ModePolicy::kAll;
   Plan plan = MakePlan(options_);
   ASSERT_EQ(plan.jobs.size(), 345u);
   int ablation = 0;
@@ -372,7 +388,7 @@ TEST_F(PresetFixture, AllModesKeepsAnimationsTogether) {
   EXPECT_EQ(ablation, 18);  // 6 animations × 3 modes
   for (const auto& [source, splits] : SplitsBySource(plan)) EXPECT_EQ(splits.size(), 1u) << source;
   // The one-mode plan's jobs are a subset with identical parameters and splits.
-  options_.mode_policy = "one";
+  options_.mode_policy = ModePolicy::kOne;
   Plan one = MakePlan(options_);
   for (const auto& job : one.jobs) {
     auto it = std::find_if(plan.jobs.begin(), plan.jobs.end(), [&](const PlanJob& j) { return j.name == job.name; });

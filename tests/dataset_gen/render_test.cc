@@ -247,7 +247,7 @@ TEST(BlenderAppearance, TexturedGlbAndVertexColoursReachThePixels) {
   for (int i = 0; i < rest.rows(); ++i) green.insert(green.end(), {0.02, 0.5, 0.02});
   WriteNpy(dir / "app" / "foxC2" / "green" / "colors.npy", NpyArray::FromDoubles(green, {rest.rows(), 3}, DType::kFloat32));
   PlanOptions po = TinyFixedPlan(dir.path(), 80, 60);
-  po.source_up = "y";
+  po.source_up = SourceUp::kY;
   po.appearance_dir = dir / "app";
   ASSERT_TRUE(RenderTinyPlan(dir.path(), po, blender));
   // Mean rendered colour (8-bit BGR) of the animal's pixels per texture quadrant
