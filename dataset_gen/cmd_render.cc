@@ -15,6 +15,7 @@ void AddRenderCommand(CLI::App& app) {
   auto scripts = std::make_shared<std::string>();
   auto timing = std::make_shared<std::string>();
   auto source = std::make_shared<std::string>();
+  auto device = std::make_shared<std::string>(RenderDeviceName(o->device));
   CLI::App* cmd = app.add_subcommand(
       "render", "Render a plan into a PAW4D dataset: C++ geometry (meshes, cameras) + one Blender process per job "
                 "(RGB, mask, depth); finished jobs are skipped");
@@ -29,7 +30,7 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--workers", o->workers, "Parallel local Blender processes, 1..256")->capture_default_str();
   cmd->add_option("--threads", o->threads, "Cycles threads per Blender process (0: all cores / workers)")
       ->capture_default_str();
-  cmd->add_option("--device", o->device,
+  cmd->add_option("--device", *device,
                   "Cycles device: CPU, or a GPU through CUDA, OPTIX or HIP (needs a Blender built with it; Debian's is "
                   "CPU-only); recorded in meta.json")
       ->check(CLI::IsMember({"CPU", "CUDA", "OPTIX", "HIP"}))->capture_default_str();
@@ -43,7 +44,8 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_flag("--transforms-json", o->transforms_json, "Also write a nerfstudio-style transforms.json per sequence");
   cmd->add_option("--timing-json", *timing, "Write per-job timings (seconds) to this file (not part of the dataset)")
       ->default_str("none");
-  cmd->callback([o, plan, out, shard, scripts, timing, source]() {
+  cmd->callback([o, plan, out, shard, scripts, timing, source, device]() {
+    o->device = ParseRenderDevice(*device);
     o->plan = *plan;
     o->source_dir = *source;
     o->out = *out;

@@ -87,8 +87,25 @@ void RenderOptions::Check() const {
   if (workers < 1 || workers > 256) throw UsageError("", "--workers must be in [1, 256]", "");
   if (threads < 0) throw UsageError("", "--threads must be >= 0", "0 uses cores / workers");
   if (max_jobs < 0) throw UsageError("", "--max-jobs must be >= 0", "0: no limit");
-  if (device != "CPU" && device != "CUDA" && device != "OPTIX" && device != "HIP")
-    throw UsageError("", "--device '" + device + "' is not CPU, CUDA, OPTIX or HIP", "Debian's Blender renders on CPU only");
+  if (device != RenderDevice::kCpu && device != RenderDevice::kCuda && device != RenderDevice::kOptix &&
+      device != RenderDevice::kHip)
+    throw UsageError("--device", "is not CPU, CUDA, OPTIX or HIP (ParseRenderDevice)", "Debian's Blender renders on CPU only");
+}
+
+const char* RenderDeviceName(RenderDevice device) {
+  switch (device) {
+    case RenderDevice::kCpu: return "CPU";
+    case RenderDevice::kCuda: return "CUDA";
+    case RenderDevice::kOptix: return "OPTIX";
+    case RenderDevice::kHip: return "HIP";
+  }
+  return "?";
+}
+
+RenderDevice ParseRenderDevice(const std::string& name) {
+  for (RenderDevice d : {RenderDevice::kCpu, RenderDevice::kCuda, RenderDevice::kOptix, RenderDevice::kHip})
+    if (name == RenderDeviceName(d)) return d;
+  throw UsageError("--device", "'" + name + "' is not CPU, CUDA, OPTIX or HIP", "Debian's Blender renders on CPU only");
 }
 
 Json JobTiming::ToJson() const {
@@ -411,7 +428,7 @@ Json AppearanceJson(const JobAppearance& a) {
   return Json::object();
 }
 
-Json BlenderJobJson(const Plan& plan, const PlanJob& job, const JobGeometry& g, int threads, const std::string& device) {
+Json BlenderJobJson(const Plan& plan, const PlanJob& job, const JobGeometry& g, int threads, RenderDevice device) {
   const SourceInfo& source = *plan.FindSource(job.source);
   const SpeciesEntry& species = *plan.species_table.Find(job.species);
   const TextureVariant& tex = species.textures.at(job.params.texture_variant);
@@ -477,7 +494,7 @@ Json BlenderJobJson(const Plan& plan, const PlanJob& job, const JobGeometry& g, 
                 {"seed", job.params.render_seed},
                 {"max_bounces", kMaxBounces},
                 {"threads", threads},
-                {"device", device},
+                {"device", RenderDeviceName(device)},
                 {"view_transform", kViewTransform}}},
               {"output_dir", "out"}};
   if (!plan.terrain_file.empty()) {
@@ -718,7 +735,7 @@ JobTiming RenderJob(const Plan& plan, const PlanJob& job, const fs::path& out, c
       {"seeds", {{"job", job.seed}, {"render", job.params.render_seed}, {"terrain", job.params.terrain_seed}}},
       {"render",
        {{"engine", "CYCLES"},
-        {"device", options.device},
+        {"device", RenderDeviceName(options.device)},
         {"samples", job.params.samples},
         {"adaptive_sampling", true},
         {"adaptive_threshold", kAdaptiveThreshold},
@@ -889,7 +906,7 @@ RenderSummary RenderDataset(const RenderOptions& options) {
     }
     sum.name = "all rendered jobs";
     WriteJson(options.timing_json, Json{{"workers", options.workers},
-                                        {"device", options.device},
+                                        {"device", RenderDeviceName(options.device)},
                                         {"seconds", summary.seconds},
                                         {"totals", sum.ToJson()},
                                         {"jobs", t}});

@@ -26,6 +26,12 @@ namespace paw4d::gen {
 // Machine-specific, so neither manifest.json nor any meta.json hashes it.
 inline constexpr const char* kProvenanceFile = "provenance.json";
 
+// The Cycles device (--device): the CPU, or a GPU through CUDA | OPTIX | HIP (own Blender builds;
+// Debian's is CPU-only). Named "CPU" | "CUDA" | "OPTIX" | "HIP" (Blender's names, in the job JSON and meta.json).
+enum class RenderDevice { kCpu, kCuda, kOptix, kHip };
+const char* RenderDeviceName(RenderDevice device);
+RenderDevice ParseRenderDevice(const std::string& name);  // UsageError naming --device
+
 struct RenderOptions {
   fs::path plan;                 // plan.json
   fs::path out;                  // DATASET
@@ -33,7 +39,7 @@ struct RenderOptions {
   int shard_index = 0, shard_count = 1;  // --jobs I/N: jobs i with i % N == I (plan order)
   int workers = 1;               // parallel Blender processes
   int threads = 0;               // Cycles threads per Blender process (0: cores / workers)
-  std::string device = "CPU";    // Cycles device: CPU, or GPU through CUDA | OPTIX | HIP (own Blender builds)
+  RenderDevice device = RenderDevice::kCpu;  // Cycles device
   std::string blender;           // executable; empty: $PAW4D_BLENDER, the build's PAW4D_BLENDER, "blender"
   fs::path scripts_dir;          // empty: $PAW4D_BLENDER_SCRIPTS, the source tree's blender_scripts/
   int max_jobs = 0;              // stop after this many rendered jobs (0: no limit)

@@ -12,6 +12,7 @@
 #include <map>
 
 #include "core/camera.h"
+#include "core/errors.h"
 #include "core/image.h"
 #include "core/mesh.h"
 #include "core/npy.h"
@@ -55,6 +56,16 @@ class BlenderRender : public ::testing::Test {
   TempDir dir_;
   RenderOptions options_;
 };
+
+// --device is parsed once (the command line) and written with Blender's names (job JSON,
+// meta.json): each name parses back to its value, a bad word is one UsageError naming --device.
+TEST(RenderDevice, NamesRoundTripAndABadDeviceIsAUsageError) {
+  for (RenderDevice d : {RenderDevice::kCpu, RenderDevice::kCuda, RenderDevice::kOptix, RenderDevice::kHip})
+    EXPECT_EQ(ParseRenderDevice(RenderDeviceName(d)), d);
+  EXPECT_STREQ(RenderDeviceName(RenderDevice::kCpu), "CPU");
+  EXPECT_STREQ(RenderDeviceName(RenderOptions().device), "CPU");
+  paw4d::testing::ExpectError<UsageError>([] { ParseRenderDevice("cpu"); }, "--device");
+}
 
 TEST_F(BlenderRender, EndToEndPassesValidate) {
   options_.out = dir_ / "ds";
