@@ -21,6 +21,7 @@ const std::vector<FormatVersion>& FormatVersions() {
       {"blender_job", "Blender job", kBlenderJobFormatVersion},
       {"shape_report", "shape report", kShapeReportFormatVersion},
       {"leaderboard", "leaderboard", kLeaderboardFormatVersion},
+      {"joint_regressor", "joint regressor", kJointRegressorFormatVersion},
       {"protocol", "evaluation protocol", kProtocolVersion},
   };
   return versions;

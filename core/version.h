@@ -24,6 +24,7 @@ inline constexpr const char* kAnimalSequenceFormat = "paw4d.animal_sequence";
 inline constexpr const char* kBlenderJobFormat = "paw4d.blender_job";
 inline constexpr const char* kShapeReportFormat = "paw4d.shape_report";
 inline constexpr const char* kLeaderboardFormat = "paw4d.leaderboard";
+inline constexpr const char* kJointRegressorFormat = "paw4d.joint_regressor";  // model/joint_regressor.h
 
 // Format versions (semver strings). A reader accepts files whose major version equals the
 // one below (a warning when the file's minor is newer) and refuses others with a message
@@ -49,5 +50,7 @@ inline constexpr const char* kAnimalsGeneratorVersion = "1.2.0";
 inline constexpr const char* kBlenderJobFormatVersion = "1.0.0";
 inline constexpr const char* kShapeReportFormatVersion = "1.0.0";  // PRED/<seq>/shape_report.json (docs/formats/shape.md)
 inline constexpr const char* kLeaderboardFormatVersion = "1.0.0";  // BOARD/leaderboard.json (docs/leaderboard.md)
+// Mesh vertices -> rig joints regressor (docs/formats/joint_regressor.md).
+inline constexpr const char* kJointRegressorFormatVersion = "1.0.0";
 
 }  // namespace paw4d

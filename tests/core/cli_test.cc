@@ -64,7 +64,7 @@ TEST(CliTest, VersionPrintsVersionGitHashAndFormats) {
         std::string("results ") + kResultsFormatVersion, std::string("model ") + kModelFormatVersion,
         std::string("shape report ") + kShapeReportFormatVersion, std::string("leaderboard ") + kLeaderboardFormatVersion})
     EXPECT_NE(o.out.find(part), std::string::npos) << part << " missing from: " << o.out;
-  EXPECT_EQ(FormatVersions().size(), 14u);
+  EXPECT_EQ(FormatVersions().size(), 15u);
   EXPECT_EQ(Lines(o.out), 2);
   EXPECT_STRNE(GitHash(), "");
   EXPECT_EQ(o.out, VersionText("paw4d-test"));

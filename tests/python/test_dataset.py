@@ -118,7 +118,7 @@ def test_meta_is_read_by_the_toolkits_meta_reader(tmp_path, dataset_dir):
 def test_format_versions_list_every_versioned_format():
     assert set(paw4d.format_versions) == {
         "cameras", "model", "dataset", "prediction", "priors", "results", "plan", "species_table", "animals",
-        "animals_generator", "blender_job", "shape_report", "leaderboard", "protocol"}
+        "animals_generator", "blender_job", "shape_report", "leaderboard", "joint_regressor", "protocol"}
     assert all(v.count(".") == 2 for v in paw4d.format_versions.values())
 
 
