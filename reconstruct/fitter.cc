@@ -719,7 +719,10 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
       }
       for (int c = 0; c < 3; ++c) p.translation[c] += adam(base + 3 * nj + c, g.translation[c], config.lr_translation * lf);
     }
-    if (config.fit_shape)
+    // The rigid stage moves only the root (R_g, t), the shape waits like the articulated pose: a
+    // β step against a placement that is still off (heading, distance) resizes the animal to fit
+    // the wrong place.
+    if (config.fit_shape && !rigid)
       for (int b = 0; b < betas.size(); ++b) betas[b] += adam(per_frame * t_count + b, ev.grad_betas[b], config.lr_betas * lf);
     row.seconds = Seconds(it_start, Clock::now());
     if (it == 0 || (config.log_every > 0 && it % config.log_every == 0)) {

@@ -54,6 +54,14 @@ Vec3d ModelCentre(const model::ArticulatedModel& model, const Eigen::VectorXd& b
   return 0.5 * (lo + hi);
 }
 
+namespace {
+// The angle in (−π, π] (radians).
+double WrapAngle(double angle) {
+  const double a = std::remainder(angle, 2 * std::numbers::pi);  // [−π, π]
+  return a <= -std::numbers::pi ? a + 2 * std::numbers::pi : a;
+}
+}  // namespace
+
 double DepthConsistentIoU(const std::vector<uint8_t>& coverage, const std::vector<double>& rendered_depth,
                           const std::vector<uint8_t>& mask, const std::vector<double>& observed_depth,
                           double depth_tolerance) {
@@ -116,7 +124,9 @@ std::vector<FrameParams> InitialiseFromMasks(const model::ArticulatedModel& mode
     for (int y = 0; y < num_yaws; ++y) {
       FrameParams p;
       p.pose = MatX3d::Zero(model.num_joints(), 3);
-      const double yaw = 2 * std::numbers::pi * y / num_yaws;
+      // In (−π, π]: an axis-angle's tilt and roll respond to a step by sin(|θ|/2)/(|θ|/2) (0.14 at
+      // 315°), so a root rotation stored as 315° instead of −45° can hardly tilt.
+      const double yaw = WrapAngle(2 * std::numbers::pi * y / num_yaws);
       p.pose(0, 2) = yaw;
       const Mat3d r = model::AxisAngleToMatrix(Vec3d(0, 0, yaw));
       p.translation = target - root - r * (centre - root);
@@ -150,13 +160,8 @@ std::vector<FrameParams> InitialiseFromMasks(const model::ArticulatedModel& mode
     out[t] = cand[t][y];
     y = from[t][y];
   }
-  // Unwrap the headings so that consecutive yaws differ by less than π.
-  for (int t = 1; t < t_count; ++t) {
-    double& a = out[t].pose(0, 2);
-    const double prev = out[t - 1].pose(0, 2);
-    while (a - prev > std::numbers::pi) a -= 2 * std::numbers::pi;
-    while (a - prev < -std::numbers::pi) a += 2 * std::numbers::pi;
-  }
+  // Every heading stays in (−π, π] (no unwrapping across frames): the temporal terms compare
+  // rotation matrices, so a jump from π to −π between frames costs nothing there.
   return out;
 }
 

@@ -500,6 +500,30 @@ TEST(FitterTest, EarlyStopComesPatienceEpochsAfterTheSettlePoint) {
   }
 }
 
+// The rigid stage moves only the root (docs/reconstruction.md, "Schedule"): with fit_shape on, β
+// and the articulated pose keep their initial values until rigid_iterations epochs have passed,
+// and β moves after it. The start is 6 cm off so that every parameter has a gradient.
+TEST(FitterTest, RigidStageMovesOnlyTheRoot) {
+  SequenceFitInput in = SmallInputAtTruth();
+  for (auto& p : in.init) p.translation += Vec3d(0.06, 0.0, 0.0);
+  in.betas = Eigen::VectorXd::Constant(1, 0.2);
+  FitConfig config = FitConfig::Default();
+  config.fit_shape = true;
+  config.iterations = 6;
+  config.log_every = 0;
+  config.rigid_iterations = 6;
+  const SequenceFitResult rigid = FitSequence(in, config);
+  ASSERT_FALSE(rigid.diverged);
+  EXPECT_EQ(rigid.betas[0], 0.2);
+  for (size_t t = 0; t < in.init.size(); ++t) {
+    EXPECT_EQ(rigid.params[t].pose.bottomRows(Model().num_joints() - 1), in.init[t].pose.bottomRows(Model().num_joints() - 1));
+    EXPECT_GT((rigid.params[t].translation - in.init[t].translation).norm(), 1e-4) << "the root must move";
+  }
+  config.rigid_iterations = 2;
+  const SequenceFitResult after = FitSequence(in, config);
+  EXPECT_GT(std::abs(after.betas[0] - 0.2), 1e-4) << "β moves once the rigid stage is over";
+}
+
 TEST(FitterTest, ConfigJsonRoundTripAndErrors) {
   FitConfig c = FitConfig::Default();
   c.iterations = 17;

@@ -79,6 +79,20 @@ TEST(InitialisationTest, DepthTellsAHeadingFromItsMirrorThroughTheViewPlane) {
   EXPECT_GE(blind_wrong, 2) << "the mask IoU alone should miss these headings (measured: 2 of 3)";
 }
 
+// The initial root rotations are axis-angles with |θ| ≤ π: a heading stored as 315° instead of −45°
+// makes the root's tilt and roll respond to an Adam step 7× less (sin(|θ|/2)/(|θ|/2) = 0.14).
+// Truths whose nearest candidate lies above π (225°, 270°, 315°) fail without the wrap.
+TEST(InitialisationTest, InitialHeadingsAreWrappedToMinusPiPi) {
+  for (const double truth : {-std::numbers::pi / 4, -std::numbers::pi / 2, -3 * std::numbers::pi / 4}) {
+    const std::vector<FrameParams> init = InitialiseFromMasks(Model(), Eigen::VectorXd(), SideViewFrames(truth, 3, 64), 8);
+    for (const FrameParams& p : init) {
+      EXPECT_GT(p.pose(0, 2), -std::numbers::pi) << "truth " << truth;
+      EXPECT_LE(p.pose(0, 2), std::numbers::pi) << "truth " << truth;
+      EXPECT_LE(p.pose.row(0).norm(), std::numbers::pi + 1e-12) << "truth " << truth;
+    }
+  }
+}
+
 TEST(InitialisationTest, HeadingChoiceDoesNotDependOnTheWorldScale) {
   // The same scene in a world scaled by s (cameras' centres and depth times s, model scale s):
   // the chosen candidate is the same for every s.
