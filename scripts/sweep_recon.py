@@ -10,8 +10,10 @@ distinct seeds (`paw4d-gen demo --seed ...`).
 Usage:
   scripts/sweep_recon.py --dataset DEV/dataset --out SWEEP --variants variants.json [--build build]
   scripts/sweep_recon.py ... --coordinate axes.json      # coordinate search instead of a list
+  scripts/sweep_recon.py ... --jobs 2 --recon-args '--animal-size 0.86'
 
-variants.json: {"name": {"config": {FitConfig keys, "weights": {...}}, "flags": ["--no-rsc", ...]}, ...}
+variants.json: {"name": {"config": {FitConfig keys, "weights": {...}}, "flags": ["--no-rsc", ...],
+                         "build": "other/build (optional: that build's paw4d-recon)"}, ...}
 axes.json:     {"base": {"config": {...}, "flags": [...]}, "objective": "iou",
                 "axes": {"lr_pose": [0.01, 0.02, 0.04], "weights.boundary": [0.1, 0.2]}}
 The coordinate search walks the axes in order; on each it runs every value with the best values
@@ -19,6 +21,7 @@ found so far on the other axes and keeps the value with the best objective (sequ
 higher is better for iou/iou3d, lower for chamfer/traj_rmse/pa_mpjpe).
 """
 import argparse
+import concurrent.futures
 import copy
 import glob
 import json
@@ -56,8 +59,9 @@ def run_variant(args, name, variant):
     os.makedirs(os.path.dirname(cfg), exist_ok=True)
     with open(cfg, "w") as f:
         json.dump(variant.get("config", {}), f, indent=1)
-    recon = [os.path.join(args.build, "bin", "paw4d-recon"), "run", "--all", args.dataset, "--out", pred, "--config", cfg,
-             "--method-name", name] + list(variant.get("flags", []))
+    build = variant.get("build", args.build)  # a variant may name another build (e.g. main's, for the old defaults)
+    recon = [os.path.join(build, "bin", "paw4d-recon"), "run", "--all", args.dataset, "--out", pred, "--config", cfg,
+             "--method-name", name] + args.recon_args.split() + list(variant.get("flags", []))
     start = time.time()
     rc = run(recon, os.path.join(args.out, name + ".recon.log"))
     wall = time.time() - start
@@ -67,8 +71,10 @@ def run_variant(args, name, variant):
               "--allow-missing", "--out", res]
         row["eval_rc"] = run(ev, os.path.join(args.out, name + ".eval.log"))
         if row["eval_rc"] == 0:
-            mean = json.load(open(res))["summary"]["sequence_mean"]
+            scored = json.load(open(res))
+            mean = scored["summary"]["sequence_mean"]
             row["metrics"] = {k: mean.get(k) for k, _ in METRICS}
+            row["per_sequence"] = {s["name"]: {k: s["metrics"].get(k) for k, _ in METRICS} for s in scored["sequences"]}
     print(f"{name}: " + ", ".join(f"{k} {v:.4g}" for k, v in row["metrics"].items() if v is not None) +
           f" ({wall:.0f} s)", file=sys.stderr, flush=True)
     return row
@@ -88,6 +94,14 @@ def write_table(args, rows):
         lines.append(f"| {r['name']} | " + " | ".join(fmt(r["metrics"].get(k), k) for k, _ in METRICS) +
                      f" | {f.get('epochs_mean', 0):.0f} | {f.get('at_cap', '–')}/{f.get('sequences', '–')} | "
                      f"{f.get('fit_iou', 0):.3f} | {f.get('seconds', 0):.0f} |")
+    # Per sequence: IoU3D of every variant (the 3-D metric the sequence means hide most).
+    names = sorted({n for r in rows for n in r.get("per_sequence", {})})
+    if names:
+        lines += ["", "IoU3D per sequence:", "", "| sequence | " + " | ".join(r["name"] for r in rows) + " |",
+                  "|---|" + "---:|" * len(rows)]
+        for n in names:
+            lines.append(f"| {n} | " + " | ".join(fmt(r.get("per_sequence", {}).get(n, {}).get("iou3d"), "iou3d")
+                                                 for r in rows) + " |")
     with open(os.path.join(args.out, "sweep.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
     with open(os.path.join(args.out, "sweep.json"), "w") as f:
@@ -135,13 +149,19 @@ def main():
     ap.add_argument("--build", default="build")
     ap.add_argument("--variants", help="JSON file: name -> {config, flags}")
     ap.add_argument("--coordinate", help="JSON file: {base, objective, axes}")
+    ap.add_argument("--jobs", type=int, default=1, help="with --variants: variants run at once (default 1)")
+    ap.add_argument("--recon-args", default="", help="extra arguments for every `paw4d-recon run` "
+                    "(e.g. '--animal-size 0.86', as scripts/demo.sh passes)")
     args = ap.parse_args()
     if bool(args.variants) == bool(args.coordinate):
         ap.error("give exactly one of --variants and --coordinate")
     os.makedirs(args.out, exist_ok=True)
     if args.variants:
         spec = json.load(open(args.variants))
-        rows = [run_variant(args, name, v) for name, v in spec.items()]
+        # --jobs N runs N variants at once (each `paw4d-recon run` also uses every core through
+        # TBB; with the same inputs the results do not depend on it: the fit is deterministic).
+        with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+            rows = list(pool.map(lambda item: run_variant(args, *item), spec.items()))
         write_table(args, rows)
     else:
         coordinate_search(args, json.load(open(args.coordinate)))
