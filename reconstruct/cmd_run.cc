@@ -33,10 +33,11 @@ void AddRunCommand(CLI::App& app) {
   run->add_flag("--no-fit-shape", opts->no_fit_shape, "keep the betas of the reference stage (or the preset) fixed in the motion stage");
   run->add_flag("--force", opts->force, "redo sequences already reconstructed with the same configuration");
   run->add_option("--shape", opts->shape, "shape.npz (or its folder) from `paw4d-recon shape`: its betas, per-vertex offsets and scale replace the reference stage's shape");
-  run->add_flag("--no-reference-shape", opts->no_reference_shape, "ablation: keep the preset shape (--preset) instead of the reference stage's instance shape (betas + offsets + scale); RSC still bakes on the model the shape stage placed");
-  run->add_flag("--no-rsc", opts->no_rsc, "ablation: switch off the robust semantic correspondence term (same as --disable rsc)");
+  run->add_flag("--reference-shape", opts->reference_shape, "use the reference stage's instance shape (betas + per-vertex offsets + scale fitted to the reference frame's depth, or to a priors reference_mesh) in the motion stage instead of the preset shape (off by default since the dev sweep, docs/reconstruction.md 'Development protocol')");
+  run->add_flag("--no-reference-shape", opts->no_reference_shape, "keep the preset shape (--preset), the default; RSC still bakes on the model the shape stage placed");
+  run->add_flag("--no-rsc", opts->no_rsc, "switch off the robust semantic correspondence term (same as --disable rsc; its default weight is 0 since the dev sweep, --weight rsc=0.5 switches it on)");
   run->add_option("--rsc-refine-iterations", opts->rsc_refine_iterations, "with RSC features baked from the reference frame: epochs of the second pass after re-baking at the first pass's pose, taken out of --iterations (at most half of them; 0 = one pass with the shape stage's placement)")->default_val(100)->check(CLI::NonNegativeNumber);
-  run->add_option("--shape-frames", opts->shape_frames, "multi-frame reference shape: fuse the depth of this many frames (evenly spread, the reference frame included), carried into the reference frame's pose by the first motion pass, and refit the instance shape to them before the second pass; 1 = the reference frame's depth only")->default_val(1)->check(CLI::PositiveNumber);
+  run->add_option("--shape-frames", opts->shape_frames, "multi-frame reference shape (with --reference-shape): fuse the depth of this many frames (evenly spread, the reference frame included), carried into the reference frame's pose by the first motion pass, and refit the instance shape to them before the second pass; 1 = the reference frame's depth only")->default_val(1)->check(CLI::PositiveNumber);
   run->add_option("--reference-frame", opts->reference_frame, "reference frame of the shape stage and of RSC feature baking (0-based); -1 = the first frame with the mask away from the border and a large area")->default_val(-1);
   run->add_option("--init-yaws", opts->init_yaws, "heading candidates of the mask/depth initialisation (>= 1)")->default_val(8);
   run->add_option("--animal-size", opts->animal_size,
@@ -55,7 +56,7 @@ void AddRunCommand(CLI::App& app) {
     if (failed)
       throw ValueError((opts->out / "manifest.json").string(),
                        fmt::format("{} sequence(s) failed and were not written (failed_sequences)", failed),
-                       "each entry's hint says what helps, e.g. --no-reference-shape --no-rsc when the reference frame has too few depth points (tiny images)");
+                       "each entry's hint says what helps, e.g. without --reference-shape and L_RSC when the reference frame has too few depth points (tiny images)");
   });
 }
 

@@ -219,7 +219,7 @@ const std::vector<TermInfo>& BuiltinTerms() {
       {"boundary", "app", 0.2, "L_bound = sum rho(E(A)-E(M)) / |E(M)|: local Sobel edge alignment"},
       {"surface_depth", "depth", 5.0, "L_surf: rho of relative rendered-vs-observed depth on the foreground"},
       {"root_depth", "depth", 5.0, "L_root: rho of relative mean rendered vs mean observed foreground depth"},
-      {"rsc", "rsc", 0.5, "L_RSC: visible baked vertices attracted to their soft semantic matches (px^2 / radius^2)"},
+      {"rsc", "rsc", 0.0, "L_RSC: visible baked vertices attracted to their soft semantic matches (px^2 / radius^2)"},
       {"pose_prior", "pose", 0.05, "L_pose = MSE(theta, theta_init) over joints 1..J-1 (rad^2)"},
       {"temporal_translation", "temp", 200.0, "second differences of world translation (m^2 per frame)"},
       {"temporal_rotation", "temp", 20.0, "second differences of the global rotation matrices"},

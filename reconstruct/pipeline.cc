@@ -323,7 +323,7 @@ std::string ConfigHash(const RunOptions& o, const FitConfig& config) {
   return Sha256Bytes(config.ToJson().dump() + o.priors.string() + o.preset.ToString() + o.model.string() +
                      std::to_string(o.fit_size) +
                      fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=3|metricworld={}|fused={}|animal={}|yaws={}", o.shape.string(),
-                                 o.no_reference_shape, o.reference_frame, o.rsc_refine_iterations, o.metric_fit_world,
+                                 !(o.reference_shape && !o.no_reference_shape), o.reference_frame, o.rsc_refine_iterations, o.metric_fit_world,
                                  o.shape_frames, o.animal_size, o.init_yaws));
 }
 
@@ -336,13 +336,14 @@ constexpr const char* kStageMotion = "motion stage";
 
 // failed_sequences entry: the stage, the error on one line, and what helps. The reference stage
 // needs enough depth points on the reference frame (tiny images, small or border-cut masks give
-// too few): the preset shape (--no-reference-shape) or another frame avoids it.
+// too few, with --reference-shape or L_RSC on): the defaults (preset shape, no L_RSC) or another
+// frame avoid it.
 Json FailureRecord(const std::string& stage, const std::string& error, const std::string& hint) {
   std::string help = hint;
   auto add = [&help](const std::string& more) { help += (help.empty() ? "" : "; ") + more; };
   if (stage == kStageReference)
-    add("or run without the depth-based reference stage: --no-reference-shape --no-rsc (the species preset shape; "
-        "RSC also bakes on the shape stage's placement), or choose another --reference-frame N");
+    add("or run without the depth-based reference stage, as the defaults do: without --reference-shape, with --no-rsc "
+        "(the species preset shape; RSC also bakes on the shape stage's placement), or choose another --reference-frame N");
   else if (stage == kStageMotion)
     add("the fit diverged: try smaller learning rates (--config, lr_*) or check the inputs");
   else if (stage == kStageInputs)
@@ -377,7 +378,12 @@ void RunOptions::Check() const {
     throw UsageError("--animal-size", fmt::format("{} is outside [0.2, 5]", animal_size), "1 = the species preset's size");
   if (rsc_refine_iterations < 0) throw UsageError("--rsc-refine-iterations", "must be >= 0", "");
   if (fit_shape && no_fit_shape) throw UsageError("", "--fit-shape and --no-fit-shape contradict each other", "give one");
+  if (reference_shape && no_reference_shape)
+    throw UsageError("", "--reference-shape and --no-reference-shape contradict each other", "give one");
   if (shape_frames < 1) throw UsageError("--shape-frames", "must be >= 1 (1 = the reference frame only)", "");
+  if (shape_frames > 1 && !(reference_shape && !no_reference_shape))
+    throw UsageError("--shape-frames", "the multi-frame reference shape replaces the reference stage's shape",
+                     "add --reference-shape");
   if (iterations < -1) throw UsageError("--iterations", "must be >= 0 (or -1 = the configuration's)", "");
 }
 
@@ -434,7 +440,7 @@ SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOpt
 
   // Reference stage: instance shape (betas + offsets + scale) and the L_RSC inputs.
   ReferenceStageOptions ref_options;
-  ref_options.use_shape = !o.no_reference_shape && o.shape.empty();
+  ref_options.use_shape = o.reference_shape && !o.no_reference_shape && o.shape.empty();
   ref_options.use_rsc = config.Weight("rsc") > 0;
   ref_options.frame = reference_frame;
   enter(kStageReference);

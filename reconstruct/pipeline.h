@@ -38,8 +38,12 @@ struct RunOptions {
   std::vector<std::string> disable;   // term names
   int init_yaws = 8;       // yaw candidates of the mask/depth placement
   fs::path shape;          // shape.npz of `paw4d-recon shape` (betas + offsets + scale), optional
-  bool no_reference_shape = false;  // ablation: keep the preset shape (no shape stage result)
-  bool no_rsc = false;     // ablation: no L_RSC
+  // The reference stage's one-view instance shape (betas + offsets + scale) for the motion stage;
+  // off by default since the issue-17 dev sweep (docs/reconstruction.md "Development protocol":
+  // the motion stage's shared β from the preset reaches a higher IoU3D on dev).
+  bool reference_shape = false;
+  bool no_reference_shape = false;  // explicit off (the default; contradicts reference_shape)
+  bool no_rsc = false;     // no L_RSC (the default weight is 0 since the dev sweep; --weight rsc=0.5 turns it on)
   int reference_frame = -1;  // -1 = automatic (shape_stage.h ChooseReferenceFrame)
   int rsc_refine_iterations = 100;  // epochs of the second motion pass (RSC re-baked, fused shape), taken out of iterations
   int shape_frames = 1;    // frames whose depth the multi-frame reference shape fuses (1 = the reference frame only)

@@ -37,6 +37,9 @@ TEST(ReconCommandTest, WritesAPredictionDirectory) {
   paw4d::testing::TempDir dir;
   WriteToyDataset(dir / "data", dir / "toy.npz");
   RunOptions o = Options(dir);
+  // The whole pipeline: the reference stage's instance shape and L_RSC (both off by default).
+  o.reference_shape = true;
+  o.weights = {"rsc=0.5"};
   ASSERT_EQ(RunRecon(o), 0);
   const fs::path seq = dir / "pred" / "toyA1_walk_follow";
   const Json manifest = ReadManifest(dir / "pred" / "manifest.json", "paw4d.prediction", "1.0.0");
@@ -89,7 +92,8 @@ TEST(ReconCommandTest, WritesAPredictionDirectory) {
   EXPECT_NE(fs::last_write_time(seq / "fit_log.json"), mtime);
 }
 
-// The ablation flags: the preset shape (no offsets) and one pass without RSC.
+// The ablation flags (the defaults since the dev sweep): the preset shape (no offsets) and one
+// pass without RSC.
 TEST(ReconCommandTest, AblationFlagsSwitchOffTheReferenceShapeAndRsc) {
   paw4d::testing::TempDir dir;
   WriteToyDataset(dir / "data", dir / "toy.npz");
@@ -107,8 +111,21 @@ TEST(ReconCommandTest, AblationFlagsSwitchOffTheReferenceShapeAndRsc) {
   EXPECT_EQ(log["inputs"]["rsc"]["source"], "off");
   const Json manifest = ReadManifest(dir / "pred" / "manifest.json", "paw4d.prediction", "1.0.0");
   EXPECT_EQ(manifest["options"]["config"]["weights"]["rsc"], 0.0);
-  // --iterations 0 writes the initialisation (no second pass sneaks in).
+  // The defaults give the same: no offsets, one pass, rsc weight 0.
   o.no_reference_shape = o.no_rsc = false;
+  o.out = dir / "pred_defaults";
+  ASSERT_EQ(RunRecon(o), 0);
+  const Json defaults = ReadJson(dir / "pred_defaults" / "toyA1_walk_follow" / "fit_log.json");
+  EXPECT_EQ(defaults["passes"], 1);
+  EXPECT_EQ(defaults["inputs"]["shape"]["offsets"], false);
+  EXPECT_EQ(defaults["inputs"]["rsc"]["source"], "off");
+  EXPECT_EQ(ReadNpz(dir / "pred_defaults" / "toyA1_walk_follow" / "params.npz").count("offsets"), 0u);
+  // --reference-shape and --no-reference-shape contradict each other.
+  o.reference_shape = o.no_reference_shape = true;
+  EXPECT_THROW(RunRecon(o), UsageError);
+  o.no_reference_shape = false;
+  // --iterations 0 writes the initialisation (no second pass sneaks in), with both stages on.
+  o.weights = {"rsc=0.5"};
   o.iterations = 0;
   o.out = dir / "pred0";
   ASSERT_EQ(RunRecon(o), 0);
@@ -138,6 +155,8 @@ TEST(ReconCommandTest, BatchGoesOnAfterAFailingSequence) {
   KeepTinyDepthPatch(bad, 4);
   RunOptions o = Options(dir);
   o.iterations = 10;
+  o.reference_shape = true;  // the depth-based reference stage (off by default) fails on the tiny depth
+  o.weights = {"rsc=0.5"};
   EXPECT_EQ(RunRecon(o), 1);
   const Json manifest = ReadManifest(dir / "pred" / "manifest.json", "paw4d.prediction", "1.0.0");
   EXPECT_EQ(manifest["sequences"], Json::array({"toyA1_walk_follow"}));
@@ -145,7 +164,7 @@ TEST(ReconCommandTest, BatchGoesOnAfterAFailingSequence) {
   const Json& failure = manifest["failed_sequences"]["toyB1_walk_follow"];
   EXPECT_EQ(failure["stage"], "reference stage");
   EXPECT_NE(failure["error"].get<std::string>().find("fewer than"), std::string::npos) << failure.dump();
-  EXPECT_NE(failure["hint"].get<std::string>().find("--no-reference-shape --no-rsc"), std::string::npos) << failure.dump();
+  EXPECT_NE(failure["hint"].get<std::string>().find("without --reference-shape, with --no-rsc"), std::string::npos) << failure.dump();
   EXPECT_TRUE(fs::exists(dir / "pred" / "toyA1_walk_follow" / "fit_log.json"));
   EXPECT_FALSE(fs::exists(dir / "pred" / "toyB1_walk_follow"));
   EXPECT_FALSE(fs::exists(dir / "pred" / "toyB1_walk_follow.partial"));
@@ -156,7 +175,8 @@ TEST(ReconCommandTest, BatchGoesOnAfterAFailingSequence) {
   one.out = dir / "pred_one";
   EXPECT_THROW(RunRecon(one), ValueError);
   // What the hint says helps: both sequences are written and the failure is gone.
-  o.no_reference_shape = o.no_rsc = true;
+  o.reference_shape = false;
+  o.no_rsc = true;
   EXPECT_EQ(RunRecon(o), 0);
   const Json again = ReadManifest(dir / "pred" / "manifest.json", "paw4d.prediction", "1.0.0");
   EXPECT_EQ(again["sequences"].size(), 2u);
@@ -198,6 +218,7 @@ TEST(ReconCommandTest, IterationsCountBothPasses) {
   RunOptions o = Options(dir);
   o.iterations = 20;
   o.rsc_refine_iterations = 100;
+  o.weights = {"rsc=0.5"};  // L_RSC (off by default) runs the second pass
   ASSERT_EQ(RunRecon(o), 0);
   const Json log = ReadJson(dir / "pred" / "toyA1_walk_follow" / "fit_log.json");
   EXPECT_EQ(log["passes"], 2);
@@ -216,6 +237,7 @@ TEST(ReconCommandTest, MultiFrameReferenceShape) {
   // no longer on the toy world's +x).
   o.iterations = 120;
   o.no_rsc = true;
+  o.reference_shape = true;  // the fused shape replaces the reference stage's shape
   o.shape_frames = 3;
   ASSERT_EQ(RunRecon(o), 0);
   const Json log = ReadJson(dir / "pred" / "toyA1_walk_follow" / "fit_log.json");
@@ -304,6 +326,8 @@ TEST(ReconCommandTest, OutputsAreBitIdenticalForOneAndTwoThreads) {
     RunOptions o = Options(dir);
     o.out = dir / out;
     o.iterations = 40;
+    o.reference_shape = true;  // every stage: the reference shape and the RSC second pass
+    o.weights = {"rsc=0.5"};
     ASSERT_EQ(RunRecon(o), 0);
   };
   run(1, "pred1");
