@@ -217,7 +217,7 @@ const std::vector<TermInfo>& BuiltinTerms() {
       {"dice", "app", 1.0, "L_dice = 1 - 2<A,M>/(|A|+|M|+1): soft silhouette overlap"},
       {"boundary_ratio", "app", 0.1, "L_per = rho(|E(A)|/|E(M)| - 1): total Sobel edge magnitude ratio"},
       {"boundary", "app", 0.2, "L_bound = sum rho(E(A)-E(M)) / |E(M)|: local Sobel edge alignment"},
-      {"surface_depth", "depth", 5.0, "L_surf: rho of relative rendered-vs-observed depth on the foreground"},
+      {"surface_depth", "depth", 20.0, "L_surf: rho of relative rendered-vs-observed depth on the foreground"},
       {"root_depth", "depth", 5.0, "L_root: rho of relative mean rendered vs mean observed foreground depth"},
       {"rsc", "rsc", 0.0, "L_RSC: visible baked vertices attracted to their soft semantic matches (px^2 / radius^2)"},
       {"pose_prior", "pose", 0.05, "L_pose = MSE(theta, theta_init) over joints 1..J-1 (rad^2)"},

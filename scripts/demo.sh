@@ -25,15 +25,17 @@ step "2/4 reconstruct with ORMA and ablations (paw4d-recon)"
 # initialisation as a reference baseline.
 declare -A variants=(
   [orma]=""
-  [orma-no-reference-shape]="--no-reference-shape"
-  [orma-no-rsc]="--no-rsc"
+  # The reference stage's one-view shape and L_RSC are off by default since the issue-17 dev
+  # sweep (docs/reconstruction.md "Development protocol"); these rows switch them on.
+  [orma-reference-shape]="--reference-shape"
+  [orma-rsc]="--weight rsc=0.5"
   [orma-no-depth]="--no-depth"
   [orma-no-temporal]="--no-temporal"
   [orma-no-temporal-depth]="--no-temporal --no-depth"
-  [orma-fused-shape]="--shape-frames 6"
+  [orma-fused-shape]="--reference-shape --shape-frames 6"
   [init-only]="--iterations 0"
 )
-all_names=(orma orma-no-reference-shape orma-no-rsc orma-no-depth orma-no-temporal orma-no-temporal-depth orma-fused-shape init-only)
+all_names=(orma orma-reference-shape orma-rsc orma-no-depth orma-no-temporal orma-no-temporal-depth orma-fused-shape init-only)
 read -r -a names <<< "${DEMO_VARIANTS:-${all_names[*]}}"
 for name in "${names[@]}"; do
   [ -n "${variants[$name]+set}" ] || { echo "demo.sh: unknown variant '$name' in DEMO_VARIANTS (known: ${all_names[*]})" >&2; exit 2; }
