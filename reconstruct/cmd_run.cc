@@ -29,7 +29,7 @@ void AddRunCommand(CLI::App& app) {
   AddListOption(run, "--disable", &opts->disable, "TERM: switch a loss term off (repeatable)");
   run->add_flag("--no-depth", opts->no_depth, "switch off surface_depth and root_depth (ablation)");
   run->add_flag("--no-temporal", opts->no_temporal, "switch off the three temporal terms (ablation)");
-  run->add_flag("--fit-shape", opts->fit_shape, "fit shape coefficients shared by all frames (the default: every frame's silhouette refines the reference shape's betas; its per-vertex offsets stay)");
+  run->add_flag("--fit-shape", opts->fit_shape, "fit shape coefficients shared by all frames (the default: every frame's silhouette and depth refine the species preset's betas, or the reference shape's with --reference-shape, whose per-vertex offsets stay)");
   run->add_flag("--no-fit-shape", opts->no_fit_shape, "keep the betas of the reference stage (or the preset) fixed in the motion stage");
   run->add_flag("--force", opts->force, "redo sequences already reconstructed with the same configuration");
   run->add_option("--shape", opts->shape, "shape.npz (or its folder) from `paw4d-recon shape`: its betas, per-vertex offsets and scale replace the reference stage's shape");
