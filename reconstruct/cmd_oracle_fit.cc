@@ -35,8 +35,10 @@ void AddOracleFitCommand(CLI::App& app) {
   cmd->add_option("--frame-iterations", opts->fit.frame_iterations, "Adam iterations per later frame (pose, translation; started from the previous frame)")->default_val(100);
   cmd->add_option("--joint-iterations", opts->fit.joint_iterations, "Adam iterations of the joint fit (shared betas, every frame's pose and translation; again after --offsets)")->default_val(300);
   cmd->add_option("--arap-iterations", opts->fit.arap.iterations, "with --offsets: ARAP local-global iterations per frame (>= 1)")->default_val(15);
-  cmd->callback([opts, preset, split]() {
+  const auto joints = AddJointOptions(cmd, &opts->joints);
+  cmd->callback([opts, preset, split, joints]() {
     opts->split = formats::ParseSplit(*split);
+    opts->joints.source = ParseJointSource(*joints);
     opts->preset = ShapePreset::Parse(*preset);
     RunOracleFit(*opts);
   });

@@ -49,8 +49,10 @@ void AddRunCommand(CLI::App& app) {
                 "with the dataset's metric Z-up cameras, fit in metres with +Z up (the former default) instead of "
                 "the world scale and ground normal estimated from the scene as for priors; the fit then depends on the "
                 "world the inputs are written in, and a run on level-0 priors is no longer this run moved");
-  run->callback([opts, split, preset]() {
+  const auto joints = AddJointOptions(run, &opts->joints);
+  run->callback([opts, split, preset, joints]() {
     opts->split = formats::ParseSplit(*split);
+    opts->joints.source = ParseJointSource(*joints);
     opts->preset = ShapePreset::Parse(*preset);
     const int failed = RunRecon(*opts);
     if (failed)

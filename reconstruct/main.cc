@@ -9,5 +9,6 @@ int main(int argc, char** argv) {
                           paw4d::recon::AddRunCommand(app);
                           paw4d::recon::AddShapeCommand(app);
                           paw4d::recon::AddOracleFitCommand(app);
+                          paw4d::recon::AddFitJointRegressorCommand(app);
                         });
 }

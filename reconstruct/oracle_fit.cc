@@ -212,19 +212,6 @@ std::vector<MatX3d> ReadGtSurfaceSamples(const formats::SequenceLayout& seq, con
 }
 
 // The dataset's GT joints (T×J×3 world) as T matrices, or empty when the sequence has none.
-std::vector<MatX3d> ReadGtJoints(const formats::SequenceLayout& seq, int frames) {
-  if (!fs::exists(seq.Joints())) return {};
-  const NpyArray a = ReadNpy(seq.Joints());
-  if (a.ndim() != 3 || a.shape[0] != frames || a.shape[2] != 3)
-    throw FormatError(seq.Joints().string(), fmt::format("expected shape ({}, J, 3)", frames), "regenerate the sequence");
-  const std::vector<double> v = a.ToDoubles();
-  const int J = static_cast<int>(a.shape[1]);
-  std::vector<MatX3d> out(frames, MatX3d(J, 3));
-  for (int t = 0; t < frames; ++t)
-    for (int k = 0; k < J; ++k)
-      for (int c = 0; c < 3; ++c) out[t](k, c) = v[(static_cast<size_t>(t) * J + k) * 3 + c];
-  return out;
-}
 
 std::vector<formats::DatasetSequence> SelectSequences(const OracleFitOptions& o, const formats::DatasetManifest& dm) {
   if (o.sequences.empty()) {
@@ -254,10 +241,11 @@ std::vector<double> Flatten(const MatX3d& m) {
   return out;
 }
 
-void WriteOracleSequence(const fs::path& dir, const model::ArticulatedModel& model, const OracleSequenceFit& fit,
-                         const Json& report) {
+void WriteOracleSequence(const fs::path& dir, const model::ArticulatedModel& model, const JointWriter& joint_writer,
+                         const OracleSequenceFit& fit, const Json& report) {
   fs::create_directories(dir / formats::layout::kMeshDir);
   const int T = static_cast<int>(fit.frames.size()), J = model.num_joints();
+  int J_out = 0;  // joints written (joint_output.h)
   std::vector<double> joints, traj, pose, transl;
   for (int t = 0; t < T; ++t) {
     const model::ModelOutput f = model::Forward(model, fit.frames[t]);
@@ -265,12 +253,14 @@ void WriteOracleSequence(const fs::path& dir, const model::ArticulatedModel& mod
     mesh.vertices = f.vertices;
     mesh.faces = model.faces;
     WritePly(formats::SequenceLayout{dir}.Mesh(t), mesh);
-    const std::vector<double> j = Flatten(f.joints), p = Flatten(fit.frames[t].pose);
+    const MatX3d written = joint_writer.Joints(f.vertices, f.joints);
+    J_out = static_cast<int>(written.rows());
+    const std::vector<double> j = Flatten(written), p = Flatten(fit.frames[t].pose);
     joints.insert(joints.end(), j.begin(), j.end());
     pose.insert(pose.end(), p.begin(), p.end());
-    for (int c = 0; c < 3; ++c) traj.push_back(f.joints(0, c)), transl.push_back(fit.frames[t].translation[c]);
+    for (int c = 0; c < 3; ++c) traj.push_back(written(0, c)), transl.push_back(fit.frames[t].translation[c]);
   }
-  WriteNpy(dir / formats::layout::kJointsFile, NpyArray::FromDoubles(joints, {T, J, 3}));
+  WriteNpy(dir / formats::layout::kJointsFile, NpyArray::FromDoubles(joints, {T, J_out, 3}));
   WriteNpy(dir / formats::layout::kTrajectoryFile, NpyArray::FromDoubles(traj, {T, 3}));
   NpzArchive params;
   params["betas"] = NpyArray::FromDoubles(std::vector<double>(fit.betas.data(), fit.betas.data() + fit.betas.size()),
@@ -319,6 +309,20 @@ Json StartNames(size_t count) {
 }
 
 }  // namespace
+
+std::vector<MatX3d> ReadGtJoints(const formats::SequenceLayout& seq, int frames) {
+  if (!fs::exists(seq.Joints())) return {};
+  const NpyArray a = ReadNpy(seq.Joints());
+  if (a.ndim() != 3 || a.shape[0] != frames || a.shape[2] != 3)
+    throw FormatError(seq.Joints().string(), fmt::format("expected shape ({}, J, 3)", frames), "regenerate the sequence");
+  const std::vector<double> v = a.ToDoubles();
+  const int J = static_cast<int>(a.shape[1]);
+  std::vector<MatX3d> out(frames, MatX3d(J, 3));
+  for (int t = 0; t < frames; ++t)
+    for (int k = 0; k < J; ++k)
+      for (int c = 0; c < 3; ++c) out[t](k, c) = v[(static_cast<size_t>(t) * J + k) * 3 + c];
+  return out;
+}
 
 // ---- The fit -----------------------------------------------------------------------------
 OracleSequenceFit FitModelToPointSequence(const model::ArticulatedModel& model, const std::vector<MatX3d>& targets,
@@ -424,6 +428,31 @@ Json CeilingResidualsByPart(const model::ArticulatedModel& model, const OracleSe
   return j;
 }
 
+namespace {
+
+// Mean world-frame distance (metres) of the regressed joints to the GT rig joints, by part and
+// overall (the regressor's joints are in the GT's layout when their names are; else by name).
+Json RegressedJointErrors(const model::ArticulatedModel& model, const OracleSequenceFit& fit, const JointWriter& writer,
+                          const std::vector<MatX3d>& gt_joints) {
+  PartSums parts;
+  double sum = 0;
+  int count = 0;
+  for (size_t t = 0; t < fit.frames.size() && t < gt_joints.size(); ++t) {
+    const model::ModelOutput f = model::Forward(model, fit.frames[t]);
+    const MatX3d joints = writer.Joints(f.vertices, f.joints);
+    for (int k = 0; k < joints.rows() && k < gt_joints[t].rows(); ++k) {
+      const double d = (joints.row(k) - gt_joints[t].row(k)).norm();
+      parts.Add(PartOfJoint(model, k), d);
+      sum += d, ++count;
+    }
+  }
+  Json j = parts.ToJson();
+  j["all"] = count ? Json(sum / count) : Json();
+  return j;
+}
+
+}  // namespace
+
 // ---- The command ---------------------------------------------------------------------------
 void OracleFitOptions::Check() const {
   if (dataset.empty() || !fs::is_directory(dataset))
@@ -435,6 +464,7 @@ void OracleFitOptions::Check() const {
   if (fit.first_frame_iterations < 0 || fit.start_iterations < 0 || fit.frame_iterations < 0 || fit.joint_iterations < 0)
     throw UsageError("--iterations", "iteration counts must be >= 0", "");
   if (fit.offsets && fit.arap.iterations < 1) throw UsageError("--arap-iterations", "must be >= 1 with --offsets", "");
+  joints.Check();
 }
 
 std::string DefaultOracleMethodName(bool offsets) {
@@ -455,6 +485,7 @@ void RunOracleFit(const OracleFitOptions& o) {
     gt_joints.push_back(ReadGtJoints(seq, s.num_frames));
   }
   const model::ArticulatedModel model = o.model.empty() ? model::BuildQuadrupedModel() : model::LoadModel(o.model);
+  const JointWriter joint_writer(model, o.model.empty(), o.joints);
   fs::create_directories(o.out);
   // A stale manifest would make a failed run look finished: it is written again last.
   fs::remove(o.out / formats::layout::kManifestFile);
@@ -471,10 +502,12 @@ void RunOracleFit(const OracleFitOptions& o) {
     report["initial_shape"] = shape_source;
     report["gt_samples_per_frame"] = o.samples;
     report["residuals_by_part"] = CeilingResidualsByPart(model, fit, targets[k], gt_joints[k]);
+    if (joint_writer.uses_regressor() && !gt_joints[k].empty())
+      report["regressed_joint_error_world_m"] = RegressedJointErrors(model, fit, joint_writer, gt_joints[k]);
     LogInfo("{}: Chamfer (vertices ↔ GT samples) per-frame fit {:.4f} → joint {:.4f}{} m", s.name,
             report["chamfer_per_frame_fit_m"].get<double>(), report["chamfer_joint_fit_m"].get<double>(),
             o.fit.offsets ? fmt::format(" → offsets {:.4f}", report["chamfer_offsets_refit_m"].get<double>()) : "");
-    WriteDirectoryAtomic(o.out / s.name, false, [&](const fs::path& dir) { WriteOracleSequence(dir, model, fit, report); });
+    WriteDirectoryAtomic(o.out / s.name, false, [&](const fs::path& dir) { WriteOracleSequence(dir, model, joint_writer, fit, report); });
     written.push_back(s.name);
     progress.Advance();
   }
@@ -492,8 +525,9 @@ void RunOracleFit(const OracleFitOptions& o) {
                      {"arap_iterations", o.fit.offsets ? o.fit.arap.iterations : 0},
                      {"model", o.model.empty() ? std::string("built-in quadruped") : o.model.string()},
                      {"model_source", model.source},
-                     {"preset", o.preset.ToString()}};
-  formats::PredictionManifestFields fields = ReconManifestFields(model);
+                     {"preset", o.preset.ToString()},
+                     {"joints", joint_writer.Describe()}};
+  formats::PredictionManifestFields fields = ReconManifestFields(model, joint_writer);
   fields.method = o.method_name.empty() ? DefaultOracleMethodName(o.fit.offsets) : o.method_name;
   // It saw the GT meshes, which carry everything the GT masks, depth and placement do.
   fields.uses_gt_cameras = true;

@@ -31,8 +31,10 @@
 #include "core/json_io.h"
 #include "core/types.h"
 #include "formats/dataset.h"
+#include "formats/dataset_layout.h"
 #include "model/model.h"
 #include "reconstruct/initialisation.h"
+#include "reconstruct/joint_output.h"
 #include "reconstruct/shape_stage.h"
 
 namespace paw4d::recon {
@@ -73,6 +75,10 @@ OracleSequenceFit FitModelToPointSequence(const model::ArticulatedModel& model, 
 Json CeilingResidualsByPart(const model::ArticulatedModel& model, const OracleSequenceFit& fit,
                             const std::vector<MatX3d>& targets, const std::vector<MatX3d>& gt_joints);
 
+// The GT rig joints of a dataset sequence (DATASET/<seq>/joints.npy, T×J×3 world metres); empty
+// when the sequence has none; FormatError naming the file for another shape.
+std::vector<MatX3d> ReadGtJoints(const formats::SequenceLayout& seq, int frames);
+
 // The command `paw4d-recon oracle-fit` (cmd_oracle_fit.cc).
 struct OracleFitOptions {
   fs::path dataset;                      // DATASET (manifest.json, <seq>/mesh/*.ply, meta.json)
@@ -84,6 +90,7 @@ struct OracleFitOptions {
   std::string method_name;               // empty = the default name (with or without offsets)
   int samples = 5000;                    // GT surface samples per frame (area-weighted)
   OracleFitSettings fit;
+  JointOutputOptions joints;             // joints.npy: regressed rig joints (default) or the model's (joint_output.h)
 
   void Check() const;                    // UsageError naming the option
 };

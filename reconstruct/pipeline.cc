@@ -15,7 +15,6 @@
 #include "formats/dataset.h"
 #include "formats/dataset_layout.h"
 #include "formats/prediction.h"
-#include "model/joint_map.h"
 #include "reconstruct/fused_shape.h"
 #include "reconstruct/initialisation.h"
 #include "reconstruct/prior_world.h"
@@ -221,12 +220,13 @@ std::vector<double> Flatten(const MatX3d& m) { return std::vector<double>(m.data
 // Writes one sequence's prediction files into `partial`. Bodies and parameters are mapped from
 // the fit world into the input world (x_input = s·R·x_fit), the world of the cameras.json written
 // next to them.
-void WriteSequenceFiles(const fs::path& partial, const model::ArticulatedModel& model, const SequenceReconstruction& rec,
-                        const Json& log) {
+void WriteSequenceFiles(const fs::path& partial, const model::ArticulatedModel& model, const JointWriter& joint_writer,
+                        const SequenceReconstruction& rec, const Json& log) {
   const SequenceInputs& in = rec.in;
   const SequenceFitResult& r = rec.fit;
   fs::create_directories(partial / "mesh");
   const int t_count = static_cast<int>(r.params.size()), nj = model.num_joints();
+  int nj_out = 0;  // joints written (the regressor's layout or the model's: joint_output.h)
   std::vector<model::ModelOutput> bodies(t_count);
   for (int t = 0; t < t_count; ++t) bodies[t] = PoseModel(model, r.betas, rec.scale, r.params[t], rec.offsets);
   const MatX3d colours = BakeColours(model, in, bodies);
@@ -243,9 +243,12 @@ void WriteSequenceFiles(const fs::path& partial, const model::ArticulatedModel& 
     mesh.faces = model.faces;
     mesh.colors = colours;
     WritePly(partial / "mesh" / FrameFileName(t, ".ply"), mesh);
-    const MatX3d j = (s * (bodies[t].joints * R.transpose())).eval();
+    const MatX3d j = joint_writer.Joints(mesh.vertices, (s * (bodies[t].joints * R.transpose())).eval());
+    nj_out = static_cast<int>(j.rows());
     for (int k = 0; k < nj; ++k)
-      for (int c = 0; c < 3; ++c) pose.push_back(placed.pose(k, c)), joints.push_back(j(k, c));
+      for (int c = 0; c < 3; ++c) pose.push_back(placed.pose(k, c));
+    for (int k = 0; k < nj_out; ++k)
+      for (int c = 0; c < 3; ++c) joints.push_back(j(k, c));
     for (int c = 0; c < 3; ++c) {
       transl.push_back(placed.translation[c]);
       traj.push_back(j(0, c));
@@ -262,7 +265,7 @@ void WriteSequenceFiles(const fs::path& partial, const model::ArticulatedModel& 
   if (rec.offsets.rows() > 0) params["offsets"] = NpyArray::FromDoubles(Flatten(rec.offsets), {rec.offsets.rows(), 3});
   WriteNpz(partial / "params.npz", params);
   WriteNpy(partial / "trajectory.npy", NpyArray::FromDoubles(traj, {t_count, 3}));
-  WriteNpy(partial / "joints.npy", NpyArray::FromDoubles(joints, {t_count, nj, 3}));
+  WriteNpy(partial / "joints.npy", NpyArray::FromDoubles(joints, {t_count, nj_out, 3}));
   WriteCameras(partial / "cameras.json", CameraSequence{in.cameras});
   WriteJson(partial / "fit_log.json", log);
 }
@@ -270,10 +273,10 @@ void WriteSequenceFiles(const fs::path& partial, const model::ArticulatedModel& 
 // Writes one sequence's prediction OUT/<name> as a whole (core/staged_dir.h: built in a hidden
 // staging folder, swapped in by one rename): a killed run leaves the previous folder or none,
 // never a half-written one.
-void WriteSequencePrediction(const fs::path& out, const model::ArticulatedModel& model, const SequenceReconstruction& rec,
-                             const Json& log) {
+void WriteSequencePrediction(const fs::path& out, const model::ArticulatedModel& model, const JointWriter& joint_writer,
+                             const SequenceReconstruction& rec, const Json& log) {
   WriteDirectoryAtomic(out / rec.in.name, false,
-                       [&](const fs::path& partial) { WriteSequenceFiles(partial, model, rec, log); });
+                       [&](const fs::path& partial) { WriteSequenceFiles(partial, model, joint_writer, rec, log); });
 }
 
 Json FitLog(const SequenceReconstruction& rec, const std::string& config_hash) {
@@ -322,9 +325,10 @@ fs::path DatasetDirectory(const RunOptions& o) {
 std::string ConfigHash(const RunOptions& o, const FitConfig& config) {
   return Sha256Bytes(config.ToJson().dump() + o.priors.string() + o.preset.ToString() + o.model.string() +
                      std::to_string(o.fit_size) +
-                     fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=3|metricworld={}|fused={}|animal={}|yaws={}", o.shape.string(),
+                     fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=3|metricworld={}|fused={}|animal={}|yaws={}|joints={}:{}", o.shape.string(),
                                  !(o.reference_shape && !o.no_reference_shape), o.reference_frame, o.rsc_refine_iterations, o.metric_fit_world,
-                                 o.shape_frames, o.animal_size, o.init_yaws));
+                                 o.shape_frames, o.animal_size, o.init_yaws, JointSourceName(o.joints.source),
+                                 o.joints.regressor.string()));
 }
 
 // The stages of one sequence's reconstruction, named in failed_sequences.
@@ -374,6 +378,7 @@ void RunOptions::Check() const {
   if (out.empty()) throw UsageError("", "--out PRED is required", "");
   if (fit_size < 16) throw UsageError("", "--fit-size must be >= 16 pixels", "");
   if (init_yaws < 1) throw UsageError("--init-yaws", "needs at least one heading candidate", "");
+  joints.Check();
   if (!(animal_size >= 0.2 && animal_size <= 5))
     throw UsageError("--animal-size", fmt::format("{} is outside [0.2, 5]", animal_size), "1 = the species preset's size");
   if (rsc_refine_iterations < 0) throw UsageError("--rsc-refine-iterations", "must be >= 0", "");
@@ -491,23 +496,14 @@ SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOpt
   return rec;
 }
 
-formats::PredictionManifestFields ReconManifestFields(const model::ArticulatedModel& model) {
+formats::PredictionManifestFields ReconManifestFields(const model::ArticulatedModel& model, const JointWriter& joints) {
   formats::PredictionManifestFields fields;
   const std::string version = VersionText("paw4d-recon");
   fields.method_version = version.substr(0, version.find('\n'));
   fields.mesh_frame = "world";
   fields.places_in_world = true;
   fields.scale_free = false;
-  // PA-MPJPE pairs: the map of the SMAL-35 joints onto the built-in animals' rigs, which leaves
-  // out the joints the animals define elsewhere.
-  const auto joint_pairs = model::AnimalJointMap(model.joint_names);
-  if (joint_pairs.size() >= 3) {
-    fields.joint_layout = "custom";
-    fields.joint_map = joint_pairs;
-    fields.extra["joint_map_source"] = "SMAL-35 joints onto the PAW4D built-in animals' rigs (all by name except " +
-                                       fmt::format("{}", fmt::join(model::JointsNotInTheAnimalMap(), ", ")) + ")";
-  }
-  fields.joint_names = model.joint_names;
+  joints.SetManifestFields(model, &fields);  // PA-MPJPE: regressed rig joints, or the model's with the map
   fields.trajectory_point = "root_joint";
   return fields;
 }
@@ -517,6 +513,7 @@ int RunRecon(const RunOptions& o) {
   o.Check();
   const FitConfig config = EffectiveConfig(o);
   const model::ArticulatedModel model = o.model.empty() ? model::BuildQuadrupedModel() : model::LoadModel(o.model);
+  const JointWriter joint_writer(model, o.model.empty(), o.joints);
   const std::vector<fs::path> seq_dirs = SequenceDirectories(o);
 
   fs::create_directories(o.out);
@@ -586,7 +583,7 @@ int RunRecon(const RunOptions& o) {
       fail(FailureRecord(kStageMotion, rec.fit.stop_reason, ""));
       continue;
     }
-    WriteSequencePrediction(o.out, model, rec, FitLog(rec, config_hash));
+    WriteSequencePrediction(o.out, model, joint_writer, rec, FitLog(rec, config_hash));
     list_written(name, rec.in.sources);
     progress.Advance();
   }
@@ -598,8 +595,9 @@ int RunRecon(const RunOptions& o) {
                {"model_source", model.source},
                {"preset", o.preset.ToString()},
                {"priors", o.priors.string()},
+               {"joints", joint_writer.Describe()},
                {"inputs", seq_records}};
-  formats::PredictionManifestFields fields = ReconManifestFields(model);
+  formats::PredictionManifestFields fields = ReconManifestFields(model, joint_writer);
   fields.method = o.method_name;
   fields.uses_gt_cameras = AnySequenceUsesGt(seq_records, "cameras");
   fields.uses_gt_masks = AnySequenceUsesGt(seq_records, "masks");

@@ -12,6 +12,7 @@
 #include "model/model.h"
 #include "reconstruct/fitter.h"
 #include "reconstruct/initialisation.h"
+#include "reconstruct/joint_output.h"
 #include "reconstruct/reference_stage.h"
 #include "reconstruct/sequence_inputs.h"
 
@@ -37,6 +38,7 @@ struct RunOptions {
   std::vector<std::string> weights;   // "term=value"
   std::vector<std::string> disable;   // term names
   int init_yaws = 8;       // yaw candidates of the mask/depth placement
+  JointOutputOptions joints;  // --joints regressor|map, --joint-regressor FILE (joint_output.h)
   fs::path shape;          // shape.npz of `paw4d-recon shape` (betas + offsets + scale), optional
   // The reference stage's one-view instance shape (betas + offsets + scale) for the motion stage;
   // off by default since the issue-17 dev sweep (docs/reconstruction.md "Development protocol":
@@ -86,9 +88,9 @@ SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOpt
 
 // The manifest fields every prediction of `model` written by paw4d-recon shares (`run` and
 // `oracle-fit`): its version, world-frame meshes placed in the world, metric, root-joint
-// trajectory, the model's joint names and, for a SMAL-35 layout, the joint map onto the built-in
-// animals' rigs used by PA-MPJPE (model/joint_map.h; docs/metrics.md "PA-MPJPE").
-formats::PredictionManifestFields ReconManifestFields(const model::ArticulatedModel& model);
+// trajectory, and the joints' layout of `joints` (joint_output.h: the regressed rig joints in the
+// dataset's SMAL-35 layout, or the model's own with the name map; docs/metrics.md "PA-MPJPE").
+formats::PredictionManifestFields ReconManifestFields(const model::ArticulatedModel& model, const JointWriter& joints);
 
 // Runs the command; returns the number of sequences that failed. With --all a sequence whose
 // reconstruction throws (bad files, too little reference geometry, ...) or diverges is listed in

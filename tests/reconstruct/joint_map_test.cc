@@ -7,6 +7,7 @@
 
 #include "dataset_gen/animal_rig.h"
 #include "geometry/similarity.h"
+#include "core/npy.h"
 #include "model/model.h"
 #include "reconstruct/pipeline.h"
 #include "tests/reconstruct/toy_dataset.h"
@@ -71,8 +72,10 @@ TEST(JointMapTest, MappedJointsAgreeOnEverySpeciesRestSkeleton) {
   }
 }
 
-// paw4d-recon with the built-in quadruped writes the map into the prediction manifest, in the
-// form paw4d-eval reads (joint_layout "custom" + joint_map, docs/formats/prediction.md).
+// paw4d-recon with the built-in quadruped and --joints map writes the map into the prediction
+// manifest, in the form paw4d-eval reads (joint_layout "custom" + joint_map,
+// docs/formats/prediction.md); by default it writes the regressed rig joints in the dataset's
+// layout (joint_layout "smal35", 35 joints, docs/reconstruction.md "Joints").
 TEST(JointMapTest, PredictionsOfTheBuiltinModelCarryTheMap) {
   paw4d::testing::TempDir dir;
   testing::WriteToyDataset(dir / "data", dir / "toy.npz", 3, 48);
@@ -83,7 +86,16 @@ TEST(JointMapTest, PredictionsOfTheBuiltinModelCarryTheMap) {
   o.fit_size = 48;
   o.no_reference_shape = o.no_rsc = true;
   ASSERT_EQ(RunRecon(o), 0);
+  const Json regressed = ReadJson(dir / "pred" / "manifest.json");
+  EXPECT_EQ(regressed["joint_layout"], "smal35");
+  EXPECT_FALSE(regressed.contains("joint_map"));
+  EXPECT_EQ(regressed["joint_source"]["joints"], "regressor");
+  const std::string seq = regressed["sequences"][0].get<std::string>();
+  EXPECT_EQ(ReadNpy(dir / "pred" / seq / "joints.npy").shape[1], 35);
+  o.joints.source = JointSource::kMap;  // another configuration: the sequence is redone
+  ASSERT_EQ(RunRecon(o), 0);
   const Json manifest = ReadJson(dir / "pred" / "manifest.json");
+  EXPECT_EQ(manifest["joint_source"]["joints"], "map");
   EXPECT_EQ(manifest["joint_layout"], "custom");
   ASSERT_EQ(manifest["joint_map"].size(), 32u);
   for (const auto& pair : manifest["joint_map"]) EXPECT_EQ(pair[0], pair[1]);

@@ -203,14 +203,37 @@ TEST(OracleFitTest, WritesAPredictionLabelledAsAnOracle) {
   EXPECT_NE(man.json["diagnostic"].get<std::string>().find("not a method"), std::string::npos);
   EXPECT_EQ(man.mesh_frame, "world");
   EXPECT_TRUE(man.uses_gt_cameras);
-  EXPECT_EQ(man.joint_layout, "custom");
-  EXPECT_FALSE(man.joint_map.empty());
+  // Default joints: the built-in animals' rig joints regressed from the mesh, in the dataset's layout.
+  EXPECT_EQ(man.joint_layout, "smal35");
+  EXPECT_TRUE(man.joint_map.empty());
+  EXPECT_EQ(man.json["joint_source"]["joints"], "regressor");
   const fs::path seq = dir / "pred" / "dogA1_walk_follow";
   EXPECT_EQ(ReadMesh(seq / "mesh" / "000001.ply").num_vertices(), Model().num_vertices());
   EXPECT_EQ(ReadNpy(seq / "joints.npy").shape, (std::vector<int64_t>{2, Model().num_joints(), 3}));
   EXPECT_EQ(ReadNpy(seq / "trajectory.npy").shape, (std::vector<int64_t>{2, 3}));
   const Json report = ReadJson(seq / "oracle_report.json");
   EXPECT_TRUE(report["residuals_by_part"]["joint_error_world_m"]["tail"].is_number());
+  EXPECT_TRUE(formats::CheckPrediction(dir / "pred", dir / "data").empty());
+  // The written joints are the shipped regressor applied to the written meshes.
+  const NpyArray joints = ReadNpy(seq / "joints.npy");
+  const std::vector<double> j = joints.ToDoubles();
+  const MatX3d expected = model::BuiltinJointRegressor().Apply(ReadMesh(seq / "mesh" / "000001.ply").vertices);
+  for (int k = 0; k < expected.rows(); ++k)
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(j[(35 + k) * 3 + c], expected(k, c), 1e-5) << k;  // PLY float32
+  EXPECT_TRUE(report["regressed_joint_error_world_m"]["all"].is_number());
+}
+
+// --joints map: the model's own joints, paired with the rigs' by name (the comparison).
+TEST(OracleFitTest, JointsMapWritesTheModelJointsWithTheNameMap) {
+  paw4d::testing::TempDir dir;
+  WriteModelDataset(dir / "data", 2);
+  OracleFitOptions o = CommandOptions(dir);
+  o.joints.source = JointSource::kMap;
+  RunOracleFit(o);
+  const formats::PredictionManifest man = formats::ReadPredictionManifest(dir / "pred");
+  EXPECT_EQ(man.joint_layout, "custom");
+  EXPECT_EQ(man.joint_map.size(), 32u);
+  EXPECT_EQ(man.json["joint_source"]["joints"], "map");
   EXPECT_TRUE(formats::CheckPrediction(dir / "pred", dir / "data").empty());
 }
 
