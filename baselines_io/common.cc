@@ -15,6 +15,7 @@
 #include "core/errors.h"
 #include "core/log.h"
 #include "core/npy.h"
+#include "core/option_checks.h"
 #include "formats/dataset.h"
 #include "formats/dataset_layout.h"
 #include "formats/prediction.h"
@@ -72,6 +73,7 @@ std::string FrameList(const std::vector<int>& frames) {
 
 std::vector<fs::path> MatchFrameFiles(const fs::path& dir, const std::string& default_regex,
                                       const FrameMatchOptions& options, const std::string& what) {
+  options.Check();
   RequireDirectory(dir, what + " directory");
   std::vector<fs::path> all;
   for (const auto& entry : fs::directory_iterator(dir))
@@ -369,8 +371,7 @@ void CheckSourceOptions(const fs::path& input, const fs::path& out, const std::s
   if (!seq.empty()) CheckSequenceName(seq);
   if (width < 0 || height < 0) throw UsageError("--width/--height", "must be >= 0", "");
   if ((width > 0) != (height > 0)) throw UsageError("--width/--height", "give both --width and --height, or neither", "");
-  if (frames.first_frame < 0) throw UsageError("--first-frame", "must be >= 0", "");
-  if (frames.num_frames < -1) throw UsageError("--num-frames", "must be >= 0, or -1 (as found)", "");
+  RethrowAsUsage([&] { frames.Check(); });
 }
 
 PredictionWriter::PredictionWriter(fs::path out_dir, PredictionInfo info) : out_dir_(std::move(out_dir)), info_(std::move(info)) {
@@ -490,6 +491,13 @@ Json MergePriorsManifest(const fs::path& priors_dir, const std::string& seq, int
   const Json json = formats::PriorsManifestJson(manifest, "paw4d-import", options);
   WriteJson(priors_dir / formats::layout::kManifestFile, json);
   return json;
+}
+
+void FrameMatchOptions::Check() const {
+  RequireAtLeast("--first-frame", first_frame, 0);
+  RequireAtLeast("--num-frames", num_frames, -1, "-1 = as many as found");
+  Require(!allow_missing || !pattern.empty(), "--allow-missing needs --pattern",
+          "missing frames can only be recognised by their number in the name");
 }
 
 }  // namespace paw4d::io

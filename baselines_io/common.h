@@ -36,6 +36,7 @@ struct FrameMatchOptions {
   // With `pattern`: a missing frame gets an empty path instead of an error (for priors that
   // mark frames without a detection as invalid).
   bool allow_missing = false;
+  void Check() const;  // ValueError naming the option (--pattern, --first-frame, --frames)
 };
 
 // Files in `dir` for frames 0..T-1. `default_regex` (whole-name match) selects candidate files

@@ -134,6 +134,14 @@ void SamOptions::Check() const {
   if (!std::isfinite(logit_threshold)) throw UsageError("--logit-threshold", "must be finite", "");
 }
 
+void HunyuanOptions::Check() const {
+  PriorOptions::Check();
+  if (axes != SourceAxes::kView && axes != SourceAxes::kGltf && axes != SourceAxes::kToolkit)
+    throw UsageError("--axes", "must be view, gltf or toolkit", "");
+  if (!texture.empty() && !fs::is_regular_file(texture))
+    throw UsageError(texture.string(), "--texture is not a file", "give the base-colour image, or drop --texture");
+}
+
 void PosePriorOptions::Check() const {
   PriorOptions::Check();
   if (!(crop_focal > 0) || !std::isfinite(crop_focal)) throw UsageError("--crop-focal", "must be a positive number", "");

@@ -72,6 +72,7 @@ cv::Mat DecodeCocoRle(const Json& rle, const std::string& context);
 struct HunyuanOptions : PriorOptions {
   SourceAxes axes = SourceAxes::kView;
   fs::path texture;
+  void Check() const override;
 };
 Mat3d ToolkitFromGltfAxes();  // [[0,0,1],[1,0,0],[0,1,0]]: glTF +Z → x, +X → y, +Y → z
 void ImportHunyuanPrior(const HunyuanOptions& options);

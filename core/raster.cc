@@ -18,6 +18,7 @@
 
 #include "core/errors.h"
 #include "core/mesh.h"
+#include "core/option_checks.h"
 
 // How it works (see docs/conventions.md, "Rasteriser"):
 //  1. Vertices go to camera coordinates (OpenCV axes). Each face is clipped in camera space
@@ -392,10 +393,7 @@ void RasterizeInto(const Camera& camera, const MatX3d& vertices_in_world, const 
   if (!std::isfinite(k.cx) || !std::isfinite(k.cy) || std::abs(k.cx) > 4.0 * kMaxImageSide ||
       std::abs(k.cy) > 4.0 * kMaxImageSide)
     throw ValueError("", fmt::format("rasterizer: principal point ({}, {}) is far outside the image", k.cx, k.cy));
-  if (!(options.near > 0) || !std::isfinite(options.near))
-    throw ValueError("", fmt::format("rasterizer: near plane must be positive, got {}", options.near));
-  if (options.num_threads < 0)
-    throw ValueError("", fmt::format("rasterizer: num_threads must be >= 0, got {}", options.num_threads));
+  options.Check();
   const Eigen::Index nv = vertices_in_world.rows();
   for (Eigen::Index f = 0; f < faces.rows(); ++f)
     for (int j = 0; j < 3; ++j)
@@ -511,6 +509,11 @@ cv::Mat ShadeMesh(const Camera& camera, const MatX3d& vertices_in_world, const M
     }
   }
   return out;
+}
+
+void RasterOptions::Check() const {
+  RequirePositive("RasterOptions.near (near plane, metres)", near);
+  RequireAtLeast("RasterOptions.num_threads", num_threads, 0, "0 = TBB's default");
 }
 
 }  // namespace paw4d

@@ -20,6 +20,7 @@ struct RasterOptions {
   bool cull_backfaces = false;  // drop faces whose vertices appear clockwise in the image
   double near = 1e-3;           // near plane (metres)
   int num_threads = 0;          // 0 = TBB's default
+  void Check() const;           // ValueError naming the field (core/option_checks.h)
 };
 
 struct RasterResult {

@@ -8,6 +8,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/errors.h"
+#include "core/option_checks.h"
 #include "core/random.h"
 
 namespace paw4d::gen {
@@ -398,8 +399,7 @@ MatX3d SkinAnimal(const Animal& animal, const std::vector<Mat3d>& rotations, con
 }
 
 AnimalClip AnimateAnimal(const Animal& animal, Action action, const AnimationOptions& options) {
-  PAW4D_CHECK_VALUE(options.num_frames >= 2, "num_frames must be at least 2, got {}", options.num_frames);
-  PAW4D_CHECK_VALUE(std::isfinite(options.fps) && options.fps > 0, "fps must be positive, got {}", options.fps);
+  options.Check();
   PAW4D_CHECK_VALUE(animal.rest_joints.rows() == kAnimalNumJoints, "animal has {} joints, expected 35", animal.rest_joints.rows());
   ClipSetup s;
   s.animal = &animal;
@@ -447,6 +447,11 @@ AnimalClip AnimateAnimal(const Animal& animal, Action action, const AnimationOpt
     }
   });
   return clip;
+}
+
+void AnimationOptions::Check() const {
+  RequireInRange("--frames", num_frames, 2, 100000, "60 frames = 2 s at 30 fps");
+  Require(fps > 0 && fps <= 1000, fmt::format("--fps must be in (0, 1000] (got {})", fps), "use 30");
 }
 
 }  // namespace paw4d::gen

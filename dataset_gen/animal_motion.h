@@ -25,6 +25,7 @@ struct AnimationOptions {
   int num_frames = 60;  // ≥ 2
   double fps = 30.0;    // frames per second, > 0
   uint64_t seed = 0;    // phase offsets, turn direction, idle head turns
+  void Check() const;   // ValueError naming --frames / --fps
 };
 
 // Footfall pattern of one action for one animal.

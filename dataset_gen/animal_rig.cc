@@ -13,6 +13,7 @@
 
 #include "core/errors.h"
 #include "core/mesh.h"
+#include "core/option_checks.h"
 #include "core/random.h"
 #include "geometry/meshing.h"
 #include "geometry/sdf.h"
@@ -694,8 +695,7 @@ std::string MakeObjectId(Species species, uint64_t seed, int identity_index) {
 }
 
 Animal BuildAnimal(Species species, uint64_t seed, int identity_index, const AnimalBuildOptions& options) {
-  PAW4D_CHECK_VALUE(options.target_vertices >= 1000 && options.target_vertices <= 200000,
-                    "target_vertices must be in [1000, 200000], got {}", options.target_vertices);
+  options.Check();
   const SpeciesParams p = ParamsFor(species);
   Rng rng(IdentitySeed(species, seed, identity_index));
   Animal animal;
@@ -743,6 +743,10 @@ AnimalMeasurements MeasureAnimal(const Animal& animal) {
   }
   m.head_body_length = animal.rest_vertices.col(0).maxCoeff() - animal.rest_joints(25, 0);
   return m;
+}
+
+void AnimalBuildOptions::Check() const {
+  RequireInRange("--vertices", target_vertices, 1000, 200000, "use 9000");
 }
 
 }  // namespace paw4d::gen

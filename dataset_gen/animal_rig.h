@@ -58,6 +58,7 @@ struct AnimalSizes {
 
 struct AnimalBuildOptions {
   int target_vertices = 9000;  // exact: CGAL simplifies the level-set mesh down to it
+  void Check() const;          // ValueError naming --vertices
 };
 
 // One procedural animal identity in its rest pose.

@@ -16,6 +16,7 @@
 #include "core/image.h"
 #include "core/log.h"
 #include "core/npy.h"
+#include "core/option_checks.h"
 #include "core/progress.h"
 #include "core/raster.h"
 #include "core/version.h"
@@ -65,16 +66,9 @@ std::string AnimalSequenceName(const Animal& animal, Action action) {
 void AnimalsOptions::Check() const {
   const AnimalsOptions& options = *this;
   if (options.out.empty()) throw UsageError("", "--out is required", "pass the output directory, e.g. --out animals/");
-  if (options.num_frames < 2 || options.num_frames > 100000)
-    throw ValueError("", fmt::format("--frames must be in [2, 100000], got {}", options.num_frames), "60 frames = 2 s at 30 fps");
-  if (!std::isfinite(options.fps) || options.fps <= 0 || options.fps > 1000)
-    throw ValueError("", fmt::format("--fps must be in (0, 1000], got {}", options.fps), "use 30");
-  if (options.identities < 1 || options.identities > 100)
-    throw ValueError("", fmt::format("--identities must be in [1, 100], got {}", options.identities), "use 1");
-  if (options.target_vertices < 1000 || options.target_vertices > 200000)
-    throw ValueError("", fmt::format("--vertices must be in [1000, 200000], got {}", options.target_vertices), "use 9000");
-  for (const auto& s : options.species) ParseSpecies(s);
-  for (const auto& a : options.actions) ParseAction(a);
+  RequireInRange("--identities", options.identities, 1, 100, "use 1");
+  AnimationOptions{options.num_frames, options.fps, options.seed}.Check();  // --frames, --fps
+  AnimalBuildOptions{options.target_vertices}.Check();                       // --vertices
 }
 
 cv::Mat RenderAnimalPreview(const MatX3d& vertices, const MatX3i& faces, const MatX3d& colors, const Vec3d& look_at,
@@ -167,19 +161,15 @@ Json GenerateAnimals(const AnimalsOptions& options) {
   if (options.species.empty()) {
     species = AllSpecies();
   } else {
-    for (const auto& s : options.species) {
-      const Species sp = ParseSpecies(s);
+    for (const Species sp : options.species)
       if (std::find(species.begin(), species.end(), sp) == species.end()) species.push_back(sp);
-    }
   }
   std::vector<Action> actions;
   if (options.actions.empty()) {
     actions = AllActions();
   } else {
-    for (const auto& a : options.actions) {
-      const Action ac = ParseAction(a);
+    for (const Action ac : options.actions)
       if (std::find(actions.begin(), actions.end(), ac) == actions.end()) actions.push_back(ac);
-    }
   }
   fs::create_directories(options.out);
 

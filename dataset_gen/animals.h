@@ -26,8 +26,8 @@ namespace paw4d::gen {
 struct AnimalsOptions {
   fs::path out;                        // output directory (created)
   uint64_t seed = 0;                   // identities, sizes, phases, turn directions
-  std::vector<std::string> species;    // subset of dog, fox, puma, bear, horse; empty = all
-  std::vector<std::string> actions;    // subset of walk, trot, gallop (run), idle, turn; empty = all
+  std::vector<Species> species;        // subset of AllSpecies() (ParseSpecies); empty = all
+  std::vector<Action> actions;         // subset of AllActions() (ParseAction); empty = all
   int identities = 1;                  // animals per species
   int num_frames = 60;                 // frames per sequence
   double fps = 30.0;                   // frames per second

@@ -28,6 +28,7 @@ void AddPlanCommand(CLI::App& app) {
   auto hdri_dir = std::make_shared<std::string>();
   auto appearance_dir = std::make_shared<std::string>();
   auto terrain = std::make_shared<std::string>();
+  auto camera_modes = std::make_shared<std::vector<std::string>>(CameraModeNames(o->camera_modes));
   auto source_up = std::make_shared<std::string>(SourceUpName(o->source_up));
   CLI::App* cmd = app.add_subcommand(
       "plan", "Scan a DeformingThings4D-layout folder, filter sequences (with reasons) and sample every job's render "
@@ -57,7 +58,7 @@ void AddPlanCommand(CLI::App& app) {
                   "Text file of animation names (<objectID>_<action>) for the ablation split; replaces --num-ablation")
       ->default_str("none");
   AddListOption(cmd, "--species", &o->species, "Species to keep, comma separated (names of the species table)")->default_str("dog,fox,puma,bear");
-  AddListOption(cmd, "--camera-modes", &o->camera_modes, "Camera modes per sequence, comma separated; allowed: follow, fixed, orbit")
+  AddListOption(cmd, "--camera-modes", camera_modes.get(), "Camera modes per sequence, comma separated; allowed: follow, fixed, orbit")
       ->default_str("follow,fixed,orbit");
   cmd->add_option("--modes-per-source", o->modes_per_source,
                   "0: every camera mode per source; k: the i-th source gets modes i..i+k-1 (demo-sized plans)")
@@ -102,7 +103,7 @@ void AddPlanCommand(CLI::App& app) {
       ->default_str("procedural");
   AddListOption(cmd, "--hdris", &o->hdris, "HDRIs to sample from (Blender's shipped studiolights/world files), comma separated")->default_str("forest.exr,courtyard.exr,sunrise.exr,sunset.exr,city.exr");
   cmd->callback([o, source, out, table, deny, print_table, preset, targets, allow, ablation, all_modes, one_mode,
-                 hdri_dir, appearance_dir, terrain, source_up]() {
+                 hdri_dir, appearance_dir, terrain, source_up, camera_modes]() {
     if (*print_table) {
       std::fputs(DefaultSpeciesTable().ToJson().dump(2).append("\n").c_str(), stdout);
       return;
@@ -111,6 +112,7 @@ void AddPlanCommand(CLI::App& app) {
       throw UsageError("", "--source and --out are required", "paw4d-gen plan --source DIR --out plan.json");
     o->source_dir = *source;
     o->source_up = ParseSourceUp(*source_up);
+    o->camera_modes = ParseNameList<CameraMode>(*camera_modes, "--camera-modes", ParseCameraMode);
     o->species_table = *table;
     o->deny_list = *deny;
     o->allow_list = *allow;

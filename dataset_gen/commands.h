@@ -1,8 +1,28 @@
 #pragma once
 // The subcommands of paw4d-gen; each is defined in its own cmd_<name>.cc.
+#include <string>
+#include <vector>
+
 #include <CLI/CLI.hpp>
 
+#include "core/errors.h"
+
 namespace paw4d::gen {
+
+// The values of list option `flag` parsed once into enums with `parse` (ParseSpecies,
+// ParseAction, ParseCameraMode): an unknown name is a UsageError naming the flag.
+template <class Enum, class Parse>
+std::vector<Enum> ParseNameList(const std::vector<std::string>& names, const char* flag, Parse parse) {
+  std::vector<Enum> values;
+  for (const auto& name : names) {
+    try {
+      values.push_back(parse(name));
+    } catch (const Error& e) {
+      throw UsageError(flag, e.problem(), e.hint());
+    }
+  }
+  return values;
+}
 
 void AddModelCommand(CLI::App& app);     // paw4d-gen model    (cmd_model.cc)
 void AddAnimalsCommand(CLI::App& app);   // paw4d-gen animals  (cmd_animals.cc)

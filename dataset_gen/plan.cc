@@ -77,6 +77,12 @@ CameraMode ParseCameraMode(const std::string& name) {
 
 const char* ModePolicyName(ModePolicy policy) { return policy == ModePolicy::kOne ? "one" : "all"; }
 
+std::vector<std::string> CameraModeNames(const std::vector<CameraMode>& modes) {
+  std::vector<std::string> names;
+  for (const CameraMode mode : modes) names.push_back(CameraModeName(mode));
+  return names;
+}
+
 ModePolicy ParseModePolicy(const std::string& name) {
   if (name == "all") return ModePolicy::kAll;
   if (name == "one") return ModePolicy::kOne;
@@ -269,7 +275,9 @@ void PlanOptions::Check() const {
   if (num_ablation < 0) bad("--num-ablation must be >= 0", "");
   if (species.empty()) bad("--species is empty", "e.g. --species dog,fox,puma,bear");
   if (camera_modes.empty()) bad("--camera-modes is empty", "e.g. --camera-modes follow,fixed,orbit");
-  for (const auto& m : camera_modes) ParseCameraMode(m);
+  for (size_t i = 0; i < camera_modes.size(); ++i)
+    if (std::find(camera_modes.begin(), camera_modes.begin() + i, camera_modes[i]) != camera_modes.begin() + i)
+      bad("--camera-modes names '" + CameraModeName(camera_modes[i]) + "' twice", "e.g. --camera-modes follow,fixed,orbit");
   if (hdris.empty()) bad("--hdris is empty", "e.g. --hdris forest.exr,courtyard.exr");
   if (max_frames < 0) bad("--max-frames must be >= 0", "0 keeps all frames");
   if (modes_per_source < 0) bad("--modes-per-source must be >= 0", "0: every camera mode for every source");
@@ -323,7 +331,7 @@ Json PlanOptions::ToJson() const {
               {"targets", target_json},
               {"mode_policy", ModePolicyName(mode_policy)},
               {"species", species},
-              {"camera_modes", camera_modes},
+              {"camera_modes", CameraModeNames(camera_modes)},
               {"modes_per_source", modes_per_source},
               {"seed", seed},
               {"fps", fps},
@@ -788,7 +796,7 @@ Plan MakePlan(const PlanOptions& requested) {
   for (const auto& s : plan.sources) {
     if (!s.included) continue;
     const SpeciesEntry& species = *table.Find(s.species);
-    std::vector<std::string> modes = options.camera_modes;
+    std::vector<CameraMode> modes = options.camera_modes;
     const int n = static_cast<int>(options.camera_modes.size());
     if (options.mode_policy == ModePolicy::kOne) {
       const auto pos = std::find(animations.begin(), animations.end(), &s) - animations.begin();
@@ -799,10 +807,10 @@ Plan MakePlan(const PlanOptions& requested) {
         modes.push_back(options.camera_modes[(included_index + k) % n]);
     }
     ++included_index;
-    for (const auto& mode_name : modes) {
+    for (const CameraMode mode : modes) {
       PlanJob job;
-      job.camera_mode = ParseCameraMode(mode_name);
-      job.name = s.name + "_" + mode_name;
+      job.camera_mode = mode;
+      job.name = s.name + "_" + CameraModeName(mode);
       job.source = s.name;
       job.species = s.species;
       job.seed = Hex16(SeedFromKey(options.seed + "/" + job.name));

@@ -37,6 +37,7 @@ enum class CameraMode { kFollow, kFixed, kOrbit };
 std::string CameraModeName(CameraMode mode);  // "follow" | "fixed" | "orbit"
 // Throws UsageError listing the allowed names.
 CameraMode ParseCameraMode(const std::string& name);
+std::vector<std::string> CameraModeNames(const std::vector<CameraMode>& modes);  // as plan.json lists them
 
 // PlanOptions' camera-mode policy: kAll = every camera mode per animation; kOne = one mode per
 // animation (round-robin, --preset paw4d / --one-mode-per-animation). Named "all" | "one" in plan.json.
@@ -153,7 +154,7 @@ struct PlanOptions {
   fs::path species_table;  // empty: built-in
   fs::path deny_list;      // empty: none. Lines: sequence names or globs; '#' comments
   std::vector<std::string> species = {"dog", "fox", "puma", "bear"};
-  std::vector<std::string> camera_modes = {"follow", "fixed", "orbit"};
+  std::vector<CameraMode> camera_modes = {CameraMode::kFollow, CameraMode::kFixed, CameraMode::kOrbit};
   // 0: every source gets every camera mode (the benchmark). k > 0: the i-th included source (in
   // name order) gets modes i, i+1, ..., i+k-1 (mod the mode count): a small demo that still
   // shows every mode. Not stable when sources are added (job names change); keep 0 for PAW4D.

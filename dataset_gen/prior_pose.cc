@@ -8,6 +8,7 @@
 #include <Eigen/Cholesky>
 
 #include "core/errors.h"
+#include "core/option_checks.h"
 #include "core/random.h"
 #include "dataset_gen/prior_sim.h"
 #include "geometry/similarity.h"
@@ -198,6 +199,7 @@ double JointFit::MaxFrameRms() const { return rms_m.empty() ? 0.0 : *std::max_el
 JointFit FitModelToJoints(const model::ArticulatedModel& model, const std::vector<MatX3d>& gt_joints,
                           const std::vector<std::pair<int, int>>& pairs, const Eigen::VectorXd& initial_betas,
                           const JointFitOptions& options) {
+  options.Check();
   if (pairs.size() < 3)
     throw ValueError("", fmt::format("{} mapped joint(s): fitting the model needs at least 3", pairs.size()),
                      "the dataset's joints must use the SMAL-35 names of the built-in animals");
@@ -299,6 +301,13 @@ CameraPosePrior SimulatePoseErrors(const model::ArticulatedModel& model, const C
     out.events[t] = event.empty() ? "ok" : event;
   }
   return out;
+}
+
+void JointFitOptions::Check() const {
+  RequireAtLeast("JointFitOptions.frame_iterations", frame_iterations, 0);
+  RequireAtLeast("JointFitOptions.shape_rounds", shape_rounds, 0);
+  RequireAtLeast("JointFitOptions.pose_regulariser", pose_regulariser, 0.0);
+  RequireAtLeast("JointFitOptions.shape_regulariser", shape_regulariser, 0.0);
 }
 
 }  // namespace paw4d::gen

@@ -40,6 +40,7 @@ struct JointFitOptions {
                                    //   rotations (twists, leaves such as paws and ears) to rest
   double shape_regulariser = 1e-2; // weight (m per unit) of β − β_init (1e-3 lets the betas that move no
                                    //   joint wander: up to 30 units on the dev animals for 0.4 mm less)
+  void Check() const;              // ValueError naming the field
 };
 
 // Fits `model` (scale 1) to `gt_joints` (per frame, world, rows = the GT layout) on the pairs

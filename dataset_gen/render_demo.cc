@@ -5,6 +5,7 @@
 #include "core/errors.h"
 #include "core/json_io.h"
 #include "core/log.h"
+#include "core/option_checks.h"
 #include "dataset_gen/animals.h"
 #include "dataset_gen/plan.h"
 #include "dataset_gen/render.h"
@@ -19,6 +20,12 @@ void DemoOptions::Check() const {
   if (frames / fps < 1.0)
     throw UsageError("", "--frames / --fps must be at least 1 s (sequences shorter than 1 s are filtered out)", "");
   if (width < 16 || height < 16 || samples < 1 || workers < 1) throw UsageError("", "bad size, samples or workers", "");
+  if (species.empty()) throw UsageError("", "--species is empty", "e.g. --species dog,fox,puma,bear");
+  if (actions.empty()) throw UsageError("", "--actions is empty", "e.g. --actions walk");
+  if (camera_modes.empty()) throw UsageError("", "--camera-modes is empty", "e.g. --camera-modes follow,fixed,orbit");
+  // The stages the demo fills: the procedural animals' motion (--frames, --fps) and meshes (--vertices).
+  RethrowAsUsage([&] { AnimationOptions{frames, fps, 0}.Check(); });
+  RethrowAsUsage([&] { AnimalBuildOptions{vertices}.Check(); });
 }
 
 DemoResult RunDemo(const DemoOptions& o) {
@@ -43,7 +50,8 @@ DemoResult RunDemo(const DemoOptions& o) {
   LogInfo("demo: 2/5 plan -> {}", (o.out / "plan.json").string());
   PlanOptions po;
   po.source_dir = animals.out;
-  po.species = o.species;
+  po.species.clear();
+  for (const Species s : o.species) po.species.push_back(SpeciesName(s));
   po.camera_modes = o.camera_modes;
   po.modes_per_source = o.modes_per_source;
   po.seed = o.seed;

@@ -13,15 +13,18 @@
 #include <vector>
 
 #include "core/fs.h"
+#include "dataset_gen/animal_motion.h"
+#include "dataset_gen/animal_rig.h"
+#include "dataset_gen/plan.h"
 #include "dataset_gen/validate.h"
 
 namespace paw4d::gen {
 
 struct DemoOptions {
   fs::path out;
-  std::vector<std::string> species = {"dog", "fox", "puma", "bear"};
-  std::vector<std::string> actions = {"walk"};
-  std::vector<std::string> camera_modes = {"follow", "fixed", "orbit"};
+  std::vector<Species> species = {Species::kDog, Species::kFox, Species::kPuma, Species::kBear};
+  std::vector<Action> actions = {Action::kWalk};
+  std::vector<CameraMode> camera_modes = {CameraMode::kFollow, CameraMode::kFixed, CameraMode::kOrbit};
   int modes_per_source = 1;  // one mode per animal, rotating: dog follow, fox fixed, puma orbit, ...
   int frames = 24;
   double fps = 24;

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "core/option_checks.h"
 #include "geometry/kdtree.h"
 
 namespace paw4d::geometry {
@@ -79,6 +80,7 @@ double Run(const Problem& p, Similarity* t, int iterations) {
 }  // namespace
 
 IcpResult AlignSimilarityIcp(const MatX3d& pred, const MatX3d& gt, const IcpOptions& options) {
+  options.Check();
   const int nc_pred = std::min<int>(options.coarse_points, static_cast<int>(pred.rows()));
   const int nc_gt = std::min<int>(options.coarse_points, static_cast<int>(gt.rows()));
   const KdTree3 pred_coarse_tree(pred.topRows(nc_pred)), gt_coarse_tree(gt.topRows(nc_gt));
@@ -110,6 +112,13 @@ IcpResult AlignSimilarityIcp(const MatX3d& pred, const MatX3d& gt, const IcpOpti
   best.residual = Run(fine, &best_t, options.fine_iterations);
   best.transform = best_t;
   return best;
+}
+
+void IcpOptions::Check() const {
+  // Umeyama needs 3 points per start; 0 iterations keep the start (coarse) or the coarse result (fine).
+  RequireAtLeast("IcpOptions.coarse_points", coarse_points, 3);
+  RequireAtLeast("IcpOptions.coarse_iterations", coarse_iterations, 0);
+  RequireAtLeast("IcpOptions.fine_iterations", fine_iterations, 0);
 }
 
 }  // namespace paw4d::geometry

@@ -20,6 +20,7 @@ struct IcpOptions {
   int coarse_iterations = 25;
   int fine_iterations = 20;
   bool with_scale = true;  // sim3; false = se3
+  void Check() const;      // ValueError naming the field
 };
 
 struct IcpResult {

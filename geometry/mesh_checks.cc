@@ -15,6 +15,7 @@
 #include <fmt/format.h>
 
 #include "core/errors.h"
+#include "core/option_checks.h"
 
 namespace paw4d::geometry {
 namespace {
@@ -39,6 +40,7 @@ std::string MeshCheckReport::Summary() const {
 }
 
 MeshCheckReport CheckMeshGeometry(const MatX3d& vertices, const MatX3i& faces, const MeshCheckOptions& options) {
+  options.Check();
   PAW4D_CHECK_VALUE(vertices.allFinite(), "mesh check: the mesh has non-finite vertex coordinates");
   MeshCheckReport r;
   r.vertices = vertices.rows();
@@ -96,6 +98,10 @@ MeshCheckReport CheckMeshGeometry(const MatX3d& vertices, const MatX3i& faces, c
     r.outward = r.volume > 0 && PMP::is_outward_oriented(mesh);
   }
   return r;
+}
+
+void MeshCheckOptions::Check() const {
+  RequireAtLeast("MeshCheckOptions.max_faces_for_intersections", max_faces_for_intersections, int64_t{0}, "0 = always");
 }
 
 }  // namespace paw4d::geometry

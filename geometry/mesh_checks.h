@@ -33,6 +33,7 @@ struct MeshCheckOptions {
   // Self-intersection test only up to this many faces (CGAL's box intersection is
   // O(F log F), but a prediction can be huge); 0 = always.
   int64_t max_faces_for_intersections = 2'000'000;
+  void Check() const;  // ValueError naming the field
 };
 
 // `vertices` finite, face indices in range (throws ValueError otherwise).

@@ -21,6 +21,7 @@
 
 #include "core/errors.h"
 #include "core/log.h"
+#include "core/option_checks.h"
 #include "geometry/sdf.h"
 
 namespace paw4d::geometry {
@@ -150,19 +151,23 @@ std::vector<std::vector<int>> VertexNeighbours(const MatX3i& faces, int num_vert
   return n;
 }
 
-void CheckImplicitMeshOptions(const ImplicitMeshOptions& o) {
-  PAW4D_CHECK_VALUE(o.voxel_size > 0 && std::isfinite(o.voxel_size), "meshing: voxel size must be positive, got {}",
-                    o.voxel_size);
-  PAW4D_CHECK_VALUE(o.lo.allFinite() && o.hi.allFinite() && (o.hi - o.lo).minCoeff() > 0,
-                    "meshing: the box must have lo < hi on every axis");
-  PAW4D_CHECK_VALUE(o.half_width >= 2, "meshing: the narrow band must be at least 2 voxels wide, got {}", o.half_width);
-  PAW4D_CHECK_VALUE(o.target_vertices >= 0 && o.max_edge_length >= 0 && o.relax_iterations >= 0 &&
-                        o.newton_steps >= 0 && o.gradient_step >= 0 && o.max_projection >= 0,
-                    "meshing: counts, lengths and steps must not be negative");
+void ImplicitMeshOptions::Check() const {
+  RequirePositive("ImplicitMeshOptions.voxel_size", voxel_size);
+  Require(lo.allFinite() && hi.allFinite() && (hi - lo).minCoeff() > 0,
+          fmt::format("ImplicitMeshOptions: the box must have lo < hi on every axis (got lo ({}, {}, {}), hi ({}, {}, {}))",
+                      lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z()));
+  RequireAtLeast("ImplicitMeshOptions.half_width (voxels)", half_width, 2.0);
+  RequireAtLeast("ImplicitMeshOptions.target_vertices", target_vertices, 0, "0 = no simplification");
+  RequireAtLeast("ImplicitMeshOptions.max_edge_length", max_edge_length, 0.0, "0 = no bound");
+  RequireAtLeast("ImplicitMeshOptions.relax_iterations", relax_iterations, 0);
+  RequireAtLeast("ImplicitMeshOptions.relax_lambda", relax_lambda, 0.0);
+  RequireAtLeast("ImplicitMeshOptions.newton_steps", newton_steps, 0);
+  RequireAtLeast("ImplicitMeshOptions.gradient_step", gradient_step, 0.0, "0 = voxel / 4");
+  RequireAtLeast("ImplicitMeshOptions.max_projection", max_projection, 0.0, "0 = one voxel");
 }
 
 Mesh PolygonizeLevelSet(const ScalarField& field, const ImplicitMeshOptions& options) {
-  CheckImplicitMeshOptions(options);
+  options.Check();
   InitOpenVdb();
   const BoxLattice lattice = MakeLattice(options);
   const openvdb::FloatGrid::Ptr grid = SampleNarrowBand(field, lattice, options.half_width);

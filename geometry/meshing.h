@@ -34,10 +34,9 @@ struct ImplicitMeshOptions {
   int newton_steps = 3;        // projection onto f = 0 per pass (0 = none)
   double gradient_step = 0;    // central-difference step for the projection (0 = voxel / 4)
   double max_projection = 0;   // a vertex moves at most this far per projection (0 = voxel)
+  // Positive voxel, lo < hi, band >= 2, non-negative counts and lengths: ValueError naming the field.
+  void Check() const;
 };
-
-// Checks the options (positive voxel, lo < hi, band ≥ 2, non-negative counts); throws ValueError.
-void CheckImplicitMeshOptions(const ImplicitMeshOptions& options);
 
 // Steps 1–4 above. Throws ValueError for bad options or when the box needs more than 2^31 voxels.
 Mesh MeshImplicit(const ScalarField& field, const ImplicitMeshOptions& options);

@@ -11,6 +11,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/errors.h"
+#include "core/option_checks.h"
 
 namespace paw4d::recon {
 namespace {
@@ -319,12 +320,11 @@ void FitConfig::MergeJson(const Json& j, const std::string& file) {
       throw FormatError(file, fmt::format("wrong type for \"{}\": {}", key, e.what()), "");
     }
   }
-  if (iterations < 0 || rigid_iterations < 0 || sigma_iterations < 0 || patience < 1 || !(sigma_start_px2 > 0) ||
-      !(sigma_end_px2 > 0) || !(lr_translation >= 0) || !(lr_rotation >= 0) || !(lr_pose >= 0) ||
-      !(adam_beta1 >= 0 && adam_beta1 < 1) || !(adam_beta2 >= 0 && adam_beta2 < 1) || !(edge_eps > 0) ||
-      !(boundary_beta > 0) || !(depth_beta > 0))
-    throw FormatError(file, "fit configuration value out of range",
-                      "iterations >= 0, patience >= 1, sigmas/betas/eps > 0, 0 <= adam betas < 1");
+  try {
+    Check();
+  } catch (const ValueError& e) {
+    throw FormatError(file, e.problem(), e.hint().empty() ? "see docs/reconstruction.md for the keys" : e.hint());
+  }
 }
 
 void FrameGradient::Reset(int num_pixels, int num_vertices, int num_joints) {
@@ -407,6 +407,7 @@ double MaskIoU(const std::vector<uint8_t>& pred, const std::vector<uint8_t>& obs
 // ---- Objective ---------------------------------------------------------------------------
 namespace {
 void CheckRscInput(const RscInput& rsc, const SequenceFitInput& input) {
+  rsc.options.Check();
   const size_t t_count = input.frames.size();
   if (rsc.frames.size() != t_count || rsc.masks.size() != t_count)
     throw ValueError("RSC input", fmt::format("{} descriptor images and {} masks for {} frames", rsc.frames.size(), rsc.masks.size(), t_count),
@@ -594,6 +595,7 @@ std::string FormatLogRow(const IterationLog& r) {
 // ---- Fit --------------------------------------------------------------------------------
 SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& config,
                               const std::function<void(const std::string&)>& log_row) {
+  config.Check();
   const auto start = Clock::now();
   SequenceObjective objective(input, config);
   const model::ArticulatedModel& model = *input.model;
@@ -746,6 +748,31 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
   result.betas = betas;
   result.seconds = Seconds(start, Clock::now());
   return result;
+}
+
+// ---- Configuration check (ValueError naming the key of docs/reconstruction.md) --------------
+void FitConfig::Check() const {
+  for (const auto& [term, weight] : weights) RequireAtLeast("weights." + term, weight, 0.0, "0 = the term is off");
+  RequireAtLeast("iterations", iterations, 0);
+  RequireAtLeast("rigid_iterations", rigid_iterations, 0);
+  RequireAtLeast("lr_translation", lr_translation, 0.0);
+  RequireAtLeast("lr_rotation", lr_rotation, 0.0);
+  RequireAtLeast("lr_pose", lr_pose, 0.0);
+  RequireAtLeast("lr_betas", lr_betas, 0.0);
+  Require(adam_beta1 >= 0 && adam_beta1 < 1, fmt::format("adam_beta1 must be in [0, 1) (got {})", adam_beta1));
+  Require(adam_beta2 >= 0 && adam_beta2 < 1, fmt::format("adam_beta2 must be in [0, 1) (got {})", adam_beta2));
+  RequirePositive("adam_eps", adam_eps);
+  RequireInRange("lr_final_fraction", lr_final_fraction, 0.0, 1.0);
+  RequirePositive("sigma_start_px2", sigma_start_px2);
+  RequirePositive("sigma_end_px2", sigma_end_px2);
+  RequireAtLeast("sigma_iterations", sigma_iterations, 0);
+  RequireAtLeast("patience", patience, 1);
+  RequireAtLeast("rel_tol", rel_tol, 0.0);
+  RequirePositive("edge_eps", edge_eps);
+  RequirePositive("boundary_beta", boundary_beta);
+  RequirePositive("depth_beta", depth_beta);
+  RequireAtLeast("temporal_ramp_iterations", temporal_ramp_iterations, 0);
+  RequireAtLeast("log_every", log_every, 0, "0 = no log rows");
 }
 
 }  // namespace paw4d::recon

@@ -69,6 +69,9 @@ struct FitConfig {
   bool fit_shape = true;                  // also fit shared betas (all frames' silhouettes refine the reference shape's size)
   bool cull_backfaces = true;
   int log_every = 10;                     // log row every N epochs (0 = none)
+  // ValueError naming the configuration key (docs/reconstruction.md) of a value out of range;
+  // FitSequence calls it first, MergeJson after merging (as a FormatError naming the file).
+  void Check() const;
 
   // The default configuration (weights of BuiltinTerms).
   static FitConfig Default();

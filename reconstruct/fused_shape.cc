@@ -5,6 +5,7 @@
 
 #include "core/errors.h"
 #include "core/log.h"
+#include "core/option_checks.h"
 #include "geometry/kdtree.h"
 #include "reconstruct/sequence_inputs.h"
 
@@ -53,6 +54,8 @@ MatX3d CarryPointsToPose(const model::ArticulatedModel& model, const model::Mode
 
 FusedShape FuseReferenceShape(const SequenceFitInput& fit, const std::vector<FrameParams>& params, int reference_frame,
                               const ShapeFusionOptions& o, const ShapeStageOptions& so) {
+  o.Check();
+  so.Check();
   PAW4D_CHECK(fit.model != nullptr && params.size() == fit.frames.size(), "{} parameters for {} frames", params.size(),
               fit.frames.size());
   const model::ArticulatedModel& model = *fit.model;
@@ -113,6 +116,13 @@ FusedShape FuseReferenceShape(const SequenceFitInput& fit, const std::vector<Fra
           res.frames.size(), total, res.rejected, res.report["chamfer_initial_m"].get<double>(), fitted.chamfer_after,
           res.report["chamfer_arap_m"].get<double>());
   return res;
+}
+
+void ShapeFusionOptions::Check() const {
+  // frames <= 1 switches the fusion off (--shape-frames 1); any count is valid.
+  RequireAtLeast("ShapeFusionOptions.stride (pixels)", stride, 1);
+  RequirePositive("ShapeFusionOptions.max_distance (metres)", max_distance);
+  RequireAtLeast("ShapeFusionOptions.max_points", max_points, 3);
 }
 
 }  // namespace paw4d::recon

@@ -20,6 +20,7 @@ struct ShapeFusionOptions {
   int stride = 2;              // back-projection stride (pixels, fitting resolution)
   double max_distance = 0.05;  // a point farther than this from the posed model is an outlier (metres)
   int max_points = 6000;       // fused points kept (evenly strided)
+  void Check() const;          // ValueError naming the field
 };
 
 // Points of frame `from` (world, metres) carried into the pose of frame `to`: each point p takes

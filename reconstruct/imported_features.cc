@@ -13,6 +13,7 @@
 
 #include "core/errors.h"
 #include "core/npy.h"
+#include "core/option_checks.h"
 
 namespace paw4d::recon {
 namespace {
@@ -241,6 +242,7 @@ DescriptorImage UpsampleCells(const std::vector<double>& cells, int k, const Fea
 
 std::vector<DescriptorImage> LoadImportedDescriptors(const SequenceInputs& in, int reference_frame,
                                                      const ImportedFeatureOptions& o, Json* report) {
+  o.Check();
   const FeatureGridSpec spec = ReadFeatureGridSpec(in);
   const int t_count = static_cast<int>(in.frames.size());
   if (t_count < 1) throw ValueError(in.name, "no frames to load feature maps for");
@@ -307,6 +309,12 @@ std::vector<DescriptorImage> LoadImportedDescriptors(const SequenceInputs& in, i
                {"normalised", o.normalise}};
   }
   return out;
+}
+
+void ImportedFeatureOptions::Check() const {
+  RequireAtLeast("ImportedFeatureOptions.max_channels", max_channels, 1);
+  // The PCA of k components needs at least k cells.
+  RequireAtLeast("ImportedFeatureOptions.max_pca_cells", max_pca_cells, max_channels);
 }
 
 }  // namespace paw4d::recon

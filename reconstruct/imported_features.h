@@ -30,6 +30,7 @@ struct ImportedFeatureOptions {
   int max_channels = 32;       // PCA components kept (k = min(max_channels, C))
   bool normalise = true;       // L2-normalise each pixel; false keeps the raw PCA coefficients
   int max_pca_cells = 8192;    // cells used to fit the PCA at most (evenly strided subset)
+  void Check() const;          // ValueError naming the field
 };
 
 // The `features` manifest entry of a priors sequence, and where its files are.

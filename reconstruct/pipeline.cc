@@ -10,6 +10,7 @@
 #include "core/log.h"
 #include "core/mesh.h"
 #include "core/npy.h"
+#include "core/option_checks.h"
 #include "core/progress.h"
 #include "core/staged_dir.h"
 #include "formats/dataset.h"
@@ -376,7 +377,13 @@ EpochSplit SplitEpochs(int total, int refine_iterations) {
 void RunOptions::Check() const {
   if (seq.empty() == all.empty()) throw UsageError("", "give exactly one of --seq DATASET/SEQ or --all DATASET", "");
   if (out.empty()) throw UsageError("", "--out PRED is required", "");
-  if (fit_size < 16) throw UsageError("", "--fit-size must be >= 16 pixels", "");
+  // The stages the command fills from its flags (--fit-size, --reference-frame), checked before any work.
+  RethrowAsUsage([&] { SequenceInputOptions{priors, fit_size, FitConfig{}.edge_eps}.Check(); });
+  RethrowAsUsage([&] {
+    ReferenceStageOptions reference;
+    reference.frame = reference_frame;
+    reference.Check();
+  });
   if (init_yaws < 1) throw UsageError("--init-yaws", "needs at least one heading candidate", "");
   joints.Check();
   if (!(animal_size >= 0.2 && animal_size <= 5))

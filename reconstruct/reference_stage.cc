@@ -8,6 +8,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/errors.h"
+#include "core/option_checks.h"
 #include "core/raster.h"
 #include "reconstruct/imported_features.h"
 #include "geometry/kdtree.h"
@@ -213,6 +214,7 @@ ReferenceStageResult RunWithReferenceMesh(const model::ArticulatedModel& model, 
 
 ReferenceStageResult RunReferenceStage(const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
                                        const SequenceInputs& in, const ReferenceStageOptions& o) {
+  o.Check();
   ReferenceStageResult res;
   res.betas = betas;
   Json& rep = res.report;
@@ -297,6 +299,16 @@ std::shared_ptr<const RscInput> RebakeRscOnFrame(const RscInput& rsc, const Sequ
   out->vertices = std::move(baked.vertices);
   out->features = std::move(baked.features);
   return out;
+}
+
+void ReferenceStageOptions::Check() const {
+  RequireAtLeast("--reference-frame", frame, -1, "-1 = automatic");
+  RequireAtLeast("ReferenceStageOptions.stride (pixels)", stride, 1);
+  RequireAtLeast("ReferenceStageOptions.rsc_vertices", rsc_vertices, 1);
+  RequireAtLeast("ReferenceStageOptions.bake_views", bake_views, 1);
+  RequirePositive("ReferenceStageOptions.imported_tau", imported_tau);
+  rsc.Check();
+  shape.Check();
 }
 
 }  // namespace paw4d::recon

@@ -34,6 +34,7 @@ struct ReferenceStageOptions {
   RscOptions rsc;
   double imported_tau = 0.005;  // τ with imported (smooth) feature maps: 0.02 biases their soft targets
   ShapeStageOptions shape;
+  void Check() const;  // ValueError naming the field (also rsc's and shape's)
 };
 
 struct ReferenceStageResult {

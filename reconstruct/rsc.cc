@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/errors.h"
+#include "core/option_checks.h"
 #include "core/raster.h"
 
 namespace paw4d::recon {
@@ -165,6 +166,7 @@ void RunSimilarities(const MatchablePixels& table, int y, int32_t k0, int32_t k1
 
 std::vector<RscMatch> FindMatches(const MatchablePixels& table, const MatXd& uv, const MatXd& features,
                                   const std::vector<bool>& visible, const RscOptions& o) {
+  o.Check();
   if (features.rows() != uv.rows() || features.cols() != table.channels || static_cast<Eigen::Index>(visible.size()) != uv.rows())
     throw ValueError("RSC matching", fmt::format("uv ({}), features ({}x{}) and visible ({}) disagree", uv.rows(), features.rows(),
                                                  features.cols(), visible.size()),
@@ -302,6 +304,13 @@ FeatureBaker::Result FeatureBaker::Finish(int max_vertices) const {
   r.features.resize(static_cast<Eigen::Index>(r.vertices.size()), sum_.cols());
   for (size_t k = 0; k < r.vertices.size(); ++k) r.features.row(k) = sum_.row(r.vertices[k]).normalized();
   return r;
+}
+
+void RscOptions::Check() const {
+  RequireAtLeast("RscOptions.radius (pixels)", radius, 0);
+  RequireInRange("RscOptions.eta (cosine similarity)", eta, -1.0, 1.0);
+  RequirePositive("RscOptions.tau", tau);
+  RequireAtLeast("RscOptions.max_spread (pixels)", max_spread, 0.0, "0 = no limit");
 }
 
 }  // namespace paw4d::recon

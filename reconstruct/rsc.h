@@ -38,6 +38,7 @@ struct RscOptions {
                            // RMS distance of the valid pixels from p̄_u is at most this (pixels);
                            // 0 = no limit. Uniform fur matches everywhere in the window, and its
                            // soft target (the window's centroid) would pull vertices inwards.
+  void Check() const;      // ValueError naming the field
 };
 struct RscMatch {
   int vertex = 0;          // index into the rows given to FindMatches

@@ -9,6 +9,7 @@
 #include "core/image.h"
 #include "core/log.h"
 #include "core/npy.h"
+#include "core/option_checks.h"
 #include "formats/dataset.h"
 #include "formats/dataset_layout.h"
 #include "formats/priors.h"
@@ -250,6 +251,7 @@ void PlacePoseInit(SequenceInputs* in, const model::ArticulatedModel& model) {
 
 SequenceInputs LoadSequenceInputs(const fs::path& seq_dir, const SequenceInputOptions& o,
                                   const model::ArticulatedModel& model) {
+  o.Check();
   SequenceInputs in;
   RequireDirectory(seq_dir, "sequence directory");
   in.name = seq_dir.filename().string();
@@ -267,6 +269,11 @@ SequenceInputs LoadSequenceInputs(const fs::path& seq_dir, const SequenceInputOp
   LoadPoseInit(&in, num_frames, model);
   PlacePoseInit(&in, model);
   return in;
+}
+
+void SequenceInputOptions::Check() const {
+  RequireAtLeast("--fit-size (pixels)", fit_size, 16);
+  RequirePositive("edge_eps", edge_eps, "the fit configuration's Sobel smoothing");
 }
 
 }  // namespace paw4d::recon

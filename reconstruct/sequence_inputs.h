@@ -60,6 +60,7 @@ struct SequenceInputOptions {
   fs::path priors;        // PRIORS dir, optional
   int fit_size = 256;     // longest image side used for fitting (pixels)
   double edge_eps = 0.01; // FitConfig::edge_eps (Sobel edges of the masks)
+  void Check() const;     // ValueError naming the option (--fit-size, edge_eps)
 };
 
 // Reads meta.json, cameras, masks, depth and the pose prior of DATASET/SEQ (with the priors'

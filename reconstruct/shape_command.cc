@@ -9,11 +9,25 @@
 #include "core/json_io.h"
 #include "core/log.h"
 #include "core/mesh.h"
+#include "core/option_checks.h"
 #include "formats/dataset.h"
 #include "formats/dataset_layout.h"
 #include "model/model.h"
 
 namespace paw4d::recon {
+namespace {
+
+// The shape stage's options that the command's flags set (--max-points, --iterations, --arap-iterations).
+ShapeStageOptions StageOptionsOf(const ShapeCommandOptions& o) {
+  ShapeStageOptions so;
+  so.max_points = o.max_points;
+  so.fit.iterations = o.iterations;
+  so.arap.iterations = o.arap_iterations;
+  so.refine = o.arap_iterations > 0;
+  return so;
+}
+
+}  // namespace
 
 void ShapeCommandOptions::Check() const {
   if (seq.empty() || !fs::is_directory(seq))
@@ -22,6 +36,7 @@ void ShapeCommandOptions::Check() const {
   if (stride < 1) throw UsageError("--stride", "must be >= 1", "");
   if (iterations < 0 || arap_iterations < 0) throw UsageError("--iterations", "iteration counts must be >= 0", "");
   if (max_points < 50) throw UsageError("--max-points", "must be >= 50", "");
+  RethrowAsUsage([&] { StageOptionsOf(*this).Check(); });
 }
 
 ShapeResult RunShapeCommand(const ShapeCommandOptions& o) {
@@ -33,11 +48,7 @@ ShapeResult RunShapeCommand(const ShapeCommandOptions& o) {
   std::string shape_source;
   init.betas = InitialBetas(model, o.preset, species, Eigen::VectorXd(), &shape_source);
 
-  ShapeStageOptions so;
-  so.max_points = o.max_points;
-  so.fit.iterations = o.iterations;
-  so.arap.iterations = o.arap_iterations;
-  so.refine = o.arap_iterations > 0;
+  ShapeStageOptions so = StageOptionsOf(o);
   ShapeResult r;
   Json source;
   if (!o.reference_mesh.empty()) {

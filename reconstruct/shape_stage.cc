@@ -13,6 +13,7 @@
 #include "core/errors.h"
 #include "core/log.h"
 #include "core/npy.h"
+#include "core/option_checks.h"
 #include "core/version.h"
 #include "geometry/icp.h"
 #include "geometry/kdtree.h"
@@ -235,6 +236,7 @@ double ChamferTarget::LossAndGradient(const MatX3d& V, const MatX3i& faces, cons
 
 ShapeFitResult FitModelToPoints(const model::ArticulatedModel& model, const model::ModelParams& init,
                                 const MatX3d& target, const ShapeFitOptions& o) {
+  o.Check();
   const ChamferTarget chamfer_target(target);
   const int B = model.num_betas(), J = model.num_joints(), P = model::NumParams(model);
   Eigen::VectorXd x = model::PackParams(model, init);
@@ -348,9 +350,8 @@ int ArapDataLevel(int iteration, int iterations, int levels) {
 
 MatX3d ArapRefine(const MatX3d& p, const MatX3i& faces, const MatX3d& target, const ArapOptions& o) {
   const int n = static_cast<int>(p.rows());
+  o.Check();
   if (n == 0 || faces.rows() == 0) throw ValueError("ARAP refinement", "empty mesh", "give a mesh with faces");
-  if (o.data_weight_levels < 1)
-    throw ValueError("ARAP refinement", fmt::format("data_weight_levels {} must be >= 1", o.data_weight_levels), "use 1 for a constant λ");
   CheckReferenceGeometry(target, "ARAP target", 1, 0);
   const std::vector<std::vector<int>> nbr = EdgeNeighbours(faces, n);
   double mean_deg = 0;
@@ -415,6 +416,7 @@ MatX3d PosedWithOffsets(const model::ArticulatedModel& model, const model::Model
 
 ShapeResult RunShapeStage(const model::ArticulatedModel& model, const model::ModelParams& init, const MatX3d& reference,
                           const ShapeStageOptions& o) {
+  o.Check();
   CheckReferenceGeometry(reference, "shape stage reference geometry");
   const auto t0 = std::chrono::steady_clock::now();
   const MatX3d target = SubsamplePoints(reference, o.max_points);
@@ -470,6 +472,7 @@ ShapeResult RunShapeStage(const model::ArticulatedModel& model, const model::Mod
 ShapeResult RunShapeStageOnDepth(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, const cv::Mat& depth,
                                  const cv::Mat& mask, const Camera& camera, int stride, ShapeStageOptions options,
                                  const std::string& context) {
+  options.Check();
   const MatX3d reference = BackProjectDepth(depth, mask, camera, stride);
   CheckReferenceGeometry(reference, context);
   options.align_scale = false;
@@ -528,6 +531,35 @@ ShapeFile ReadShapeFile(const fs::path& path, const model::ArticulatedModel& mod
   if (!out.betas.allFinite() || !out.offsets.allFinite() || !std::isfinite(out.scale))
     throw FormatError(file.string(), "non-finite betas or offsets", "re-run `paw4d-recon shape`");
   return out;
+}
+
+// ---- Option checks (ValueError naming the field) --------------------------------------------
+void ShapeFitOptions::Check() const {
+  RequireAtLeast("ShapeFitOptions.iterations", iterations, 0);
+  RequireAtLeast("ShapeFitOptions.learning_rate", learning_rate, 0.0);
+  RequireAtLeast("ShapeFitOptions.translation_rate", translation_rate, 0.0);
+  RequireAtLeast("ShapeFitOptions.scale_rate", scale_rate, 0.0);
+  Require(keep > 0 && keep <= 1, fmt::format("ShapeFitOptions.keep must be in (0, 1] (got {})", keep),
+          "the kept fraction of the trimmed Chamfer");
+  RequireAtLeast("ShapeFitOptions.beta_prior", beta_prior, 0.0);
+  RequireAtLeast("ShapeFitOptions.pose_prior", pose_prior, 0.0);
+  if (use_view) Require(view_center.allFinite(), "ShapeFitOptions.view_center must be finite with use_view");
+}
+
+void ArapOptions::Check() const {
+  RequireAtLeast("ArapOptions.iterations", iterations, 0);
+  RequirePositive("ArapOptions.data_weight", data_weight);
+  // λ of the first level is data_weight / 2^(levels − 1): beyond 30 levels the integer shift overflows.
+  RequireInRange("ArapOptions.data_weight_levels", data_weight_levels, 1, 30, "1 = constant λ");
+  RequirePositive("ArapOptions.max_distance (metres)", max_distance);
+  if (use_view) Require(view_center.allFinite(), "ArapOptions.view_center must be finite with use_view");
+}
+
+void ShapeStageOptions::Check() const {
+  RequireAtLeast("ShapeStageOptions.max_points", max_points, 3);
+  RequireAtLeast("ShapeStageOptions.icp_points", icp_points, 3);
+  fit.Check();
+  if (refine) arap.Check();
 }
 
 }  // namespace paw4d::recon

@@ -88,6 +88,7 @@ struct ShapeFitOptions {
   // reference geometry from one view); empty = all vertices.
   bool use_view = false;
   Vec3d view_center = Vec3d::Zero();  // world camera centre when use_view
+  void Check() const;  // ValueError naming the field
 };
 // The data term of FitModelToPoints on a fixed target point set (metres), with the target's
 // nearest-neighbour tree built once: ½·(mean over the kept model vertices of the squared distance
@@ -130,6 +131,7 @@ struct ArapOptions {
   double max_distance = 0.05;  // closest points further than this (metres) are not data
   bool use_view = false;       // as ShapeFitOptions::use_view
   Vec3d view_center = Vec3d::Zero();
+  void Check() const;          // ValueError naming the field
 };
 // Deforms `vertices` (mesh with `faces`) towards `target` points; returns the new vertices.
 // Energy Σ_ij ‖(x_i − x_j) − R_i(p_i − p_j)‖² + λ Σ_i ‖x_i − c_i‖² (uniform weights over mesh
@@ -162,6 +164,7 @@ struct ShapeStageOptions {
   ShapeFitOptions fit;
   ArapOptions arap;
   bool refine = true;           // run ARAP
+  void Check() const;           // ValueError naming the field (also fit's and arap's)
 };
 struct ShapeResult {
   Eigen::VectorXd betas;        // B

@@ -10,6 +10,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/errors.h"
+#include "core/option_checks.h"
 
 namespace paw4d::recon {
 namespace {
@@ -249,6 +250,7 @@ double PlaneDepthAtPixel(const Intrinsics& k, double u, double v, const Vec3d& x
 SoftRenderer::SoftRenderer(const Intrinsics& intrinsics, MatX3i faces, SoftRasterOptions options)
     : intrinsics_(intrinsics), faces_(std::move(faces)), options_(options) {
   intrinsics_.Check("soft renderer");
+  options_.Check();
   // Edge adjacency (topology is fixed for the renderer's lifetime).
   const int nf = static_cast<int>(faces_.rows());
   neighbors_.assign(3 * static_cast<size_t>(nf), -1);
@@ -274,10 +276,6 @@ SoftRenderer::SoftRenderer(const Intrinsics& intrinsics, MatX3i faces, SoftRaste
         it->second = -1;
       }
     }
-  if (!(options_.sigma_px2 > 0) || !(options_.prob_eps > 0 && options_.prob_eps < 0.5) || options_.tile_size < 4)
-    throw ValueError("", fmt::format("soft rasteriser options out of range: sigma {} px², eps {}, tile {}",
-                                     options_.sigma_px2, options_.prob_eps, options_.tile_size),
-                     "sigma must be > 0, 0 < eps < 0.5, tile >= 4");
 }
 
 void SoftRenderer::set_sigma_px2(double sigma_px2) {
@@ -650,6 +648,14 @@ void SoftRenderer::Backward(const MatX3d& vertices, const RenderBuffers& buf, co
         grad_vertices->row(c) += grad_depth[q] * g2.transpose();
       }
   }
+}
+
+void SoftRasterOptions::Check() const {
+  RequirePositive("SoftRasterOptions.sigma_px2 (pixels²)", sigma_px2);
+  Require(prob_eps > 0 && prob_eps < 0.5, fmt::format("SoftRasterOptions.prob_eps must be in (0, 0.5) (got {})", prob_eps),
+          "the influence radius needs log(1/eps - 1) > 0");
+  RequirePositive("SoftRasterOptions.near (metres)", near);
+  RequireAtLeast("SoftRasterOptions.tile_size (pixels)", tile_size, 4);
 }
 
 }  // namespace paw4d::recon

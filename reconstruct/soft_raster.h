@@ -40,6 +40,7 @@ struct SoftRasterOptions {
   bool contour_edges = true;
   double near = 1e-3;           // near plane, metres
   int tile_size = 16;           // pixels
+  void Check() const;           // ValueError naming the field (SoftRenderer calls it)
 
   // Influence radius r in pixels.
   double InfluenceRadius() const;

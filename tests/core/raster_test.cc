@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <utility>
 #include <vector>
@@ -11,6 +12,7 @@
 #include "core/errors.h"
 #include "core/mesh.h"
 #include "tests/eval/test_meshes.h"
+#include "tests/test_util.h"
 
 namespace paw4d {
 namespace {
@@ -573,6 +575,19 @@ TEST(Raster, BadInputsThrowValueError) {
   // Empty meshes draw nothing.
   RasterResult empty = Rasterize(camera, MatX3d(0, 3), MatX3i(0, 3));
   EXPECT_EQ(CountCovered(empty.face_id), 0);
+}
+
+// RasterOptions::Check (core/option_checks.h): the defaults pass, a bad value names the field.
+TEST(Raster, OptionsCheckNamesTheField) {
+  EXPECT_NO_THROW(RasterOptions{}.Check());
+  RasterOptions o;
+  o.near = 0;
+  paw4d::testing::ExpectError<ValueError>([&] { o.Check(); }, "RasterOptions.near (near plane, metres) must be finite and > 0 (got 0)");
+  o.near = std::numeric_limits<double>::infinity();
+  paw4d::testing::ExpectError<ValueError>([&] { o.Check(); }, "RasterOptions.near");
+  o = {};
+  o.num_threads = -2;
+  paw4d::testing::ExpectError<ValueError>([&] { o.Check(); }, "RasterOptions.num_threads must be >= 0 (got -2) (0 = TBB's default)");
 }
 
 TEST(Raster, ShadeMeshDrawsTheMeshOverTheBackground) {

@@ -452,8 +452,8 @@ TEST_F(AnimalsOutput, SameSeedSameBytes) {
   testing::TempDir other;
   AnimalsOptions options;
   options.out = other.path() / "again";
-  options.species = {"fox"};
-  options.actions = {"trot", "idle"};
+  options.species = {Species::kFox};
+  options.actions = {Action::kTrot, Action::kIdle};
   const Json m = GenerateAnimals(options);
   ASSERT_EQ(m["sequences"].size(), 2u);
   for (const auto& s : m["sequences"]) {
@@ -464,7 +464,7 @@ TEST_F(AnimalsOutput, SameSeedSameBytes) {
   // Another seed: other identities and bytes.
   options.out = other.path() / "seed7";
   options.seed = 7;
-  options.actions = {"trot"};
+  options.actions = {Action::kTrot};
   const Json m7 = GenerateAnimals(options);
   const std::string name7 = m7["sequences"][0]["name"];
   const std::string name0 = m["sequences"][0]["name"];
@@ -485,7 +485,7 @@ TEST(AnimalsCommand, WritesTheLayoutAndRejectsBadInput) {
   EXPECT_EQ(reader.num_frames(), 45);
   EXPECT_EQ(reader.num_vertices(), 5000);  // --vertices: exact
   EXPECT_TRUE(fs::exists(out / "previews" / (name + ".png")));
-  EXPECT_EQ(RunGen({"animals", "--out", out.string(), "--species", "cat"}), 1);
+  EXPECT_EQ(RunGen({"animals", "--out", out.string(), "--species", "cat"}), 2);  // parsed once: a usage error
   EXPECT_EQ(RunGen({"animals", "--out", out.string(), "--fps", "-1"}), 1);
   EXPECT_EQ(RunGen({"animals"}), 2);  // --out missing
 }

@@ -45,7 +45,7 @@ class BlenderRender : public ::testing::Test {
     po.fps = 2;  // 2 frames = 1 s
     po.width = po.height = 64;
     po.samples = 4;
-    po.camera_modes = {"follow", "fixed"};
+    po.camera_modes = {CameraMode::kFollow, CameraMode::kFixed};
     po.num_ablation = 0;
     WritePlan(dir_ / "plan.json", MakePlan(po));
     options_.plan = dir_ / "plan.json";
@@ -187,7 +187,7 @@ PlanOptions TinyFixedPlan(const fs::path& dir, int width, int height) {
   po.width = width;
   po.height = height;
   po.samples = 4;
-  po.camera_modes = {"fixed"};
+  po.camera_modes = {CameraMode::kFixed};
   po.num_ablation = 0;
   return po;
 }

@@ -127,7 +127,7 @@ void WriteTinyPlan(const fs::path& src, const fs::path& plan) {
   po.fps = 10;
   po.width = 64;
   po.height = 48;
-  po.camera_modes = {"follow", "orbit"};
+  po.camera_modes = {CameraMode::kFollow, CameraMode::kOrbit};
   po.num_ablation = 1;
   WritePlan(plan, MakePlan(po));
 }
@@ -551,7 +551,7 @@ TEST(RenderJob, FailingBlenderLeavesNothingFinished) {
   po.source_dir = dir / "src";
   po.fps = 10;
   po.width = po.height = 32;
-  po.camera_modes = {"fixed"};
+  po.camera_modes = {CameraMode::kFixed};
   Plan plan = MakePlan(po);
   WriteFileAtomic(dir / "render_job.py", "# fake\n");
   RenderOptions o;
@@ -579,7 +579,7 @@ TEST(RenderJob, SourceChangedSincePlanningIsAnError) {
   PlanOptions po;
   po.source_dir = dir / "src";
   po.fps = 10;
-  po.camera_modes = {"fixed"};
+  po.camera_modes = {CameraMode::kFixed};
   Plan plan = MakePlan(po);
   testing::WriteSource(dir / "src", "doggieG_walk", testing::BoxAnimal(12, 10, 2.0));
   RenderOptions o;
