@@ -5,9 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <fstream>
 #include <limits>
-#include <sstream>
 #include <string>
 
 #include "core/errors.h"
@@ -75,13 +73,6 @@ TEST(GenOptionChecks, PlanCameraModesAreEnumsWithTheSameWords) {
     EXPECT_EQ(ParseCameraMode(CameraModeName(m)), m);
 }
 
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
 // The real executable: an unknown name in a list option is exit code 2 with one line naming the
 // flag, before the command creates its output.
 TEST(GenOptionChecks, CommandListsAreParsedOnceBeforeAnyWork) {
@@ -104,7 +95,7 @@ TEST(GenOptionChecks, CommandListsAreParsedOnceBeforeAnyWork) {
   for (const Case& c : cases) {
     const std::string command = gen + " " + c.args + " 2> " + err.string();
     EXPECT_EQ(paw4d::testing::RunCommand(command), 2) << command;
-    const std::string line = ReadText(err);
+    const std::string line = ReadFileBytes(err);
     EXPECT_NE(line.find(c.needle), std::string::npos) << line;
     EXPECT_EQ(std::count(line.begin(), line.end(), '\n'), 1) << line;
     EXPECT_FALSE(fs::exists(dir / "out")) << c.args;

@@ -6,9 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
-#include <sstream>
 #include <string>
 
 #include "core/errors.h"
@@ -207,10 +205,7 @@ TEST(StageOptionChecks, ReconCommandRejectsANestedValueBeforeAnyWork) {
   const std::string command = paw4d::testing::ToolPath("paw4d-recon") + " run --seq " + (dir / "nonexistent_seq").string() +
                               " --out " + out.string() + " --reference-frame -2 2> " + err.string();
   EXPECT_EQ(paw4d::testing::RunCommand(command), 2) << command;
-  std::ifstream in(err);
-  std::stringstream text;
-  text << in.rdbuf();
-  const std::string s = text.str();
+  const std::string s = ReadFileBytes(err);
   EXPECT_NE(s.find("--reference-frame must be >= -1 (got -2)"), std::string::npos) << s;
   EXPECT_EQ(std::count(s.begin(), s.end(), '\n'), 1) << s;
   EXPECT_FALSE(fs::exists(out)) << "the command wrote before checking its options";
@@ -219,10 +214,8 @@ TEST(StageOptionChecks, ReconCommandRejectsANestedValueBeforeAnyWork) {
   const std::string small = paw4d::testing::ToolPath("paw4d-recon") + " run --seq " + (dir / "nonexistent_seq").string() +
                             " --out " + out.string() + " --fit-size 8 2> " + err.string();
   EXPECT_EQ(paw4d::testing::RunCommand(small), 2);
-  std::ifstream in2(err);
-  std::stringstream text2;
-  text2 << in2.rdbuf();
-  EXPECT_NE(text2.str().find("--fit-size (pixels) must be >= 16 (got 8)"), std::string::npos) << text2.str();
+  const std::string s2 = ReadFileBytes(err);
+  EXPECT_NE(s2.find("--fit-size (pixels) must be >= 16 (got 8)"), std::string::npos) << s2;
   EXPECT_FALSE(fs::exists(out));
 }
 
