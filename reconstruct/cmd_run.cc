@@ -27,7 +27,7 @@ void AddRunCommand(CLI::App& app) {
   run->add_option("--iterations", opts->iterations, "maximum epochs of the whole motion stage, both passes when RSC runs a second pass (which takes min(--rsc-refine-iterations, N/2) of them); 0 = write the initialisation; -1 = the configuration's value (default 300)")->default_val(-1);
   AddListOption(run, "--weight", &opts->weights, "TERM=VALUE: set a loss weight (repeatable); terms: dice boundary_ratio boundary surface_depth root_depth rsc pose_prior temporal_translation temporal_rotation temporal_joints shape_prior");
   AddListOption(run, "--disable", &opts->disable, "TERM: switch a loss term off (repeatable)");
-  run->add_flag("--no-depth", opts->no_depth, "switch off surface_depth and root_depth (ablation)");
+  run->add_flag("--no-depth", opts->no_depth, "switch off surface_depth, root_depth and depth_points (ablation)");
   run->add_flag("--no-temporal", opts->no_temporal, "switch off the three temporal terms (ablation)");
   run->add_flag("--fit-shape", opts->fit_shape, "fit shape coefficients shared by all frames (the default: every frame's silhouette and depth refine the species preset's betas, or the reference shape's with --reference-shape, whose per-vertex offsets stay)");
   run->add_flag("--no-fit-shape", opts->no_fit_shape, "keep the betas of the reference stage (or the preset) fixed in the motion stage");

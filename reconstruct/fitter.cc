@@ -12,6 +12,7 @@
 
 #include "core/errors.h"
 #include "core/option_checks.h"
+#include "reconstruct/depth_points.h"
 
 namespace paw4d::recon {
 namespace {
@@ -63,6 +64,19 @@ class RootDepthTerm : public FrameTerm {
     if (c.obs->depth.empty()) return 0.0;
     return RootDepthLoss(c.render->depth, c.obs->depth, c.obs->mask_binary, c.config->depth_beta, w,
                          g ? &g->depth : nullptr, &c.image_roi);
+  }
+};
+// L_pts: every observed depth point of the frame (inside the mask, back-projected with the
+// frame's camera) pulled towards the closest point of the posed model (depth_points.h).
+class DepthPointsTerm : public FrameTerm {
+ public:
+  std::string name() const override { return "depth_points"; }
+  double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
+    if (c.input == nullptr || c.input->model == nullptr) return 0.0;
+    const ObservedDepthPoints obs = BackProjectObservedDepth(c.obs->camera, c.obs->depth, c.obs->mask_binary);
+    if (obs.points.rows() == 0) return 0.0;
+    return DepthPointsLoss(obs.points, obs.mean_depth, c.body->vertices, c.input->model->faces, c.config->depth_beta, w,
+                           g ? &g->vertices_world : nullptr);
   }
 };
 class PosePriorTerm : public FrameTerm {
@@ -220,6 +234,7 @@ const std::vector<TermInfo>& BuiltinTerms() {
       {"boundary", "app", 0.2, "L_bound = sum rho(E(A)-E(M)) / |E(M)|: local Sobel edge alignment"},
       {"surface_depth", "depth", 20.0, "L_surf: rho of relative rendered-vs-observed depth on the foreground"},
       {"root_depth", "depth", 5.0, "L_root: rho of relative mean rendered vs mean observed foreground depth"},
+      {"depth_points", "depth", 0.0, "L_pts: rho of each observed depth point's distance to the posed model's faces / mean depth"},
       {"rsc", "rsc", 0.0, "L_RSC: visible baked vertices attracted to their soft semantic matches (px^2 / radius^2)"},
       {"pose_prior", "pose", 0.05, "L_pose = MSE(theta, theta_init) over joints 1..J-1 (rad^2)"},
       {"temporal_translation", "temp", 200.0, "second differences of world translation (m^2 per frame)"},
@@ -369,6 +384,7 @@ TermSet MakeTerms(const FitConfig& config) {
   add_frame(std::make_unique<BoundaryAlignTerm>());
   add_frame(std::make_unique<SurfaceDepthTerm>());
   add_frame(std::make_unique<RootDepthTerm>());
+  add_frame(std::make_unique<DepthPointsTerm>());
   add_frame(std::make_unique<RscTerm>());
   add_frame(std::make_unique<PosePriorTerm>());
   add_seq(std::make_unique<TemporalTranslationTerm>());

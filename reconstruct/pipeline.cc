@@ -423,7 +423,7 @@ FitConfig EffectiveConfig(const RunOptions& o) {
     if (!known(d)) throw UsageError("", fmt::format("--disable: unknown term '{}'", d), "see paw4d-recon run --help");
     c.weights[d] = 0;
   }
-  if (o.no_depth) c.weights["surface_depth"] = c.weights["root_depth"] = 0;
+  if (o.no_depth) c.weights["surface_depth"] = c.weights["root_depth"] = c.weights["depth_points"] = 0;
   if (o.no_rsc) c.weights["rsc"] = 0;
   if (o.no_temporal) c.weights["temporal_translation"] = c.weights["temporal_rotation"] = c.weights["temporal_joints"] = 0;
   if (o.iterations >= 0) c.iterations = o.iterations;

@@ -465,6 +465,44 @@ SequenceFitInput SmallInputAtTruth() {
   return in;
 }
 
+// Where the render does not cover the mask, the silhouette terms (beyond their soft band) and
+// L_surf (overlap pixels only) give no gradient: the uncovered observation costs nothing in depth.
+// The toy initialised 0.75 m above and 0.3 m in front of the truth (no pixel overlaps) stays off
+// with them (root_depth only matches the mean depth, and moves it further off along the view ray),
+// while L_pts, whose every observed point pulls towards the model, brings it onto the observation.
+// A rigid fit (pose and shape fixed, only R_g and t move): with free legs the far points first
+// bend the nearest extremities towards them, as in any ICP from a distant start.
+double DisjointFitError(double depth_points_weight) {
+  const int frames = 3;
+  const auto truth = TruthMotion(frames);
+  SequenceFitInput in;
+  in.model = &Model();
+  in.frames = RenderTruth(truth, 96);
+  in.init = truth;
+  for (int t = 0; t < frames; ++t) in.init[t].translation += Vec3d(0.0, -0.3, 0.75);
+  FitConfig config = FitConfig::Default();
+  config.iterations = 300;
+  config.rigid_iterations = 30;
+  config.sigma_iterations = 80;
+  config.lr_pose = 0.0;
+  config.fit_shape = false;
+  config.log_every = 0;
+  config.weights["depth_points"] = depth_points_weight;
+  const SequenceFitResult r = FitSequence(in, config);
+  EXPECT_FALSE(r.diverged) << r.stop_reason;
+  EXPECT_LT(r.initial.mean_iou, 0.01);  // no overlap at the start
+  double err = 0;
+  for (int t = 0; t < frames; ++t) err += (r.params[t].translation - truth[t].translation).norm() / frames;
+  std::printf("depth_points %.0f: mean translation error %.4f m (initial %.4f m), IoU %.3f -> %.3f\n", depth_points_weight,
+              err, Vec3d(0.0, -0.3, 0.75).norm(), r.initial.mean_iou, r.final.mean_iou);
+  return err;
+}
+TEST(FitterTest, DepthPointsPullAModelThatMissesTheMask) {
+  SCOPED_TRACE("without L_pts, then with it");
+  EXPECT_GT(DisjointFitError(0.0), 0.5);   // measured 1.24 m
+  EXPECT_LT(DisjointFitError(20.0), 0.01);  // measured 1.6 mm (IoU 0.991)
+}
+
 TEST(FitterTest, DivergenceIsReported) {
   SequenceFitInput in = SmallInputAtTruth();
   // A NaN in the observed soft mask poisons the Dice term (prepared again, as every observation

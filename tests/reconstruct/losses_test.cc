@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <functional>
+#include <limits>
 #include <random>
 
 #include "model/model.h"
+#include "reconstruct/depth_points.h"
+#include "tests/reconstruct/test_meshes.h"
 
 namespace paw4d::recon {
 namespace {
@@ -214,6 +217,114 @@ TEST(LossesTest, RotationSecondDifference) {
       EXPECT_NEAR(g(t, c), (RotationSecondDifferenceLoss(a, 1, nullptr) - RotationSecondDifferenceLoss(b, 1, nullptr)) / 2e-6,
                   1e-6);
     }
+}
+
+// The observed depth as world points: each point projects back onto its pixel centre with its
+// planar depth; masked pixels without a finite positive depth and unmasked pixels are skipped; the
+// stride is the smallest that keeps at most max_points; z̄ is the mean over every valid pixel.
+TEST(LossesTest, BackProjectedDepthPointsLieOnTheirPixels) {
+  const Intrinsics k = Intrinsics::FromFocal(30.0, kW, kH);
+  const Camera cam = LookAt(Vec3d(0.5, -3.0, 1.0), Vec3d(0, 0, 0.4), k);
+  const Image m = HardBlob(9, 8, 6);
+  std::vector<uint8_t> mask(m.size());
+  Image depth(m.size(), 0.0);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> z(2.5, 3.5);
+  double sum = 0;
+  int valid = 0;
+  for (size_t q = 0; q < m.size(); ++q) {
+    mask[q] = m[q] > 0.5;
+    depth[q] = z(rng);  // depth outside the mask too: it must be ignored
+    if (q % 7 == 0) depth[q] = 0.0;
+    if (q % 11 == 0) depth[q] = std::numeric_limits<double>::quiet_NaN();
+    if (mask[q] && std::isfinite(depth[q]) && depth[q] > 0) sum += depth[q], ++valid;
+  }
+  ASSERT_GT(valid, 40);
+  const ObservedDepthPoints all = BackProjectObservedDepth(cam, depth, mask, 100000);
+  EXPECT_EQ(all.stride, 1);
+  EXPECT_EQ(all.points.rows(), valid);
+  EXPECT_NEAR(all.mean_depth, sum / valid, 1e-12);
+  const Isometry3d cw = cam.camera_from_world();
+  for (int i = 0; i < all.points.rows(); ++i) {
+    const Vec3d x = all.points.row(i).transpose();
+    const Vec2d uv = cam.Project(x);
+    const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
+    EXPECT_NEAR(uv.x(), u, 1e-9);
+    EXPECT_NEAR(uv.y(), v, 1e-9);
+    const size_t q = static_cast<size_t>(v) * kW + u;
+    EXPECT_TRUE(mask[q]);
+    EXPECT_NEAR((cw * x).z(), depth[q], 1e-9);
+  }
+  const int cap = valid / 3;
+  const ObservedDepthPoints sub = BackProjectObservedDepth(cam, depth, mask, cap);
+  EXPECT_GE(sub.stride, 2);
+  EXPECT_LE(sub.points.rows(), cap);
+  EXPECT_GT(BackProjectObservedDepth(cam, depth, mask, sub.points.rows() - 1).stride, sub.stride);
+  EXPECT_NEAR(sub.mean_depth, all.mean_depth, 1e-12);  // z̄ from every valid pixel, not the subsample
+  EXPECT_EQ(BackProjectObservedDepth(cam, Image(), mask).points.rows(), 0);
+}
+
+// L_pts: analytic values in both zones of ρ (a point above a triangle's interior, a point beyond
+// its vertex), zero loss and zero gradient for points on the faces (not only at vertices), and
+// the gradient w.r.t. the vertices against central differences.
+TEST(LossesTest, DepthPointsValuesAndGradient) {
+  const double zbar = 3.0, beta = 0.02;
+  MatX3d tri(3, 3);
+  tri << 0, 0, 3, 0.3, 0, 3, 0, 0.3, 3;
+  MatX3i f1(1, 3);
+  f1 << 0, 1, 2;
+  MatX3d p(1, 3);
+  p << 0.05, 0.06, 3.03;  // 3 cm above the face: r = 0.01 < β
+  EXPECT_NEAR(DepthPointsLoss(p, zbar, tri, f1, beta, 1.0, nullptr), 0.5 * 0.01 * 0.01 / beta, 1e-15);
+  p << 0.05, 0.06, 3.3;  // 0.3 m above: r = 0.1, linear zone
+  EXPECT_NEAR(DepthPointsLoss(p, zbar, tri, f1, beta, 1.0, nullptr), 0.1 - 0.5 * beta, 1e-14);
+  p << -0.18, -0.24, 3.0;  // beyond vertex 0, 0.3 m from it
+  EXPECT_NEAR(DepthPointsLoss(p, zbar, tri, f1, beta, 1.0, nullptr), 0.1 - 0.5 * beta, 1e-14);
+
+  // A sphere of radius 0.4 m at 3 m (642 vertices, acute faces): points at random barycentrics
+  // of random faces lie on the model, so loss and gradient vanish.
+  MatX3d v;
+  MatX3i f;
+  testing::Icosphere(3, 0.4, Vec3d(0.1, -0.1, 3.0), &v, &f);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  std::uniform_int_distribution<int> face(0, static_cast<int>(f.rows()) - 1);
+  MatX3d on(200, 3);
+  for (int i = 0; i < on.rows(); ++i) {
+    double a = u01(rng), b = u01(rng);
+    if (a + b > 1) a = 1 - a, b = 1 - b;
+    const int k = face(rng);
+    on.row(i) = (1 - a - b) * v.row(f(k, 0)) + a * v.row(f(k, 1)) + b * v.row(f(k, 2));
+  }
+  MatX3d g = MatX3d::Zero(v.rows(), 3);
+  EXPECT_LT(DepthPointsLoss(on, zbar, v, f, beta, 1.0, &g), 1e-25);
+  EXPECT_LT(g.cwiseAbs().maxCoeff(), 1e-12);
+  // Points off the surface along the normal (1 cm: quadratic zone; 15 cm: linear), inside and out.
+  MatX3d off(40, 3);
+  for (int i = 0; i < off.rows(); ++i) {
+    const Vec3d x = on.row(i).transpose(), centre(0.1, -0.1, 3.0);
+    const double h = (i % 2 ? 0.01 : 0.15) * (i % 4 < 2 ? 1.0 : -0.5);
+    off.row(i) = (x + h * (x - centre).normalized()).transpose();
+  }
+  g.setZero();
+  const double scale = 2.5;
+  const double value = DepthPointsLoss(off, zbar, v, f, beta, scale, &g);
+  EXPECT_GT(value, 0);
+  double norm = 0;
+  int compared = 0;
+  for (int j = 0; j < v.rows(); ++j)
+    for (int c = 0; c < 3; ++c) {
+      MatX3d a = v, b = v;
+      a(j, c) += 1e-7;
+      b(j, c) -= 1e-7;
+      const double fd =
+          scale * (DepthPointsLoss(off, zbar, a, f, beta, 1.0, nullptr) - DepthPointsLoss(off, zbar, b, f, beta, 1.0, nullptr)) / 2e-7;
+      EXPECT_NEAR(g(j, c), fd, 1e-6 + 1e-5 * std::abs(fd)) << "vertex " << j << " axis " << c;
+      norm += g(j, c) * g(j, c);
+      compared += std::abs(fd) > 1e-4;
+    }
+  EXPECT_GT(norm, 0);
+  EXPECT_GT(compared, 60);
 }
 
 }  // namespace

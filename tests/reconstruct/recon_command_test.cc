@@ -303,7 +303,7 @@ TEST(ReconCommandTest, EffectiveConfigAppliesFlagsAfterTheFile) {
   WriteJson(dir / "cfg.json", Json{{"iterations", 12}, {"weights", {{"dice", 3.0}, {"boundary", 0.7}}}});
   RunOptions o;
   o.config = dir / "cfg.json";
-  o.weights = {"boundary=0.25"};
+  o.weights = {"boundary=0.25", "depth_points=5"};
   o.no_depth = true;
   const FitConfig c = EffectiveConfig(o);
   EXPECT_EQ(c.iterations, 12);
@@ -311,6 +311,7 @@ TEST(ReconCommandTest, EffectiveConfigAppliesFlagsAfterTheFile) {
   EXPECT_EQ(c.Weight("boundary"), 0.25);
   EXPECT_EQ(c.Weight("surface_depth"), 0.0);
   EXPECT_EQ(c.Weight("root_depth"), 0.0);
+  EXPECT_EQ(c.Weight("depth_points"), 0.0);  // --no-depth switches off every depth term
   EXPECT_GT(c.Weight("temporal_translation"), 0.0);
 }
 
@@ -327,11 +328,13 @@ TEST(ReconCommandTest, OutputsAreBitIdenticalForOneAndTwoThreads) {
     o.out = dir / out;
     o.iterations = 40;
     o.reference_shape = true;  // every stage: the reference shape and the RSC second pass
-    o.weights = {"rsc=0.5"};
+    o.weights = {"rsc=0.5", "depth_points=20"};  // and the 3-D depth term (off by default)
     ASSERT_EQ(RunRecon(o), 0);
   };
   run(1, "pred1");
   run(2, "pred2");
+  const Json log = ReadJson(dir / "pred1" / "toyA1_walk_follow" / "fit_log.json");
+  EXPECT_GT(log["log"].back()["terms"]["depth_points"].get<double>(), 0.0);  // the term really ran
   // 4 meshes, params.npz, trajectory.npy, fit_log.json (and the manifest)
   EXPECT_GE(testing::ExpectSamePrediction(dir / "pred1", dir / "pred2"), 4 + 3);
 }

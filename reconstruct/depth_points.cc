@@ -1,0 +1,145 @@
+#include "reconstruct/depth_points.h"
+
+#include <cmath>
+
+#include "core/errors.h"
+#include "geometry/kdtree.h"
+
+namespace paw4d::recon {
+namespace {
+
+bool HasDepth(const Image& depth, const std::vector<uint8_t>& mask, size_t q) {
+  return mask[q] != 0 && std::isfinite(depth[q]) && depth[q] > 0;
+}
+
+// Valid pixels on the stride grid.
+int64_t CountOnGrid(const Image& depth, const std::vector<uint8_t>& mask, int width, int height, int stride) {
+  int64_t n = 0;
+  for (int v = 0; v < height; v += stride)
+    for (int u = 0; u < width; u += stride) n += HasDepth(depth, mask, static_cast<size_t>(v) * width + u);
+  return n;
+}
+
+}  // namespace
+
+ObservedDepthPoints BackProjectObservedDepth(const Camera& camera, const Image& depth, const std::vector<uint8_t>& mask,
+                                             int max_points) {
+  ObservedDepthPoints out;
+  if (depth.empty()) return out;
+  const int w = camera.intrinsics.width, h = camera.intrinsics.height;
+  const size_t npix = static_cast<size_t>(w) * h;
+  PAW4D_CHECK(depth.size() == npix && mask.size() == npix, "depth {} / mask {} pixels for a {}x{} camera", depth.size(),
+              mask.size(), w, h);
+  PAW4D_CHECK(max_points > 0, "max_points {}", max_points);
+  double sum = 0;
+  int64_t n_all = 0;
+  for (size_t q = 0; q < npix; ++q)
+    if (HasDepth(depth, mask, q)) sum += depth[q], ++n_all;
+  if (n_all == 0) return out;
+  out.mean_depth = sum / n_all;
+  int64_t n = n_all;
+  while (n > max_points) n = CountOnGrid(depth, mask, w, h, ++out.stride);
+  out.points.resize(n, 3);
+  int64_t k = 0;
+  for (int v = 0; v < h; v += out.stride)
+    for (int u = 0; u < w; u += out.stride) {
+      const size_t q = static_cast<size_t>(v) * w + u;
+      if (HasDepth(depth, mask, q)) out.points.row(k++) = camera.Unproject(Vec2d(u, v), depth[q]).transpose();
+    }
+  return out;
+}
+
+namespace {
+
+// The faces around each vertex (CSR: faces of vertex v are ids[start[v] .. start[v + 1])).
+struct VertexFaces {
+  std::vector<int32_t> start, ids;
+  VertexFaces(const MatX3i& faces, int num_vertices) : start(num_vertices + 1, 0) {
+    for (int f = 0; f < faces.rows(); ++f)
+      for (int c = 0; c < 3; ++c) ++start[faces(f, c) + 1];
+    for (int v = 0; v < num_vertices; ++v) start[v + 1] += start[v];
+    ids.resize(start.back());
+    std::vector<int32_t> fill(start.begin(), start.end() - 1);
+    for (int f = 0; f < faces.rows(); ++f)
+      for (int c = 0; c < 3; ++c) ids[fill[faces(f, c)]++] = f;
+  }
+};
+
+// Closest point to p on triangle (a, b, c) as barycentrics (Ericson, Real-Time Collision
+// Detection, 5.1.5: the Voronoi regions of the vertices, then of the edges, else the face).
+Vec3d ClosestBarycentric(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
+  const Vec3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return {1, 0, 0};
+  const Vec3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return {0, 1, 0};
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double t = d1 / (d1 - d3);
+    return {1 - t, t, 0};
+  }
+  const Vec3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return {0, 0, 1};
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double t = d2 / (d2 - d6);
+    return {1 - t, 0, t};
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return {0, 1 - t, t};
+  }
+  const double denom = 1.0 / (va + vb + vc);
+  const double v = vb * denom, w = vc * denom;
+  return {1 - v - w, v, w};
+}
+
+}  // namespace
+
+double DepthPointsLoss(const MatX3d& points, double mean_depth, const MatX3d& vertices, const MatX3i& faces, double beta,
+                       double scale, MatX3d* grad_vertices) {
+  const int64_t n = points.rows();
+  if (n == 0 || vertices.rows() == 0 || faces.rows() == 0) return 0.0;
+  PAW4D_CHECK(mean_depth > 0 && beta > 0, "mean depth {} and beta {} must be > 0", mean_depth, beta);
+  const geometry::KdTree3 tree(vertices);
+  const VertexFaces around(faces, static_cast<int>(vertices.rows()));
+  double total = 0;
+  for (int64_t i = 0; i < n; ++i) {
+    const Vec3d p = points.row(i).transpose();
+    double d2_vertex = 0;
+    const int nearest = tree.Nearest(p.data(), &d2_vertex);
+    // The closest point on the faces around the nearest vertex (first face wins ties).
+    double best_d2 = d2_vertex;
+    int best_face = -1;
+    Vec3d best_b(0, 0, 0), best_c = vertices.row(nearest).transpose();
+    for (int32_t k = around.start[nearest]; k < around.start[nearest + 1]; ++k) {
+      const int f = around.ids[k];
+      const Vec3d a = vertices.row(faces(f, 0)).transpose(), b = vertices.row(faces(f, 1)).transpose(),
+                  c = vertices.row(faces(f, 2)).transpose();
+      const Vec3d bary = ClosestBarycentric(p, a, b, c);
+      const Vec3d x = bary[0] * a + bary[1] * b + bary[2] * c;
+      const double d2 = (p - x).squaredNorm();
+      if (best_face < 0 || d2 < best_d2) best_d2 = d2, best_face = f, best_b = bary, best_c = x;
+    }
+    const double d = std::sqrt(best_d2);
+    const double r = d / mean_depth;
+    total += SmoothL1(r, beta);
+    // dρ/dc = ρ'(r) (c − p) / (d z̄); in the quadratic zone ρ'(r)/d = 1/(β z̄), so the gradient is
+    // smooth through d = 0 (and 0 there).
+    if (grad_vertices && d > 0) {
+      const double factor = r < beta ? 1.0 / (beta * mean_depth * mean_depth) : SmoothL1Derivative(r, beta) / (d * mean_depth);
+      const Eigen::RowVector3d g = (scale * factor / n) * (best_c - p).transpose();
+      if (best_face < 0) {
+        grad_vertices->row(nearest) += g;
+      } else {
+        for (int c = 0; c < 3; ++c) grad_vertices->row(faces(best_face, c)) += best_b[c] * g;
+      }
+    }
+  }
+  return total / n;
+}
+
+}  // namespace paw4d::recon

@@ -1,0 +1,46 @@
+#pragma once
+// L_pts, the per-frame 3-D depth term (docs/reconstruction.md, loss table): the frame's observed
+// depth inside the mask, back-projected with the frame's camera into fit-world points, each
+// penalised by the robust distance to its nearest posed model vertex (data → model only, so that
+// model parts no pixel sees are not pulled). Unlike L_surf, which compares depths only where the
+// render and the mask overlap, every observed point pulls, also where the render does not cover
+// the mask (the far end of a body seen along the view ray).
+#include <cstdint>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/types.h"
+#include "reconstruct/losses.h"
+
+namespace paw4d::recon {
+
+// At most this many observed points per frame (the smallest pixel stride that keeps the count
+// at or below it; a fixed rule, so the subsample is deterministic).
+constexpr int kDepthPointsPerFrame = 1000;
+
+// The observed depth of one frame as fit-world points.
+struct ObservedDepthPoints {
+  MatX3d points;          // #N×3, world (fit world) coordinates
+  double mean_depth = 0;  // z̄: mean observed planar depth over every masked pixel with depth (all, not only the subsample)
+  int stride = 1;         // pixel stride of the subsample (pixels u, v with u % stride == v % stride == 0)
+};
+
+// Pixels with mask != 0 and a finite depth > 0 (`depth`: planar depth, 0 = unknown; row-major at
+// the camera's width × height; pixel centres at integer coordinates, as Camera::Unproject and the
+// soft rasteriser use), every `stride`-th pixel in u and v, the smallest stride ≥ 1 that gives at
+// most `max_points`. Empty points when the frame has no depth.
+ObservedDepthPoints BackProjectObservedDepth(const Camera& camera, const Image& depth, const std::vector<uint8_t>& mask,
+                                             int max_points = kDepthPointsPerFrame);
+
+// L_pts = (1/N) Σ_i ρ_β(‖p_i − c_i‖ / z̄), ρ_β the Smooth-L1 of losses.h, c_i the closest point to
+// p_i on the faces around p_i's nearest vertex (kd-tree over `vertices`, ties to the lower index;
+// `vertices` the posed model in the frame of `points`, `faces` its triangles). Why faces and not
+// the nearest vertex alone: the distance to the nearest vertex is ~half a vertex spacing even on
+// the surface, and it grows when the mesh is stretched, which biased the fit towards short bodies.
+// Returns the unweighted loss; when `grad_vertices` is given (V×3) adds scale × dL/dx to it:
+// dρ/dx_k = ρ'(r) b_k (c_i − p_i) / (‖p_i − c_i‖ z̄) with c_i = Σ b_k x_k (exact for the chosen
+// face: the barycentrics b minimise the distance). 0 when there are no points or no faces.
+double DepthPointsLoss(const MatX3d& points, double mean_depth, const MatX3d& vertices, const MatX3i& faces, double beta,
+                       double scale, MatX3d* grad_vertices);
+
+}  // namespace paw4d::recon
