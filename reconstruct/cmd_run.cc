@@ -25,7 +25,9 @@ void AddRunCommand(CLI::App& app) {
   run->add_option("--method-name", opts->method_name, "method name written to the prediction manifest")->default_val("ORMA");
   run->add_option("--fit-size", opts->fit_size, "longest image side used for fitting, pixels (>= 16)")->default_val(256);
   run->add_option("--iterations", opts->iterations, "maximum epochs of the whole motion stage, both passes when RSC runs a second pass (which takes min(--rsc-refine-iterations, N/2) of them); 0 = write the initialisation; -1 = the configuration's value (default 300)")->default_val(-1);
-  AddListOption(run, "--weight", &opts->weights, "TERM=VALUE: set a loss weight (repeatable); terms: dice boundary_ratio boundary surface_depth root_depth rsc pose_prior temporal_translation temporal_rotation temporal_joints shape_prior");
+  std::string term_names;  // the built-in terms, in log-column order (fitter.h BuiltinTerms)
+  for (const TermInfo& t : BuiltinTerms()) term_names += " " + t.name;
+  AddListOption(run, "--weight", &opts->weights, "TERM=VALUE: set a loss weight (repeatable); terms:" + term_names);
   AddListOption(run, "--disable", &opts->disable, "TERM: switch a loss term off (repeatable)");
   run->add_flag("--no-depth", opts->no_depth, "switch off surface_depth, root_depth and depth_points (ablation)");
   run->add_flag("--no-temporal", opts->no_temporal, "switch off the three temporal terms (ablation)");
