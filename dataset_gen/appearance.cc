@@ -190,37 +190,6 @@ std::map<std::string, std::vector<AppearanceVariant>> ScanAppearance(const fs::p
   return out;
 }
 
-Vec3d ClosestPointBarycentric(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
-  const Vec3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return {1, 0, 0};
-  const Vec3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return {0, 1, 0};
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-    const double v = d1 / (d1 - d3);
-    return {1 - v, v, 0};
-  }
-  const Vec3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return {0, 0, 1};
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-    const double w = d2 / (d2 - d6);
-    return {1 - w, 0, w};
-  }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    return {0, 1 - w, w};
-  }
-  const double denom = va + vb + vc;
-  if (!(std::abs(denom) > 0)) return {1, 0, 0};  // degenerate triangle: its first vertex
-  const double v = vb / denom, w = vc / denom;
-  return {1 - v - w, v, w};
-}
-
 UvTransfer TransferUvs(const Mesh& textured, const MatX3d& target_vertices) {
   if (textured.uvs.rows() != textured.num_vertices() || textured.num_faces() == 0)
     throw ValueError("", "the textured mesh has no per-vertex UVs or no faces", "export the mesh with its UV map");

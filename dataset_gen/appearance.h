@@ -16,6 +16,7 @@
 #include "core/json_io.h"
 #include "core/mesh.h"
 #include "core/types.h"
+#include "geometry/closest_point.h"
 
 namespace paw4d::gen {
 
@@ -46,8 +47,7 @@ struct UvTransfer {
 };
 UvTransfer TransferUvs(const Mesh& textured, const MatX3d& target_vertices);
 
-// Closest point of triangle (a, b, c) to p, as barycentric weights (wa, wb, wc) (exposed for
-// tests; Ericson, Real-Time Collision Detection, 5.1.5).
-Vec3d ClosestPointBarycentric(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c);
+// Closest point of a triangle as barycentric weights (geometry/closest_point.h; tested here).
+using geometry::ClosestPointBarycentric;
 
 }  // namespace paw4d::gen

@@ -3,6 +3,6 @@
 # simplification) and CGAL mesh checks. Depends on paw4d::core only; TBB, OpenVDB and CGAL are
 # private.
 paw4d_add_library(geometry
-  SOURCES kdtree.cc similarity.cc icp.cc winding.cc sampling.cc sdf.cc meshing.cc mesh_checks.cc
+  SOURCES kdtree.cc closest_point.cc similarity.cc icp.cc winding.cc sampling.cc sdf.cc meshing.cc mesh_checks.cc
   PUBLIC_DEPS paw4d::core
   PRIVATE_DEPS TBB::tbb OpenVDB::openvdb CGAL::CGAL)

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/errors.h"
+#include "geometry/closest_point.h"
 #include "geometry/kdtree.h"
 
 namespace paw4d::recon {
@@ -65,38 +66,6 @@ struct VertexFaces {
   }
 };
 
-// Closest point to p on triangle (a, b, c) as barycentrics (Ericson, Real-Time Collision
-// Detection, 5.1.5: the Voronoi regions of the vertices, then of the edges, else the face).
-Vec3d ClosestBarycentric(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
-  const Vec3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return {1, 0, 0};
-  const Vec3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return {0, 1, 0};
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-    const double t = d1 / (d1 - d3);
-    return {1 - t, t, 0};
-  }
-  const Vec3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return {0, 0, 1};
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-    const double t = d2 / (d2 - d6);
-    return {1 - t, 0, t};
-  }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    const double t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    return {0, 1 - t, t};
-  }
-  const double denom = 1.0 / (va + vb + vc);
-  const double v = vb * denom, w = vc * denom;
-  return {1 - v - w, v, w};
-}
-
 }  // namespace
 
 double DepthPointsLoss(const MatX3d& points, double mean_depth, const MatX3d& vertices, const MatX3i& faces, double beta,
@@ -119,7 +88,7 @@ double DepthPointsLoss(const MatX3d& points, double mean_depth, const MatX3d& ve
       const int f = around.ids[k];
       const Vec3d a = vertices.row(faces(f, 0)).transpose(), b = vertices.row(faces(f, 1)).transpose(),
                   c = vertices.row(faces(f, 2)).transpose();
-      const Vec3d bary = ClosestBarycentric(p, a, b, c);
+      const Vec3d bary = geometry::ClosestPointBarycentric(p, a, b, c);
       const Vec3d x = bary[0] * a + bary[1] * b + bary[2] * c;
       const double d2 = (p - x).squaredNorm();
       if (best_face < 0 || d2 < best_d2) best_d2 = d2, best_face = f, best_b = bary, best_c = x;
