@@ -8,6 +8,7 @@
 #include "core/camera.h"
 #include "core/raster.h"
 #include "model/model.h"
+#include "reconstruct/depth_points.h"
 #include "reconstruct/fitter.h"
 #include "reconstruct/rsc.h"
 #include "reconstruct/shape_stage.h"
@@ -207,5 +208,24 @@ void BM_SoftRender(benchmark::State& state) {
 BENCHMARK(BM_SoftRender)->Args({4, 1})->Args({30, 1})->Args({4, 0})->Args({30, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
+
+// L_pts alone on the 256² frame of BM_FrameIteration: back-projection of the masked depth (at most
+// kDepthPointsPerFrame points), the kd-tree over the posed vertices, the closest points on the
+// faces and the vertex gradient: what `depth_points` adds to a frame-iteration.
+void BM_DepthPointsTerm(benchmark::State& state) {
+  Frame f = MakeFrame(256);
+  const FrameObservation& o = f.input.frames[0];
+  const MatX3d vertices = PoseModel(Model(), Eigen::VectorXd(), 1.0, f.params[0]).vertices;
+  MatX3d grad = MatX3d::Zero(vertices.rows(), 3);
+  int64_t points = 0;
+  for (auto _ : state) {
+    const ObservedDepthPoints obs = BackProjectObservedDepth(o.camera, o.depth, o.mask_binary);
+    benchmark::DoNotOptimize(DepthPointsLoss(obs.points, obs.mean_depth, vertices, Model().faces, 0.02, 1.0, &grad));
+    points = obs.points.rows();
+  }
+  state.counters["points"] = static_cast<double>(points);
+  state.counters["vertices"] = Model().num_vertices();
+}
+BENCHMARK(BM_DepthPointsTerm)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 BENCHMARK_MAIN();

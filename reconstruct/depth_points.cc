@@ -4,7 +4,7 @@
 
 #include "core/errors.h"
 #include "geometry/closest_point.h"
-#include "geometry/kdtree.h"
+#include "geometry/kdtree.h"  // PointGrid3
 
 namespace paw4d::recon {
 namespace {
@@ -73,7 +73,7 @@ double DepthPointsLoss(const MatX3d& points, double mean_depth, const MatX3d& ve
   const int64_t n = points.rows();
   if (n == 0 || vertices.rows() == 0 || faces.rows() == 0) return 0.0;
   PAW4D_CHECK(mean_depth > 0 && beta > 0, "mean depth {} and beta {} must be > 0", mean_depth, beta);
-  const geometry::KdTree3 tree(vertices);
+  const geometry::PointGrid3 tree(vertices);
   const VertexFaces around(faces, static_cast<int>(vertices.rows()));
   double total = 0;
   for (int64_t i = 0; i < n; ++i) {

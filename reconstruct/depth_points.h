@@ -33,7 +33,7 @@ ObservedDepthPoints BackProjectObservedDepth(const Camera& camera, const Image& 
                                              int max_points = kDepthPointsPerFrame);
 
 // L_pts = (1/N) Σ_i ρ_β(‖p_i − c_i‖ / z̄), ρ_β the Smooth-L1 of losses.h, c_i the closest point to
-// p_i on the faces around p_i's nearest vertex (kd-tree over `vertices`, ties to the lower index;
+// p_i on the faces around p_i's nearest vertex (geometry::PointGrid3 over `vertices`, exact, ties to the lower index;
 // `vertices` the posed model in the frame of `points`, `faces` its triangles). Why faces and not
 // the nearest vertex alone: the distance to the nearest vertex is ~half a vertex spacing even on
 // the surface, and it grows when the mesh is stretched, which biased the fit towards short bodies.
