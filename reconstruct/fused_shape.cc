@@ -108,13 +108,14 @@ FusedShape FuseReferenceShape(const SequenceFitInput& fit, const std::vector<Fra
                 {"rejected_points", res.rejected},
                 {"max_distance_m", o.max_distance},
                 {"chamfer_initial_m", TrimmedChamfer(PosedWithOffsets(model, init, fit.offsets), target, keep)},
+                {"chamfer_fit_start_m", fitted.chamfer_before},  // the fit starts without the old offsets
                 {"chamfer_fit_m", fitted.chamfer_after},
                 {"chamfer_arap_m", TrimmedChamfer(res.shape.refined_vertices, target, keep)},
                 {"seconds", SecondsSince(t0)}};
   res.shape.report = res.report;
-  LogInfo("fused reference shape: {} frames, {} points ({} outliers), chamfer {:.4f} → fit {:.4f} → ARAP {:.4f} m",
-          res.frames.size(), total, res.rejected, res.report["chamfer_initial_m"].get<double>(), fitted.chamfer_after,
-          res.report["chamfer_arap_m"].get<double>());
+  LogInfo("fused reference shape: {} frames, {} points ({} outliers), chamfer {:.4f} (fit start without the offsets {:.4f}) → fit {:.4f} → ARAP {:.4f} m",
+          res.frames.size(), total, res.rejected, res.report["chamfer_initial_m"].get<double>(), fitted.chamfer_before,
+          fitted.chamfer_after, res.report["chamfer_arap_m"].get<double>());
   return res;
 }
 

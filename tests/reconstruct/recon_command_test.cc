@@ -247,6 +247,10 @@ TEST(ReconCommandTest, MultiFrameReferenceShape) {
   EXPECT_GT(log["fused_shape"]["points"].get<int>(), 100);
   // The fit to the fused points lowers their Chamfer distance to the model.
   EXPECT_LT(log["fused_shape"]["chamfer_arap_m"].get<double>(), log["fused_shape"]["chamfer_initial_m"].get<double>());
+  // The model fit's own start (the first pass's betas without its offsets), reported next to the
+  // start with the offsets, so that a fit that ends above chamfer_initial_m can be told apart.
+  EXPECT_GT(log["fused_shape"]["chamfer_fit_start_m"].get<double>(), 0.0);
+  EXPECT_LE(log["fused_shape"]["chamfer_fit_m"].get<double>(), log["fused_shape"]["chamfer_fit_start_m"].get<double>());
   EXPECT_NE(log["inputs"]["shape"]["source"].get<std::string>().find("3 frames"), std::string::npos);
   // One frame: the single-frame shape in one pass (no RSC).
   o.shape_frames = 1;
