@@ -12,6 +12,7 @@
 #include "reconstruct/fitter.h"
 #include "reconstruct/rsc.h"
 #include "reconstruct/shape_stage.h"
+#include "tests/reconstruct/test_model.h"
 
 namespace {
 
@@ -63,18 +64,7 @@ Frame MakeFrame(int size, int index = 0) {
   const Vec3d eye = index == 0 ? Vec3d(0.8, -2.0, 0.9) : Vec3d(0.8 + 0.05 * index, -2.0, 0.9 - 0.02 * index);
   const Camera cam = LookAt(eye, Vec3d(0, 0, 0.35), Intrinsics::FromFocal(1.2 * size, size, size));
   const model::ModelOutput body = PoseModel(m, Eigen::VectorXd(), 1.0, truth);
-  const RasterResult r = Rasterize(cam, body.vertices, m.faces);
-  FrameObservation o;
-  o.camera = cam;
-  o.mask.assign(size * size, 0.0);
-  o.depth.assign(size * size, 0.0);
-  for (int v = 0; v < size; ++v)
-    for (int u = 0; u < size; ++u)
-      if (r.face_id.at<int32_t>(v, u) >= 0) {
-        o.mask[v * size + u] = 1;
-        o.depth[v * size + u] = r.depth.at<float>(v, u);
-      }
-  PrepareObservation(&o, 1e-2, "bench");
+  const FrameObservation o = recon::testing::RasterObservation(cam, body.vertices, m.faces, size);
   f.input.model = &m;
   f.input.frames = {o};
   FrameParams init = truth;

@@ -4,7 +4,7 @@ of the repository: [text](path), [text](path#anchor) and <img src="path">. Web l
 mailto:) and in-page anchors (#...) are not followed. Links inside code blocks and code spans are
 text, not links. Also every code span that names a repository source file by its path from the
 root (`reconstruct/pipeline.cc`, `tests/geometry/point_grid_test.cc`: a top-level folder of the
-repository, a known extension, no wildcard or placeholder) must exist. Prints one line per broken
+repository, a known extension, not a wildcard or a template like <name>) must exist. Prints one line per broken
 reference (file:line: target) and exits 1 when any is broken.
 
 usage: check_links.py SOURCE_DIR | --self-test
