@@ -67,8 +67,9 @@ void AnimalsOptions::Check() const {
   const AnimalsOptions& options = *this;
   if (options.out.empty()) throw UsageError("", "--out is required", "pass the output directory, e.g. --out animals/");
   RequireInRange("--identities", options.identities, 1, 100, "use 1");
-  AnimationOptions{options.num_frames, options.fps, options.seed}.Check();  // --frames, --fps
-  AnimalBuildOptions{options.target_vertices}.Check();                       // --vertices
+  // Bad --frames, --fps or --vertices are usage errors (exit 2), as in `paw4d-gen demo`.
+  RethrowAsUsage([&] { AnimationOptions{options.num_frames, options.fps, options.seed}.Check(); });
+  RethrowAsUsage([&] { AnimalBuildOptions{options.target_vertices}.Check(); });
 }
 
 cv::Mat RenderAnimalPreview(const MatX3d& vertices, const MatX3i& faces, const MatX3d& colors, const Vec3d& look_at,

@@ -486,7 +486,8 @@ TEST(AnimalsCommand, WritesTheLayoutAndRejectsBadInput) {
   EXPECT_EQ(reader.num_vertices(), 5000);  // --vertices: exact
   EXPECT_TRUE(fs::exists(out / "previews" / (name + ".png")));
   EXPECT_EQ(RunGen({"animals", "--out", out.string(), "--species", "cat"}), 2);  // parsed once: a usage error
-  EXPECT_EQ(RunGen({"animals", "--out", out.string(), "--fps", "-1"}), 1);
+  EXPECT_EQ(RunGen({"animals", "--out", out.string(), "--fps", "-1"}), 2);       // nested checks: usage errors
+  EXPECT_EQ(RunGen({"animals", "--out", out.string(), "--vertices", "10"}), 2);
   EXPECT_EQ(RunGen({"animals"}), 2);  // --out missing
 }
 
