@@ -62,7 +62,9 @@ FusedShape FuseReferenceShape(const SequenceFitInput& fit, const std::vector<Fra
   const auto t0 = std::chrono::steady_clock::now();
   FusedShape res;
   res.frames = FusionFrames(fit, reference_frame, std::max(1, o.frames));
-  // The motion's shape without the old instance offsets: the new offsets replace them.
+  // Points are carried on the surface the motion fit used, old instance offsets included, so the
+  // nearest-vertex association sees the current shape. The model fit below starts without them
+  // (chamfer_fit_start_m) and its new offsets replace the old ones.
   const model::ModelOutput reference_body = PoseModel(model, fit.betas, fit.scale, params[reference_frame], fit.offsets);
   std::vector<MatX3d> carried;
   Json per_frame = Json::array();
