@@ -616,7 +616,8 @@ void ImportOrma(const ImportOptions& o) {
   info.joint_layout = manifest.value("joint_layout", std::string());
   // What the joints and the trajectory mean travels with them (joint_layout "custom" is invalid
   // without its joint_map); the dataset the source was made for, unless --dataset names one.
-  for (const char* key : {"joint_map", "joint_names", "joint_map_source", "trajectory_point", "vertex_correspondence"})
+  for (const char* key : {"joint_map", "joint_names", "joint_map_source", "joint_source", "trajectory_point",
+                          "trajectory_source", "vertex_correspondence"})
     if (manifest.contains(key)) info.carried[key] = manifest[key];
   if (o.dataset.empty() && manifest.contains("dataset")) info.carried["dataset"] = manifest["dataset"];
   Json options = BaseOptionsJson(o, "orma");

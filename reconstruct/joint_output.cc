@@ -50,6 +50,11 @@ JointWriter::JointWriter(const model::ArticulatedModel& model, bool builtin_mode
   model::RequireMatchingMesh(regressor_, model, regressor_name_);
 }
 
+Vec3d TrajectoryPoint(const MatX3d& model_joints) {
+  PAW4D_CHECK(model_joints.rows() > 0, "a model without joints has no root");
+  return model_joints.row(0).transpose();
+}
+
 MatX3d JointWriter::Joints(const MatX3d& vertices, const MatX3d& model_joints) const {
   return source_ == JointSource::kRegressor ? regressor_.Apply(vertices) : model_joints;
 }

@@ -4,6 +4,7 @@
 // learned joint regressor (model/joint_regressor.h), in the dataset's joint layout (SMAL-35 names
 // and order: `joint_layout: "smal35"`, no map needed); `--joints map`: the model's own joints,
 // paired with the rigs' by name (model/joint_map.h, `joint_layout: "custom"`), the comparison.
+// The trajectory (trajectory.npy) is the model's own root joint in both cases (TrajectoryPoint).
 #include <string>
 
 #include "core/fs.h"
@@ -31,6 +32,17 @@ struct JointOutputOptions {
 // model is the built-in quadruped (refused when its mesh changed: a test pins that it matches),
 // else, for another --model without a regressor, the model's own joints with the map and a
 // warning (recorded in the manifest's joint_source).
+// The trajectory point paw4d-recon writes per frame (trajectory.npy, which paw4d-eval compares
+// with the GT rig's joint 0, `trajectory_point: "root_joint"`): the model's own root joint (joint 0
+// of its LBS skeleton, row 0 of `model_joints`, world), whatever `--joints` writes into joints.npy.
+// It moves rigidly with the fitted global placement (R_g, t). The regressed root is a convex
+// combination of hip, belly and thigh vertices whose positions follow the fitted leg pose, which
+// the silhouette fit gets wrong; on the issue-17 dev set it scored 0.0117 m against 0.0101 m for
+// the model's root joint, same fits (docs/reconstruction.md, "Trajectory point").
+Vec3d TrajectoryPoint(const MatX3d& model_joints);
+inline constexpr const char* kTrajectorySourceText =
+    "the model's own root joint (joint 0 of its LBS skeleton), whatever joint_source says";
+
 class JointWriter {
  public:
   JointWriter(const model::ArticulatedModel& model, bool builtin_model, const JointOutputOptions& options);

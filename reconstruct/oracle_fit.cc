@@ -258,7 +258,8 @@ void WriteOracleSequence(const fs::path& dir, const model::ArticulatedModel& mod
     const std::vector<double> j = Flatten(written), p = Flatten(fit.frames[t].pose);
     joints.insert(joints.end(), j.begin(), j.end());
     pose.insert(pose.end(), p.begin(), p.end());
-    for (int c = 0; c < 3; ++c) traj.push_back(written(0, c)), transl.push_back(fit.frames[t].translation[c]);
+    const Vec3d root = TrajectoryPoint(f.joints);
+    for (int c = 0; c < 3; ++c) traj.push_back(root[c]), transl.push_back(fit.frames[t].translation[c]);
   }
   WriteNpy(dir / formats::layout::kJointsFile, NpyArray::FromDoubles(joints, {T, J_out, 3}));
   WriteNpy(dir / formats::layout::kTrajectoryFile, NpyArray::FromDoubles(traj, {T, 3}));

@@ -244,7 +244,9 @@ void WriteSequenceFiles(const fs::path& partial, const model::ArticulatedModel& 
     mesh.faces = model.faces;
     mesh.colors = colours;
     WritePly(partial / "mesh" / FrameFileName(t, ".ply"), mesh);
-    const MatX3d j = joint_writer.Joints(mesh.vertices, (s * (bodies[t].joints * R.transpose())).eval());
+    const MatX3d model_joints = (s * (bodies[t].joints * R.transpose())).eval();
+    const MatX3d j = joint_writer.Joints(mesh.vertices, model_joints);
+    const Vec3d root = TrajectoryPoint(model_joints);
     nj_out = static_cast<int>(j.rows());
     for (int k = 0; k < nj; ++k)
       for (int c = 0; c < 3; ++c) pose.push_back(placed.pose(k, c));
@@ -252,7 +254,7 @@ void WriteSequenceFiles(const fs::path& partial, const model::ArticulatedModel& 
       for (int c = 0; c < 3; ++c) joints.push_back(j(k, c));
     for (int c = 0; c < 3; ++c) {
       transl.push_back(placed.translation[c]);
-      traj.push_back(j(0, c));
+      traj.push_back(root[c]);
       gorient.push_back(placed.pose(0, c));
     }
   }
@@ -512,6 +514,7 @@ formats::PredictionManifestFields ReconManifestFields(const model::ArticulatedMo
   fields.scale_free = false;
   joints.SetManifestFields(model, &fields);  // PA-MPJPE: regressed rig joints, or the model's with the map
   fields.trajectory_point = "root_joint";
+  fields.extra["trajectory_source"] = kTrajectorySourceText;
   return fields;
 }
 

@@ -514,6 +514,8 @@ fs::path WriteReconOutput(const fs::path& dir, int count) {
   manifest["joint_map"] = {{0, 0}, {3, 10}};
   manifest["joint_names"] = {"root", "a", "b", "paw"};
   manifest["trajectory_point"] = "root_joint";
+  manifest["trajectory_source"] = "the model's own root joint";
+  manifest["joint_source"] = {{"joints", "map"}};
   manifest["dataset"] = {{"path", "/data/paw4d"}, {"manifest_sha256", "9f2c"}};
   WriteJson(dir / "manifest.json", manifest);
   return dir;
@@ -541,7 +543,8 @@ TEST(Orma, ImportCarriesTheGtUseFlagsAndCopiesNoFitFiles) {
   EXPECT_EQ(m["uses_gt_depth"], true);
   EXPECT_EQ(m["places_in_world"], true);
   const Json source = ReadJson(recon / "manifest.json");
-  for (const char* key : {"joint_layout", "joint_map", "joint_names", "trajectory_point", "dataset"})
+  for (const char* key : {"joint_layout", "joint_map", "joint_names", "joint_source", "trajectory_point",
+                          "trajectory_source", "dataset"})
     EXPECT_EQ(m[key], source[key]) << key;
   for (const char* seq : {"s0", "s1"}) {
     EXPECT_TRUE(fs::exists(tmp / "pred" / seq / "cameras.json"));

@@ -91,9 +91,29 @@ TEST(JointMapTest, PredictionsOfTheBuiltinModelCarryTheMap) {
   EXPECT_FALSE(regressed.contains("joint_map"));
   EXPECT_EQ(regressed["joint_source"]["joints"], "regressor");
   const std::string seq = regressed["sequences"][0].get<std::string>();
-  EXPECT_EQ(ReadNpy(dir / "pred" / seq / "joints.npy").shape[1], 35);
+  const NpyArray regressed_joints = ReadNpy(dir / "pred" / seq / "joints.npy");
+  EXPECT_EQ(regressed_joints.shape[1], 35);
+  const std::vector<double> regressed_traj = ReadNpy(dir / "pred" / seq / "trajectory.npy").ToDoubles();
   o.joints.source = JointSource::kMap;  // another configuration: the sequence is redone
   ASSERT_EQ(RunRecon(o), 0);
+  // The trajectory does not depend on the joint source: both runs write the model's own root
+  // joint (joint 0 of the map run's joints.npy, the model's joints), not the regressed root.
+  const std::vector<double> map_traj = ReadNpy(dir / "pred" / seq / "trajectory.npy").ToDoubles();
+  const NpyArray map_joints = ReadNpy(dir / "pred" / seq / "joints.npy");
+  const std::vector<double> mj = map_joints.ToDoubles(), rj = regressed_joints.ToDoubles();
+  const int64_t frames = map_joints.shape[0], nj_map = map_joints.shape[1];
+  ASSERT_EQ(map_traj.size(), static_cast<size_t>(3 * frames));
+  ASSERT_EQ(regressed_traj.size(), map_traj.size());
+  for (int64_t t = 0; t < frames; ++t) {
+    Vec3d regressed_root, model_root;
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_EQ(regressed_traj[3 * t + c], map_traj[3 * t + c]) << t;
+      EXPECT_NEAR(map_traj[3 * t + c], mj[(t * nj_map) * 3 + c], 1e-6) << t;  // joints.npy is float32
+      regressed_root[c] = rj[(t * 35) * 3 + c];
+      model_root[c] = map_traj[3 * t + c];
+    }
+    EXPECT_GT((regressed_root - model_root).norm(), 1e-3) << "the regressed root is another point of the body";
+  }
   const Json manifest = ReadJson(dir / "pred" / "manifest.json");
   EXPECT_EQ(manifest["joint_source"]["joints"], "map");
   EXPECT_EQ(manifest["joint_layout"], "custom");

@@ -221,6 +221,25 @@ TEST(OracleFitTest, WritesAPredictionLabelledAsAnOracle) {
   for (int k = 0; k < expected.rows(); ++k)
     for (int c = 0; c < 3; ++c) EXPECT_NEAR(j[(35 + k) * 3 + c], expected(k, c), 1e-5) << k;  // PLY float32
   EXPECT_TRUE(report["regressed_joint_error_world_m"]["all"].is_number());
+  // The trajectory is the model's own root joint (joint_output.h TrajectoryPoint), recomputed here
+  // by posing the model with the written params.npz, not the regressed root of joints.npy.
+  const NpzArchive params = ReadNpz(seq / "params.npz");
+  const std::vector<double> betas = params.at("betas").ToDoubles(), pose = params.at("pose").ToDoubles(),
+                            transl = params.at("transl").ToDoubles(), traj = ReadNpy(seq / "trajectory.npy").ToDoubles();
+  const int nj = Model().num_joints();
+  for (int t = 0; t < 2; ++t) {
+    model::ModelParams p = model::ModelParams::Zero(Model());
+    p.betas = Eigen::Map<const Eigen::VectorXd>(betas.data(), static_cast<Eigen::Index>(betas.size()));
+    for (int k = 0; k < nj; ++k)
+      for (int c = 0; c < 3; ++c) p.pose(k, c) = pose[(t * nj + k) * 3 + c];
+    p.translation = Vec3d(transl[3 * t], transl[3 * t + 1], transl[3 * t + 2]);
+    p.scale = params.at("scale").ToDoubles()[0];
+    const Vec3d root = model::Forward(Model(), p).joints.row(0).transpose();
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(traj[3 * t + c], root[c], 1e-9) << t;
+    const Vec3d regressed(j[(35 * t) * 3], j[(35 * t) * 3 + 1], j[(35 * t) * 3 + 2]);
+    EXPECT_GT((regressed - root).norm(), 1e-3) << "the regressed root is another point of the body";
+  }
+  EXPECT_EQ(man.json["trajectory_source"], kTrajectorySourceText);
 }
 
 // --joints map: the model's own joints, paired with the rigs' by name (the comparison).
