@@ -76,10 +76,10 @@ Frame MakeFrame(int size, int index = 0) {
   return f;
 }
 
-void BM_FrameIteration(benchmark::State& state) {
+// One frame-iteration with `config`, L_RSC on (range(1) = 1) or off (0).
+void RunFrameIteration(benchmark::State& state, FitConfig config) {
   const int size = static_cast<int>(state.range(0));
   Frame f = MakeFrame(size);
-  FitConfig config = FitConfig::Default();
   if (state.range(1) == 0) config.weights["rsc"] = 0;  // second argument: L_RSC on (1) / off (0)
   SequenceObjective obj(f.input, config);
   obj.set_sigma_px2(config.sigma_end_px2);
@@ -101,6 +101,18 @@ void BM_FrameIteration(benchmark::State& state) {
   state.counters["faces"] = Model().num_faces();
   state.counters["rsc_vertices"] = state.range(1) ? static_cast<double>(f.input.rsc->vertices.size()) : 0.0;
 }
+
+// The built-in defaults (FitConfig::Default(); L_RSC set by the second argument).
+void BM_FrameIteration(benchmark::State& state) { RunFrameIteration(state, FitConfig::Default()); }
+
+// The defaults plus L_pts at weight 60 (`depth_points`, the 3-D depth term chosen on the issue-17
+// dev set): the configuration `paw4d-recon run --weight depth_points=60` fits with.
+void BM_PointsFrameIteration(benchmark::State& state) {
+  FitConfig config = FitConfig::Default();
+  config.weights["depth_points"] = 60;
+  RunFrameIteration(state, config);
+}
+BENCHMARK(BM_PointsFrameIteration)->Args({256, 0})->Args({256, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The whole objective with gradients over FRAMES frames (256², L_RSC on, temporal terms on) with
 // THREADS TBB threads: wall time per frame-iteration, and the process CPU time (all threads).
