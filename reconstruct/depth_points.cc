@@ -1,10 +1,10 @@
 #include "reconstruct/depth_points.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/errors.h"
 #include "geometry/closest_point.h"
-#include "geometry/kdtree.h"  // PointGrid3
 
 namespace paw4d::recon {
 namespace {
@@ -50,31 +50,38 @@ ObservedDepthPoints BackProjectObservedDepth(const Camera& camera, const Image& 
   return out;
 }
 
-namespace {
-
-// The faces around each vertex (CSR: faces of vertex v are ids[start[v] .. start[v + 1])).
-struct VertexFaces {
-  std::vector<int32_t> start, ids;
-  VertexFaces(const MatX3i& faces, int num_vertices) : start(num_vertices + 1, 0) {
-    for (int f = 0; f < faces.rows(); ++f)
-      for (int c = 0; c < 3; ++c) ++start[faces(f, c) + 1];
-    for (int v = 0; v < num_vertices; ++v) start[v + 1] += start[v];
-    ids.resize(start.back());
-    std::vector<int32_t> fill(start.begin(), start.end() - 1);
-    for (int f = 0; f < faces.rows(); ++f)
-      for (int c = 0; c < 3; ++c) ids[fill[faces(f, c)]++] = f;
-  }
-};
-
-}  // namespace
+void DepthPointsWorkspace::Prepare(const MatX3i& faces, int num_vertices) {
+  if (num_vertices == num_vertices_ && faces.rows() == faces_.rows() &&
+      std::equal(faces.data(), faces.data() + faces.size(), faces_.data()))
+    return;
+  faces_ = faces;
+  num_vertices_ = num_vertices;
+  start_.assign(num_vertices + 1, 0);
+  for (int f = 0; f < faces.rows(); ++f)
+    for (int c = 0; c < 3; ++c) ++start_[faces(f, c) + 1];
+  for (int v = 0; v < num_vertices; ++v) start_[v + 1] += start_[v];
+  ids_.resize(start_.back());
+  std::vector<int32_t> fill(start_.begin(), start_.end() - 1);
+  for (int f = 0; f < faces.rows(); ++f)
+    for (int c = 0; c < 3; ++c) ids_[fill[faces(f, c)]++] = f;
+}
 
 double DepthPointsLoss(const MatX3d& points, double mean_depth, const MatX3d& vertices, const MatX3i& faces, double beta,
                        double scale, MatX3d* grad_vertices) {
+  DepthPointsWorkspace workspace;
+  return DepthPointsLoss(points, mean_depth, vertices, faces, beta, scale, grad_vertices, &workspace);
+}
+
+double DepthPointsLoss(const MatX3d& points, double mean_depth, const MatX3d& vertices, const MatX3i& faces, double beta,
+                       double scale, MatX3d* grad_vertices, DepthPointsWorkspace* workspace) {
   const int64_t n = points.rows();
   if (n == 0 || vertices.rows() == 0 || faces.rows() == 0) return 0.0;
   PAW4D_CHECK(mean_depth > 0 && beta > 0, "mean depth {} and beta {} must be > 0", mean_depth, beta);
-  const geometry::PointGrid3 tree(vertices);
-  const VertexFaces around(faces, static_cast<int>(vertices.rows()));
+  workspace->Prepare(faces, static_cast<int>(vertices.rows()));
+  geometry::PointGrid3& tree = workspace->grid();
+  tree.Build(vertices);
+  const std::vector<int32_t>& around_start = workspace->start();
+  const std::vector<int32_t>& around_ids = workspace->ids();
   double total = 0;
   for (int64_t i = 0; i < n; ++i) {
     const Vec3d p = points.row(i).transpose();
@@ -84,8 +91,8 @@ double DepthPointsLoss(const MatX3d& points, double mean_depth, const MatX3d& ve
     double best_d2 = d2_vertex;
     int best_face = -1;
     Vec3d best_b(0, 0, 0), best_c = vertices.row(nearest).transpose();
-    for (int32_t k = around.start[nearest]; k < around.start[nearest + 1]; ++k) {
-      const int f = around.ids[k];
+    for (int32_t k = around_start[nearest]; k < around_start[nearest + 1]; ++k) {
+      const int f = around_ids[k];
       const Vec3d a = vertices.row(faces(f, 0)).transpose(), b = vertices.row(faces(f, 1)).transpose(),
                   c = vertices.row(faces(f, 2)).transpose();
       const Vec3d bary = geometry::ClosestPointBarycentric(p, a, b, c);

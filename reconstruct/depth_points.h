@@ -10,6 +10,7 @@
 
 #include "core/camera.h"
 #include "core/types.h"
+#include "geometry/kdtree.h"  // PointGrid3
 #include "reconstruct/losses.h"
 
 namespace paw4d::recon {
@@ -42,5 +43,29 @@ ObservedDepthPoints BackProjectObservedDepth(const Camera& camera, const Image& 
 // face: the barycentrics b minimise the distance). 0 when there are no points or no faces.
 double DepthPointsLoss(const MatX3d& points, double mean_depth, const MatX3d& vertices, const MatX3i& faces, double beta,
                        double scale, MatX3d* grad_vertices);
+
+// What DepthPointsLoss builds at every call, kept between the calls of one frame of a fit: the
+// faces around each vertex (rebuilt only when the faces or the vertex count change) and the
+// nearest-vertex grid's buffers (the grid is rebuilt over the new vertices in place). The
+// results are the same as without a workspace. One workspace per frame; not shared by threads.
+class DepthPointsWorkspace {
+ public:
+  // The faces around each vertex of the last Prepare (CSR: vertex v's faces are
+  // ids()[start()[v] .. start()[v + 1]), in increasing face order).
+  void Prepare(const MatX3i& faces, int num_vertices);
+  const std::vector<int32_t>& start() const { return start_; }
+  const std::vector<int32_t>& ids() const { return ids_; }
+  geometry::PointGrid3& grid() { return grid_; }
+
+ private:
+  MatX3i faces_;  // the faces `start_` / `ids_` describe
+  int num_vertices_ = -1;
+  std::vector<int32_t> start_, ids_;
+  geometry::PointGrid3 grid_;
+};
+
+// Same as above, with the per-call structures of `workspace` (results identical).
+double DepthPointsLoss(const MatX3d& points, double mean_depth, const MatX3d& vertices, const MatX3i& faces, double beta,
+                       double scale, MatX3d* grad_vertices, DepthPointsWorkspace* workspace);
 
 }  // namespace paw4d::recon

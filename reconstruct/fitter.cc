@@ -4,8 +4,11 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <numbers>
 #include <optional>
+#include <unordered_map>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -68,16 +71,45 @@ class RootDepthTerm : public FrameTerm {
 };
 // L_pts: every observed depth point of the frame (inside the mask, back-projected with the
 // frame's camera) pulled towards the closest point of the posed model (depth_points.h).
+// The observed points depend only on the frame's observation, so they are back-projected once
+// per frame, at the frame's first evaluation, and kept with the frame's DepthPointsWorkspace.
 class DepthPointsTerm : public FrameTerm {
  public:
   std::string name() const override { return "depth_points"; }
   double Evaluate(const FrameContext& c, double w, FrameGradient* g) const override {
     if (c.input == nullptr || c.input->model == nullptr) return 0.0;
-    const ObservedDepthPoints obs = BackProjectObservedDepth(c.obs->camera, c.obs->depth, c.obs->mask_binary);
+    FrameCache& frame = Frame(c);
+    const ObservedDepthPoints& obs = frame.observed;
     if (obs.points.rows() == 0) return 0.0;
     return DepthPointsLoss(obs.points, obs.mean_depth, c.body->vertices, c.input->model->faces, c.config->depth_beta, w,
-                           g ? &g->vertices_world : nullptr);
+                           g ? &g->vertices_world : nullptr, &frame.workspace);
   }
+
+ private:
+  struct FrameCache {
+    const FrameObservation* obs = nullptr;  // the observation `observed` comes from
+    ObservedDepthPoints observed;
+    DepthPointsWorkspace workspace;
+  };
+  // Frame c.frame's cache, made (or remade, for another observation) on first use. The lock
+  // guards only the map: a frame's entry is used by the one thread that evaluates that frame
+  // (SequenceObjective::Evaluate evaluates each frame once per call, the calls one at a time).
+  FrameCache& Frame(const FrameContext& c) const {
+    FrameCache* entry = nullptr;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      std::unique_ptr<FrameCache>& slot = frames_[c.frame];
+      if (!slot) slot = std::make_unique<FrameCache>();
+      entry = slot.get();
+    }
+    if (entry->obs != c.obs) {
+      entry->observed = BackProjectObservedDepth(c.obs->camera, c.obs->depth, c.obs->mask_binary);
+      entry->obs = c.obs;
+    }
+    return *entry;
+  }
+  mutable std::mutex mutex_;
+  mutable std::unordered_map<int, std::unique_ptr<FrameCache>> frames_;
 };
 class PosePriorTerm : public FrameTerm {
  public:
