@@ -76,11 +76,15 @@ Frame MakeFrame(int size, int index = 0) {
   return f;
 }
 
-// One frame-iteration with `config`, L_RSC on (range(1) = 1) or off (0).
+// L_RSC's weight when the second argument switches it on: the weight `--weight rsc=0.5` gives
+// (its default was 0.5 until the issue-17 dev sweep switched it off).
+constexpr double kRscWeight = 0.5;
+
+// One frame-iteration with `config`, L_RSC on (range(1) = 1, at kRscWeight) or off (0).
 void RunFrameIteration(benchmark::State& state, FitConfig config) {
   const int size = static_cast<int>(state.range(0));
   Frame f = MakeFrame(size);
-  if (state.range(1) == 0) config.weights["rsc"] = 0;  // second argument: L_RSC on (1) / off (0)
+  config.weights["rsc"] = state.range(1) ? kRscWeight : 0.0;
   SequenceObjective obj(f.input, config);
   obj.set_sigma_px2(config.sigma_end_px2);
   StageTimes t;
@@ -102,7 +106,7 @@ void RunFrameIteration(benchmark::State& state, FitConfig config) {
   state.counters["rsc_vertices"] = state.range(1) ? static_cast<double>(f.input.rsc->vertices.size()) : 0.0;
 }
 
-// The built-in defaults (FitConfig::Default(); L_RSC set by the second argument).
+// The built-in defaults (FitConfig::Default()), L_RSC set by the second argument.
 void BM_FrameIteration(benchmark::State& state) { RunFrameIteration(state, FitConfig::Default()); }
 
 // The defaults plus L_pts at weight 60 (`depth_points`, the 3-D depth term chosen on the issue-17
