@@ -60,15 +60,23 @@ struct EdgeDistance {
   double t, rx, ry;
   bool inside;
 };
+// The point (qx, qy) is inside the face or on its boundary (s = +1 of the signed distance): on
+// the inner side of every edge. A degenerate face (area 0) has no inside; NaN counts as inside.
+inline bool InsideFace(const Face2D& f, double qx, double qy) {
+  if (f.area_sign == 0) return false;
+  for (int i = 0; i < 3; ++i)
+    if (Cross2(f.ex[i], f.ey[i], qx - f.x[i], qy - f.y[i]) * f.area_sign < 0) return false;
+  return true;
+}
+
 inline EdgeDistance FaceEdgeDistance(const Face2D& f, double qx, double qy) {
   double best = std::numeric_limits<double>::infinity();
   int best_edge = 0;
   double best_t = 0, best_rx = 0, best_ry = 0;
-  bool inside = f.area_sign != 0;
+  const bool inside = InsideFace(f, qx, qy);
   for (int i = 0; i < 3; ++i) {
-    const double wx = qx - f.x[i], wy = qy - f.y[i];
-    if (inside && Cross2(f.ex[i], f.ey[i], wx, wy) * f.area_sign < 0) inside = false;
     if (!(f.edge_mask & (1 << i))) continue;
+    const double wx = qx - f.x[i], wy = qy - f.y[i];
     double t = (wx * f.ex[i] + wy * f.ey[i]) * f.inv_len2[i];
     t = std::clamp(t, 0.0, 1.0);
     const double rx = wx - t * f.ex[i], ry = wy - t * f.ey[i];
@@ -116,6 +124,35 @@ inline double FaceSignedDist2(const Face2D& f, double qx, double qy, double* gra
 
 struct BoxI {
   int u0, v0, u1, v1;  // inclusive; empty when u0 > u1 or v0 > v1
+};
+
+// The projected vertices (pixels) of a face of the hard pass.
+struct HardFace {
+  double x[3], y[3];
+};
+
+// The three edge functions of a hard face along pixel row v, oriented by s = ±1 (the sign of the
+// doubled signed area) so that the inside is ≥ 0:
+// e_i(u) = s·((x_{i+1} − x_i)(v − y_i) − (y_{i+1} − y_i)(u − x_i)), the products with v − y_i
+// made once per row. These are the operations of Cross2 at each pixel, so the values (and the
+// covered pixels) are the same.
+struct HardRow {
+  double ex[3], ey[3], x[3], row[3], s;
+  HardRow(const HardFace& f, double sign, int v) : s(sign) {
+    for (int i = 0; i < 3; ++i) {
+      const int j = (i + 1) % 3;
+      ex[i] = f.x[j] - f.x[i];
+      ey[i] = f.y[j] - f.y[i];
+      x[i] = f.x[i];
+      row[i] = ex[i] * (v - f.y[i]);
+    }
+  }
+  // Pixel centre (u, v) inside or on the boundary (no edge function below 0; NaN counts as inside).
+  bool Covers(int u) const {
+    for (int i = 0; i < 3; ++i)
+      if (s * (row[i] - ey[i] * (u - x[i])) < 0) return false;
+    return true;
+  }
 };
 
 BoxI PixelBox(double xmin, double ymin, double xmax, double ymax, int width, int height) {
@@ -370,33 +407,28 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
       for (int i = offsets[t]; i < offsets[t + 1]; ++i) {
         const int f = lists[i];
         const int a = faces_(f, 0), b = faces_(f, 1), c = faces_(f, 2);
-        const double x0 = p(a, 0), y0 = p(a, 1), x1 = p(b, 0), y1 = p(b, 1), x2 = p(c, 0), y2 = p(c, 1);
-        const double area2 = Cross2(x1 - x0, y1 - y0, x2 - x0, y2 - y0);
+        const HardFace hf{{p(a, 0), p(b, 0), p(c, 0)}, {p(a, 1), p(b, 1), p(c, 1)}};
+        const double area2 = Cross2(hf.x[1] - hf.x[0], hf.y[1] - hf.y[0], hf.x[2] - hf.x[0], hf.y[2] - hf.y[0]);
         if (area2 == 0) continue;
         const double s = area2 > 0 ? 1.0 : -1.0;
         const BoxI& bx = boxes[f];
         std::optional<FacePlane> plane;  // made at the face's first covered pixel
-        const auto covers = [&](int u, int v) {
-          const double e0 = s * Cross2(x1 - x0, y1 - y0, u - x0, v - y0);
-          const double e1 = s * Cross2(x2 - x1, y2 - y1, u - x1, v - y1);
-          const double e2 = s * Cross2(x0 - x2, y0 - y2, u - x2, v - y2);
-          return !(e0 < 0 || e1 < 0 || e2 < 0);
-        };
         // With moderate finite coordinates every edge function is a monotone function of u also
         // in floating point (each operation rounds monotonically, no overflow), so the covered
         // pixels of a row are one run and only its two ends are searched. Otherwise (NaN, inf
         // or huge coordinates) every pixel is tested.
-        const bool runs = std::abs(x0) <= 1e150 && std::abs(y0) <= 1e150 && std::abs(x1) <= 1e150 &&
-                          std::abs(y1) <= 1e150 && std::abs(x2) <= 1e150 && std::abs(y2) <= 1e150;
+        bool runs = true;
+        for (int k = 0; k < 3; ++k) runs = runs && std::abs(hf.x[k]) <= 1e150 && std::abs(hf.y[k]) <= 1e150;
         const int ua = std::max(bx.u0, tu0), ub = std::min(bx.u1, tu1);
         for (int v = std::max(bx.v0, tv0); v <= std::min(bx.v1, tv1); ++v) {
+          const HardRow row(hf, s, v);
           int lo = ua, hi = ub;
           if (runs) {
-            while (lo <= hi && !covers(lo, v)) ++lo;
-            while (hi > lo && !covers(hi, v)) --hi;
+            while (lo <= hi && !row.Covers(lo)) ++lo;
+            while (hi > lo && !row.Covers(hi)) --hi;
           }
           for (int u = lo; u <= hi; ++u) {
-            if (!runs && !covers(u, v)) continue;
+            if (!runs && !row.Covers(u)) continue;
             if (!plane) plane = MakeFacePlane(vertices.row(a), vertices.row(b), vertices.row(c));
             const double z = PlaneDepth(*plane, rays, u, v);
             if (!(z > options_.near)) continue;
@@ -517,6 +549,7 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
   const double inv_sigma = 1.0 / options_.sigma_px2;
   const double r2 = r * r;
   const double eps = options_.prob_eps, inv_one_minus_eps = 1.0 / (1.0 - options_.prob_eps);
+  const double hard_inside = (1.0 - 1.0) * inv_one_minus_eps;  // 1 − D̃ where D = 1 (0)
   const int ntiles = out->tiles_x * out->tiles_y;
   std::vector<int64_t> pairs(ntiles, 0);
   out->tile_pairs.resize(ntiles);
@@ -541,6 +574,19 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
         const double ymin = std::min({face.y[0], face.y[1], face.y[2]}) - rf;
         const double ymax = std::max({face.y[0], face.y[1], face.y[2]}) + rf;
         const BoxI b = PixelBox(xmin, ymin, xmax, ymax, w, h);
+        if (face.edge_mask == 0) {
+          // A face without contour edges is hard: s·d² = +inf inside it, so D = sigmoid(+inf) = 1
+          // and 1 − D̃ = (1 − 1)/(1 − ε) = 0; −inf outside, below the cut-off (D < ε). No pairs are
+          // kept (no gradient).
+          for (int v = std::max(b.v0, tv0); v <= std::min(b.v1, tv1); ++v)
+            for (int u = std::max(b.u0, tu0); u <= std::min(b.u1, tu1); ++u) {
+              if (!out->band[static_cast<size_t>(v) * w + u]) continue;
+              ++npairs;
+              if (InsideFace(face, u, v)) prod[(v - tv0) * tile + (u - tu0)] *= hard_inside;
+            }
+          out->pair_end[i] = static_cast<int32_t>(kept.size());
+          continue;
+        }
         for (int v = std::max(b.v0, tv0); v <= std::min(b.v1, tv1); ++v)
           for (int u = std::max(b.u0, tu0); u <= std::min(b.u1, tu1); ++u) {
             const size_t q = static_cast<size_t>(v) * w + u;
@@ -553,8 +599,7 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
             const double d = Sigmoid(e.sd2 * inv_sigma);
             if (d <= eps) continue;
             prod[(v - tv0) * tile + (u - tu0)] *= (1.0 - d) * inv_one_minus_eps;
-            if (face.edge_mask)  // kept for the backward pass (a face without contour edges has no gradient)
-              kept.push_back(SoftPair{static_cast<int32_t>(q), static_cast<uint8_t>(e.edge), e.inside, d, e.t, e.rx, e.ry});
+            kept.push_back(SoftPair{static_cast<int32_t>(q), static_cast<uint8_t>(e.edge), e.inside, d, e.t, e.rx, e.ry});
           }
         out->pair_end[i] = static_cast<int32_t>(kept.size());
       }
