@@ -266,7 +266,7 @@ const std::vector<TermInfo>& BuiltinTerms() {
       {"boundary", "app", 0.2, "L_bound = sum rho(E(A)-E(M)) / |E(M)|: local Sobel edge alignment"},
       {"surface_depth", "depth", 20.0, "L_surf: rho of relative rendered-vs-observed depth on the foreground"},
       {"root_depth", "depth", 5.0, "L_root: rho of relative mean rendered vs mean observed foreground depth"},
-      {"depth_points", "depth", 0.0, "L_pts: rho of each observed depth point's distance to the posed model's faces / mean depth"},
+      {"depth_points", "depth", 120.0, "L_pts: rho of each observed depth point's distance to the posed model's faces / mean depth"},
       {"rsc", "rsc", 0.0, "L_RSC: visible baked vertices attracted to their soft semantic matches (px^2 / radius^2)"},
       {"pose_prior", "pose", 0.05, "L_pose = MSE(theta, theta_init) over joints 1..J-1 (rad^2)"},
       {"temporal_translation", "temp", 200.0, "second differences of world translation (m^2 per frame)"},

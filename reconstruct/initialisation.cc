@@ -84,6 +84,22 @@ double DepthConsistentIoU(const std::vector<uint8_t>& coverage, const std::vecto
   return either ? static_cast<double>(shared) / static_cast<double>(either) : 0.0;
 }
 
+std::vector<FrameParams> TurnedEndToEnd(const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
+                                        double scale, const std::vector<FrameParams>& init) {
+  Vec3d root;
+  const Vec3d centre = ModelCentre(model, betas, scale, nullptr, &root);
+  const Mat3d half_turn = model::AxisAngleToMatrix(Vec3d(0, 0, std::numbers::pi));
+  std::vector<FrameParams> turned = init;
+  for (FrameParams& p : turned) {
+    // A rest point x sits at t + root + R (x − root): keep the centre's place under R' = Rz(π) R.
+    const Mat3d r = model::AxisAngleToMatrix(p.pose.row(0).transpose());
+    const Mat3d r_turned = half_turn * r;
+    p.pose.row(0) = model::MatrixToAxisAngle(r_turned).transpose();  // angle in [0, π]
+    p.translation += (r - r_turned) * (centre - root);
+  }
+  return turned;
+}
+
 std::vector<FrameParams> InitialiseFromMasks(const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
                                              const std::vector<FrameObservation>& frames, int num_yaws, double scale) {
   const int t_count = static_cast<int>(frames.size());

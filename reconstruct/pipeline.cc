@@ -100,6 +100,33 @@ SequenceFitResult FitMotion(SequenceFitInput fit, const FitConfig& config, const
   return r;
 }
 
+// --both-ends: fits again from the initial placement turned end to end (TurnedEndToEnd) and keeps
+// whichever fit ends at the lower total loss (same terms and weights, so the totals compare). Why:
+// the mask/depth placement starts some animals head-to-tail, and the fit cannot turn a body
+// through 180° (docs/reconstruction.md "Both ends"). A diverged fit never wins.
+void FitFromTheOtherEnd(SequenceFitInput fit, const FitConfig& config, const ReferenceStageOptions& ref_options,
+                        const RunOptions& o, const BetweenPasses& plan, const MatX3d& shape_offsets,
+                        SequenceReconstruction* rec) {
+  SequenceReconstruction turned;
+  turned.offsets = shape_offsets;
+  fit.offsets = shape_offsets;
+  fit.init = TurnedEndToEnd(*fit.model, fit.betas, fit.scale, fit.init);
+  LogInfo("{}: --both-ends: the fit from the initial placement ended at loss {:.6g}; fitting from its end-to-end turn",
+          rec->in.name, rec->fit.final.total);
+  turned.fit = FitMotion(fit, config, rec->ref, ref_options.rsc_vertices, o.rsc_refine_iterations, plan, rec->in.name, &turned);
+  const bool keep_turned = !turned.fit.diverged && (rec->fit.diverged || turned.fit.final.total < rec->fit.final.total);
+  rec->both_ends = {{"loss_initial", rec->fit.final.total}, {"loss_turned", turned.fit.final.total},
+                    {"diverged_initial", rec->fit.diverged}, {"diverged_turned", turned.fit.diverged},
+                    {"seconds_initial", rec->fit.seconds}, {"seconds_turned", turned.fit.seconds},
+                    {"kept", keep_turned ? "turned" : "initial"}};
+  LogInfo("{}: --both-ends: turned start ended at loss {:.6g}; kept the {} start", rec->in.name, turned.fit.final.total,
+          keep_turned ? "turned" : "initial");
+  if (!keep_turned) return;
+  rec->fit = std::move(turned.fit);
+  rec->offsets = std::move(turned.offsets);
+  rec->fused_shape = std::move(turned.fused_shape);
+}
+
 std::string WeightsSummary(const FitConfig& c) {
   std::string s;
   for (const auto& t : BuiltinTerms())
@@ -299,6 +326,7 @@ Json FitLog(const SequenceReconstruction& rec, const std::string& config_hash) {
           {"prior_world", rec.prior_world},
           {"reference_stage", rec.ref.report},
           {"fused_shape", rec.fused_shape},
+          {"both_ends", rec.both_ends},
           {"passes", rec.passes},
           {"log", LogToJson(r)}};
 }
@@ -328,10 +356,10 @@ fs::path DatasetDirectory(const RunOptions& o) {
 std::string ConfigHash(const RunOptions& o, const FitConfig& config) {
   return Sha256Bytes(config.ToJson().dump() + o.priors.string() + o.preset.ToString() + o.model.string() +
                      std::to_string(o.fit_size) +
-                     fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=3|metricworld={}|fused={}|animal={}|yaws={}|joints={}:{}", o.shape.string(),
+                     fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=3|metricworld={}|fused={}|animal={}|yaws={}|joints={}:{}{}", o.shape.string(),
                                  !(o.reference_shape && !o.no_reference_shape), o.reference_frame, o.rsc_refine_iterations, o.metric_fit_world,
                                  o.shape_frames, o.animal_size, o.init_yaws, JointSourceName(o.joints.source),
-                                 o.joints.regressor.string()));
+                                 o.joints.regressor.string(), o.both_ends ? "|both_ends" : ""));
 }
 
 // The stages of one sequence's reconstruction, named in failed_sequences.
@@ -493,7 +521,9 @@ SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOpt
   plan.fusion.frames = o.shape_frames;
   rec.passes = (plan.rebake_rsc || plan.fuse_shape) && SplitEpochs(seq_config.iterations, o.rsc_refine_iterations).second > 0 ? 2 : 1;
   enter(kStageMotion);
+  const MatX3d shape_offsets = rec.offsets;  // the fused-shape pass replaces them: each start begins from these
   rec.fit = FitMotion(fit, seq_config, rec.ref, ref_options.rsc_vertices, o.rsc_refine_iterations, plan, in.name, &rec);
+  if (o.both_ends && seq_config.iterations > 0) FitFromTheOtherEnd(fit, seq_config, ref_options, o, plan, shape_offsets, &rec);
   if (!rec.fused_shape.empty()) {
     rec.shape_source = fmt::format("shape stage on the depth of {} frames fused with the first pass's motion",
                                    rec.fused_shape["frames"].size());

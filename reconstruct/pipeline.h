@@ -38,6 +38,7 @@ struct RunOptions {
   std::vector<std::string> weights;   // "term=value"
   std::vector<std::string> disable;   // term names
   int init_yaws = 8;       // yaw candidates of the mask/depth placement
+  bool both_ends = false;  // also fit from the initial placement turned end to end; keep the lower final loss
   JointOutputOptions joints;  // --joints regressor|map, --joint-regressor FILE (joint_output.h)
   fs::path shape;          // shape.npz of `paw4d-recon shape` (betas + offsets + scale), optional
   // The reference stage's one-view instance shape (betas + offsets + scale) for the motion stage;
@@ -77,6 +78,7 @@ struct SequenceReconstruction {
   std::string shape_source;
   Json prior_world = Json::object();  // PrepareFitWorld's report
   Json fused_shape = Json::object();  // the multi-frame reference shape's report (empty when not used)
+  Json both_ends = Json::object();    // --both-ends: both fits' final losses and which was kept (else empty)
   int passes = 1;
 };
 

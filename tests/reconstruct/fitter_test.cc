@@ -400,7 +400,9 @@ LegSwapResult FitSwappedLegs(bool from_mesh) {
   config.sigma_iterations = 60;
   config.log_every = 0;
   config.weights["pose_prior"] = 0.0;  // the initial legs are deliberately wrong
-  config.weights["surface_depth"] = config.weights["root_depth"] = 0.0;  // depth would tell near from far
+  // Depth would tell near from far: with the default L_pts (depth_points 60) the silhouette-and-depth
+  // fit alone undoes this swap (0.58 -> 0.06 rad), so every depth term is off to test RSC.
+  config.weights["surface_depth"] = config.weights["root_depth"] = config.weights["depth_points"] = 0.0;
   config.weights["rsc"] = 0.0;
   const SequenceFitResult without = FitSequence(in, config);
   if (from_mesh) {
@@ -444,7 +446,7 @@ TEST(FitterTest, RscUnswapsLegsThatTheSilhouetteCannotTellApart) {
 
 // Features from renders of the mesh (8 azimuths at 20° elevation) meet the frames' side view with
 // the built-in, view-dependent descriptor (its gradient-orientation bins change with the view):
-// they move the legs the right way but do not fully undo the swap (0.58 → 0.25 rad here, vs 0.69
+// they move the legs the right way but do not fully undo the swap (0.58 → 0.40 rad here, vs 0.64
 // without RSC), so this asserts only the direction. docs/reconstruction.md discusses it.
 TEST(FitterTest, RscWithFeaturesBakedFromAReferenceMeshMovesLegsBack) {
   const LegSwapResult r = FitSwappedLegs(true);

@@ -93,6 +93,40 @@ TEST(InitialisationTest, InitialHeadingsAreWrappedToMinusPiPi) {
   }
 }
 
+// --both-ends' second start: the body turned by π about +Z through its rest bounding-box centre.
+// The centre keeps its world place, every other vertex is mirrored through the vertical axis
+// through it (x, y → 2c − x, 2c − y, same height), the joints' angles are kept, and turning twice
+// gives the start back.
+TEST(InitialisationTest, TurnedEndToEndSwapsHeadAndTailInPlace) {
+  std::vector<FrameParams> init(2);
+  for (int t = 0; t < 2; ++t) {
+    init[t].pose = MatX3d::Zero(Model().num_joints(), 3);
+    init[t].pose(0, 2) = t == 0 ? 0.0 : 2.5;  // a heading of 0 turns to exactly π
+    init[t].pose(1, 0) = 0.2;                 // a bent joint is carried unchanged
+    init[t].translation = Vec3d(0.3 * t, -0.1, 0.05);
+  }
+  const std::vector<FrameParams> turned = TurnedEndToEnd(Model(), Eigen::VectorXd(), 1.0, init);
+  const std::vector<FrameParams> back = TurnedEndToEnd(Model(), Eigen::VectorXd(), 1.0, turned);
+  for (int t = 0; t < 2; ++t) {
+    const model::ModelOutput a = PoseModel(Model(), Eigen::VectorXd(), 1.0, init[t]);
+    const model::ModelOutput b = PoseModel(Model(), Eigen::VectorXd(), 1.0, turned[t]);
+    const model::ModelOutput c = PoseModel(Model(), Eigen::VectorXd(), 1.0, back[t]);
+    // The posed rest centre: where the rest bounding-box centre goes under the root's motion.
+    Vec3d root;
+    const Vec3d centre = ModelCentre(Model(), Eigen::VectorXd(), 1.0, nullptr, &root);
+    const Mat3d r = model::AxisAngleToMatrix(init[t].pose.row(0).transpose());
+    const Vec3d placed = init[t].translation + root + r * (centre - root);
+    for (int v = 0; v < a.vertices.rows(); ++v) {
+      const Vec3d x = a.vertices.row(v).transpose(), y = b.vertices.row(v).transpose();
+      EXPECT_NEAR((x + y - 2 * placed).head<2>().norm(), 0.0, 1e-9) << "vertex " << v;
+      EXPECT_NEAR(x.z(), y.z(), 1e-9) << "vertex " << v;
+      EXPECT_NEAR((c.vertices.row(v) - a.vertices.row(v)).norm(), 0.0, 1e-9) << "vertex " << v;
+    }
+    EXPECT_EQ(turned[t].pose.bottomRows(Model().num_joints() - 1), init[t].pose.bottomRows(Model().num_joints() - 1));
+    EXPECT_LE(turned[t].pose.row(0).norm(), std::numbers::pi + 1e-12);
+  }
+}
+
 TEST(InitialisationTest, HeadingChoiceDoesNotDependOnTheWorldScale) {
   // The same scene in a world scaled by s (cameras' centres and depth times s, model scale s):
   // the chosen candidate is the same for every s.

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <functional>
+#include <numbers>
 
 #include <opencv2/core.hpp>
 #include <tbb/global_control.h>
@@ -319,6 +321,52 @@ TEST(ReconCommandTest, EffectiveConfigAppliesFlagsAfterTheFile) {
   EXPECT_GT(c.Weight("temporal_translation"), 0.0);
 }
 
+// Heading of each frame's root (rad about +Z): the direction its body's +x axis points to.
+std::vector<double> RootHeadings(const fs::path& seq) {
+  const auto pose = ReadNpz(seq / "params.npz").at("pose");
+  const std::vector<double> v = pose.ToDoubles();
+  const int64_t per_frame = pose.shape[1] * 3;
+  std::vector<double> headings;
+  for (int64_t t = 0; t < pose.shape[0]; ++t) {
+    const Vec3d forward = model::AxisAngleToMatrix(Vec3d(v[t * per_frame], v[t * per_frame + 1], v[t * per_frame + 2])) *
+                          Vec3d::UnitX();
+    headings.push_back(std::atan2(forward.y(), forward.x()));
+  }
+  return headings;
+}
+
+// --both-ends fits from the placement and from its end-to-end turn and keeps the lower final loss.
+// The toy walks at heading 0.2 rad; at 64 px its mask/depth placement starts it head-to-tail, and
+// 40 epochs do not turn it round (the single fit ends about π off). From the turned start the fit
+// ends at a lower loss and at the true heading, and that fit is the one written.
+TEST(ReconCommandTest, BothEndsKeepsTheFitWithTheLowerLoss) {
+  paw4d::testing::TempDir dir;
+  WriteToyDataset(dir / "data", dir / "toy.npz");
+  RunOptions o = Options(dir);
+  o.iterations = 40;
+  o.out = dir / "pred_one";
+  ASSERT_EQ(RunRecon(o), 0);
+  const fs::path one_seq = dir / "pred_one" / "toyA1_walk_follow";
+  const Json one = ReadJson(one_seq / "fit_log.json");
+  EXPECT_TRUE(one["both_ends"].empty());  // no record without the flag
+  for (double h : RootHeadings(one_seq)) EXPECT_GT(std::abs(std::remainder(h - 0.2, 2 * std::numbers::pi)), 2.5) << h;
+
+  o.both_ends = true;
+  o.out = dir / "pred";
+  ASSERT_EQ(RunRecon(o), 0);
+  const fs::path seq = dir / "pred" / "toyA1_walk_follow";
+  const Json log = ReadJson(seq / "fit_log.json");
+  const Json& both = log["both_ends"];
+  ASSERT_TRUE(both.is_object() && both.contains("kept")) << log.dump();
+  EXPECT_GT(both["seconds_turned"].get<double>(), 0.0);  // the second fit really ran
+  EXPECT_DOUBLE_EQ(both["loss_initial"].get<double>(), one["final"]["total"].get<double>());  // the same first fit
+  EXPECT_LT(both["loss_turned"].get<double>(), both["loss_initial"].get<double>());
+  EXPECT_EQ(both["kept"], "turned");
+  EXPECT_DOUBLE_EQ(log["final"]["total"].get<double>(), both["loss_turned"].get<double>());
+  for (double h : RootHeadings(seq)) EXPECT_NEAR(std::remainder(h - 0.2, 2 * std::numbers::pi), 0.0, 0.1) << h;
+  EXPECT_NE(one["config_sha256"], log["config_sha256"]);  // the option is part of the configuration
+}
+
 // Determinism: the same sequence fitted with 1 and with 2 worker threads (TBB's global limit)
 // gives bit-identical outputs: meshes, params.npz, trajectory.npy and every number of
 // fit_log.json except its wall-clock timings. (The fitter's per-frame loops write disjoint
@@ -332,7 +380,7 @@ TEST(ReconCommandTest, OutputsAreBitIdenticalForOneAndTwoThreads) {
     o.out = dir / out;
     o.iterations = 40;
     o.reference_shape = true;  // every stage: the reference shape and the RSC second pass
-    o.weights = {"rsc=0.5", "depth_points=20"};  // and the 3-D depth term (off by default)
+    o.weights = {"rsc=0.5", "depth_points=20"};  // and the 3-D depth term (at another weight)
     ASSERT_EQ(RunRecon(o), 0);
   };
   run(1, "pred1");
