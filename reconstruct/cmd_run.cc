@@ -42,10 +42,11 @@ void AddRunCommand(CLI::App& app) {
   run->add_option("--shape-frames", opts->shape_frames, "multi-frame reference shape (with --reference-shape): fuse the depth of this many frames (evenly spread, the reference frame included), carried into the reference frame's pose by the first motion pass, and refit the instance shape to them before the second pass; 1 = the reference frame's depth only")->default_val(1)->check(CLI::PositiveNumber);
   run->add_option("--reference-frame", opts->reference_frame, "reference frame of the shape stage and of RSC feature baking (0-based); -1 = the first frame with the mask away from the border and a large area")->default_val(-1);
   run->add_option("--init-yaws", opts->init_yaws, "heading candidates of the mask/depth initialisation (>= 1)")->default_val(8);
-  run->add_flag("--both-ends", opts->both_ends,
+  run->add_flag("--both-ends,!--no-both-ends", opts->both_ends,
                 "fit twice, from the initial placement and from it turned end to end (head and tail swapped), and keep the fit "
-                "with the lower final loss (about twice the fit time; undoes head-to-tail starts, docs/reconstruction.md 'Both ends'); "
-                "fit_log.json records both losses");
+                "with the lower final loss (the default since the issue-17 dev sweep; about twice the fit time; undoes "
+                "head-to-tail starts, docs/reconstruction.md 'Both ends'); fit_log.json records both losses. --no-both-ends "
+                "fits from the placement only");
   run->add_option("--animal-size", opts->animal_size,
                   "the animal's assumed size over its species preset's, which sets the estimated world scale of the fit "
                   "(docs/reconstruction.md \"Estimated priors\"; the built-in generator's animals: 0.86 on the dev set); "

@@ -49,7 +49,7 @@ std::vector<FrameParams> InitialiseFromMasks(const model::ArticulatedModel& mode
 // `init` turned end to end: each frame's root rotation turned by π about the fit world's +Z (up)
 // through the rest model's bounding-box centre, so the body keeps its place and its silhouette's
 // outline while head and tail swap. The joints (pose rows 1..) are kept. The mask/depth placement
-// can start an animal head-to-tail (5 of the 19 dev fits); `--both-ends` fits from both.
+// can start an animal head-to-tail (5 of the 19 dev fits); `--both-ends` (the default) fits from both.
 std::vector<FrameParams> TurnedEndToEnd(const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
                                         double scale, const std::vector<FrameParams>& init);
 

@@ -31,13 +31,15 @@ declare -A variants=(
   [orma-rsc]="--weight rsc=0.5"
   # L_pts, the 3-D depth term, is on by default since this sweep's second round; this row removes it.
   [orma-no-depth-points]="--weight depth_points=0"
+  # Both ends (the default since the same round): this row fits from the placement only.
+  [orma-one-end]="--no-both-ends"
   [orma-no-depth]="--no-depth"
   [orma-no-temporal]="--no-temporal"
   [orma-no-temporal-depth]="--no-temporal --no-depth"
   [orma-fused-shape]="--reference-shape --shape-frames 6"
   [init-only]="--iterations 0"
 )
-all_names=(orma orma-reference-shape orma-rsc orma-no-depth-points orma-no-depth orma-no-temporal orma-no-temporal-depth orma-fused-shape init-only)
+all_names=(orma orma-reference-shape orma-rsc orma-no-depth-points orma-one-end orma-no-depth orma-no-temporal orma-no-temporal-depth orma-fused-shape init-only)
 read -r -a names <<< "${DEMO_VARIANTS:-${all_names[*]}}"
 for name in "${names[@]}"; do
   [ -n "${variants[$name]+set}" ] || { echo "demo.sh: unknown variant '$name' in DEMO_VARIANTS (known: ${all_names[*]})" >&2; exit 2; }

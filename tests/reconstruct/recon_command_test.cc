@@ -335,7 +335,7 @@ std::vector<double> RootHeadings(const fs::path& seq) {
   return headings;
 }
 
-// --both-ends fits from the placement and from its end-to-end turn and keeps the lower final loss.
+// --both-ends (the default) fits from the placement and from its end-to-end turn and keeps the lower final loss.
 // The toy walks at heading 0.2 rad; at 64 px its mask/depth placement starts it head-to-tail, and
 // 40 epochs do not turn it round (the single fit ends about π off). From the turned start the fit
 // ends at a lower loss and at the true heading, and that fit is the one written.
@@ -344,11 +344,12 @@ TEST(ReconCommandTest, BothEndsKeepsTheFitWithTheLowerLoss) {
   WriteToyDataset(dir / "data", dir / "toy.npz");
   RunOptions o = Options(dir);
   o.iterations = 40;
+  o.both_ends = false;  // --no-both-ends
   o.out = dir / "pred_one";
   ASSERT_EQ(RunRecon(o), 0);
   const fs::path one_seq = dir / "pred_one" / "toyA1_walk_follow";
   const Json one = ReadJson(one_seq / "fit_log.json");
-  EXPECT_TRUE(one["both_ends"].empty());  // no record without the flag
+  EXPECT_TRUE(one["both_ends"].empty());  // no record with --no-both-ends
   for (double h : RootHeadings(one_seq)) EXPECT_GT(std::abs(std::remainder(h - 0.2, 2 * std::numbers::pi)), 2.5) << h;
 
   o.both_ends = true;
