@@ -117,7 +117,7 @@ void FitFromTheOtherEnd(SequenceFitInput fit, const FitConfig& config, const Ref
   const bool keep_turned = !turned.fit.diverged && (rec->fit.diverged || turned.fit.final.total < rec->fit.final.total);
   rec->both_ends = {{"loss_initial", rec->fit.final.total}, {"loss_turned", turned.fit.final.total},
                     {"diverged_initial", rec->fit.diverged}, {"diverged_turned", turned.fit.diverged},
-                    {"seconds_initial", rec->fit.seconds}, {"seconds_turned", turned.fit.seconds},
+                    {"initial_seconds", rec->fit.seconds}, {"turned_seconds", turned.fit.seconds},
                     {"kept", keep_turned ? "turned" : "initial"}};
   LogInfo("{}: --both-ends: turned start ended at loss {:.6g}; kept the {} start", rec->in.name, turned.fit.final.total,
           keep_turned ? "turned" : "initial");

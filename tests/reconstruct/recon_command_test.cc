@@ -359,7 +359,7 @@ TEST(ReconCommandTest, BothEndsKeepsTheFitWithTheLowerLoss) {
   const Json log = ReadJson(seq / "fit_log.json");
   const Json& both = log["both_ends"];
   ASSERT_TRUE(both.is_object() && both.contains("kept")) << log.dump();
-  EXPECT_GT(both["seconds_turned"].get<double>(), 0.0);  // the second fit really ran
+  EXPECT_GT(both["turned_seconds"].get<double>(), 0.0);  // the second fit really ran
   EXPECT_DOUBLE_EQ(both["loss_initial"].get<double>(), one["final"]["total"].get<double>());  // the same first fit
   EXPECT_LT(both["loss_turned"].get<double>(), both["loss_initial"].get<double>());
   EXPECT_EQ(both["kept"], "turned");
