@@ -59,10 +59,12 @@ done
 # priors. Here the priors are SIMULATED from the dataset's ground truth (docs/generator.md,
 # "priors"): cameras and depth in a randomly moved and scaled world with level-1 noise, noisy
 # masks. They are not MegaSaM or SAM output. The priors carry no metric scale: the world scale
-# uses the same assumed animal size as the runs above.
+# uses the same assumed animal size as the runs above. L_pts is off for estimated depth, as
+# docs/reconstruction.md recommends from the dev set (its 3-D distances follow the priors' depth
+# errors: IoU3D 0.15 with it at the default 120, 0.28 without, 6 dev sequences at level 1).
 "$bin/paw4d-gen" priors "$dataset" --out "$out/priors" --level 1 --seed 0 --force
 "$bin/paw4d-recon" run --all "$dataset" --priors "$out/priors" --out "$out/predictions/orma-simulated-priors" \
-  --method-name "ORMA (simulated priors)" --animal-size "$animal_size"
+  --method-name "ORMA (simulated priors)" --animal-size "$animal_size" --weight depth_points=0
 
 step "3/4 evaluate (paw4d-eval)"
 mkdir -p "$out/results"
