@@ -166,8 +166,10 @@ void ReadCamerasOf(SequenceContext* ctx) {
       throw FormatError(p->string(),
                         fmt::format("{} cameras for {} frames", ctx->pred_cameras->frames.size(), seq.num_frames),
                         "write one camera per dataset frame");
-  } else {
-    formats::RequireOwnCamerasWhereNeeded(pm, seq.name);  // own world without its cameras: refused
+  } else if (!ctx->frames.empty()) {
+    // Own world without its cameras: refused. A sequence with no predicted frame places nothing
+    // in that world; it is reported as missing (RequireCoverage, --allow-missing) instead.
+    formats::RequireOwnCamerasWhereNeeded(pm, seq.name);
   }
 }
 
@@ -248,8 +250,8 @@ SequenceContext PrepareSequence(const EvalOptions& o, const PredictionManifest& 
   ctx.gt_dir = dm.root / seq.name;
   ctx.align = align;
   RequireDirectory(ctx.gt_dir, "dataset sequence folder");
+  CheckCoverage(&ctx);  // first: ReadCamerasOf asks for own cameras only where frames were predicted
   ReadCamerasOf(&ctx);
-  CheckCoverage(&ctx);
   ReadJointsOf(&ctx);
   DecidePlacement(&ctx);
   if (ctx.joint_pairs.empty()) ctx.notes.insert("pa_mpjpe: no joint correspondence (joints.npy + joint_layout on both sides)");

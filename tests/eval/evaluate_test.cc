@@ -487,6 +487,28 @@ TEST(Protocol11, OwnWorldWithoutCamerasIsRefused) {
   }
 }
 
+// A prediction in its own world that lacks a whole sequence (a partial run): the absent sequence
+// is missing frames, not a world without cameras. Without --allow-missing that is the error;
+// with it the other sequence is scored and the coverage says one of two.
+TEST(Protocol11, AnAbsentSequenceOfAnOwnWorldPredictionIsMissingNotCameraLess) {
+  Fixture s(PredSpec{.uses_gt_cameras = false, .cameras = true});
+  fs::remove_all(s.pred / "dogB_run_orbit");
+  EvalOptions o = s.Options();
+  o.split = Split::kAll;
+  try {
+    Evaluate(o);
+    FAIL() << "expected an error";
+  } catch (const IoError& e) {
+    EXPECT_NE(e.file().find("dogB_run_orbit"), std::string::npos) << e.OneLine();
+    EXPECT_NE(e.hint().find("--allow-missing"), std::string::npos) << e.OneLine();
+  }
+  o.allow_missing = true;
+  const Json r = Evaluate(o);
+  EXPECT_EQ(r["summary"]["coverage"]["sequences_scored"], 1);
+  EXPECT_EQ(r["summary"]["coverage"]["sequences_expected"], 2);
+  EXPECT_DOUBLE_EQ(M(r, "iou"), 1.0);
+}
+
 TEST(Protocol11, CheckReportsTheEvaluatorsRefusalOfAnOwnWorldWithoutCameras) {
   Fixture s(PredSpec{.uses_gt_cameras = false});
   std::string refusal;
