@@ -104,12 +104,11 @@ SequenceFitResult FitMotion(SequenceFitInput fit, const FitConfig& config, const
 // whichever fit ends at the lower total loss (same terms and weights, so the totals compare). Why:
 // the mask/depth placement starts some animals head-to-tail, and the fit cannot turn a body
 // through 180° (docs/reconstruction.md "Both ends"). A diverged fit never wins.
+// `fit` is the first fit's input: its offsets are the shape's before any fused-shape pass replaced them.
 void FitFromTheOtherEnd(SequenceFitInput fit, const FitConfig& config, const ReferenceStageOptions& ref_options,
-                        const RunOptions& o, const BetweenPasses& plan, const MatX3d& shape_offsets,
-                        SequenceReconstruction* rec) {
+                        const RunOptions& o, const BetweenPasses& plan, SequenceReconstruction* rec) {
   SequenceReconstruction turned;
-  turned.offsets = shape_offsets;
-  fit.offsets = shape_offsets;
+  turned.offsets = fit.offsets;
   fit.init = TurnedEndToEnd(*fit.model, fit.betas, fit.scale, fit.init);
   LogInfo("{}: --both-ends: the fit from the initial placement ended at loss {:.6g}; fitting from its end-to-end turn",
           rec->in.name, rec->fit.final.total);
@@ -521,9 +520,8 @@ SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOpt
   plan.fusion.frames = o.shape_frames;
   rec.passes = (plan.rebake_rsc || plan.fuse_shape) && SplitEpochs(seq_config.iterations, o.rsc_refine_iterations).second > 0 ? 2 : 1;
   enter(kStageMotion);
-  const MatX3d shape_offsets = rec.offsets;  // the fused-shape pass replaces them: each start begins from these
   rec.fit = FitMotion(fit, seq_config, rec.ref, ref_options.rsc_vertices, o.rsc_refine_iterations, plan, in.name, &rec);
-  if (o.both_ends && seq_config.iterations > 0) FitFromTheOtherEnd(fit, seq_config, ref_options, o, plan, shape_offsets, &rec);
+  if (o.both_ends && seq_config.iterations > 0) FitFromTheOtherEnd(fit, seq_config, ref_options, o, plan, &rec);
   if (!rec.fused_shape.empty()) {
     rec.shape_source = fmt::format("shape stage on the depth of {} frames fused with the first pass's motion",
                                    rec.fused_shape["frames"].size());
