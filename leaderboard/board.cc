@@ -7,6 +7,7 @@
 #include "core/errors.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "core/staged_dir.h"
 #include "core/version.h"
 #include "leaderboard/export.h"
 #include "leaderboard/html.h"
@@ -35,6 +36,19 @@ std::vector<MetricInfo> SelectMetrics(const std::vector<MethodResult>& results, 
     selected.push_back(*it);
   }
   return selected;
+}
+
+// The output folder as an absolute path without a trailing separator. It is replaced as a whole
+// (core/staged_dir.h), so it may not be the working directory or one that contains it.
+fs::path BoardFolder(const std::string& out) {
+  fs::path folder = fs::absolute(out).lexically_normal();
+  if (folder.filename().empty()) folder = folder.parent_path();
+  const fs::path cwd = fs::current_path().lexically_normal();
+  const fs::path rel = cwd.lexically_relative(folder);
+  if (!rel.empty() && *rel.begin() != "..")
+    throw UsageError("--out", fmt::format("{} is the working directory or contains it", out),
+                     "give a folder of its own, e.g. --out board (the board folder is replaced as a whole)");
+  return folder;
 }
 
 }  // namespace
@@ -87,21 +101,27 @@ std::vector<std::string> RunBoard(const BoardOptions& options) {
   for (const MethodResult& r : results) sources.push_back({{"method", r.method}, {"file", r.file}, {"sha256", Sha256File(r.file)}});
   json["sources"] = sources;
 
-  const fs::path out(options.out);
+  const fs::path out = BoardFolder(options.out);
   std::vector<std::string> written;
-  auto write = [&](const std::string& name, const std::string& content) {
-    WriteFileAtomic(out / name, content);
-    written.push_back((out / name).string());
-  };
-  write(base + ".md", markdown);
-  write(base + ".tex", ToLatex(overall, true));
-  write(base + "_table.tex", ToLatex(overall, false));
-  write(base + ".csv", ToCsv(overall));
-  write(base + ".json", json.dump(2) + "\n");
-  if (!options.no_html) {
-    const OverlayIndex overlays = WriteOverlays(results, options.overlays, out, &written);
-    write(options.ablation ? "ablation.html" : "index.html", ToHtml(results, overall, per_species, per_mode, overlays));
-  }
+  // The folder appears whole or not at all (a failed overlay or a full disk leaves the previous
+  // board as it was); files of an earlier board that this one does not rewrite are kept.
+  WriteDirectoryAtomic(out, /*start_from_target=*/true, [&](const fs::path& staging) {
+    auto write = [&](const std::string& name, const std::string& content) {
+      WriteFileAtomic(staging / name, content);
+      written.push_back((fs::path(options.out) / name).string());
+    };
+    write(base + ".md", markdown);
+    write(base + ".tex", ToLatex(overall, true));
+    write(base + "_table.tex", ToLatex(overall, false));
+    write(base + ".csv", ToCsv(overall));
+    write(base + ".json", json.dump(2) + "\n");
+    if (!options.no_html) {
+      std::vector<std::string> overlay_files;
+      const OverlayIndex overlays = WriteOverlays(results, options.overlays, staging, &overlay_files);
+      for (const std::string& file : overlay_files) written.push_back((fs::path(options.out) / fs::relative(file, staging)).string());
+      write(options.ablation ? "ablation.html" : "index.html", ToHtml(results, overall, per_species, per_mode, overlays));
+    }
+  });
   LogInfo("{} table of {} methods over {} sequences written to {}", base, results.size(), overall.num_sequences,
           out.string());
   return written;

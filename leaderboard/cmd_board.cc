@@ -17,7 +17,7 @@ void AddBoardCommand(CLI::App& app) {
   app.add_option("results", options->results, "paw4d-eval results.json files, one per method (row order)")
       ->required()
       ->check(CLI::ExistingFile);
-  app.add_option("--out", options->out, "Output directory (created)")->required();
+  app.add_option("--out", options->out, "Output directory (created; replaced as a whole when the board is complete, so a failed run leaves the previous board as it was; files of an earlier board that this run does not rewrite are kept; not the working directory or a folder above it)")->required();
   app.add_option("--title", options->title, "Table title");
   app.add_flag("--ablation", options->ablation,
                "Ablation table: rows keep file order, the first file is the full method and paired tests "

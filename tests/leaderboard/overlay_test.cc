@@ -284,6 +284,32 @@ TEST(Overlay, PageShowsOverlaysThatLoadInChromium) {
   EXPECT_NE(drill.find("frame 5</figcaption>"), std::string::npos);
 }
 
+// The board folder is replaced as a whole: a run that fails while writing its overlays leaves the
+// previous board exactly as it was (no new table beside old overlays), and no staging folder.
+TEST(Overlay, AFailedBoardLeavesThePreviousBoardUntouched) {
+  Scene s;
+  s.Evaluate();
+  BoardOptions b = s.Board();
+  b.overlays.frames = 2;
+  RunBoard(b);
+  const fs::path out(b.out);
+  const std::string index_before = ReadFileBytes(out / "index.html"), table_before = ReadFileBytes(out / "leaderboard.md");
+  fs::rename(s.gt, s.tmp / "gt_moved");
+  b.title = "A different title";
+  b.overlays.required = true;
+  ExpectError<IoError>([&] { RunBoard(b); }, "dataset directory not found");
+  EXPECT_EQ(ReadFileBytes(out / "index.html"), index_before);
+  EXPECT_EQ(ReadFileBytes(out / "leaderboard.md"), table_before);
+  for (const auto& entry : fs::directory_iterator(s.tmp.path()))
+    EXPECT_EQ(entry.path().filename().string().find(".staging"), std::string::npos) << entry.path();
+  // The working directory (or a folder above it) would be replaced under the user: refused.
+  const fs::path cwd = fs::current_path();
+  fs::current_path(s.tmp.path());
+  b.out = ".";
+  ExpectError<UsageError>([&] { RunBoard(b); }, "is the working directory or contains it");
+  fs::current_path(cwd);
+}
+
 TEST(Overlay, MissingInputsWarnByDefaultAndFailWhenAskedFor) {
   Scene s;
   s.Evaluate();
