@@ -44,9 +44,13 @@ void AddRunCommand(CLI::App& app) {
   run->add_option("--init-yaws", opts->init_yaws, "heading candidates of the mask/depth initialisation (>= 1)")->default_val(8);
   run->add_flag("--both-ends,!--no-both-ends", opts->both_ends,
                 "fit twice, from the initial placement and from it turned end to end (head and tail swapped), and keep the fit "
+                "that moves head first when both travel at least half a body length along their body axis, else the one "
                 "with the lower final loss (the default since the issue-17 dev sweep; about twice the fit time; undoes "
-                "head-to-tail starts, docs/reconstruction.md 'Both ends'); fit_log.json records both losses. --no-both-ends "
-                "fits from the placement only");
+                "head-to-tail starts, docs/reconstruction.md 'Both ends'); fit_log.json records both losses and travels. "
+                "--no-both-ends fits from the placement only");
+  run->add_flag("--ends-by-loss", opts->ends_by_loss,
+                "with --both-ends: always keep the fit with the lower final loss, also when the direction of travel would "
+                "decide (for animals that move backwards)");
   run->add_option("--animal-size", opts->animal_size,
                   "the animal's assumed size over its species preset's, which sets the estimated world scale of the fit "
                   "(docs/reconstruction.md \"Estimated priors\"; the built-in generator's animals: 0.86 on the dev set); "

@@ -100,6 +100,37 @@ std::vector<FrameParams> TurnedEndToEnd(const model::ArticulatedModel& model, co
   return turned;
 }
 
+TravelDirection TravelAlongHeading(const std::vector<FrameParams>& frames) {
+  TravelDirection travel;
+  const size_t t_count = frames.size();
+  auto horizontal = [](const Vec3d& v) { return Eigen::Vector2d(v.x(), v.y()); };
+  for (size_t t = 0; t + 1 < t_count; ++t)
+    travel.path_length += horizontal(frames[t + 1].translation - frames[t].translation).norm();
+  double along = 0, speed = 0;
+  for (size_t t = 1; t + 1 < t_count; ++t) {
+    const Eigen::Vector2d v = 0.5 * horizontal(frames[t + 1].translation - frames[t - 1].translation);
+    const Vec3d forward = model::AxisAngleToMatrix(frames[t].pose.row(0).transpose()).col(0);
+    const Eigen::Vector2d f = horizontal(forward);
+    if (f.norm() > 0) along += v.dot(f.normalized());
+    speed += v.norm();
+  }
+  travel.agreement = speed > 0 ? along / speed : 0.0;
+  return travel;
+}
+
+EndChoice ChooseEnd(double loss_initial, bool diverged_initial, const TravelDirection& travel_initial,
+                    double loss_turned, bool diverged_turned, const TravelDirection& travel_turned,
+                    double body_length, bool travel_decides) {
+  if (diverged_initial || diverged_turned) return {!diverged_turned && diverged_initial, "divergence"};
+  auto decisive = [&](const TravelDirection& d) {
+    return d.path_length >= kTravelMinBodyLengths * body_length && std::abs(d.agreement) >= kTravelMinAgreement;
+  };
+  if (travel_decides && decisive(travel_initial) && decisive(travel_turned) &&
+      travel_initial.agreement * travel_turned.agreement < 0)
+    return {travel_turned.agreement > 0, "direction of travel"};
+  return {loss_turned < loss_initial, "loss"};
+}
+
 std::vector<FrameParams> InitialiseFromMasks(const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
                                              const std::vector<FrameObservation>& frames, int num_yaws, double scale) {
   const int t_count = static_cast<int>(frames.size());

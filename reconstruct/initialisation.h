@@ -53,6 +53,35 @@ std::vector<FrameParams> InitialiseFromMasks(const model::ArticulatedModel& mode
 std::vector<FrameParams> TurnedEndToEnd(const model::ArticulatedModel& model, const Eigen::VectorXd& betas,
                                         double scale, const std::vector<FrameParams>& init);
 
+// How a fitted motion travels relative to the body's heading, in the fit world (z up; the model
+// frame has x forward). `path_length`: the root's horizontal path, Σ_t ‖t_{t+1} − t_t‖ over the
+// frames' translations (fit-world units). `agreement` = Σ_t v_t·f_t / Σ_t ‖v_t‖ in [−1, 1] over the
+// interior frames, v_t = (t_{t+1} − t_{t−1})/2 the horizontal velocity and f_t the model's +x turned
+// by the frame's root rotation, on the ground plane: +1 head first, −1 tail first, near 0 sideways
+// or turning on the spot; 0 for fewer than 3 frames or no motion.
+struct TravelDirection {
+  double path_length = 0;
+  double agreement = 0;
+};
+TravelDirection TravelAlongHeading(const std::vector<FrameParams>& frames);
+
+// Which of `--both-ends`' two fits to keep. A diverged fit never wins. When both fits travel at
+// least kTravelMinBodyLengths body lengths along their body axis (|agreement| ≥ kTravelMinAgreement)
+// in opposite senses, the one moving head first is kept: quadrupeds walk, trot and gallop forwards,
+// and a bushy tail can make the tail-first fit's silhouette loss the lower (two dev foxes). Otherwise
+// (standing, turning on the spot, sideways, short sequences; `travel_decides` false: --ends-by-loss)
+// the lower final loss decides.
+// Thresholds chosen on the dev set (docs/reconstruction.md "Both ends: the direction of travel").
+inline constexpr double kTravelMinBodyLengths = 0.5;
+inline constexpr double kTravelMinAgreement = 0.5;
+struct EndChoice {
+  bool keep_turned = false;
+  const char* decided_by = "loss";  // "loss" | "direction of travel" | "divergence"
+};
+EndChoice ChooseEnd(double loss_initial, bool diverged_initial, const TravelDirection& travel_initial,
+                    double loss_turned, bool diverged_turned, const TravelDirection& travel_turned,
+                    double body_length, bool travel_decides = true);
+
 // Centre of the rest-pose model's bounding box (model units × `scale`), its half extent and
 // its root joint.
 Vec3d ModelCentre(const model::ArticulatedModel& model, const Eigen::VectorXd& betas, double scale, Vec3d* half_extent,

@@ -113,13 +113,25 @@ void FitFromTheOtherEnd(SequenceFitInput fit, const FitConfig& config, const Ref
   LogInfo("{}: --both-ends: the fit from the initial placement ended at loss {:.6g}; fitting from its end-to-end turn",
           rec->in.name, rec->fit.final.total);
   turned.fit = FitMotion(fit, config, rec->ref, ref_options.rsc_vertices, o.rsc_refine_iterations, plan, rec->in.name, &turned);
-  const bool keep_turned = !turned.fit.diverged && (rec->fit.diverged || turned.fit.final.total < rec->fit.final.total);
+  const TravelDirection travel_initial = TravelAlongHeading(rec->fit.params);
+  const TravelDirection travel_turned = TravelAlongHeading(turned.fit.params);
+  Vec3d half;
+  ModelCentre(*fit.model, fit.betas, fit.scale, &half, nullptr);
+  const double body_length = 2 * half.x();  // the rest model's extent along its forward axis
+  const EndChoice choice = ChooseEnd(rec->fit.final.total, rec->fit.diverged, travel_initial, turned.fit.final.total,
+                                     turned.fit.diverged, travel_turned, body_length, !o.ends_by_loss);
+  const bool keep_turned = choice.keep_turned;
   rec->both_ends = {{"loss_initial", rec->fit.final.total}, {"loss_turned", turned.fit.final.total},
                     {"diverged_initial", rec->fit.diverged}, {"diverged_turned", turned.fit.diverged},
+                    {"travel_initial", {{"path_length", travel_initial.path_length}, {"agreement", travel_initial.agreement}}},
+                    {"travel_turned", {{"path_length", travel_turned.path_length}, {"agreement", travel_turned.agreement}}},
+                    {"body_length", body_length},
                     {"initial_seconds", rec->fit.seconds}, {"turned_seconds", turned.fit.seconds},
-                    {"kept", keep_turned ? "turned" : "initial"}};
-  LogInfo("{}: --both-ends: turned start ended at loss {:.6g}; kept the {} start", rec->in.name, turned.fit.final.total,
-          keep_turned ? "turned" : "initial");
+                    {"kept", keep_turned ? "turned" : "initial"}, {"decided_by", choice.decided_by}};
+  LogInfo("{}: --both-ends: turned start ended at loss {:.6g}; kept the {} start (by {}; heading agreement with the "
+          "travel {:+.2f} initial, {:+.2f} turned, path {:.2f} body lengths)",
+          rec->in.name, turned.fit.final.total, keep_turned ? "turned" : "initial", choice.decided_by,
+          travel_initial.agreement, travel_turned.agreement, travel_initial.path_length / body_length);
   if (!keep_turned) return;
   rec->fit = std::move(turned.fit);
   rec->offsets = std::move(turned.offsets);
@@ -358,7 +370,8 @@ std::string ConfigHash(const RunOptions& o, const FitConfig& config) {
                      fmt::format("|shape={}|noref={}|reff={}|rscref={}|world=3|metricworld={}|fused={}|animal={}|yaws={}|joints={}:{}{}", o.shape.string(),
                                  !(o.reference_shape && !o.no_reference_shape), o.reference_frame, o.rsc_refine_iterations, o.metric_fit_world,
                                  o.shape_frames, o.animal_size, o.init_yaws, JointSourceName(o.joints.source),
-                                 o.joints.regressor.string(), o.both_ends ? "|both_ends" : ""));
+                                 o.joints.regressor.string(),
+                                 o.both_ends ? (o.ends_by_loss ? "|both_ends:loss" : "|both_ends:travel") : ""));
 }
 
 // The stages of one sequence's reconstruction, named in failed_sequences.

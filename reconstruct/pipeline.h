@@ -38,7 +38,8 @@ struct RunOptions {
   std::vector<std::string> weights;   // "term=value"
   std::vector<std::string> disable;   // term names
   int init_yaws = 8;       // yaw candidates of the mask/depth placement
-  bool both_ends = true;   // also fit from the initial placement turned end to end; keep the lower final loss (--no-both-ends: off)
+  bool both_ends = true;   // also fit from the initial placement turned end to end, keep the better (--no-both-ends: off)
+  bool ends_by_loss = false;  // --ends-by-loss: the lower final loss decides, never the direction of travel (ChooseEnd)
   JointOutputOptions joints;  // --joints regressor|map, --joint-regressor FILE (joint_output.h)
   fs::path shape;          // shape.npz of `paw4d-recon shape` (betas + offsets + scale), optional
   // The reference stage's one-view instance shape (betas + offsets + scale) for the motion stage;

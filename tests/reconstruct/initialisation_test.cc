@@ -127,6 +127,50 @@ TEST(InitialisationTest, TurnedEndToEndSwapsHeadAndTailInPlace) {
   }
 }
 
+// A body walking along its heading at a known speed: path length and agreement have their
+// closed-form values, and turning it end to end flips the agreement's sign.
+std::vector<FrameParams> Walking(double heading, double direction, double step, int frames) {
+  std::vector<FrameParams> walk(frames);
+  for (int t = 0; t < frames; ++t) {
+    walk[t].pose = MatX3d::Zero(Model().num_joints(), 3);
+    walk[t].pose(0, 2) = heading;
+    walk[t].translation = Vec3d(std::cos(direction), std::sin(direction), 0) * step * t + Vec3d(0, 0, 0.01 * (t % 2));
+  }
+  return walk;
+}
+
+TEST(InitialisationTest, TravelAlongHeadingHasItsClosedFormValues) {
+  const TravelDirection ahead = TravelAlongHeading(Walking(0.4, 0.4, 0.05, 10));
+  EXPECT_NEAR(ahead.path_length, 9 * 0.05, 1e-12);  // the vertical bob does not count
+  EXPECT_NEAR(ahead.agreement, 1.0, 1e-12);
+  EXPECT_NEAR(TravelAlongHeading(Walking(0.4 + std::numbers::pi, 0.4, 0.05, 10)).agreement, -1.0, 1e-12);
+  EXPECT_NEAR(TravelAlongHeading(Walking(0.4 + std::numbers::pi / 2, 0.4, 0.05, 10)).agreement, 0.0, 1e-12);
+  EXPECT_NEAR(TravelAlongHeading(Walking(0.4, 0.4 + std::numbers::pi / 3, 0.05, 10)).agreement, 0.5, 1e-12);
+  const TravelDirection turned = TravelAlongHeading(TurnedEndToEnd(Model(), Eigen::VectorXd(), 1.0, Walking(0.4, 0.4, 0.05, 10)));
+  EXPECT_NEAR(turned.agreement, -1.0, 1e-9);
+  EXPECT_NEAR(turned.path_length, ahead.path_length, 1e-9);  // the turn keeps the centre's place
+  EXPECT_EQ(TravelAlongHeading(Walking(0.4, 0.4, 0.0, 10)).agreement, 0.0);  // standing still
+  EXPECT_EQ(TravelAlongHeading(Walking(0.4, 0.4, 0.05, 2)).agreement, 0.0);  // no interior frame
+}
+
+TEST(InitialisationTest, ChooseEndKeepsTheFitMovingHeadFirstElseTheLowerLoss) {
+  const TravelDirection forwards{2.0, 0.96}, backwards{2.0, -0.96}, sideways{2.0, 0.3}, short_walk{0.4, 0.96};
+  const double length = 1.0;
+  // Travel decides when both fits move along their axis in opposite senses, whatever the losses.
+  EXPECT_FALSE(ChooseEnd(0.55, false, forwards, 0.50, false, backwards, length).keep_turned);
+  EXPECT_TRUE(ChooseEnd(0.50, false, backwards, 0.55, false, forwards, length).keep_turned);
+  EXPECT_STREQ(ChooseEnd(0.55, false, forwards, 0.50, false, backwards, length).decided_by, "direction of travel");
+  // Sideways, too short or not opposite: the loss decides.
+  EXPECT_TRUE(ChooseEnd(0.55, false, sideways, 0.50, false, TravelDirection{2.0, -0.3}, length).keep_turned);
+  EXPECT_TRUE(ChooseEnd(0.55, false, short_walk, 0.50, false, TravelDirection{0.4, -0.96}, length).keep_turned);
+  EXPECT_FALSE(ChooseEnd(0.50, false, forwards, 0.55, false, forwards, length).keep_turned);
+  EXPECT_STREQ(ChooseEnd(0.50, false, sideways, 0.55, false, sideways, length).decided_by, "loss");
+  EXPECT_TRUE(ChooseEnd(0.55, false, forwards, 0.50, false, backwards, length, /*travel_decides=*/false).keep_turned);
+  // A diverged fit never wins.
+  EXPECT_FALSE(ChooseEnd(0.55, false, backwards, 0.50, true, forwards, length).keep_turned);
+  EXPECT_TRUE(ChooseEnd(0.50, true, forwards, 0.55, false, backwards, length).keep_turned);
+}
+
 TEST(InitialisationTest, HeadingChoiceDoesNotDependOnTheWorldScale) {
   // The same scene in a world scaled by s (cameras' centres and depth times s, model scale s):
   // the chosen candidate is the same for every s.

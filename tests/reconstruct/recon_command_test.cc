@@ -16,6 +16,7 @@
 #include "core/mesh.h"
 #include "core/npy.h"
 #include "core/raster.h"
+#include "reconstruct/initialisation.h"
 #include "tests/reconstruct/test_model.h"
 #include "tests/reconstruct/toy_dataset.h"
 #include "tests/test_util.h"
@@ -363,6 +364,12 @@ TEST(ReconCommandTest, BothEndsKeepsTheFitWithTheLowerLoss) {
   EXPECT_DOUBLE_EQ(both["loss_initial"].get<double>(), one["final"]["total"].get<double>());  // the same first fit
   EXPECT_LT(both["loss_turned"].get<double>(), both["loss_initial"].get<double>());
   EXPECT_EQ(both["kept"], "turned");
+  // The travel record: the toy walks head first, so the turned fit moves head first and the
+  // initial one tail first; its 4 frames cover less than half a body length, so the loss decides.
+  EXPECT_LT(both["travel_initial"]["agreement"].get<double>(), -0.9);
+  EXPECT_GT(both["travel_turned"]["agreement"].get<double>(), 0.9);
+  EXPECT_LT(both["travel_turned"]["path_length"].get<double>(), kTravelMinBodyLengths * both["body_length"].get<double>());
+  EXPECT_EQ(both["decided_by"], "loss");
   EXPECT_DOUBLE_EQ(log["final"]["total"].get<double>(), both["loss_turned"].get<double>());
   for (double h : RootHeadings(seq)) EXPECT_NEAR(std::remainder(h - 0.2, 2 * std::numbers::pi), 0.0, 0.1) << h;
   EXPECT_NE(one["config_sha256"], log["config_sha256"]);  // the option is part of the configuration
