@@ -499,6 +499,7 @@ SequenceObjective::SequenceObjective(const SequenceFitInput& input, const FitCon
   bodies_.resize(input.frames.size());
   vertices_in_camera_.resize(input.frames.size());
   grads_.resize(input.frames.size());
+  if (uses_edges_) pred_edges_.resize(input.frames.size());
 }
 
 SequenceObjective::~SequenceObjective() = default;
@@ -553,10 +554,11 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
         g.written = ctx.image_roi.rect.Union(ctx.edge_roi.Grown(1, rb.width, rb.height));
       }
       if (!rsc_pixels_.empty()) ctx.rsc_pixels = &rsc_pixels_[t];
-      std::optional<EdgeMap> pred_edges;
       if (uses_edges_) {
-        pred_edges.emplace(rb.silhouette, rb.width, rb.height, ctx.edge_roi, config_.edge_eps);
-        ctx.pred_edges = &*pred_edges;
+        // E(A) on the spans near the soft band and the observed edges (A is 0/1 elsewhere).
+        pred_edges_[t].Compute(rb.silhouette, rb.width, rb.height, ctx.edge_roi, config_.edge_eps, &rb.band,
+                               &obs.mask_edges);
+        ctx.pred_edges = &pred_edges_[t];
       }
       for (size_t k = 0; k < nft; ++k)
         frame_values[t][k] =

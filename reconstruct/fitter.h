@@ -226,6 +226,7 @@ class SequenceObjective {
   std::vector<model::ModelOutput> bodies_;
   std::vector<MatX3d> vertices_in_camera_;
   std::vector<FrameGradient> grads_;
+  std::vector<EdgeMap> pred_edges_;  // per frame E(A), when uses_edges_
   double sequence_factor_ = 1.0;
 };
 

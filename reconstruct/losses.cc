@@ -8,16 +8,6 @@
 
 namespace paw4d::recon {
 
-double SmoothL1(double x, double beta) {
-  const double a = std::abs(x);
-  return a < beta ? 0.5 * x * x / beta : a - 0.5 * beta;
-}
-
-double SmoothL1Derivative(double x, double beta) {
-  if (std::abs(x) < beta) return x / beta;
-  return x > 0 ? 1.0 : -1.0;
-}
-
 namespace {
 // Calls fn(q) for the pixels of `roi` (all `npix` pixels when null) in row-major order: the
 // sums below visit the pixels that contribute in the same order either way.
@@ -57,21 +47,82 @@ PixelRect RoiOrFull(const PixelRect* roi, int w, int h) { return roi ? *roi : Pi
 
 }  // namespace
 
-EdgeMap::EdgeMap(const Image& x, int w, int h, const PixelRect& r, double eps) : w_(w), h_(h), r_(r) {
+EdgeMap::EdgeMap(const Image& x, int w, int h, const PixelRect& r, double eps) { Compute(x, w, h, r, eps); }
+
+void EdgeMap::ClearSpans() {
+  for (const Span& s : spans_) std::fill_n(mag_.begin() + static_cast<ptrdiff_t>(Local(s.u0, s.v)), s.u1 - s.u0 + 1, 0.0);
+  spans_.clear();
+}
+
+void EdgeMap::MakeSpans(const std::vector<uint8_t>* soft, const Image* other) {
+  row_spans_.assign(1, 0);
+  if (!sparse_) {
+    for (int v = r_.v0; v <= r_.v1; ++v) {
+      spans_.push_back(Span{v, r_.u0, r_.u1});
+      row_spans_.push_back(static_cast<int32_t>(spans_.size()));
+    }
+    return;
+  }
+  // Per row v: col[i] = a soft pixel in rows v − 1 .. v + 1 of column r.u0 − 1 + i (0 outside
+  // the image), on[i] = col[i .. i + 2] has one, or `other` is non-zero at (r.u0 + i, v).
+  const int nc = rw_ + 2;
+  near_soft_.assign(static_cast<size_t>(2 * nc + w_ + 2), 0);
+  uint8_t* col = near_soft_.data();
+  uint8_t* on = col + nc;
+  const uint8_t* zero_row = on + nc;  // w_ + 2 zeros
+  const int ua = std::max(0, r_.u0 - 1), ub = std::min(w_ - 1, r_.u1 + 1);
+  const int ia = ua - (r_.u0 - 1), n = ub - ua + 1;  // col index of column ua, columns inside the image
+  auto soft_row = [&](int v) { return v < 0 || v >= h_ ? zero_row : soft->data() + static_cast<size_t>(v) * w_ + ua; };
+  for (int v = r_.v0; v <= r_.v1; ++v) {
+    const uint8_t *s0 = soft_row(v - 1), *s1 = soft_row(v), *s2 = soft_row(v + 1);
+    uint8_t* c = col + ia;
+    for (int i = 0; i < n; ++i) c[i] = s0[i] | s1[i] | s2[i];
+    for (int i = 0; i < rw_; ++i) on[i] = col[i] | col[i + 1] | col[i + 2];
+    if (other) {
+      const double* o = other->data() + static_cast<size_t>(v) * w_ + r_.u0;
+      for (int i = 0; i < rw_; ++i) on[i] |= static_cast<uint8_t>(o[i] != 0);
+    }
+    // The Sobel of the image border reads the zero padding.
+    if (v == 0 || v == h_ - 1) std::fill_n(on, rw_, 1);
+    if (r_.u0 == 0) on[0] = 1;
+    if (r_.u1 == w_ - 1) on[rw_ - 1] = 1;
+    for (int i = 0; i < rw_;) {
+      if (!on[i]) {
+        ++i;
+        continue;
+      }
+      int j = i;
+      while (j + 1 < rw_ && on[j + 1]) ++j;
+      spans_.push_back(Span{v, r_.u0 + i, r_.u0 + j});
+      i = j + 1;
+    }
+    row_spans_.push_back(static_cast<int32_t>(spans_.size()));
+  }
+}
+
+void EdgeMap::Compute(const Image& x, int w, int h, const PixelRect& r, double eps, const std::vector<uint8_t>* soft,
+                      const Image* other) {
   PAW4D_CHECK(x.size() == static_cast<size_t>(w) * h, "sobel: size {} != {}x{}", x.size(), w, h);
+  PAW4D_CHECK(!soft || soft->size() == x.size(), "sobel: soft mask size {} != {}", soft ? soft->size() : 0, x.size());
+  PAW4D_CHECK(!other || other->size() == x.size(), "sobel: other map size {} != {}", other ? other->size() : 0, x.size());
+  ClearSpans();  // mag_ is 0 again everywhere (in the old layout, hence in any)
+  w_ = w, h_ = h, r_ = r;
   rw_ = r.empty() ? 0 : r.u1 - r.u0 + 1;
   rh_ = r.empty() ? 0 : r.v1 - r.v0 + 1;
-  const size_t n = static_cast<size_t>(rw_) * rh_;
-  gx_.resize(n);
-  gy_.resize(n);
-  norm_.resize(n);
-  mag_.resize(n);
+  const size_t n = size();
+  if (mag_.size() < n) mag_.resize(n, 0.0);
+  if (gx_.size() < n) gx_.resize(n), gy_.resize(n), norm_.resize(n);
+  // Flat pixels (Gx = Gy = 0) have E = sqrt(eps²) − eps: skipped only where that is exactly 0.
+  sparse_ = soft != nullptr && std::sqrt(eps * eps) - eps == 0;
+  other_ = sparse_ ? other : nullptr;
+  MakeSpans(soft, other_);
   // Correlation with the Sobel kernels, zero padding outside the image.
   auto pixel = [&](int u, int v) -> double {
     return (u < 0 || v < 0 || u >= w || v >= h) ? 0.0 : x[static_cast<size_t>(v) * w + u];
   };
-  for (int v = r.v0; v <= r.v1; ++v)
-    for (int u = r.u0; u <= r.u1; ++u) {
+  for (const Span& s : spans_) {
+    const int v = s.v;
+    for (int u = s.u0; u <= s.u1; ++u) {
       const size_t q = static_cast<size_t>(v) * w + u;
       double a, b, c, d, f, g, hh, i;
       if (u > 0 && v > 0 && u + 1 < w && v + 1 < h) {
@@ -87,44 +138,72 @@ EdgeMap::EdgeMap(const Image& x, int w, int h, const PixelRect& r, double eps) :
       norm_[k] = std::sqrt(gx_[k] * gx_[k] + gy_[k] * gy_[k] + eps * eps);
       mag_[k] = norm_[k] - eps;
     }
+  }
+}
+
+template <class GradAt>
+void EdgeMap::BackwardImpl(GradAt&& grad_at, Image* grad_image) const {
+  if (r_.empty()) return;
+  // dE/dGx = Gx / sqrt(Gx² + Gy² + eps²), held in buffers padded by 2 pixels of zeros: the
+  // adjoint reads one pixel beyond the rectangle grown by one, where the gradient is 0. Outside
+  // the spans Gx = Gy = 0, so dE/dG is 0 there (the buffers' zeros).
+  const int pw = rw_ + 4, ph = rh_ + 4;
+  const size_t np = static_cast<size_t>(pw) * ph;
+  if (dgx_.size() < np) dgx_.resize(np, 0.0), dgy_.resize(np, 0.0);
+  auto padded = [&](int u, int v) { return static_cast<size_t>(v - r_.v0 + 2) * pw + (u - r_.u0 + 2); };
+  for (const Span& s : spans_)
+    for (int u = s.u0; u <= s.u1; ++u) {
+      const size_t k = Local(u, s.v), pk = padded(u, s.v);
+      dgx_[pk] = grad_at(k) * gx_[k] / norm_[k];
+      dgy_[pk] = grad_at(k) * gy_[k] / norm_[k];
+    }
+  // Adjoint of correlation with kernel K: dX(p) = Σ_k K(k) dG(p − k) (the sums and their order
+  // of a zero-padded whole-image pass), at the pixels within one pixel of a span (elsewhere every
+  // dG read is 0 and the sum is +0).
+  const PixelRect out = r_.Grown(1, w_, h_);
+  for (int v = out.v0; v <= out.v1; ++v) {
+    // The runs of row v: the spans of rows v − 1 .. v + 1 grown by one pixel, merged.
+    out_spans_.clear();
+    for (int j = std::max(0, v - 1 - r_.v0); j <= std::min(rh_ - 1, v + 1 - r_.v0); ++j)
+      for (int k = row_spans_[j]; k < row_spans_[j + 1]; ++k)
+        out_spans_.push_back(Span{v, std::max(out.u0, spans_[k].u0 - 1), std::min(out.u1, spans_[k].u1 + 1)});
+    std::sort(out_spans_.begin(), out_spans_.end(), [](const Span& a, const Span& b) { return a.u0 < b.u0; });
+    // Rows v − 1, v, v + 1 of the padded buffers; column u is at index u − r.u0 + 2.
+    const size_t row = static_cast<size_t>(v - r_.v0 + 1) * pw;
+    const double* xm = dgx_.data() + row + 2;
+    const double* x0 = xm + pw;
+    const double* xp = x0 + pw;
+    const double* ym = dgy_.data() + row + 2;
+    const double* yp = ym + 2 * pw;
+    double* gi = grad_image->data() + static_cast<size_t>(v) * w_;
+    int done = out.u0 - 1;  // the columns up to here are written (runs may overlap)
+    for (const Span& s : out_spans_)
+      for (int u = std::max(s.u0, done + 1); u <= s.u1; ++u) {
+        const int i = u - r_.u0;
+        double sum = 0;
+        sum += (xp[i - 1] + 2 * x0[i - 1] + xm[i - 1]);
+        sum -= (xp[i + 1] + 2 * x0[i + 1] + xm[i + 1]);
+        sum += (ym[i + 1] + 2 * ym[i] + ym[i - 1]);
+        sum -= (yp[i + 1] + 2 * yp[i] + yp[i - 1]);
+        gi[u] += sum;
+        done = u;
+      }
+  }
+  for (const Span& s : spans_) {
+    const size_t pk = padded(s.u0, s.v);
+    std::fill_n(dgx_.begin() + static_cast<ptrdiff_t>(pk), s.u1 - s.u0 + 1, 0.0);
+    std::fill_n(dgy_.begin() + static_cast<ptrdiff_t>(pk), s.u1 - s.u0 + 1, 0.0);
+  }
 }
 
 void EdgeMap::Backward(const std::vector<double>& grad_mag, Image* grad_image) const {
   if (r_.empty()) return;
-  PAW4D_CHECK(grad_mag.size() == mag_.size(), "edge map gradient: {} values for {}", grad_mag.size(), mag_.size());
-  // dE/dGx = Gx / sqrt(Gx² + Gy² + eps²), held in buffers padded by 2 pixels of zeros: the
-  // adjoint reads one pixel beyond the rectangle grown by one, where the gradient is 0.
-  const int pw = rw_ + 4, ph = rh_ + 4;
-  std::vector<double> dgx(static_cast<size_t>(pw) * ph, 0.0), dgy(static_cast<size_t>(pw) * ph, 0.0);
-  for (int j = 0; j < rh_; ++j)
-    for (int i = 0; i < rw_; ++i) {
-      const size_t k = static_cast<size_t>(j) * rw_ + i;
-      const size_t pk = static_cast<size_t>(j + 2) * pw + (i + 2);
-      dgx[pk] = grad_mag[k] * gx_[k] / norm_[k];
-      dgy[pk] = grad_mag[k] * gy_[k] / norm_[k];
-    }
-  // Adjoint of correlation with kernel K: dX(p) = Σ_k K(k) dG(p − k) (the sums and their order
-  // of a zero-padded whole-image pass).
-  const PixelRect out = r_.Grown(1, w_, h_);
-  for (int v = out.v0; v <= out.v1; ++v) {
-    // Rows v − 1, v, v + 1 of the padded buffers; column u is at index u − r.u0 + 2.
-    const size_t row = static_cast<size_t>(v - r_.v0 + 1) * pw;
-    const double* xm = dgx.data() + row + 2;
-    const double* x0 = xm + pw;
-    const double* xp = x0 + pw;
-    const double* ym = dgy.data() + row + 2;
-    const double* yp = ym + 2 * pw;
-    double* gi = grad_image->data() + static_cast<size_t>(v) * w_;
-    for (int u = out.u0; u <= out.u1; ++u) {
-      const int i = u - r_.u0;
-      double s = 0;
-      s += (xp[i - 1] + 2 * x0[i - 1] + xm[i - 1]);
-      s -= (xp[i + 1] + 2 * x0[i + 1] + xm[i + 1]);
-      s += (ym[i + 1] + 2 * ym[i] + ym[i - 1]);
-      s -= (yp[i + 1] + 2 * yp[i] + yp[i - 1]);
-      gi[u] += s;
-    }
-  }
+  PAW4D_CHECK(grad_mag.size() >= size(), "edge map gradient: {} values for {}", grad_mag.size(), size());
+  BackwardImpl([&](size_t k) { return grad_mag[k]; }, grad_image);
+}
+
+void EdgeMap::BackwardUniform(double grad, Image* grad_image) const {
+  BackwardImpl([&](size_t) { return grad; }, grad_image);
 }
 
 Image SobelMagnitude(const Image& image, int width, int height, double eps, const PixelRect* roi) {
@@ -148,35 +227,49 @@ void SobelMagnitudeBackward(const Image& image, int w, int h, double eps, const 
   e.Backward(g, grad_image);
 }
 
-double BoundaryRatioLoss(const EdgeMap& e, const Image& obs_edges, double beta, double scale, Image* grad_pred) {
+namespace {
+// Calls fn(u, v) for the pixels of e.rect() where E or `obs_edges` may be non-zero, in row-major
+// order: the spans when they cover `obs_edges`, otherwise the whole rectangle. The boundary sums
+// see the same non-zero terms in the same order either way (the other pixels add exact zeros).
+template <class Fn>
+void ForEachEdgePixel(const EdgeMap& e, const Image& obs_edges, Fn&& fn) {
+  if (e.SpansCover(obs_edges)) {
+    for (const EdgeMap::Span& s : e.spans())
+      for (int u = s.u0; u <= s.u1; ++u) fn(u, s.v);
+    return;
+  }
   const PixelRect& r = e.rect();
-  double sum_pred = 0, sum_obs = 1e-6;
   for (int v = r.v0; v <= r.v1; ++v)
-    for (int u = r.u0; u <= r.u1; ++u) {
-      sum_pred += e.at(u, v);
-      sum_obs += obs_edges[static_cast<size_t>(v) * e.width() + u];
-    }
+    for (int u = r.u0; u <= r.u1; ++u) fn(u, v);
+}
+}  // namespace
+
+double BoundaryRatioLoss(const EdgeMap& e, const Image& obs_edges, double beta, double scale, Image* grad_pred) {
+  double sum_pred = 0, sum_obs = 1e-6;
+  ForEachEdgePixel(e, obs_edges, [&](int u, int v) {
+    sum_pred += e.at(u, v);
+    sum_obs += obs_edges[static_cast<size_t>(v) * e.width() + u];
+  });
   const double x = sum_pred / sum_obs - 1.0;
   const double loss = SmoothL1(x, beta);
-  if (grad_pred) e.Backward(std::vector<double>(e.size(), scale * SmoothL1Derivative(x, beta) / sum_obs), grad_pred);
+  if (grad_pred) e.BackwardUniform(scale * SmoothL1Derivative(x, beta) / sum_obs, grad_pred);
   return loss;
 }
 
 double BoundaryAlignLoss(const EdgeMap& e, const Image& obs_edges, double beta, double scale, Image* grad_pred) {
-  const PixelRect& r = e.rect();
   double sum_obs = 1e-6, total = 0;
-  for (int v = r.v0; v <= r.v1; ++v)
-    for (int u = r.u0; u <= r.u1; ++u) {
-      const size_t q = static_cast<size_t>(v) * e.width() + u;
-      sum_obs += obs_edges[q];
-      total += SmoothL1(e.at(u, v) - obs_edges[q], beta);
-    }
+  ForEachEdgePixel(e, obs_edges, [&](int u, int v) {
+    const size_t q = static_cast<size_t>(v) * e.width() + u;
+    sum_obs += obs_edges[q];
+    total += SmoothL1(e.at(u, v) - obs_edges[q], beta);
+  });
   if (grad_pred) {
-    std::vector<double> g(e.size());
-    for (int v = r.v0; v <= r.v1; ++v)
-      for (int u = r.u0; u <= r.u1; ++u)
-        g[e.Local(u, v)] =
-            scale * SmoothL1Derivative(e.at(u, v) - obs_edges[static_cast<size_t>(v) * e.width() + u], beta) / sum_obs;
+    // dL/dE on the spans (the backward pass reads it there only).
+    std::vector<double>& g = e.GradientScratch();
+    for (const EdgeMap::Span& s : e.spans())
+      for (int u = s.u0; u <= s.u1; ++u)
+        g[e.Local(u, s.v)] =
+            scale * SmoothL1Derivative(e.at(u, s.v) - obs_edges[static_cast<size_t>(s.v) * e.width() + u], beta) / sum_obs;
     e.Backward(g, grad_pred);
   }
   return total / sum_obs;

@@ -6,6 +6,7 @@
 //
 // Images are row-major H×W vectors of doubles. "pred" is the rendered (predicted) quantity,
 // "obs" the observation (mask / depth of the input video, i.e. the target of the fit).
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -22,8 +23,15 @@ using Image = std::vector<double>;  // row-major H×W
 // makes the result exact and the cost proportional to the animal's size.
 
 // Smooth-L1 (Huber) penalty ρ_β(x) = x²/(2β) for |x| < β, |x| − β/2 otherwise, and ρ'.
-double SmoothL1(double x, double beta);
-double SmoothL1Derivative(double x, double beta);
+// (Inline: the edge and depth terms call them once per pixel.)
+inline double SmoothL1(double x, double beta) {
+  const double a = std::abs(x);
+  return a < beta ? 0.5 * x * x / beta : a - 0.5 * beta;
+}
+inline double SmoothL1Derivative(double x, double beta) {
+  if (std::abs(x) < beta) return x / beta;
+  return x > 0 ? 1.0 : -1.0;
+}
 
 // Where a whole-image term may look: the pixels of `rect` in a `width`-wide image. The caller
 // guarantees that the term's inputs vanish outside it (the terms then give the same value as a
@@ -48,27 +56,76 @@ void SobelMagnitudeBackward(const Image& image, int width, int height, double ep
                             Image* grad_image, const PixelRect* roi = nullptr);
 
 // The Sobel edge magnitude E(X) of an image inside a rectangle (the values of SobelMagnitude
-// there), kept with what its backward pass needs: both boundary terms of a frame share one.
+// there), kept with what its backward pass needs: both boundary terms of a frame share one. An
+// EdgeMap kept between calls (Compute) reuses its buffers.
+//
+// Sparse evaluation: with `soft` (a W·H mask, e.g. the renderer's band), the caller guarantees
+// that every pixel of `rect` whose 3×3 neighbourhood holds no `soft` pixel has a constant 3×3
+// neighbourhood inside the image (a hard 0/1 image away from its soft band). There Gx = Gy = 0
+// and E = sqrt(eps²) − eps, which is exactly 0 for the eps values where that rounds to 0 (as
+// 1e-2 does; otherwise every pixel is computed). E is then computed on the spans only: runs of
+// pixels within one pixel of a `soft` pixel, or on the image border (zero padding), or where
+// `other` (optional W·H, e.g. the observed E(M)) is non-zero, so that a loss over both maps may
+// visit the spans only. The sums of the boundary terms see the same non-zero values in the same
+// order either way, so results are bit-identical to a whole-rectangle pass.
 class EdgeMap {
  public:
+  // A run of pixels u0..u1 (inclusive) of image row v.
+  struct Span {
+    int v, u0, u1;
+  };
+  EdgeMap() = default;
   EdgeMap(const Image& image, int width, int height, const PixelRect& rect, double eps);
+  // Recomputes E of `image` inside `rect` (see above for `soft` and `other`; null = every pixel of
+  // `rect`), reusing the buffers of the last call.
+  void Compute(const Image& image, int width, int height, const PixelRect& rect, double eps,
+               const std::vector<uint8_t>* soft = nullptr, const Image* other = nullptr);
   const PixelRect& rect() const { return r_; }
   int width() const { return w_; }
   int height() const { return h_; }
-  // E at pixel (u, v) of rect().
+  // The pixels of rect() where E or `other` may be non-zero, row-major order (runs of one row
+  // ascending in u). E is exactly 0 elsewhere.
+  const std::vector<Span>& spans() const { return spans_; }
+  // E at pixel (u, v) of rect() (0 outside the spans).
   double at(int u, int v) const { return mag_[Local(u, v)]; }
   // Index of (u, v) in rect-sized buffers (row-major over rect()).
   size_t Local(int u, int v) const { return static_cast<size_t>(v - r_.v0) * rw_ + (u - r_.u0); }
-  size_t size() const { return mag_.size(); }
+  size_t size() const { return static_cast<size_t>(rw_) * rh_; }
   // Adds dL/d(image) to `grad_image` (full image, written inside rect() grown by one pixel) given
-  // dL/dE at the pixels of rect() (`grad_magnitude`, rect-sized, Local order).
+  // dL/dE at the pixels of rect() (`grad_magnitude`, rect-sized, Local order; read on the spans only).
   void Backward(const std::vector<double>& grad_magnitude, Image* grad_image) const;
+  // The same for dL/dE = `grad` at every pixel of rect().
+  void BackwardUniform(double grad, Image* grad_image) const;
+  // A rect-sized scratch buffer (Local order) for a caller's dL/dE, kept between calls.
+  std::vector<double>& GradientScratch() const {
+    if (grad_scratch_.size() < size()) grad_scratch_.resize(size());
+    return grad_scratch_;
+  }
+  // The spans hold every non-zero pixel of `x` inside rect() (it was Compute's `other`, or
+  // the spans are whole rows).
+  bool SpansCover(const Image& x) const { return !sparse_ || &x == other_; }
 
  private:
-  int w_, h_;
+  void MakeSpans(const std::vector<uint8_t>* soft, const Image* other);
+  void ClearSpans();
+  template <class GradAt>
+  void BackwardImpl(GradAt&& grad_at, Image* grad_image) const;
+
+  int w_ = 0, h_ = 0;
   PixelRect r_;
   int rw_ = 0, rh_ = 0;
-  std::vector<double> gx_, gy_, norm_, mag_;  // Sobel responses, sqrt(Gx² + Gy² + eps²), E
+  std::vector<Span> spans_;
+  std::vector<int32_t> row_spans_;      // spans of rect row j: spans_[row_spans_[j] .. row_spans_[j + 1])
+  bool sparse_ = false;                 // the spans are not whole rows
+  const Image* other_ = nullptr;
+  std::vector<double> gx_, gy_, norm_;  // Sobel responses, sqrt(Gx² + Gy² + eps²): valid on the spans
+  std::vector<double> mag_;             // E: rect-sized, 0 outside the spans
+  std::vector<uint8_t> near_soft_;      // scratch of MakeSpans
+  // Backward's dE/dG buffers padded by 2 pixels (0 outside the spans, restored after each use),
+  // the output runs, and the callers' scratch.
+  mutable std::vector<double> dgx_, dgy_;
+  mutable std::vector<Span> out_spans_;
+  mutable std::vector<double> grad_scratch_;
 };
 
 // L_per = ρ(‖E(A)‖₁ / (‖E(M)‖₁ + ε) − 1): similar overall boundary length. `obs_edges` = E(M).

@@ -5,6 +5,7 @@
 #include <functional>
 #include <limits>
 #include <random>
+#include <tuple>
 
 #include "model/model.h"
 #include "reconstruct/depth_points.h"
@@ -110,6 +111,85 @@ TEST(LossesTest, BoundaryTermsValuesAndGradients) {
   const Image x = SoftBlob(10, 7, 4, 3);
   CheckImageGradient([&](const Image& a, Image* g) { return BoundaryRatioLoss(a, em, kW, kH, 0.01, 0.1, 1.0, g); }, x);
   CheckImageGradient([&](const Image& a, Image* g) { return BoundaryAlignLoss(a, em, kW, kH, 0.01, 0.1, 1.0, g); }, x);
+}
+
+// A silhouette as the renderer makes it, in a W×H image: hard 0/1 coverage of a disc, soft
+// (noisy) values on the band of pixels within 2 pixels (Chebyshev) of a coverage change, and
+// `band` marking them. The disc may touch the image border.
+struct BandedImage {
+  Image image;
+  std::vector<uint8_t> band;
+};
+BandedImage BandedDisc(int w, int h, double cx, double cy, double r, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> soft(0.01, 0.99);
+  BandedImage b{Image(static_cast<size_t>(w) * h), std::vector<uint8_t>(static_cast<size_t>(w) * h, 0)};
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) b.image[v * w + u] = std::hypot(u - cx, v - cy) < r ? 1.0 : 0.0;
+  const Image hard = b.image;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const double c = hard[v * w + u];
+      const bool edge = (u + 1 < w && hard[v * w + u + 1] != c) || (u > 0 && hard[v * w + u - 1] != c) ||
+                        (v + 1 < h && hard[(v + 1) * w + u] != c) || (v > 0 && hard[(v - 1) * w + u] != c);
+      if (!edge) continue;
+      for (int dv = -2; dv <= 2; ++dv)
+        for (int du = -2; du <= 2; ++du)
+          if (u + du >= 0 && u + du < w && v + dv >= 0 && v + dv < h) b.band[(v + dv) * w + u + du] = 1;
+    }
+  for (size_t q = 0; q < b.image.size(); ++q)
+    if (b.band[q]) b.image[q] = soft(rng);
+  return b;
+}
+
+// E(A) on the spans near the band (and the observed edges) gives the whole rectangle's values,
+// and the boundary terms on it give bit-identical losses and gradients, also when one EdgeMap is
+// recomputed for other images and rectangles (its buffers are reused), with the disc on the image
+// border, and with an eps whose flat value sqrt(eps²) − eps is not 0 (every pixel computed).
+TEST(LossesTest, SparseEdgeMapIsBitIdenticalToTheWholeRectangle) {
+  constexpr int w = 48, h = 40;
+  auto disc = [&](double cx, double cy, double r) {
+    Image d(w * h, 0.0);
+    for (int v = 0; v < h; ++v)
+      for (int u = 0; u < w; ++u) d[v * w + u] = std::hypot(u - cx, v - cy) < r ? 1.0 : 0.0;
+    return d;
+  };
+  const Image m = disc(22.0, 19.0, 11.0), m2 = disc(30.0, 12.0, 8.0);  // observed masks
+  EdgeMap sparse;  // reused across the cases
+  int sparse_cases = 0;
+  for (const double eps : {0.01, 1e-160})
+    for (const auto& [cx, cy, r, rect] :
+         std::vector<std::tuple<double, double, double, PixelRect>>{{20.5, 18.2, 12.0, PixelRect{3, 2, 44, 37}},
+                                                                    {25.3, 20.7, 9.5, PixelRect{0, 0, w - 1, h - 1}},
+                                                                    {3.2, 35.6, 10.0, PixelRect{0, 20, 30, h - 1}}}) {
+      const BandedImage a = BandedDisc(w, h, cx, cy, r, 7);
+      const Image em = SobelMagnitude(m, w, h, eps);
+      const EdgeMap full(a.image, w, h, rect, eps);
+      sparse.Compute(a.image, w, h, rect, eps, &a.band, &em);
+      size_t span_pixels = 0;
+      for (const EdgeMap::Span& s : sparse.spans()) span_pixels += s.u1 - s.u0 + 1;
+      if (span_pixels < full.size()) ++sparse_cases;
+      for (int v = rect.v0; v <= rect.v1; ++v)
+        for (int u = rect.u0; u <= rect.u1; ++u) ASSERT_EQ(sparse.at(u, v), full.at(u, v)) << u << "," << v;
+      for (const bool align : {false, true}) {
+        Image g_full(w * h, 0.0), g_sparse(w * h, 0.0);
+        const double l_full = align ? BoundaryAlignLoss(full, em, 0.1, 0.7, &g_full) : BoundaryRatioLoss(full, em, 0.1, 0.7, &g_full);
+        const double l_sparse =
+            align ? BoundaryAlignLoss(sparse, em, 0.1, 0.7, &g_sparse) : BoundaryRatioLoss(sparse, em, 0.1, 0.7, &g_sparse);
+        EXPECT_EQ(l_sparse, l_full) << "align " << align << " eps " << eps;
+        double norm = 0;
+        for (size_t q = 0; q < g_full.size(); ++q) {
+          ASSERT_EQ(g_sparse[q], g_full[q]) << "pixel " << q << " align " << align << " eps " << eps;
+          norm += g_full[q] * g_full[q];
+        }
+        EXPECT_GT(norm, 0);
+      }
+      // Against another observed map than the spans were made for, the terms visit the whole
+      // rectangle and still agree.
+      const Image em2 = SobelMagnitude(m2, w, h, eps);
+      EXPECT_EQ(BoundaryAlignLoss(sparse, em2, 0.1, 1, nullptr), BoundaryAlignLoss(full, em2, 0.1, 1, nullptr));
+    }
+  EXPECT_EQ(sparse_cases, 3);  // eps 0.01: sparse; 1e-160 (eps² subnormal): every pixel
 }
 
 TEST(LossesTest, DepthTermsValuesAndGradients) {
