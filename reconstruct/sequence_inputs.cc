@@ -164,6 +164,26 @@ void LoadFrames(SequenceInputs* in, const fs::path& seq_dir, int num_frames, con
   }
 }
 
+// The cameras a pose prior's source assumed: `K` (T, 3, 3) at `image_size` [W, H]; empty when the
+// file has no K (then its translation is taken as meant for the fit's camera).
+std::vector<Intrinsics> PoseInitIntrinsics(const NpzArchive& a, const fs::path& npz, int num_frames) {
+  if (!a.count("K")) return {};
+  const NpyArray& k = a.at("K");
+  if (k.size() != 9 * static_cast<size_t>(num_frames) || !a.count("image_size") || a.at("image_size").size() != 2)
+    throw FormatError(npz.string(), "K must be (T, 3, 3) with T = the number of frames, beside image_size (2,)",
+                      "re-import the pose prior (docs/formats/priors.md)");
+  const auto kv = k.ToDoubles(), size = a.at("image_size").ToDoubles();
+  std::vector<Intrinsics> cameras(num_frames);
+  for (int t = 0; t < num_frames; ++t) {
+    Mat3d m;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) m(r, c) = kv[9 * static_cast<size_t>(t) + 3 * r + c];
+    cameras[t] = Intrinsics::FromK(m, static_cast<int>(size[0]), static_cast<int>(size[1]));
+    cameras[t].Check(fmt::format("{} K of frame {}", npz.string(), t));
+  }
+  return cameras;
+}
+
 // The pose prior as read (camera frames); has_pose_init once PlacePoseInit placed it.
 void LoadPoseInit(SequenceInputs* in, int num_frames, const model::ArticulatedModel& model) {
   in->sources["pose_init"] = {{"source", "rest pose placed by mask and depth"}};
@@ -196,6 +216,7 @@ void LoadPoseInit(SequenceInputs* in, int num_frames, const model::ArticulatedMo
                  model.num_betas());
   }
   in->pose_init_betas = betas;
+  const std::vector<Intrinsics> source_cameras = PoseInitIntrinsics(a, npz, num_frames);
   in->pose_init_camera.resize(num_frames);
   for (int t = 0; t < num_frames; ++t) {
     CameraFramePose& p = in->pose_init_camera[t];
@@ -203,6 +224,7 @@ void LoadPoseInit(SequenceInputs* in, int num_frames, const model::ArticulatedMo
     for (int k = 0; k < nj; ++k)
       for (int c = 0; c < 3; ++c) p.pose(k, c) = pv[(static_cast<size_t>(t) * nj + k) * 3 + c];
     p.translation = Vec3d(tv[3 * t], tv[3 * t + 1], tv[3 * t + 2]);
+    if (!source_cameras.empty()) p.intrinsics = source_cameras[t];
   }
   in->sources["pose_init"] = {{"source", in->priors["pose_init"].value("source", std::string("prior"))},
                               {"file", npz.string()}};
@@ -231,6 +253,15 @@ cv::Mat ObservedDepth(const FrameObservation& obs) {
   return d;
 }
 
+Vec3d SameImagePlacement(const Vec3d& in_prior_camera, const Intrinsics& prior, const Intrinsics& fit) {
+  if (prior.width <= 0) return in_prior_camera;
+  const Intrinsics source = prior.Resized(fit.width, fit.height);
+  const double z = in_prior_camera.z();
+  const double u = source.fx * in_prior_camera.x() / z + source.cx, v = source.fy * in_prior_camera.y() / z + source.cy;
+  const double z_fit = z * std::sqrt((fit.fx * fit.fy) / (source.fx * source.fy));
+  return Vec3d((u - fit.cx) * z_fit / fit.fx, (v - fit.cy) * z_fit / fit.fy, z_fit);
+}
+
 void PlacePoseInit(SequenceInputs* in, const model::ArticulatedModel& model) {
   if (in->pose_init_camera.empty()) return;
   FrameParams rest;
@@ -244,7 +275,8 @@ void PlacePoseInit(SequenceInputs* in, const model::ArticulatedModel& model) {
     const Isometry3d& wc = in->frames[t].camera.world_from_camera;
     p.pose = c.pose;
     p.pose.row(0) = model::MatrixToAxisAngle(wc.linear() * model::AxisAngleToMatrix(c.pose.row(0).transpose())).transpose();
-    p.translation = wc.linear() * (root + c.translation) + wc.translation() - root;
+    const Vec3d root_in_camera = SameImagePlacement(root + c.translation, c.intrinsics, in->frames[t].camera.intrinsics);
+    p.translation = wc.linear() * root_in_camera + wc.translation() - root;
   }
   in->has_pose_init = true;
 }

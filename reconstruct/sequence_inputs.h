@@ -32,7 +32,16 @@ struct InputWorld {
 struct CameraFramePose {
   MatX3d pose;         // J×3 axis-angle, row 0 = global orientation in the camera frame
   Vec3d translation;   // vertices_in_camera = Forward(betas, pose) + translation
+  Intrinsics intrinsics;  // the camera the source assumed (the prior's K at its image size); width 0: unknown
 };
+
+// The camera-frame position of a point (the model's root) that the prior's source placed at
+// `in_prior_camera` under its own intrinsics `prior` (e.g. AniMer's focal 1000/256 · max(W, H)),
+// moved so that under `fit` (the fit's camera at the fit size) it projects to the same pixel at
+// the same apparent size: depth × f_fit / f_prior (f = √(fx·fy)), then unprojected through `fit`.
+// Both intrinsics are brought to the same image size first (Intrinsics::Resized). An unknown `prior`
+// (width 0) returns the point unchanged.
+Vec3d SameImagePlacement(const Vec3d& in_prior_camera, const Intrinsics& prior, const Intrinsics& fit);
 
 struct SequenceInputs {
   std::string name, species;
@@ -70,7 +79,7 @@ SequenceInputs LoadSequenceInputs(const fs::path& seq_dir, const SequenceInputOp
 
 // Converts the camera-frame pose prior into the fit world with each frame's camera (Forward
 // rotates about the rest root J0: world pose row 0 = log(R_wc R0), translation
-// = R_wc (J0 + transl) + t_wc − J0).
+// = R_wc p + t_wc − J0 with p = SameImagePlacement(J0 + transl, the prior's K, the fit camera's)).
 void PlacePoseInit(SequenceInputs* in, const model::ArticulatedModel& model);
 
 // The observation's mask as CV_8U 0/255 and its depth as CV_32F (0 = unknown), fit resolution.

@@ -283,5 +283,43 @@ TEST(PriorWorldTest, LevelZeroPriorsReproduceTheGroundTruthRun) {
               world_scale, iou_prior, iou_gt, max_err, max_vertex);
 }
 
+// A pose prior whose source assumed another camera (AniMer: focal 1000/256 · max(W, H)) is placed
+// where the fit's camera sees it at the same pixel and the same apparent size: the root projects
+// to the prior's pixel, and its depth scales with the focal lengths' ratio.
+TEST(PriorWorldTest, APosePriorIsPlacedAtItsPixelAndSizeUnderTheFitCamera) {
+  const Intrinsics fit = Intrinsics::FromFocal(300, 256, 192);
+  Intrinsics animer = Intrinsics::FromFocal(2000, 512, 384);  // 1000/256 · 512, twice the fit size
+  animer.cx += 7.5, animer.cy -= 3.25;                         // and a principal point off the centre
+  const Vec3d root(0.4, -0.2, 9.0);
+  const Vec3d placed = SameImagePlacement(root, animer, fit);
+  const Intrinsics animer_at_fit_size = animer.Resized(256, 192);
+  auto pixel = [](const Intrinsics& k, const Vec3d& x) { return Vec2d(k.fx * x.x() / x.z() + k.cx, k.fy * x.y() / x.z() + k.cy); };
+  EXPECT_NEAR((pixel(fit, placed) - pixel(animer_at_fit_size, root)).norm(), 0.0, 1e-9);
+  EXPECT_NEAR(placed.z(), root.z() * 300.0 / 1000.0, 1e-12);  // 2000 px at 512 = 1000 px at 256
+  EXPECT_NEAR((SameImagePlacement(root, fit, fit) - root).norm(), 0.0, 1e-12);  // the same camera: unchanged
+  EXPECT_EQ(SameImagePlacement(root, Intrinsics{}, fit), root);  // unknown source camera: as given
+
+  // PlacePoseInit: a rest-pose prior 9 m away under the prior's camera ends 2.7 m from the fit's
+  // camera centre, its root on the same pixel.
+  const model::ArticulatedModel model = testing::ToyQuadruped();
+  SequenceInputs in;
+  FrameObservation frame;
+  frame.camera = LookAt(Vec3d(0, -4, 1.5), Vec3d(0, 0, 0.4), fit);
+  in.frames.push_back(frame);
+  CameraFramePose prior;
+  prior.pose = MatX3d::Zero(model.num_joints(), 3);
+  const model::ModelOutput rest = PoseModel(model, Eigen::VectorXd(), 1.0, FrameParams{prior.pose, Vec3d::Zero()});
+  const Vec3d rest_root = rest.joints.row(0).transpose();
+  prior.translation = root - rest_root;
+  prior.intrinsics = animer;
+  in.pose_init_camera.push_back(prior);
+  in.pose_init_betas = Eigen::VectorXd::Zero(model.num_betas());
+  PlacePoseInit(&in, model);
+  ASSERT_TRUE(in.has_pose_init);
+  const Vec3d root_in_world = in.pose_init[0].translation + rest_root;
+  EXPECT_NEAR((frame.camera.Project(root_in_world) - pixel(animer_at_fit_size, root)).norm(), 0.0, 1e-9);
+  EXPECT_NEAR((frame.camera.world_from_camera.inverse() * root_in_world).z(), 2.7, 1e-9);
+}
+
 }  // namespace
 }  // namespace paw4d::recon
