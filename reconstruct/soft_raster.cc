@@ -330,17 +330,20 @@ void SoftRenderer::Render(const MatX3d& vertices, RenderBuffers* out) const {
   // Buffers of an earlier render at this size are reused: only the rectangles that render wrote
   // are cleared (the animal covers a small part of the image).
   const bool reuse = out->width == w && out->height == h && out->depth.size() == npix && out->face_id.size() == npix &&
-                     out->coverage.size() == npix && out->band.size() == npix && out->silhouette.size() == npix;
+                     out->coverage.size() == npix && out->band.size() == npix && out->silhouette.size() == npix &&
+                     out->hard_inside.size() == npix;
   if (reuse) {
     ClearRect(out->cover_rect, w, 0.0, &out->depth);
     ClearRect(out->cover_rect, w, int32_t{-1}, &out->face_id);
     ClearRect(out->cover_rect, w, uint8_t{0}, &out->coverage);
+    ClearRect(out->cover_rect, w, uint8_t{0}, &out->hard_inside);
     ClearRect(out->band_rect, w, uint8_t{0}, &out->band);
     ClearRect(out->cover_rect.Union(out->band_rect), w, 0.0, &out->silhouette);
   } else {
     out->depth.assign(npix, 0.0);
     out->face_id.assign(npix, -1);
     out->coverage.assign(npix, 0);
+    out->hard_inside.assign(npix, 0);
     out->band.assign(npix, 0);
     out->silhouette.assign(npix, 0.0);
   }
@@ -412,6 +415,9 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
         if (area2 == 0) continue;
         const double s = area2 > 0 ? 1.0 : -1.0;
         const BoxI& bx = boxes[f];
+        // A face without contour edges that the soft term counts: its inside is hard_inside. The
+        // covered pixels below are those of InsideFace (the same expressions), before the depth test.
+        const bool hard_soft = out->face_edges[f] == 0 && (!options_.cull_backfaces || out->face_front[f]);
         std::optional<FacePlane> plane;  // made at the face's first covered pixel
         // With moderate finite coordinates every edge function is a monotone function of u also
         // in floating point (each operation rounds monotonically, no overflow), so the covered
@@ -429,10 +435,11 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
           }
           for (int u = lo; u <= hi; ++u) {
             if (!runs && !row.Covers(u)) continue;
+            const size_t q = static_cast<size_t>(v) * w + u;
+            if (hard_soft) out->hard_inside[q] = 1;
             if (!plane) plane = MakeFacePlane(vertices.row(a), vertices.row(b), vertices.row(c));
             const double z = PlaneDepth(*plane, rays, u, v);
             if (!(z > options_.near)) continue;
-            const size_t q = static_cast<size_t>(v) * w + u;
             const int cur = out->face_id[q];
             if (cur < 0 || z < out->depth[q] || (z == out->depth[q] && f < cur)) {
               out->depth[q] = z;
@@ -522,7 +529,11 @@ void SoftRenderer::BinFaces(RenderBuffers* out) const {
   out->num_band_pixels = nband;
   const double r = options_.InfluenceRadius();
   const int nf = static_cast<int>(faces_.rows());
+  // Faces with contour edges are binned by their r-grown boxes. A face without contour edges only
+  // sets A = 1 inside itself (hard_inside, from the hard pass); the tiles its box reaches are
+  // marked, since the soft pass writes the band pixels of every tile some counted face reaches.
   std::vector<BoxI> boxes(nf, BoxI{1, 1, 0, 0});
+  out->tile_hard.assign(static_cast<size_t>(out->tiles_x) * out->tiles_y, 0);
   for (int f = 0; f < nf; ++f) {
     if (!(options_.cull_backfaces ? out->face_front[f] : out->face_valid[f])) continue;
     double xmin = 1e300, ymin = 1e300, xmax = -1e300, ymax = -1e300;
@@ -530,8 +541,17 @@ void SoftRenderer::BinFaces(RenderBuffers* out) const {
       const double x = out->projected(faces_(f, k), 0), y = out->projected(faces_(f, k), 1);
       xmin = std::min(xmin, x), xmax = std::max(xmax, x), ymin = std::min(ymin, y), ymax = std::max(ymax, y);
     }
-    const double rf = out->face_edges[f] ? r : 0.0;
-    boxes[f] = PixelBox(xmin - rf, ymin - rf, xmax + rf, ymax + rf, w, h);
+    if (out->face_edges[f]) {
+      boxes[f] = PixelBox(xmin - r, ymin - r, xmax + r, ymax + r, w, h);
+      continue;
+    }
+    const BoxI b = PixelBox(xmin, ymin, xmax, ymax, w, h);
+    if (b.u0 > b.u1 || b.v0 > b.v1) continue;
+    for (int ty = b.v0 / tile; ty <= b.v1 / tile; ++ty)
+      for (int tx = b.u0 / tile; tx <= b.u1 / tile; ++tx) {
+        const int t = ty * out->tiles_x + tx;
+        if (use_tile[t]) out->tile_hard[t] = 1;
+      }
   }
   BinBoxes(boxes, use_tile, tile, out->tiles_x, out->tiles_y, &out->tile_offsets, &out->tile_faces);
 }
@@ -549,7 +569,6 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
   const double inv_sigma = 1.0 / options_.sigma_px2;
   const double r2 = r * r;
   const double eps = options_.prob_eps, inv_one_minus_eps = 1.0 / (1.0 - options_.prob_eps);
-  const double hard_inside = (1.0 - 1.0) * inv_one_minus_eps;  // 1 − D̃ where D = 1 (0)
   const int ntiles = out->tiles_x * out->tiles_y;
   std::vector<int64_t> pairs(ntiles, 0);
   out->tile_pairs.resize(ntiles);
@@ -560,7 +579,7 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
     for (int t = range.begin(); t < range.end(); ++t) {
       std::vector<SoftPair>& kept = out->tile_pairs[t];
       kept.clear();
-      if (out->tile_offsets[t] == out->tile_offsets[t + 1]) continue;
+      if (out->tile_offsets[t] == out->tile_offsets[t + 1] && !out->tile_hard[t]) continue;
       const int tu0 = (t % out->tiles_x) * tile, tv0 = (t / out->tiles_x) * tile;
       const int tu1 = std::min(w - 1, tu0 + tile - 1), tv1 = std::min(h - 1, tv0 + tile - 1);
       std::fill(prod.begin(), prod.end(), 1.0);
@@ -568,29 +587,17 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
       for (int i = out->tile_offsets[t]; i < out->tile_offsets[t + 1]; ++i) {
         const int f = out->tile_faces[i];
         const Face2D face = MakeFace2D(out->projected, faces_(f, 0), faces_(f, 1), faces_(f, 2), out->face_edges[f]);
-        const double rf = face.edge_mask ? r : 0.0;
-        const double xmin = std::min({face.x[0], face.x[1], face.x[2]}) - rf;
-        const double xmax = std::max({face.x[0], face.x[1], face.x[2]}) + rf;
-        const double ymin = std::min({face.y[0], face.y[1], face.y[2]}) - rf;
-        const double ymax = std::max({face.y[0], face.y[1], face.y[2]}) + rf;
+        const double xmin = std::min({face.x[0], face.x[1], face.x[2]}) - r;
+        const double xmax = std::max({face.x[0], face.x[1], face.x[2]}) + r;
+        const double ymin = std::min({face.y[0], face.y[1], face.y[2]}) - r;
+        const double ymax = std::max({face.y[0], face.y[1], face.y[2]}) + r;
         const BoxI b = PixelBox(xmin, ymin, xmax, ymax, w, h);
-        if (face.edge_mask == 0) {
-          // A face without contour edges is hard: s·d² = +inf inside it, so D = sigmoid(+inf) = 1
-          // and 1 − D̃ = (1 − 1)/(1 − ε) = 0; −inf outside, below the cut-off (D < ε). No pairs are
-          // kept (no gradient).
-          for (int v = std::max(b.v0, tv0); v <= std::min(b.v1, tv1); ++v)
-            for (int u = std::max(b.u0, tu0); u <= std::min(b.u1, tu1); ++u) {
-              if (!out->band[static_cast<size_t>(v) * w + u]) continue;
-              ++npairs;
-              if (InsideFace(face, u, v)) prod[(v - tv0) * tile + (u - tu0)] *= hard_inside;
-            }
-          out->pair_end[i] = static_cast<int32_t>(kept.size());
-          continue;
-        }
         for (int v = std::max(b.v0, tv0); v <= std::min(b.v1, tv1); ++v)
           for (int u = std::max(b.u0, tu0); u <= std::min(b.u1, tu1); ++u) {
             const size_t q = static_cast<size_t>(v) * w + u;
-            if (!out->band[q]) continue;
+            // Inside a face without contour edges A = 1 whatever the other faces give (that
+            // face's factor 1 − D̃ is 0), and every pair there has dA/d(sd2) = D (1 − A)/σ = 0.
+            if (!out->band[q] || out->hard_inside[q]) continue;
             ++npairs;
             const EdgeDistance e = FaceEdgeDistance(face, u, v);
             if (e.sd2 < -r2) continue;
@@ -606,7 +613,7 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
       for (int v = tv0; v <= tv1; ++v)
         for (int u = tu0; u <= tu1; ++u) {
           const size_t q = static_cast<size_t>(v) * w + u;
-          if (out->band[q]) out->silhouette[q] = 1.0 - prod[(v - tv0) * tile + (u - tu0)];
+          if (out->band[q]) out->silhouette[q] = out->hard_inside[q] ? 1.0 : 1.0 - prod[(v - tv0) * tile + (u - tu0)];
         }
       pairs[t] = npairs;
     }

@@ -66,6 +66,9 @@ struct RenderBuffers {
   std::vector<int32_t> face_id;     // visible face, -1 = none
   std::vector<uint8_t> coverage;    // hard coverage 0/1
   std::vector<uint8_t> band;        // 1 where A was evaluated softly
+  // 1 where the pixel centre is inside a face without contour edges that the soft term counts
+  // (a front face, or any valid face without culling): A = 1 there (set by the hard pass).
+  std::vector<uint8_t> hard_inside;
   PixelRect cover_rect;             // holds every covered pixel (union of the valid faces' pixel boxes)
   PixelRect band_rect;              // bounding rectangle of the band pixels
   MatX2d projected;                 // #V×2 pixel positions of the vertices
@@ -73,10 +76,11 @@ struct RenderBuffers {
   std::vector<uint8_t> face_front;  // 1 if the face is front-facing (and valid)
   std::vector<uint8_t> face_edges;  // bit i: edge i (vertex i → i+1) is used by the soft distance
 
-  // Soft-evaluation bins: faces listed per tile (tile-major, fixed order).
+  // Soft-evaluation bins: the faces with contour edges listed per tile (tile-major, fixed order).
   int tiles_x = 0, tiles_y = 0;
   std::vector<int32_t> tile_offsets;  // tiles_x * tiles_y + 1
   std::vector<int32_t> tile_faces;
+  std::vector<uint8_t> tile_hard;     // per tile: a counted face without contour edges reaches it
   // The soft pass's pairs of faces with a contour edge, per tile in bin order; pair_end[i] is
   // the end of bin entry i's pairs in its tile's list (they start where entry i − 1's end, or at
   // 0 for a tile's first entry). soft_sigma_px2 is the σ they were evaluated with.
@@ -86,7 +90,7 @@ struct RenderBuffers {
 
   // Statistics of the last render.
   int64_t num_band_pixels = 0;
-  int64_t num_pairs = 0;  // (band pixel, face) pairs evaluated
+  int64_t num_pairs = 0;  // (band pixel, face with contour edges) pairs evaluated (A < 1 there)
 
   double Coverage(int u, int v) const { return coverage[static_cast<size_t>(v) * width + u]; }
 };

@@ -233,7 +233,10 @@ TEST(SoftRasterTest, BandAgreesWithFullEvaluation) {
       EXPECT_LT(bf.silhouette[q], 1e-3);  // far outside: no face reaches
     }
   }
-  EXPECT_LT(bb.num_pairs, bf.num_pairs);
+  // The band evaluates fewer pixels softly; the pairs (faces with contour edges, outside the
+  // faces without) lie near the silhouette, so no more of them.
+  EXPECT_LT(bb.num_band_pixels, bf.num_band_pixels);
+  EXPECT_LE(bb.num_pairs, bf.num_pairs);
 }
 
 TEST(SoftRasterTest, DepthGradientMatchesFiniteDifferences) {
