@@ -33,6 +33,10 @@ void AddRunCommand(CLI::App& app) {
   run->add_flag("--no-temporal", opts->no_temporal, "switch off the three temporal terms (ablation)");
   run->add_flag("--fit-shape", opts->fit_shape, "fit shape coefficients shared by all frames (the default: every frame's silhouette and depth refine the species preset's betas, or the reference shape's with --reference-shape, whose per-vertex offsets stay)");
   run->add_flag("--no-fit-shape", opts->no_fit_shape, "keep the betas of the reference stage (or the preset) fixed in the motion stage");
+  run->add_flag("--fit-offsets", opts->fit_offsets, "also fit per-vertex rest-frame offsets shared by all frames (SMALify/BARC-style instance deformation of the model against every frame's mask and depth) from epoch --offsets-start on, regularised by the terms offsets_lap (uniform-Laplacian smoothness) and offsets_l2 (magnitude); the offsets reach the written meshes and params.npz (docs/reconstruction.md 'Fitted instance offsets')");
+  run->add_flag("--no-fit-offsets", opts->no_fit_offsets, "keep the per-vertex offsets fixed (none, or the reference shape's)");
+  run->add_option("--offsets-start", opts->offsets_start, "with --fit-offsets: first epoch that moves the offsets; -1 = the configuration's offsets_start_iteration (default 150)")->default_val(-1);
+  run->add_option("--lr-offsets", opts->lr_offsets, "with --fit-offsets: Adam step of the offsets, model units (metres for the built-in model); -1 = the configuration's lr_offsets (default 0.002)")->default_val(-1);
   run->add_flag("--force", opts->force, "redo sequences already reconstructed with the same configuration");
   run->add_option("--shape", opts->shape, "shape.npz (or its folder) from `paw4d-recon shape`: its betas, per-vertex offsets and scale replace the reference stage's shape");
   run->add_flag("--reference-shape", opts->reference_shape, "use the reference stage's instance shape (betas + per-vertex offsets + scale fitted to the reference frame's depth, or to a priors reference_mesh) in the motion stage instead of the preset shape (off by default since the dev sweep, docs/reconstruction.md 'Development protocol')");

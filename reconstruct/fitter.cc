@@ -273,8 +273,19 @@ const std::vector<TermInfo>& BuiltinTerms() {
       {"temporal_rotation", "temp", 20.0, "second differences of the global rotation matrices"},
       {"temporal_joints", "temp", 20.0, "second differences of root-relative joints in the root frame"},
       {"shape_prior", "shape", 0.01, "|beta - beta_init|^2 / B, only with fit_shape"},
+      {"offsets_lap", "shape", 100.0, "sum |L D|^2: uniform-Laplacian smoothness of the fitted rest-frame offsets' change D (model units^2), only with fit_offsets"},
+      {"offsets_l2", "shape", 1.0, "sum |D|^2: magnitude of the fitted rest-frame offsets' change D (model units^2), only with fit_offsets"},
   };
   return terms;
+}
+
+std::vector<std::string> LogTermNames(const FitConfig& config) {
+  std::vector<std::string> names = MakeTerms(config).Names();
+  if (config.fit_shape && config.Weight("shape_prior") > 0) names.push_back("shape_prior");
+  if (config.fit_offsets)
+    for (const char* term : {"offsets_lap", "offsets_l2"})
+      if (config.Weight(term) > 0) names.push_back(term);
+  return names;
 }
 
 FitConfig FitConfig::Default() {
@@ -314,6 +325,9 @@ Json FitConfig::ToJson() const {
   j["depth_beta"] = depth_beta;
   j["temporal_ramp_iterations"] = temporal_ramp_iterations;
   j["fit_shape"] = fit_shape;
+  j["fit_offsets"] = fit_offsets;
+  j["offsets_start_iteration"] = offsets_start_iteration;
+  j["lr_offsets"] = lr_offsets;
   j["cull_backfaces"] = cull_backfaces;
   j["log_every"] = log_every;
   return j;
@@ -357,6 +371,9 @@ void FitConfig::MergeJson(const Json& j, const std::string& file) {
       else if (key == "boundary_beta") boundary_beta = it->get<double>();
       else if (key == "depth_beta") depth_beta = it->get<double>();
       else if (key == "fit_shape") fit_shape = it->get<bool>();
+      else if (key == "fit_offsets") fit_offsets = it->get<bool>();
+      else if (key == "offsets_start_iteration") offsets_start_iteration = it->get<int>();
+      else if (key == "lr_offsets") lr_offsets = it->get<double>();
       else if (key == "temporal_ramp_iterations") temporal_ramp_iterations = it->get<int>();
       else if (key == "cull_backfaces") cull_backfaces = it->get<bool>();
       else if (key == "log_every") log_every = it->get<int>();
@@ -484,8 +501,16 @@ SequenceObjective::SequenceObjective(const SequenceFitInput& input, const FitCon
   if (input.init.size() != input.frames.size())
     throw ValueError("", fmt::format("{} initial poses for {} frames", input.init.size(), input.frames.size()), "");
   if (input.rsc) CheckRscInput(*input.rsc, input);
-  term_names_ = terms_.Names();
-  if (config.fit_shape && config.Weight("shape_prior") > 0) term_names_.push_back("shape_prior");
+  term_names_ = LogTermNames(config);
+  fit_offsets_ = config.fit_offsets;
+  if (fit_offsets_) {
+    const int nv = input.model->num_vertices();
+    if (input.offsets.size() > 0 && input.offsets.rows() != nv)
+      throw ValueError("", fmt::format("offsets have {} rows but the model has {} vertices", input.offsets.rows(), nv),
+                       "use offsets fitted for this model");
+    laplacian_ = UniformLaplacian(nv, input.model->faces);
+    offsets_grads_.resize(input.frames.size());
+  }
   SoftRasterOptions ro;
   ro.sigma_px2 = config.sigma_end_px2;
   ro.cull_backfaces = config.cull_backfaces;
@@ -509,7 +534,7 @@ void SequenceObjective::set_sigma_px2(double sigma) {
 }
 
 Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, const Eigen::VectorXd& betas,
-                                       bool with_gradient, StageTimes* times) {
+                                       bool with_gradient, StageTimes* times, const MatX3d* offsets) {
   const model::ArticulatedModel& model = *input_.model;
   const int t_count = static_cast<int>(params.size());
   const int nv = model.num_vertices(), nj = model.num_joints();
@@ -527,7 +552,7 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
     for (int t = range.begin(); t < range.end(); ++t) {
       const FrameObservation& obs = input_.frames[t];
       auto t0 = Clock::now();
-      bodies[t] = PoseModel(model, betas, input_.scale, params[t], input_.offsets);
+      bodies[t] = PoseModel(model, betas, input_.scale, params[t], offsets ? *offsets : input_.offsets);
       const Isometry3d cw = obs.camera.camera_from_world();
       vcam[t] = (bodies[t].vertices * cw.linear().transpose()).rowwise() + cw.translation().transpose();
       auto t1 = Clock::now();
@@ -591,11 +616,29 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
   const bool shape_term = config_.fit_shape && config_.Weight("shape_prior") > 0;
   Eigen::VectorXd betas_init = input_.betas;
   if (betas_init.size() < betas.size()) betas_init.conservativeResizeLike(Eigen::VectorXd::Zero(betas.size()));
+  size_t shape_column = nft + nst;  // the shape terms' log columns follow the frame and sequence terms
   if (shape_term) {
     const double b = std::max<Eigen::Index>(1, betas.size());
     const double v = (betas - betas_init).squaredNorm() / b;
-    ev.terms.back() = v;
+    ev.terms[shape_column++] = v;
     ev.total += config_.Weight("shape_prior") * v;
+  }
+  // Offsets' regularisers on their change from the input's (zero for none).
+  MatX3d offsets_change;
+  if (fit_offsets_) {
+    if (with_gradient) ev.grad_offsets = MatX3d::Zero(nv, 3);
+    offsets_change = offsets ? *offsets : MatX3d::Zero(nv, 3);
+    if (input_.offsets.size() > 0) offsets_change -= input_.offsets;
+    const double w_lap = config_.Weight("offsets_lap"), w_l2 = config_.Weight("offsets_l2");
+    MatX3d* g_off = with_gradient ? &ev.grad_offsets : nullptr;
+    if (w_lap > 0) {
+      ev.terms[shape_column] = OffsetsLaplacianLoss(laplacian_, offsets_change, w_lap, g_off);
+      ev.total += w_lap * ev.terms[shape_column++];
+    }
+    if (w_l2 > 0) {
+      ev.terms[shape_column] = OffsetsMagnitudeLoss(offsets_change, w_l2, g_off);
+      ev.total += w_l2 * ev.terms[shape_column++];
+    }
   }
   for (double iou : ious) ev.mean_iou += iou * inv_t;
 
@@ -609,12 +652,18 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
         ev.grad[t].pose = mg.pose + grads[t].pose;
         ev.grad[t].translation = mg.translation + grads[t].translation;
         gb[t] = mg.betas;
+        if (fit_offsets_) {
+          offsets_grads_[t].setZero(nv, 3);
+          AccumulateOffsetsGradient(model, bodies[t], grads[t].vertices_world, &offsets_grads_[t]);
+        }
         ftimes[t].lbs_backward = Seconds(t0, Clock::now());
       }
     });
     ev.grad_betas = Eigen::VectorXd::Zero(betas.size());
     for (int t = 0; t < t_count; ++t) ev.grad_betas += gb[t].head(betas.size());
     if (shape_term) ev.grad_betas += config_.Weight("shape_prior") * 2.0 * (betas - betas_init) / std::max<Eigen::Index>(1, betas.size());
+    if (fit_offsets_)
+      for (int t = 0; t < t_count; ++t) ev.grad_offsets += offsets_grads_[t];  // frame order: the same sum for any thread count
   }
   if (times)
     for (const auto& ft : ftimes) {
@@ -663,9 +712,16 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
   betas.head(std::min<Eigen::Index>(input.betas.size(), betas.size())) =
       input.betas.head(std::min<Eigen::Index>(input.betas.size(), betas.size()));
 
-  // Flat parameter layout per frame: pose (3J), translation (3); then betas.
+  // fit_offsets: the shared rest-frame offsets, from the input's (or zero).
+  const int nv = model.num_vertices();
+  MatX3d offsets = input.offsets;
+  if (config.fit_offsets && offsets.size() == 0) offsets = MatX3d::Zero(nv, 3);
+  const MatX3d* fitted_offsets = config.fit_offsets ? &offsets : nullptr;
+
+  // Flat parameter layout per frame: pose (3J), translation (3); then betas; then the offsets (3V).
   const int per_frame = 3 * nj + 3;
-  const int nparams = per_frame * t_count + static_cast<int>(betas.size());
+  const int offsets_base = per_frame * t_count + static_cast<int>(betas.size());
+  const int nparams = offsets_base + (config.fit_offsets ? 3 * nv : 0);
   Eigen::VectorXd m = Eigen::VectorXd::Zero(nparams), v = Eigen::VectorXd::Zero(nparams);
   std::vector<int> step_count(nparams, 0);
 
@@ -682,19 +738,23 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
   auto finite_params = [&](const std::vector<FrameParams>& ps) {
     for (const auto& p : ps)
       if (!p.pose.allFinite() || !p.translation.allFinite()) return false;
-    return true;
+    return offsets.allFinite();
   };
 
   auto temporal_factor = [&](int it) {
     if (config.temporal_ramp_iterations <= 0) return 1.0;
     return std::clamp(static_cast<double>(it - config.rigid_iterations) / config.temporal_ramp_iterations, 0.0, 1.0);
   };
+  // The early stop compares losses only once nothing more is switched on: σ final, the temporal
+  // ramp done, the offsets (fit_offsets) moving.
   const int settle = std::max({config.sigma_iterations, config.rigid_iterations,
-                               config.rigid_iterations + std::max(0, config.temporal_ramp_iterations)});
+                               config.rigid_iterations + std::max(0, config.temporal_ramp_iterations),
+                               config.fit_offsets ? config.offsets_start_iteration : 0});
   double best = std::numeric_limits<double>::infinity();
   int best_it = -1;
   std::vector<FrameParams> best_params;
   Eigen::VectorXd best_betas;
+  MatX3d best_offsets;
   result.stop_reason = "max_iterations";
   int it = 0;
   Evaluation ev;
@@ -709,7 +769,7 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
       break;
     }
     const bool last = it == config.iterations;
-    ev = objective.Evaluate(result.params, betas, !last, &result.times);
+    ev = objective.Evaluate(result.params, betas, !last, &result.times, fitted_offsets);
     IterationLog row;
     row.iteration = it;
     row.total = ev.total;
@@ -730,6 +790,7 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
         best_it = it;
         best_params = result.params;
         best_betas = betas;
+        best_offsets = offsets;
       } else if (it - best_it >= config.patience) {
         result.stop_reason = fmt::format("converged: no relative gain > {:g} in {} iterations", config.rel_tol,
                                          config.patience);
@@ -776,6 +837,12 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
     // the wrong place.
     if (config.fit_shape && !rigid)
       for (int b = 0; b < betas.size(); ++b) betas[b] += adam(per_frame * t_count + b, ev.grad_betas[b], config.lr_betas * lf);
+    // The offsets wait until the silhouette is sharp (σ small) and the pose settled: earlier,
+    // they would absorb what the pose and β still have to move.
+    if (config.fit_offsets && !rigid && it >= config.offsets_start_iteration)
+      for (int i = 0; i < nv; ++i)
+        for (int c = 0; c < 3; ++c)
+          offsets(i, c) += adam(offsets_base + 3 * i + c, ev.grad_offsets(i, c), config.lr_offsets * lf);
     row.seconds = Seconds(it_start, Clock::now());
     if (it == 0 || (config.log_every > 0 && it % config.log_every == 0)) {
       result.log.push_back(row);
@@ -786,16 +853,18 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
   if (!result.diverged && best_it >= 0 && best < result.final.total) {
     result.params = best_params;
     betas = best_betas;
+    offsets = best_offsets;
     // Re-evaluate the kept parameters so that `final` describes what is returned.
     objective.set_sigma_px2(config.sigma_end_px2);
     objective.set_sequence_weight_factor(1.0);
-    const Evaluation e = objective.Evaluate(result.params, betas, false);
+    const Evaluation e = objective.Evaluate(result.params, betas, false, nullptr, fitted_offsets);
     result.final.total = e.total;
     result.final.terms = e.terms;
     result.final.mean_iou = e.mean_iou;
     result.final.iteration = best_it;
   }
   result.betas = betas;
+  result.offsets = offsets;
   result.seconds = Seconds(start, Clock::now());
   return result;
 }
@@ -809,6 +878,8 @@ void FitConfig::Check() const {
   RequireAtLeast("lr_rotation", lr_rotation, 0.0);
   RequireAtLeast("lr_pose", lr_pose, 0.0);
   RequireAtLeast("lr_betas", lr_betas, 0.0);
+  RequireAtLeast("lr_offsets", lr_offsets, 0.0);
+  RequireAtLeast("offsets_start_iteration", offsets_start_iteration, 0);
   Require(adam_beta1 >= 0 && adam_beta1 < 1, fmt::format("adam_beta1 must be in [0, 1) (got {})", adam_beta1));
   Require(adam_beta2 >= 0 && adam_beta2 < 1, fmt::format("adam_beta2 must be in [0, 1) (got {})", adam_beta2));
   RequirePositive("adam_eps", adam_eps);

@@ -18,6 +18,7 @@
 #include "core/json_io.h"
 #include "core/types.h"
 #include "model/model.h"
+#include "reconstruct/instance_offsets.h"
 #include "reconstruct/losses.h"
 #include "reconstruct/rsc.h"
 #include "reconstruct/soft_raster.h"
@@ -67,6 +68,11 @@ struct FitConfig {
   double depth_beta = 0.02;               // Smooth-L1 β of the depth terms (relative depth)
   int temporal_ramp_iterations = 100;     // temporal weights: 0 in the rigid stage, then a linear ramp to 1
   bool fit_shape = true;                  // also fit shared betas (all frames' silhouettes refine the reference shape's size)
+  // Also fit rest-frame per-vertex offsets shared by all frames (instance_offsets.h), from epoch
+  // offsets_start_iteration on (σ small by then), regularised by offsets_lap and offsets_l2.
+  bool fit_offsets = false;
+  int offsets_start_iteration = 150;
+  double lr_offsets = 0.002;              // Adam step for the offsets, model units (metres for the built-in model)
   bool cull_backfaces = true;
   int log_every = 10;                     // log row every N epochs (0 = none)
   // ValueError naming the configuration key (docs/reconstruction.md) of a value out of range;
@@ -156,13 +162,17 @@ struct TermSet {
 };
 // The built-in terms with non-zero weight in `config`.
 TermSet MakeTerms(const FitConfig& config);
+// The log columns of a fit with `config`: MakeTerms(config).Names(), then the shape terms that
+// are on (shape_prior with fit_shape; offsets_lap, offsets_l2 with fit_offsets).
+std::vector<std::string> LogTermNames(const FitConfig& config);
 
 // ---- The fit ------------------------------------------------------------------------------
 struct SequenceFitInput {
   const model::ArticulatedModel* model = nullptr;
   Eigen::VectorXd betas;              // shape (fixed unless fit_shape)
   double scale = 1.0;                 // uniform model scale
-  MatX3d offsets;                     // V×3 rest-frame instance offsets (shape stage), or empty
+  MatX3d offsets;                     // V×3 rest-frame instance offsets (shape stage), or empty; with
+                                      // fit_offsets the start of the fitted offsets and their regularisers' zero
   std::shared_ptr<const RscInput> rsc;  // L_RSC inputs, or null (the term is then 0)
   std::vector<FrameObservation> frames;
   std::vector<FrameParams> init;      // per-frame initialisation (also the pose-prior target)
@@ -182,6 +192,7 @@ struct StageTimes {             // seconds summed over all frames and epochs (CP
 struct SequenceFitResult {
   std::vector<FrameParams> params;
   Eigen::VectorXd betas;
+  MatX3d offsets;                      // the offsets of the returned fit: fitted (fit_offsets) or the input's
   std::vector<std::string> term_names;
   std::vector<IterationLog> log;       // one row per logged epoch (and the first and last)
   IterationLog initial, final;
@@ -200,6 +211,7 @@ struct Evaluation {
   double mean_iou = 0;
   std::vector<FrameParams> grad;  // dL/dpose, dL/dtranslation per frame
   Eigen::VectorXd grad_betas;     // summed over frames
+  MatX3d grad_offsets;            // dL/d offsets (V×3), summed over frames, with fit_offsets only
 };
 class SequenceObjective {
  public:
@@ -208,8 +220,9 @@ class SequenceObjective {
   void set_sigma_px2(double sigma);
   // Multiplies the weights of the sequence (temporal) terms, for the schedule's ramp.
   void set_sequence_weight_factor(double factor) { sequence_factor_ = factor; }
+  // `offsets` (V×3, with fit_offsets): the current fitted offsets; null = the input's.
   Evaluation Evaluate(const std::vector<FrameParams>& params, const Eigen::VectorXd& betas, bool with_gradient,
-                      StageTimes* times = nullptr);
+                      StageTimes* times = nullptr, const MatX3d* offsets = nullptr);
   const std::vector<std::string>& term_names() const { return term_names_; }
   const RenderBuffers& last_render(int frame) const { return renders_[frame]; }
 
@@ -228,6 +241,9 @@ class SequenceObjective {
   std::vector<FrameGradient> grads_;
   std::vector<EdgeMap> pred_edges_;  // per frame E(A), when uses_edges_
   double sequence_factor_ = 1.0;
+  bool fit_offsets_ = false;  // fit_offsets: offsets' gradient and regularisers
+  SparseRowMatrix laplacian_;  // uniform Laplacian of the model's mesh (offsets_lap)
+  std::vector<MatX3d> offsets_grads_;  // per frame dL/d offsets, summed in frame order
 };
 
 // Runs the schedule. `log_row` (optional) receives each logged row as formatted text.

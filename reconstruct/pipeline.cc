@@ -44,11 +44,7 @@ SequenceFitResult FitMotion(SequenceFitInput fit, const FitConfig& config, const
                             int rsc_vertices, int refine_iterations, const BetweenPasses& plan, const std::string& name,
                             SequenceReconstruction* rec) {
   auto log_row = [](const std::string& row) { LogInfo("{}", row); };
-  auto header = [](const FitConfig& c) {
-    std::vector<std::string> names = MakeTerms(c).Names();
-    if (c.fit_shape && c.Weight("shape_prior") > 0) names.push_back("shape_prior");
-    LogInfo("{}", FormatLogHeader(names));
-  };
+  auto header = [](const FitConfig& c) { LogInfo("{}", FormatLogHeader(LogTermNames(c))); };
   const EpochSplit epochs = SplitEpochs(config.iterations, refine_iterations);
   if (!(plan.rebake_rsc || plan.fuse_shape) || epochs.second <= 0) {  // iterations 0: write the init
     header(config);
@@ -64,6 +60,7 @@ SequenceFitResult FitMotion(SequenceFitInput fit, const FitConfig& config, const
   if (r1.diverged) return r1;
   fit.init = r1.params;
   fit.betas = r1.betas;
+  fit.offsets = r1.offsets;  // the fitted ones with fit_offsets (else the input's)
   if (plan.fuse_shape) {
     const FusedShape fused = FuseReferenceShape(fit, r1.params, ref.frame, plan.fusion);
     fit.betas = fused.shape.betas;
@@ -81,6 +78,8 @@ SequenceFitResult FitMotion(SequenceFitInput fit, const FitConfig& config, const
   second.sigma_iterations = 0;
   second.temporal_ramp_iterations = 0;
   second.lr_translation *= 0.3, second.lr_rotation *= 0.3, second.lr_pose *= 0.3, second.lr_betas *= 0.3;
+  second.lr_offsets *= 0.3;
+  second.offsets_start_iteration = std::max(0, config.offsets_start_iteration - epochs.first);
   LogInfo("{}: pass 2 of 2{}{}, {} epochs", name,
           fit.rsc && second.Weight("rsc") > 0 ? fmt::format(", with RSC ({} baked vertices)", fit.rsc->vertices.size()) : "",
           plan.fuse_shape ? ", with the fused reference shape" : "", epochs.second);
@@ -113,6 +112,7 @@ void FitFromTheOtherEnd(SequenceFitInput fit, const FitConfig& config, const Ref
   LogInfo("{}: --both-ends: the fit from the initial placement ended at loss {:.6g}; fitting from its end-to-end turn",
           rec->in.name, rec->fit.final.total);
   turned.fit = FitMotion(fit, config, rec->ref, ref_options.rsc_vertices, o.rsc_refine_iterations, plan, rec->in.name, &turned);
+  turned.offsets = turned.fit.offsets;
   const TravelDirection travel_initial = TravelAlongHeading(rec->fit.params);
   const TravelDirection travel_turned = TravelAlongHeading(turned.fit.params);
   Vec3d half;
@@ -138,10 +138,14 @@ void FitFromTheOtherEnd(SequenceFitInput fit, const FitConfig& config, const Ref
   rec->fused_shape = std::move(turned.fused_shape);
 }
 
+// The terms that are on (the shape terms only with the parameters they regularise).
 std::string WeightsSummary(const FitConfig& c) {
   std::string s;
+  const std::vector<std::string> on = LogTermNames(c);
   for (const auto& t : BuiltinTerms())
-    if (c.Weight(t.name) > 0) s += fmt::format("{}{}={:g}", s.empty() ? "" : " ", t.name, c.Weight(t.name));
+    if (std::find(on.begin(), on.end(), t.name) != on.end())
+      s += fmt::format("{}{}={:g}", s.empty() ? "" : " ", t.name, c.Weight(t.name));
+  if (c.fit_offsets) s += fmt::format(" (offsets fitted from epoch {}, lr {:g})", c.offsets_start_iteration, c.lr_offsets);
   return s;
 }
 
@@ -320,6 +324,18 @@ void WriteSequencePrediction(const fs::path& out, const model::ArticulatedModel&
                        [&](const fs::path& partial) { WriteSequenceFiles(partial, model, joint_writer, rec, log); });
 }
 
+// fit_log.json "offsets": whether the motion stage fitted them, and their size (model units of the
+// fit world, rest frame; the posed offset is scale·A_i·δ_i).
+Json OffsetsReport(const SequenceReconstruction& rec) {
+  const bool fitted = rec.in.sources.contains("shape") && rec.in.sources["shape"].value("fit_offsets", false);
+  Json report = {{"fitted", fitted}, {"vertices", rec.offsets.rows()}};
+  if (rec.offsets.rows() > 0) {
+    report["rms"] = std::sqrt(rec.offsets.rowwise().squaredNorm().mean());
+    report["max"] = rec.offsets.rowwise().norm().maxCoeff();
+  }
+  return report;
+}
+
 Json FitLog(const SequenceReconstruction& rec, const std::string& config_hash) {
   const SequenceFitResult& r = rec.fit;
   return {{"sequence", rec.in.name},
@@ -337,6 +353,7 @@ Json FitLog(const SequenceReconstruction& rec, const std::string& config_hash) {
           {"prior_world", rec.prior_world},
           {"reference_stage", rec.ref.report},
           {"fused_shape", rec.fused_shape},
+          {"offsets", OffsetsReport(rec)},
           {"both_ends", rec.both_ends},
           {"passes", rec.passes},
           {"log", LogToJson(r)}};
@@ -432,6 +449,9 @@ void RunOptions::Check() const {
     throw UsageError("--animal-size", fmt::format("{} is outside [0.2, 5]", animal_size), "1 = the species preset's size");
   if (rsc_refine_iterations < 0) throw UsageError("--rsc-refine-iterations", "must be >= 0", "");
   if (fit_shape && no_fit_shape) throw UsageError("", "--fit-shape and --no-fit-shape contradict each other", "give one");
+  if (fit_offsets && no_fit_offsets) throw UsageError("", "--fit-offsets and --no-fit-offsets contradict each other", "give one");
+  if (offsets_start < -1) throw UsageError("--offsets-start", "must be >= 0 (or -1 = the configuration's)", "");
+  if (!(lr_offsets >= 0 || lr_offsets == -1)) throw UsageError("--lr-offsets", "must be >= 0 (or -1 = the configuration's)", "");
   if (reference_shape && no_reference_shape)
     throw UsageError("", "--reference-shape and --no-reference-shape contradict each other", "give one");
   if (shape_frames < 1) throw UsageError("--shape-frames", "must be >= 1 (1 = the reference frame only)", "");
@@ -471,6 +491,10 @@ FitConfig EffectiveConfig(const RunOptions& o) {
   if (o.iterations >= 0) c.iterations = o.iterations;
   if (o.fit_shape) c.fit_shape = true;
   if (o.no_fit_shape) c.fit_shape = false;
+  if (o.fit_offsets) c.fit_offsets = true;
+  if (o.no_fit_offsets) c.fit_offsets = false;
+  if (o.offsets_start >= 0) c.offsets_start_iteration = o.offsets_start;
+  if (o.lr_offsets >= 0) c.lr_offsets = o.lr_offsets;
   return c;
 }
 
@@ -511,7 +535,8 @@ SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOpt
   FitConfig seq_config = config;
   if (!rec.ref.rsc) seq_config.weights["rsc"] = 0;
   in.sources["shape"] = {{"source", rec.shape_source}, {"fit_shape", config.fit_shape},
-                         {"offsets", rec.offsets.rows() > 0}, {"scale", rec.scale * in.world.scale}};
+                         {"offsets", rec.offsets.rows() > 0}, {"fit_offsets", config.fit_offsets},
+                         {"scale", rec.scale * in.world.scale}};
   in.sources["rsc"] = RscSource(rec.ref);
 
   SequenceFitInput fit;
@@ -534,6 +559,7 @@ SequenceReconstruction ReconstructSequence(const fs::path& seq_dir, const RunOpt
   rec.passes = (plan.rebake_rsc || plan.fuse_shape) && SplitEpochs(seq_config.iterations, o.rsc_refine_iterations).second > 0 ? 2 : 1;
   enter(kStageMotion);
   rec.fit = FitMotion(fit, seq_config, rec.ref, ref_options.rsc_vertices, o.rsc_refine_iterations, plan, in.name, &rec);
+  rec.offsets = rec.fit.offsets;  // the shape's, the fused shape's, or the fitted ones (fit_offsets)
   if (o.both_ends && seq_config.iterations > 0) FitFromTheOtherEnd(fit, seq_config, ref_options, o, plan, &rec);
   if (!rec.fused_shape.empty()) {
     rec.shape_source = fmt::format("shape stage on the depth of {} frames fused with the first pass's motion",

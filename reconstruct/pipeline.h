@@ -35,6 +35,9 @@ struct RunOptions {
   int fit_size = 256;      // longest image side used for fitting (pixels)
   int iterations = -1;     // override of the config (-1 = keep)
   bool no_depth = false, no_temporal = false, fit_shape = false, no_fit_shape = false, force = false;
+  bool fit_offsets = false, no_fit_offsets = false;  // fit shared per-vertex offsets in the motion stage (or not)
+  int offsets_start = -1;  // override of offsets_start_iteration (-1 = keep)
+  double lr_offsets = -1;  // override of lr_offsets (-1 = keep)
   std::vector<std::string> weights;   // "term=value"
   std::vector<std::string> disable;   // term names
   int init_yaws = 8;       // yaw candidates of the mask/depth placement

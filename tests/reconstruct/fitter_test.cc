@@ -158,6 +158,21 @@ const model::ArticulatedModel& ChainedModel() {
   return m;
 }
 
+// A smooth rest-frame offset field (model units): `amplitude` × a product of sines of the rest
+// coordinates, different per axis (`phase` varies it).
+MatX3d SmoothOffsets(double amplitude, double phase) {
+  const MatX3d& v = Model().v_template;
+  MatX3d o(v.rows(), 3);
+  for (int i = 0; i < v.rows(); ++i)
+    for (int c = 0; c < 3; ++c)
+      o(i, c) = amplitude * std::sin(3.0 * v(i, 0) + phase + c) * std::cos(2.0 * v(i, 2) - phase * c);
+  return o;
+}
+
+// With config.fit_offsets the state also has fitted offsets (a smooth field away from the input's
+// offsets, another smooth field, so that the regularisers' change D is not 0), and the probes
+// include offset coordinates of the vertices with the largest analytic gradient of each axis
+// (contour vertices: the others have none from the silhouette) and a few fixed ones.
 ChainCheck CheckChain(const FitConfig& config) {
   const auto truth = TruthMotion(3);
   SequenceFitInput in;
@@ -169,22 +184,35 @@ ChainCheck CheckChain(const FitConfig& config) {
   in.rsc = ToyRscInput(in.frames, rgb, 0, truth[0], 6);
   const std::vector<FrameParams> p = CurvedPerturbation(truth);
   const Eigen::VectorXd betas = Eigen::VectorXd::Constant(Model().num_betas(), 0.4);
+  const bool offsets_on = config.fit_offsets;
+  if (offsets_on) in.offsets = SmoothOffsets(0.003, 0.3);
+  const MatX3d offsets = SmoothOffsets(0.006, 1.1);
+  const MatX3d* fitted = offsets_on ? &offsets : nullptr;
   SequenceObjective obj(in, config);
   obj.set_sigma_px2(3.0);
-  const Evaluation ev = obj.Evaluate(p, betas, true);
+  const Evaluation ev = obj.Evaluate(p, betas, true, nullptr, fitted);
   EXPECT_TRUE(std::isfinite(ev.total));
   // Loss at a probed state; `same` is cleared when a frame's face ids differ from those at p.
   std::vector<std::vector<int32_t>> ids_at_p;
   for (int t = 0; t < 3; ++t) ids_at_p.push_back(obj.last_render(t).face_id);
+  MatX3d probed_offsets = offsets;  // the offsets of the state loss_at evaluates
   auto loss_at = [&](const std::vector<FrameParams>& q, const Eigen::VectorXd& b, bool* same) {
-    const double l = obj.Evaluate(q, b, false).total;
+    const double l = obj.Evaluate(q, b, false, nullptr, offsets_on ? &probed_offsets : nullptr).total;
     for (int t = 0; t < 3; ++t) *same = *same && ids_at_p[t] == obj.last_render(t).face_id;
     return l;
   };
   struct Probe {
-    int frame, row, col;  // row -1 = translation, -2 = betas (col = coefficient)
+    int frame, row, col;  // row -1 = translation, -2 = betas (col = coefficient), -3 = offsets (frame = vertex)
   };
   std::vector<Probe> probes = {{0, -2, 0}};
+  if (offsets_on) {
+    for (int c = 0; c < 3; ++c) {
+      Eigen::Index top = 0;
+      ev.grad_offsets.col(c).cwiseAbs().maxCoeff(&top);
+      probes.push_back({static_cast<int>(top), -3, c});
+    }
+    for (int vertex : {0, 200, 500, 900}) probes.push_back({vertex, -3, 1});
+  }
   for (int t = 0; t < 3; ++t)
     for (int c = 0; c < 3; ++c) probes.push_back({t, -1, c}), probes.push_back({t, 0, c});
   for (int t = 0; t < 3; ++t)
@@ -198,15 +226,26 @@ ChainCheck CheckChain(const FitConfig& config) {
       if (pr.row == -2) return b[pr.col];
       return pr.row == -1 ? q[pr.frame].translation[pr.col] : q[pr.frame].pose(pr.row, pr.col);
     };
-    coordinate(qp, bp) += h;
-    coordinate(qm, bm) -= h;
+    double fd = 0;
     bool same = true;
-    const double fd = (loss_at(qp, bp, &same) - loss_at(qm, bm, &same)) / (2 * h);
+    if (pr.row == -3) {
+      probed_offsets(pr.frame, pr.col) = offsets(pr.frame, pr.col) + h;
+      const double lp = loss_at(p, betas, &same);
+      probed_offsets(pr.frame, pr.col) = offsets(pr.frame, pr.col) - h;
+      const double lm = loss_at(p, betas, &same);
+      probed_offsets(pr.frame, pr.col) = offsets(pr.frame, pr.col);
+      fd = (lp - lm) / (2 * h);
+    } else {
+      coordinate(qp, bp) += h;
+      coordinate(qm, bm) -= h;
+      fd = (loss_at(qp, bp, &same) - loss_at(qm, bm, &same)) / (2 * h);
+    }
     if (!same) {
       ++result.skipped;
       continue;
     }
-    const double an = pr.row == -2   ? ev.grad_betas[pr.col]
+    const double an = pr.row == -3   ? ev.grad_offsets(pr.frame, pr.col)
+                      : pr.row == -2 ? ev.grad_betas[pr.col]
                       : pr.row == -1 ? ev.grad[pr.frame].translation[pr.col]
                                      : ev.grad[pr.frame].pose(pr.row, pr.col);
     SCOPED_TRACE(::testing::Message() << "frame " << pr.frame << " row " << pr.row << " col " << pr.col);
@@ -226,13 +265,22 @@ TEST(FitterTest, ChainGradientMatchesFiniteDifferences) {
   std::printf("all terms: %d probes compared, %d skipped, worst relative error %.2e\n", c.significant, c.skipped,
               c.worst_relative_error);
   EXPECT_GE(c.significant, 20) << c.skipped << " probes crossed a hard edge";
+  FitConfig with_offsets = FitConfig::Default();
+  with_offsets.fit_offsets = true;
+  const ChainCheck o = CheckChain(with_offsets);
+  std::printf("all terms, fitted offsets: %d probes compared, %d skipped, worst relative error %.2e\n", o.significant,
+              o.skipped, o.worst_relative_error);
+  EXPECT_GE(o.significant, 25) << o.skipped << " probes crossed a hard edge";
 }
 
 // Every term alone: each must have a clearly nonzero gradient on several probed coordinates
-// (3 frames × translation / root / joints, and the betas), each matching the finite difference.
+// (3 frames × translation / root / joints, the betas, and the fitted offsets), each matching the
+// finite difference. Every term runs with fitted offsets, so that the chain to the offsets is
+// checked for each (the offsets' own regularisers depend on nothing else).
 TEST(FitterTest, ChainGradientOfEachTermMatchesFiniteDifferences) {
   for (const auto& term : BuiltinTerms()) {
     FitConfig c = FitConfig::Default();
+    c.fit_offsets = true;
     for (auto& [k, w] : c.weights) w = k == term.name ? 1.0 : 0.0;
     SCOPED_TRACE(term.name);
     const ChainCheck r = CheckChain(c);
@@ -564,6 +612,145 @@ TEST(FitterTest, RigidStageMovesOnlyTheRoot) {
   EXPECT_GT(std::abs(after.betas[0] - 0.2), 1e-4) << "β moves once the rigid stage is over";
 }
 
+// The offsets' regularisers (instance_offsets.h) on a tetrahedron, where each vertex's one-ring
+// is the other three: analytic values, zero at zero, zero Laplacian for a constant field (a shift
+// of the whole mesh is not a deformation), gradients by central differences.
+TEST(InstanceOffsetsTest, RegularisersValuesGradientsAndZeros) {
+  MatX3i tet(4, 3);
+  tet << 0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3;
+  const SparseRowMatrix lap = UniformLaplacian(4, tet);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_DOUBLE_EQ(lap.coeff(i, i), 1.0);
+    for (int j = 0; j < 4; ++j)
+      if (j != i) EXPECT_DOUBLE_EQ(lap.coeff(i, j), -1.0 / 3.0);
+  }
+  MatX3d zero = MatX3d::Zero(4, 3), g = MatX3d::Zero(4, 3);
+  EXPECT_EQ(OffsetsLaplacianLoss(lap, zero, 5.0, &g), 0.0);
+  EXPECT_EQ(OffsetsMagnitudeLoss(zero, 5.0, &g), 0.0);
+  EXPECT_EQ(g.norm(), 0.0);
+  MatX3d shift(4, 3);
+  shift.rowwise() = Eigen::RowVector3d(0.3, -0.2, 0.1);
+  EXPECT_NEAR(OffsetsLaplacianLoss(lap, shift, 1.0, nullptr), 0.0, 1e-15);
+  MatX3d spike = MatX3d::Zero(4, 3);
+  spike(0, 0) = 1.0;  // (L D)_0 = (1, 0, 0), (L D)_j = (−1/3, 0, 0): 1 + 3/9
+  EXPECT_NEAR(OffsetsLaplacianLoss(lap, spike, 1.0, nullptr), 4.0 / 3.0, 1e-12);
+  EXPECT_NEAR(OffsetsMagnitudeLoss(spike * 2.0, 1.0, nullptr), 4.0, 1e-12);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-0.05, 0.05);
+  MatX3d d(4, 3);
+  for (int i = 0; i < 4; ++i)
+    for (int c = 0; c < 3; ++c) d(i, c) = u(rng);
+  for (const bool laplacian : {true, false}) {
+    auto loss = [&](const MatX3d& x, MatX3d* grad) {
+      return laplacian ? OffsetsLaplacianLoss(lap, x, 2.5, grad) : OffsetsMagnitudeLoss(x, 2.5, grad);
+    };
+    MatX3d grad = MatX3d::Zero(4, 3);
+    loss(d, &grad);
+    for (int i = 0; i < 4; ++i)
+      for (int c = 0; c < 3; ++c) {
+        MatX3d dp = d, dm = d;
+        dp(i, c) += 1e-6, dm(i, c) -= 1e-6;
+        const double fd = 2.5 * (loss(dp, nullptr) - loss(dm, nullptr)) / 2e-6;
+        EXPECT_NEAR(grad(i, c), fd, 1e-8 + 1e-6 * std::abs(fd)) << (laplacian ? "laplacian" : "l2") << " " << i << " " << c;
+      }
+  }
+  MatX3i bad = tet;
+  bad(2, 1) = 4;
+  EXPECT_THROW(UniformLaplacian(4, bad), ValueError);
+}
+
+// The toy's true shape is the model plus a known smooth deformation no β makes: the tail twice
+// as thick (as a fox's bushy tail against the model's) and a 4 cm hump on the back. Fitted from
+// the true motion, the shared offsets widen the silhouettes (the IoU rises) and the recovered
+// offsets follow the deformation (their cosine with it over the deformed vertices is positive and
+// large); without fit_offsets nothing can.
+TEST(FitterTest, FittedOffsetsRecoverASmoothDeformationOfTheTruth) {
+  const model::ArticulatedModel& m = Model();
+  const int nv = m.num_vertices();
+  MatX3d bump = MatX3d::Zero(nv, 3);
+  const testing::ToyPart& tail = testing::ToyParts()[testing::kToyTail];
+  const testing::ToyPart& body = testing::ToyParts()[testing::kToyRoot];
+  for (int i = 0; i < nv; ++i) {
+    const Vec3d v = m.v_template.row(i).transpose();
+    int part = 0;
+    for (model::SparseRowMat::InnerIterator it(m.weights, i); it; ++it) part = static_cast<int>(it.col());
+    if (part == testing::kToyTail) {
+      bump(i, 1) = v.y() - tail.centre.y();  // radii 0.03 → 0.06 across the tail
+      bump(i, 2) = v.z() - tail.centre.z();
+    } else if (part == testing::kToyRoot && v.z() > body.centre.z()) {
+      const double r2 = (v.x() * v.x() + v.y() * v.y()) / (0.12 * 0.12);
+      bump(i, 2) = 0.04 * std::exp(-r2);
+    }
+  }
+  const int frames = 4, size = 128;
+  const auto truth = TruthMotion(frames);
+  SequenceFitInput in;
+  in.model = &m;
+  const Intrinsics k = Intrinsics::FromFocal(1.2 * size, size, size);
+  for (int t = 0; t < frames; ++t) {
+    const MatX3d posed = PoseModel(m, Eigen::VectorXd(), 1.0, truth[t], bump).vertices;
+    const Vec3d centre(0.04 * t, 0, 0.35);
+    in.frames.push_back(testing::RasterObservation(LookAt(Vec3d(0.3 + 0.04 * t, -2.6, 1.1), centre, k), posed, m.faces, size));
+  }
+  in.init = truth;
+  FitConfig config = FitConfig::Default();
+  config.iterations = 150;
+  config.rigid_iterations = 10;
+  config.sigma_iterations = 60;
+  config.log_every = 0;
+  config.fit_shape = false;
+  const SequenceFitResult without = FitSequence(in, config);
+  config.fit_offsets = true;
+  config.offsets_start_iteration = 60;
+  if (const char* extra = std::getenv("OFFSETS_TEST_CONFIG")) config.MergeJson(Json::parse(extra), "env");
+  const SequenceFitResult with = FitSequence(in, config);
+  ASSERT_FALSE(without.diverged || with.diverged);
+  EXPECT_EQ(without.offsets.size(), 0);
+  ASSERT_EQ(with.offsets.rows(), nv);
+  double dot = 0, nb = 0, nf = 0, along = 0, amplitude = 0;
+  int deformed = 0;
+  for (int i = 0; i < nv; ++i) {
+    if (bump.row(i).norm() < 0.01) continue;
+    ++deformed;
+    dot += with.offsets.row(i).dot(bump.row(i));
+    nb += bump.row(i).squaredNorm();
+    nf += with.offsets.row(i).squaredNorm();
+    along += with.offsets.row(i).dot(bump.row(i).normalized());
+    amplitude += bump.row(i).norm();
+  }
+  const double cosine = dot / std::sqrt(nb * nf);
+  if (std::getenv("OFFSETS_TEST_CONFIG")) {
+    for (const auto* r : {&without, &with}) {
+      std::printf("final %.5f:", r->final.total);
+      for (size_t q = 0; q < r->term_names.size(); ++q) std::printf(" %s=%.4g", r->term_names[q].c_str(), r->final.terms[q]);
+      std::printf("\n");
+    }
+    const Eigen::VectorXd n = with.offsets.rowwise().norm();
+    std::printf("offsets: max %.4f, rms %.4f\n", n.maxCoeff(), std::sqrt(n.squaredNorm() / nv));
+    int flipped = 0;
+    const MatX3d moved = m.v_template + with.offsets;
+    for (int f = 0; f < m.faces.rows(); ++f) {
+      auto normal = [&](const MatX3d& v) {
+        const Vec3d a = v.row(m.faces(f, 0)), b = v.row(m.faces(f, 1)), c = v.row(m.faces(f, 2));
+        return Vec3d((b - a).cross(c - a));
+      };
+      if (normal(moved).dot(normal(m.v_template)) < 0) ++flipped;
+    }
+    double iou_raster = 0;
+    for (int t = 0; t < frames; ++t) {
+      const MatX3d posed = PoseModel(m, with.betas, 1.0, with.params[t], with.offsets).vertices;
+      const FrameObservation o = testing::RasterObservation(in.frames[t].camera, posed, m.faces, size);
+      iou_raster += MaskIoU(o.mask_binary, in.frames[t].mask_binary) / frames;
+    }
+    std::printf("flipped faces %d of %d; IoU by the core rasteriser %.4f\n", flipped, (int)m.faces.rows(), iou_raster);
+  }
+  std::printf("IoU without offsets %.4f, with %.4f; %d deformed vertices: cosine %.3f, mean recovered %.4f m of %.4f m\n",
+              without.final.mean_iou, with.final.mean_iou, deformed, cosine, along / deformed, amplitude / deformed);
+  EXPECT_GT(with.final.mean_iou, without.final.mean_iou + 0.01);
+  EXPECT_GT(cosine, 0.5);
+  EXPECT_GT(along / deformed, 0.3 * amplitude / deformed);
+}
+
 TEST(FitterTest, ConfigJsonRoundTripAndErrors) {
   FitConfig c = FitConfig::Default();
   c.iterations = 17;
@@ -577,6 +764,17 @@ TEST(FitterTest, ConfigJsonRoundTripAndErrors) {
   EXPECT_THROW(d.MergeJson(Json::parse(R"({"iterationz": 3})"), "cfg.json"), FormatError);
   EXPECT_THROW(d.MergeJson(Json::parse(R"({"iterations": "many"})"), "cfg.json"), FormatError);
   EXPECT_THROW(d.MergeJson(Json::parse(R"({"weights": {"dice": -1}})"), "cfg.json"), FormatError);
+  FitConfig e = FitConfig::Default();
+  e.fit_offsets = true;
+  e.offsets_start_iteration = 7;
+  e.lr_offsets = 0.004;
+  e.weights["offsets_lap"] = 3.0;
+  FitConfig f = FitConfig::Default();
+  f.MergeJson(e.ToJson(), "cfg.json");
+  EXPECT_EQ(f.ToJson().dump(), e.ToJson().dump());
+  EXPECT_TRUE(f.fit_offsets);
+  EXPECT_THROW(f.MergeJson(Json::parse(R"({"lr_offsets": -1})"), "cfg.json"), FormatError);
+  EXPECT_THROW(f.MergeJson(Json::parse(R"({"offsets_start_iteration": -2})"), "cfg.json"), FormatError);
 }
 
 TEST(FitterTest, EmptyMaskAndSizeMismatchAreErrors) {

@@ -389,12 +389,16 @@ TEST(ReconCommandTest, OutputsAreBitIdenticalForOneAndTwoThreads) {
     o.iterations = 40;
     o.reference_shape = true;  // every stage: the reference shape and the RSC second pass
     o.weights = {"rsc=0.5", "depth_points=20"};  // and the 3-D depth term (at another weight)
+    o.fit_offsets = true;  // and fitted offsets, from epoch 10 (both passes)
+    o.offsets_start = 10;
     ASSERT_EQ(RunRecon(o), 0);
   };
   run(1, "pred1");
   run(2, "pred2");
   const Json log = ReadJson(dir / "pred1" / "toyA1_walk_follow" / "fit_log.json");
   EXPECT_GT(log["log"].back()["terms"]["depth_points"].get<double>(), 0.0);  // the term really ran
+  EXPECT_TRUE(log["offsets"]["fitted"].get<bool>());
+  EXPECT_GT(log["log"].back()["terms"]["offsets_lap"].get<double>(), 0.0);  // the offsets moved
   // 4 meshes, params.npz, trajectory.npy, fit_log.json (and the manifest)
   EXPECT_GE(testing::ExpectSamePrediction(dir / "pred1", dir / "pred2"), 4 + 3);
 }
