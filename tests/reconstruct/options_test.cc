@@ -185,6 +185,12 @@ TEST(StageOptionChecks, FitConfigNamesTheKey) {
   c = FitConfig::Default();
   c.temporal_ramp_iterations = -5;
   ExpectError<ValueError>([&] { c.Check(); }, "temporal_ramp_iterations");
+  c = FitConfig::Default();
+  c.lr_offsets = -0.1;
+  ExpectError<ValueError>([&] { c.Check(); }, "lr_offsets must be >= 0 (got -0.1)");
+  c = FitConfig::Default();
+  c.offsets_start_iteration = -1;
+  ExpectError<ValueError>([&] { c.Check(); }, "offsets_start_iteration must be >= 0 (got -1)");
   // A --config file: a FormatError naming the file and the key.
   c = FitConfig::Default();
   ExpectError<FormatError>([&] { c.MergeJson(Json{{"patience", 0}}, "fit.json"); }, "fit.json: patience must be >= 1 (got 0)");
@@ -194,6 +200,30 @@ TEST(StageOptionChecks, FitConfigNamesTheKey) {
   c = FitConfig::Default();
   c.sigma_end_px2 = -1;
   ExpectError<ValueError>([&] { FitSequence(SequenceFitInput{}, c); }, "sigma_end_px2");
+}
+
+// The offsets' flags of `paw4d-recon run`: contradictions and bad values are usage errors naming
+// the flag; valid ones override the configuration.
+TEST(StageOptionChecks, FitOffsetsFlags) {
+  RunOptions o;
+  o.seq = "data/seq";
+  o.out = "pred";
+  o.fit_offsets = o.no_fit_offsets = true;
+  ExpectError<UsageError>([&] { o.Check(); }, "--fit-offsets and --no-fit-offsets contradict each other");
+  o.no_fit_offsets = false;
+  o.offsets_start = -3;
+  ExpectError<UsageError>([&] { o.Check(); }, "--offsets-start");
+  o.offsets_start = 20;
+  o.lr_offsets = -0.5;
+  ExpectError<UsageError>([&] { o.Check(); }, "--lr-offsets");
+  o.lr_offsets = 0.01;
+  EXPECT_NO_THROW(o.Check());
+  const FitConfig c = EffectiveConfig(o);
+  EXPECT_TRUE(c.fit_offsets);
+  EXPECT_EQ(c.offsets_start_iteration, 20);
+  EXPECT_EQ(c.lr_offsets, 0.01);
+  const RunOptions defaults;
+  EXPECT_FALSE(EffectiveConfig(defaults).fit_offsets);  // off by default
 }
 
 // `paw4d-recon run` with a bad value of a nested stage option (--reference-frame feeds
