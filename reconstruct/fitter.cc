@@ -746,10 +746,13 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
     return std::clamp(static_cast<double>(it - config.rigid_iterations) / config.temporal_ramp_iterations, 0.0, 1.0);
   };
   // The early stop compares losses only once nothing more is switched on: σ final, the temporal
-  // ramp done, the offsets (fit_offsets) moving.
+  // ramp done, and (fit_offsets) the offsets `patience` epochs into their fit. Adam's first steps
+  // move every offset with a gradient by about its step size, which raises the smoothness term
+  // before the data terms gain: compared with the loss at their start (zero change), a fit with
+  // offsets_lap 1000 stopped 30 epochs later and returned the offsets unmoved.
   const int settle = std::max({config.sigma_iterations, config.rigid_iterations,
                                config.rigid_iterations + std::max(0, config.temporal_ramp_iterations),
-                               config.fit_offsets ? config.offsets_start_iteration : 0});
+                               config.fit_offsets ? config.offsets_start_iteration + config.patience : 0});
   double best = std::numeric_limits<double>::infinity();
   int best_it = -1;
   std::vector<FrameParams> best_params;
