@@ -383,11 +383,16 @@ void SoftRenderer::Render(const MatX3d& vertices, RenderBuffers* out) const {
 }
 
 void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
-  const int w = out->width, h = out->height, tile = options_.tile_size;
-  const int tiles_x = (w + tile - 1) / tile, tiles_y = (h + tile - 1) / tile;
+  const int w = out->width, h = out->height;
+  // Strips of rows run in parallel; within a strip each face is set up once. The z-test keeps
+  // the least (depth, face id) at each pixel, so the order of the faces does not matter.
+  const int strip = 2 * options_.tile_size;
+  const int nstrips = (h + strip - 1) / strip;
   const int nf = static_cast<int>(faces_.rows());
   out->cover_rect = PixelRect();
-  std::vector<BoxI> boxes(nf, BoxI{1, 1, 0, 0});
+  out->face_box.assign(nf, PixelRect());
+  std::vector<int32_t>& offsets = out->strip_offsets;
+  offsets.assign(nstrips + 1, 0);
   for (int f = 0; f < nf; ++f) {
     if (!out->face_valid[f]) continue;
     double xmin = 1e300, ymin = 1e300, xmax = -1e300, ymax = -1e300;
@@ -395,18 +400,28 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
       const double x = out->projected(faces_(f, k), 0), y = out->projected(faces_(f, k), 1);
       xmin = std::min(xmin, x), xmax = std::max(xmax, x), ymin = std::min(ymin, y), ymax = std::max(ymax, y);
     }
-    boxes[f] = PixelBox(xmin, ymin, xmax, ymax, w, h);
-    const BoxI& b = boxes[f];
-    if (b.u0 <= b.u1 && b.v0 <= b.v1) out->cover_rect = out->cover_rect.Union(PixelRect{b.u0, b.v0, b.u1, b.v1});
+    const BoxI b = PixelBox(xmin, ymin, xmax, ymax, w, h);
+    if (b.u0 > b.u1 || b.v0 > b.v1) continue;
+    out->face_box[f] = PixelRect{b.u0, b.v0, b.u1, b.v1};
+    out->cover_rect = out->cover_rect.Union(out->face_box[f]);
+    for (int k = b.v0 / strip; k <= b.v1 / strip; ++k) ++offsets[k + 1];
   }
-  std::vector<int32_t> offsets, lists;
-  BinBoxes(boxes, {}, tile, tiles_x, tiles_y, &offsets, &lists);
+  for (int k = 0; k < nstrips; ++k) offsets[k + 1] += offsets[k];
+  std::vector<int32_t>& lists = out->strip_faces;
+  lists.resize(offsets[nstrips]);
+  {
+    std::vector<int32_t> cursor(offsets.begin(), offsets.end() - 1);
+    for (int f = 0; f < nf; ++f) {
+      const PixelRect& b = out->face_box[f];
+      if (b.empty()) continue;
+      for (int k = b.v0 / strip; k <= b.v1 / strip; ++k) lists[cursor[k]++] = f;
+    }
+  }
   const MatX2d& p = out->projected;
   const PixelRays rays = MakePixelRays(intrinsics_, w, h);
-  tbb::parallel_for(tbb::blocked_range<int>(0, tiles_x * tiles_y, 1), [&](const tbb::blocked_range<int>& range) {
+  tbb::parallel_for(tbb::blocked_range<int>(0, nstrips, 1), [&](const tbb::blocked_range<int>& range) {
     for (int t = range.begin(); t < range.end(); ++t) {
-      const int tu0 = (t % tiles_x) * tile, tv0 = (t / tiles_x) * tile;
-      const int tu1 = std::min(w - 1, tu0 + tile - 1), tv1 = std::min(h - 1, tv0 + tile - 1);
+      const int tv0 = t * strip, tv1 = std::min(h - 1, tv0 + strip - 1);
       for (int i = offsets[t]; i < offsets[t + 1]; ++i) {
         const int f = lists[i];
         const int a = faces_(f, 0), b = faces_(f, 1), c = faces_(f, 2);
@@ -414,7 +429,7 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
         const double area2 = Cross2(hf.x[1] - hf.x[0], hf.y[1] - hf.y[0], hf.x[2] - hf.x[0], hf.y[2] - hf.y[0]);
         if (area2 == 0) continue;
         const double s = area2 > 0 ? 1.0 : -1.0;
-        const BoxI& bx = boxes[f];
+        const PixelRect& bx = out->face_box[f];
         // A face without contour edges that the soft term counts: its inside is hard_inside. The
         // covered pixels below are those of InsideFace (the same expressions), before the depth test.
         const bool hard_soft = out->face_edges[f] == 0 && (!options_.cull_backfaces || out->face_front[f]);
@@ -425,7 +440,7 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
         // or huge coordinates) every pixel is tested.
         bool runs = true;
         for (int k = 0; k < 3; ++k) runs = runs && std::abs(hf.x[k]) <= 1e150 && std::abs(hf.y[k]) <= 1e150;
-        const int ua = std::max(bx.u0, tu0), ub = std::min(bx.u1, tu1);
+        const int ua = bx.u0, ub = bx.u1;
         for (int v = std::max(bx.v0, tv0); v <= std::min(bx.v1, tv1); ++v) {
           const HardRow row(hf, s, v);
           int lo = ua, hi = ub;
@@ -536,17 +551,17 @@ void SoftRenderer::BinFaces(RenderBuffers* out) const {
   out->tile_hard.assign(static_cast<size_t>(out->tiles_x) * out->tiles_y, 0);
   for (int f = 0; f < nf; ++f) {
     if (!(options_.cull_backfaces ? out->face_front[f] : out->face_valid[f])) continue;
-    double xmin = 1e300, ymin = 1e300, xmax = -1e300, ymax = -1e300;
-    for (int k = 0; k < 3; ++k) {
-      const double x = out->projected(faces_(f, k), 0), y = out->projected(faces_(f, k), 1);
-      xmin = std::min(xmin, x), xmax = std::max(xmax, x), ymin = std::min(ymin, y), ymax = std::max(ymax, y);
-    }
     if (out->face_edges[f]) {
+      double xmin = 1e300, ymin = 1e300, xmax = -1e300, ymax = -1e300;
+      for (int k = 0; k < 3; ++k) {
+        const double x = out->projected(faces_(f, k), 0), y = out->projected(faces_(f, k), 1);
+        xmin = std::min(xmin, x), xmax = std::max(xmax, x), ymin = std::min(ymin, y), ymax = std::max(ymax, y);
+      }
       boxes[f] = PixelBox(xmin - r, ymin - r, xmax + r, ymax + r, w, h);
       continue;
     }
-    const BoxI b = PixelBox(xmin, ymin, xmax, ymax, w, h);
-    if (b.u0 > b.u1 || b.v0 > b.v1) continue;
+    const PixelRect& b = out->face_box[f];  // the hard pass's box: the same PixelBox of the same extent
+    if (b.empty()) continue;
     for (int ty = b.v0 / tile; ty <= b.v1 / tile; ++ty)
       for (int tx = b.u0 / tile; tx <= b.u1 / tile; ++tx) {
         const int t = ty * out->tiles_x + tx;

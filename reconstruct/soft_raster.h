@@ -75,6 +75,9 @@ struct RenderBuffers {
   std::vector<uint8_t> face_valid;  // 1 if all three vertices are in front of the near plane
   std::vector<uint8_t> face_front;  // 1 if the face is front-facing (and valid)
   std::vector<uint8_t> face_edges;  // bit i: edge i (vertex i → i+1) is used by the soft distance
+  std::vector<PixelRect> face_box;  // the pixels of each valid face's projected bounding box (empty: not valid)
+  // The hard pass's faces per strip of 2 · tile_size image rows (strip-major, face order).
+  std::vector<int32_t> strip_offsets, strip_faces;
 
   // Soft-evaluation bins: the faces with contour edges listed per tile (tile-major, fixed order).
   int tiles_x = 0, tiles_y = 0;
