@@ -482,48 +482,60 @@ void SoftRenderer::ComputeBand(RenderBuffers* out) const {
   if (edges.empty()) return;
   const PixelRect r = edges.Grown(radius, w, h);  // the band lies inside: the dilation below
   const int rw = r.u1 - r.u0 + 1, rh = r.v1 - r.v0 + 1;
-  std::vector<uint8_t> edge(static_cast<size_t>(rw) * rh, 0);  // local to r, (v − r.v0)·rw + u − r.u0
+  // The edge pixels of r, in a buffer padded by `radius` zeros on every side (row pitch pw):
+  // pixel (u, v) at (v − r.v0 + radius) · pw + u − r.u0 + radius.
+  const int pw = rw + 2 * radius, ph = rh + 2 * radius;
+  std::vector<uint8_t>& edge = out->band_scratch;
+  edge.assign(2 * static_cast<size_t>(pw) * ph, 0);
+  uint8_t* const e0 = edge.data();
+  uint8_t* const rows = e0 + static_cast<size_t>(pw) * ph;  // the row dilation, same layout
+  auto at = [&](uint8_t* buf, int u, int v) { return buf + static_cast<size_t>(v - r.v0 + radius) * pw + (u - r.u0 + radius); };
   PixelRect edge_box;
-  const auto& cov = out->coverage;
-  for (int v = edges.v0; v <= edges.v1; ++v)
-    for (int u = edges.u0; u <= edges.u1; ++u) {
-      const size_t q = static_cast<size_t>(v) * w + u;
-      const uint8_t c = cov[q];
-      if ((u + 1 < w && cov[q + 1] != c) || (u > 0 && cov[q - 1] != c) || (v + 1 < h && cov[q + w] != c) ||
-          (v > 0 && cov[q - w] != c)) {
-        edge[static_cast<size_t>(v - r.v0) * rw + (u - r.u0)] = 1;
-        edge_box = edge_box.Union(PixelRect{u, v, u, v});
-      }
+  const uint8_t* cov = out->coverage.data();
+  for (int v = edges.v0; v <= edges.v1; ++v) {
+    const uint8_t* c = cov + static_cast<size_t>(v) * w;
+    uint8_t* e = at(e0, 0, v);  // e[u] for u in edges
+    // Interior columns compare with all four neighbours; the image border has fewer.
+    const int ia = std::max(edges.u0, 1), ib = std::min(edges.u1, w - 2);
+    if (v > 0 && v + 1 < h) {
+      const uint8_t *up = c - w, *dn = c + w;
+      for (int u = ia; u <= ib; ++u)
+        e[u] = static_cast<uint8_t>((c[u + 1] != c[u]) | (c[u - 1] != c[u]) | (dn[u] != c[u]) | (up[u] != c[u]));
+    } else {
+      for (int u = ia; u <= ib; ++u)
+        e[u] = static_cast<uint8_t>((c[u + 1] != c[u]) | (c[u - 1] != c[u]) | (v + 1 < h && c[u + w] != c[u]) |
+                                    (v > 0 && c[u - w] != c[u]));
     }
+    for (const int u : {edges.u0, edges.u1}) {
+      if (u >= ia && u <= ib) continue;
+      e[u] = static_cast<uint8_t>((u + 1 < w && c[u + 1] != c[u]) || (u > 0 && c[u - 1] != c[u]) ||
+                                  (v + 1 < h && c[u + w] != c[u]) || (v > 0 && c[u - w] != c[u]));
+    }
+    int first = edges.u0;
+    while (first <= edges.u1 && !e[first]) ++first;
+    if (first > edges.u1) continue;
+    int last = edges.u1;
+    while (!e[last]) --last;
+    edge_box = edge_box.Union(PixelRect{first, v, last, v});
+  }
   if (edge_box.empty()) return;
   out->band_rect = edge_box.Grown(radius, w, h);
-  // Square dilation by `radius`, separable: distance to the nearest edge pixel along rows, then
-  // along columns (within r: no edge pixel is within `radius` of a pixel outside it).
-  std::vector<uint8_t> rows(edge.size(), 0);
-  for (int j = 0; j < rh; ++j) {
-    const uint8_t* e = &edge[static_cast<size_t>(j) * rw];
-    uint8_t* rr = &rows[static_cast<size_t>(j) * rw];
-    int last = -1000000;
-    for (int i = 0; i < rw; ++i) {
-      if (e[i]) last = i;
-      if (i - last <= radius) rr[i] = 1;
-    }
-    last = 1000000;
-    for (int i = rw - 1; i >= 0; --i) {
-      if (e[i]) last = i;
-      if (last - i <= radius) rr[i] = 1;
-    }
+  // Square dilation by `radius`, separable: an edge pixel within `radius` along the row, then
+  // along the column (the padding holds zeros; no edge pixel is within `radius` of a pixel
+  // outside r).
+  // (Both buffers start at 0 here: `rows` from the assign, the band from Render's clearing.)
+  for (int v = r.v0; v <= r.v1; ++v) {
+    const uint8_t* e = at(e0, r.u0, v);
+    uint8_t* rr = at(rows, r.u0, v);
+    for (int d = -radius; d <= radius; ++d)
+      for (int i = 0; i < rw; ++i) rr[i] |= e[i + d];
   }
-  for (int i = 0; i < rw; ++i) {
-    int last = -1000000;
-    for (int j = 0; j < rh; ++j) {
-      if (rows[static_cast<size_t>(j) * rw + i]) last = j;
-      if (j - last <= radius) out->band[static_cast<size_t>(j + r.v0) * w + i + r.u0] = 1;
-    }
-    last = 1000000;
-    for (int j = rh - 1; j >= 0; --j) {
-      if (rows[static_cast<size_t>(j) * rw + i]) last = j;
-      if (last - j <= radius) out->band[static_cast<size_t>(j + r.v0) * w + i + r.u0] = 1;
+  for (int v = r.v0; v <= r.v1; ++v) {
+    uint8_t* band = out->band.data() + static_cast<size_t>(v) * w + r.u0;
+    const uint8_t* rr = at(rows, r.u0, v);
+    for (int d = -radius; d <= radius; ++d) {
+      const uint8_t* src = rr + static_cast<ptrdiff_t>(d) * pw;
+      for (int i = 0; i < rw; ++i) band[i] |= src[i];
     }
   }
 }

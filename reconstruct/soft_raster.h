@@ -78,6 +78,7 @@ struct RenderBuffers {
   std::vector<PixelRect> face_box;  // the pixels of each valid face's projected bounding box (empty: not valid)
   // The hard pass's faces per strip of 2 · tile_size image rows (strip-major, face order).
   std::vector<int32_t> strip_offsets, strip_faces;
+  std::vector<uint8_t> band_scratch;  // the band's edge pixels and their row dilation
 
   // Soft-evaluation bins: the faces with contour edges listed per tile (tile-major, fixed order).
   int tiles_x = 0, tiles_y = 0;
