@@ -155,12 +155,27 @@ struct HardRow {
   }
 };
 
+// The pixels whose centres lie in [xmin, xmax] × [ymin, ymax], clamped to the image; empty (u0 = 1,
+// u1 = 0) when the box misses the image. The same boxes as ceil / floor with int casts (the
+// conversion of a value beyond the int range gives INT_MIN, which leaves such a box empty),
+// with truncations of values known to be in range.
+inline int CeilToPixel(double lo, int size) {
+  if (!(lo > 0)) return 0;
+  const double x = std::min(lo, static_cast<double>(size));  // beyond size - 1 the box is empty anyway
+  const int i = static_cast<int>(x);
+  return i + (static_cast<double>(i) < x);
+}
+inline int FloorToPixel(double hi, int size) {
+  if (!(hi >= 0)) return -1;  // the box is empty anyway
+  if (!(hi < 2147483648.0)) return std::numeric_limits<int>::min();
+  return std::min(size - 1, static_cast<int>(hi));
+}
 BoxI PixelBox(double xmin, double ymin, double xmax, double ymax, int width, int height) {
   BoxI b;
-  b.u0 = std::max(0, static_cast<int>(std::ceil(xmin)));
-  b.v0 = std::max(0, static_cast<int>(std::ceil(ymin)));
-  b.u1 = std::min(width - 1, static_cast<int>(std::floor(xmax)));
-  b.v1 = std::min(height - 1, static_cast<int>(std::floor(ymax)));
+  b.u0 = CeilToPixel(xmin, width);
+  b.v0 = CeilToPixel(ymin, height);
+  b.u1 = FloorToPixel(xmax, width);
+  b.v1 = FloorToPixel(ymax, height);
   if (!(xmax >= 0 && ymax >= 0 && xmin <= width - 1 && ymin <= height - 1)) b.u0 = 1, b.u1 = 0;
   return b;
 }
