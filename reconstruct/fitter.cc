@@ -13,12 +13,15 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <opencv2/imgproc.hpp>
+
 #include "core/errors.h"
 #include "core/option_checks.h"
 #include "reconstruct/depth_points.h"
 
 namespace paw4d::recon {
 namespace {
+
 
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
@@ -103,7 +106,9 @@ class DepthPointsTerm : public FrameTerm {
       entry = slot.get();
     }
     if (entry->obs != c.obs) {
-      entry->observed = BackProjectObservedDepth(c.obs->camera, c.obs->depth, c.obs->mask_binary);
+      entry->observed = BackProjectObservedDepth(c.obs->camera, c.obs->depth,
+                                                 ErodedMask(c.obs->mask_binary, c.obs->camera.intrinsics,
+                                                            c.config->depth_points_margin_px));
       entry->obs = c.obs;
     }
     return *entry;
@@ -228,6 +233,15 @@ class TemporalJointsTerm : public SequenceTerm {
 }  // namespace
 
 // ---- Observations ----------------------------------------------------------------------
+std::vector<uint8_t> ErodedMask(const std::vector<uint8_t>& mask, const Intrinsics& k, int margin) {
+  if (margin <= 0) return mask;
+  const cv::Mat in(k.height, k.width, CV_8U, const_cast<uint8_t*>(mask.data()));
+  cv::Mat out;
+  cv::erode(in, out, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * margin + 1, 2 * margin + 1)),
+            cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  return std::vector<uint8_t>(out.data, out.data + mask.size());
+}
+
 void PrepareObservation(FrameObservation* obs, double edge_eps, const std::string& context) {
   const int w = obs->camera.intrinsics.width, h = obs->camera.intrinsics.height;
   const size_t npix = static_cast<size_t>(w) * h;
@@ -323,6 +337,7 @@ Json FitConfig::ToJson() const {
   j["edge_eps"] = edge_eps;
   j["boundary_beta"] = boundary_beta;
   j["depth_beta"] = depth_beta;
+  j["depth_points_margin_px"] = depth_points_margin_px;
   j["temporal_ramp_iterations"] = temporal_ramp_iterations;
   j["fit_shape"] = fit_shape;
   j["fit_offsets"] = fit_offsets;
@@ -370,6 +385,7 @@ void FitConfig::MergeJson(const Json& j, const std::string& file) {
       else if (key == "edge_eps") edge_eps = it->get<double>();
       else if (key == "boundary_beta") boundary_beta = it->get<double>();
       else if (key == "depth_beta") depth_beta = it->get<double>();
+      else if (key == "depth_points_margin_px") depth_points_margin_px = it->get<int>();
       else if (key == "fit_shape") fit_shape = it->get<bool>();
       else if (key == "fit_offsets") fit_offsets = it->get<bool>();
       else if (key == "offsets_start_iteration") offsets_start_iteration = it->get<int>();
@@ -895,6 +911,9 @@ void FitConfig::Check() const {
   RequirePositive("edge_eps", edge_eps);
   RequirePositive("boundary_beta", boundary_beta);
   RequirePositive("depth_beta", depth_beta);
+  if (depth_points_margin_px < 0 || depth_points_margin_px > 64)
+    throw ValueError("", fmt::format("depth_points_margin_px must be in [0, 64] pixels (got {})", depth_points_margin_px),
+                     "");
   RequireAtLeast("temporal_ramp_iterations", temporal_ramp_iterations, 0);
   RequireAtLeast("log_every", log_every, 0, "0 = no log rows");
 }

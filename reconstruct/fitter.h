@@ -39,6 +39,13 @@ struct FrameObservation {
 // (`context` names the frame in the message).
 void PrepareObservation(FrameObservation* obs, double edge_eps, const std::string& context);
 
+// `mask` (0/1 per pixel, row-major at `k`'s size) eroded by a disc of radius `margin` pixels
+// (cv::erode, elliptical element of side 2·margin + 1, outside the image counts as background):
+// the pixels whose whole disc lies in the mask; margin 0: the mask itself. L_pts takes its points
+// from there (`depth_points_margin_px`): an estimated depth mixes the animal's and the
+// background's depths across the mask's edge.
+std::vector<uint8_t> ErodedMask(const std::vector<uint8_t>& mask, const Intrinsics& k, int margin);
+
 // Names of the built-in terms, in log-column order, with default weights.
 struct TermInfo {
   std::string name;
@@ -66,6 +73,7 @@ struct FitConfig {
   double edge_eps = 1e-2;                 // Sobel magnitude smoothing
   double boundary_beta = 0.1;             // Smooth-L1 β of the boundary terms
   double depth_beta = 0.02;               // Smooth-L1 β of the depth terms (relative depth)
+  int depth_points_margin_px = 0;         // L_pts: only mask pixels at least this far inside the mask (mask erosion)
   int temporal_ramp_iterations = 100;     // temporal weights: 0 in the rigid stage, then a linear ramp to 1
   bool fit_shape = true;                  // also fit shared betas (all frames' silhouettes refine the reference shape's size)
   // Also fit rest-frame per-vertex offsets shared by all frames (instance_offsets.h), from epoch

@@ -9,6 +9,7 @@
 
 #include "model/model.h"
 #include "reconstruct/depth_points.h"
+#include "reconstruct/fitter.h"
 #include "tests/reconstruct/test_meshes.h"
 
 namespace paw4d::recon {
@@ -302,6 +303,29 @@ TEST(LossesTest, RotationSecondDifference) {
 // The observed depth as world points: each point projects back onto its pixel centre with its
 // planar depth; masked pixels without a finite positive depth and unmasked pixels are skipped; the
 // stride is the smallest that keeps at most max_points; z̄ is the mean over every valid pixel.
+// L_pts' margin (depth_points_margin_px): a square loses `margin` pixels on every side, a line
+// thinner than the disc disappears, a pixel at the image border counts as next to background.
+TEST(LossesTest, DepthPointsMarginErodesTheMaskByADisc) {
+  const Intrinsics k = Intrinsics::FromFocal(20, 20, 16);
+  std::vector<uint8_t> mask(20 * 16, 0);
+  for (int v = 3; v < 13; ++v)
+    for (int u = 4; u < 14; ++u) mask[v * 20 + u] = 1;  // a 10×10 square
+  for (int v = 0; v < 16; ++v) mask[v * 20 + 17] = 1;   // a one-pixel line, touching the border
+  EXPECT_EQ(ErodedMask(mask, k, 0), mask);
+  const std::vector<uint8_t> eroded = ErodedMask(mask, k, 2);
+  for (int v = 0; v < 16; ++v)
+    for (int u = 0; u < 20; ++u) {
+      const bool inner = v >= 5 && v < 11 && u >= 6 && u < 12;  // 2 px inside the square
+      EXPECT_EQ(eroded[v * 20 + u], inner ? 1 : 0) << u << "," << v;
+    }
+  for (int v = 0; v < 16; ++v) mask[v * 20 + 0] = mask[v * 20 + 1] = mask[v * 20 + 2] = 1;  // 3 px at the left border
+  const std::vector<uint8_t> border = ErodedMask(mask, k, 1);
+  for (int v = 1; v < 15; ++v) {
+    EXPECT_EQ(border[v * 20 + 0], 0) << v;  // next to the image's outside
+    EXPECT_EQ(border[v * 20 + 1], 1) << v;
+  }
+}
+
 TEST(LossesTest, BackProjectedDepthPointsLieOnTheirPixels) {
   const Intrinsics k = Intrinsics::FromFocal(30.0, kW, kH);
   const Camera cam = LookAt(Vec3d(0.5, -3.0, 1.0), Vec3d(0, 0, 0.4), k);

@@ -183,6 +183,13 @@ TEST(StageOptionChecks, FitConfigNamesTheKey) {
   c.log_every = -1;
   ExpectError<ValueError>([&] { c.Check(); }, "log_every must be >= 0 (got -1)");
   c = FitConfig::Default();
+  c.depth_points_margin_px = -1;
+  ExpectError<ValueError>([&] { c.Check(); }, "depth_points_margin_px must be in [0, 64] pixels (got -1)");
+  c = FitConfig::Default();
+  c.MergeJson(Json{{"depth_points_margin_px", 3}}, "fit.json");
+  EXPECT_EQ(c.depth_points_margin_px, 3);
+  EXPECT_EQ(c.ToJson()["depth_points_margin_px"], 3);
+  c = FitConfig::Default();
   c.temporal_ramp_iterations = -5;
   ExpectError<ValueError>([&] { c.Check(); }, "temporal_ramp_iterations");
   c = FitConfig::Default();
