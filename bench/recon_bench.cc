@@ -109,11 +109,13 @@ void RunFrameIteration(benchmark::State& state, FitConfig config) {
 // The built-in defaults (FitConfig::Default()), L_RSC set by the second argument.
 void BM_FrameIteration(benchmark::State& state) { RunFrameIteration(state, FitConfig::Default()); }
 
-// The defaults plus L_pts at weight 60 (`depth_points`, the 3-D depth term chosen on the issue-17
-// dev set): the configuration `paw4d-recon run --weight depth_points=60` fits with.
+// L_pts (`depth_points`, the 3-D depth term) at its default weight, 120, set explicitly: since the
+// issue-17 dev set made it a default this is the configuration of BM_FrameIteration too; the name
+// is kept for the figures in docs/performance.md (measured at weight 60 before 2026-12-18 08:00,
+// the same cost).
 void BM_PointsFrameIteration(benchmark::State& state) {
   FitConfig config = FitConfig::Default();
-  config.weights["depth_points"] = 60;
+  config.weights["depth_points"] = 120;
   RunFrameIteration(state, config);
 }
 BENCHMARK(BM_PointsFrameIteration)->Args({256, 0})->Args({256, 1})->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -169,7 +169,7 @@ void LoadFrames(SequenceInputs* in, const fs::path& seq_dir, int num_frames, con
 std::vector<Intrinsics> PoseInitIntrinsics(const NpzArchive& a, const fs::path& npz, int num_frames) {
   if (!a.count("K")) return {};
   const NpyArray& k = a.at("K");
-  if (k.size() != 9 * static_cast<size_t>(num_frames) || !a.count("image_size") || a.at("image_size").size() != 2)
+  if (k.size() != 9 * static_cast<int64_t>(num_frames) || !a.count("image_size") || a.at("image_size").size() != 2)
     throw FormatError(npz.string(), "K must be (T, 3, 3) with T = the number of frames, beside image_size (2,)",
                       "re-import the pose prior (docs/formats/priors.md)");
   const auto kv = k.ToDoubles(), size = a.at("image_size").ToDoubles();
