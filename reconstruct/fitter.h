@@ -77,8 +77,9 @@ struct FitConfig {
   int temporal_ramp_iterations = 100;     // temporal weights: 0 in the rigid stage, then a linear ramp to 1
   bool fit_shape = true;                  // also fit shared betas (all frames' silhouettes refine the reference shape's size)
   // Also fit rest-frame per-vertex offsets shared by all frames (instance_offsets.h), from epoch
-  // offsets_start_iteration on (σ small by then), regularised by offsets_lap and offsets_l2.
-  bool fit_offsets = false;
+  // offsets_start_iteration on (σ small by then), regularised by offsets_lap and offsets_l2; on
+  // since the issue-17 dev sweep (docs/reconstruction.md "Fitted instance offsets").
+  bool fit_offsets = true;
   int offsets_start_iteration = 150;
   double lr_offsets = 0.002;              // Adam step for the offsets, model units (metres for the built-in model)
   bool cull_backfaces = true;

@@ -264,7 +264,9 @@ ChainCheck CheckChain(const FitConfig& config) {
 }
 
 TEST(FitterTest, ChainGradientMatchesFiniteDifferences) {
-  const ChainCheck c = CheckChain(FitConfig::Default());
+  FitConfig without_offsets = FitConfig::Default();
+  without_offsets.fit_offsets = false;
+  const ChainCheck c = CheckChain(without_offsets);
   std::printf("all terms: %d probes compared, %d skipped, worst relative error %.2e\n", c.significant, c.skipped,
               c.worst_relative_error);
   EXPECT_GE(c.significant, 20) << c.skipped << " probes crossed a hard edge";
@@ -579,11 +581,15 @@ TEST(FitterTest, DivergenceIsReported) {
 
 // Early stopping (docs/reconstruction.md: "no relative gain > rel_tol in patience epochs, once σ
 // is final"): with rel_tol = 0.9 no epoch counts as a gain, so the fit stops exactly `patience`
-// epochs after the settle point max(sigma_iterations, rigid_iterations + temporal ramp).
+// epochs after the settle point max(sigma_iterations, rigid_iterations + temporal ramp), and with
+// fitted offsets not before offsets_start_iteration + patience.
 TEST(FitterTest, EarlyStopComesPatienceEpochsAfterTheSettlePoint) {
   const SequenceFitInput in = SmallInputAtTruth();
-  for (const auto& [sigma_iterations, rigid, ramp] : {std::tuple{0, 0, 0}, std::tuple{6, 2, 3}}) {
+  for (const auto& [sigma_iterations, rigid, ramp, offsets_start] :
+       {std::tuple{0, 0, 0, -1}, std::tuple{6, 2, 3, -1}, std::tuple{6, 2, 3, 9}}) {
     FitConfig config = FitConfig::Default();
+    config.fit_offsets = offsets_start >= 0;
+    config.offsets_start_iteration = std::max(0, offsets_start);
     config.iterations = 100;
     config.patience = 4;
     config.rel_tol = 0.9;
@@ -592,7 +598,7 @@ TEST(FitterTest, EarlyStopComesPatienceEpochsAfterTheSettlePoint) {
     config.temporal_ramp_iterations = ramp;
     config.log_every = 0;
     const SequenceFitResult r = FitSequence(in, config);
-    const int settle = std::max(sigma_iterations, rigid + ramp);
+    const int settle = std::max({sigma_iterations, rigid + ramp, offsets_start >= 0 ? offsets_start + config.patience : 0});
     EXPECT_EQ(r.iterations, settle + config.patience) << r.stop_reason;
     EXPECT_EQ(r.stop_reason.rfind("converged", 0), 0u) << r.stop_reason;
     EXPECT_FALSE(r.diverged);
@@ -716,6 +722,7 @@ TEST(FitterTest, FittedOffsetsRecoverASmoothDeformationOfTheTruth) {
   config.sigma_iterations = 60;
   config.log_every = 0;
   config.fit_shape = false;
+  config.fit_offsets = false;
   const SequenceFitResult without = FitSequence(in, config);
   config.fit_offsets = true;
   config.offsets_start_iteration = 60;

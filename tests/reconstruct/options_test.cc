@@ -229,8 +229,10 @@ TEST(StageOptionChecks, FitOffsetsFlags) {
   EXPECT_TRUE(c.fit_offsets);
   EXPECT_EQ(c.offsets_start_iteration, 20);
   EXPECT_EQ(c.lr_offsets, 0.01);
-  const RunOptions defaults;
-  EXPECT_FALSE(EffectiveConfig(defaults).fit_offsets);  // off by default
+  RunOptions defaults;
+  EXPECT_TRUE(EffectiveConfig(defaults).fit_offsets);  // on by default since the dev sweep
+  defaults.no_fit_offsets = true;
+  EXPECT_FALSE(EffectiveConfig(defaults).fit_offsets);
 }
 
 // `paw4d-recon run` with a bad value of a nested stage option (--reference-frame feeds

@@ -95,8 +95,8 @@ TEST(ReconCommandTest, WritesAPredictionDirectory) {
   EXPECT_NE(fs::last_write_time(seq / "fit_log.json"), mtime);
 }
 
-// The ablation flags (the defaults since the dev sweep): the preset shape (no offsets) and one
-// pass without RSC.
+// The ablation flags (the defaults since the dev sweep): the preset shape (no reference offsets)
+// and one pass without RSC; with --no-fit-offsets no offsets at all.
 TEST(ReconCommandTest, AblationFlagsSwitchOffTheReferenceShapeAndRsc) {
   paw4d::testing::TempDir dir;
   WriteToyDataset(dir / "data", dir / "toy.npz");
@@ -104,6 +104,7 @@ TEST(ReconCommandTest, AblationFlagsSwitchOffTheReferenceShapeAndRsc) {
   o.iterations = 20;
   o.no_reference_shape = true;
   o.no_rsc = true;
+  o.no_fit_offsets = true;
   ASSERT_EQ(RunRecon(o), 0);
   const fs::path seq = dir / "pred" / "toyA1_walk_follow";
   const NpzArchive params = ReadNpz(seq / "params.npz");
@@ -114,15 +115,18 @@ TEST(ReconCommandTest, AblationFlagsSwitchOffTheReferenceShapeAndRsc) {
   EXPECT_EQ(log["inputs"]["rsc"]["source"], "off");
   const Json manifest = ReadManifest(dir / "pred" / "manifest.json", "paw4d.prediction", "1.0.0");
   EXPECT_EQ(manifest["options"]["config"]["weights"]["rsc"], 0.0);
-  // The defaults give the same: no offsets, one pass, rsc weight 0.
-  o.no_reference_shape = o.no_rsc = false;
+  EXPECT_FALSE(log["offsets"]["fitted"].get<bool>());
+  // The defaults give the same (one pass, rsc weight 0, no reference offsets), except that they fit
+  // offsets (here never moved: 20 epochs end before offsets_start_iteration) and write them.
+  o.no_reference_shape = o.no_rsc = o.no_fit_offsets = false;
   o.out = dir / "pred_defaults";
   ASSERT_EQ(RunRecon(o), 0);
   const Json defaults = ReadJson(dir / "pred_defaults" / "toyA1_walk_follow" / "fit_log.json");
   EXPECT_EQ(defaults["passes"], 1);
   EXPECT_EQ(defaults["inputs"]["shape"]["offsets"], false);
   EXPECT_EQ(defaults["inputs"]["rsc"]["source"], "off");
-  EXPECT_EQ(ReadNpz(dir / "pred_defaults" / "toyA1_walk_follow" / "params.npz").count("offsets"), 0u);
+  EXPECT_TRUE(defaults["offsets"]["fitted"].get<bool>());
+  EXPECT_EQ(ReadNpz(dir / "pred_defaults" / "toyA1_walk_follow" / "params.npz").count("offsets"), 1u);
   // --reference-shape and --no-reference-shape contradict each other.
   o.reference_shape = o.no_reference_shape = true;
   EXPECT_THROW(RunRecon(o), UsageError);
