@@ -33,13 +33,15 @@ declare -A variants=(
   [orma-no-depth-points]="--weight depth_points=0"
   # Both ends (the default since the same round): this row fits from the placement only.
   [orma-one-end]="--no-both-ends"
+  # Fitted instance offsets (on by default since the same issue's last round): this row keeps the preset's shape.
+  [orma-no-fit-offsets]="--no-fit-offsets"
   [orma-no-depth]="--no-depth"
   [orma-no-temporal]="--no-temporal"
   [orma-no-temporal-depth]="--no-temporal --no-depth"
   [orma-fused-shape]="--reference-shape --shape-frames 6"
   [init-only]="--iterations 0"
 )
-all_names=(orma orma-reference-shape orma-rsc orma-no-depth-points orma-one-end orma-no-depth orma-no-temporal orma-no-temporal-depth orma-fused-shape init-only)
+all_names=(orma orma-reference-shape orma-rsc orma-no-depth-points orma-one-end orma-no-fit-offsets orma-no-depth orma-no-temporal orma-no-temporal-depth orma-fused-shape init-only)
 read -r -a names <<< "${DEMO_VARIANTS:-${all_names[*]}}"
 for name in "${names[@]}"; do
   [ -n "${variants[$name]+set}" ] || { echo "demo.sh: unknown variant '$name' in DEMO_VARIANTS (known: ${all_names[*]})" >&2; exit 2; }
