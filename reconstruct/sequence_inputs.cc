@@ -254,9 +254,9 @@ cv::Mat ObservedDepth(const FrameObservation& obs) {
 }
 
 Vec3d SameImagePlacement(const Vec3d& in_prior_camera, const Intrinsics& prior, const Intrinsics& fit) {
-  if (prior.width <= 0) return in_prior_camera;
-  const Intrinsics source = prior.Resized(fit.width, fit.height);
   const double z = in_prior_camera.z();
+  if (prior.width <= 0 || !(z > 0)) return in_prior_camera;  // no source camera, or no pixel (e.g. a frame without detection)
+  const Intrinsics source = prior.Resized(fit.width, fit.height);
   const double u = source.fx * in_prior_camera.x() / z + source.cx, v = source.fy * in_prior_camera.y() / z + source.cy;
   const double z_fit = z * std::sqrt((fit.fx * fit.fy) / (source.fx * source.fy));
   return Vec3d((u - fit.cx) * z_fit / fit.fx, (v - fit.cy) * z_fit / fit.fy, z_fit);

@@ -40,7 +40,8 @@ struct CameraFramePose {
 // moved so that under `fit` (the fit's camera at the fit size) it projects to the same pixel at
 // the same apparent size: depth × f_fit / f_prior (f = √(fx·fy)), then unprojected through `fit`.
 // Both intrinsics are brought to the same image size first (Intrinsics::Resized). An unknown `prior`
-// (width 0) returns the point unchanged.
+// (width 0) or a point not in front of the camera (z ≤ 0 or NaN: no pixel, e.g. a frame the source
+// did not detect, whose translation is zero) returns the point unchanged.
 Vec3d SameImagePlacement(const Vec3d& in_prior_camera, const Intrinsics& prior, const Intrinsics& fit);
 
 struct SequenceInputs {

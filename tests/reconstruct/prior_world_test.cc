@@ -298,6 +298,8 @@ TEST(PriorWorldTest, APosePriorIsPlacedAtItsPixelAndSizeUnderTheFitCamera) {
   EXPECT_NEAR(placed.z(), root.z() * 300.0 / 1000.0, 1e-12);  // 2000 px at 512 = 1000 px at 256
   EXPECT_NEAR((SameImagePlacement(root, fit, fit) - root).norm(), 0.0, 1e-12);  // the same camera: unchanged
   EXPECT_EQ(SameImagePlacement(root, Intrinsics{}, fit), root);  // unknown source camera: as given
+  const Vec3d behind(0.1, 0.2, -0.3);
+  EXPECT_EQ(SameImagePlacement(behind, animer, fit), behind);  // no pixel: as given, never NaN
 
   // PlacePoseInit: a rest-pose prior 9 m away under the prior's camera ends 2.7 m from the fit's
   // camera centre, its root on the same pixel.
