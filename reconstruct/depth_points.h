@@ -44,6 +44,28 @@ ObservedDepthPoints BackProjectObservedDepth(const Camera& camera, const Image& 
 double DepthPointsLoss(const MatX3d& points, double mean_depth, const MatX3d& vertices, const MatX3i& faces, double beta,
                        double scale, MatX3d* grad_vertices);
 
+// The model of the observed depth's error that L_pts fits with the animal (docs/reconstruction.md,
+// "L_pts with estimated depth"). An estimated depth is right up to a per-frame scale about the
+// camera and wrong at a few points (the mask's edge, where it mixes animal and background):
+// - the frame's points are taken at e^a times their observed depth: p_i(a) = C + e^a (p_i − C),
+//   C the camera centre (a point slides along its viewing ray; z̄ stays the observed mean depth,
+//   so that a larger scale cannot shrink the relative residuals);
+// - with robust_k = κ > 0 each point's ρ_i = ρ_β(r_i) is passed through the Cauchy robustifier
+//   A·log(1 + ρ_i / A), A = ρ_β(κ · max(m, kDepthPointsMedianFloor · β)), m the frame's median
+//   residual (lower median): a point κ times the median residual away weighs 1/2 of its pull, a
+//   point much further away pulls with a force that falls off as 1/r_i. m is a scale estimate
+//   held fixed while the points' residuals are differentiated (as in iteratively reweighted least
+//   squares): differentiated, the far points' loss would fall by tightening m, a pull on the one
+//   median point proportional to the number of far points.
+struct DepthPointsErrorModel {
+  double log_scale = 0;                  // a (0: the observed depth as it is)
+  Vec3d camera_centre = Vec3d::Zero();   // C, in the frame of the points
+  double robust_k = 0;                   // κ; 0 = no robustifier (every point pulls with ρ_β)
+  double robust_median = -1;             // m (relative residual) for A; < 0: this evaluation's median
+};
+// The median's floor in units of β: keeps A > 0 when the model fits the points exactly.
+constexpr double kDepthPointsMedianFloor = 0.1;
+
 // What DepthPointsLoss builds at every call, kept between the calls of one frame of a fit: the
 // faces around each vertex (rebuilt only when the faces or the vertex count change) and the
 // nearest-vertex grid's buffers (the grid is rebuilt over the new vertices in place). The
@@ -56,16 +78,35 @@ class DepthPointsWorkspace {
   const std::vector<int32_t>& start() const { return start_; }
   const std::vector<int32_t>& ids() const { return ids_; }
   geometry::PointGrid3& grid() { return grid_; }
+  // Per observed point of the last evaluation: its closest point on the model (buffers reused).
+  struct Match {
+    Vec3d point, closest, bary;  // p_i(a), c_i and c_i's barycentrics on `face`
+    int nearest = 0, face = -1;  // nearest vertex; face -1 = c_i is that vertex
+    double distance = 0;         // ‖p_i(a) − c_i‖
+  };
+  std::vector<Match>& matches() { return matches_; }
+  std::vector<double>& residuals() { return residuals_; }  // scratch for the median
 
  private:
   MatX3i faces_;  // the faces `start_` / `ids_` describe
   int num_vertices_ = -1;
   std::vector<int32_t> start_, ids_;
   geometry::PointGrid3 grid_;
+  std::vector<Match> matches_;
+  std::vector<double> residuals_;
 };
 
 // Same as above, with the per-call structures of `workspace` (results identical).
 double DepthPointsLoss(const MatX3d& points, double mean_depth, const MatX3d& vertices, const MatX3i& faces, double beta,
                        double scale, MatX3d* grad_vertices, DepthPointsWorkspace* workspace);
+
+// L_pts with the depth-error model `error` (see DepthPointsErrorModel): without the robustifier
+// (1/N) Σ_i ρ_β(r_i), with it (1/N) Σ_i A log(1 + ρ_β(r_i)/A), r_i = ‖p_i(a) − c_i‖ / z̄. Adds
+// scale × dL/dx to `grad_vertices` and scale × dL/da to `grad_log_scale` when given, with m held
+// fixed (exact for a given robust_median). `median` (optional) receives this evaluation's median
+// residual m (relative; 0 without points). error = {} gives the results of the overload above.
+double DepthPointsLoss(const MatX3d& points, double mean_depth, const MatX3d& vertices, const MatX3i& faces, double beta,
+                       const DepthPointsErrorModel& error, double scale, MatX3d* grad_vertices, double* grad_log_scale,
+                       DepthPointsWorkspace* workspace, double* median = nullptr);
 
 }  // namespace paw4d::recon

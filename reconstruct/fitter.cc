@@ -84,8 +84,23 @@ class DepthPointsTerm : public FrameTerm {
     FrameCache& frame = Frame(c);
     const ObservedDepthPoints& obs = frame.observed;
     if (obs.points.rows() == 0) return 0.0;
-    return DepthPointsLoss(obs.points, obs.mean_depth, c.body->vertices, c.input->model->faces, c.config->depth_beta, w,
-                           g ? &g->vertices_world : nullptr, &frame.workspace);
+    DepthPointsErrorModel error;
+    if (c.config->depth_points_frame_scale) error.log_scale = c.params->depth_log_scale;
+    error.camera_centre = c.obs->camera.center_in_world();
+    error.robust_k = c.config->depth_points_robust_k;
+    // The robustifier's median residual: re-estimated by every evaluation with gradient (once
+    // per epoch in the fit, as IRLS re-estimates its scale) and held by those without (the
+    // finite-difference probes, the fit's last evaluation), so that the gradient is the exact
+    // one of the loss that the probes evaluate.
+    const bool new_median = g != nullptr || frame.robust_median < 0;
+    if (error.robust_k > 0 && !new_median) error.robust_median = frame.robust_median;
+    double median = 0;
+    const double value = DepthPointsLoss(obs.points, obs.mean_depth, c.body->vertices, c.input->model->faces,
+                                         c.config->depth_beta, error, w, g ? &g->vertices_world : nullptr,
+                                         g ? &g->depth_log_scale : nullptr, &frame.workspace,
+                                         error.robust_k > 0 && new_median ? &median : nullptr);
+    if (error.robust_k > 0 && new_median) frame.robust_median = median;
+    return value;
   }
 
  private:
@@ -93,6 +108,7 @@ class DepthPointsTerm : public FrameTerm {
     const FrameObservation* obs = nullptr;  // the observation `observed` comes from
     ObservedDepthPoints observed;
     DepthPointsWorkspace workspace;
+    double robust_median = -1;  // m of the last evaluation with gradient (depth_points_robust_k > 0); -1 = none yet
   };
   // Frame c.frame's cache, made (or remade, for another observation) on first use. The lock
   // guards only the map: a frame's entry is used by the one thread that evaluates that frame
@@ -110,6 +126,7 @@ class DepthPointsTerm : public FrameTerm {
                                                  ErodedMask(c.obs->mask_binary, c.obs->camera.intrinsics,
                                                             c.config->depth_points_margin_px));
       entry->obs = c.obs;
+      entry->robust_median = -1;
     }
     return *entry;
   }
@@ -289,6 +306,7 @@ const std::vector<TermInfo>& BuiltinTerms() {
       {"shape_prior", "shape", 0.01, "|beta - beta_init|^2 / B, only with fit_shape"},
       {"offsets_lap", "shape", 100.0, "sum |L D|^2: uniform-Laplacian smoothness of the fitted rest-frame offsets' change D (model units^2), only with fit_offsets"},
       {"offsets_l2", "shape", 1.0, "sum |D|^2: magnitude of the fitted rest-frame offsets' change D (model units^2), only with fit_offsets"},
+      {"depth_scale_prior", "depth_model", 1000.0, "(1/T) sum a_t^2: L_pts's per-frame log depth scales towards the calibrated scale 1, only with depth_points_frame_scale"},
   };
   return terms;
 }
@@ -299,6 +317,7 @@ std::vector<std::string> LogTermNames(const FitConfig& config) {
   if (config.fit_offsets)
     for (const char* term : {"offsets_lap", "offsets_l2"})
       if (config.Weight(term) > 0) names.push_back(term);
+  if (config.depth_points_frame_scale && config.Weight("depth_scale_prior") > 0) names.push_back("depth_scale_prior");
   return names;
 }
 
@@ -338,6 +357,9 @@ Json FitConfig::ToJson() const {
   j["boundary_beta"] = boundary_beta;
   j["depth_beta"] = depth_beta;
   j["depth_points_margin_px"] = depth_points_margin_px;
+  j["depth_points_frame_scale"] = depth_points_frame_scale;
+  j["depth_points_robust_k"] = depth_points_robust_k;
+  j["lr_depth_scale"] = lr_depth_scale;
   j["temporal_ramp_iterations"] = temporal_ramp_iterations;
   j["fit_shape"] = fit_shape;
   j["fit_offsets"] = fit_offsets;
@@ -386,6 +408,9 @@ void FitConfig::MergeJson(const Json& j, const std::string& file) {
       else if (key == "boundary_beta") boundary_beta = it->get<double>();
       else if (key == "depth_beta") depth_beta = it->get<double>();
       else if (key == "depth_points_margin_px") depth_points_margin_px = it->get<int>();
+      else if (key == "depth_points_frame_scale") depth_points_frame_scale = it->get<bool>();
+      else if (key == "depth_points_robust_k") depth_points_robust_k = it->get<double>();
+      else if (key == "lr_depth_scale") lr_depth_scale = it->get<double>();
       else if (key == "fit_shape") fit_shape = it->get<bool>();
       else if (key == "fit_offsets") fit_offsets = it->get<bool>();
       else if (key == "offsets_start_iteration") offsets_start_iteration = it->get<int>();
@@ -425,6 +450,7 @@ void FrameGradient::Reset(int num_pixels, int num_vertices, int num_joints) {
   joints_world.setZero(num_joints, 3);
   pose.setZero(num_joints, 3);
   translation.setZero();
+  depth_log_scale = 0;
 }
 
 std::vector<std::string> TermSet::Names() const {
@@ -519,6 +545,7 @@ SequenceObjective::SequenceObjective(const SequenceFitInput& input, const FitCon
   if (input.rsc) CheckRscInput(*input.rsc, input);
   term_names_ = LogTermNames(config);
   fit_offsets_ = config.fit_offsets;
+  fit_depth_scale_ = config.depth_points_frame_scale;
   if (fit_offsets_) {
     const int nv = input.model->num_vertices();
     if (input.offsets.size() > 0 && input.offsets.rows() != nv)
@@ -656,6 +683,14 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
       ev.total += w_l2 * ev.terms[shape_column++];
     }
   }
+  // depth_scale_prior = (1/T) Σ_t a_t²: the per-frame depth scales towards the calibrated 1.
+  const double w_depth_scale = fit_depth_scale_ ? config_.Weight("depth_scale_prior") : 0.0;
+  if (w_depth_scale > 0) {
+    double v = 0;
+    for (const FrameParams& p : params) v += p.depth_log_scale * p.depth_log_scale * inv_t;
+    ev.terms[shape_column++] = v;
+    ev.total += w_depth_scale * v;
+  }
   for (double iou : ious) ev.mean_iou += iou * inv_t;
 
   if (with_gradient) {
@@ -667,6 +702,8 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
         const model::ModelGradient mg = model::Backward(model, bodies[t], grads[t].vertices_world, grads[t].joints_world);
         ev.grad[t].pose = mg.pose + grads[t].pose;
         ev.grad[t].translation = mg.translation + grads[t].translation;
+        ev.grad[t].depth_log_scale =
+            fit_depth_scale_ ? grads[t].depth_log_scale + w_depth_scale * 2.0 * params[t].depth_log_scale * inv_t : 0.0;
         gb[t] = mg.betas;
         if (fit_offsets_) {
           offsets_grads_[t].setZero(nv, 3);
@@ -734,10 +771,13 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
   if (config.fit_offsets && offsets.size() == 0) offsets = MatX3d::Zero(nv, 3);
   const MatX3d* fitted_offsets = config.fit_offsets ? &offsets : nullptr;
 
-  // Flat parameter layout per frame: pose (3J), translation (3); then betas; then the offsets (3V).
+  // Flat parameter layout per frame: pose (3J), translation (3); then betas; then the offsets (3V);
+  // then the per-frame log depth scales (T).
   const int per_frame = 3 * nj + 3;
   const int offsets_base = per_frame * t_count + static_cast<int>(betas.size());
-  const int nparams = offsets_base + (config.fit_offsets ? 3 * nv : 0);
+  const int depth_scale_base = offsets_base + (config.fit_offsets ? 3 * nv : 0);
+  const bool fit_depth_scale = config.depth_points_frame_scale;
+  const int nparams = depth_scale_base + (fit_depth_scale ? t_count : 0);
   Eigen::VectorXd m = Eigen::VectorXd::Zero(nparams), v = Eigen::VectorXd::Zero(nparams);
   std::vector<int> step_count(nparams, 0);
 
@@ -753,7 +793,7 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
   };
   auto finite_params = [&](const std::vector<FrameParams>& ps) {
     for (const auto& p : ps)
-      if (!p.pose.allFinite() || !p.translation.allFinite()) return false;
+      if (!p.pose.allFinite() || !p.translation.allFinite() || !std::isfinite(p.depth_log_scale)) return false;
     return offsets.allFinite();
   };
 
@@ -862,6 +902,12 @@ SequenceFitResult FitSequence(const SequenceFitInput& input, const FitConfig& co
       for (int i = 0; i < nv; ++i)
         for (int c = 0; c < 3; ++c)
           offsets(i, c) += adam(offsets_base + 3 * i + c, ev.grad_offsets(i, c), config.lr_offsets * lf);
+    // The depth scales wait for the rigid stage like the shape: until the root is placed, the
+    // points' distances say more about the placement than about the depth's error.
+    if (fit_depth_scale && !rigid)
+      for (int t = 0; t < t_count; ++t)
+        result.params[t].depth_log_scale +=
+            adam(depth_scale_base + t, ev.grad[t].depth_log_scale, config.lr_depth_scale * lf);
     row.seconds = Seconds(it_start, Clock::now());
     if (it == 0 || (config.log_every > 0 && it % config.log_every == 0)) {
       result.log.push_back(row);
@@ -914,6 +960,10 @@ void FitConfig::Check() const {
   if (depth_points_margin_px < 0 || depth_points_margin_px > 64)
     throw ValueError("", fmt::format("depth_points_margin_px must be in [0, 64] pixels (got {})", depth_points_margin_px),
                      "");
+  RequireAtLeast("lr_depth_scale", lr_depth_scale, 0.0);
+  if (!(depth_points_robust_k == 0 || (std::isfinite(depth_points_robust_k) && depth_points_robust_k >= 1)))
+    throw ValueError("", fmt::format("depth_points_robust_k must be 0 (off) or a finite number >= 1 (got {})", depth_points_robust_k),
+                     "it is the multiple of the frame's median L_pts residual at which a point weighs half; 3 is a usual choice");
   RequireAtLeast("temporal_ramp_iterations", temporal_ramp_iterations, 0);
   RequireAtLeast("log_every", log_every, 0, "0 = no log rows");
 }

@@ -49,7 +49,7 @@ std::vector<uint8_t> ErodedMask(const std::vector<uint8_t>& mask, const Intrinsi
 // Names of the built-in terms, in log-column order, with default weights.
 struct TermInfo {
   std::string name;
-  std::string group;  // "app" | "depth" | "pose" | "temp" | "shape"
+  std::string group;  // "app" | "depth" | "pose" | "temp" | "shape" | "depth_model" (the fitted depth-error model's prior)
   double default_weight;
   std::string description;
 };
@@ -74,6 +74,14 @@ struct FitConfig {
   double boundary_beta = 0.1;             // Smooth-L1 β of the boundary terms
   double depth_beta = 0.02;               // Smooth-L1 β of the depth terms (relative depth)
   int depth_points_margin_px = 0;         // L_pts: only mask pixels at least this far inside the mask (mask erosion)
+  // L_pts's model of the observed depth's error (depth_points.h DepthPointsErrorModel;
+  // docs/reconstruction.md "L_pts with estimated depth"): a per-frame depth scale e^a_t fitted
+  // with the animal from epoch rigid_iterations on (Adam step lr_depth_scale, in log units),
+  // regularised towards the calibrated scale 1 by depth_scale_prior; and a Cauchy robustifier
+  // whose scale is depth_points_robust_k times the frame's median residual (0 = off).
+  bool depth_points_frame_scale = false;
+  double depth_points_robust_k = 0;
+  double lr_depth_scale = 0.002;
   int temporal_ramp_iterations = 100;     // temporal weights: 0 in the rigid stage, then a linear ramp to 1
   bool fit_shape = true;                  // also fit shared betas (all frames' silhouettes refine the reference shape's size)
   // Also fit rest-frame per-vertex offsets shared by all frames (instance_offsets.h), from epoch
@@ -111,6 +119,7 @@ struct RscInput {
 struct FrameParams {
   MatX3d pose;        // J×3 axis-angle, row 0 = global orientation (world)
   Vec3d translation;  // world translation
+  double depth_log_scale = 0;  // a_t: L_pts takes the frame's observed depth × e^a_t (depth_points_frame_scale)
 };
 
 // ---- Term interfaces ---------------------------------------------------------------------
@@ -137,6 +146,7 @@ struct FrameGradient {
   MatX3d joints_world;     // dL/d(world joints) (J×3)
   MatX3d pose;             // direct dL/dpose (J×3)
   Vec3d translation = Vec3d::Zero();
+  double depth_log_scale = 0;  // dL/da_t
   // The images are non-zero only inside this rectangle of a `width`-wide image: the terms write
   // inside their ROIs only, and the objective sets it to their union.
   PixelRect written;
@@ -172,7 +182,8 @@ struct TermSet {
 // The built-in terms with non-zero weight in `config`.
 TermSet MakeTerms(const FitConfig& config);
 // The log columns of a fit with `config`: MakeTerms(config).Names(), then the shape terms that
-// are on (shape_prior with fit_shape; offsets_lap, offsets_l2 with fit_offsets).
+// are on (shape_prior with fit_shape; offsets_lap, offsets_l2 with fit_offsets), then
+// depth_scale_prior with depth_points_frame_scale.
 std::vector<std::string> LogTermNames(const FitConfig& config);
 
 // ---- The fit ------------------------------------------------------------------------------
@@ -218,7 +229,7 @@ struct Evaluation {
   double total = 0;
   std::vector<double> terms;
   double mean_iou = 0;
-  std::vector<FrameParams> grad;  // dL/dpose, dL/dtranslation per frame
+  std::vector<FrameParams> grad;  // dL/dpose, dL/dtranslation (and dL/da_t) per frame
   Eigen::VectorXd grad_betas;     // summed over frames
   MatX3d grad_offsets;            // dL/d offsets (V×3), summed over frames, with fit_offsets only
 };
@@ -251,6 +262,7 @@ class SequenceObjective {
   std::vector<EdgeMap> pred_edges_;  // per frame E(A), when uses_edges_
   double sequence_factor_ = 1.0;
   bool fit_offsets_ = false;  // fit_offsets: offsets' gradient and regularisers
+  bool fit_depth_scale_ = false;  // depth_points_frame_scale: a_t's gradient and depth_scale_prior
   SparseRowMatrix laplacian_;  // uniform Laplacian of the model's mesh (offsets_lap)
   std::vector<MatX3d> offsets_grads_;  // per frame dL/d offsets, summed in frame order
 };

@@ -336,6 +336,18 @@ Json OffsetsReport(const SequenceReconstruction& rec) {
   return report;
 }
 
+// fit_log.json "depth_frame_scales": e^a_t per frame, L_pts's fitted depth scales
+// (depth_points_frame_scale), or null when they were not fitted.
+Json DepthFrameScales(const SequenceFitResult& r) {
+  bool fitted = false;
+  Json scales = Json::array();
+  for (const FrameParams& p : r.params) {
+    fitted = fitted || p.depth_log_scale != 0;
+    scales.push_back(std::exp(p.depth_log_scale));
+  }
+  return fitted ? scales : Json();
+}
+
 Json FitLog(const SequenceReconstruction& rec, const std::string& config_hash) {
   const SequenceFitResult& r = rec.fit;
   return {{"sequence", rec.in.name},
@@ -354,6 +366,7 @@ Json FitLog(const SequenceReconstruction& rec, const std::string& config_hash) {
           {"reference_stage", rec.ref.report},
           {"fused_shape", rec.fused_shape},
           {"offsets", OffsetsReport(rec)},
+          {"depth_frame_scales", DepthFrameScales(r)},
           {"both_ends", rec.both_ends},
           {"passes", rec.passes},
           {"log", LogToJson(r)}};

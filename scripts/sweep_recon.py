@@ -11,6 +11,9 @@ Usage:
   scripts/sweep_recon.py --dataset DEV/dataset --out SWEEP --variants variants.json [--build build]
   scripts/sweep_recon.py ... --coordinate axes.json      # coordinate search instead of a list
   scripts/sweep_recon.py ... --jobs 2 --recon-args '--animal-size 0.86'
+  scripts/sweep_recon.py ... --sequences bearT4_walk_follow,foxU7_walk_fixed   # a subset (one --seq run each)
+  scripts/sweep_recon.py ... --recon-args '--animal-size 0.86 --priors PRIORS --no-both-ends' \
+                             --eval-args '--world-align auto'                 # estimated priors
 
 variants.json: {"name": {"config": {FitConfig keys, "weights": {...}}, "flags": ["--no-rsc", ...],
                          "build": "other/build (optional: that build's paw4d-recon)"}, ...}
@@ -60,15 +63,21 @@ def run_variant(args, name, variant):
     with open(cfg, "w") as f:
         json.dump(variant.get("config", {}), f, indent=1)
     build = variant.get("build", args.build)  # a variant may name another build (e.g. main's, for the old defaults)
-    recon = [os.path.join(build, "bin", "paw4d-recon"), "run", "--all", args.dataset, "--out", pred, "--config", cfg,
+    recon = [os.path.join(build, "bin", "paw4d-recon"), "run", "--out", pred, "--config", cfg,
              "--method-name", name] + args.recon_args.split() + list(variant.get("flags", []))
     start = time.time()
-    rc = run(recon, os.path.join(args.out, name + ".recon.log"))
+    if args.sequences:  # one `--seq` run per sequence into the same prediction folder
+        rc = 0
+        for seq in args.sequences.split(","):
+            rc = max(rc, run(recon + ["--seq", os.path.join(args.dataset, seq)],
+                             os.path.join(args.out, f"{name}.{seq}.recon.log")))
+    else:
+        rc = run(recon + ["--all", args.dataset], os.path.join(args.out, name + ".recon.log"))
     wall = time.time() - start
     row = {"name": name, "variant": variant, "recon_rc": rc, "wall_s": wall, "fit": fit_stats(pred), "metrics": {}}
     if os.path.exists(os.path.join(pred, "manifest.json")):
         ev = [os.path.join(args.build, "bin", "paw4d-eval"), "--pred", pred, "--gt", args.dataset, "--split", "all",
-              "--allow-missing", "--out", res]
+              "--allow-missing", "--out", res] + args.eval_args.split()
         row["eval_rc"] = run(ev, os.path.join(args.out, name + ".eval.log"))
         if row["eval_rc"] == 0:
             scored = json.load(open(res))
@@ -152,6 +161,10 @@ def main():
     ap.add_argument("--jobs", type=int, default=1, help="with --variants: variants run at once (default 1)")
     ap.add_argument("--recon-args", default="", help="extra arguments for every `paw4d-recon run` "
                     "(e.g. '--animal-size 0.86', as scripts/demo.sh passes)")
+    ap.add_argument("--eval-args", default="", help="extra arguments for every `paw4d-eval` (e.g. '--world-align auto' "
+                    "for priors of their own world)")
+    ap.add_argument("--sequences", default="", help="comma-separated sequence names of --dataset to fit (one "
+                    "`paw4d-recon run --seq` each) instead of `--all`")
     args = ap.parse_args()
     if bool(args.variants) == bool(args.coordinate):
         ap.error("give exactly one of --variants and --coordinate")

@@ -184,7 +184,9 @@ ChainCheck CheckChain(const FitConfig& config) {
   in.init = truth;
   in.betas = Eigen::VectorXd::Constant(Model().num_betas(), 0.1);  // the shape prior's target
   in.rsc = ToyRscInput(in.frames, rgb, 0, truth[0], 6);
-  const std::vector<FrameParams> p = CurvedPerturbation(truth);
+  std::vector<FrameParams> p = CurvedPerturbation(truth);
+  if (config.depth_points_frame_scale)  // per-frame depth scales away from 1 (the prior's zero)
+    for (int t = 0; t < 3; ++t) p[t].depth_log_scale = 0.02 * t - 0.015;
   const Eigen::VectorXd betas = Eigen::VectorXd::Constant(Model().num_betas(), 0.4);
   const bool offsets_on = config.fit_offsets;
   if (offsets_on) in.offsets = SmoothOffsets(0.003, 0.3);
@@ -204,7 +206,7 @@ ChainCheck CheckChain(const FitConfig& config) {
     return l;
   };
   struct Probe {
-    int frame, row, col;  // row -1 = translation, -2 = betas (col = coefficient), -3 = offsets (frame = vertex)
+    int frame, row, col;  // row -1 = translation, -2 = betas (col = coefficient), -3 = offsets (frame = vertex), -4 = a_t
   };
   std::vector<Probe> probes = {{0, -2, 0}};
   if (offsets_on) {
@@ -219,6 +221,8 @@ ChainCheck CheckChain(const FitConfig& config) {
     for (int c = 0; c < 3; ++c) probes.push_back({t, -1, c}), probes.push_back({t, 0, c});
   for (int t = 0; t < 3; ++t)
     for (int joint : {testing::kToyHead, testing::kToyLegLF, testing::kToyTail}) probes.push_back({t, joint, 1});
+  if (config.depth_points_frame_scale)
+    for (int t = 0; t < 3; ++t) probes.push_back({t, -4, 0});
   ChainCheck result;
   for (const Probe& pr : probes) {
     const double h = 1e-6;
@@ -226,6 +230,7 @@ ChainCheck CheckChain(const FitConfig& config) {
     Eigen::VectorXd bp = betas, bm = betas;
     auto coordinate = [&](std::vector<FrameParams>& q, Eigen::VectorXd& b) -> double& {
       if (pr.row == -2) return b[pr.col];
+      if (pr.row == -4) return q[pr.frame].depth_log_scale;
       return pr.row == -1 ? q[pr.frame].translation[pr.col] : q[pr.frame].pose(pr.row, pr.col);
     };
     double fd = 0;
@@ -246,7 +251,8 @@ ChainCheck CheckChain(const FitConfig& config) {
       ++result.skipped;
       continue;
     }
-    const double an = pr.row == -3   ? ev.grad_offsets(pr.frame, pr.col)
+    const double an = pr.row == -4   ? ev.grad[pr.frame].depth_log_scale
+                      : pr.row == -3 ? ev.grad_offsets(pr.frame, pr.col)
                       : pr.row == -2 ? ev.grad_betas[pr.col]
                       : pr.row == -1 ? ev.grad[pr.frame].translation[pr.col]
                                      : ev.grad[pr.frame].pose(pr.row, pr.col);
@@ -276,6 +282,14 @@ TEST(FitterTest, ChainGradientMatchesFiniteDifferences) {
   std::printf("all terms, fitted offsets: %d probes compared, %d skipped, worst relative error %.2e\n", o.significant,
               o.skipped, o.worst_relative_error);
   EXPECT_GE(o.significant, 25) << o.skipped << " probes crossed a hard edge";
+  // L_pts's depth-error model: per-frame depth scales (probed) and the robustifier.
+  FitConfig depth_model = FitConfig::Default();
+  depth_model.depth_points_frame_scale = true;
+  depth_model.depth_points_robust_k = 3;
+  const ChainCheck d = CheckChain(depth_model);
+  std::printf("all terms, depth scales and robustifier: %d probes compared, %d skipped, worst relative error %.2e\n",
+              d.significant, d.skipped, d.worst_relative_error);
+  EXPECT_GE(d.significant, 28) << d.skipped << " probes crossed a hard edge";
 }
 
 // Every term alone: each must have a clearly nonzero gradient on several probed coordinates
@@ -286,6 +300,7 @@ TEST(FitterTest, ChainGradientOfEachTermMatchesFiniteDifferences) {
   for (const auto& term : BuiltinTerms()) {
     FitConfig c = FitConfig::Default();
     c.fit_offsets = true;
+    c.depth_points_frame_scale = true;  // every term is probed along the depth scales a_t too
     for (auto& [k, w] : c.weights) w = k == term.name ? 1.0 : 0.0;
     SCOPED_TRACE(term.name);
     const ChainCheck r = CheckChain(c);
@@ -566,6 +581,40 @@ TEST(FitterTest, DepthPointsPullAModelThatMissesTheMask) {
   EXPECT_LT(DisjointFitError(20.0), 0.01);  // measured 1.6 mm (IoU 0.991)
 }
 
+// L_pts's per-frame depth scale: each frame's observed depth is off by a known factor k_t (as an
+// estimated depth's per-frame scale error); with the animal held at the truth (pose, root, shape
+// fixed) the fitted e^a_t recover 1/k_t, the factor that brings the points back onto the model,
+// and the prior (weight 1, 1000× below its default) pulls them by less than 0.1 %.
+TEST(FitterTest, FittedDepthScalesRecoverAKnownPerFrameScaleError) {
+  SequenceFitInput in = SmallInputAtTruth();
+  const double k[3] = {1.04, 0.97, 1.015};
+  for (int t = 0; t < 3; ++t)
+    for (double& z : in.frames[t].depth) z *= k[t];
+  FitConfig config = FitConfig::Default();
+  for (auto& [name, w] : config.weights) w = name == "depth_points" || name == "depth_scale_prior" ? 1.0 : 0.0;
+  config.weights["depth_points"] = 120;
+  config.depth_points_frame_scale = true;
+  config.lr_translation = config.lr_rotation = config.lr_pose = 0;
+  config.fit_shape = config.fit_offsets = false;
+  config.iterations = 200;
+  config.rigid_iterations = 10;
+  config.lr_depth_scale = 0.005;
+  config.log_every = 0;
+  const SequenceFitResult r = FitSequence(in, config);
+  ASSERT_FALSE(r.diverged) << r.stop_reason;
+  for (int t = 0; t < 3; ++t) {
+    SCOPED_TRACE(t);
+    EXPECT_NEAR(std::exp(r.params[t].depth_log_scale) * k[t], 1.0, 1e-3);
+  }
+  const std::vector<std::string> names = LogTermNames(config);
+  EXPECT_NE(std::find(names.begin(), names.end(), "depth_scale_prior"), names.end());
+  EXPECT_LT(r.final.total, 0.05 * r.initial.total);
+  // Off: the scales stay 1.
+  config.depth_points_frame_scale = false;
+  const SequenceFitResult off = FitSequence(in, config);
+  for (int t = 0; t < 3; ++t) EXPECT_EQ(off.params[t].depth_log_scale, 0.0);
+}
+
 TEST(FitterTest, DivergenceIsReported) {
   SequenceFitInput in = SmallInputAtTruth();
   // A NaN in the observed soft mask poisons the Dice term (prepared again, as every observation
@@ -810,6 +859,34 @@ TEST(FitterTest, ConfigJsonRoundTripAndErrors) {
   EXPECT_TRUE(f.fit_offsets);
   EXPECT_THROW(f.MergeJson(Json::parse(R"({"lr_offsets": -1})"), "cfg.json"), FormatError);
   EXPECT_THROW(f.MergeJson(Json::parse(R"({"offsets_start_iteration": -2})"), "cfg.json"), FormatError);
+  // L_pts's depth-error model: round trip, and the line that names the key for a bad value.
+  FitConfig g = FitConfig::Default();
+  g.depth_points_frame_scale = true;
+  g.depth_points_robust_k = 2.5;
+  g.lr_depth_scale = 0.004;
+  FitConfig h = FitConfig::Default();
+  h.MergeJson(g.ToJson(), "cfg.json");
+  EXPECT_EQ(h.ToJson().dump(), g.ToJson().dump());
+  auto problem = [](const std::string& json) {
+    try {
+      FitConfig::Default().MergeJson(Json::parse(json), "cfg.json");
+    } catch (const FormatError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(problem(R"({"depth_points_robust_k": 0.5})").find("depth_points_robust_k must be 0 (off) or a finite number >= 1"),
+            std::string::npos)
+      << problem(R"({"depth_points_robust_k": 0.5})");
+  EXPECT_NE(problem(R"({"depth_points_robust_k": -1})").find("depth_points_robust_k"), std::string::npos);
+  EXPECT_NE(problem(R"({"lr_depth_scale": -0.1})").find("lr_depth_scale must be >= 0"), std::string::npos);
+  EXPECT_NE(problem(R"({"depth_points_frame_scale": 1.5})").find("wrong type for \"depth_points_frame_scale\""),
+            std::string::npos);
+  EXPECT_NE(problem(R"({"weights": {"depth_scale_prior": -3}})").find("depth_scale_prior"), std::string::npos);
+  EXPECT_NO_THROW(FitConfig::Default().MergeJson(Json::parse(R"({"depth_points_robust_k": 0})"), "cfg.json"));
+  FitConfig bad = FitConfig::Default();
+  bad.depth_points_robust_k = std::nan("");
+  EXPECT_THROW(bad.Check(), ValueError);
 }
 
 TEST(FitterTest, EmptyMaskAndSizeMismatchAreErrors) {

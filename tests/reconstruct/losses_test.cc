@@ -431,5 +431,108 @@ TEST(LossesTest, DepthPointsValuesAndGradient) {
   EXPECT_GT(compared, 60);
 }
 
+// L_pts's depth-error model (DepthPointsErrorModel). A known depth scale: points of the model seen
+// at 1/k of their depth from the camera are back on the surface with a = log k (zero loss and
+// gradient). The robustifier's value against its formula for three points above one face, and the
+// gradients w.r.t. the vertices and a against central differences, with and without it.
+TEST(LossesTest, DepthPointsErrorModelValuesAndGradients) {
+  const double zbar = 3.0, beta = 0.02;
+  MatX3d v;
+  MatX3i f;
+  testing::Icosphere(3, 0.4, Vec3d(0.1, -0.1, 3.0), &v, &f);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  std::uniform_int_distribution<int> face(0, static_cast<int>(f.rows()) - 1);
+  MatX3d on(150, 3);
+  for (int i = 0; i < on.rows(); ++i) {
+    double a = u01(rng), b = u01(rng);
+    if (a + b > 1) a = 1 - a, b = 1 - b;
+    const int k = face(rng);
+    on.row(i) = (1 - a - b) * v.row(f(k, 0)) + a * v.row(f(k, 1)) + b * v.row(f(k, 2));
+  }
+  DepthPointsErrorModel error;
+  error.camera_centre = Vec3d(0.2, -0.3, 0.1);
+  const double k = 1.04;  // the observed depth is 1/k of the true one
+  const MatX3d seen = (((on.rowwise() - error.camera_centre.transpose()) / k).rowwise() + error.camera_centre.transpose());
+  DepthPointsWorkspace ws;
+  EXPECT_GT(DepthPointsLoss(seen, zbar, v, f, beta, error, 1.0, nullptr, nullptr, &ws), 1e-3);
+  error.log_scale = std::log(k);
+  MatX3d g = MatX3d::Zero(v.rows(), 3);
+  double ga = 0;
+  EXPECT_LT(DepthPointsLoss(seen, zbar, v, f, beta, error, 1.0, &g, &ga, &ws), 1e-20);
+  EXPECT_LT(g.cwiseAbs().maxCoeff(), 1e-10);
+  EXPECT_LT(std::abs(ga), 1e-10);
+  // a = 0 and no robustifier: the plain L_pts.
+  EXPECT_EQ(DepthPointsLoss(seen, zbar, v, f, beta, DepthPointsErrorModel(), 1.0, nullptr, nullptr, &ws),
+            DepthPointsLoss(seen, zbar, v, f, beta, 1.0, nullptr));
+
+  // The robustifier's value: three points 3, 9 and 60 cm above a face (r = 0.01, 0.03, 0.2).
+  MatX3d tri(3, 3);
+  tri << 0, 0, 3, 0.3, 0, 3, 0, 0.3, 3;
+  MatX3i f1(1, 3);
+  f1 << 0, 1, 2;
+  MatX3d three(3, 3);
+  three << 0.05, 0.06, 3.03, 0.06, 0.05, 3.09, 0.04, 0.04, 3.6;
+  DepthPointsErrorModel robust;
+  robust.robust_k = 3;
+  const double cauchy_a = SmoothL1(3 * 0.03, beta);  // A from m = 0.03
+  double expected = 0;
+  for (double r : {0.01, 0.03, 0.2}) expected += cauchy_a * std::log(1 + SmoothL1(r, beta) / cauchy_a) / 3;
+  EXPECT_NEAR(DepthPointsLoss(three, zbar, tri, f1, beta, robust, 1.0, nullptr, nullptr, &ws), expected, 1e-14);
+  double median = 0;
+  DepthPointsLoss(three, zbar, tri, f1, beta, DepthPointsErrorModel(), 1.0, nullptr, nullptr, &ws, &median);
+  EXPECT_NEAR(median, 0.03, 1e-14);
+  // Each point pulls the face up (dL/dz < 0) with ρ'(r_i) × its weight 1/(1 + ρ_i/A), m held fixed.
+  MatX3d g_robust = MatX3d::Zero(3, 3);
+  DepthPointsLoss(three, zbar, tri, f1, beta, robust, 1.0, &g_robust, nullptr, &ws);
+  double expected_pull = 0;
+  for (double r : {0.01, 0.03, 0.2})
+    expected_pull += SmoothL1Derivative(r, beta) / (1 + SmoothL1(r, beta) / cauchy_a) / (3 * zbar);
+  EXPECT_NEAR(g_robust.col(2).sum(), -expected_pull, 1e-12);
+
+  // Gradients against central differences: points off the sphere by 1 cm … 50 cm (a few far ones,
+  // as the mask's edge gives), a = 0.03, with and without the robustifier.
+  MatX3d off(60, 3);
+  const Vec3d centre(0.1, -0.1, 3.0);
+  for (int i = 0; i < off.rows(); ++i) {
+    const Vec3d x = on.row(i).transpose();
+    const double h = i % 10 == 0 ? 0.5 : (i % 2 ? 0.01 : 0.08) * (i % 4 < 2 ? 1.0 : -0.5);
+    off.row(i) = (x + h * (x - centre).normalized()).transpose();
+  }
+  for (double kappa : {0.0, 3.0}) {
+    SCOPED_TRACE(kappa);
+    DepthPointsErrorModel e;
+    e.camera_centre = error.camera_centre;
+    e.log_scale = 0.03;
+    e.robust_k = kappa;
+    const double scale = 2.5;
+    g.setZero();
+    ga = 0;
+    double m = 0;
+    EXPECT_GT(DepthPointsLoss(off, zbar, v, f, beta, e, scale, &g, &ga, &ws, &m), 0);
+    e.robust_median = m;  // the scale estimate is held fixed (the fit holds it between its epochs' gradients)
+    auto loss = [&](const MatX3d& vertices, double a) {
+      DepthPointsErrorModel q = e;
+      q.log_scale = a;
+      return DepthPointsLoss(off, zbar, vertices, f, beta, q, 1.0, nullptr, nullptr, &ws);
+    };
+    const double h = 1e-7;
+    const double fd_a = scale * (loss(v, e.log_scale + h) - loss(v, e.log_scale - h)) / (2 * h);
+    EXPECT_GT(std::abs(fd_a), 1e-3);
+    EXPECT_NEAR(ga, fd_a, 1e-6 + 1e-5 * std::abs(fd_a));
+    int compared = 0;
+    for (int j = 0; j < v.rows(); ++j)
+      for (int c = 0; c < 3; ++c) {
+        MatX3d a = v, b = v;
+        a(j, c) += h;
+        b(j, c) -= h;
+        const double fd = scale * (loss(a, e.log_scale) - loss(b, e.log_scale)) / (2 * h);
+        EXPECT_NEAR(g(j, c), fd, 1e-6 + 1e-5 * std::abs(fd)) << "vertex " << j << " axis " << c;
+        compared += std::abs(fd) > 1e-4;
+      }
+    EXPECT_GT(compared, 40);
+  }
+}
+
 }  // namespace
 }  // namespace paw4d::recon
