@@ -368,6 +368,21 @@ TEST(LossesTest, BackProjectedDepthPointsLieOnTheirPixels) {
   EXPECT_EQ(BackProjectObservedDepth(cam, Image(), mask).points.rows(), 0);
 }
 
+// `count` points at uniformly random barycentrics of random faces of (v, f).
+MatX3d PointsOnFaces(const MatX3d& v, const MatX3i& f, int count, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  std::uniform_int_distribution<int> face(0, static_cast<int>(f.rows()) - 1);
+  MatX3d on(count, 3);
+  for (int i = 0; i < on.rows(); ++i) {
+    double a = u01(rng), b = u01(rng);
+    if (a + b > 1) a = 1 - a, b = 1 - b;
+    const int k = face(rng);
+    on.row(i) = (1 - a - b) * v.row(f(k, 0)) + a * v.row(f(k, 1)) + b * v.row(f(k, 2));
+  }
+  return on;
+}
+
 // L_pts: analytic values in both zones of ρ (a point above a triangle's interior, a point beyond
 // its vertex), zero loss and zero gradient for points on the faces (not only at vertices), and
 // the gradient w.r.t. the vertices against central differences.
@@ -390,16 +405,7 @@ TEST(LossesTest, DepthPointsValuesAndGradient) {
   MatX3d v;
   MatX3i f;
   testing::Icosphere(3, 0.4, Vec3d(0.1, -0.1, 3.0), &v, &f);
-  std::mt19937 rng(11);
-  std::uniform_real_distribution<double> u01(0.0, 1.0);
-  std::uniform_int_distribution<int> face(0, static_cast<int>(f.rows()) - 1);
-  MatX3d on(200, 3);
-  for (int i = 0; i < on.rows(); ++i) {
-    double a = u01(rng), b = u01(rng);
-    if (a + b > 1) a = 1 - a, b = 1 - b;
-    const int k = face(rng);
-    on.row(i) = (1 - a - b) * v.row(f(k, 0)) + a * v.row(f(k, 1)) + b * v.row(f(k, 2));
-  }
+  const MatX3d on = PointsOnFaces(v, f, 200, 11);
   MatX3d g = MatX3d::Zero(v.rows(), 3);
   EXPECT_LT(DepthPointsLoss(on, zbar, v, f, beta, 1.0, &g), 1e-25);
   EXPECT_LT(g.cwiseAbs().maxCoeff(), 1e-12);
@@ -440,16 +446,7 @@ TEST(LossesTest, DepthPointsErrorModelValuesAndGradients) {
   MatX3d v;
   MatX3i f;
   testing::Icosphere(3, 0.4, Vec3d(0.1, -0.1, 3.0), &v, &f);
-  std::mt19937 rng(5);
-  std::uniform_real_distribution<double> u01(0.0, 1.0);
-  std::uniform_int_distribution<int> face(0, static_cast<int>(f.rows()) - 1);
-  MatX3d on(150, 3);
-  for (int i = 0; i < on.rows(); ++i) {
-    double a = u01(rng), b = u01(rng);
-    if (a + b > 1) a = 1 - a, b = 1 - b;
-    const int k = face(rng);
-    on.row(i) = (1 - a - b) * v.row(f(k, 0)) + a * v.row(f(k, 1)) + b * v.row(f(k, 2));
-  }
+  const MatX3d on = PointsOnFaces(v, f, 150, 5);
   DepthPointsErrorModel error;
   error.camera_centre = Vec3d(0.2, -0.3, 0.1);
   const double k = 1.04;  // the observed depth is 1/k of the true one
