@@ -119,6 +119,10 @@ void BM_PointsFrameIteration(benchmark::State& state) {
   RunFrameIteration(state, config);
 }
 BENCHMARK(BM_PointsFrameIteration)->Args({256, 0})->Args({256, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+// The defaults (BM_PointsFrameIteration/256/0) with a fixed count of 8 evaluations, whatever the
+// load: for instruction counts with `valgrind --tool=callgrind --dump-before=...Evaluate...`
+// (docs/performance.md), where a timed run may stop after one slow evaluation.
+BENCHMARK(BM_PointsFrameIteration)->Name("BM_CallgrindFrameIteration")->Args({256, 0})->Iterations(8)->Unit(benchmark::kMillisecond);
 
 // The whole objective with gradients over FRAMES frames (256², L_RSC on, temporal terms on) with
 // THREADS TBB threads: wall time per frame-iteration, and the process CPU time (all threads).

@@ -32,8 +32,41 @@ SparseRowMatrix UniformLaplacian(int num_vertices, const MatX3i& faces) {
 }
 
 double OffsetsLaplacianLoss(const SparseRowMatrix& laplacian, const MatX3d& change, double weight, MatX3d* grad) {
-  const MatX3d ld = laplacian * change;
-  if (grad) grad->noalias() += (2.0 * weight) * (laplacian.transpose() * ld);
+  PAW4D_CHECK(laplacian.cols() == change.rows() && (!grad || grad->rows() == laplacian.cols()),
+              "offsets Laplacian: {} columns, {} change rows, {} gradient rows", laplacian.cols(), change.rows(),
+              grad ? grad->rows() : 0);
+  // No change (the offsets before their first step): L·D = 0, the value is 0, the gradient term 0.
+  if ((change.array() == 0.0).all()) return 0.0;
+  // The operations of Eigen's `laplacian * change` and `grad += (2w) · (laplacianᵀ · ld)` for a
+  // row-major sparse matrix and row-major V×3 matrices, in its order (the same values, bit for
+  // bit), with the three columns in one pass: (L·D)_i = Σ_k L_ik D_k over row i's entries from
+  // 0; the gradient scatters (2w·L_ji)·(L·D)_j to row i, rows j in order.
+  const int n = static_cast<int>(laplacian.rows());
+  MatX3d ld(n, 3);
+  for (int i = 0; i < n; ++i) {
+    double x = 0, y = 0, z = 0;
+    for (SparseRowMatrix::InnerIterator it(laplacian, i); it; ++it) {
+      const double l = it.value();
+      const Eigen::Index k = it.index();
+      x += l * change(k, 0);
+      y += l * change(k, 1);
+      z += l * change(k, 2);
+    }
+    ld(i, 0) = x, ld(i, 1) = y, ld(i, 2) = z;
+  }
+  if (grad) {
+    const double alpha = 2.0 * weight;
+    for (int j = 0; j < n; ++j) {
+      const double x = ld(j, 0), y = ld(j, 1), z = ld(j, 2);
+      for (SparseRowMatrix::InnerIterator it(laplacian, j); it; ++it) {
+        const double l = alpha * it.value();
+        const Eigen::Index i = it.index();
+        (*grad)(i, 0) += l * x;
+        (*grad)(i, 1) += l * y;
+        (*grad)(i, 2) += l * z;
+      }
+    }
+  }
   return ld.squaredNorm();
 }
 

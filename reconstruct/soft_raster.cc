@@ -186,7 +186,7 @@ struct FacePlane {
   Vec3d n;
   double a;
 };
-FacePlane MakeFacePlane(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2) {
+inline FacePlane MakeFacePlane(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2) {
   const Vec3d c12 = x1.cross(x2), c20 = x2.cross(x0), c01 = x0.cross(x1);
   return {c12 + c20 + c01, x0.dot(c12)};
 }
@@ -209,6 +209,48 @@ inline double PlaneDepth(const FacePlane& p, const PixelRays& rays, int u, int v
   const double b = d.dot(p.n);
   if (b == 0 || !std::isfinite(b)) return 0.0;
   return p.a / b;
+}
+
+// The largest depth the z-buffer holds on the pixels u0..u1 × v0..v1, or -1 if one of them is
+// not covered yet.
+double HeldDepth(const RenderBuffers& out, int u0, int u1, int v0, int v1) {
+  double held = 0;
+  for (int v = v0; v <= v1; ++v) {
+    const size_t row = static_cast<size_t>(v) * out.width;
+    for (int u = u0; u <= u1; ++u) {
+      if (out.face_id[row + u] < 0) return -1;
+      held = std::max(held, out.depth[row + u]);
+    }
+  }
+  return held;
+}
+
+// True when a face with `plane` cannot change the z-buffer on the pixels u0..u1 × v0..v1 (its
+// box, clipped to a strip), all of them covered already with depths of at most `held`
+// (HeldDepth): the depth PlaneDepth would compute for the face is above `held` at every pixel of
+// the box, inside the face or not. The ray dot product b = d·n is affine in the ray's x and y, so
+// over the box it lies between its extremes at the corners, within the rounding of a 3-term dot
+// product (|error| ≤ γ₃ Σ|terms| < 4u·S with u = 2⁻⁵³; the margin is 1e-15·S ≈ 9u·S). Where b
+// keeps one sign over the box, z = a / b is monotone in b, so its least value is a over one end
+// of b's range, lowered by 1e-15 relative for the divisions' rounding. The z-test keeps the least
+// (depth, face), so a face whose every z is above the held depths changes nothing (no tie).
+// False (the face is rasterised) when any of this fails: NaN, or b's range containing 0, or a
+// bound at or below `held`.
+bool Occluded(const FacePlane& plane, const PixelRays& rays, double held, int u0, int u1, int v0, int v1) {
+  const double n0 = plane.n.x(), n1 = plane.n.y(), n2 = plane.n.z();
+  const double xa = rays.x[u0] * n0, xb = rays.x[u1] * n0, ya = rays.y[v0] * n1, yb = rays.y[v1] * n1;
+  const double lo = n2 + std::min(xa, xb) + std::min(ya, yb);
+  const double hi = n2 + std::max(xa, xb) + std::max(ya, yb);
+  const double margin = 1e-15 * (std::abs(n2) + std::max(std::abs(xa), std::abs(xb)) + std::max(std::abs(ya), std::abs(yb)));
+  double least = 0;
+  if (lo - margin > 0 && plane.a > 0)
+    least = plane.a / (hi + margin);
+  else if (hi + margin < 0 && plane.a < 0)
+    least = plane.a / (lo - margin);
+  else
+    return false;
+  least *= 1.0 - 1e-15;
+  return least > held;
 }
 
 // Sets the pixels of `rect` in the row-major `width`-wide image to `value`.
@@ -259,33 +301,33 @@ double SignedSquaredEdgeDistance(const Vec2d& q, const Vec2d& p0, const Vec2d& p
 
 namespace {
 // What the planar depth of a face and its gradient need from the face alone (the backward pass
-// keeps it while consecutive pixels show the same face).
+// keeps it while consecutive pixels show the same face): the cross products, their sum n (the
+// plane's normal, as FacePlane has it) and the edge vectors of ∂b/∂x.
 struct FaceDepth {
-  Vec3d x0, x1, x2, c12, c20, c01;
+  Vec3d c12, c20, c01, n, e21, e02, e10;  // e21 = x2 − x1, e02 = x0 − x2, e10 = x1 − x0
   double a;
 };
 FaceDepth MakeFaceDepth(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2) {
-  FaceDepth f{x0, x1, x2, x1.cross(x2), x2.cross(x0), x0.cross(x1), 0.0};
+  FaceDepth f{x1.cross(x2), x2.cross(x0), x0.cross(x1), Vec3d(), x2 - x1, x0 - x2, x1 - x0, 0.0};
+  f.n = f.c12 + f.c20 + f.c01;
   f.a = x0.dot(f.c12);
   return f;
 }
 // Depth along the ray d (unit z) and its gradient (see PlaneDepthAtPixel).
-double FaceDepthAlongRay(const FaceDepth& f, const Vec3d& d, Vec3d* dz_dx0, Vec3d* dz_dx1, Vec3d* dz_dx2) {
-  const Vec3d &x0 = f.x0, &x1 = f.x1, &x2 = f.x2, &c12 = f.c12, &c20 = f.c20, &c01 = f.c01;
-  const double a = f.a;
-  const double b = d.dot(c12 + c20 + c01);
+inline double FaceDepthAlongRay(const FaceDepth& f, const Vec3d& d, Vec3d* dz_dx0, Vec3d* dz_dx1, Vec3d* dz_dx2) {
+  const double b = d.dot(f.n);
   if (b == 0 || !std::isfinite(b)) {
     if (dz_dx0) dz_dx0->setZero();
     if (dz_dx1) dz_dx1->setZero();
     if (dz_dx2) dz_dx2->setZero();
     return 0.0;
   }
-  const double z = a / b;
+  const double z = f.a / b;
   if (dz_dx0) {
     // ∂a/∂x0 = x1×x2 (cyclic), ∂b/∂x0 = d × (x2 - x1) (cyclic).
-    *dz_dx0 = (c12 - z * d.cross(x2 - x1)) / b;
-    *dz_dx1 = (c20 - z * d.cross(x0 - x2)) / b;
-    *dz_dx2 = (c01 - z * d.cross(x1 - x0)) / b;
+    *dz_dx0 = (f.c12 - z * d.cross(f.e21)) / b;
+    *dz_dx1 = (f.c20 - z * d.cross(f.e02)) / b;
+    *dz_dx2 = (f.c01 - z * d.cross(f.e10)) / b;
   }
   return z;
 }
@@ -303,6 +345,7 @@ SoftRenderer::SoftRenderer(const Intrinsics& intrinsics, MatX3i faces, SoftRaste
     : intrinsics_(intrinsics), faces_(std::move(faces)), options_(options) {
   intrinsics_.Check("soft renderer");
   options_.Check();
+  if (faces_.size() > 0) min_face_index_ = faces_.minCoeff(), max_face_index_ = faces_.maxCoeff();
   // Edge adjacency (topology is fixed for the renderer's lifetime).
   const int nf = static_cast<int>(faces_.rows());
   neighbors_.assign(3 * static_cast<size_t>(nf), -1);
@@ -337,7 +380,7 @@ void SoftRenderer::set_sigma_px2(double sigma_px2) {
 
 void SoftRenderer::Render(const MatX3d& vertices, RenderBuffers* out) const {
   const int nv = static_cast<int>(vertices.rows());
-  if (faces_.size() > 0 && (faces_.minCoeff() < 0 || faces_.maxCoeff() >= nv))
+  if (faces_.size() > 0 && (min_face_index_ < 0 || max_face_index_ >= nv))
     throw ValueError("", fmt::format("face index outside [0, {}) in the soft renderer", nv),
                      "faces and vertices come from different meshes");
   const int w = intrinsics_.width, h = intrinsics_.height;
@@ -371,15 +414,20 @@ void SoftRenderer::Render(const MatX3d& vertices, RenderBuffers* out) const {
     out->projected(i, 1) = intrinsics_.fy * vertices(i, 1) / z + intrinsics_.cy;
   }
   const int nf = static_cast<int>(faces_.rows());
+  // A face is valid when its three vertices are finite and in front of the near plane.
+  out->vertex_valid.resize(nv);
+  for (int i = 0; i < nv; ++i)
+    out->vertex_valid[i] = vertices(i, 2) > options_.near && std::isfinite(vertices(i, 0)) &&
+                           std::isfinite(vertices(i, 1)) && std::isfinite(vertices(i, 2));
   out->face_valid.assign(nf, 0);
   out->face_front.assign(nf, 0);
   for (int f = 0; f < nf; ++f) {
-    const Vec3d x0 = vertices.row(faces_(f, 0)), x1 = vertices.row(faces_(f, 1)), x2 = vertices.row(faces_(f, 2));
-    bool valid = x0.z() > options_.near && x1.z() > options_.near && x2.z() > options_.near && x0.allFinite() &&
-                 x1.allFinite() && x2.allFinite();
-    out->face_valid[f] = valid;
+    const int a = faces_(f, 0), b = faces_(f, 1), c = faces_(f, 2);
+    if (!(out->vertex_valid[a] && out->vertex_valid[b] && out->vertex_valid[c])) continue;
+    out->face_valid[f] = 1;
+    const Vec3d x0 = vertices.row(a), x1 = vertices.row(b), x2 = vertices.row(c);
     // Outward normal n (counter-clockwise seen from outside) faces the camera at the origin.
-    out->face_front[f] = valid && (x1 - x0).cross(x2 - x0).dot(x0) < 0;
+    out->face_front[f] = (x1 - x0).cross(x2 - x0).dot(x0) < 0;
   }
   out->face_edges.assign(nf, 7);
   if (options_.contour_edges)
@@ -422,14 +470,20 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
     for (int k = b.v0 / strip; k <= b.v1 / strip; ++k) ++offsets[k + 1];
   }
   for (int k = 0; k < nstrips; ++k) offsets[k + 1] += offsets[k];
+  // Each strip lists its front faces first (in face order), then its back faces (in reverse face
+  // order), so that a back face meets the front faces' depths: where they hide its whole box it
+  // is not rasterised (Occluded: exact, the z-buffer is the same).
   std::vector<int32_t>& lists = out->strip_faces;
   lists.resize(offsets[nstrips]);
   {
-    std::vector<int32_t> cursor(offsets.begin(), offsets.end() - 1);
+    std::vector<int32_t> front(offsets.begin(), offsets.end() - 1), back(offsets.begin() + 1, offsets.end());
     for (int f = 0; f < nf; ++f) {
       const PixelRect& b = out->face_box[f];
       if (b.empty()) continue;
-      for (int k = b.v0 / strip; k <= b.v1 / strip; ++k) lists[cursor[k]++] = f;
+      if (out->face_front[f])
+        for (int k = b.v0 / strip; k <= b.v1 / strip; ++k) lists[front[k]++] = f;
+      else
+        for (int k = b.v0 / strip; k <= b.v1 / strip; ++k) lists[--back[k]] = f;
     }
   }
   const MatX2d& p = out->projected;
@@ -449,6 +503,17 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
         // covered pixels below are those of InsideFace (the same expressions), before the depth test.
         const bool hard_soft = out->face_edges[f] == 0 && (!options_.cull_backfaces || out->face_front[f]);
         std::optional<FacePlane> plane;  // made at the face's first covered pixel
+        const int sv0 = std::max(bx.v0, tv0), sv1 = std::min(bx.v1, tv1);
+        if (!out->face_front[f] && !hard_soft) {
+          // The plane's depth over the box is at most the least vertex depth (the box holds the
+          // face), so where that is not beyond the held depth the test would fail: not tried.
+          const double held = HeldDepth(*out, bx.u0, bx.u1, sv0, sv1);
+          const double zmin = std::min({vertices(a, 2), vertices(b, 2), vertices(c, 2)});
+          if (held >= 0 && zmin > held) {
+            plane = MakeFacePlane(vertices.row(a), vertices.row(b), vertices.row(c));
+            if (Occluded(*plane, rays, held, bx.u0, bx.u1, sv0, sv1)) continue;
+          }
+        }
         // With moderate finite coordinates every edge function is a monotone function of u also
         // in floating point (each operation rounds monotonically, no overflow), so the covered
         // pixels of a row are one run and only its two ends are searched. Otherwise (NaN, inf
@@ -456,7 +521,7 @@ void SoftRenderer::HardPass(const MatX3d& vertices, RenderBuffers* out) const {
         bool runs = true;
         for (int k = 0; k < 3; ++k) runs = runs && std::abs(hf.x[k]) <= 1e150 && std::abs(hf.y[k]) <= 1e150;
         const int ua = bx.u0, ub = bx.u1;
-        for (int v = std::max(bx.v0, tv0); v <= std::min(bx.v1, tv1); ++v) {
+        for (int v = sv0; v <= sv1; ++v) {
           const HardRow row(hf, s, v);
           int lo = ua, hi = ub;
           if (runs) {
@@ -728,7 +793,7 @@ void SoftRenderer::Backward(const MatX3d& vertices, const RenderBuffers& buf, co
     const PixelRect& cr = buf.cover_rect;
     const PixelRays rays = MakePixelRays(intrinsics_, w, h);
     int face = -1;  // the face of `fd`
-    FaceDepth fd;
+    FaceDepth fd = MakeFaceDepth(Vec3d::Zero(), Vec3d::Zero(), Vec3d::Zero());
     for (int v = cr.v0; v <= cr.v1; ++v)
       for (int u = cr.u0; u <= cr.u1; ++u) {
         const size_t q = static_cast<size_t>(v) * w + u;

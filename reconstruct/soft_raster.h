@@ -72,7 +72,8 @@ struct RenderBuffers {
   PixelRect cover_rect;             // holds every covered pixel (union of the valid faces' pixel boxes)
   PixelRect band_rect;              // bounding rectangle of the band pixels
   MatX2d projected;                 // #V×2 pixel positions of the vertices
-  std::vector<uint8_t> face_valid;  // 1 if all three vertices are in front of the near plane
+  std::vector<uint8_t> vertex_valid;  // 1 if the vertex is finite and in front of the near plane
+  std::vector<uint8_t> face_valid;  // 1 if all three vertices are (vertex_valid)
   std::vector<uint8_t> face_front;  // 1 if the face is front-facing (and valid)
   std::vector<uint8_t> face_edges;  // bit i: edge i (vertex i → i+1) is used by the soft distance
   std::vector<PixelRect> face_box;  // the pixels of each valid face's projected bounding box (empty: not valid)
@@ -131,6 +132,7 @@ class SoftRenderer {
   MatX3i faces_;
   SoftRasterOptions options_;
   std::vector<int32_t> neighbors_;  // 3·F: face across edge i, -1 = open edge, -2 = non-manifold
+  int min_face_index_ = 0, max_face_index_ = -1;  // of faces_ (checked against each render's vertex count)
 };
 
 // Planar depth z at pixel (u, v) of the plane through camera-frame points x0, x1, x2 (the ray

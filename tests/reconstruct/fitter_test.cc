@@ -727,6 +727,30 @@ TEST(InstanceOffsetsTest, RegularisersValuesGradientsAndZeros) {
   EXPECT_THROW(UniformLaplacian(4, bad), ValueError);
 }
 
+// OffsetsLaplacianLoss loops over the sparse rows itself: the same value and gradient, bit for
+// bit, as Eigen's products it replaces (on the built-in model's Laplacian, a random change, a
+// weight whose double is not a power of two, a gradient that already holds values).
+TEST(InstanceOffsetsTest, LaplacianLossIsBitIdenticalToEigensProducts) {
+  const model::ArticulatedModel& m = Model();
+  const int nv = m.num_vertices();
+  const SparseRowMatrix lap = UniformLaplacian(nv, m.faces);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-0.01, 0.01);
+  MatX3d d(nv, 3), g0(nv, 3);
+  for (int i = 0; i < nv; ++i)
+    for (int c = 0; c < 3; ++c) d(i, c) = u(rng), g0(i, c) = u(rng);
+  const double w = 37.3;
+  const MatX3d ld = lap * d;
+  MatX3d expected = g0;
+  expected.noalias() += (2.0 * w) * (lap.transpose() * ld);
+  MatX3d grad = g0;
+  EXPECT_EQ(OffsetsLaplacianLoss(lap, d, w, &grad), ld.squaredNorm());
+  EXPECT_TRUE(grad == expected);
+  MatX3d unchanged = g0;
+  EXPECT_EQ(OffsetsLaplacianLoss(lap, MatX3d::Zero(nv, 3), w, &unchanged), 0.0);
+  EXPECT_TRUE(unchanged == g0);
+}
+
 // The toy's true shape is the model plus a known smooth deformation no β makes: the tail twice
 // as thick (as a fox's bushy tail against the model's) and a 4 cm hump on the back. Fitted from
 // the true motion, the shared offsets widen the silhouettes (the IoU rises) and the recovered

@@ -86,6 +86,28 @@ TEST(SoftRasterTest, PlaneDepthAndGradient) {
     }
 }
 
+// PlaneDepthAtPixel (whose operations the hard pass and the depth backward share) is the closed
+// form z = a / b, a = x0·(x1×x2), b = d·(x1×x2 + x2×x0 + x0×x1), ∂z/∂x0 = (x1×x2 − z d×(x2 − x1)) / b
+// (cyclic), evaluated as written here, bit for bit, on random triangles and pixels.
+TEST(SoftRasterTest, PlaneDepthIsTheClosedFormBitForBit) {
+  const Intrinsics k = Intrinsics::FromFocal(230, 256, 256);
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> xy(-0.5, 0.5), depth(1.0, 3.0), pixel(0, 255);
+  for (int trial = 0; trial < 2000; ++trial) {
+    const Vec3d x0(xy(rng), xy(rng), depth(rng)), x1(xy(rng), xy(rng), depth(rng)), x2(xy(rng), xy(rng), depth(rng));
+    const double u = std::round(pixel(rng)), v = std::round(pixel(rng));
+    const Vec3d d((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+    const Vec3d c12 = x1.cross(x2), c20 = x2.cross(x0), c01 = x0.cross(x1);
+    const double b = d.dot(c12 + c20 + c01);
+    const double z = x0.dot(c12) / b;
+    Vec3d g0, g1, g2;
+    ASSERT_EQ(PlaneDepthAtPixel(k, u, v, x0, x1, x2, &g0, &g1, &g2), z);
+    ASSERT_TRUE(g0 == Vec3d((c12 - z * d.cross(x2 - x1)) / b));
+    ASSERT_TRUE(g1 == Vec3d((c20 - z * d.cross(x0 - x2)) / b));
+    ASSERT_TRUE(g2 == Vec3d((c01 - z * d.cross(x1 - x0)) / b));
+  }
+}
+
 TEST(SoftRasterTest, HardPassCoversTheProjectedSphere) {
   Scene s;
   s.k = Intrinsics::FromFocal(100, 64, 64);
@@ -126,6 +148,82 @@ TEST(SoftRasterTest, HardPassCoversTheProjectedSphere) {
   }
   EXPECT_GT(b.num_band_pixels, 0);
   EXPECT_LT(b.num_band_pixels, 64 * 64);
+}
+
+// The hard pass's z-buffer by brute force: every valid face at every pixel, with the renderer's
+// expressions (the projection, the edge functions of the pixel rows, PlaneDepthAtPixel), keeping
+// the least (depth, face) with depth above the near plane.
+struct ZBuffer {
+  std::vector<double> depth;
+  std::vector<int32_t> face_id;
+  std::vector<uint8_t> coverage;
+};
+ZBuffer BruteForceZBuffer(const Intrinsics& k, const MatX3d& v, const MatX3i& f, double near) {
+  const int w = k.width, h = k.height;
+  ZBuffer z{std::vector<double>(w * h, 0.0), std::vector<int32_t>(w * h, -1), std::vector<uint8_t>(w * h, 0)};
+  for (int i = 0; i < f.rows(); ++i) {
+    double x[3], y[3];
+    bool valid = true;
+    for (int c = 0; c < 3; ++c) {
+      const Vec3d p = v.row(f(i, c));
+      valid = valid && p.z() > near;
+      x[c] = k.fx * p.x() / p.z() + k.cx;
+      y[c] = k.fy * p.y() / p.z() + k.cy;
+    }
+    const double area2 = (x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0]);
+    if (!valid || area2 == 0) continue;
+    const double s = area2 > 0 ? 1.0 : -1.0;
+    for (int pv = 0; pv < h; ++pv)
+      for (int pu = 0; pu < w; ++pu) {
+        bool inside = true;
+        for (int e = 0; e < 3; ++e) {
+          const int n = (e + 1) % 3;
+          inside = inside && s * ((x[n] - x[e]) * (pv - y[e]) - (y[n] - y[e]) * (pu - x[e])) >= 0;
+        }
+        if (!inside) continue;
+        const double d = PlaneDepthAtPixel(k, pu, pv, v.row(f(i, 0)), v.row(f(i, 1)), v.row(f(i, 2)));
+        const int q = pv * w + pu;
+        if (!(d > near)) continue;
+        if (z.face_id[q] < 0 || d < z.depth[q] || (d == z.depth[q] && i < z.face_id[q])) {
+          z.depth[q] = d;
+          z.face_id[q] = i;
+          z.coverage[q] = 1;
+        }
+      }
+  }
+  return z;
+}
+
+// Back faces hidden by the front faces are not rasterised (Occluded); the z-buffer must still be
+// the least depth over all faces, also where a back face is the nearest surface: here an
+// inside-out sphere (all its faces point inwards) in front of an ellipsoid and across its
+// silhouette, and a third sphere that intersects the ellipsoid.
+TEST(SoftRasterTest, HardPassIsTheNearestOfAllFacesWithHiddenBackFacesSkipped) {
+  Scene s = MakeScene(3);
+  MatX3d inv_v, third_v;
+  MatX3i inv_f, third_f;
+  testing::Icosphere(2, 0.12, Vec3d(0.28, 0.1, 1.55), &inv_v, &inv_f);
+  inv_f.col(1).swap(inv_f.col(2));  // inside out
+  testing::Icosphere(2, 0.15, Vec3d(-0.2, -0.15, 1.8), &third_v, &third_f);
+  const int n0 = static_cast<int>(s.v.rows()), n1 = n0 + static_cast<int>(inv_v.rows());
+  MatX3d v(n1 + third_v.rows(), 3);
+  v << s.v, inv_v, third_v;
+  MatX3i f(s.f.rows() + inv_f.rows() + third_f.rows(), 3);
+  f << s.f, (inv_f.array() + n0).matrix(), (third_f.array() + n1).matrix();
+  SoftRenderer r(s.k, f);
+  RenderBuffers b;
+  for (int pass = 0; pass < 2; ++pass) {  // the second render reuses the buffers
+    r.Render(v, &b);
+    const ZBuffer z = BruteForceZBuffer(s.k, v, f, r.options().near);
+    EXPECT_EQ(b.coverage, z.coverage);
+    EXPECT_EQ(b.face_id, z.face_id);
+    EXPECT_EQ(b.depth, z.depth);
+  }
+  int back_visible = 0, back_faces = 0;
+  for (int32_t id : b.face_id) back_visible += id >= 0 && !b.face_front[id];
+  for (int i = 0; i < f.rows(); ++i) back_faces += b.face_valid[i] && !b.face_front[i];
+  EXPECT_GT(back_visible, 20);  // the inside-out sphere is seen
+  EXPECT_GT(back_faces, 1000);
 }
 
 void CheckSilhouetteGradient(const SoftRasterOptions& options) {
