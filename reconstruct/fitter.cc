@@ -306,7 +306,8 @@ const std::vector<TermInfo>& BuiltinTerms() {
       {"shape_prior", "shape", 0.01, "|beta - beta_init|^2 / B, only with fit_shape"},
       {"offsets_lap", "shape", 100.0, "sum |L D|^2: uniform-Laplacian smoothness of the fitted rest-frame offsets' change D (model units^2), only with fit_offsets"},
       {"offsets_l2", "shape", 1.0, "sum |D|^2: magnitude of the fitted rest-frame offsets' change D (model units^2), only with fit_offsets"},
-      {"depth_scale_prior", "depth_model", 1000.0, "(1/T) sum a_t^2: L_pts's per-frame log depth scales towards the calibrated scale 1, only with depth_points_frame_scale"},
+      {"depth_scale_spread", "depth_model", 10.0, "(1/T) sum (a_t - mean a)^2: L_pts's per-frame log depth scales towards their shared value, only with depth_points_frame_scale"},
+      {"depth_scale_mean", "depth_model", 1000.0, "(mean a)^2: the shared log depth scale towards the calibrated scale 1, only with depth_points_frame_scale"},
   };
   return terms;
 }
@@ -317,7 +318,9 @@ std::vector<std::string> LogTermNames(const FitConfig& config) {
   if (config.fit_offsets)
     for (const char* term : {"offsets_lap", "offsets_l2"})
       if (config.Weight(term) > 0) names.push_back(term);
-  if (config.depth_points_frame_scale && config.Weight("depth_scale_prior") > 0) names.push_back("depth_scale_prior");
+  if (config.depth_points_frame_scale)
+    for (const char* term : {"depth_scale_spread", "depth_scale_mean"})
+      if (config.Weight(term) > 0) names.push_back(term);
   return names;
 }
 
@@ -683,13 +686,21 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
       ev.total += w_l2 * ev.terms[shape_column++];
     }
   }
-  // depth_scale_prior = (1/T) Σ_t a_t²: the per-frame depth scales towards the calibrated 1.
-  const double w_depth_scale = fit_depth_scale_ ? config_.Weight("depth_scale_prior") : 0.0;
-  if (w_depth_scale > 0) {
+  // The per-frame log depth scales a_t: depth_scale_spread = (1/T) Σ_t (a_t − ā)² pulls them
+  // towards their shared value ā, depth_scale_mean = ā² pulls ā towards the calibrated 0.
+  const double w_spread = fit_depth_scale_ ? config_.Weight("depth_scale_spread") : 0.0;
+  const double w_mean = fit_depth_scale_ ? config_.Weight("depth_scale_mean") : 0.0;
+  double shared_log_scale = 0;  // ā
+  for (const FrameParams& p : params) shared_log_scale += p.depth_log_scale * inv_t;
+  if (w_spread > 0) {
     double v = 0;
-    for (const FrameParams& p : params) v += p.depth_log_scale * p.depth_log_scale * inv_t;
+    for (const FrameParams& p : params) v += (p.depth_log_scale - shared_log_scale) * (p.depth_log_scale - shared_log_scale) * inv_t;
     ev.terms[shape_column++] = v;
-    ev.total += w_depth_scale * v;
+    ev.total += w_spread * v;
+  }
+  if (w_mean > 0) {
+    ev.terms[shape_column++] = shared_log_scale * shared_log_scale;
+    ev.total += w_mean * shared_log_scale * shared_log_scale;
   }
   for (double iou : ious) ev.mean_iou += iou * inv_t;
 
@@ -702,8 +713,11 @@ Evaluation SequenceObjective::Evaluate(const std::vector<FrameParams>& params, c
         const model::ModelGradient mg = model::Backward(model, bodies[t], grads[t].vertices_world, grads[t].joints_world);
         ev.grad[t].pose = mg.pose + grads[t].pose;
         ev.grad[t].translation = mg.translation + grads[t].translation;
+        // d/da_t of the spread: (2/T)(a_t − ā) (the deviations sum to 0); of the mean: (2/T) ā.
         ev.grad[t].depth_log_scale =
-            fit_depth_scale_ ? grads[t].depth_log_scale + w_depth_scale * 2.0 * params[t].depth_log_scale * inv_t : 0.0;
+            fit_depth_scale_ ? grads[t].depth_log_scale + 2.0 * inv_t * (w_spread * (params[t].depth_log_scale - shared_log_scale) +
+                                                                         w_mean * shared_log_scale)
+                             : 0.0;
         gb[t] = mg.betas;
         if (fit_offsets_) {
           offsets_grads_[t].setZero(nv, 3);

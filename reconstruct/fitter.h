@@ -77,7 +77,8 @@ struct FitConfig {
   // L_pts's model of the observed depth's error (depth_points.h DepthPointsErrorModel;
   // docs/reconstruction.md "L_pts with estimated depth"): a per-frame depth scale e^a_t fitted
   // with the animal from epoch rigid_iterations on (Adam step lr_depth_scale, in log units),
-  // regularised towards the calibrated scale 1 by depth_scale_prior; and a Cauchy robustifier
+  // regularised towards the frames' shared value ā by depth_scale_spread and ā towards the
+  // calibrated scale 1 (ā = 0) by depth_scale_mean; and a Cauchy robustifier
   // whose scale is depth_points_robust_k times the frame's median residual (0 = off).
   bool depth_points_frame_scale = false;
   double depth_points_robust_k = 0;
@@ -183,7 +184,7 @@ struct TermSet {
 TermSet MakeTerms(const FitConfig& config);
 // The log columns of a fit with `config`: MakeTerms(config).Names(), then the shape terms that
 // are on (shape_prior with fit_shape; offsets_lap, offsets_l2 with fit_offsets), then
-// depth_scale_prior with depth_points_frame_scale.
+// depth_scale_spread, depth_scale_mean with depth_points_frame_scale.
 std::vector<std::string> LogTermNames(const FitConfig& config);
 
 // ---- The fit ------------------------------------------------------------------------------
@@ -262,7 +263,7 @@ class SequenceObjective {
   std::vector<EdgeMap> pred_edges_;  // per frame E(A), when uses_edges_
   double sequence_factor_ = 1.0;
   bool fit_offsets_ = false;  // fit_offsets: offsets' gradient and regularisers
-  bool fit_depth_scale_ = false;  // depth_points_frame_scale: a_t's gradient and depth_scale_prior
+  bool fit_depth_scale_ = false;  // depth_points_frame_scale: a_t's gradient and their regularisers
   SparseRowMatrix laplacian_;  // uniform Laplacian of the model's mesh (offsets_lap)
   std::vector<MatX3d> offsets_grads_;  // per frame dL/d offsets, summed in frame order
 };

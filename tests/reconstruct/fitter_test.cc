@@ -185,8 +185,12 @@ ChainCheck CheckChain(const FitConfig& config) {
   in.betas = Eigen::VectorXd::Constant(Model().num_betas(), 0.1);  // the shape prior's target
   in.rsc = ToyRscInput(in.frames, rgb, 0, truth[0], 6);
   std::vector<FrameParams> p = CurvedPerturbation(truth);
-  if (config.depth_points_frame_scale)  // per-frame depth scales away from 1 (the prior's zero)
-    for (int t = 0; t < 3; ++t) p[t].depth_log_scale = 0.02 * t - 0.015;
+  // Per-frame depth scales away from 1 and from their mean (the regularisers' zeros). L_pts's
+  // closest point is searched around each point's nearest vertex, which jumps where the nearest
+  // vertex changes: the values are ones where no point of the 3 frames crosses such a switch
+  // within ±h (at a_1 = 0.015 one does, and the difference quotient of a_1 is off by the jump / 2h).
+  if (config.depth_points_frame_scale)
+    for (int t = 0; t < 3; ++t) p[t].depth_log_scale = 0.005 * t * t + 0.02 * t - 0.015;
   const Eigen::VectorXd betas = Eigen::VectorXd::Constant(Model().num_betas(), 0.4);
   const bool offsets_on = config.fit_offsets;
   if (offsets_on) in.offsets = SmoothOffsets(0.003, 0.3);
@@ -584,14 +588,14 @@ TEST(FitterTest, DepthPointsPullAModelThatMissesTheMask) {
 // L_pts's per-frame depth scale: each frame's observed depth is off by a known factor k_t (as an
 // estimated depth's per-frame scale error); with the animal held at the truth (pose, root, shape
 // fixed) the fitted e^a_t recover 1/k_t, the factor that brings the points back onto the model,
-// and the prior (weight 1, 1000× below its default) pulls them by less than 0.1 %.
+// and the regularisers (weight 1, 10× and 1000× below their defaults) pull them by less than 0.1 %.
 TEST(FitterTest, FittedDepthScalesRecoverAKnownPerFrameScaleError) {
   SequenceFitInput in = SmallInputAtTruth();
   const double k[3] = {1.04, 0.97, 1.015};
   for (int t = 0; t < 3; ++t)
     for (double& z : in.frames[t].depth) z *= k[t];
   FitConfig config = FitConfig::Default();
-  for (auto& [name, w] : config.weights) w = name == "depth_points" || name == "depth_scale_prior" ? 1.0 : 0.0;
+  for (auto& [name, w] : config.weights) w = name == "depth_scale_spread" || name == "depth_scale_mean" ? 1.0 : 0.0;
   config.weights["depth_points"] = 120;
   config.depth_points_frame_scale = true;
   config.lr_translation = config.lr_rotation = config.lr_pose = 0;
@@ -607,7 +611,8 @@ TEST(FitterTest, FittedDepthScalesRecoverAKnownPerFrameScaleError) {
     EXPECT_NEAR(std::exp(r.params[t].depth_log_scale) * k[t], 1.0, 1e-3);
   }
   const std::vector<std::string> names = LogTermNames(config);
-  EXPECT_NE(std::find(names.begin(), names.end(), "depth_scale_prior"), names.end());
+  EXPECT_NE(std::find(names.begin(), names.end(), "depth_scale_spread"), names.end());
+  EXPECT_NE(std::find(names.begin(), names.end(), "depth_scale_mean"), names.end());
   EXPECT_LT(r.final.total, 0.05 * r.initial.total);
   // Off: the scales stay 1.
   config.depth_points_frame_scale = false;
@@ -906,7 +911,7 @@ TEST(FitterTest, ConfigJsonRoundTripAndErrors) {
   EXPECT_NE(problem(R"({"lr_depth_scale": -0.1})").find("lr_depth_scale must be >= 0"), std::string::npos);
   EXPECT_NE(problem(R"({"depth_points_frame_scale": 1.5})").find("wrong type for \"depth_points_frame_scale\""),
             std::string::npos);
-  EXPECT_NE(problem(R"({"weights": {"depth_scale_prior": -3}})").find("depth_scale_prior"), std::string::npos);
+  EXPECT_NE(problem(R"({"weights": {"depth_scale_spread": -3}})").find("depth_scale_spread"), std::string::npos);
   EXPECT_NO_THROW(FitConfig::Default().MergeJson(Json::parse(R"({"depth_points_robust_k": 0})"), "cfg.json"));
   FitConfig bad = FitConfig::Default();
   bad.depth_points_robust_k = std::nan("");
