@@ -197,6 +197,9 @@ ModelGradient Backward(const ArticulatedModel& model, const ModelOutput& fwd, co
     std::vector<Vec3d> m_k(nj, Vec3d::Zero());
     for (int i = 0; i < nv; ++i) {
       const Vec3d gv = d_vertices.row(i).transpose();
+      // Every term of a vertex is a product with gv: one without gradient adds zeros (a fit's
+      // vertices far from the silhouette, the depth and the depth points have none).
+      if (gv.x() == 0 && gv.y() == 0 && gv.z() == 0) continue;
       g.translation += gv;
       const Vec3d u = (fwd.vertices.row(i).transpose() - fwd.translation) / s;
       g.scale += gv.dot(u);

@@ -80,8 +80,10 @@ void AccumulateOffsetsGradient(const model::ArticulatedModel& model, const model
   const int nv = model.num_vertices();
   PAW4D_CHECK(d_vertices.rows() == nv && grad_offsets->rows() == nv, "offsets gradient: {} / {} rows for {} vertices",
               d_vertices.rows(), grad_offsets->rows(), nv);
-  for (int i = 0; i < nv; ++i)
+  for (int i = 0; i < nv; ++i) {
+    if (d_vertices(i, 0) == 0 && d_vertices(i, 1) == 0 && d_vertices(i, 2) == 0) continue;  // adds zeros
     grad_offsets->row(i) += (VertexLinearPart(model, forward, i).transpose() * d_vertices.row(i).transpose()).transpose();
+  }
 }
 
 }  // namespace paw4d::recon

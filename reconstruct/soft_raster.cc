@@ -307,7 +307,7 @@ struct FaceDepth {
   Vec3d c12, c20, c01, n, e21, e02, e10;  // e21 = x2 − x1, e02 = x0 − x2, e10 = x1 − x0
   double a;
 };
-FaceDepth MakeFaceDepth(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2) {
+inline FaceDepth MakeFaceDepth(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2) {
   FaceDepth f{x1.cross(x2), x2.cross(x0), x0.cross(x1), Vec3d(), x2 - x1, x0 - x2, x1 - x0, 0.0};
   f.n = f.c12 + f.c20 + f.c01;
   f.a = x0.dot(f.c12);
