@@ -324,6 +324,18 @@ std::vector<std::string> LogTermNames(const FitConfig& config) {
   return names;
 }
 
+namespace {
+const char* SoftUnionName(SoftRasterOptions::Union u) {
+  return u == SoftRasterOptions::Union::kNearest ? "nearest" : "product";
+}
+SoftRasterOptions::Union ParseSoftUnion(const std::string& name, const std::string& file) {
+  if (name == "nearest") return SoftRasterOptions::Union::kNearest;
+  if (name == "product") return SoftRasterOptions::Union::kProduct;
+  throw FormatError(file, fmt::format("soft_union must be \"nearest\" or \"product\" (got \"{}\")", name),
+                    "see docs/reconstruction.md, \"Soft union\"");
+}
+}  // namespace
+
 FitConfig FitConfig::Default() {
   FitConfig c;
   for (const auto& t : BuiltinTerms()) c.weights[t.name] = t.default_weight;
@@ -369,6 +381,7 @@ Json FitConfig::ToJson() const {
   j["offsets_start_iteration"] = offsets_start_iteration;
   j["lr_offsets"] = lr_offsets;
   j["cull_backfaces"] = cull_backfaces;
+  j["soft_union"] = SoftUnionName(soft_union);
   j["log_every"] = log_every;
   return j;
 }
@@ -420,6 +433,7 @@ void FitConfig::MergeJson(const Json& j, const std::string& file) {
       else if (key == "lr_offsets") lr_offsets = it->get<double>();
       else if (key == "temporal_ramp_iterations") temporal_ramp_iterations = it->get<int>();
       else if (key == "cull_backfaces") cull_backfaces = it->get<bool>();
+      else if (key == "soft_union") soft_union = ParseSoftUnion(it->get<std::string>(), file);
       else if (key == "log_every") log_every = it->get<int>();
       else
         throw FormatError(file, fmt::format("unknown fit configuration key \"{}\"", key),
@@ -560,6 +574,7 @@ SequenceObjective::SequenceObjective(const SequenceFitInput& input, const FitCon
   SoftRasterOptions ro;
   ro.sigma_px2 = config.sigma_end_px2;
   ro.cull_backfaces = config.cull_backfaces;
+  ro.soft_union = config.soft_union;
   for (const auto& f : input.frames) renderers_.push_back(std::make_unique<SoftRenderer>(f.camera.intrinsics, input.model->faces, ro));
   renders_.resize(input.frames.size());
   if (input.rsc && config.Weight("rsc") > 0)

@@ -92,6 +92,9 @@ struct FitConfig {
   int offsets_start_iteration = 150;
   double lr_offsets = 0.002;              // Adam step for the offsets, model units (metres for the built-in model)
   bool cull_backfaces = true;
+  // How faces combine into the soft silhouette (SoftRasterOptions::Union): "product" (SoftRas) or
+  // "nearest" (max over faces; unbiased at the outline, docs/reconstruction.md "Soft union").
+  SoftRasterOptions::Union soft_union = SoftRasterOptions::Union::kProduct;
   int log_every = 10;                     // log row every N epochs (0 = none)
   // ValueError naming the configuration key (docs/reconstruction.md) of a value out of range;
   // FitSequence calls it first, MergeJson after merging (as a FormatError naming the file).

@@ -663,6 +663,32 @@ void SoftRenderer::BinFaces(RenderBuffers* out) const {
   BinBoxes(boxes, use_tile, tile, out->tiles_x, out->tiles_y, &out->tile_offsets, &out->tile_faces);
 }
 
+// The contour edges of each counted face that bound the silhouette (kNearest): the pixel 0.75 px
+// beyond the edge's midpoint, on the side away from the face, is not covered (or off the image).
+// A contour edge in front of another part of the animal (a near leg over the body) is no edge of
+// the silhouette: it gets no soft ramp, so it leaves no seam inside the silhouette.
+std::vector<uint8_t> SoftRenderer::SilhouetteEdges(const RenderBuffers& buf) const {
+  const int nf = static_cast<int>(faces_.rows()), w = buf.width, h = buf.height;
+  std::vector<uint8_t> masks(nf, 0);
+  for (int f = 0; f < nf; ++f) {
+    if (!buf.face_edges[f] || !(options_.cull_backfaces ? buf.face_front[f] : buf.face_valid[f])) continue;
+    const Face2D face = MakeFace2D(buf.projected, faces_(f, 0), faces_(f, 1), faces_(f, 2), buf.face_edges[f]);
+    if (face.area_sign == 0) continue;
+    for (int i = 0; i < 3; ++i) {
+      if (!(face.edge_mask & (1 << i)) || face.inv_len2[i] == 0) continue;
+      // (ey, −ex)·area_sign points away from the face's inside (the inside is where the cross
+      // product of the edge and the point has the area's sign).
+      const double len = std::sqrt(1.0 / face.inv_len2[i]);
+      const double nx = face.ey[i] / len * face.area_sign, ny = -face.ex[i] / len * face.area_sign;
+      const double px = face.x[i] + 0.5 * face.ex[i] + 0.75 * nx, py = face.y[i] + 0.5 * face.ey[i] + 0.75 * ny;
+      const int u = static_cast<int>(std::lround(px)), v = static_cast<int>(std::lround(py));
+      const bool outside_image = !(u >= 0 && u < w && v >= 0 && v < h);
+      if (outside_image || !buf.coverage[static_cast<size_t>(v) * w + u]) masks[f] |= static_cast<uint8_t>(1 << i);
+    }
+  }
+  return masks;
+}
+
 void SoftRenderer::SoftPass(RenderBuffers* out) const {
   const int w = out->width, h = out->height, tile = options_.tile_size;
   // A = hard coverage outside the band (0 outside the covered rectangle: cleared by Render).
@@ -676,24 +702,36 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
   const double inv_sigma = 1.0 / options_.sigma_px2;
   const double r2 = r * r;
   const double eps = options_.prob_eps, inv_one_minus_eps = 1.0 / (1.0 - options_.prob_eps);
+  const bool nearest = options_.soft_union == SoftRasterOptions::Union::kNearest;
+  const std::vector<uint8_t> silhouette_edges = nearest ? SilhouetteEdges(*out) : std::vector<uint8_t>();
   const int ntiles = out->tiles_x * out->tiles_y;
   std::vector<int64_t> pairs(ntiles, 0);
   out->tile_pairs.resize(ntiles);
   out->pair_end.resize(out->tile_faces.size());
   out->soft_sigma_px2 = options_.sigma_px2;
+  out->soft_union = options_.soft_union;
   tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& range) {
-    std::vector<double> prod(static_cast<size_t>(tile) * tile);
+    // Per pixel of the tile: kProduct Π(1 − D̃); kNearest the largest g = sigmoid(−d²/σ) over
+    // the silhouette edges in reach, and its pair.
+    std::vector<double> acc(static_cast<size_t>(tile) * tile);
+    std::vector<int32_t> best(nearest ? static_cast<size_t>(tile) * tile : 0);
     for (int t = range.begin(); t < range.end(); ++t) {
       std::vector<SoftPair>& kept = out->tile_pairs[t];
       kept.clear();
       if (out->tile_offsets[t] == out->tile_offsets[t + 1] && !out->tile_hard[t]) continue;
       const int tu0 = (t % out->tiles_x) * tile, tv0 = (t / out->tiles_x) * tile;
       const int tu1 = std::min(w - 1, tu0 + tile - 1), tv1 = std::min(h - 1, tv0 + tile - 1);
-      std::fill(prod.begin(), prod.end(), 1.0);
+      std::fill(acc.begin(), acc.end(), nearest ? 0.0 : 1.0);
+      std::fill(best.begin(), best.end(), -1);
       int64_t npairs = 0;
       for (int i = out->tile_offsets[t]; i < out->tile_offsets[t + 1]; ++i) {
         const int f = out->tile_faces[i];
-        const Face2D face = MakeFace2D(out->projected, faces_(f, 0), faces_(f, 1), faces_(f, 2), out->face_edges[f]);
+        const int edge_mask = nearest ? silhouette_edges[f] : out->face_edges[f];
+        if (edge_mask == 0) {  // kNearest: no edge of this face bounds the silhouette
+          out->pair_end[i] = static_cast<int32_t>(kept.size());
+          continue;
+        }
+        const Face2D face = MakeFace2D(out->projected, faces_(f, 0), faces_(f, 1), faces_(f, 2), edge_mask);
         const double xmin = std::min({face.x[0], face.x[1], face.x[2]}) - r;
         const double xmax = std::max({face.x[0], face.x[1], face.x[2]}) + r;
         const double ymin = std::min({face.y[0], face.y[1], face.y[2]}) - r;
@@ -702,6 +740,25 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
         for (int v = std::max(b.v0, tv0); v <= std::min(b.v1, tv1); ++v)
           for (int u = std::max(b.u0, tu0); u <= std::min(b.u1, tu1); ++u) {
             const size_t q = static_cast<size_t>(v) * w + u;
+            const size_t local = static_cast<size_t>(v - tv0) * tile + (u - tu0);
+            if (nearest) {
+              // A = sigmoid(s·d²/σ) of the nearest silhouette edge, s = +1 on the hard coverage
+              // and −1 off it: 0.5 on the outline, the same ramp on both sides. Stored as a pair
+              // with inside = covered, so that the backward pass differentiates s·d².
+              if (!out->band[q]) continue;
+              ++npairs;
+              const EdgeDistance e = FaceEdgeDistance(face, u, v);
+              const double d2 = std::abs(e.sd2);
+              if (d2 > r2) continue;
+              const double g = Sigmoid(-d2 * inv_sigma);
+              if (g <= eps || g <= acc[local]) continue;  // strict: the first face in bin order wins a tie
+              const bool covered = out->coverage[q] != 0;
+              acc[local] = g;
+              best[local] = static_cast<int32_t>(kept.size());
+              kept.push_back(SoftPair{static_cast<int32_t>(q), static_cast<uint8_t>(e.edge), covered, false,
+                                      covered ? 1.0 - g : g, e.t, e.rx, e.ry});
+              continue;
+            }
             // Inside a face without contour edges A = 1 whatever the other faces give (that
             // face's factor 1 − D̃ is 0), and every pair there has dA/d(sd2) = D (1 − A)/σ = 0.
             if (!out->band[q] || out->hard_inside[q]) continue;
@@ -712,15 +769,26 @@ void SoftRenderer::SoftPass(RenderBuffers* out) const {
             // 1 − D̃ = (1 − D)/(1 − ε).
             const double d = Sigmoid(e.sd2 * inv_sigma);
             if (d <= eps) continue;
-            prod[(v - tv0) * tile + (u - tu0)] *= (1.0 - d) * inv_one_minus_eps;
-            kept.push_back(SoftPair{static_cast<int32_t>(q), static_cast<uint8_t>(e.edge), e.inside, d, e.t, e.rx, e.ry});
+            acc[local] *= (1.0 - d) * inv_one_minus_eps;
+            kept.push_back(SoftPair{static_cast<int32_t>(q), static_cast<uint8_t>(e.edge), e.inside, false, d, e.t,
+                                    e.rx, e.ry});
           }
         out->pair_end[i] = static_cast<int32_t>(kept.size());
       }
       for (int v = tv0; v <= tv1; ++v)
         for (int u = tu0; u <= tu1; ++u) {
           const size_t q = static_cast<size_t>(v) * w + u;
-          if (out->band[q]) out->silhouette[q] = out->hard_inside[q] ? 1.0 : 1.0 - prod[(v - tv0) * tile + (u - tu0)];
+          if (!out->band[q]) continue;
+          const size_t local = static_cast<size_t>(v - tv0) * tile + (u - tu0);
+          if (!nearest) {
+            out->silhouette[q] = out->hard_inside[q] ? 1.0 : 1.0 - acc[local];
+          } else if (best[local] >= 0) {
+            // Ũ = (g − ε)/(1 − ε) fades the edge out at the cut-off radius: A = Ũ off the hard
+            // coverage, 1 − Ũ on it; the coverage itself where no silhouette edge reaches.
+            const double fade = (acc[local] - eps) * inv_one_minus_eps;
+            out->silhouette[q] = out->coverage[q] ? 1.0 - fade : fade;
+            kept[best[local]].nearest = true;
+          }
         }
       pairs[t] = npairs;
     }
@@ -748,6 +816,8 @@ void SoftRenderer::Backward(const MatX3d& vertices, const RenderBuffers& buf, co
     // The pairs the soft pass kept (D_f > ε at a band pixel, faces with a contour edge), in the
     // order it met them: dA/d(sd2_f) = D_f (1 − A) / σ, with σ of that render.
     const double inv_sigma = 1.0 / buf.soft_sigma_px2;
+    const bool nearest = buf.soft_union == SoftRasterOptions::Union::kNearest;
+    const double inv_one_minus_eps = 1.0 / (1.0 - options_.prob_eps);
     tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& range) {
       for (int t = range.begin(); t < range.end(); ++t) {
         const std::vector<SoftPair>& kept = buf.tile_pairs[t];
@@ -758,10 +828,13 @@ void SoftRenderer::Backward(const MatX3d& vertices, const RenderBuffers& buf, co
           double g[6];
           for (int32_t k = begin; k < end; ++k) {
             const SoftPair& pr = kept[k];
-            if (grad_sil[pr.pixel] == 0) continue;
+            if (grad_sil[pr.pixel] == 0 || (nearest && !pr.nearest)) continue;
             EdgeDistanceGradient(pr.edge, pr.t, pr.rx, pr.ry, pr.inside, g);
-            // A = 1 − Π(1 − D̃_g) with 1 − D̃ = (1 − D)/(1 − ε): dA/d(sd2_f) = D_f (1 − A) / σ.
-            const double coef = grad_sil[pr.pixel] * pr.d * (1.0 - buf.silhouette[pr.pixel]) * inv_sigma;
+            // kProduct: A = 1 − Π(1 − D̃_g) with 1 − D̃ = (1 − D)/(1 − ε): dA/d(sd2_f) = D_f (1 − A) / σ.
+            // kNearest: A = Ũ or 1 − Ũ of the nearest silhouette edge (s = ±1 by the coverage),
+            // Ũ = (sigmoid(−d²/σ) − ε)/(1 − ε): dA/d(s·d²) = D (1 − D) / ((1 − ε) σ), D = sigmoid(s·d²/σ).
+            const double dA = nearest ? pr.d * (1.0 - pr.d) * inv_one_minus_eps : pr.d * (1.0 - buf.silhouette[pr.pixel]);
+            const double coef = grad_sil[pr.pixel] * dA * inv_sigma;
             for (int k6 = 0; k6 < 6; ++k6) acc[k6] += coef * g[k6];
           }
           if (end > begin)

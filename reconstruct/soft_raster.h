@@ -38,6 +38,17 @@ struct SoftRasterOptions {
   // silhouette, which biases the fit), and faces without a contour edge are hard (A = 1
   // inside, no gradient). false = classic SoftRas over all three edges.
   bool contour_edges = true;
+  // How the soft silhouette A is formed near the outline:
+  // kProduct: SoftRas's union 1 − Π_f (1 − D̃_f) over the faces with contour edges (A = 1 inside
+  //   a face without). It counts the short contour segments of one tessellated outline as
+  //   independent faces, and the inside of the outline is hard where the faces without contour
+  //   edges begin, so A's 0.5 level lies outside the hard silhouette: a fit of A to a mask
+  //   shrinks the model (by ≈ 0.2–0.4 px at σ = 0.15–0.4 px²).
+  // kNearest: A = sigmoid(s·d²/σ) with d the distance to the nearest *silhouette* edge (a contour
+  //   edge with uncovered pixels beyond it) and s = +1 on the hard coverage, −1 off it: exactly
+  //   0.5 on the outline and the same ramp on both sides (docs/reconstruction.md "Soft union").
+  enum class Union { kProduct, kNearest };
+  Union soft_union = Union::kProduct;
   double near = 1e-3;           // near plane, metres
   int tile_size = 16;           // pixels
   void Check() const;           // ValueError naming the field (SoftRenderer calls it)
@@ -52,6 +63,7 @@ struct SoftPair {
   int32_t pixel = 0;   // v·width + u
   uint8_t edge = 0;    // the nearest edge i (vertex i → vertex (i + 1) % 3)
   bool inside = false; // the pixel centre is inside the triangle (s = +1)
+  bool nearest = false; // kNearest: this pair's face gives the pixel's A (the max); only it has a gradient
   double d = 0;        // D_f = sigmoid(s·dist² / σ)
   double t = 0;        // the nearest point's parameter on the edge, in [0, 1]
   double rx = 0, ry = 0;  // pixel centre − nearest point (pixels)
@@ -92,6 +104,7 @@ struct RenderBuffers {
   std::vector<std::vector<SoftPair>> tile_pairs;
   std::vector<int32_t> pair_end;
   double soft_sigma_px2 = 0;
+  SoftRasterOptions::Union soft_union = SoftRasterOptions::Union::kProduct;  // ... and the union
 
   // Statistics of the last render.
   int64_t num_band_pixels = 0;
@@ -127,6 +140,7 @@ class SoftRenderer {
   void ComputeBand(RenderBuffers* out) const;
   void BinFaces(RenderBuffers* out) const;
   void SoftPass(RenderBuffers* out) const;
+  std::vector<uint8_t> SilhouetteEdges(const RenderBuffers& buf) const;
 
   Intrinsics intrinsics_;
   MatX3i faces_;

@@ -284,6 +284,59 @@ TEST(SoftRasterTest, ClassicSoftRasGradientMatchesFiniteDifferences) {
   CheckSilhouetteGradient(o);
 }
 
+TEST(SoftRasterTest, NearestUnionGradientMatchesFiniteDifferences) {
+  SoftRasterOptions o;
+  o.sigma_px2 = 2.0;
+  o.soft_union = SoftRasterOptions::Union::kNearest;
+  CheckSilhouetteGradient(o);
+}
+
+// The soft silhouette of a finely tessellated sphere against its hard coverage: how far A's 0.5
+// level lies outside the outline (pixels outside the hard silhouette with A > 0.5) and the soft
+// area's excess over the hard area, in pixels.
+struct UnionBias {
+  int uncovered_above_half = 0, covered_below_half = 0;
+  double area_excess_px = 0;
+  double perimeter_px = 0;
+};
+UnionBias MeasureUnionBias(SoftRasterOptions::Union soft_union, double sigma_px2) {
+  const Intrinsics k = Intrinsics::FromFocal(100, 64, 64);
+  MatX3d v;
+  MatX3i f;
+  testing::Icosphere(3, 0.5, Vec3d(0, 0, 3), &v, &f);  // outline segments of about 1 px
+  SoftRasterOptions o;
+  o.sigma_px2 = sigma_px2;
+  o.soft_union = soft_union;
+  RenderBuffers b;
+  SoftRenderer(k, f, o).Render(v, &b);
+  UnionBias u;
+  for (size_t q = 0; q < b.silhouette.size(); ++q) {
+    u.uncovered_above_half += !b.coverage[q] && b.silhouette[q] > 0.5;
+    u.covered_below_half += b.coverage[q] && b.silhouette[q] < 0.5;
+    u.area_excess_px += b.silhouette[q] - b.coverage[q];
+  }
+  u.perimeter_px = 2 * M_PI * 100 * 0.5 / std::sqrt(9 - 0.25);
+  return u;
+}
+
+TEST(SoftRasterTest, NearestUnionIsHalfExactlyAtTheHardSilhouette) {
+  for (double sigma : {0.15, 0.4, 1.5}) {
+    // SoftRas's product counts the outline's neighbouring segments as independent faces: outside
+    // pixels next to the outline pass 0.5 and the soft area exceeds the hard one (the fit then
+    // shrinks the model to match the mask with the wider soft silhouette).
+    const UnionBias product = MeasureUnionBias(SoftRasterOptions::Union::kProduct, sigma);
+    EXPECT_GT(product.uncovered_above_half, 0) << "sigma " << sigma;
+    EXPECT_GT(product.area_excess_px, 0.1 * product.perimeter_px) << "sigma " << sigma;
+    // The nearest silhouette edge's sigmoid is 0.5 on the outline: A > 0.5 exactly on the hard
+    // coverage, and the ramp's symmetry leaves the soft area within 0.1 px per pixel of outline of
+    // the hard area (measured: −0.5 to −5.7 px against the product's +18 to +112 px).
+    const UnionBias nearest = MeasureUnionBias(SoftRasterOptions::Union::kNearest, sigma);
+    EXPECT_EQ(nearest.uncovered_above_half, 0) << "sigma " << sigma;
+    EXPECT_EQ(nearest.covered_below_half, 0) << "sigma " << sigma;
+    EXPECT_LT(std::abs(nearest.area_excess_px), 0.1 * nearest.perimeter_px) << "sigma " << sigma;
+  }
+}
+
 TEST(SoftRasterTest, ContourEdgesLeaveNoInteriorSeams) {
   // A finely tessellated sphere: with contour edges the inside is exactly 1 once a pixel is
   // farther than r from the outline; classic SoftRas has A < 1 along interior edges there.
