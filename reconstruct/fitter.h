@@ -66,7 +66,7 @@ struct FitConfig {
   double adam_beta1 = 0.9, adam_beta2 = 0.999, adam_eps = 1e-8;
   double lr_final_fraction = 0.1;         // learning rates decay (cosine) to this fraction
   double sigma_start_px2 = 3.0;           // coarse-to-fine: σ of the soft silhouette (pixels²)
-  double sigma_end_px2 = 0.4;             // ... reached after sigma_iterations
+  double sigma_end_px2 = 0.15;            // ... reached after sigma_iterations (0.4 before the soft-union dev sweep)
   int sigma_iterations = 100;
   int patience = 30;                      // early stop: no relative gain > rel_tol in this many epochs
   double rel_tol = 1e-4;
@@ -92,9 +92,10 @@ struct FitConfig {
   int offsets_start_iteration = 150;
   double lr_offsets = 0.002;              // Adam step for the offsets, model units (metres for the built-in model)
   bool cull_backfaces = true;
-  // How faces combine into the soft silhouette (SoftRasterOptions::Union): "product" (SoftRas) or
-  // "nearest" (max over faces; unbiased at the outline, docs/reconstruction.md "Soft union").
-  SoftRasterOptions::Union soft_union = SoftRasterOptions::Union::kProduct;
+  // How faces form the soft silhouette (SoftRasterOptions::Union): "nearest" (the nearest
+  // silhouette edge: A = 0.5 on the outline; default since the issue-17 dev sweep) or "product"
+  // (SoftRas, wider than the hard silhouette), docs/reconstruction.md "Soft union".
+  SoftRasterOptions::Union soft_union = SoftRasterOptions::Union::kNearest;
   int log_every = 10;                     // log row every N epochs (0 = none)
   // ValueError naming the configuration key (docs/reconstruction.md) of a value out of range;
   // FitSequence calls it first, MergeJson after merging (as a FormatError naming the file).
