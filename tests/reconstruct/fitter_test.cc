@@ -899,11 +899,19 @@ TEST(FitterTest, ConfigJsonRoundTripAndErrors) {
   auto problem = [](const std::string& json) {
     try {
       FitConfig::Default().MergeJson(Json::parse(json), "cfg.json");
-    } catch (const FormatError& e) {
-      return std::string(e.what());
+    } catch (const FormatError& err) {
+      return std::string(err.what());
     }
     return std::string("no error");
   };
+  // The soft union: a name, round trip, and a clear line for an unknown one.
+  FitConfig product = FitConfig::Default();
+  EXPECT_EQ(product.soft_union, SoftRasterOptions::Union::kNearest);
+  product.MergeJson(Json::parse(R"({"soft_union": "product"})"), "cfg.json");
+  EXPECT_EQ(product.soft_union, SoftRasterOptions::Union::kProduct);
+  EXPECT_EQ(product.ToJson()["soft_union"], "product");
+  EXPECT_NE(problem(R"({"soft_union": "max"})").find("soft_union must be \"nearest\" or \"product\""), std::string::npos)
+      << problem(R"({"soft_union": "max"})");
   EXPECT_NE(problem(R"({"depth_points_robust_k": 0.5})").find("depth_points_robust_k must be 0 (off) or a finite number >= 1"),
             std::string::npos)
       << problem(R"({"depth_points_robust_k": 0.5})");
