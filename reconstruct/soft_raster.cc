@@ -813,8 +813,9 @@ void SoftRenderer::Backward(const MatX3d& vertices, const RenderBuffers& buf, co
     std::vector<double> pair_grad(6 * buf.tile_faces.size(), 0.0);
     PAW4D_CHECK(buf.tile_pairs.size() == static_cast<size_t>(ntiles) && buf.pair_end.size() == buf.tile_faces.size(),
                 "soft backward: the buffers do not come from Render");
-    // The pairs the soft pass kept (D_f > ε at a band pixel, faces with a contour edge), in the
-    // order it met them: dA/d(sd2_f) = D_f (1 − A) / σ, with σ of that render.
+    // The pairs the soft pass kept (D_f > ε at a band pixel, faces with a contour edge; kNearest:
+    // only the pixel's nearest silhouette edge has a gradient), in the order it met them, with σ
+    // and the union of that render.
     const double inv_sigma = 1.0 / buf.soft_sigma_px2;
     const bool nearest = buf.soft_union == SoftRasterOptions::Union::kNearest;
     const double inv_one_minus_eps = 1.0 / (1.0 - options_.prob_eps);

@@ -4,7 +4,9 @@
 // - a SoftRas-style soft silhouette: for pixel q and face f, d = distance in pixels from q to the
 //   nearest edge of the projected triangle, s = +1 inside and -1 outside,
 //   D_f(q) = sigmoid(s · d² / σ) with σ in squared pixels, and A(q) = 1 − Π_f (1 − D̃_f(q)) where
-//   D̃ = max(0, (D − ε)/(1 − ε)) fades a face out continuously at its cut-off radius;
+//   D̃ = max(0, (D − ε)/(1 − ε)) fades a face out continuously at its cut-off radius; or, with
+//   SoftRasterOptions::Union::kNearest (the fit's default), A from the nearest silhouette edge
+//   only, signed by the hard coverage (0.5 exactly on the outline);
 // - a hard z-buffer giving per-pixel planar depth (camera z, metres), the visible face, and the
 //   hard coverage;
 // - analytic backward passes: dL/dA and dL/d(depth) per pixel → dL/d(vertex) in the camera frame.
@@ -58,11 +60,12 @@ struct SoftRasterOptions {
 };
 
 // One (band pixel, face) pair of the soft pass where the face counts (D_f > ε), with what the
-// backward pass needs: the sigmoid and the nearest point on the face's contour edges.
+// backward pass needs: the sigmoid and the nearest point on the face's contour edges (kNearest:
+// on its silhouette edges, with s and D taken by the pixel's hard coverage).
 struct SoftPair {
   int32_t pixel = 0;   // v·width + u
   uint8_t edge = 0;    // the nearest edge i (vertex i → vertex (i + 1) % 3)
-  bool inside = false; // the pixel centre is inside the triangle (s = +1)
+  bool inside = false; // s = +1: the pixel centre is inside the triangle (kNearest: the pixel is covered)
   bool nearest = false; // kNearest: this pair's face gives the pixel's A (the max); only it has a gradient
   double d = 0;        // D_f = sigmoid(s·dist² / σ)
   double t = 0;        // the nearest point's parameter on the edge, in [0, 1]
